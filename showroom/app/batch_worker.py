@@ -3,6 +3,14 @@
 :func:`render_job` runs in a worker process of an executor (:mod:`showroom.app.batch_executors`)
 and sends the pixels back as a :class:`RenderOutcome`; :mod:`showroom.app.batch` writes them.  The
 cross-validation ΔE and its CIELAB are described in that module's docstring.
+
+A worker keeps one :class:`~showroom.render.mitsuba_session.MitsubaSession` (one per thread: a
+Dask worker may run tasks on several) for all the Mitsuba jobs it is given: the next job of the
+same product (another colourway's dyes or textures, another light, another view's camera, the
+noise render's second seed) updates the loaded scene instead of loading it again, and a job of
+another structure loads afresh.  Each render equals a render of its job alone with the same seed
+(``tests/test_batch_session.py``); a job's hash and its cache entry do not depend on which way it
+went (the sidecar's ``render.scene_load`` says which: ``loaded`` or ``updated``).
 """
 
 from __future__ import annotations
@@ -23,7 +31,7 @@ from ..errors import ShowroomError
 if TYPE_CHECKING:
     from .batch_catalogue import Job
 
-__all__ = ["RenderOutcome", "render_job", "crossval_delta_e"]
+__all__ = ["RenderOutcome", "render_job", "worker_session", "crossval_delta_e"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,9 +47,22 @@ class RenderOutcome:
     worker: str = ""
     worker_s: float = 0.0
     error: str | None = None
+    load: str | None = None  # the Mitsuba scene "loaded" or "updated" (a session's), else None
 
 
 _WORKER: dict = {"threads": None}
+_LOCAL = threading.local()
+
+
+def worker_session():
+    """This worker thread's :class:`~showroom.render.mitsuba_session.MitsubaSession`, made on
+    first use and kept for the process's later jobs (module docstring)."""
+    session = getattr(_LOCAL, "session", None)
+    if session is None:
+        from ..render.mitsuba_session import MitsubaSession
+
+        session = _LOCAL.session = MitsubaSession()
+    return session
 
 
 def _prepare_worker(threads: int) -> None:
@@ -92,13 +113,14 @@ def crossval_delta_e(reference: ArrayLike, sample: ArrayLike, white_xy: ArrayLik
             "pixels": int(lit.sum()), "white_Y": white_Y}
 
 
-def _crossval(job, result) -> dict:
+def _crossval(job, result, options: dict) -> dict:
     from ..render.backends import render_scene
 
     t = time.perf_counter()
     if job.crossval == "noise":
         seed = (job.scene.render.seed + 1) % (2**31)
-        other = render_scene(job.scene.with_seed(seed), backend=job.backend, progress=False)
+        other = render_scene(job.scene.with_seed(seed), backend=job.backend, progress=False,
+                             **options)
         out = crossval_delta_e(result.xyz, other.xyz, job.white_xy, 1 / math.sqrt(2))
         out["seed"] = seed
     else:  # preview
@@ -107,20 +129,30 @@ def _crossval(job, result) -> dict:
     return {"method": job.crossval, **out, "seconds": time.perf_counter() - t}
 
 
-def render_job(job: Job, threads: int = 1) -> RenderOutcome:
+def render_job(job: Job, threads: int = 1, session: bool = True) -> RenderOutcome:
     """Render one :class:`~showroom.app.batch_catalogue.Job` (in a worker): XYZ and the
-    cross-validation ΔE; a user error (a bad scene, a NaN render) comes back as ``error``."""
+    cross-validation ΔE; a user error (a bad scene, a NaN render) comes back as ``error``.
+    ``session``: a Mitsuba job through the worker's :func:`worker_session` (False: the scene
+    loaded for this job alone, as a benchmark's baseline)."""
     from ..render.backends import render_scene
 
     t0 = time.perf_counter()
     worker = f"{socket.gethostname()}:{os.getpid()}"
+    options = {}
     try:
         if job.backend == "mitsuba":
             _prepare_worker(threads)
-        result = render_scene(job.scene, backend=job.backend, progress=False)
-        crossval = _crossval(job, result) if job.crossval != "none" else None
-    except ShowroomError as exc:
+            if session:
+                options["session"] = worker_session()
+        result = render_scene(job.scene, backend=job.backend, progress=False, **options)
+        crossval = _crossval(job, result, options) if job.crossval != "none" else None
+    except BaseException as exc:
+        if "session" in options:  # whatever the loaded scene holds now, the next job loads afresh
+            options["session"].close()
+        if not isinstance(exc, ShowroomError):
+            raise
         return RenderOutcome(None, {}, worker=worker, error=str(exc),
                              worker_s=time.perf_counter() - t0)
     return RenderOutcome(result.xyz, dict(result.timings), result.variant, result.spp,
-                         tuple(result.notes), crossval, worker, time.perf_counter() - t0)
+                         tuple(result.notes), crossval, worker, time.perf_counter() - t0,
+                         load=result.extra.get("load") if "session" in options else None)

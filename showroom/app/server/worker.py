@@ -7,7 +7,11 @@ fraction done, the stage, the worker's process id) and a ``cancel`` file the ser
 ask it to stop, checked between render passes.  A long render is split into equal passes (each
 its own sampler seed; their mean weighted by samples is the render), so that progress moves and
 a cancel is seen within a pass.  All lights share seeds (common random numbers: less noise
-in their differences).
+in their differences).  The worker process keeps one loaded Mitsuba scene
+(:class:`~showroom.render.mitsuba_session.MitsubaSession`) for every pass and light of a job and
+for its next jobs: another light, seed or colour of the same product updates the loaded scene
+(its spectra, textures and sensor) instead of loading it again; another product loads afresh.
+Each render equals a render of it alone with the same seed.
 
 Display images: all renders on one exposure (``1 / Y`` at the 99.5th percentile of the first,
 so the scene's highlights reach white; with ``expose_on_part``, of the part's pixels only), each adapted to D65 for the display from its own light's
@@ -28,7 +32,7 @@ import numpy as np
 from ...errors import InputError, ShowroomError
 
 __all__ = ["JobCancelled", "Progress", "run_render_job", "run_dress_job", "pass_plan", "warm_up",
-           "describe_error"]
+           "worker_session", "describe_error"]
 
 log = logging.getLogger("showroom.server")
 
@@ -95,18 +99,37 @@ def _part_mask(scene, objects, width: int, height: int):
         return None, f"{type(exc).__name__}: {exc}"
 
 
+_SESSION: dict = {}
+
+
+def worker_session():
+    """This worker process's :class:`~showroom.render.mitsuba_session.MitsubaSession` (module
+    docstring), made on first use."""
+    session = _SESSION.get("session")
+    if session is None:
+        from ...render.mitsuba_session import MitsubaSession
+
+        session = _SESSION["session"] = MitsubaSession()
+    return session
+
+
 def _render(scene, illuminant, payload, plan, progress, span, label):
     from ...render.backends import render_scene
 
     n_pass, per = plan
     total, samples, result = None, 0, None
     lo, hi = span
+    session = worker_session()
     for k in range(n_pass):
         progress(lo + (hi - lo) * k / n_pass, f"{label}: pass {k + 1} of {n_pass}")
-        result = render_scene(scene, backend="mitsuba", illuminant=illuminant.spectrum,
-                              spp=per, size=(payload["width"], payload["height"]),
-                              seed=payload["seed"] + k, progress=False,
-                              mesh_cache=payload.get("mesh_cache"))
+        try:
+            result = render_scene(scene, backend="mitsuba", illuminant=illuminant.spectrum,
+                                  spp=per, size=(payload["width"], payload["height"]),
+                                  seed=payload["seed"] + k, progress=False,
+                                  mesh_cache=payload.get("mesh_cache"), session=session)
+        except BaseException:  # whatever the loaded scene holds now, the next render loads afresh
+            session.close()
+            raise
         xyz = result.xyz.astype(np.float64)
         total = xyz * result.spp if total is None else total + xyz * result.spp
         samples += result.spp
