@@ -87,16 +87,13 @@ def passes(rgb: np.ndarray, repeat: int) -> dict:
     """The 8-bit colour-table path's two pixel passes (interreflection and linear), timed apart,
     beside a read and a copy."""
     from showroom.texture import kernels_colours as K
-    from showroom.texture.kernels import _mask_args, _rows
 
-    rows = _rows(rgb)
-    mask, use = _mask_args(rgb.shape, None)
-    keys, _, table = K.colour_counts(rgb)
-    out = np.empty_like(rows)
-    lookup = lambda: K._compile()["colour_lookup"](rows, mask, use, table, out)  # noqa: E731
-    lookup()
-    return {"count_ms": best_of(lambda: K.colour_counts(rgb), repeat) * 1e3,
-            "lookup_ms": best_of(lookup, repeat) * 1e3,
+    count = lambda: K.colour_counts(rgb)  # noqa: E731
+    with K.counted_colours(rgb) as (keys, _, table):
+        lookup = lambda: K._lookup(rgb, None, table)  # noqa: E731
+        lookup_ms = best_of(lookup, repeat) * 1e3
+    return {"count_ms": best_of(count, repeat) * 1e3,
+            "lookup_ms": lookup_ms,
             "read_ms": best_of(rgb.max, repeat) * 1e3,
             "copy_ms": best_of(rgb.copy, repeat) * 1e3,
             "colours": len(keys)}

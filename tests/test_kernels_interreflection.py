@@ -20,6 +20,7 @@ from showroom.shading import (
 )
 from showroom.texture import kernels_interreflection as K
 from showroom.texture.engine import recolour_image
+from showroom.texture.kernels_colours import _lookup, counted_colours
 from showroom.texture.mapping import RIDGE, recolour
 
 
@@ -36,7 +37,7 @@ def mean_colour_dE00(lin_a, lin_b):
 
 @pytest.fixture(autouse=True, params=["colour table", "three passes"])
 def eight_bit_path(request, monkeypatch):
-    """Every test on both 8-bit paths: the table of colours (from 2 Mpix) and the three passes."""
+    """Every test on both 8-bit paths: the table of colours (from ¼ Mpix) and the three passes."""
     monkeypatch.setattr(K, "COLOUR_TABLE_MIN_PIXELS",
                         0 if request.param == "colour table" else 1 << 62)
     return request.param
@@ -230,11 +231,69 @@ def test_fast_path_raises_the_ridge_like_the_reference():
 def test_colour_counts_are_the_distinct_colours(fabric):
     # The 8-bit path's count of each colour against numpy's unique rows.
     for mask in (None, fabric[..., 0] > 90):
-        keys, counts, _ = K.colour_counts(fabric, mask)
+        keys, counts = K.colour_counts(fabric, mask)
         region = fabric[mask] if mask is not None else fabric.reshape(-1, 3)
         packed = (region[:, 0].astype(np.int64) | region[:, 1].astype(np.int64) << 8
                   | region[:, 2].astype(np.int64) << 16)
         want_keys, want_counts = np.unique(packed, return_counts=True)
+        np.testing.assert_array_equal(keys, want_keys)
+        np.testing.assert_array_equal(counts, want_counts)
+
+
+def unique_colours(region):
+    packed = (region[:, 0].astype(np.int64) | region[:, 1].astype(np.int64) << 8
+              | region[:, 2].astype(np.int64) << 16)
+    return np.unique(packed, return_counts=True)
+
+
+@pytest.mark.parametrize("pixels", [1, 2, 3, 4, 5, 7, 12, 13, 4097])
+def test_colour_counts_of_every_tail_and_misaligned_bytes(rng, pixels):
+    # The whole-image count reads four pixels as three 32-bit words: every remainder of the
+    # pixel count past the words, and bytes that do not start on a word (the byte loop), count
+    # the same as numpy; so does the look-up that writes words back.
+    img = rng.integers(0, 256, (1, pixels, 3), dtype=np.uint8)
+    img[0, ::3] = img[0, 0]  # repeated colours too
+    buf = np.empty(img.size + 1, np.uint8)
+    shifted = buf[1:].reshape(img.shape)  # one byte off the allocation's alignment
+    shifted[...] = img
+    for src in (img, shifted):
+        keys, counts = K.colour_counts(src)
+        want_keys, want_counts = unique_colours(src.reshape(-1, 3))
+        np.testing.assert_array_equal(keys, want_keys)
+        np.testing.assert_array_equal(counts, want_counts)
+        with counted_colours(src) as (keys, _, table):
+            table[keys] = (keys + 0x010203) & 0xFFFFFF  # each colour to a known new one
+            out = _lookup(src, None, table).reshape(-1, 3).astype(np.int64)
+        flat = src.reshape(-1, 3).astype(np.int64)
+        key = flat[:, 0] | flat[:, 1] << 8 | flat[:, 2] << 16
+        new = (key + 0x010203) & 0xFFFFFF
+        want = np.stack([new & 255, (new >> 8) & 255, new >> 16], axis=1)
+        np.testing.assert_array_equal(out, want)
+
+
+def test_colour_tables_are_clean_for_the_next_image(fabric, rng):
+    # The process keeps its count tables between calls and clears only what a call wrote: a
+    # second image (and a call that failed half-way) must count exactly as numpy does.
+    K.colour_counts(fabric)
+    with pytest.raises(InputError):
+        K.recolour_interreflection(np.zeros_like(fabric), parse_target("lab:50,0,0"))
+    other = rng.integers(0, 256, fabric.shape, dtype=np.uint8)
+    for src in (other, fabric):
+        keys, counts = K.colour_counts(src)
+        want_keys, want_counts = unique_colours(src.reshape(-1, 3))
+        np.testing.assert_array_equal(keys, want_keys)
+        np.testing.assert_array_equal(counts, want_counts)
+
+
+def test_colour_counts_from_threads_at_once(fabric, rng):
+    # Calls in several threads at once (the web server's) each get tables of their own.
+    from concurrent.futures import ThreadPoolExecutor
+
+    images = [rng.integers(0, 256, fabric.shape, dtype=np.uint8) for _ in range(6)]
+    with ThreadPoolExecutor(3) as pool:
+        got = list(pool.map(K.colour_counts, images))
+    for src, (keys, counts) in zip(images, got):
+        want_keys, want_counts = unique_colours(src.reshape(-1, 3))
         np.testing.assert_array_equal(keys, want_keys)
         np.testing.assert_array_equal(counts, want_counts)
 
@@ -246,7 +305,7 @@ def test_many_colours_odd_shape_and_strided_input(rng):
     big = np.rint(colour.cctf_encoding(lin, function="sRGB") * 255).astype(np.uint8)
     view = big[::2, ::3]  # not contiguous
     assert not view.flags.c_contiguous
-    keys, _, _ = K.colour_counts(np.ascontiguousarray(big))
+    keys, _ = K.colour_counts(np.ascontiguousarray(big))
     assert len(keys) > 2 * 65536
     compare(big, parse_target("lab:45,25,-30"))
     compare(view, parse_target("lab:60,-20,30"), mask=view[..., 1] > 100)

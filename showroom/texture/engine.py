@@ -6,7 +6,7 @@ affine function of equation (6.2)'s Y — (6.3) and (6.4) — go through the fus
 :mod:`showroom.texture.kernels`, and by the interreflection method through those of
 :mod:`showroom.texture.kernels_interreflection`; half and float images (linear EXR in, linear EXR
 out) by every method through :mod:`showroom.texture.kernels_float`; integer sRGB images by
-``linear`` through :mod:`showroom.texture.kernels_colours` (8-bit, from 2 Mpix) or
+``linear`` through :mod:`showroom.texture.kernels_colours` (8-bit, from ¼ Mpix) or
 :mod:`showroom.texture.kernels_linear`; everything else (linear integer files) through
 :func:`showroom.texture.mapping.recolour`.
 """
@@ -31,8 +31,8 @@ from .mapping import (
 __all__ = ["recolour_image", "FAST_METHODS"]
 
 # Methods with a fused path on the stored integers: offset_n + gain_n·Y in one pass ("additive",
-# "scaled"), and the interreflection model in two (8-bit, from 2 Mpix: a table of the colours
-# present, kernels_colours) or three (kernels_interreflection).  8-bit "linear" images from 2 Mpix
+# "scaled"), and the interreflection model in two (8-bit, from ¼ Mpix: a table of the colours
+# present, kernels_colours) or three (kernels_interreflection).  8-bit "linear" images from ¼ Mpix
 # take the table of colours too; smaller ones, and 16-bit ones, the fused kernel of kernels_linear.
 FAST_METHODS = ("additive", "scaled", "interreflection")
 

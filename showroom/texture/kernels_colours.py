@@ -6,7 +6,11 @@ the region's colours into a table over all 2²⁴ keys ``r | g<<8 | b<<16`` (64 
 at most four chunks), the statistics and the new codes are computed per colour (each weighted by
 its count), and a second pass looks each pixel's new codes up in the same table.  A 24-Mpix texture
 holds thousands to a few million colours (the tiled wicker: 7 499), so the per-colour work is small
-beside the two passes.  Two methods take this path from :data:`COLOUR_TABLE_MIN_PIXELS`:
+beside the two passes.  The passes over a whole (unmasked) image read it as 32-bit words, three for
+four pixels, whose bytes are the keys as they lie in memory; the count notes each key the first time
+its count leaves 0, so no scan of the tables finds them; and the tables are kept by the process and
+cleared only where a call wrote (:class:`_Tables`), since zeroing 2²⁴ counts costs more than the
+count itself.  Two methods take this path from :data:`COLOUR_TABLE_MIN_PIXELS`:
 
 * ``interreflection`` (:func:`recolour_interreflection_colours`): the code histograms, the
   constant test, the m histogram and the new codes of
@@ -19,7 +23,10 @@ beside the two passes.  Two methods take this path from :data:`COLOUR_TABLE_MIN_
 
 from __future__ import annotations
 
+import sys
+import threading
 import types
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -47,6 +54,7 @@ from .mapping import RIDGE, MappingResult, require_pixels, require_texture
 __all__ = [
     "COLOUR_TABLE_MIN_PIXELS",
     "colour_counts",
+    "counted_colours",
     "recolour_interreflection_colours",
     "recolour_linear_colours",
 ]
@@ -63,71 +71,89 @@ def _compile():
     jit = parallel_jit()
 
     @jit
-    def colour_counts(rows, mask, use_mask, counts, touched):
-        # 8-bit: counts of each colour (key r | g<<8 | b<<16) over the region, one table of 2²⁴
-        # per chunk of rows, and which blocks of 512 keys each chunk touched (both zeroed).
+    def count_masked(rows, mask, counts, keylists, nkeys):
+        # 8-bit: counts of each colour (key r | g<<8 | b<<16) over the mask, one table of 2²⁴ per
+        # chunk of rows, and each chunk's keys in the order first seen (a key is new where its
+        # count was 0: the tables come zeroed).
         h = rows.shape[0]
         w = rows.shape[1] // 3
         nchunks = counts.shape[0]
         for ch in nb.prange(nchunks):
             c = counts[ch]
-            t = touched[ch]
+            kl = keylists[ch]
+            nk = 0
             for i in range(ch * h // nchunks, (ch + 1) * h // nchunks):
                 row = rows[i]
-                if use_mask:
-                    for j in range(w):
-                        if mask[i, j]:
-                            key = (np.intp(row[3 * j]) | (np.intp(row[3 * j + 1]) << 8)
-                                   | (np.intp(row[3 * j + 2]) << 16))
-                            c[key] += 1
-                            t[key >> 9] = 1
-                    continue
                 for j in range(w):
-                    key = (np.intp(row[3 * j]) | (np.intp(row[3 * j + 1]) << 8)
-                           | (np.intp(row[3 * j + 2]) << 16))
-                    c[key] += 1
-                    t[key >> 9] = 1
+                    if mask[i, j]:
+                        key = (np.intp(row[3 * j]) | (np.intp(row[3 * j + 1]) << 8)
+                               | (np.intp(row[3 * j + 2]) << 16))
+                        old = c[key]
+                        c[key] = old + 1
+                        if old == 0:
+                            kl[nk] = key
+                            nk += 1
+            nkeys[ch] = nk
         return 0
 
     @jit
-    def distinct_colours(counts, touched):
-        # The keys present and their counts summed over the chunks, in ascending order.  Only
-        # the blocks a chunk touched are read from its table: reading or writing an untouched
-        # page would make the kernel allocate and zero it.
+    def count_words(flat, words, counts, keylists, nkeys):
+        # The same over a whole image read as little-endian 32-bit words: three words hold four
+        # pixels, whose keys are their bytes as they lie in memory (a third of the loads of a
+        # byte a channel); the last chunk takes the 0–3 pixels past the whole words.
+        nchunks = counts.shape[0]
+        groups = words.shape[0] // 3
+        for ch in nb.prange(nchunks):
+            c = counts[ch]
+            kl = keylists[ch]
+            nk = 0
+            for g in range(ch * groups // nchunks, (ch + 1) * groups // nchunks):
+                a = np.intp(words[3 * g])
+                b = np.intp(words[3 * g + 1])
+                d = np.intp(words[3 * g + 2])
+                for key in (a & 0xFFFFFF, (a >> 24) | ((b & 0xFFFF) << 8),
+                            (b >> 16) | ((d & 0xFF) << 16), d >> 8):
+                    old = c[key]
+                    c[key] = old + 1
+                    if old == 0:
+                        kl[nk] = key
+                        nk += 1
+            if ch == nchunks - 1:
+                for p in range(4 * groups, flat.shape[0] // 3):
+                    key = (np.intp(flat[3 * p]) | (np.intp(flat[3 * p + 1]) << 8)
+                           | (np.intp(flat[3 * p + 2]) << 16))
+                    old = c[key]
+                    c[key] = old + 1
+                    if old == 0:
+                        kl[nk] = key
+                        nk += 1
+            nkeys[ch] = nk
+        return 0
+
+    @jit
+    def merge_colours(counts, keylists, nkeys):
+        # The region's keys (the first chunk's, then each later chunk's not seen before) with
+        # their counts summed over the chunks.
         nch = counts.shape[0]
-        nblocks = touched.shape[1]
-        nz = np.zeros(nblocks + 1, dtype=np.int64)
-        for blk in nb.prange(nblocks):
-            hit = 0
-            for ch in range(nch):
-                hit += touched[ch, blk]
-            if hit == 0:
-                continue
-            found = 0
-            for key in range(blk << 9, (blk + 1) << 9):
+        keys = np.empty(nkeys.sum(), dtype=np.int64)
+        cnt = np.empty(nkeys.sum(), dtype=np.int64)
+        at = 0
+        for ch in range(nch):
+            kl = keylists[ch]
+            for t in range(nkeys[ch]):
+                key = kl[t]
+                seen = False
+                for e in range(ch):
+                    seen = seen or counts[e, key] != 0
+                if seen:
+                    continue
                 s = 0
-                for ch in range(nch):
-                    if touched[ch, blk]:
-                        s += counts[ch, key]
-                found += 1 if s != 0 else 0
-            nz[blk + 1] = found
-        start = np.cumsum(nz)
-        keys = np.empty(start[nblocks], dtype=np.int64)
-        cnt = np.empty(start[nblocks], dtype=np.int64)
-        for blk in nb.prange(nblocks):
-            at = start[blk]
-            if start[blk + 1] == at:
-                continue
-            for key in range(blk << 9, (blk + 1) << 9):
-                s = 0
-                for ch in range(nch):
-                    if touched[ch, blk]:
-                        s += counts[ch, key]
-                if s != 0:
-                    keys[at] = key
-                    cnt[at] = s
-                    at += 1
-        return keys, cnt
+                for e in range(ch, nch):
+                    s += counts[e, key]
+                keys[at] = key
+                cnt[at] = s
+                at += 1
+        return keys[:at], cnt[:at]
 
     def colour_mhist(keys, cnt, gt, pt, nbins, nchunks):
         # The g-weighted m histogram of mhist over the distinct colours, each weighted by its
@@ -180,33 +206,51 @@ def _compile():
         return bad.sum()
 
     @jit
-    def colour_lookup(rows, mask, use_mask, table, out):
-        # out = the packed codes of each pixel's colour (outside the mask the pixel is kept).
+    def lookup_masked(rows, mask, table, out):
+        # out = the packed codes of each pixel's colour inside the mask, the pixel outside it.
         h = rows.shape[0]
         w = rows.shape[1] // 3
         for i in nb.prange(h):
             row = rows[i]
             orow = out[i]
-            if use_mask:
-                mrow = mask[i]
-                for j in range(w):
-                    if mrow[j]:
-                        v = table[np.intp(row[3 * j]) | (np.intp(row[3 * j + 1]) << 8)
-                                  | (np.intp(row[3 * j + 2]) << 16)]
-                        orow[3 * j] = np.uint8(v & 255)
-                        orow[3 * j + 1] = np.uint8((v >> 8) & 255)
-                        orow[3 * j + 2] = np.uint8(v >> 16)
-                    else:
-                        orow[3 * j] = row[3 * j]
-                        orow[3 * j + 1] = row[3 * j + 1]
-                        orow[3 * j + 2] = row[3 * j + 2]
-                continue
+            mrow = mask[i]
             for j in range(w):
-                v = table[np.intp(row[3 * j]) | (np.intp(row[3 * j + 1]) << 8)
-                          | (np.intp(row[3 * j + 2]) << 16)]
-                orow[3 * j] = np.uint8(v & 255)
-                orow[3 * j + 1] = np.uint8((v >> 8) & 255)
-                orow[3 * j + 2] = np.uint8(v >> 16)
+                if mrow[j]:
+                    v = table[np.intp(row[3 * j]) | (np.intp(row[3 * j + 1]) << 8)
+                              | (np.intp(row[3 * j + 2]) << 16)]
+                    orow[3 * j] = np.uint8(v & 255)
+                    orow[3 * j + 1] = np.uint8((v >> 8) & 255)
+                    orow[3 * j + 2] = np.uint8(v >> 16)
+                else:
+                    orow[3 * j] = row[3 * j]
+                    orow[3 * j + 1] = row[3 * j + 1]
+                    orow[3 * j + 2] = row[3 * j + 2]
+        return 0
+
+    @jit
+    def lookup_words(flat, words, table, out_flat, out_words):
+        # The whole image as 32-bit words (see count_words): four pixels' new codes packed into
+        # three output words, in blocks of 8 192 words for the threads.
+        groups = words.shape[0] // 3
+        block = 8192
+        for blk in nb.prange((groups + block - 1) // block):
+            for g in range(blk * block, min(groups, (blk + 1) * block)):
+                a = np.intp(words[3 * g])
+                b = np.intp(words[3 * g + 1])
+                d = np.intp(words[3 * g + 2])
+                v0 = np.intp(table[a & 0xFFFFFF])
+                v1 = np.intp(table[(a >> 24) | ((b & 0xFFFF) << 8)])
+                v2 = np.intp(table[(b >> 16) | ((d & 0xFF) << 16)])
+                v3 = np.intp(table[d >> 8])
+                out_words[3 * g] = np.uint32((v0 | (v1 << 24)) & 0xFFFFFFFF)
+                out_words[3 * g + 1] = np.uint32(((v1 >> 8) | (v2 << 16)) & 0xFFFFFFFF)
+                out_words[3 * g + 2] = np.uint32(((v2 >> 16) | (v3 << 8)) & 0xFFFFFFFF)
+        for p in range(4 * groups, flat.shape[0] // 3):
+            v = table[np.intp(flat[3 * p]) | (np.intp(flat[3 * p + 1]) << 8)
+                      | (np.intp(flat[3 * p + 2]) << 16)]
+            out_flat[3 * p] = np.uint8(v & 255)
+            out_flat[3 * p + 1] = np.uint8((v >> 8) & 255)
+            out_flat[3 * p + 2] = np.uint8(v >> 16)
         return 0
 
     def serial(f):
@@ -219,51 +263,119 @@ def _compile():
         return nb.njit(fastmath=True, cache=True, error_model="numpy")(g)
 
     _KERNELS.update(
-        colour_counts=colour_counts, distinct_colours=distinct_colours,
+        count_masked=count_masked, count_words=count_words, merge_colours=merge_colours,
         colour_mhist=jit(colour_mhist), colour_synth=jit(colour_synth),
         colour_mhist_serial=serial(colour_mhist), colour_synth_serial=serial(colour_synth),
-        colour_lookup=colour_lookup,
+        lookup_masked=lookup_masked, lookup_words=lookup_words,
     )
     return _KERNELS
 
 
-def colour_counts(src: np.ndarray, mask: np.ndarray | None = None):
-    """``(keys, counts, table)`` of an 8-bit image: the colours present in the region as keys
-    ``r | g<<8 | b<<16`` (ascending), how many pixels have each, and a dense table over all 2²⁴
-    keys, free for a value per colour (:func:`recolour_interreflection` writes the new codes
-    there; what it holds before is not defined)."""
+class _Tables:
+    """The count tables of one call, zero where they were not written.
+
+    One 64 MB table of counts per chunk (at most four; uint32: < 2³² pixels a chunk) and each
+    chunk's keys in the order first seen.  Zeroing 2²⁴ counts a chunk costs more than counting a
+    24-Mpix image's colours, so a process keeps one set (:func:`_borrow`) and, after a call,
+    zeroes only the entries the call wrote: the keys it found.  About 64 MB a chunk stay
+    allocated once an 8-bit image from :data:`COLOUR_TABLE_MIN_PIXELS` has been recoloured.
+    """
+
+    def __init__(self, nchunks: int):
+        # numpy asks the kernel for huge pages on arrays this large; np.empty's key lists are
+        # committed only where written.
+        self.counts = np.zeros((nchunks, 1 << 24), dtype=np.uint32)
+        self.keylists = np.empty((nchunks, 1 << 24), dtype=np.int32)
+        self.nkeys = np.zeros(nchunks, dtype=np.int64)
+
+    def clear(self) -> None:
+        for ch in range(self.counts.shape[0]):
+            written = self.keylists[ch, : self.nkeys[ch]]
+            self.counts[ch, written] = 0
+            self.counts[0, written] = 0  # the first table carries the new codes too
+        self.nkeys[:] = 0
+
+
+_POOL: list[_Tables] = []
+_POOL_LOCK = threading.Lock()
+
+
+@contextmanager
+def _borrow(nchunks: int):
+    """A zeroed :class:`_Tables` of ``nchunks``: the process's kept set where it is free (a
+    concurrent call gets a new one), cleared and kept again after use."""
+    with _POOL_LOCK:
+        tables = next((t for t in _POOL if t.counts.shape[0] == nchunks), None)
+        if tables is not None:
+            _POOL.remove(tables)
+    if tables is None:
+        tables = _Tables(nchunks)
+    try:
+        yield tables
+    finally:
+        tables.clear()
+        with _POOL_LOCK:
+            if not _POOL:
+                _POOL.append(tables)
+
+
+def _words(rows: np.ndarray):
+    """``(flat, words)``: the image's bytes and its first ``12·⌊N/4⌋`` bytes as little-endian
+    uint32 words, or ``None`` where the bytes are not 4-byte aligned or the machine is big-endian."""
+    flat = rows.reshape(-1)
+    whole = flat.shape[0] // 12 * 12
+    if flat.ctypes.data % 4 or sys.byteorder != "little":
+        return None
+    return flat, flat[:whole].view(np.uint32)
+
+
+@contextmanager
+def counted_colours(src: np.ndarray, mask: np.ndarray | None = None):
+    """``(keys, counts, table)`` of an 8-bit image, for the length of a ``with`` block: the
+    colours present in the region as keys ``r | g<<8 | b<<16`` (in the order first seen), how
+    many pixels have each, and a dense table over all 2²⁴ keys that is free for a value per key
+    in ``keys`` (the recolour functions write the new codes there); it is cleared on exit."""
     rows = _rows(src)
     if src.dtype != np.uint8:
         raise ValueError("colour_counts takes an 8-bit image!")
     m, use = _mask_args(src.shape, mask)
     k = _compile()
-    # One 64 MB table of counts per chunk of rows: at most four (uint32: < 2³² pixels a chunk).
     nchunks = max(1, min(rows.shape[0], _threads(), 4))
-    # Allocated by numpy, which asks the kernel for huge pages on arrays this large: pages are
-    # zeroed where first touched, 2 MB at a time rather than 4 kB.
-    counts = np.zeros((nchunks, 1 << 24), dtype=np.uint32)
-    touched = np.zeros((nchunks, 1 << 15), dtype=np.uint8)
-    k["colour_counts"](rows, m, use, counts, touched)
-    keys, cnt = k["distinct_colours"](counts, touched)
-    return keys, cnt, counts[0]
+    with _borrow(nchunks) as t:
+        words = None if use else _words(rows)
+        if words is None:
+            if not use:
+                m = np.ones(src.shape[:2], dtype=np.bool_)
+            k["count_masked"](rows, m, t.counts, t.keylists, t.nkeys)
+        else:
+            k["count_words"](*words, t.counts, t.keylists, t.nkeys)
+        keys, cnt = k["merge_colours"](t.counts, t.keylists, t.nkeys)
+        yield keys, cnt, t.counts[0]
+
+
+def colour_counts(src: np.ndarray, mask: np.ndarray | None = None):
+    """``(keys, counts)`` of an 8-bit image: the colours present in the region as keys
+    ``r | g<<8 | b<<16``, ascending, and how many pixels have each."""
+    with counted_colours(src, mask) as (keys, cnt, _):
+        order = np.argsort(keys)
+        return keys[order], cnt[order]
 
 
 def _key_codes(keys: np.ndarray) -> np.ndarray:
     return np.stack([keys & 255, (keys >> 8) & 255, keys >> 16])  # (3, K)
 
 
-def _count(src, mask):
-    keys, cnt, table = colour_counts(src, mask)
-    n = int(cnt.sum())
-    require_pixels(n)
-    return keys, cnt, table, n
-
-
 def _lookup(src, mask, table) -> np.ndarray:
+    """Each region pixel's new codes from ``table`` (packed as its key), the pixel outside."""
     rows = _rows(src)
     m, use = _mask_args(src.shape, mask)
     out = np.empty_like(rows)
-    _compile()["colour_lookup"](rows, m, use, table, out)
+    k = _compile()
+    words = None if use else _words(rows)
+    if words is None:
+        k["lookup_masked"](rows, m if use else np.ones(src.shape[:2], dtype=np.bool_), table, out)
+    else:
+        k["lookup_words"](*words, table, *_words(out))
     return out.reshape(src.shape)
 
 
@@ -277,7 +389,13 @@ def recolour_interreflection_colours(src, target: ColourTarget, mask=None,
     pixel's new colour up in the same table.  The arithmetic per colour is the three-pass path's
     in float64, so the codes are those of :func:`synthesise_codes` on the same body colour.
     """
-    keys, cnt, table, n = _count(src, mask)
+    with counted_colours(src, mask) as (keys, cnt, table):
+        return _interreflection(src, mask, target, ridge, keys, cnt, table)
+
+
+def _interreflection(src, mask, target, ridge, keys, cnt, table) -> MappingResult:
+    n = int(cnt.sum())
+    require_pixels(n)
     codes = _key_codes(keys)
     weights = cnt.astype(np.float64)  # exact: counts < 2⁵³
     hist = np.stack([np.rint(np.bincount(c, weights=weights, minlength=256)).astype(np.int64)
@@ -318,8 +436,6 @@ def recolour_interreflection_colours(src, target: ColourTarget, mask=None,
                          in_gamut, notes)
 
 
-
-
 def recolour_linear_colours(src: np.ndarray, target: ColourTarget,
                             mask: np.ndarray | None = None) -> MappingResult:
     """The ``linear`` mapping of an 8-bit sRGB image ``(H, W, 3)`` (``mask`` or all): the body
@@ -332,7 +448,13 @@ def recolour_linear_colours(src: np.ndarray, target: ColourTarget,
     """
     if src.dtype != np.uint8:
         raise ValueError("recolour_linear_colours takes an 8-bit image!")
-    keys, cnt, table, n = _count(src, mask)
+    with counted_colours(src, mask) as (keys, cnt, table):
+        return _linear(src, mask, target, keys, cnt, table)
+
+
+def _linear(src, mask, target, keys, cnt, table) -> MappingResult:
+    n = int(cnt.sum())
+    require_pixels(n)
     codes = _key_codes(keys)
     weights = cnt.astype(np.float64)
     lin, _ = _decode_tables(255)

@@ -26,7 +26,7 @@ per thread for the histograms and run in parallel over rows for the synthesis.
 
 8-bit images take two passes instead of three (:mod:`showroom.texture.kernels_colours`): the
 pixels' colours are counted into a table over all 2²⁴ keys ``r | g<<8 | b<<16`` (64 MB per chunk
-of rows, at most four chunks); everything the three passes compute per pixel depends on the pixel
+of the image, at most four chunks, kept by the process between calls); everything the three passes compute per pixel depends on the pixel
 only through its colour, so the code histograms, the constant test, the m histogram (each colour
 weighted by its count) and the new codes (step 3's arithmetic, in float64) are computed once per
 distinct colour, and a second pass looks each pixel's new codes up in the same table.  A 24-Mpix
@@ -83,9 +83,10 @@ def __getattr__(name: str):
 # a dark channel (x = log S' = −9, the floor) and ≈ 1e-6 for x = −3.
 M_BIN_WIDTH = 1e-3
 M_BINS_MIN, M_BINS_MAX = 4096, 65536
-# 8-bit images from this many pixels take the two-pass path over a table of their colours: its
-# fixed cost (zeroing the 64 MB tables, scanning them) is ~30–50 ms, paid back from about 2 Mpix.
-COLOUR_TABLE_MIN_PIXELS = 1 << 21
+# 8-bit images from this many pixels take the two-pass path over a table of their colours: with
+# the tables kept between calls it is faster from about ¼ Mpix (measured on the tiled wicker,
+# 2 cores: 5.0 against 7.3 ms at 256², 6.7 against 19 ms at 1024²).
+COLOUR_TABLE_MIN_PIXELS = 1 << 18
 
 _KERNELS: dict[str, object] = {}
 
