@@ -196,6 +196,42 @@ def test_nearly_constant_region_takes_the_exact_luminance_test():
         K.recolour_interreflection(img, parse_target("lab:50,0,0"))
 
 
+@pytest.mark.parametrize("dy, constant", [(1, True), (40, False)])
+def test_sixteen_bit_constant_test_off_the_sampled_rows(dy, constant):
+    # 16-bit regions look at every 16th row first (σ ≥ σ_S·√(|S|/N)); a region whose only
+    # texture lies off those rows must still be judged on all its pixels, as the reference does:
+    # a hundred pixels one code up (σ_Y ≈ 1.4e-6) is constant, forty codes up (5.6e-5) is not.
+    img = np.full((64, 64, 3), 30000, np.uint16)
+    img[5, :50, 1] += dy
+    img[7, :50, 1] += dy
+    target = parse_target("lab:50,0,0")
+    if constant:
+        with pytest.raises(InputError, match="constant"):
+            recolour(img / 65535.0, target, "interreflection")
+        with pytest.raises(InputError, match="constant"):
+            K.recolour_interreflection(img, target)
+    else:
+        recolour(img / 65535.0, target, "interreflection")  # the reference maps it
+        compare(img, target, exact=0.99)
+
+
+def test_sixteen_bit_exponential_and_encoding_against_numpy_and_colour_science(rng):
+    # The 16-bit synthesis computes e^y (y ≤ 0) and rint(65535·encode(e^u)) itself: against
+    # numpy's exp and colour-science's IEC 61966-2-1 encoding, over the whole range it meets.
+    from showroom.texture import _deep_kernels as D
+
+    u = np.concatenate([rng.uniform(-30, 0, 200_000), np.log(rng.uniform(1e-6, 1, 200_000)),
+                        [0.0, -1e-12, np.log(0.0031308), -700.0, 0.3]])
+    out = np.empty((u.size, 2))
+    D.elementwise(u, 65535, out)
+    np.testing.assert_allclose(out[:-1, 1], np.exp(u[:-1]), rtol=1e-12, atol=0)
+    enc = colour.cctf_encoding(np.exp(np.minimum(u, 0.0)), function="sRGB")
+    want = np.rint(enc * 65535)
+    assert np.abs(out[:, 0] - want).max() <= 1
+    assert (out[:, 0] == want).mean() > 0.99999
+    assert out[-1, 0] == 65535  # U > 1 clips to the top code
+
+
 def test_real_knit_crop_matches_the_float_reference():
     path = shared_file("materials-variants-shoe", "glTF", "diffuseBeach.jpg")
     img = read_image(str(path)).rgb[768:1024, 1024:1280]

@@ -24,6 +24,16 @@ the arithmetic is float32 for 8-bit images and float64 for 16-bit ones (where fl
 would move about 1 % of the codes by one).  Rows are flat interleaved arrays, split into one chunk
 per thread for the histograms and run in parallel over rows for the synthesis.
 
+16-bit images take the same three passes through :mod:`showroom.texture._deep_kernels`, built for
+images whose colours are nearly all distinct: the first pass sums ``log V`` and takes each
+channel's code range per pixel instead of histogramming 65 536 codes a channel (the region's
+means, needed only for the ``mean`` target, still come from the histograms), with the
+constant-image test on a subset of the rows first (:func:`_deep_statistics`); the m histogram and
+the synthesis compute ``e^y`` and the encoding per pixel rather than looking ``log U`` up in a
+1.3 MB table of thresholds that misses the cache.  Codes are the same as before (checked equal on
+24 Mpix); the passes take 0.8× the time of the table version: the per-pixel exponential and
+encoding in float64 are now most of it.
+
 8-bit images take two passes instead of three (:mod:`showroom.texture.kernels_colours`): the
 pixels' colours are counted into a table over all 2²⁴ keys ``r | g<<8 | b<<16`` (64 MB per chunk
 of the image, at most four chunks, kept by the process between calls); everything the three passes compute per pixel depends on the pixel
@@ -347,13 +357,18 @@ def coefficient_range(hist: np.ndarray, P: np.ndarray, q: np.ndarray):
     Interval sums over the codes present in each channel (``hist`` from :func:`code_histograms`):
     every pixel's coefficients lie inside, so the m histogram needs no clamping.
     """
-    _, lv = _decode_tables(hist.shape[1] - 1)
+    ends = np.array([[np.flatnonzero(h)[0], np.flatnonzero(h)[-1]] for h in hist])
+    return code_range_coefficients(ends, hist.shape[1] - 1, P, q)
+
+
+def code_range_coefficients(ends: np.ndarray, top: int, P: np.ndarray, q: np.ndarray):
+    """:func:`coefficient_range` from each channel's lowest and highest code ``ends`` ``(3, 2)``."""
+    _, lv = _decode_tables(top)
     lo, hi = np.array(q, np.float64), np.array(q, np.float64)
     for n in range(3):
-        present = np.flatnonzero(hist[n])
-        ends = np.outer(P[:, n], lv[[present[0], present[-1]]])  # (2 coefficients, 2 ends)
-        lo += ends.min(axis=1)
-        hi += ends.max(axis=1)
+        span = np.outer(P[:, n], lv[np.asarray(ends[n], np.intp)])  # (2 coefficients, 2 ends)
+        lo += span.min(axis=1)
+        hi += span.max(axis=1)
     return lo, hi
 
 
@@ -376,6 +391,17 @@ def m_histogram(src, P, q, m_lo: float, m_hi: float, nbins: int, mask=None,
     top = int(np.iinfo(src.dtype).max)
     _, lv = _decode_tables(top)
     width = (m_hi - m_lo) / nbins if m_hi > m_lo else 1.0
+    centres = m_lo + (np.arange(nbins) + 0.5) * width
+    if src.dtype == np.uint16:
+        from . import _deep_kernels as D
+
+        # log g' = P_0·lv + q_0 − log_g_max, pos = (P_1·lv + q_1 − m_lo)/width, in float64.
+        Pm = np.stack([P[0], P[1] / width])
+        qm = np.array([q[0] - log_g_max, (q[1] - m_lo) / width])
+        nchunks = _chunks(rows)
+        acc = D.mhist(rows, m, use, lv, Pm, qm, int(nbins), nchunks)
+        acc = acc.reshape(nchunks, nbins, 2).sum(axis=0)
+        return centres, acc[:, 0], acc[:, 1] * width
     # g' = Π_n exp(P_0n·lv_n) · e^{q_0 − log_g_max}; pos = Σ_n P_1n·lv_n/width + (q_1 − m_lo)/width.
     gt = np.exp(P[0][:, None] * lv[None, :] + np.array([q[0] - log_g_max, 0.0, 0.0])[:, None])
     pt = P[1][:, None] * lv[None, :] / width
@@ -384,7 +410,6 @@ def m_histogram(src, P, q, m_lo: float, m_hi: float, nbins: int, mask=None,
     acc = _compile()["mhist"](rows, m, use, gt.ravel(), pt.astype(np.float32).ravel(),
                               int(nbins), nchunks)
     acc = acc.reshape(nchunks, nbins, 2).sum(axis=0)
-    centres = m_lo + (np.arange(nbins) + 0.5) * width
     return centres, acc[:, 0], acc[:, 1] * width
 
 
@@ -398,6 +423,14 @@ def synthesise_codes(src, W, b, mask=None):
     rows = _rows(src)
     m, use = _mask_args(src.shape, mask)
     top = int(np.iinfo(src.dtype).max)
+    if src.dtype == np.uint16:
+        from . import _deep_kernels as D
+
+        out = np.empty_like(rows)
+        _, lv = _decode_tables(top)
+        clipped = D.synthesise(rows, m, use, lv, np.asarray(W, np.float64),
+                               np.asarray(b, np.float64), top, out)
+        return out.reshape(src.shape), int(clipped)
     # float32 log U moves ≈ 3e-4 of an 8-bit code (harmless) but ≈ 0.1 of a 16-bit one.
     ft = np.float32 if src.dtype == np.uint8 else np.float64
     cast = np.uint8 if src.dtype == np.uint8 else np.uint16
@@ -433,6 +466,49 @@ def _require_texture(src, mask, hist, n) -> None:
     s, s2 = _compile()["moments"](rows, m, use, ylut)
     mean = s / n
     require_texture(float(np.sqrt(max(s2 / n - mean * mean, 0.0))))
+
+# The constant-image test of a 16-bit region looks at every SAMPLE_STEP-th row first.
+SAMPLE_STEP = 16
+
+
+def _deep_statistics(src, mask):
+    """``(n, mean_lv, ends)`` of a 16-bit region in one pass, and its constant-image test.
+
+    The test (σ of linear luminance below CONSTANT_SIGMA raises) needs no full pass where a
+    subset of the pixels already shows the texture: for any subset S of the N region pixels,
+    ``N·σ² = Σ (Y − Ȳ)² ≥ Σ_S (Y − Ȳ_S)² = |S|·σ_S²``, so ``σ ≥ σ_S·√(|S|/N)``; only where that
+    bound from every SAMPLE_STEP-th row is below the limit are all pixels' moments taken.
+    """
+    from . import _deep_kernels as D
+
+    rows = _rows(src)
+    m, use = _mask_args(src.shape, mask)
+    _, lv = _decode_tables(65535)
+    per_row = D.statistics(rows, m, use, lv)
+    n = int(per_row[:, 9].sum())
+    require_pixels(n)
+    mean_lv = per_row[:, :3].sum(axis=0) / n
+    ends = np.stack([per_row[:, 3:6].min(axis=0), per_row[:, 6:9].max(axis=0)], axis=1)
+    lin, _ = _decode_tables(65535)
+    ylut = (Y_LINEAR_SRGB[:, None] * lin[None, :]).ravel()
+    k = _compile()
+
+    def sigma_bound(step: int) -> float:
+        # σ_S·√(|S|/N) over every step-th row (0 where those rows hold no region pixel).
+        part = src[::step]
+        sub = _rows(part)
+        sm, suse = _mask_args(part.shape, None if mask is None else mask[::step])
+        count = int(np.count_nonzero(sm)) if suse else part.shape[0] * part.shape[1]
+        if count == 0:
+            return 0.0
+        s1, s2 = k["moments"](sub, sm, suse, ylut)
+        mean = s1 / count
+        return float(np.sqrt(max(s2 / count - mean * mean, 0.0)) * np.sqrt(count / n))
+
+    if sigma_bound(SAMPLE_STEP) < CONSTANT_SIGMA:
+        require_texture(sigma_bound(1))  # all pixels: the bound is then σ itself
+    return n, mean_lv, ends.astype(np.intp)
+
 
 def _resolve_target(target: ColourTarget, mean_encoded, mean_linear):
     if target.is_mean:
@@ -475,14 +551,22 @@ def recolour_interreflection(src: np.ndarray, target: ColourTarget, mask=None,
         from .kernels_colours import recolour_interreflection_colours
 
         return recolour_interreflection_colours(src, target, mask, ridge)
-    hist = code_histograms(src, mask)
-    n, mean_lv, mean_enc, mean_lin = histogram_statistics(hist)
-    require_pixels(n)
-    _require_texture(src, mask, hist, n)
+    if src.dtype == np.uint16 and not target.is_mean:
+        # Per pixel sums instead of code histograms (whose 768 kB of counters a thread miss the
+        # cache); the region's means are needed only for the "mean" target.
+        n, mean_lv, ends = _deep_statistics(src, mask)
+        mean_enc = mean_lin = np.full(3, np.nan)
+    else:
+        hist = code_histograms(src, mask)
+        n, mean_lv, mean_enc, mean_lin = histogram_statistics(hist)
+        require_pixels(n)
+        _require_texture(src, mask, hist, n)
+        ends = np.array([[np.flatnonzero(h)[0], np.flatnonzero(h)[-1]] for h in hist])
     t_enc, t_lin, in_gamut, notes = _resolve_target(target, mean_enc, mean_lin)
+
     def solve(r):
         P, q = interreflection_matrix(np.exp(mean_lv), r)
-        lo, hi = coefficient_range(hist, P, q)
+        lo, hi = code_range_coefficients(ends, int(np.iinfo(src.dtype).max), P, q)
         hist_m = m_histogram(src, P, q, lo[1], hi[1], m_bins(lo[1], hi[1]), mask, hi[0])
         return P, q, body_from_m_histogram(*hist_m, n, t_lin, hi[0])
 
