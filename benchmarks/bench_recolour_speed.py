@@ -16,7 +16,8 @@ with tracemalloc, which sees numpy's allocations but not numba's inside the kern
 
 For the 8-bit default method the run also times its two passes over the pixels apart (the count
 of the colours present, the look-up of each pixel's new colour) beside a plain read of the image
-(``max``) and the copy: the memory traffic the two passes need is about one copy and one read.
+(``max``) and the copy: the memory traffic the two passes need is about one copy and one read; for
+the 16-bit one its three (the statistics, the m histogram, the synthesis).
 
 Run: .venv/bin/python benchmarks/bench_recolour_speed.py [--repeat N] [--name NAME]
 (writes benchmarks/results/NAME.json, default recolour_speed).
@@ -28,6 +29,7 @@ import argparse
 import os
 import sys
 import tracemalloc
+from functools import lru_cache
 
 import numpy as np
 
@@ -99,6 +101,62 @@ def passes(rgb: np.ndarray, repeat: int) -> dict:
             "colours": len(keys)}
 
 
+def deep_passes(rgb: np.ndarray, target, repeat: int) -> dict:
+    """The 16-bit default method's three passes over the pixels, timed apart, beside a copy."""
+    from showroom.shading import interreflection_matrix
+    from showroom.texture import kernels_interreflection as K
+
+    stats = lambda: K._deep_statistics(rgb, None)  # noqa: E731
+    n, mean_lv, ends = stats()
+    P, q = interreflection_matrix(np.exp(mean_lv), K.RIDGE)
+    lo, hi = K.code_range_coefficients(ends, 65535, P, q)
+    nbins = K.m_bins(lo[1], hi[1])
+    mhist = lambda: K.m_histogram(rgb, P, q, lo[1], hi[1], nbins, None, hi[0])  # noqa: E731
+    body = np.array([0.2, 0.1, 0.3])  # any body colour: the synthesis costs the same
+    W = P[0][None, :] + np.log(body)[:, None] * P[1][None, :]
+    synth = lambda: K.synthesise_codes(rgb, W, q[0] + np.log(body) * q[1])  # noqa: E731
+    rows = rgb.reshape(rgb.shape[0], -1)
+    out = np.empty_like(rows)
+    _, lv = K._decode_tables(65535)
+    without = lambda: _synthesis_without_encoding(rows, lv, W, q[0] + np.log(body) * q[1], out)  # noqa: E731
+    without()
+    return {"statistics_ms": best_of(stats, repeat) * 1e3,
+            "m_histogram_ms": best_of(mhist, repeat) * 1e3,
+            "synthesis_ms": best_of(synth, repeat) * 1e3,
+            "synthesis_without_encoding_ms": best_of(without, repeat) * 1e3,
+            "copy_ms": best_of(rgb.copy, repeat) * 1e3}
+
+
+def _synthesis_without_encoding(rows, lv, W, b, out):
+    """The 16-bit synthesis pass with a plain rounding of ``log U`` in place of ``e^u`` and the
+    IEC 61966-2-1 encoding: what the pass costs without them (for where the time goes)."""
+    return _without_kernel()(rows, lv, W, b, out)
+
+
+@lru_cache(maxsize=1)
+def _without_kernel():
+    import numba as nb
+
+    @nb.njit(parallel=True, fastmath=True, error_model="numpy")
+    def kernel(rows, lv, W, b, out):
+        w = rows.shape[1] // 3
+        for i in nb.prange(rows.shape[0]):
+            row = rows[i]
+            orow = out[i]
+            u = np.empty(3 * w)
+            for j in range(w):
+                l0 = lv[np.intp(row[3 * j])]
+                l1 = lv[np.intp(row[3 * j + 1])]
+                l2 = lv[np.intp(row[3 * j + 2])]
+                for n in range(3):
+                    u[3 * j + n] = W[n, 0] * l0 + W[n, 1] * l1 + W[n, 2] * l2 + b[n]
+            for t in range(3 * w):
+                orow[t] = np.uint16(np.int32(min(max(-4096.0 * u[t], 0.0), 65535.0)))
+        return 0
+
+    return kernel
+
+
 def measure(repeat: int, images: dict[str, Image], target) -> dict:
     out = {}
     for kind, image in images.items():
@@ -119,7 +177,7 @@ def measure(repeat: int, images: dict[str, Image], target) -> dict:
               f"{'copy ms':>9s}{'peak extra':>12s}")
         for name in MAPPING_METHODS:
             # Which path the full image takes, probed on a small one: 8-bit "linear" takes the
-            # table of colours only from 2 Mpix, so it is probed at full size (fast when fused).
+            # table of colours only from ¼ Mpix, so it is probed at full size (fast when fused).
             probe = rgb if (name == "linear" and rgb.dtype == np.uint8) else rgb[:64, :64].copy()
             _, report = recolour_image(Image(probe, image.encoding, image.assumed), target, name)
             fused = bool(report["fast_path"])
@@ -146,6 +204,13 @@ def measure(repeat: int, images: dict[str, Image], target) -> dict:
             print(f"  interreflection's passes: count {p['count_ms']:.1f} ms, look-up "
                   f"{p['lookup_ms']:.1f} ms ({p['colours']} colours); a read of the image "
                   f"{p['read_ms']:.1f} ms, a copy {p['copy_ms']:.1f} ms")
+        if rgb.dtype == np.uint16:
+            row["interreflection_passes"] = deep_passes(rgb, target, repeat)
+            p = row["interreflection_passes"]
+            print(f"  interreflection's passes: statistics {p['statistics_ms']:.1f} ms, m histogram "
+                  f"{p['m_histogram_ms']:.1f} ms, synthesis {p['synthesis_ms']:.1f} ms (without "
+                  f"e^u and the encoding {p['synthesis_without_encoding_ms']:.1f} ms); a copy "
+                  f"{p['copy_ms']:.1f} ms")
         out[kind] = row
     return out
 
