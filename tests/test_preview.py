@@ -297,6 +297,35 @@ def test_alpha_textures_are_averaged_in_linear_light(tmp_path):
     assert ys["gamma"] < 0.9 * ys["exact"]
 
 
+@pytest.mark.parametrize("width", [64, 63, 61])
+def test_textures_of_odd_width_are_not_sheared(tmp_path, width):
+    # A white patch under the reference light shows its base-colour texture's own encoded values
+    # in the exact mode: red on the left half, blue on the right.  OpenGL's default row
+    # alignment of 4 bytes read every row of an odd-width RGB texture shifted (halves swapped
+    # at 63 texels, channels rotated to green at 61).
+    _gl()
+    from dataclasses import replace
+
+    from showroom.io.images import write_image
+    from showroom.render.preview import Preview
+    from showroom.scene.model import Spectrum, Texture
+
+    xx = np.mgrid[0:48, 0:width][1]
+    rgb = np.where((xx < width // 2)[..., None], [0.8, 0.1, 0.1], [0.1, 0.1, 0.8])
+    write_image(tmp_path / "half.png", rgb, bit_depth="uint8", encoding="srgb")
+    scene = pc.patch_board([Spectrum.constant(1.0)], ["white"], "D65", cell_px=64)
+    m = scene.materials["m00"]
+    texture = Texture(tmp_path / "half.png", "srgb", 1.0, (1.0, 0, 0, 0, 1.0, 0))
+    for mode in ("exact", "gamma"):
+        with Preview(scene.with_materials(replace(m, base_colour=texture)), colour=mode) as p:
+            row = p.render()[32].astype(int)
+        left, right = row[12:26].mean(axis=0), row[40:54].mean(axis=0)
+        if mode == "exact":
+            np.testing.assert_allclose(left, [204, 25.5, 25.5], atol=1.5)
+            np.testing.assert_allclose(right, [25.5, 25.5, 204], atol=1.5)
+        assert left[0] > 4 * left[2] and right[2] > 4 * right[0] and left[1] < 60
+
+
 def test_colour_change_fast_path_recolours_only_that_object():
     _gl()
     from showroom.render.preview import Preview

@@ -315,6 +315,7 @@ def _showroom_classes():
 
         def _create(self):
             super()._create()  # makes the context current and a stock Renderer (no GL objects yet)
+            unpack_rows_tightly()
             if self._patched:
                 self._renderer = ShowroomRenderer(self.viewport_width, self.viewport_height,
                                                   self.point_size)
@@ -327,6 +328,18 @@ def _showroom_classes():
             super().delete()
 
     return ShowroomRenderer, PreviewOffscreenRenderer
+
+
+def unpack_rows_tightly() -> None:
+    """Texel rows uploaded to the current context are packed (GL_UNPACK_ALIGNMENT 1).
+
+    pyrender uploads RGB textures as tightly packed bytes but leaves OpenGL's default row
+    alignment of 4 bytes (OpenGL 4.6 §8.4.4.1): a texture whose width·3 is not a multiple of 4
+    (any odd width) was read with each row shifted, shearing the image and rotating its channels.
+    """
+    from OpenGL.GL import GL_UNPACK_ALIGNMENT, glPixelStorei
+
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1)
 
 
 _DEFAULT_UNIFORMS = {

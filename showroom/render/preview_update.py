@@ -38,7 +38,7 @@ import numpy as np
 from ..errors import InputError, ShowroomError
 from .preview_colour import GAMMA22_TO_SRGB, albedo_rgb
 from .preview_env import PreviewUnavailable, _first_line
-from .preview_shader import _FRAMEBUFFER_LOCK, _showroom_classes
+from .preview_shader import _FRAMEBUFFER_LOCK, _showroom_classes, unpack_rows_tightly
 
 __all__ = ["encode_srgb8", "encode_pixels", "PreviewUpdates", "LAYER_ALBEDOS", "layer_weights"]
 
@@ -241,6 +241,7 @@ def _linear_classes():
     class LinearOffscreenRenderer(offscreen):
         def _create(self):
             pyrender.OffscreenRenderer._create(self)  # the context, current
+            unpack_rows_tightly()
             self._renderer = LinearRenderer(self.viewport_width, self.viewport_height,
                                             self.point_size)
             self._renderer.samples = self._samples
