@@ -114,12 +114,45 @@ BAD = [
     ("broken-json", glb(chunk(JSON, json_bytes(b'{"asset": {"version": "2.0"},'))),
      "does not parse"),
     ("wrong-type", glb(chunk(JSON, json_bytes({**triangle_doc(), "bufferViews": [
-        {"buffer": "zero", "byteLength": 36}]})), chunk(BIN, BLOB)),
+        {"buffer": 0, "byteLength": "thirty-six"}, triangle_doc()["bufferViews"][1]]})),
+        chunk(BIN, BLOB)),
      "not a glTF 2.0 document that pygltflib reads (ValueError"),
+    ("index-not-a-number", glb(chunk(JSON, json_bytes({**triangle_doc(), "bufferViews": [
+        {"buffer": "zero", "byteLength": 36}, triangle_doc()["bufferViews"][1]]})),
+        chunk(BIN, BLOB)),
+     "bufferViews[0].buffer = 'zero' is not an index of buffers (0–0)"),
     ("index-out-of-range", glb(chunk(JSON, json_bytes({**triangle_doc(),
                                                        "nodes": [{"mesh": 5}]})),
                                chunk(BIN, BLOB)),
-     "malformed glTF: IndexError"),
+     "nodes[0].mesh = 5 is not an index of meshes (0–0)"),
+    # A negative index would take the last object (Python's lists count from the end).
+    ("negative-mesh", glb(chunk(JSON, json_bytes({**triangle_doc(), "nodes": [{"mesh": -1}]})),
+                          chunk(BIN, BLOB)),
+     "nodes[0].mesh = -1 is not an index of meshes"),
+    ("negative-accessor", glb(chunk(JSON, json_bytes({**triangle_doc(), "meshes": [
+        {"primitives": [{"attributes": {"POSITION": 0}, "indices": -1}]}]})), chunk(BIN, BLOB)),
+     "meshes[0].primitives[0].indices = -1 is not an index of accessors (0–1)"),
+    ("bool-index", glb(chunk(JSON, json_bytes({**triangle_doc(), "scene": True})),
+                       chunk(BIN, BLOB)),
+     "scene = True is not an index of scenes"),
+    ("child-past-end", glb(chunk(JSON, json_bytes({**triangle_doc(), "nodes": [
+        {"mesh": 0, "children": [0, 3]}]})), chunk(BIN, BLOB)),
+     "nodes[0].children[1] = 3 is not an index of nodes (0–0)"),
+    ("texture-source", glb(chunk(JSON, json_bytes({
+        **triangle_doc(), "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {
+            "index": 0}}}], "textures": [{"source": -2}]})), chunk(BIN, BLOB)),
+     "textures[0].source = -2 is not an index of images (none: the document has no images)"),
+    ("sheen-texture", glb(chunk(JSON, json_bytes({
+        **triangle_doc(), "materials": [{"extensions": {"KHR_materials_sheen": {
+            "sheenColorTexture": {"index": 4}}}}]})), chunk(BIN, BLOB)),
+     "materials[0].extensions.KHR_materials_sheen.sheenColorTexture.index = 4 is not an index "
+     "of textures"),
+    ("variant-mapping", glb(chunk(JSON, json_bytes({
+        **triangle_doc(), "extensions": {"KHR_materials_variants": {"variants": [{"name": "a"}]}},
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "extensions": {
+            "KHR_materials_variants": {"mappings": [{"material": 0, "variants": [1]}]}}}]}]})),
+        chunk(BIN, BLOB)),
+     "mappings[0].material = 0 is not an index of materials"),
     ("component-type", glb(chunk(JSON, json_bytes({**triangle_doc(), "accessors": [
         {**triangle_doc()["accessors"][0], "componentType": 9999},
         triangle_doc()["accessors"][1]]})), chunk(BIN, BLOB)),

@@ -476,7 +476,8 @@ def test_validate_glb_finds_broken_files(scene_export):
     broken = json.loads(json.dumps(doc))
     broken["meshes"][0]["primitives"][0]["extensions"]["KHR_materials_variants"]["mappings"][
         0]["variants"].append(7)
-    assert any("variant 7" in p for p in validate_glb(pack_glb(broken, blob)))
+    assert any("= 7 is not an index of KHR_materials_variants variants" in p
+               for p in validate_glb(pack_glb(broken, blob)))
 
 
 # --- the command line -----------------------------------------------------------------------------

@@ -28,6 +28,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..errors import InputError
+from .gltf_references import check_references
 
 __all__ = ["VARIANTS_EXT", "SHEEN_EXT", "TRANSFORM_EXT", "GltfDocument", "glb_layout", "gltf_json",
            "parse_gltf", "read_gltf", "buffer_data", "resolve_uri", "uri_bytes", "validate_glb"]
@@ -229,6 +230,7 @@ def parse_gltf(data: bytes, path: Path | str | None = None) -> GltfDocument:
     else:
         text, layout = data, []
     doc = gltf_json(text, path)
+    check_references(doc, path)  # before pygltflib: it reads a negative index as it stands
     try:
         with warnings.catch_warnings():
             # pygltflib warns of chunks of unknown types (to be ignored, glTF 2.0 §4.4.3.1) and
