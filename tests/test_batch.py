@@ -26,6 +26,7 @@ from showroom.app.batch import (
     DaskExecutor, LocalPool, check_cached, crossval_delta_e, render_job, run_batch,
 )
 from showroom.app.batch_catalogue import load_catalogue
+from conftest import shared_file
 from scene_texts import patch_scene_toml
 from showroom.app.cli import main
 from showroom.errors import InputError
@@ -340,6 +341,51 @@ def test_crossval_delta_e_matches_colour_science():
     half = crossval_delta_e(ref, sample, xy, 1 / math.sqrt(2))
     assert half["dE00_mean"] == pytest.approx(dE.mean() / math.sqrt(2), rel=1e-9)
     assert crossval_delta_e(ref, ref, xy)["dE00_mean"] == 0.0
+
+
+def test_crossval_over_a_region_and_of_its_means_match_colour_science():
+    # Over a region the statistics take its lit pixels only, and the ΔE00 of the region's mean
+    # colours is colour-science's between the two mean XYZ in the same CIELAB.
+    xy = colour.CCS_ILLUMINANTS[CIE_2]["D65"]
+    rng = np.random.default_rng(3)
+    ref = rng.uniform(0.05, 0.9, (6, 8, 3))
+    sample = ref * rng.uniform(0.9, 1.1, ref.shape)
+    region = np.zeros((6, 8), bool)
+    region[1:4, 2:7] = True
+    got = crossval_delta_e(ref, sample, xy, region=region)
+    white_Y = np.percentile(ref[..., 1], 99)
+
+    def lab(x):
+        return colour.XYZ_to_Lab(np.asarray(x) / white_Y, xy)
+
+    dE = colour.delta_E(lab(ref[region]), lab(sample[region]), "CIE 2000")
+    assert got["pixels"] == 15
+    assert got["dE00_mean"] == pytest.approx(dE.mean(), rel=1e-9)
+    want = colour.delta_E(lab(ref[region].mean(0)), lab(sample[region].mean(0)), "CIE 2000")
+    assert got["dE00_of_means"] == pytest.approx(want, rel=1e-9)
+    assert "dE00_of_means" not in crossval_delta_e(ref, sample, xy)
+    empty = crossval_delta_e(ref, sample, xy, region=np.zeros((6, 8), bool))
+    assert empty["pixels"] == 0 and empty["dE00_mean"] is None
+
+
+def test_preview_crossval_of_a_studio_product_leaves_its_floor_out(tmp_path):
+    # The product's pixels are those whose every ray meets the product; the stage floor (where
+    # a rasteriser's per-vertex shadows differ from the physical render most) is not among them.
+    from showroom.app.batch_worker import product_region
+    from showroom.app.studio import STAGE_FLOOR, studio_scene
+    from showroom.render.masks import primary_hits
+    from showroom.scene import load_scene
+
+    chair = shared_file("sheen-chair", "SheenChair.glb")
+    scene, _ = studio_scene(chair, "chair", tmp_path)
+    scene = scene.with_size(40, 32)
+    region = product_region(scene)
+    hits = primary_hits(scene, k=3)
+    floor = hits.names.index(next(n for n in hits.names if n.endswith(STAGE_FLOOR)))
+    assert region.shape == (32, 40) and 0.1 < region.mean() < 0.9
+    on_product = (hits.shape >= 0) & (hits.shape != floor)
+    np.testing.assert_array_equal(region, on_product.all(axis=-1))
+    assert product_region(load_scene(ROOT / "scenes" / "cups.toml")) is None  # no studio stage
 
 
 def test_cli_errors_are_one_line_with_status_2(inputs, tmp_path, capsys):

@@ -31,7 +31,11 @@ images), over the pixels whose Y reaches 1 % of that white:
   √2, estimates one render's ΔE00 against the converged image (for small noise ΔE00 is locally a
   norm of a Gaussian difference whose standard deviation is √2 times one render's);
 * ``preview``: the pyrender preview of the same job against the physical render (how far the
-  real-time preview can be trusted for this product, docs/architecture.md §Rendering).
+  real-time preview can be trusted for this product, docs/architecture.md §Rendering); for a
+  product on the studio stage over the pixels the product covers wholly (the stage's floor,
+  where a rasteriser's per-vertex shadows cannot follow the physical render's, measured ~12
+  ΔE00 a pixel on the Sheen Chair's, is left out), with the ΔE00 of the product's mean colours
+  beside the per-pixel figures (the sidecar's ``region``, ``dE00_of_means``).
 
 The worker's side is :mod:`showroom.app.batch_worker`, the executors
 :mod:`showroom.app.batch_executors`; this module owns the output folder, the manifest, the
@@ -265,8 +269,9 @@ def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
         note=True)
     if catalogue.crossval != "none":
         report.paragraph(f"Under each image: mean ΔE00 by cross-validation method "
-                         f"'{catalogue.crossval}' (showroom.app.batch docstring), then the "
-                         "render time.", note=True)
+                         f"'{catalogue.crossval}' (showroom.app.batch docstring; a studio "
+                         "product's preview over the product's pixels, with the ΔE00 of their "
+                         "mean colours), then the render time.", note=True)
     cols = list(catalogue.illuminants)
     rows: dict[tuple, dict] = {}
     for r in records:
@@ -287,8 +292,10 @@ def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
             else:
                 o = r["outputs"]
                 img = o.get("thumbnail", o["png"])["path"]
-                cv = (r.get("crossval") or {}).get("dE00_mean")
+                cvs = r.get("crossval") or {}
+                cv, of_means = cvs.get("dE00_mean"), cvs.get("dE00_of_means")
                 cap = (f"ΔE00 {cv:.2f} · " if isinstance(cv, float) else "") \
+                    + (f"of the means {of_means:.2f} · " if isinstance(of_means, float) else "") \
                     + f"{r.get('render_s', 0):.2f} s"
                 parts.append(f"<td><a href=\"{html.escape(o['png']['path'])}\"><img src=\""
                              f"{html.escape(img)}\" loading=\"lazy\" alt=\"{html.escape(r['id'])}"

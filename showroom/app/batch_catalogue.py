@@ -43,7 +43,8 @@ __all__ = ["CROSSVAL_METHODS", "RENDER_VERSION", "DEFAULT_VIEW", "DEFAULT_COLOUR
 # another seed (Monte Carlo noise), or the pyrender preview against the physical render.
 CROSSVAL_METHODS = ("none", "noise", "preview")
 # Bumped when the engine changes what it writes for a job (files, encodings): part of every hash.
-RENDER_VERSION = 2  # 2: glTF materials as glTF means them (metallic-roughness BRDF, sheen layer)
+RENDER_VERSION = 3  # 2: glTF materials as glTF means them (metallic-roughness BRDF, sheen layer);
+# 3: the preview cross-validation of a studio product over the product's pixels
 DEFAULT_VIEW = "default"  # the scene's own camera
 DEFAULT_COLOURWAY = "default"  # the scene (or glTF file) as it stands
 _RENDER_KEYS = ("width", "height", "spp", "seed", "max_depth", "variant", "backend")

@@ -96,9 +96,11 @@ def _lab(xyz, white_Y: float, white_xy):
 
 
 def crossval_delta_e(reference: ArrayLike, sample: ArrayLike, white_xy: ArrayLike,
-                     scale: float = 1.0) -> dict:
+                     scale: float = 1.0, region: ArrayLike | None = None) -> dict:
     """CIEDE2000 statistics of ``sample`` against ``reference`` (XYZ images) in the module
-    docstring's CIELAB; ``scale`` multiplies every ΔE (1/√2 for the seed-to-seed noise)."""
+    docstring's CIELAB; ``scale`` multiplies every ΔE (1/√2 for the seed-to-seed noise).
+    ``region`` (``(H, W)`` bool) limits them to its pixels, and adds ``dE00_of_means``: the
+    ΔE00 of the region's mean colours (what a spectrophotometer over it would see)."""
     from ..colorimetry import delta_E
 
     y = np.asarray(reference, dtype=np.float64)[..., 1]
@@ -106,11 +108,33 @@ def crossval_delta_e(reference: ArrayLike, sample: ArrayLike, white_xy: ArrayLik
     if not white_Y > 0:
         return {"dE00_mean": None, "dE00_p95": None, "pixels": 0}
     lit = y >= 0.01 * white_Y
+    if region is not None:
+        lit &= np.asarray(region, dtype=bool)
+        if not lit.any():
+            return {"dE00_mean": None, "dE00_p95": None, "pixels": 0, "white_Y": white_Y}
     a = _lab(np.asarray(reference)[lit], white_Y, white_xy)
     b = _lab(np.asarray(sample)[lit], white_Y, white_xy)
     dE = np.asarray(delta_E(a, b, "CIE 2000")) * scale
-    return {"dE00_mean": float(dE.mean()), "dE00_p95": float(np.percentile(dE, 95)),
-            "pixels": int(lit.sum()), "white_Y": white_Y}
+    out = {"dE00_mean": float(dE.mean()), "dE00_p95": float(np.percentile(dE, 95)),
+           "pixels": int(lit.sum()), "white_Y": white_Y}
+    if region is not None:
+        means = [_lab(np.asarray(x, dtype=np.float64)[lit].mean(axis=0), white_Y, white_xy)
+                 for x in (reference, sample)]
+        out["dE00_of_means"] = float(delta_E(means[0], means[1], "CIE 2000")) * scale
+    return out
+
+
+def product_region(scene) -> np.ndarray | None:
+    """``(H, W)`` bool: the pixels wholly covered by a studio product (every object but the
+    stage's floor; 3 × 3 rays a pixel), or None for a scene without the studio stage."""
+    from ..render.masks import coverage, primary_hits
+    from .studio import STAGE_FLOOR
+
+    names = [o.name for o in scene.objects]
+    product = [n for n in names if not n.endswith(STAGE_FLOOR)]
+    if len(product) == len(names) or not product:
+        return None
+    return coverage(primary_hits(scene, k=3), product) >= 1.0
 
 
 def _crossval(job, result, options: dict) -> dict:
@@ -123,9 +147,11 @@ def _crossval(job, result, options: dict) -> dict:
                              **options)
         out = crossval_delta_e(result.xyz, other.xyz, job.white_xy, 1 / math.sqrt(2))
         out["seed"] = seed
-    else:  # preview
+    else:  # preview: over the product's pixels on a studio stage, else the frame's
         other = render_scene(job.scene, backend="pyrender", progress=False)
-        out = crossval_delta_e(result.xyz, other.xyz, job.white_xy)
+        region = product_region(job.scene)
+        out = crossval_delta_e(result.xyz, other.xyz, job.white_xy, region=region)
+        out["region"] = "frame" if region is None else "product"
     return {"method": job.crossval, **out, "seconds": time.perf_counter() - t}
 
 
