@@ -30,16 +30,17 @@ channel's code range per pixel instead of histogramming 65 536 codes a channel (
 means, needed only for the ``mean`` target, still come from the histograms), with the
 constant-image test on a subset of the rows first (:func:`_deep_statistics`); the m histogram and
 the synthesis compute ``e^y`` and the encoding per pixel rather than looking ``log U`` up in a
-1.3 MB table of thresholds that misses the cache.  Codes are the same as before (checked equal on
-24 Mpix); the passes take 0.8× the time of the table version: the per-pixel exponential and
-encoding in float64 are now most of it.
+1.3 MB table of thresholds that misses the cache.  Codes are the same as before (checked on
+24 Mpix: one in 66 000 differs by one, at a threshold); the passes take 0.7–0.85× the time of the
+table version: the per-pixel exponential and encoding in float64 are now most of it.
 
 8-bit images take two passes instead of three (:mod:`showroom.texture.kernels_colours`): the
 pixels' colours are counted into a table over all 2²⁴ keys ``r | g<<8 | b<<16`` (64 MB per chunk
-of the image, at most four chunks, kept by the process between calls); everything the three passes compute per pixel depends on the pixel
-only through its colour, so the code histograms, the constant test, the m histogram (each colour
-weighted by its count) and the new codes (step 3's arithmetic, in float64) are computed once per
-distinct colour, and a second pass looks each pixel's new codes up in the same table.  A 24-Mpix
+of the image, at most four chunks, kept by the process between calls); everything the three
+passes compute per pixel depends on the pixel only through its colour, so the code histograms,
+the constant test, the m histogram (each colour weighted by its count) and the new codes (step
+3's arithmetic, in float64) are computed once per distinct colour, and a second pass looks each
+pixel's new codes up in the same table.  A 24-Mpix
 texture holds thousands to a few million colours (the tiled wicker: 7 499), so the per-colour work
 is small beside the two passes.
 """
@@ -73,6 +74,8 @@ __all__ = [
     "code_histograms",
     "histogram_statistics",
     "coefficient_range",
+    "code_ends",
+    "code_range_coefficients",
     "m_bins",
     "m_histogram",
     "body_from_m_histogram",
@@ -357,8 +360,12 @@ def coefficient_range(hist: np.ndarray, P: np.ndarray, q: np.ndarray):
     Interval sums over the codes present in each channel (``hist`` from :func:`code_histograms`):
     every pixel's coefficients lie inside, so the m histogram needs no clamping.
     """
-    ends = np.array([[np.flatnonzero(h)[0], np.flatnonzero(h)[-1]] for h in hist])
-    return code_range_coefficients(ends, hist.shape[1] - 1, P, q)
+    return code_range_coefficients(code_ends(hist), hist.shape[1] - 1, P, q)
+
+
+def code_ends(hist: np.ndarray) -> np.ndarray:
+    """``(3, 2)``: each channel's lowest and highest code present in histograms ``(3, top + 1)``."""
+    return np.array([[np.flatnonzero(h)[0], np.flatnonzero(h)[-1]] for h in hist])
 
 
 def code_range_coefficients(ends: np.ndarray, top: int, P: np.ndarray, q: np.ndarray):
@@ -483,13 +490,12 @@ def _deep_statistics(src, mask):
 
     rows = _rows(src)
     m, use = _mask_args(src.shape, mask)
-    _, lv = _decode_tables(65535)
+    lin, lv = _decode_tables(65535)
     per_row = D.statistics(rows, m, use, lv)
     n = int(per_row[:, 9].sum())
     require_pixels(n)
     mean_lv = per_row[:, :3].sum(axis=0) / n
     ends = np.stack([per_row[:, 3:6].min(axis=0), per_row[:, 6:9].max(axis=0)], axis=1)
-    lin, _ = _decode_tables(65535)
     ylut = (Y_LINEAR_SRGB[:, None] * lin[None, :]).ravel()
     k = _compile()
 
@@ -561,7 +567,7 @@ def recolour_interreflection(src: np.ndarray, target: ColourTarget, mask=None,
         n, mean_lv, mean_enc, mean_lin = histogram_statistics(hist)
         require_pixels(n)
         _require_texture(src, mask, hist, n)
-        ends = np.array([[np.flatnonzero(h)[0], np.flatnonzero(h)[-1]] for h in hist])
+        ends = code_ends(hist)
     t_enc, t_lin, in_gamut, notes = _resolve_target(target, mean_enc, mean_lin)
 
     def solve(r):
