@@ -368,6 +368,37 @@ def test_crossval_over_a_region_and_of_its_means_match_colour_science():
     assert empty["pixels"] == 0 and empty["dE00_mean"] is None
 
 
+def test_crossval_separates_what_the_srgb_gamut_cannot_show():
+    # A reference whose region lies outside the sRGB gamut (a negative linear red), sampled by
+    # an RGB renderer that shows its gamut-clipped colour: the ΔE00 of the means is all gamut
+    # (colour-science's sRGB matrices), and 0 against the clipped reference.
+    from showroom.app.batch import _crossval_caption
+
+    xy = colour.CCS_ILLUMINANTS[CIE_2]["D65"]
+    rgb = np.full((4, 5, 3), 0.6)
+    rgb[1:3, 1:4] = [-0.08, 0.45, 0.12]
+    ref = colour.RGB_to_XYZ(rgb, "sRGB")
+    sample = colour.RGB_to_XYZ(np.maximum(rgb, 0.0), "sRGB")
+    region = np.zeros((4, 5), bool)
+    region[1:3, 1:4] = True
+    got = crossval_delta_e(ref, sample, xy, region=region)
+    white_Y = np.percentile(ref[..., 1], 99)
+
+    def lab(x):
+        return colour.XYZ_to_Lab(np.asarray(x) / white_Y, xy)
+
+    want = colour.delta_E(lab(ref[region].mean(0)), lab(sample[region].mean(0)), "CIE 2000")
+    assert want > 3
+    assert got["dE00_of_means"] == pytest.approx(want, rel=1e-6)
+    assert got["gamut_dE00_of_means"] == pytest.approx(want, rel=1e-6)
+    assert got["dE00_of_means_in_gamut"] == pytest.approx(0.0, abs=1e-6)
+    caption = _crossval_caption(got)
+    assert f"of the means {want:.2f} (0.00 within sRGB" in caption
+    inside = crossval_delta_e(sample, sample, xy, region=region)
+    assert inside["gamut_dE00_of_means"] == pytest.approx(0.0, abs=1e-9)
+    assert "within sRGB" not in _crossval_caption(inside)
+
+
 def test_preview_crossval_of_a_studio_product_leaves_its_floor_out(tmp_path):
     # The product's pixels are those whose every ray meets the product; the stage floor (where
     # a rasteriser's per-vertex shadows differ from the physical render most) is not among them.

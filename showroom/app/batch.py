@@ -35,7 +35,10 @@ images), over the pixels whose Y reaches 1 % of that white:
   product on the studio stage over the pixels the product covers wholly (the stage's floor,
   where a rasteriser's per-vertex shadows cannot follow the physical render's, measured ~12
   ΔE00 a pixel on the Sheen Chair's, is left out), with the ΔE00 of the product's mean colours
-  beside the per-pixel figures (the sidecar's ``region``, ``dE00_of_means``).
+  beside the per-pixel figures (the sidecar's ``region``, ``dE00_of_means``) and the sRGB
+  gamut's part in it (``gamut_dE00_of_means``: how far the physical mean colour lies outside
+  what an RGB renderer can show; ``dE00_of_means_in_gamut``: the preview against the physical
+  render clipped to the gamut), which the contact sheet states beyond 0.5 ΔE00.
 
 The worker's side is :mod:`showroom.app.batch_worker`, the executors
 :mod:`showroom.app.batch_executors`; this module owns the output folder, the manifest, the
@@ -253,6 +256,25 @@ table.sheet img{width:160px;image-rendering:pixelated;border:1px solid #ddd}
 table.sheet .cap{font-size:.8em;color:#555}td.failed{background:#fbeaea}"""
 
 
+# Beyond this the physical colour lies noticeably outside what any sRGB frame can show.
+GAMUT_NOTE_DE00 = 0.5
+
+
+def _crossval_caption(cv: dict) -> str:
+    """The contact sheet's cross-validation line: the per-pixel mean ΔE00, the ΔE00 of the
+    product's mean colours, and where the physical colour lies outside the sRGB gamut, that
+    figure against the render clipped to the gamut."""
+    mean, of_means = cv.get("dE00_mean"), cv.get("dE00_of_means")
+    text = f"ΔE00 {mean:.2f} · " if isinstance(mean, float) else ""
+    if isinstance(of_means, float):
+        text += f"of the means {of_means:.2f}"
+        if (cv.get("gamut_dE00_of_means") or 0.0) > GAMUT_NOTE_DE00:
+            text += (f" ({cv['dE00_of_means_in_gamut']:.2f} within sRGB: the physical colour "
+                     f"lies {cv['gamut_dE00_of_means']:.2f} outside it)")
+        text += " · "
+    return text
+
+
 def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
                         summary: dict) -> Path:
     """``index.html``: one row per product × colourway × view, one column per illuminant."""
@@ -271,7 +293,9 @@ def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
         report.paragraph(f"Under each image: mean ΔE00 by cross-validation method "
                          f"'{catalogue.crossval}' (showroom.app.batch docstring; a studio "
                          "product's preview over the product's pixels, with the ΔE00 of their "
-                         "mean colours), then the render time.", note=True)
+                         "mean colours, and where the physical colour lies outside the sRGB "
+                         "gamut, which no RGB preview can show, that figure within it), then "
+                         "the render time.", note=True)
     cols = list(catalogue.illuminants)
     rows: dict[tuple, dict] = {}
     for r in records:
@@ -292,11 +316,7 @@ def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
             else:
                 o = r["outputs"]
                 img = o.get("thumbnail", o["png"])["path"]
-                cvs = r.get("crossval") or {}
-                cv, of_means = cvs.get("dE00_mean"), cvs.get("dE00_of_means")
-                cap = (f"ΔE00 {cv:.2f} · " if isinstance(cv, float) else "") \
-                    + (f"of the means {of_means:.2f} · " if isinstance(of_means, float) else "") \
-                    + f"{r.get('render_s', 0):.2f} s"
+                cap = _crossval_caption(r.get("crossval") or {}) + f"{r.get('render_s', 0):.2f} s"
                 parts.append(f"<td><a href=\"{html.escape(o['png']['path'])}\"><img src=\""
                              f"{html.escape(img)}\" loading=\"lazy\" alt=\"{html.escape(r['id'])}"
                              f"\"></a><br><span class=\"cap\">{html.escape(cap)}</span></td>")

@@ -100,7 +100,10 @@ def crossval_delta_e(reference: ArrayLike, sample: ArrayLike, white_xy: ArrayLik
     """CIEDE2000 statistics of ``sample`` against ``reference`` (XYZ images) in the module
     docstring's CIELAB; ``scale`` multiplies every ΔE (1/√2 for the seed-to-seed noise).
     ``region`` (``(H, W)`` bool) limits them to its pixels, and adds ``dE00_of_means``: the
-    ΔE00 of the region's mean colours (what a spectrophotometer over it would see)."""
+    ΔE00 of the region's mean colours (what a spectrophotometer over it would see), and the sRGB
+    gamut's part in it: ``gamut_dE00_of_means``, how far the reference's mean lies from its own
+    pixels clipped to the sRGB gamut (an RGB renderer shows no colour beyond it), and
+    ``dE00_of_means_in_gamut``, the sample's mean against that clipped reference's."""
     from ..colorimetry import delta_E
 
     y = np.asarray(reference, dtype=np.float64)[..., 1]
@@ -118,9 +121,18 @@ def crossval_delta_e(reference: ArrayLike, sample: ArrayLike, white_xy: ArrayLik
     out = {"dE00_mean": float(dE.mean()), "dE00_p95": float(np.percentile(dE, 95)),
            "pixels": int(lit.sum()), "white_Y": white_Y}
     if region is not None:
-        means = [_lab(np.asarray(x, dtype=np.float64)[lit].mean(axis=0), white_Y, white_xy)
-                 for x in (reference, sample)]
-        out["dE00_of_means"] = float(delta_E(means[0], means[1], "CIE 2000")) * scale
+        from ..colorimetry import XYZ_to_linear_srgb, linear_srgb_to_XYZ
+
+        ref = np.asarray(reference, dtype=np.float64)[lit]
+        clipped = linear_srgb_to_XYZ(np.maximum(XYZ_to_linear_srgb(ref), 0.0))
+        ref_m, clip_m, sample_m = (_lab(x.mean(axis=0), white_Y, white_xy) for x in
+                                   (ref, clipped, np.asarray(sample, dtype=np.float64)[lit]))
+
+        def de(a, b) -> float:
+            return float(delta_E(a, b, "CIE 2000")) * scale
+
+        out.update(dE00_of_means=de(ref_m, sample_m), gamut_dE00_of_means=de(ref_m, clip_m),
+                   dE00_of_means_in_gamut=de(clip_m, sample_m))
     return out
 
 
