@@ -216,15 +216,17 @@ def test_sixteen_bit_constant_test_off_the_sampled_rows(dy, constant):
 
 
 def test_sixteen_bit_exponential_and_encoding_against_numpy_and_colour_science(rng):
-    # The 16-bit synthesis computes e^y (y ≤ 0) and rint(65535·encode(e^u)) itself: against
-    # numpy's exp and colour-science's IEC 61966-2-1 encoding, over the whole range it meets.
+    # The 16-bit synthesis computes e^y (y ≤ 0), log x and rint(65535·encode(e^u)) itself:
+    # against numpy's exp and log and colour-science's IEC 61966-2-1 encoding, over the whole
+    # range it meets.
     from showroom.texture import _deep_kernels as D
 
     u = np.concatenate([rng.uniform(-30, 0, 200_000), np.log(rng.uniform(1e-6, 1, 200_000)),
                         [0.0, -1e-12, np.log(0.0031308), -700.0, 0.3]])
-    out = np.empty((u.size, 2))
+    out = np.empty((u.size, 3))
     D.elementwise(u, 65535, out)
     np.testing.assert_allclose(out[:-1, 1], np.exp(u[:-1]), rtol=1e-12, atol=0)
+    np.testing.assert_allclose(out[:, 2], np.log(np.exp(u)), rtol=0, atol=1e-13)  # log_pos
     enc = colour.cctf_encoding(np.exp(np.minimum(u, 0.0)), function="sRGB")
     want = np.rint(enc * 65535)
     assert np.abs(out[:, 0] - want).max() <= 1

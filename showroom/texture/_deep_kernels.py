@@ -47,6 +47,22 @@ def exp_neg(y):
 
 
 @always
+def log_pos(x):
+    # log x for a positive normal x, absolute error ≤ 1e-14: x = 2^e·m with m in [√½, √2) from
+    # the bits, log m = 2·atanh(t), t = (m − 1)/(m + 1), |t| ≤ 0.172, by its series to t^15
+    # (truncation ≤ 6e-15).
+    u = np.float64(x).view(np.int64) - np.int64(0x3FE6A09E667F3BCD)
+    e = u >> np.int64(52)
+    m = np.int64((u & np.int64(0x000FFFFFFFFFFFFF)) + np.int64(0x3FE6A09E667F3BCD)).view(
+        np.float64)
+    t = (m - 1.0) / (m + 1.0)
+    t2 = t * t
+    p = 1.0 + t2 * (1.0 / 3.0 + t2 * (0.2 + t2 * (1.0 / 7.0 + t2 * (1.0 / 9.0 + t2 * (
+        1.0 / 11.0 + t2 * (1.0 / 13.0 + t2 * (1.0 / 15.0)))))))
+    return np.float64(e) * LN2 + 2.0 * t * p
+
+
+@always
 def encode_code(u, ftop):
     # rint(top·encode(min(e^u, 1))) by IEC 61966-2-1 eq. 2; u = log U.
     u = min(max(u, -700.0), 0.0)
@@ -192,10 +208,58 @@ def synthesise(rows, mask, use_mask, lv, W, b, top, out):
 
 
 @jit
+def linear_synthesise(rows, mask, use_mask, lin, wy, b, top, out):
+    # The linear mapping U_c = (Y/mean Y)·S_c in logs: u_c = log Y + b_c, b_c = log S_c −
+    # log mean(Y), Y = Σ_n wy_n·decode(code_n); codes rint(top·encode(U)) clipped to [0, top];
+    # returns the count of region pixels with U > 1 in a channel.  Outside the mask the pixel
+    # is kept.
+    h = rows.shape[0]
+    w = rows.shape[1] // 3
+    w0, w1, w2 = wy[0], wy[1], wy[2]
+    b0, b1, b2 = b[0], b[1], b[2]
+    ftop = np.float64(top)
+    clipped = 0
+    for i in nb.prange(h):
+        row = rows[i]
+        orow = out[i]
+        y = np.empty(BLOCK)
+        u = np.empty(3 * BLOCK)
+        rc = 0
+        for j0 in range(0, w, BLOCK):
+            nn = min(BLOCK, w - j0)
+            for j in range(nn):
+                at = 3 * (j0 + j)
+                y[j] = (w0 * lin[np.intp(row[at])] + w1 * lin[np.intp(row[at + 1])]
+                        + w2 * lin[np.intp(row[at + 2])])
+            for j in range(nn):
+                y[j] = log_pos(max(y[j], 1e-300))  # Y = 0 (black): every code 0
+            for j in range(nn):
+                u[3 * j] = y[j] + b0
+                u[3 * j + 1] = y[j] + b1
+                u[3 * j + 2] = y[j] + b2
+                bad = y[j] + max(b0, max(b1, b2)) > 0.0
+                if use_mask:
+                    bad = bad and mask[i, j0 + j]
+                rc += 1 if bad else 0
+            base = 3 * j0
+            for t in range(3 * nn):
+                orow[base + t] = np.uint16(encode_code(u[t], ftop))
+        if use_mask:
+            for j in range(w):
+                if not mask[i, j]:
+                    orow[3 * j] = row[3 * j]
+                    orow[3 * j + 1] = row[3 * j + 1]
+                    orow[3 * j + 2] = row[3 * j + 2]
+        clipped += rc
+    return clipped
+
+
+@jit
 def elementwise(u, top, out):
-    # encode_code and exp_neg over an array, for tests.
+    # encode_code, exp_neg and log_pos (of e^u) over an array, for tests.
     ftop = np.float64(top)
     for t in nb.prange(u.shape[0]):
         out[t, 0] = np.float64(encode_code(u[t], ftop))
         out[t, 1] = exp_neg(max(min(u[t], 0.0), -700.0))
+        out[t, 2] = log_pos(np.exp(u[t]))
     return 0

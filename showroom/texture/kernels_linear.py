@@ -15,7 +15,9 @@ handful of full-size float arrays.  Here the mapping takes two passes over the s
    counts it.
 
 Codes are decoded through IEC 61966-2-1 tables (:func:`showroom.colorimetry.srgb_decode`); the
-arithmetic is float64.  A ``mean`` target takes one more pass (the code histograms, from which the
+arithmetic is float64.  16-bit images take the synthesis of
+:mod:`showroom.texture._deep_kernels` instead (the logarithm and the encoding computed per pixel,
+not looked up in the 1.3 MB threshold table that misses the cache).  A ``mean`` target takes one more pass (the code histograms, from which the
 region's encoded and linear means are exact).  8-bit images from
 :data:`~showroom.texture.kernels_interreflection.COLOUR_TABLE_MIN_PIXELS` are faster still through
 the table of their colours (:func:`showroom.texture.kernels_colours.recolour_linear_colours`).
@@ -127,9 +129,17 @@ def recolour_linear(src: np.ndarray, target: ColourTarget,
     else:
         mean_enc = mean_lin = None  # not read
     t_enc, t_lin, in_gamut, notes = _resolve_target(target, mean_enc, mean_lin)
-    lut, thr, lo, scale = _encode_tables(top)
     # log S_c of a channel at 0 (a target clipped into the gamut) made finite: U_c ≈ 0, code 0.
     ls = np.log(np.maximum(np.asarray(t_lin, np.float64), 1e-300))
+    if src.dtype == np.uint16:
+        from . import _deep_kernels as D
+
+        out = np.empty_like(rows)
+        clipped = D.linear_synthesise(rows, m, use, lin, Y_LINEAR_SRGB, ls - np.log(mean_y), top,
+                                      out)
+        return MappingResult(out.reshape(src.shape), "linear", int(clipped), n, t_enc,
+                             in_gamut, notes)
+    lut, thr, lo, scale = _encode_tables(top)
     b = np.append(ls - np.log(mean_y) - lo, -lo)
     # thr's ±∞ ends as large finite numbers (fastmath assumes no infinities).
     thr_u = np.clip(thr - lo, -1e300, 1e300)
