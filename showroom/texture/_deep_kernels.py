@@ -72,6 +72,23 @@ def encode_code(u, ftop):
     return np.int32(v * ftop + 0.5)
 
 
+@always
+def encode_block(u, count, orow, base, ftop):
+    # orow[base + t] = the code of log U = u[t] for t < count: one loop LLVM vectorises.
+    for t in range(count):
+        orow[base + t] = np.uint16(encode_code(u[t], ftop))
+
+
+@always
+def keep_outside(row, orow, mask, i):
+    # The pixels of row i outside the mask keep their codes.
+    for j in range(row.shape[0] // 3):
+        if not mask[i, j]:
+            orow[3 * j] = row[3 * j]
+            orow[3 * j + 1] = row[3 * j + 1]
+            orow[3 * j + 2] = row[3 * j + 2]
+
+
 @jit
 def statistics(rows, mask, use_mask, lv):
     # Per row: Σ log V_n (3), the code range of each channel (min 3, max 3) and the pixel count.
@@ -194,15 +211,9 @@ def synthesise(rows, mask, use_mask, lv, W, b, top, out):
                 if use_mask:
                     bad = bad and mask[i, j0 + j]
                 rc += 1 if bad else 0
-            base = 3 * j0
-            for t in range(3 * nn):
-                orow[base + t] = np.uint16(encode_code(u[t], ftop))
+            encode_block(u, 3 * nn, orow, 3 * j0, ftop)
         if use_mask:
-            for j in range(w):
-                if not mask[i, j]:
-                    orow[3 * j] = row[3 * j]
-                    orow[3 * j + 1] = row[3 * j + 1]
-                    orow[3 * j + 2] = row[3 * j + 2]
+            keep_outside(row, orow, mask, i)
         clipped += rc
     return clipped
 
@@ -241,15 +252,9 @@ def linear_synthesise(rows, mask, use_mask, lin, wy, b, top, out):
                 if use_mask:
                     bad = bad and mask[i, j0 + j]
                 rc += 1 if bad else 0
-            base = 3 * j0
-            for t in range(3 * nn):
-                orow[base + t] = np.uint16(encode_code(u[t], ftop))
+            encode_block(u, 3 * nn, orow, 3 * j0, ftop)
         if use_mask:
-            for j in range(w):
-                if not mask[i, j]:
-                    orow[3 * j] = row[3 * j]
-                    orow[3 * j + 1] = row[3 * j + 1]
-                    orow[3 * j + 2] = row[3 * j + 2]
+            keep_outside(row, orow, mask, i)
         clipped += rc
     return clipped
 
