@@ -46,7 +46,7 @@ def coffee_linear() -> tuple[np.ndarray, np.ndarray]:
     """(8-bit sRGB image, linear float64) of skimage.data.coffee()."""
     from skimage import data
 
-    from showroom.colorimetry import srgb_decode
+    from showroom.colour.encoding import srgb_decode
 
     rgb8 = data.coffee()
     return rgb8, srgb_decode(rgb8 / 255.0)
@@ -80,14 +80,10 @@ def measure(v_s: str = "white-box", method_names=("dichromatic", "residual")) ->
     """The numbers of the module docstring; ``v_s`` is ``white-box`` or an estimate's name."""
     from scipy import ndimage as ndi
 
-    from showroom.colorimetry import (
-        delta_E,
-        linear_srgb_to_Lab,
-        linear_srgb_to_XYZ,
-        parse_target,
-        srgb_decode,
-        srgb_encode,
-    )
+    from showroom.colour.difference import delta_E
+    from showroom.colour.spaces import linear_srgb_to_Lab, linear_srgb_to_XYZ
+    from showroom.io.targets import parse_target
+    from showroom.colour.encoding import srgb_decode, srgb_encode
     from showroom.shading import Y_LINEAR_SRGB, angle_to
     from showroom.synthesis.illuminant_colour import (
         estimate_illuminant_colour,
@@ -149,7 +145,7 @@ def measure(v_s: str = "white-box", method_names=("dichromatic", "residual")) ->
     def chroma(linear):
         import colour
 
-        from showroom.colorimetry import XYZ_to_Lab
+        from showroom.colour.spaces import XYZ_to_Lab
 
         lab = XYZ_to_Lab(linear_srgb_to_XYZ(linear), colour.XYZ_to_xy(white))
         return np.hypot(lab[..., 1], lab[..., 2])

@@ -52,7 +52,7 @@ def _estimate(image, mask, name, clip_level=np.inf):
 
 
 def cups(size: int, spp: int) -> dict:
-    from showroom.colorimetry import delta_E
+    from showroom.colour.difference import delta_E
     from showroom.errors import InputError
     from showroom.scene.load import load_scene
     from showroom.synthesis.transfer import (
@@ -149,7 +149,9 @@ def cups(size: int, spp: int) -> dict:
 def coffee() -> dict:
     from bench_coffee import OTHER_COLOUR, WHITE_BOX, coffee_linear, coffee_region
 
-    from showroom.colorimetry import delta_E, linear_srgb_to_Lab, parse_target
+    from showroom.colour.difference import delta_E
+    from showroom.colour.spaces import linear_srgb_to_Lab
+    from showroom.io.targets import parse_target
     from showroom.errors import InputError
     from showroom.synthesis.illuminant_colour import from_white_patch, linear_clip_level
     from showroom.synthesis.transfer import body_from_colour, separate_image, synthesise_transfer

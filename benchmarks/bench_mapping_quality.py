@@ -27,7 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from common import shared, write_results
-from showroom.colorimetry import delta_E, srgb_decode, srgb_to_Lab
+from showroom.colour.difference import delta_E
+from showroom.colour.encoding import srgb_decode
+from showroom.colour.spaces import srgb_to_Lab
 from showroom.io.images import read_image
 from showroom.shading import luma_601
 from showroom.texture.mapping import MAPPING_METHODS, map_pixels
@@ -105,7 +107,7 @@ def main(argv=None):
         print("../shared/data/clearcoat-wicker absent: wicker skipped", file=sys.stderr)
     try:
         from showroom.assets.weaves import WEAVES, render_swatch, weave_maps
-        from showroom.colorimetry import parse_target
+        from showroom.io.targets import parse_target
 
         dye = parse_target("lab:45,25,15").linear_srgb()
         for name in WEAVES:

@@ -140,7 +140,8 @@ def speed(scene, width: int, height: int, rounds: int, settings: dict) -> dict:
 def compare_with_mitsuba(scene, width: int = 320, height: int = 180, spp: int = 64) -> dict:
     from scipy.ndimage import binary_erosion
 
-    from showroom.colorimetry import XYZ_to_Lab, delta_E, linear_srgb_to_XYZ
+    from showroom.colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
+    from showroom.colour.difference import delta_E
     from showroom.render.backends import render_mitsuba
     from showroom.render.preview_colour import srgb8_to_linear
 

@@ -47,7 +47,8 @@ def screenshot_lab(path: Path) -> dict:
     linear sRGB of the region's pixels (background-white pixels, L* > 95, left out)."""
     import OpenImageIO as oiio
 
-    from showroom.colorimetry import XYZ_to_Lab, linear_srgb_to_XYZ, srgb_decode
+    from showroom.colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
+    from showroom.colour.encoding import srgb_decode
 
     img = np.asarray(oiio.ImageBuf(str(path)).get_pixels(oiio.FLOAT))[..., :3]
     out = {}
@@ -101,7 +102,7 @@ def masks(scene):
 
 
 def mean_lab(xyz, mask) -> dict:
-    from showroom.colorimetry import XYZ_to_Lab
+    from showroom.colour.spaces import XYZ_to_Lab
 
     return _lab_summary(XYZ_to_Lab(np.asarray(xyz, dtype=np.float64)[mask].mean(axis=0)))
 
@@ -111,7 +112,8 @@ def delta_e_mask(ref_xyz, xyz, mask, illuminant: str) -> dict:
     the illuminant's chromaticity at the reference's 99th-percentile Y)."""
     import colour
 
-    from showroom.colorimetry import XYZ_to_Lab, delta_E
+    from showroom.colour.spaces import XYZ_to_Lab
+    from showroom.colour.difference import delta_E
 
     white_xy = colour.XYZ_to_xy(colour.sd_to_XYZ(colour.SDS_ILLUMINANTS[illuminant]))
     y = np.asarray(ref_xyz)[..., 1]
@@ -125,7 +127,7 @@ def delta_e_mask(ref_xyz, xyz, mask, illuminant: str) -> dict:
 def srgb_gamut(xyz):
     """XYZ clipped to the sRGB gamut (linear RGB in 0–1 is kept; brighter than 1 too, only the
     negative channels are clipped): what an RGB renderer can show at all."""
-    from showroom.colorimetry import XYZ_to_linear_srgb, linear_srgb_to_XYZ
+    from showroom.colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
 
     return linear_srgb_to_XYZ(np.maximum(XYZ_to_linear_srgb(np.asarray(xyz, np.float64)), 0.0))
 
@@ -162,7 +164,8 @@ def _stats(ref_xyz, xyz, mask, illuminant: str, white_Y: float, blur: float = 0.
     import colour
     from scipy.ndimage import gaussian_filter
 
-    from showroom.colorimetry import XYZ_to_Lab, delta_E
+    from showroom.colour.spaces import XYZ_to_Lab
+    from showroom.colour.difference import delta_E
 
     a, b = np.asarray(ref_xyz, np.float64), np.asarray(xyz, np.float64)
     if blur:

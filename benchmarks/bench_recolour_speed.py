@@ -34,7 +34,8 @@ from functools import lru_cache
 import numpy as np
 
 from common import best_of, shared, write_results
-from showroom.colorimetry import parse_target, srgb_decode
+from showroom.io.targets import parse_target
+from showroom.colour.encoding import srgb_decode
 from showroom.io.images import Image, read_image
 from showroom.texture.engine import recolour_image
 from showroom.texture.mapping import MAPPING_METHODS

@@ -31,7 +31,8 @@ import numpy as np
 
 from common import shared, write_results
 from showroom.assets import yarns
-from showroom.colorimetry import XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ, srgb_decode
+from showroom.colour.spaces import XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ
+from showroom.colour.encoding import srgb_decode
 from showroom.validate import crossval_yarn as cy
 
 
@@ -43,7 +44,7 @@ def real_textures():
     """``{name: (encoded pixels (N, 3), encoded image, mask)}`` of the real textures present."""
     from bench_mapping_quality import shoe_region
 
-    from showroom.colorimetry import srgb_to_Lab
+    from showroom.colour.spaces import srgb_to_Lab
     from showroom.io.images import read_image
 
     out = {}
@@ -76,7 +77,7 @@ def matched_dye(stack, target_lab, rounds=3):
 
 
 def statistics_rows(stacks, reals, lighting="scanner"):
-    from showroom.colorimetry import srgb_encode
+    from showroom.colour.encoding import srgb_encode
 
     rows = {}
     for rname, (px, _, _) in reals.items():
@@ -134,7 +135,7 @@ def ranking(rows):
 
 
 def shoe_pairs():
-    from showroom.colorimetry import srgb_to_Lab
+    from showroom.colour.spaces import srgb_to_Lab
     from showroom.io.images import read_image
     from showroom.texture.mapping import MAPPING_METHODS, map_pixels
     from showroom.validate.compare import compare_images
@@ -161,7 +162,7 @@ def shoe_pairs():
 
 
 def noise_vs_spp(fabric, lighting, size, spp_list, model):
-    from showroom.colorimetry import srgb_encode
+    from showroom.colour.encoding import srgb_encode
     from showroom.scene.spectra import reflectance_spectrum
     from showroom.validate.compare import compare_images
 

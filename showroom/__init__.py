@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import numpy as np
 
-    from .colorimetry import ColourTarget
+    from .colour.targets import ColourTarget
     from .io.images import Image
     from .render.backends import RenderResult
     from .scene.model import Scene
@@ -110,7 +110,8 @@ def _mask(mask: np.ndarray | PathLike | None, shape: tuple[int, ...]) -> np.ndar
 
 
 def _target(target: str | ColourTarget, what: str = "target") -> ColourTarget:
-    from .colorimetry import ColourTarget, parse_target
+    from .colour.targets import ColourTarget
+    from .io.targets import parse_target
 
     if isinstance(target, ColourTarget):
         return target
@@ -172,7 +173,7 @@ def recolour(image: Image | PathLike, target: str | ColourTarget, method: str | 
         :func:`showroom.io.read_image`.
     target : str or ColourTarget
         ``lab:L,a,b``, ``lch:L,C,h``, ``#rrggbb``, ``srgb:r,g,b``, ``spectrum:FILE`` or ``mean``
-        (see :func:`showroom.colorimetry.parse_target`).
+        (see :func:`showroom.io.targets.parse_target`).
     method : str, optional
         A mapping method of :data:`showroom.texture.mapping.MAPPING_METHODS` (``additive`` (6.3),
         ``scaled`` (6.4), ``linear``, ``interreflection``); default ``interreflection``.

@@ -429,7 +429,7 @@ def test_entry_point_gets_one_line_for_codec_noise_and_a_bad_spectrum(corpus):
 
 def test_mapping_refuses_integer_arrays():
     """An 8-bit array given to the library's recolour is refused, not read as [0, 1] floats."""
-    from showroom.colorimetry import parse_target
+    from showroom.io.targets import parse_target
     from showroom.errors import InputError
     from showroom.texture.mapping import map_pixels, recolour
 

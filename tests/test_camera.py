@@ -221,7 +221,7 @@ def test_lab_as_srgb_carries_cielab_through_srgb():
     xyz = colour.RGB_to_XYZ(enc, cs, apply_cctf_decoding=True)
     # Out-of-gamut values (negative, above 1) included: colour-science's sRGB decoding mirrors
     # negatives, so compare with the same white and the showroom decoding where they differ.
-    from showroom.colorimetry import srgb_to_Lab
+    from showroom.colour.spaces import srgb_to_Lab
 
     np.testing.assert_allclose(srgb_to_Lab(enc), lab, atol=1e-9)
     inside = np.all((enc >= 0) & (enc <= 1), axis=1)

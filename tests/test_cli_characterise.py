@@ -255,7 +255,7 @@ def test_recolour_display_writes_drive_values(profile_path, tmp_path, capsys, te
 
 
 def test_transfer_display(profile_path, tmp_path, capsys):
-    from showroom.colorimetry import srgb_encode
+    from showroom.colour.encoding import srgb_encode
     from test_separation import V_S, build, sphere
 
     alpha, beta, on = sphere(32, 40)

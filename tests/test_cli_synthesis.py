@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from showroom.app.cli import main
-from showroom.colorimetry import srgb_decode
+from showroom.colour.encoding import srgb_decode
 from showroom.io.images import Image, read_image, write_image
 from test_separation import V_B, V_S, build, sphere
 
@@ -34,7 +34,7 @@ def files(tmp_path, scene):
     write_image(exr, Image(img.astype(np.float32), encoding="linear", assumed=False),
                 bit_depth="float")
     png = tmp_path / "cup.png"
-    from showroom.colorimetry import srgb_encode
+    from showroom.colour.encoding import srgb_encode
 
     write_image(png, Image(srgb_encode(img)), bit_depth="uint16")
     mask = tmp_path / "mask.png"

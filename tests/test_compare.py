@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from showroom.colorimetry import srgb_to_Lab
+from showroom.colour.spaces import srgb_to_Lab
 from showroom.errors import InputError
 from showroom.validate.compare import (
     compare_images,
@@ -93,7 +93,8 @@ def test_formulas_against_colour_science_on_pixels():
 def test_known_pair_of_colours():
     # Sharma, Wu & Dalal (2005) test pair 1: Lab (50, 2.6772, -79.7751) vs (50, 0, -82.7485),
     # ΔE00 = 2.0425.  Made into sRGB-encoded (out-of-gamut, unclipped) one-pixel images.
-    from showroom.colorimetry import Lab_to_linear_srgb, srgb_encode
+    from showroom.colour.spaces import Lab_to_linear_srgb
+    from showroom.colour.encoding import srgb_encode
 
     lab1 = np.array([[[50.0, 2.6772, -79.7751]]])
     lab2 = np.array([[[50.0, 0.0, -82.7485]]])

@@ -27,7 +27,7 @@ def test_unknown_name_lists_the_choices():
 @pytest.mark.parametrize("call, message", [
     (lambda: __import__("showroom.texture.mapping", fromlist=["x"]).validate_method("nope"),
      "unknown mapping method 'nope'; choose one of: additive"),
-    (lambda: __import__("showroom.colorimetry", fromlist=["x"]).delta_E([50, 0, 0], [50, 0, 0],
+    (lambda: __import__("showroom.colour.difference", fromlist=["x"]).delta_E([50, 0, 0], [50, 0, 0],
                                                                        "CIE 3000"),
      "unknown colour-difference method 'CIE 3000'; choose one of: CIE 1976"),
     (lambda: __import__("showroom.characterisation.camera", fromlist=["x"]).validate_method("lut"),
@@ -54,7 +54,7 @@ def _call(module: str, name: str, *args):
      "unknown synthesis method 'nope'; choose one of: dichromatic, residual"),
     (_call("showroom.perception.texture_difference", "kw_relation", "purple"),
      "unknown colour centre 'purple'; choose one of:"),
-    (_call("showroom.colorimetry", "whitepoint_xy", "D66"), "unknown illuminant 'D66'; choose one"),
+    (_call("showroom.colour.cie", "whitepoint_xy", "D66"), "unknown illuminant 'D66'; choose one"),
     (_call("showroom.scene.spectra", "named_reflectance", "pantone", "red"),
      "unknown reflectance set 'pantone'; choose one of: colorchecker"),
     (_call("showroom.scene.spectra", "recover_reflectance", (0.2, 0.2, 0.2), "D66"),
@@ -68,7 +68,7 @@ def test_more_registries_report_through_the_helper(call, message):
 
 def test_registries_take_names_as_users_vary_them():
     from showroom.characterisation.display import validate_model
-    from showroom.colorimetry import whitepoint_xy
+    from showroom.colour.cie import whitepoint_xy
     from showroom.synthesis.transfer import _validate_synthesis
 
     assert validate_model(" GOG ") == "gog" and _validate_synthesis("Residual") == "residual"

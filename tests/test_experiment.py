@@ -134,7 +134,7 @@ def test_texture_strength_rises_with_the_weave_strength(small):
 
 
 def test_light_centre_strength_is_lowered_to_stay_in_gamut(tmp_path):
-    from showroom.colorimetry import Lab_to_linear_srgb
+    from showroom.colour.spaces import Lab_to_linear_srgb
 
     design = generate_experiment(tmp_path / "y", centres=["yellow"], textures=["flat",
                                  "twill@1"], size=32, blank_ms=0)

@@ -69,7 +69,7 @@ def _mean_Y(image_xyz) -> float:
 
 
 def _preview_xyz(scene):
-    from showroom.colorimetry import linear_srgb_to_XYZ
+    from showroom.colour.spaces import linear_srgb_to_XYZ
     from showroom.render.preview import Preview
     from showroom.render.preview_colour import srgb8_to_linear
 
@@ -163,7 +163,9 @@ def test_a_textured_patch_under_another_light_matches_the_physical_render(llvm, 
     its D65 RGB times the light's RGB (several ΔE00)."""
     import colour
 
-    from showroom.colorimetry import XYZ_to_Lab, delta_E, srgb_encode
+    from showroom.colour.spaces import XYZ_to_Lab
+    from showroom.colour.difference import delta_E
+    from showroom.colour.encoding import srgb_encode
     from showroom.render.backends import render_scene
     from showroom.scene.model import Material, Spectrum, Texture
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from showroom.colorimetry import parse_target
+from showroom.io.targets import parse_target
 from showroom.io.images import Image
 from showroom.texture.engine import recolour_image
 from showroom.texture.mapping import recolour

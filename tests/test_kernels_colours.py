@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import shared_file
-from showroom.colorimetry import parse_target
+from showroom.io.targets import parse_target
 from showroom.errors import InputError
 from showroom.io.images import Image, read_image
 from showroom.texture import kernels_interreflection as K

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from conftest import shared_file
-from showroom.colorimetry import parse_target, srgb_decode
+from showroom.io.targets import parse_target
+from showroom.colour.encoding import srgb_decode
 from showroom.errors import InputError
 from showroom.io.images import Image, read_image, write_image
 from showroom.texture import kernels_float as KF

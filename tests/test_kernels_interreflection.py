@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import shared_file
-from showroom.colorimetry import parse_target
+from showroom.io.targets import parse_target
 from showroom.errors import InputError
 from showroom.io.images import Image, read_image
 from showroom.shading import (
@@ -247,7 +247,8 @@ def test_real_knit_crop_matches_the_float_reference():
 def test_fast_path_raises_the_ridge_like_the_reference():
     # Pixels with m < 0 make a deep target unreachable at the default ridge (test_mapping has the
     # float case); the integer path must take the same way out and land on the same codes.
-    from showroom.colorimetry import parse_target, srgb_encode
+    from showroom.io.targets import parse_target
+    from showroom.colour.encoding import srgb_encode
     from showroom.io.images import Image
     from showroom.texture.engine import recolour_image
     from showroom.texture.mapping import recolour

@@ -146,7 +146,7 @@ def test_transfer_command_takes_the_fused_path(rng, tmp_path, monkeypatch, capsy
     linear = read_image(src).linear_rgb()
     sep = T.separate_image(linear, V_S, masks if regions == 3 else None)
     colours = ["#aa3322", "#2233aa", "#808020"][:regions]
-    from showroom.colorimetry import parse_target
+    from showroom.io.targets import parse_target
 
     targets = [T.body_from_colour(parse_target(c).linear_srgb(), V_S) for c in colours]
     ref, _ = T.synthesise_transfer(linear, sep, targets)

@@ -15,8 +15,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "showroom"
 
-# Lowest first.  errors ← io ← colorimetry inside the bottom layer: io must not need colorimetry
-# (it owns the sRGB transfer function), so colorimetry may read spectrum files through io.
+# Lowest first.  errors ← colour ← io: colour science is pure (no files); io reads images, scenes,
+# spectra and the colour targets users type, and builds colour values from them.
 # Two modules of assets sit higher than the package (they render, or stage, what the lower
 # generators make): yarns renders fibre geometry through Mitsuba for cross-validation, products
 # stages a generated fabric photograph with validate's helpers.  They are their own units here,
@@ -24,8 +24,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "showroom"
 SPLIT_UNITS = {"showroom.assets.yarns": "assets.yarns", "showroom.assets.products": "assets.products"}
 LAYERS: list[tuple[str, ...]] = [
     ("errors",),
+    ("colour",),
     ("io",),
-    ("colorimetry",),
     ("shading", "texture", "characterisation", "assets"),
     ("synthesis", "perception"),
     ("scene", "render"),

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from showroom.colorimetry import parse_target, srgb_decode, srgb_encode
+from showroom.io.targets import parse_target
+from showroom.colour.encoding import srgb_decode, srgb_encode
 from showroom.errors import InputError
 from showroom.shading import alpha_from_luminance, interreflection_coefficients, synthesise
 from showroom.texture.mapping import MAPPING_METHODS, map_pixels, recolour, validate_method

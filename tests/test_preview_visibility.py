@@ -102,7 +102,7 @@ def test_the_shoes_collar_is_dark_inside_as_in_the_physical_render(llvm, tmp_pat
     if not gltf.is_file():
         pytest.skip("real data not present: ../shared/data/materials-variants-shoe")
     from showroom.app.studio import studio_scene
-    from showroom.colorimetry import XYZ_to_Lab
+    from showroom.colour.spaces import XYZ_to_Lab
     from showroom.render.backends import render_scene
 
     scene, _ = studio_scene(gltf, "shoe", tmp_path)
@@ -146,7 +146,7 @@ def test_velvet_under_a_uniform_sky_in_both_renderers(llvm, roughness):
     albedo E and the base scaled by KHR_materials_sheen's min(1 − E(μo), 1 − E(μi)) averaged
     over the sky (S, integrated here from showroom.render.mitsuba_sheen's scaling, the physical
     renderer's).  The view-side factor 1 − E(1) alone would make the base ~15 % too bright."""
-    from showroom.colorimetry import linear_srgb_to_XYZ
+    from showroom.colour.spaces import linear_srgb_to_XYZ
     from showroom.render import mitsuba_sheen as ms
     from showroom.render.backends import render_scene
     from showroom.render.preview import Preview, preview_available

@@ -158,7 +158,7 @@ def test_relight_route_matches_the_3x3_on_colorchecker_patches():
 def test_recolour_route_reaches_a_flat_target_exactly():
     """A flat, evenly lit region recoloured to a target comes out at the target × the shading
     the render shows (texture mean Y 0.4, render region Y 0.2: shading 0.5)."""
-    from showroom.colorimetry import XYZ_to_linear_srgb, linear_srgb_to_XYZ
+    from showroom.colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
     from showroom.validate.crossval_product import recolour_render
 
     grey = linear_srgb_to_XYZ(np.array([0.2, 0.2, 0.2]))
@@ -414,7 +414,7 @@ def test_velvet_chair_recolours_what_a_viewer_sees(cache, tmp_path):
 
     from showroom.app.product import _scene_for, load_product, parse_colourways, \
         _recolour_textures
-    from showroom.colorimetry import XYZ_to_linear_srgb
+    from showroom.colour.spaces import XYZ_to_linear_srgb
 
     doc = pygltflib.GLTF2().load(str(chair))
     fabric = next(m for m in doc.materials if m.name == "fabric Mystere Mango Velvet")

@@ -356,7 +356,10 @@ def _patches(reflectances, illuminant="FL11", spp=64, size=8):
 def test_dye_plugin_matches_plain_reflectance_and_colour_science(llvm):
     import colour
 
-    from showroom.colorimetry import XYZ_to_Lab, delta_E, reflectance_to_XYZ, whitepoint_xy
+    from showroom.colour.spaces import XYZ_to_Lab
+    from showroom.colour.difference import delta_E
+    from showroom.colour.spectral import reflectance_to_XYZ
+    from showroom.colour.cie import whitepoint_xy
     from showroom.render.mitsuba_plugins import dye_texture_dict
 
     cc = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]

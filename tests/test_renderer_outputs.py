@@ -219,7 +219,7 @@ def test_several_targets_make_colourways(fabric, tmp_path, capsys):
 
 def test_float_path_reports_the_ridge_note(tmp_path, capsys):
     """The EXR (float) path says, in the report, that the ridge was raised, as the integer path."""
-    from showroom.colorimetry import srgb_encode
+    from showroom.colour.encoding import srgb_encode
 
     rng = np.random.default_rng(7)
     g = rng.uniform(0.3, 1.2, (60, 80))
@@ -268,7 +268,7 @@ def test_transfer_counts_clipped_pixels_of_the_region(tmp_path, capsys):
 
 
 def test_analyse_prints_the_mean_as_a_target(fabric, capsys):
-    from showroom.colorimetry import parse_target
+    from showroom.io.targets import parse_target
 
     assert main(["analyse", str(fabric), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)

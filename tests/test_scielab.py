@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from showroom.colorimetry import Lab_to_linear_srgb, XYZ_to_Lab, linear_srgb_to_XYZ, srgb_decode
-from showroom.colorimetry import srgb_encode, srgb_to_Lab
+from showroom.colour.spaces import Lab_to_linear_srgb, XYZ_to_Lab, linear_srgb_to_XYZ
+from showroom.colour.encoding import srgb_decode
+from showroom.colour.encoding import srgb_encode
+from showroom.colour.spaces import srgb_to_Lab
 from showroom.errors import InputError
 from showroom.perception.scielab import (
     OPPONENT_TO_XYZ,

@@ -117,7 +117,7 @@ def test_inconstancy_of_a_neutral_is_zero_and_of_a_dye_matches_colour_science():
 def test_preview_adaptation_turns_a_grey_under_a_neutral():
     from showroom.app.server.choices import resolve_illuminant
     from showroom.app.server.preview_service import adapt_to_d65
-    from showroom.colorimetry import srgb_encode
+    from showroom.colour.encoding import srgb_encode
     from showroom.render.preview_colour import illuminant_rgb
 
     a = resolve_illuminant("A").spectrum
@@ -644,7 +644,7 @@ def _chroma(rgb01) -> float:
 def test_headroom_keeps_a_bright_white_neutral_when_adapted():
     from showroom.app.server.choices import resolve_illuminant
     from showroom.app.server.preview_service import adapt_to_d65, adaptation_headroom
-    from showroom.colorimetry import srgb_encode
+    from showroom.colour.encoding import srgb_encode
     from showroom.render.preview_colour import illuminant_rgb
 
     for name in ("A", "FL11"):

@@ -195,7 +195,7 @@ def _closed_form_Y(theta_deg, roughness=0.6, dye=0.3, weight=1.0):
 
 @pytest.mark.parametrize("theta", [0.0, 75.0])
 def test_both_renderers_match_the_closed_form_on_a_patch(mi, theta):
-    from showroom.colorimetry import linear_srgb_to_XYZ
+    from showroom.colour.spaces import linear_srgb_to_XYZ
     from showroom.render.backends import render_scene
     from showroom.render.preview import preview_available
     from showroom.render.preview_colour import srgb8_to_linear
@@ -246,7 +246,8 @@ def test_velvet_sofa_variants_look_as_the_khronos_reference(mi, tmp_path):
     import OpenImageIO as oiio
 
     from showroom.app.studio import studio_scene
-    from showroom.colorimetry import XYZ_to_Lab, linear_srgb_to_XYZ, srgb_decode
+    from showroom.colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
+    from showroom.colour.encoding import srgb_decode
     from showroom.render.backends import render_scene
     from showroom.render.preview import Preview
 

@@ -209,7 +209,7 @@ def test_swatch_file_mean_is_dye_times_mean_alpha(tmp_path):
     """Read back from the 8-bit files: mean linear colour within 0.05 ΔE*ab of dye × mean(α)."""
     import colour
 
-    from showroom.colorimetry import parse_target
+    from showroom.io.targets import parse_target
     from showroom.io.images import read_image
 
     written = generate_assets(tmp_path, size=128, seed=1, weaves=["twill", "plain"])

@@ -101,7 +101,7 @@ def test_yarn_model_refuses_nonsense():
 
 
 def test_m_statistics_recover_a_known_exponent():
-    from showroom.colorimetry import srgb_encode
+    from showroom.colour.encoding import srgb_encode
 
     rng = np.random.default_rng(3)
     body = np.array([0.5, 0.2, 0.1])
@@ -176,7 +176,8 @@ def test_stack_interpolates_an_off_node_albedo_exactly(stack, llvm):
 
 @pytest.mark.slow
 def test_stack_matches_a_direct_spectral_render_of_a_dye(llvm):
-    from showroom.colorimetry import XYZ_to_Lab, srgb_encode, XYZ_to_linear_srgb
+    from showroom.colour.spaces import XYZ_to_Lab, XYZ_to_linear_srgb
+    from showroom.colour.encoding import srgb_encode
     from showroom.scene.spectra import reflectance_spectrum
     from showroom.validate.compare import compare_images
 
@@ -202,7 +203,7 @@ def test_stack_matches_a_direct_spectral_render_of_a_dye(llvm):
 def test_light_that_meets_the_dye_more_often_is_more_saturated(stack):
     # Multiple dye interactions multiply R(λ) into itself: shadowed (dark) pixels are deeper in
     # colour, so the exponent m of V = g·R^m falls with luminance.
-    from showroom.colorimetry import XYZ_to_linear_srgb
+    from showroom.colour.spaces import XYZ_to_linear_srgb
     from showroom.scene.spectra import reflectance_spectrum
     from showroom.shading import interreflection_coefficients
 

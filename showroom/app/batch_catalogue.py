@@ -254,7 +254,7 @@ def _white_xy(spectrum) -> tuple[float, float]:
     colour-matching functions (CIE 15:2004 §7.1), the spectrum interpolated linearly."""
     import colour
 
-    from ..colorimetry import OBSERVER_2
+    from ..colour.cie import OBSERVER_2
 
     cmfs = colour.MSDS_CMFS[OBSERVER_2]
     xyz = spectrum(cmfs.wavelengths) @ cmfs.values

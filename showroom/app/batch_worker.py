@@ -90,7 +90,7 @@ def _watch_parent(parent: int) -> None:
 
 
 def _lab(xyz, white_Y: float, white_xy):
-    from ..colorimetry import XYZ_to_Lab
+    from ..colour.spaces import XYZ_to_Lab
 
     return XYZ_to_Lab(np.asarray(xyz, dtype=np.float64) / white_Y, white_xy)
 
@@ -104,7 +104,7 @@ def crossval_delta_e(reference: ArrayLike, sample: ArrayLike, white_xy: ArrayLik
     gamut's part in it: ``gamut_dE00_of_means``, how far the reference's mean lies from its own
     pixels clipped to the sRGB gamut (an RGB renderer shows no colour beyond it), and
     ``dE00_of_means_in_gamut``, the sample's mean against that clipped reference's."""
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
 
     y = np.asarray(reference, dtype=np.float64)[..., 1]
     white_Y = float(np.percentile(y, 99))
@@ -121,7 +121,7 @@ def crossval_delta_e(reference: ArrayLike, sample: ArrayLike, white_xy: ArrayLik
     out = {"dE00_mean": float(dE.mean()), "dE00_p95": float(np.percentile(dE, 95)),
            "pixels": int(lit.sum()), "white_Y": white_Y}
     if region is not None:
-        from ..colorimetry import XYZ_to_linear_srgb, linear_srgb_to_XYZ
+        from ..colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
 
         ref = np.asarray(reference, dtype=np.float64)[lit]
         clipped = linear_srgb_to_XYZ(np.maximum(XYZ_to_linear_srgb(ref), 0.0))

@@ -71,7 +71,7 @@ def _encoded(image):
     """sRGB values to compare.  XYZ images (the renderer's EXRs) unclipped, so that colours
     outside the sRGB gamut keep their CIELAB (the matrix and transfer function invert exactly)."""
     if image.encoding == "xyz":
-        from ..colorimetry import srgb_encode
+        from ..colour.encoding import srgb_encode
 
         return srgb_encode(image.linear_rgb())
     return image.encoded_rgb()

@@ -56,7 +56,7 @@ def shoe_knit_mask(folder: Path, out: Path) -> Path:
     6 texels."""
     from scipy.ndimage import binary_erosion
 
-    from ..colorimetry import srgb_to_Lab
+    from ..colour.spaces import srgb_to_Lab
     from ..io.images import read_image, write_mask
 
     lab = {k: srgb_to_Lab(read_image(folder / f"diffuse{k}.jpg").encoded_rgb())
@@ -115,7 +115,7 @@ def _prepare(out: Path) -> Path:
 
 def run(args) -> int:
     from ..assets.weaves import COLOURWAYS, generate_assets
-    from ..colorimetry import parse_target
+    from ..io.targets import parse_target
     from ..io.images import read_image, write_image
     from ..texture.analysis import analyse_texture
     from ..texture.engine import recolour_image

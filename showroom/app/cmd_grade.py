@@ -36,7 +36,8 @@ def region_Lab(encoded, mask, average: str):
     """CIELAB ``(3,)`` (D65, 2°) of a region of an sRGB-encoded image by ``average``."""
     import numpy as np
 
-    from ..colorimetry import XYZ_to_Lab, linear_srgb_to_XYZ, srgb_decode, srgb_to_Lab
+    from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ, srgb_to_Lab
+    from ..colour.encoding import srgb_decode
 
     px = encoded[mask] if mask is not None else encoded.reshape(-1, 3)
     if average == "lab":
@@ -46,7 +47,7 @@ def region_Lab(encoded, mask, average: str):
 
 def grade_images(encoded_a, encoded_b, mask=None, average: str = "xyz") -> dict:
     """The ``grade`` report of two sRGB-encoded float images ``(H, W, 3)`` (JSON-ready)."""
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
     from ..errors import InputError
     from ..perception.greyscale import grade_iso105_a05
     from ..perception.texture_difference import texture_adjusted_difference

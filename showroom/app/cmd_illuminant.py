@@ -178,7 +178,7 @@ def _xyz_to_srgb():
     """M⁻¹: XYZ (D65, white Y = 1) → linear sRGB, the matrix of IEC 61966-2-1 inverted."""
     import numpy as np
 
-    from ..colorimetry import XYZ_to_linear_srgb
+    from ..colour.spaces import XYZ_to_linear_srgb
 
     # XYZ_to_linear_srgb(v) = v @ M⁻¹ᵀ: its rows for the unit vectors are M⁻¹ᵀ, so M⁻¹ = that ᵀ.
     return np.asarray(XYZ_to_linear_srgb(np.eye(3))).T

@@ -30,7 +30,7 @@ _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
 
 
 def register(sub) -> None:
-    from ..colorimetry import TARGET_SYNTAX
+    from ..colour.targets import TARGET_SYNTAX
     from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS, RIDGE
     from .common import add_display_argument
 
@@ -96,7 +96,7 @@ class _Target:
 
 def parse_targets(texts) -> list[_Target]:
     """``[NAME=]COLOUR`` texts → named targets (names unique, default t1, t2, …)."""
-    from ..colorimetry import parse_target
+    from ..io.targets import parse_target
 
     targets = []
     for k, text in enumerate(texts):

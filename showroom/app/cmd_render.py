@@ -100,7 +100,7 @@ def _white_xy(scene):
         return None
     import colour
 
-    from ..colorimetry import OBSERVER_2
+    from ..colour.cie import OBSERVER_2
 
     sd = spectra[0].to_sd()
     xyz = colour.sd_to_XYZ(sd, colour.MSDS_CMFS[OBSERVER_2])

@@ -29,7 +29,7 @@ log = logging.getLogger("showroom")
 
 
 def register(sub) -> None:
-    from ..colorimetry import TARGET_SYNTAX
+    from ..colour.targets import TARGET_SYNTAX
     from ..synthesis.transfer import DEFAULT_SYNTHESIS, SYNTHESIS_METHODS
     from .common import add_display_argument
 
@@ -80,7 +80,7 @@ def _illuminant_module():
 
 
 def _targets_from_colours(texts, sep, scene_vs):
-    from ..colorimetry import parse_target
+    from ..io.targets import parse_target
     from ..synthesis.transfer import body_from_colour
 
     targets = []
@@ -163,7 +163,7 @@ def _spectral_bodies(tgts, scene_vs, src_ill, dst_ill, sep):
 
 
 def run(args) -> int:
-    from ..colorimetry import parse_target
+    from ..io.targets import parse_target
     from ..io.images import read_image, read_mask, write_image
     from ..synthesis.illuminant_colour import DARK_LEVEL
     # The fused kernels: the numpy path's results (tests/test_transfer.py), in a few passes.
@@ -286,7 +286,7 @@ def _to_stored(image, linear, changed):
     renderer's EXRs) get XYZ back.  NaN cannot arise (the solve has no division by a
     pixel value), but a NaN from a transform would be caught here rather than written.
     """
-    from ..colorimetry import srgb_encode
+    from ..colour.encoding import srgb_encode
 
     if not np.all(np.isfinite(linear[changed])):
         raise InputError("the synthesis produced non-finite values; check the transform")

@@ -15,7 +15,9 @@ from .product_setup import ProductSetup, _short, shown_texture
 def _recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path) -> dict:
     """Each colourway's texture file, with what the mapping reports (mean colour of the region
     against the target, clipped texels)."""
-    from ..colorimetry import delta_E, linear_srgb_to_XYZ, XYZ_to_Lab, whitepoint_xy
+    from ..colour.difference import delta_E
+    from ..colour.spaces import linear_srgb_to_XYZ, XYZ_to_Lab
+    from ..colour.cie import whitepoint_xy
     from ..io.images import write_image
     from ..texture.engine import recolour_image
 
@@ -62,7 +64,7 @@ def _alpha_map(image, target, path: Path) -> Path:
     α/2: with the target's measured reflectance ``R(λ)``, ``α·R(λ)`` is the texture's luminance
     pattern in the measured dye (the linear model, β = 0), which a spectral renderer shows under
     any light without upsampling RGB."""
-    from ..colorimetry import linear_srgb_to_XYZ
+    from ..colour.spaces import linear_srgb_to_XYZ
     from ..io.images import write_image
 
     lin = np.asarray(image.linear_rgb(), dtype=np.float64)
@@ -82,7 +84,7 @@ def _sheen_for(sheen, target_xyz):
 def _variant_entry(setup: ProductSetup, variant: str, region) -> dict:
     """A KHR_materials_variants variant as a colourway: its texture, and as the target its
     texture's mean colour over the region (the self-reproduction protocol's "mean")."""
-    from ..colorimetry import linear_srgb_to_XYZ
+    from ..colour.spaces import linear_srgb_to_XYZ
     from ..io.images import read_image
 
     obj = setup.scene.object(setup.objects[0])
@@ -119,7 +121,7 @@ def _scene_for(setup: ProductSetup, texture_path: Path | None, name: str, varian
     if texture_path is not None and info is not None and mat.sheen is not None:
         new = replace(new, sheen=_sheen_for(mat.sheen, info["target_XYZ_D65"]))
     elif texture_path is None and setup.photo and mat.sheen is not None:  # the photo's own hue
-        from ..colorimetry import linear_srgb_to_XYZ
+        from ..colour.spaces import linear_srgb_to_XYZ
 
         lin = np.asarray(shown_texture(setup).linear_rgb(), np.float64).reshape(-1, 3)
         new = replace(new, sheen=_sheen_for(mat.sheen, linear_srgb_to_XYZ(lin.mean(axis=0))))
@@ -158,7 +160,8 @@ def _mismatch(info: dict, ill: str) -> dict | None:
 
 
 def _texture_mean_Y(setup) -> float:
-    from ..colorimetry import linear_srgb_to_XYZ, srgb_decode
+    from ..colour.spaces import linear_srgb_to_XYZ
+    from ..colour.encoding import srgb_decode
 
     lin = srgb_decode(shown_texture(setup).encoded_rgb())
     region = setup.region if setup.region is not None else np.ones(lin.shape[:2], bool)

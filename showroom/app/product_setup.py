@@ -216,7 +216,8 @@ def _base_factor(setup: ProductSetup) -> tuple:
             return tuple(float(v) for v in load_gltf(setup.gltf).materials[i].
                          base_colour_factor[:3])
         return (1.0, 1.0, 1.0)
-    from ..colorimetry import XYZ_to_linear_srgb, reflectance_to_XYZ
+    from ..colour.spaces import XYZ_to_linear_srgb
+    from ..colour.spectral import reflectance_to_XYZ
 
     dye = setup.scene.materials[setup.part].dye
     if np.allclose(dye.values, 1.0):
@@ -228,7 +229,7 @@ def _base_factor(setup: ProductSetup) -> tuple:
 def shown_texture(setup: ProductSetup):
     """The part's texture as a viewer shows it: factor × texture (an
     :class:`~showroom.io.images.Image`; the file itself where the factor is 1)."""
-    from ..colorimetry import srgb_encode
+    from ..colour.encoding import srgb_encode
     from ..io.images import Image, read_image
 
     img = read_image(setup.texture.path, grey=True)
@@ -287,7 +288,7 @@ def _region(texture, mask, regions):
 
 def parse_colourways(items) -> dict:
     """``["navy=lab:25,2,-25", ...]`` or ``{"navy": "lab:..."}`` → ``{name: ColourTarget}``."""
-    from ..colorimetry import parse_target
+    from ..io.targets import parse_target
 
     if isinstance(items, dict):
         pairs = list(items.items())

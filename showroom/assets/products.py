@@ -35,7 +35,7 @@ def fabric_photo(path: Path, *, weave: str = PHOTO_WEAVE, colourway: str = PHOTO
     """Render the swatch ``WEAVE-COLOURWAY`` of the swatch board head-on (Mitsuba, spectral) and
     write it to ``path`` as a 16-bit sRGB PNG, the scene's white at 1: a fabric "photograph" of
     a known reflectance.  Returns what it was made from."""
-    from ..colorimetry import srgb_encode
+    from ..colour.encoding import srgb_encode
     from ..io.images import write_image
     from ..render.backends import render_mitsuba
     from ..scene import load_scene

@@ -92,7 +92,7 @@ def render_swatch(
     matte scan under diffuse light, docs/architecture.md §Shading).  ``weft_dye_linear_rgb`` dyes the weft
     differently (yarn-dyed cloth).  The result is clipped to [0, 1] before encoding.
     """
-    from ..colorimetry import srgb_encode
+    from ..colour.encoding import srgb_encode
     from ..shading import LOG_FLOOR, Y_LINEAR_SRGB, relative_luminance, synthesise
 
     def checked(value) -> np.ndarray:
@@ -169,7 +169,7 @@ def generate_assets(
     """
     from .. import __version__
     from ..io.jsonio import write_json
-    from ..colorimetry import parse_target
+    from ..io.targets import parse_target
     from ..io.images import write_image
 
     folder = Path(folder)

@@ -446,7 +446,7 @@ def dye_weights(nodes, reflectance, illuminant="D65", observer=2) -> np.ndarray:
     name, at luminance weight 1)."""
     import colour
 
-    from ..colorimetry import observer_name
+    from ..colour.cie import observer_name
     from ..render.mitsuba_spectra import extend_to_range, emitter_samples, trapezoid
 
     grid = _grid_1nm()

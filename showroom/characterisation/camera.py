@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, validate_choice
+from ..colour.science import colour_science
 
 __all__ = [
     "CAMERA_METHODS",
@@ -64,11 +65,6 @@ _CHUNK = 1 << 20  # pixels per block of the expansion (bounded memory on large p
 _RCOND = 1e-10
 
 
-def _colour():
-    import colour
-
-    return colour
-
 
 def validate_method(method: str) -> str:
     return validate_choice(method, CAMERA_METHODS, "camera model", aliases=_ALIASES)
@@ -89,23 +85,24 @@ class ReferenceChart:
 
     @property
     def Lab(self) -> np.ndarray:
-        return _colour().XYZ_to_Lab(self.XYZ, self.white_xy)
+        return colour_science().XYZ_to_Lab(self.XYZ, self.white_xy)
 
 
 def _d50_xy() -> np.ndarray:
-    return np.asarray(_colour().CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D50"])
+    return np.asarray(colour_science().CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D50"])
 
 
 def reference_chart(path: str | Path | None = None, patches: int = 24) -> ReferenceChart:
     """The chart's reference colours: colour-science's ColorChecker (``path`` None) or a CSV."""
-    colour = _colour()
+    colour = colour_science()
     cc = colour.CCS_COLOURCHECKERS[DEFAULT_REFERENCE]
     labels = tuple(cc.data)
     if path is None:
         xyy = np.array(list(cc.data.values()), dtype=np.float64)
         return ReferenceChart(colour.xyY_to_XYZ(xyy), np.asarray(cc.illuminant, dtype=np.float64),
                               labels, f"colour-science {DEFAULT_REFERENCE} (xyY, D50)")
-    from ..colorimetry import linear_srgb_to_XYZ, srgb_decode
+    from ..colour.spaces import linear_srgb_to_XYZ
+    from ..colour.encoding import srgb_decode
     from ..io.profiles import Table, numeric_columns, read_table
 
     table = read_table(path)
@@ -158,7 +155,7 @@ def root_polynomial_expansion(rgb, degree: int) -> np.ndarray:
     """
     if int(degree) == 1:
         return np.asarray(rgb)
-    return np.asarray(_colour().characterisation.polynomial_expansion_Finlayson2015(
+    return np.asarray(colour_science().characterisation.polynomial_expansion_Finlayson2015(
         rgb, int(degree), True))
 
 
@@ -205,7 +202,7 @@ class CameraModel:
 
     def to_Lab(self, linear_rgb) -> np.ndarray:
         """CIELAB relative to the reference white of the model's XYZ."""
-        return _colour().XYZ_to_Lab(self.apply(linear_rgb), self.white_xy)
+        return colour_science().XYZ_to_Lab(self.apply(linear_rgb), self.white_xy)
 
     def describe(self) -> str:
         degree = f" degree {self.degree}" if self.method == "root-polynomial" else ""
@@ -223,7 +220,7 @@ class CameraModel:
             "terms": list(self.terms),
             "matrix": self.matrix.tolist(),
             "white_xy": self.white_xy.tolist(),
-            "white": _colour().xy_to_XYZ(self.white_xy).tolist(),
+            "white": colour_science().xy_to_XYZ(self.white_xy).tolist(),
             "reference": self.reference,
             "errors": self.errors,
             "notes": list(self.notes),
@@ -279,7 +276,7 @@ def _matrix(rgb, xyz, degree: int) -> np.ndarray:
         raise InputError(f"singular fit: {len(rgb)} patch(es) do not determine the {n} terms of "
                          "the model (too few patches, or their colours are not independent)")
     # colour-science's least-squares mapping (Moore-Penrose; Finlayson et al. 2015 eq. 5).
-    return np.asarray(_colour().characterisation.matrix_colour_correction_Finlayson2015(
+    return np.asarray(colour_science().characterisation.matrix_colour_correction_Finlayson2015(
         rgb, xyz, degree, True))
 
 
@@ -298,7 +295,7 @@ def fit_camera(rgb, xyz, method: str = "3x3", degree: int = 2, *, white_xy=None,
     used patches) and ``leave_one_out`` (each patch predicted by a model fitted on the others),
     and per-patch values.
     """
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
 
     method = validate_method(method)
     degree = int(degree) if method == "root-polynomial" else 1
@@ -321,7 +318,7 @@ def fit_camera(rgb, xyz, method: str = "3x3", degree: int = 2, *, white_xy=None,
     m = _matrix(r[idx], x[idx], degree)
     model = CameraModel(method=method, matrix=m, degree=degree, white_xy=white,
                         reference=reference)
-    colour = _colour()
+    colour = colour_science()
     lab_ref = colour.XYZ_to_Lab(x, white)
     dE_fit = delta_E(lab_ref, model.to_Lab(r), "CIE 2000")
     dE_loo = np.full(len(r), np.nan)
@@ -349,7 +346,8 @@ def lab_as_srgb(lab) -> np.ndarray:
     rounding, because the sRGB transfer function and matrix are inverted exactly (negative and
     above-one values included).
     """
-    from ..colorimetry import Lab_to_XYZ, linear_srgb_to_XYZ, srgb_encode
+    from ..colour.spaces import Lab_to_XYZ, linear_srgb_to_XYZ
+    from ..colour.encoding import srgb_encode
 
     # The exact inverse of the RGB → XYZ matrix that srgb_to_Lab uses (colour-science's
     # XYZ → sRGB matrix is IEC 61966-2-1's 4-decimal one, which differs in the 4th decimal).

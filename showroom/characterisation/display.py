@@ -57,6 +57,8 @@ from numpy.typing import ArrayLike
 
 from ..errors import InputError
 
+from ..colour.science import colour_science
+
 # The model (curves, profile, its file) lives in display_profile; its names stay importable here.
 from .display_profile import (
     _CHANNELS,
@@ -67,7 +69,6 @@ from .display_profile import (
     DisplayProfile,
     GOGCurve,
     LUTCurve,
-    _colour,
     _forward,
     _pool_adjacent_violators,
     load_display_profile,
@@ -288,7 +289,7 @@ def _unload(m, a):
 
 
 def _lab_residual_fn(x_fit, white):
-    colour = _colour()
+    colour = colour_science()
     white_xy = white[:2] / white.sum()
     target = colour.XYZ_to_Lab(x_fit / white[1], white_xy)
 
@@ -443,7 +444,7 @@ def fit_display(drive: ArrayLike, xyz: ArrayLike, model: str = "gog",
 def evaluate_display(profile: DisplayProfile, drive: ArrayLike, xyz: ArrayLike) -> dict:
     """CIEDE2000 between measured and predicted XYZ in CIELAB relative to the display's white:
     ``{"patches", "mean", "median", "max"}`` (empty patches give ``{"patches": 0}``)."""
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
 
     d = np.asarray(drive, dtype=np.float64).reshape(-1, 3)
     x = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, validate_choice
+from ..colour.science import colour_science
 
 __all__ = [
     "DISPLAY_MODELS",
@@ -41,11 +42,6 @@ LOADING_BOUNDS = (-0.1, 0.3)
 _CHANNELS = ("R", "G", "B")
 _INVERSE_GRID = 1 << 16  # samples of a LUT curve for the first guess of its inverse
 
-
-def _colour():
-    import colour
-
-    return colour
 
 
 def validate_model(model: str) -> str:
@@ -246,11 +242,11 @@ class DisplayProfile:
 
     # CIELAB relative to the display's white
     def XYZ_to_Lab(self, xyz) -> np.ndarray:
-        return _colour().XYZ_to_Lab(np.asarray(xyz, dtype=np.float64) / self.white[1],
+        return colour_science().XYZ_to_Lab(np.asarray(xyz, dtype=np.float64) / self.white[1],
                                     self.white_xy)
 
     def Lab_to_XYZ(self, lab) -> np.ndarray:
-        return _colour().Lab_to_XYZ(np.asarray(lab, dtype=np.float64), self.white_xy) * \
+        return colour_science().Lab_to_XYZ(np.asarray(lab, dtype=np.float64), self.white_xy) * \
             self.white[1]
 
     def drive_to_Lab(self, drive) -> np.ndarray:
@@ -272,9 +268,9 @@ class DisplayProfile:
                             self._relative_matrix(white_xy).T)
 
     def _relative_matrix(self, white_xy=None) -> np.ndarray:
-        colour = _colour()
+        colour = colour_science()
         if white_xy is None:
-            from ..colorimetry import linear_srgb_to_XYZ
+            from ..colour.spaces import linear_srgb_to_XYZ
 
             white_xy = colour.XYZ_to_xy(linear_srgb_to_XYZ(np.ones(3)))
         src = colour.xy_to_XYZ(np.asarray(white_xy, dtype=np.float64))
@@ -285,7 +281,7 @@ class DisplayProfile:
     def linear_srgb_to_drive(self, linear) -> tuple[np.ndarray, np.ndarray]:
         """Linear sRGB ``(..., 3)`` (white = 1) → drive values: sRGB → XYZ (IEC 61966-2-1),
         then :meth:`relative_to_drive`."""
-        from ..colorimetry import linear_srgb_to_XYZ
+        from ..colour.spaces import linear_srgb_to_XYZ
 
         rgb = np.asarray(linear, dtype=np.float64)
         return self.relative_to_drive(linear_srgb_to_XYZ(rgb))

@@ -89,7 +89,7 @@ class Image:
 
     def linear_rgb(self) -> np.ndarray:
         """Colour channels as linear-light float64 sRGB (XYZ through the IEC 61966-2-1 matrix)."""
-        from .encoding import srgb_decode
+        from ..colour.encoding import srgb_decode
 
         v = self.float_rgb()
         if self.encoding == "xyz":
@@ -98,7 +98,7 @@ class Image:
 
     def encoded_rgb(self) -> np.ndarray:
         """Colour channels as sRGB-encoded float64 in [0, 1] (encoded if the file was linear)."""
-        from .encoding import srgb_encode
+        from ..colour.encoding import srgb_encode
 
         if self.encoding == "srgb":
             return self.float_rgb()
@@ -123,7 +123,7 @@ class Image:
     def encode_linear(self, linear: np.ndarray) -> np.ndarray:
         """Linear sRGB values as float64 in this image's encoding (sRGB-encoded after clipping at
         0, linear as given, XYZ through the matrix), not quantised."""
-        from .encoding import srgb_encode
+        from ..colour.encoding import srgb_encode
 
         v = np.asarray(linear, dtype=np.float64)
         if self.encoding == "xyz":
@@ -357,7 +357,7 @@ def write_image(
                       extra=arr[..., 3:] if arr.shape[-1] > 3 else None)
     enc = encoding or image.encoding
     if enc == "xyz" and ext != ".exr":  # only EXR says "XYZ": elsewhere the pixels become sRGB
-        from .encoding import srgb_encode
+        from ..colour.encoding import srgb_encode
 
         lin = Image(rgb=np.asarray(image.rgb), encoding="xyz").linear_rgb()
         tol = 1e-4  # the matrix round trip is exact only to ~1e-7; a white stays unclipped

@@ -293,7 +293,7 @@ def _fitting_strength(screen, labs, alphas, s: float) -> float:
 
 
 def _delta_E(a, b) -> dict:
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
 
     return {m: float(delta_E(np.asarray(a), np.asarray(b), m)) for m in ("CIE 1976", "CIE 2000")}
 

@@ -20,27 +20,28 @@ class _SRGBScreen:
     kind = "srgb"
 
     def Lab_to_XYZ(self, lab):
-        from ..colorimetry import Lab_to_XYZ
+        from ..colour.spaces import Lab_to_XYZ
 
         return Lab_to_XYZ(lab)
 
     def XYZ_to_Lab(self, xyz):
-        from ..colorimetry import XYZ_to_Lab
+        from ..colour.spaces import XYZ_to_Lab
 
         return XYZ_to_Lab(xyz)
 
     def scalars(self, xyz):
-        from ..colorimetry import XYZ_to_linear_srgb
+        from ..colour.spaces import XYZ_to_linear_srgb
 
         return XYZ_to_linear_srgb(xyz)
 
     def codes(self, scalars) -> np.ndarray:
-        from ..colorimetry import srgb_encode
+        from ..colour.encoding import srgb_encode
 
         return np.round(srgb_encode(np.clip(scalars, 0.0, 1.0)) * 255.0).astype(np.uint8)
 
     def displayed_XYZ(self, codes):
-        from ..colorimetry import linear_srgb_to_XYZ, srgb_decode
+        from ..colour.spaces import linear_srgb_to_XYZ
+        from ..colour.encoding import srgb_decode
 
         return linear_srgb_to_XYZ(srgb_decode(np.asarray(codes, dtype=np.float64) / 255.0))
 

@@ -198,7 +198,7 @@ def load_visual_dataset(path, name: str | None = None) -> VisualDataSet:
     CIELAB is computed (CIE 15:2004) with the file's reference white; XYZ on the scale where that
     white has Y = 100.
     """
-    from ..colorimetry import XYZ_to_Lab
+    from ..colour.spaces import XYZ_to_Lab
 
     path = Path(path)
     try:
@@ -289,7 +289,7 @@ def load_combvd(folder) -> dict[str, VisualDataSet]:
     return out
 
 
-# Formula name → (showroom.colorimetry.delta_E method, keyword arguments).  CIE94 and CIEDE2000
+# Formula name → (showroom.colour.difference.delta_E method, keyword arguments).  CIE94 and CIEDE2000
 # with their reference-condition weights (kL = kC = kH = 1); CMC(1:1) is the perceptibility
 # setting that fits these threshold-to-small-difference data, CMC(2:1) the textile acceptability
 # one.
@@ -304,7 +304,7 @@ PERFORMANCE_FORMULAS = {
 
 def formula_differences(dataset: VisualDataSet, formula: str) -> np.ndarray:
     """ΔE of every pair of ``dataset`` by a :data:`PERFORMANCE_FORMULAS` name (standard first)."""
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
 
     formula = validate_choice(formula, PERFORMANCE_FORMULAS, "formula", fold=str)
     method, kwargs = PERFORMANCE_FORMULAS[formula]

@@ -191,7 +191,8 @@ def scielab_Lab(
     filter_set: str = DEFAULT_FILTER_SET,
 ) -> np.ndarray:
     """CIELAB (D65, 2°) of an sRGB-encoded image ``(H, W, 3)`` after S-CIELAB filtering."""
-    from ..colorimetry import XYZ_to_Lab, linear_srgb_to_XYZ, srgb_decode
+    from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
+    from ..colour.encoding import srgb_decode
 
     spd = _resolve_spd(samples_per_degree, viewing_distance_mm, dpi)
     xyz = linear_srgb_to_XYZ(srgb_decode(np.asarray(encoded)))
@@ -210,10 +211,10 @@ def scielab_delta_e(
     """Per-pixel S-CIELAB colour difference ``(H, W)`` between two sRGB-encoded images.
 
     ``samples_per_degree`` overrides the value derived from ``viewing_distance_mm`` and ``dpi``;
-    ``method`` is any :func:`showroom.colorimetry.delta_E` method (``"CIE 1976"``,
+    ``method`` is any :func:`showroom.colour.difference.delta_E` method (``"CIE 1976"``,
     ``"CIE 2000"``, ...); ``encoded_a`` is the reference for the asymmetric formulas.
     """
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
 
     a = np.asarray(encoded_a)
     b = np.asarray(encoded_b)

@@ -239,7 +239,7 @@ def render_mitsuba(scene, *, illuminant=None, spp=None, size=None, variant=None,
     ``extra["load"]`` says which it was.  ``timings["compile"]`` is the part of ``render`` Dr.Jit
     spent compiling kernels (zero when its cache had them).
     """
-    from ..colorimetry import observer_name
+    from ..colour.cie import observer_name
 
     t0 = time.perf_counter()
     scene = apply_options(scene, illuminant=illuminant, spp=spp, size=size, seed=seed,

@@ -126,7 +126,7 @@ def _read_pixels(path: str, mtime_ns: int, size: int, encoding: str) -> np.ndarr
     if not np.all(np.isfinite(data)):
         raise InputError("texture contains NaN or infinite values", path)
     if encoding == "srgb":
-        from ..colorimetry import srgb_decode
+        from ..colour.encoding import srgb_decode
 
         colour = srgb_decode(np.clip(data[..., :3], 0.0, 1.0)).astype(np.float32)
         data = np.concatenate([colour, data[..., 3:]], axis=-1) if data.shape[-1] > 3 else colour
@@ -222,7 +222,8 @@ def reflectance_dict(material, textures: _TextureReader, notes: list[str],
 def _sheen_spectrum(rgb: tuple[float, float, float]):
     """The sheen colour (linear Rec. 709) as a reflectance-like spectrum: constant where the
     channels are equal, else recovered as glTF base colours are (Jakob & Hanika 2019, D65)."""
-    from ..colorimetry import OBSERVER_2, linear_srgb_to_XYZ
+    from ..colour.cie import OBSERVER_2
+    from ..colour.spaces import linear_srgb_to_XYZ
     from ..scene.model import Spectrum
     from ..scene.spectra import recover_reflectance
 

@@ -11,7 +11,7 @@ the 2° observer, and about twice specfilm's systematic error under FL11.
 Scale.  :func:`render_xyz` returns ``XYZ_SCALE·(film XYZ)`` with ``XYZ_SCALE = π``: the
 reflectance-factor scale, on which a perfect white Lambertian patch under an irradiance whose
 luminance weight ``∫E ȳ dλ / ∫ȳ dλ`` is 1 comes out at Y = 1 (its radiance is E/π), the scale of
-:func:`showroom.colorimetry.reflectance_to_XYZ` (white Y = 1).  colour-science's illuminants are
+:func:`showroom.colour.spectral.reflectance_to_XYZ` (white Y = 1).  colour-science's illuminants are
 relative; :func:`showroom.render.mitsuba_spectra.illuminant_dict` fixes their luminance weight to
 ``intensity``, so: a directional light of ``irradiance=illuminant_dict(name, E)`` gives a white
 patch facing it Y = E; a constant environment of ``radiance=illuminant_dict(name, E/π)`` gives every
@@ -83,7 +83,7 @@ def _mi():
 def _cmfs(observer):
     import colour
 
-    from ..colorimetry import observer_name
+    from ..colour.cie import observer_name
 
     return colour.MSDS_CMFS[observer_name(observer)]
 
@@ -107,7 +107,7 @@ def xyz_film_dict(
     under FL11 is twice specfilm's, see :func:`patch_check`).  ``rfilter`` is a Mitsuba
     reconstruction filter (``box`` for colorimetric patches, ``gaussian`` for pictures).
     """
-    from ..colorimetry import OBSERVER_2, observer_name
+    from ..colour.cie import OBSERVER_2, observer_name
 
     if int(width) < 1 or int(height) < 1:
         raise InputError(f"image size must be positive, got {width}x{height}")
@@ -326,7 +326,8 @@ def xyz_to_outputs(
     unadapted otherwise) → sRGB encoding, clipped to 0–1.  Both files are written atomically.
     Returns ``{"exr": path, "png": path, "png_clipped": pixels clipped}``.
     """
-    from ..colorimetry import XYZ_to_linear_srgb, srgb_encode
+    from ..colour.spaces import XYZ_to_linear_srgb
+    from ..colour.encoding import srgb_encode
     from ..io.images import write_image
 
     xyz = np.asarray(xyz)
@@ -444,7 +445,7 @@ def patch_means(xyz: np.ndarray, n: int, size: int, columns: int = 6) -> np.ndar
 def reference_patch_XYZ(sd, illuminant: str, observer: str | int = 2) -> np.ndarray:
     """colour-science's XYZ of a reflectance under a CIE illuminant, white Y = 1
     (``colour.sd_to_XYZ``, ASTM E308, CIE 15:2004 eq. 7.1–7.3)."""
-    from ..colorimetry import reflectance_to_XYZ
+    from ..colour.spectral import reflectance_to_XYZ
 
     return reflectance_to_XYZ(sd, illuminant, observer)
 
@@ -476,7 +477,9 @@ def patch_check(
     "size", "variant", "film", "observer", "illuminants": {name: {"max_dE00", "mean_dE00",
     "white_XYZ", "white_XYZ_reference", "patches": {patch: ΔE00}}}}``.
     """
-    from ..colorimetry import XYZ_to_Lab, delta_E, observer_name
+    from ..colour.spaces import XYZ_to_Lab
+    from ..colour.difference import delta_E
+    from ..colour.cie import observer_name
 
     import colour
 

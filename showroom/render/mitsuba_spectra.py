@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..colorimetry import illuminant_names
+from ..colour.cie import illuminant_names
 from ..errors import InputError
+from ..colour.science import colour_science
 
 __all__ = [
     "MITSUBA_RANGE",
@@ -39,11 +40,6 @@ MITSUBA_RANGE = (360.0, 830.0)
 _GRID_TOL = 1e-6  # nm: how close to a uniform grid a spacing must be to pass as ``regular``
 trapezoid = getattr(np, "trapezoid", None) or np.trapz  # NumPy 2 renamed trapz
 
-
-def _colour():
-    import colour
-
-    return colour
 
 
 def validate_spectrum(
@@ -173,7 +169,7 @@ def reflectance_dict(sd_or_wavelengths, values=None, *, what: str = "reflectance
 
 def illuminant_sd(name: str):
     """A CIE illuminant of colour-science by name (A, D50, D65, FL1–FL12, LED-*, …)."""
-    colour = _colour()
+    colour = colour_science()
     if name not in colour.SDS_ILLUMINANTS:
         raise InputError(
             f"unknown illuminant {name!r}; choose one of: {', '.join(illuminant_names())}"
@@ -185,7 +181,7 @@ def luminance_weight(wavelengths, values, observer: str | int = 2) -> float:
     """``∫S ȳ dλ / ∫ȳ dλ`` over 360–830 nm for ``S`` interpolated linearly between its samples
     and extended by its end values, as Mitsuba sees it (trapezoidal rule on the observer's 1 nm
     table)."""
-    from ..colorimetry import luminance_weight as weight  # the one owner (360–830 nm, 1 nm)
+    from ..colour.spectral import luminance_weight as weight  # the one owner (360–830 nm, 1 nm)
 
     w, v = extend_to_range(*validate_spectrum(wavelengths, values, trim=True))
     return weight(lambda grid: np.interp(grid, w, v), observer, "trapezoid")

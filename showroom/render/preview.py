@@ -190,7 +190,7 @@ def render_pyrender(scene, *, illuminant=None, spp=None, size=None, variant=None
     :class:`Preview` pass through."""
     import time
 
-    from ..colorimetry import linear_srgb_to_XYZ
+    from ..colour.spaces import linear_srgb_to_XYZ
     from .backends import RenderResult, apply_options
     from .preview_colour import srgb8_to_linear
 

@@ -33,8 +33,11 @@ import math
 
 import numpy as np
 
-from ..colorimetry import XYZ_to_linear_srgb, observer_name, srgb_decode, srgb_encode
+from ..colour.spaces import XYZ_to_linear_srgb
+from ..colour.cie import observer_name
+from ..colour.encoding import srgb_decode, srgb_encode
 from ..errors import InputError
+from ..colour.science import colour_science
 
 __all__ = [
     "PREVIEW_OBSERVER",
@@ -74,15 +77,10 @@ GAMMA = 2.2
 _GRID = np.arange(360.0, 831.0, 1.0)
 
 
-def _colour():
-    import colour
-
-    return colour
-
 
 @functools.lru_cache(maxsize=4)
 def _cmfs(observer: str):
-    colour = _colour()
+    colour = colour_science()
     shape = colour.SpectralShape(float(_GRID[0]), float(_GRID[-1]), 1.0)
     return colour.MSDS_CMFS[observer].copy().align(shape)
 
@@ -91,7 +89,7 @@ def spectrum_XYZ_1nm(reflectance, illuminant, observer=PREVIEW_OBSERVER) -> np.n
     """XYZ ``(3,)`` of ``reflectance`` (None: a perfect white) under ``illuminant`` (both
     :class:`~showroom.scene.model.Spectrum`), white ``Y = 1`` (CIE 15:2004 eq. 7.1–7.3 as a
     1 nm sum; see the module docstring)."""
-    from ..colorimetry import XYZ_1nm  # the one owner of the 1 nm sum
+    from ..colour.spectral import XYZ_1nm  # the one owner of the 1 nm sum
 
     ill = np.asarray(illuminant(_GRID), dtype=np.float64)
     if float(np.sum(ill * _cmfs(observer_name(observer)).values[:, 1])) <= 0:
@@ -163,7 +161,7 @@ def texel_lut(dye, illuminant, observer=PREVIEW_OBSERVER, white=None):
     spectra = _texel_spectra()
     if spectra is None:
         return None
-    from ..colorimetry import XYZ_1nm  # the one owner of the 1 nm sum
+    from ..colour.spectral import XYZ_1nm  # the one owner of the 1 nm sum
 
     ill = np.asarray(illuminant(_GRID), dtype=np.float64)
     d = np.asarray(dye(_GRID), dtype=np.float64) if dye is not None else np.ones_like(_GRID)
@@ -469,7 +467,9 @@ def measure_preview_error(modes=("exact", "gamma", "raw"), illuminant: str = "D6
     "patches": {name: ΔE00}}}``; ``colour_science`` is Mitsuba's own error against
     ``colour.sd_to_XYZ`` on the same patches (how far the reference itself is from the
     analytic answer)."""
-    from ..colorimetry import XYZ_to_Lab, delta_E, linear_srgb_to_XYZ, reflectance_to_XYZ
+    from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
+    from ..colour.difference import delta_E
+    from ..colour.spectral import reflectance_to_XYZ
     from .mitsuba_render import render_xyz
     from .preview import Preview
 

@@ -20,7 +20,7 @@ def _read_texture(tex) -> np.ndarray:
     """A texture's values ``(H, W, C)`` float64 in linear light (grey maps have C = 1)."""
     import OpenImageIO as oiio
 
-    from ..colorimetry import srgb_decode
+    from ..colour.encoding import srgb_decode
 
     path = Path(tex.path)
     inp = oiio.ImageInput.open(str(path))
@@ -172,7 +172,7 @@ class PreviewMaterials:
         self._texture_means[m.name] = linear.reshape(-1, 3).mean(axis=0)
         v = linear / scale
         if self.colour != "exact":  # pyrender's shader decodes base-colour textures as sRGB
-            from ..colorimetry import srgb_encode
+            from ..colour.encoding import srgb_encode
 
             v = srgb_encode(v)
         data = np.rint(np.clip(v, 0.0, 1.0) * 255.0).astype(np.uint8)

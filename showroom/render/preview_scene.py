@@ -131,7 +131,7 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         # colour bypasses the shader, so it is written encoded.
         bg = np.clip(ambient, 0.0, 1.0)
         if self.colour == "exact":
-            from ..colorimetry import srgb_encode
+            from ..colour.encoding import srgb_encode
 
             bg = srgb_encode(bg)
         else:

@@ -58,7 +58,7 @@ _BINS = 4096  # linear [0, 1] in bins of 1/4096: at most one code boundary in ea
 def _reference_codes(linear) -> np.ndarray:
     """``rint(255 · encode(clip(x, 0, 1)))``: IEC 61966-2-1 eq. 2 on float64, the definition
     :func:`encode_srgb8` reproduces."""
-    from ..colorimetry import srgb_encode
+    from ..colour.encoding import srgb_encode
 
     x = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
     return np.rint(srgb_encode(x) * 255.0).astype(np.uint8)

@@ -14,7 +14,8 @@ from typing import Mapping
 
 import numpy as np
 
-from ..colorimetry import ColourTarget, parse_target
+from ..colour.targets import ColourTarget
+from ..io.targets import parse_target
 from ..errors import InputError
 
 __all__ = ["MaterialColour", "ExportColourway", "COLOURWAY_KEYS", "parse_colourways",

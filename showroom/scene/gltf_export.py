@@ -43,7 +43,7 @@ Colourways file (TOML or JSON)::
 ``materials`` keys name a material of the source (or a part: a glTF node primitive as
 :func:`~showroom.scene.gltf.load_gltf` names it, a scene object; a part key wins over its
 material's name and applies to its mesh wherever the mesh is instanced); ``target`` any colour of
-:func:`~showroom.colorimetry.parse_target`; ``sheen`` a colour of the same syntax or ``[r, g, b]``
+:func:`~showroom.io.targets.parse_target`; ``sheen`` a colour of the same syntax or ``[r, g, b]``
 linear in 0–1.  JSON: ``{"colourways": [{"name": ..., "materials": {...}}]}`` or the bare list.
 
 The parts live beside this module: the colourways file in :mod:`~showroom.scene.colourways_file`,
@@ -61,7 +61,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..colorimetry import ColourTarget, srgb_decode, srgb_encode
+from ..colour.targets import ColourTarget
+from ..colour.encoding import srgb_decode, srgb_encode
 from ..errors import InputError
 from .colourways_file import (
     COLOURWAY_KEYS,
@@ -124,7 +125,7 @@ def _clipped_linear(target: ColourTarget, notes: list[str], what: str) -> np.nda
 
 
 def _linear_to_Lab(rgb) -> list[float]:
-    from ..colorimetry import linear_srgb_to_Lab
+    from ..colour.spaces import linear_srgb_to_Lab
 
     return [round(float(v), 4) for v in linear_srgb_to_Lab(np.asarray(rgb, dtype=np.float64))]
 
@@ -134,7 +135,7 @@ def _recolour_texture(glb: _Glb, info: dict, factor, target: ColourTarget, metho
     """A new texture whose colour (factor × texture) has the target's mean inside ``mask`` (a
     texture-space bool array; None: everywhere), texels outside it as they were; None where the
     texture is constant (nothing to keep: the factor carries the colour)."""
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
     from ..io.images import Image
     from ..texture.engine import recolour_image
 

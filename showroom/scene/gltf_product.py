@@ -37,7 +37,7 @@ def sheen_colour_for(strength: float, target_xyz) -> tuple:
     has; the source's own sheen hue would tint the new colour back towards the old."""
     import numpy as np
 
-    from ..colorimetry import XYZ_to_linear_srgb
+    from ..colour.spaces import XYZ_to_linear_srgb
 
     t = np.clip(XYZ_to_linear_srgb(np.asarray(target_xyz, dtype=np.float64)), 0.0, None)
     top = float(t.max())

@@ -68,7 +68,8 @@ def _texture(asset, ref: GltfTexture | None, cache_dir: Path, encoding: str,
 
 
 def _dye(m: GltfMaterial) -> Spectrum:
-    from ..colorimetry import OBSERVER_2, linear_srgb_to_XYZ
+    from ..colour.cie import OBSERVER_2
+    from ..colour.spaces import linear_srgb_to_XYZ
     from .spectra import recover_reflectance
 
     rgb = np.clip(np.asarray(m.base_colour_factor[:3], dtype=np.float64), 0.0, 1.0)

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..colorimetry import srgb_decode, srgb_encode
+from ..colour.encoding import srgb_decode, srgb_encode
 from ..errors import InputError
 from .glb import (
     _ARRAY_BUFFER,
@@ -71,7 +71,8 @@ def _texture_info(index: int, uv_transform, **extra) -> dict:
 
 def _dye_linear(dye, notes: list[str], what: str) -> np.ndarray:
     """The dye's colour as linear sRGB under D65 (CIE 1931 2°, as sRGB is defined), clipped."""
-    from ..colorimetry import OBSERVER_2, XYZ_to_linear_srgb
+    from ..colour.cie import OBSERVER_2
+    from ..colour.spaces import XYZ_to_linear_srgb
     from .spectra import spectrum_XYZ
 
     if np.ptp(dye.values) == 0:  # a neutral: exact (the import's inverse, gltf_to_model._dye)

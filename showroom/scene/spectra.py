@@ -9,7 +9,7 @@ Dyes (:func:`reflectance_spectrum`), as a scene file writes them:
   ``babelcolor:red`` — the BabelColor average of the same chart;
 * ``constant:0.5`` — a flat (neutral) reflectance;
 * ``lab:L,a,b[,ILL[,OBS]]``, ``lch:…``, ``#rrggbb``, ``srgb:r,g,b`` — a colour
-  (:func:`showroom.colorimetry.parse_target`; textile default D65 and the 10° observer) recovered
+  (:func:`showroom.io.targets.parse_target`; textile default D65 and the 10° observer) recovered
   to a smooth reflectance by Jakob & Hanika's sigmoid model (2019; a cached coefficient table,
   :mod:`showroom.synthesis.upsampling`, with colour-science's exact fit outside it): ``estimated`` is set and a warning logged, since any of the colour's metamers
   would do;
@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import InputError, validate_choice
 from .model import VISIBLE_NM, Spectrum
+from ..colour.science import colour_science
 
 __all__ = [
     "REFLECTANCE_SETS",
@@ -66,11 +67,6 @@ _RECOVERY_STEP_NM = 5.0
 _SPECTRUM_SUFFIXES = {".csv", ".txt", ".cgats", ".cgt", ".it8", ".spd", ".tsv", ".dat"}
 
 
-def _colour():
-    import colour
-
-    return colour
-
 
 def _key(name: str) -> str:
     """Patch names compared ignoring case, '-'/'_' for spaces and a density note '(.70 D)'."""
@@ -80,14 +76,14 @@ def _key(name: str) -> str:
 
 def reflectance_names(set_name: str = "colorchecker") -> list[str]:
     """The patch names of a named set."""
-    table = _colour().SDS_COLOURCHECKERS[REFLECTANCE_SETS[set_name]]
+    table = colour_science().SDS_COLOURCHECKERS[REFLECTANCE_SETS[set_name]]
     return list(table)
 
 
 def named_reflectance(set_name: str, patch: str) -> Spectrum:
     """A patch of a named set: ``named_reflectance("colorchecker", "red")``."""
     set_name = validate_choice(set_name, REFLECTANCE_SETS, "reflectance set")
-    table = _colour().SDS_COLOURCHECKERS[REFLECTANCE_SETS[set_name]]
+    table = colour_science().SDS_COLOURCHECKERS[REFLECTANCE_SETS[set_name]]
     by_key = {_key(n): n for n in table}
     name = by_key.get(_key(patch))
     if name is None:
@@ -97,7 +93,7 @@ def named_reflectance(set_name: str, patch: str) -> Spectrum:
 
 @functools.lru_cache(maxsize=256)
 def _jakob(XYZ: tuple[float, float, float], illuminant: str, observer: str):
-    colour = _colour()
+    colour = colour_science()
     cmfs = colour.MSDS_CMFS[observer]
     ill = colour.SDS_ILLUMINANTS[illuminant]
     # The cached coefficient table, polished to the colour (the exact fit where it lies outside).
@@ -116,9 +112,11 @@ def recover_reflectance(XYZ: ArrayLike, illuminant: str = "D65", observer: str |
     and ``observer``: Jakob & Hanika 2019 (:func:`.upsampling.upsample_XYZ`), sampled every 5 nm over
     360–830 nm, marked ``estimated`` (and, with ``warn``, a warning logged once: it is one
     metamer among many; without, the note goes to the info log)."""
-    from ..colorimetry import observer_name, reflectance_to_Lab, XYZ_to_Lab, whitepoint_xy
+    from ..colour.cie import observer_name, whitepoint_xy
+    from ..colour.spectral import reflectance_to_Lab
+    from ..colour.spaces import XYZ_to_Lab
 
-    colour = _colour()
+    colour = colour_science()
     obs = observer_name(observer)
     illuminant = validate_choice(illuminant, illuminant_choices(), "illuminant")
     xyz = np.asarray(XYZ, dtype=np.float64).reshape(3)
@@ -191,7 +189,8 @@ def _looks_like_file(text: str) -> bool:
 def reflectance_spectrum(text: str, base_dir: str | Path | None = None) -> Spectrum:
     """A dye reflectance from its text form (module docstring); relative files resolve against
     ``base_dir`` (the scene file's folder)."""
-    from ..colorimetry import OBSERVER_2, parse_target
+    from ..colour.cie import OBSERVER_2
+    from ..io.targets import parse_target
 
     raw = str(text).strip()
     scheme, sep, body = raw.partition(":")
@@ -224,14 +223,15 @@ def reflectance_spectrum(text: str, base_dir: str | Path | None = None) -> Spect
 
 def illuminant_choices() -> list[str]:
     """Names of the CIE and other illuminants colour-science tabulates."""
-    return list(_colour().SDS_ILLUMINANTS)
+    return list(colour_science().SDS_ILLUMINANTS)
 
 
 def luminance_weighted_mean(spectrum: Spectrum) -> float:
     """``∫S ȳ dλ / ∫ȳ dλ`` over 360–830 nm (CIE 1931 2° ȳ, the 1 nm sum of
-    :func:`showroom.colorimetry.luminance_weight`; S interpolated linearly and held at its end
+    :func:`showroom.colour.spectral.luminance_weight`; S interpolated linearly and held at its end
     values outside its samples, as the renderer extends it)."""
-    from ..colorimetry import OBSERVER_2, luminance_weight
+    from ..colour.cie import OBSERVER_2
+    from ..colour.spectral import luminance_weight
 
     return luminance_weight(spectrum, OBSERVER_2, "sum")
 
@@ -249,7 +249,7 @@ def normalise_emitter(spectrum: Spectrum) -> Spectrum:
 def illuminant_spectrum(text: str, base_dir: str | Path | None = None) -> Spectrum:
     """A light's relative spectral power from a CIE name or an SPD file, normalised
     (:func:`normalise_emitter`)."""
-    colour = _colour()
+    colour = colour_science()
     raw = str(text).strip()
     by_lower = {n.lower(): n for n in colour.SDS_ILLUMINANTS}
     name = by_lower.get(raw.lower())
@@ -273,6 +273,6 @@ def illuminant_spectrum(text: str, base_dir: str | Path | None = None) -> Spectr
 def spectrum_XYZ(reflectance: Spectrum, illuminant: str = "D65",
                  observer: str | int = "10") -> np.ndarray:
     """Tristimulus values ``(3,)`` (white Y = 1) of a reflectance under a CIE illuminant."""
-    from ..colorimetry import reflectance_to_XYZ
+    from ..colour.spectral import reflectance_to_XYZ
 
     return reflectance_to_XYZ(reflectance.to_sd(), illuminant, observer)

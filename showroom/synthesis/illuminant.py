@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..characterisation.camera import ROOT_POLYNOMIAL_TERMS, root_polynomial_expansion
-from ..colorimetry import delta_E
+from ..colour.difference import delta_E
 from ..errors import InputError, fold_name, validate_choice
 from .spectral import (
     TRAINING_SETS,
@@ -43,6 +43,7 @@ from .spectral import (
     responses_to_XYZ,
     training_pairs,
 )
+from ..colour.science import colour_science
 
 __all__ = [
     "TRANSFORM_METHODS",
@@ -84,11 +85,6 @@ _CHUNK = 1 << 20  # pixels per block when expanding root-polynomial terms (bound
 _RCOND = 1e-10
 
 
-def _colour():
-    import colour
-
-    return colour
-
 
 def validate_method(method: str) -> str:
     """The canonical transform name; ``spectral`` and unknown names raise :class:`InputError`."""
@@ -103,7 +99,7 @@ def validate_method(method: str) -> str:
 
 def cat_name(transform: str) -> str:
     """colour-science's name of a chromatic adaptation transform (CAT02, Bradford, Von Kries, …)."""
-    return validate_choice(transform, _colour().CHROMATIC_ADAPTATION_TRANSFORMS,
+    return validate_choice(transform, colour_science().CHROMATIC_ADAPTATION_TRANSFORMS,
                            "chromatic adaptation transform",
                            fold=lambda s: s.strip().lower().replace(" ", ""))
 
@@ -314,7 +310,7 @@ def cat_transform(source="D65", target="A", device="srgb",
     under ``source`` (:func:`~showroom.synthesis.spectral.responses_to_XYZ`), so that the
     source white maps onto the target white in every case.
     """
-    colour = _colour()
+    colour = colour_science()
     dev = get_device(device)
     cat = cat_name(transform)
     src_name, _ = resolve_illuminant(source)
@@ -371,7 +367,7 @@ def evaluate_prediction(pred, v2, device="xyz", target="A") -> dict:
     characterisation on the ColorChecker under the target (XYZ 10°), the same matrix for the
     prediction and the truth.
     """
-    colour = _colour()
+    colour = colour_science()
     pred, v2 = _check_pairs(pred, v2)
     out = {"n": int(len(pred)), "rms": float(np.sqrt(np.mean((pred - v2) ** 2)))}
     try:

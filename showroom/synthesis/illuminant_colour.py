@@ -62,7 +62,7 @@ NON_UNIFORM = 0.03
 def linear_clip_level(encoding: str = "srgb") -> float:
     """:data:`FULL_SCALE_CLIP` in linear units for an image stored in ``encoding``."""
     if encoding == "srgb":
-        from ..colorimetry import srgb_decode
+        from ..colour.encoding import srgb_decode
 
         return float(srgb_decode(FULL_SCALE_CLIP))
     return FULL_SCALE_CLIP

@@ -30,6 +30,7 @@ import functools
 import numpy as np
 
 from ..errors import InputError
+from ..colour.science import colour_science
 
 __all__ = ["WAVELENGTHS", "DIRECTIONS", "mismatch_region", "mismatch_extent", "inside",
            "smooth_prediction", "natural_bounds"]
@@ -42,20 +43,15 @@ DIRECTIONS = 128
 INSIDE_TOLERANCE = 2e-4
 
 
-def _colour():
-    import colour
-
-    return colour
-
 
 def _observer(observer) -> str:
-    from ..colorimetry import observer_name
+    from ..colour.cie import observer_name
 
     return observer_name(observer)
 
 
 def _sd(illuminant):
-    colour = _colour()
+    colour = colour_science()
     if isinstance(illuminant, str):
         key = {k.lower(): k for k in colour.SDS_ILLUMINANTS}.get(illuminant.strip().lower())
         if key is None:
@@ -72,7 +68,7 @@ def _weights_named(illuminant: str, observer: str) -> np.ndarray:
 
 def _weights(sd, observer: str) -> np.ndarray:
     """``A (3, W)``: XYZ of a reflectance on :data:`WAVELENGTHS` under ``sd``, white Y = 1."""
-    colour = _colour()
+    colour = colour_science()
     cmfs = colour.MSDS_CMFS[observer]
     wl = WAVELENGTHS
     cmf = np.stack([np.interp(wl, cmfs.wavelengths, cmfs.values[:, j]) for j in range(3)])
@@ -167,13 +163,13 @@ def mismatch_region(xyz_under_1, illuminant_1="D65", illuminant_2="A", observer=
 
 
 def _lab(xyz, A) -> np.ndarray:
-    colour = _colour()
+    colour = colour_science()
     white = A.sum(axis=1)
     return colour.XYZ_to_Lab(np.asarray(xyz, dtype=np.float64), colour.XYZ_to_xy(white))
 
 
 def _dE00(a, b) -> np.ndarray:
-    return np.asarray(_colour().delta_E(a, b, method="CIE 2000"), dtype=np.float64)
+    return np.asarray(colour_science().delta_E(a, b, method="CIE 2000"), dtype=np.float64)
 
 
 def smooth_prediction(xyz_under_1, illuminant_1="D65", illuminant_2="A", observer="10"):
@@ -182,7 +178,7 @@ def smooth_prediction(xyz_under_1, illuminant_1="D65", illuminant_2="A", observe
     :data:`WAVELENGTHS`."""
     from .upsampling import upsample_XYZ
 
-    colour = _colour()
+    colour = colour_science()
     xyz1 = _check_xyz(xyz_under_1)
     obs = _observer(observer)
     sd1 = _sd(illuminant_1)[0]

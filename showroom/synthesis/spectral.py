@@ -32,8 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..colorimetry import OBSERVER_2, OBSERVER_10, observer_name
+from ..colour.cie import OBSERVER_2, OBSERVER_10, observer_name
 from ..errors import InputError
+from ..colour.science import colour_science
 
 __all__ = [
     "DEVICE_ALIASES",
@@ -65,11 +66,6 @@ TRAINING_SETS = {
 }
 RECOVERY_METHODS = ("Jakob 2019", "Otsu 2018", "Mallett 2019")
 
-
-def _colour():
-    import colour
-
-    return colour
 
 
 @contextlib.contextmanager
@@ -109,18 +105,18 @@ class Device:
 
 def device_names() -> list[str]:
     """The device names :func:`get_device` accepts."""
-    return ["xyz", "xyz2", "srgb", *_colour().MSDS_CAMERA_SENSITIVITIES]
+    return ["xyz", "xyz2", "srgb", *colour_science().MSDS_CAMERA_SENSITIVITIES]
 
 
 @functools.lru_cache(maxsize=16)
 def _device(key: str) -> Device:
-    colour = _colour()
+    colour = colour_science()
     if key == "xyz10":
         return Device("xyz", "xyz", OBSERVER_10, colour.MSDS_CMFS[OBSERVER_10])
     if key == "xyz2":
         return Device("xyz2", "xyz", OBSERVER_2, colour.MSDS_CMFS[OBSERVER_2])
     if key == "srgb":
-        from ..colorimetry import srgb_matrices
+        from ..colour.spaces import srgb_matrices
 
         m = srgb_matrices()[1]  # the exact inverse of the primaries' matrix, as colorimetry
         m.setflags(write=False)
@@ -136,7 +132,7 @@ def get_device(name) -> Device:
     text = str(name).strip()
     key = DEVICE_ALIASES.get(text.lower())
     if key is None:
-        cams = {c.lower(): c for c in _colour().MSDS_CAMERA_SENSITIVITIES}
+        cams = {c.lower(): c for c in colour_science().MSDS_CAMERA_SENSITIVITIES}
         key = cams.get(text.lower())
     if key is None:
         raise InputError(f"unknown device {text!r}; choose one of: {', '.join(device_names())}")
@@ -148,7 +144,7 @@ def get_device(name) -> Device:
 
 def illuminant_names() -> list[str]:
     """The CIE illuminants colour-science tabulates (A, D50, D65, FL1–FL12, LED-*, …)."""
-    return list(_colour().SDS_ILLUMINANTS)
+    return list(colour_science().SDS_ILLUMINANTS)
 
 
 def resolve_illuminant(illuminant) -> tuple[str, object]:
@@ -157,7 +153,7 @@ def resolve_illuminant(illuminant) -> tuple[str, object]:
     A file is CSV ``wavelength,power`` (or CGATS) read as :mod:`showroom.io.spectra` reads
     reflectances; only the shape of the power matters (see the module note on scale).
     """
-    colour = _colour()
+    colour = colour_science()
     if hasattr(illuminant, "wavelengths") and hasattr(illuminant, "values"):
         return str(getattr(illuminant, "name", "illuminant")), illuminant
     text = str(illuminant).strip()
@@ -183,7 +179,7 @@ def resolve_illuminant(illuminant) -> tuple[str, object]:
 
 
 def _as_sd_list(sds):
-    colour = _colour()
+    colour = colour_science()
     if isinstance(sds, colour.MultiSpectralDistributions):
         return colour.colorimetry.sds_and_msds_to_sds(sds), False
     if isinstance(sds, colour.SpectralDistribution):
@@ -195,7 +191,7 @@ def _as_sd_list(sds):
 
 
 def _responses(sd_list, ill_sd, device: Device) -> np.ndarray:
-    colour = _colour()
+    colour = colour_science()
     with _quiet():
         v = np.array(
             [colour.sd_to_XYZ(s, device.sensitivities, ill_sd) for s in sd_list], dtype=np.float64
@@ -222,13 +218,13 @@ def illuminant_response(illuminant="D65", device="xyz") -> np.ndarray:
     illuminants re-illuminates a highlight.
     """
     dev = get_device(device)
-    white = _colour().sd_ones(dev.sensitivities.shape)
+    white = colour_science().sd_ones(dev.sensitivities.shape)
     return device_responses(white, illuminant, dev)
 
 
 @functools.lru_cache(maxsize=4)
 def _training_sds(name: str) -> tuple:
-    colour = _colour()
+    colour = colour_science()
     if name == "colorchecker":
         return tuple(colour.SDS_COLOURCHECKERS[TRAINING_SETS[name]].values())
     from colour.quality.cfi2017 import load_TCS_CIE2017
@@ -266,7 +262,7 @@ def training_pairs(name_or_path, source="D65", target="A", device="xyz"):
     if key in TRAINING_SETS:
         dev = get_device(device)
         src, tgt = resolve_illuminant(source)[0], resolve_illuminant(target)[0]
-        if src in _colour().SDS_ILLUMINANTS and tgt in _colour().SDS_ILLUMINANTS:
+        if src in colour_science().SDS_ILLUMINANTS and tgt in colour_science().SDS_ILLUMINANTS:
             return (np.array(_training_responses(key, src, dev.name)),
                     np.array(_training_responses(key, tgt, dev.name)))
         sds = training_spectra(key)
@@ -364,7 +360,7 @@ def responses_to_XYZ(v, device="xyz", illuminant="D65"):
         m = np.linalg.inv(dev.matrix)
     else:
         name = resolve_illuminant(illuminant)[0]
-        if name not in _colour().SDS_ILLUMINANTS:
+        if name not in colour_science().SDS_ILLUMINANTS:
             raise InputError(f"a camera is evaluated under a CIE illuminant, not {name!r}")
         m = _camera_to_XYZ(dev.name, name)
     return v @ m.T, m @ white
@@ -399,7 +395,7 @@ def _recover_XYZ(xyz, ill_sd, cmfs, method: str):
 
 
 def _recover_many(xyz, ill_sd, cmfs, method: str) -> list:
-    colour = _colour()
+    colour = colour_science()
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
     with _quiet():
         if method == "Jakob 2019":
@@ -423,7 +419,7 @@ def recover_reflectance(value, illuminant="D65", observer=10, method="Jakob 2019
     The warning says the spectrum is a guess (any metamer fits) and how far it misses the colour
     where it does (colours beyond the object-colour solid or, for Mallett, the sRGB gamut).
     """
-    colour = _colour()
+    colour = colour_science()
     method = _recovery_method(method)
     v = np.asarray(value, dtype=np.float64)
     if v.shape != (3,) or not np.all(np.isfinite(v)):

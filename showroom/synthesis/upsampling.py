@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from ..colour.science import colour_science
 
 __all__ = [
     "TABLE_SIZE",
@@ -58,11 +59,6 @@ POLISH_TOLERANCE = 2e-3
 POLISH_STEPS = 8
 _FORMAT_VERSION = "1"
 
-
-def _colour():
-    import colour
-
-    return colour
 
 
 def cache_dir() -> Path:
@@ -188,7 +184,7 @@ class SpectralTable:
         self.weights = weights
         self.colourspace = colourspace
         self.path = path
-        colour = _colour()
+        colour = colour_science()
         self.white_xy = colour.XYZ_to_xy(weights.white)
         # The cube's RGB → XYZ with the colourspace's white adapted to the illuminant's (CAT02),
         # exactly as LUT3D_Jakob2019.generate maps its cells.
@@ -240,7 +236,7 @@ def _generate(w: _Weights, colourspace, size: int) -> np.ndarray:
     colour-science's ``generate`` does."""
     from colour.recovery.jakob2019 import lightness_scale
 
-    colour = _colour()
+    colour = colour_science()
     scale = lightness_scale(size)
     # Solved on a 5 nm grid over the same range: the coefficients describe R(λ) itself, and the
     # polish at lookup integrates on the recovery's own grid.
@@ -287,7 +283,7 @@ def spectral_table(cmfs, illuminant, size: int = TABLE_SIZE,
     disk cache, or built now (a few seconds) and cached."""
     from colour.recovery import LUT3D_Jakob2019
 
-    colour = _colour()
+    colour = colour_science()
     w = _weights(cmfs, illuminant)
     key = _digest(w, colourspace, size)
     with _LOCK:
@@ -378,7 +374,7 @@ def _main(argv=None) -> int:
     """Build (and cache) the tables for D65 with the 2° and 10° observers."""
     import argparse
 
-    colour = _colour()
+    colour = colour_science()
     p = argparse.ArgumentParser(prog="python -m showroom.synthesis.upsampling",
                                 description="build the cached Jakob 2019 spectral tables")
     p.add_argument("--illuminant", action="append", default=None,

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..colorimetry import ColourTarget, srgb_decode, srgb_encode
+from ..colour.targets import ColourTarget
+from ..colour.encoding import srgb_decode, srgb_encode
 from ..errors import InputError
 from ..io.images import Image
 from .mapping import (

@@ -30,7 +30,8 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from ..colorimetry import ColourTarget, srgb_encode
+from ..colour.targets import ColourTarget
+from ..colour.encoding import srgb_encode
 from ..shading import (
     Y_LINEAR_SRGB,
     interreflection_matrix,

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..colorimetry import ColourTarget
+from ..colour.targets import ColourTarget
 from ..errors import InputError
 from ..shading import interreflection_matrix, require_luminance, solve_body_with_ridge
 from .mapping import (
@@ -112,7 +112,7 @@ def recolour_float(rgb: np.ndarray, encoding: str, target: ColourTarget, method:
     tot = acc[:, :14].sum(axis=0)
     n = int(tot[13])
     require_pixels(n)
-    from ..colorimetry import srgb_encode
+    from ..colour.encoding import srgb_encode
 
     mean_enc, mean_lin = tot[4:7] / n, tot[7:10] / n
     if target.is_mean:

@@ -19,7 +19,7 @@ the same mapping takes three passes over the stored integers and never makes a f
    cells holds at most one rounding threshold, and one comparison with that threshold: the same
    code as ``rint(top·encode(U))`` up to float rounding at the thresholds.
 
-Codes are decoded through IEC 61966-2-1 tables built with :func:`showroom.colorimetry.srgb_decode`;
+Codes are decoded through IEC 61966-2-1 tables built with :func:`showroom.colour.encoding.srgb_decode`;
 the arithmetic is float32 for 8-bit images and float64 for 16-bit ones (where float32 ``log U``
 would move about 1 % of the codes by one).  Rows are flat interleaved arrays, split into one chunk
 per thread for the histograms and run in parallel over rows for the synthesis.
@@ -51,7 +51,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..colorimetry import ColourTarget, srgb_decode, srgb_encode
+from ..colour.targets import ColourTarget
+from ..colour.encoding import srgb_decode, srgb_encode
 from ..shading import (
     LOG_FLOOR,
     Y_LINEAR_SRGB,

@@ -14,7 +14,7 @@ handful of full-size float arrays.  Here the mapping takes two passes over the s
    float rounding at a threshold.  A pixel is clipped where any ``U_c > 1``, as the reference
    counts it.
 
-Codes are decoded through IEC 61966-2-1 tables (:func:`showroom.colorimetry.srgb_decode`); the
+Codes are decoded through IEC 61966-2-1 tables (:func:`showroom.colour.encoding.srgb_decode`); the
 arithmetic is float64.  16-bit images take the synthesis of
 :mod:`showroom.texture._deep_kernels` instead (the logarithm and the encoding computed per pixel,
 not looked up in the 1.3 MB threshold table that misses the cache).  A ``mean`` target takes one more pass (the code histograms, from which the
@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..colorimetry import ColourTarget
+from ..colour.targets import ColourTarget
 from ..shading import Y_LINEAR_SRGB, require_luminance
 from .kernels import _mask_args, _rows, parallel_jit
 from .kernels_interreflection import (

@@ -23,7 +23,8 @@ from typing import Callable
 
 import numpy as np
 
-from ..colorimetry import ColourTarget, srgb_decode, srgb_encode
+from ..colour.targets import ColourTarget
+from ..colour.encoding import srgb_decode, srgb_encode
 from ..errors import InputError, validate_choice
 from ..shading import (
     LOG_FLOOR,

@@ -2,7 +2,7 @@
 
 Both images are sRGB-encoded floats ``(H, W, 3)`` in [0, 1]; their CIELAB is computed with the
 sRGB reference, D65 and the CIE 1931 2° observer (IEC 61966-2-1), the colour differences by
-colour-science through :func:`showroom.colorimetry.delta_E`.  Image A is the reference (standard)
+colour-science through :func:`showroom.colour.difference.delta_E`.  Image A is the reference (standard)
 for the asymmetric formulas (ΔE94, CMC).
 """
 
@@ -111,7 +111,8 @@ def compare_with_map(encoded_a, encoded_b, mask=None, scielab=None, method: str 
 
 
 def _compare(encoded_a, encoded_b, mask, scielab, map_method):
-    from ..colorimetry import delta_E, srgb_to_Lab
+    from ..colour.difference import delta_E
+    from ..colour.spaces import srgb_to_Lab
 
     a, b = _check_pair(encoded_a, encoded_b)
     m = _check_mask(mask, a.shape)
@@ -151,7 +152,7 @@ def _compare(encoded_a, encoded_b, mask, scielab, map_method):
 
 
 def _scielab_summary(a, b, mask, params: dict) -> dict:
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
     from ..perception.scielab import (
         DEFAULT_FILTER_SET,
         SCIELAB_FILTER_SETS,
@@ -201,7 +202,8 @@ def _scielab_summary(a, b, mask, params: dict) -> dict:
 
 def delta_e_map(encoded_a, encoded_b, method: str = "CIE 2000") -> np.ndarray:
     """Per-pixel colour difference ``(H, W)`` between two sRGB-encoded images (A the reference)."""
-    from ..colorimetry import delta_E, srgb_to_Lab
+    from ..colour.difference import delta_E
+    from ..colour.spaces import srgb_to_Lab
 
     a, b = _check_pair(encoded_a, encoded_b)
     return np.asarray(delta_E(srgb_to_Lab(a), srgb_to_Lab(b), method), dtype=np.float64)

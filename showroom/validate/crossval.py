@@ -237,14 +237,14 @@ def scene_light(scene, point=None, normal=None) -> SceneLight:
 
 def to_device(xyz, light: SceneLight) -> np.ndarray:
     """Rendered XYZ → the pipeline's device: linear sRGB, unadapted, the scene's white at Y = 1."""
-    from ..colorimetry import XYZ_to_linear_srgb
+    from ..colour.spaces import XYZ_to_linear_srgb
 
     return XYZ_to_linear_srgb(np.asarray(xyz, dtype=np.float64) / light.white_Y)
 
 
 def device_Lab(linear, light: SceneLight) -> np.ndarray:
     """CIELAB of device values relative to the scene's white (its own chromaticity, 2°)."""
-    from ..colorimetry import XYZ_to_Lab, linear_srgb_to_XYZ
+    from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
 
     return XYZ_to_Lab(linear_srgb_to_XYZ(linear), light.white_xy)
 

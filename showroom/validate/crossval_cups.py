@@ -91,7 +91,7 @@ def _regions_for(variant: str, masks: dict) -> tuple[list[np.ndarray], np.ndarra
 
 
 def _dE94(reference, sample, light, mask) -> np.ndarray:
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
 
     return delta_E(device_Lab(reference[mask], light), device_Lab(sample[mask], light), "CIE 1994")
 

@@ -59,7 +59,7 @@ def swatch_scene(board, weave: str, colourway: str):
 
 def fabric_experiment(board, settings, renderer):
     """Returns ``(summary, images)``."""
-    from ..colorimetry import srgb_decode, srgb_encode
+    from ..colour.encoding import srgb_decode, srgb_encode
     from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS, map_pixels
     from .compare import compare_images, compare_with_map
 

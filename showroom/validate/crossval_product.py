@@ -43,7 +43,7 @@ ROUTES = ("preview", "recolour", "relight")
 def lab_of(xyz, white_Y: float, white_xy) -> np.ndarray:
     """CIELAB of XYZ pixels relative to a white of luminance ``white_Y`` and chromaticity
     ``white_xy``."""
-    from ..colorimetry import XYZ_to_Lab
+    from ..colour.spaces import XYZ_to_Lab
 
     return XYZ_to_Lab(np.asarray(xyz, dtype=np.float64) / float(white_Y), white_xy)
 
@@ -52,7 +52,7 @@ def region_delta_e(reference, sample, mask, white_Y: float, white_xy, scale: flo
     """``(stats, map)``: CIEDE2000 of ``sample`` against ``reference`` (XYZ ``(H, W, 3)``) over
     ``mask`` (bool ``(H, W)``), times ``scale``; ``stats`` holds ``dE00_mean``, ``dE00_p95``,
     ``dE00_max``, ``pixels``; ``map`` is ``(H, W)`` with NaN outside the mask."""
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
 
     mask = np.asarray(mask, dtype=bool)
     ref = np.asarray(reference, dtype=np.float64)
@@ -89,7 +89,8 @@ def recolour_render(original_xyz, mask, target_xyz, texture_mean_Y: float, white
     ``original_xyz`` aimed at ``target_xyz`` (the colourway's D65 colour, white Y = 1) scaled by
     the region's shading, ``mean Y(render region) / (white_Y · texture_mean_Y)``.  Returns
     ``(xyz, report)``; pixels outside the mask are the original's."""
-    from ..colorimetry import XYZ_to_linear_srgb, linear_srgb_to_XYZ, srgb_decode, srgb_encode
+    from ..colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
+    from ..colour.encoding import srgb_decode, srgb_encode
     from ..texture.mapping import map_pixels, validate_method
 
     m = validate_method(method)

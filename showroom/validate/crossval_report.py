@@ -19,7 +19,7 @@ _VMAX = {"cups": 2.0, "whatif": 3.0, "fabric": 3.0, "yarn": 4.0}
 
 
 def _display(linear) -> np.ndarray:
-    from ..colorimetry import srgb_encode
+    from ..colour.encoding import srgb_encode
 
     return srgb_encode(np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0))
 
@@ -51,7 +51,7 @@ def _part(s: dict, variant: str, part: str) -> str:
 
 
 def _cups(report, folder: Path, s: dict, imgs: dict) -> None:
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
     from .crossval import device_Lab
 
     names = s["colourways"]

@@ -86,7 +86,7 @@ def _mismatch(info, source, target) -> dict:
     """The metamer mismatch region of the dye's colour known only by its D65 coordinates
     (:func:`showroom.synthesis.metamerism.mismatch_extent`, 2°: the device's observer), with each
     route's prediction of that flat colour judged inside or outside it."""
-    from ..colorimetry import linear_srgb_to_XYZ
+    from ..colour.spaces import linear_srgb_to_XYZ
     from ..synthesis.illuminant import transform_for
     from ..synthesis.metamerism import mismatch_extent
 
@@ -101,7 +101,7 @@ def _mismatch(info, source, target) -> dict:
 
 def whatif_experiment(scene, settings, renderer, cache):
     """Returns ``(summary, images)``; ``cache`` from :func:`.crossval_cups.cups_experiment`."""
-    from ..colorimetry import delta_E
+    from ..colour.difference import delta_E
     from ..synthesis.illuminant import transform_for
 
     source = "D65"

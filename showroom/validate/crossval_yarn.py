@@ -49,7 +49,7 @@ def texture_statistics(encoded, mask=None) -> dict:
     distribution of the interreflection exponent ``m`` of ``V = g·R^m`` (the mapping's own solve,
     its ridge included) over the pixels: percentiles 5, 25, 50, 75, 95 and its spread (p95 − p5).
     """
-    from ..colorimetry import srgb_decode
+    from ..colour.encoding import srgb_decode
     from ..shading import LOG_FLOOR, interreflection_coefficients
     from ..texture.analysis import analyse_texture
     from ..texture.mapping import RIDGE
@@ -69,7 +69,7 @@ def texture_statistics(encoded, mask=None) -> dict:
 
 
 def _encoded(lin):
-    from ..colorimetry import srgb_encode
+    from ..colour.encoding import srgb_encode
 
     clipped = int(np.count_nonzero(((lin < 0) | (lin > 1)).any(axis=-1)))
     return srgb_encode(np.clip(lin, 0.0, 1.0)), clipped
@@ -78,7 +78,7 @@ def _encoded(lin):
 def yarn_images(stack, dye: str, illuminant: str = "D65"):
     """``(linear, linear_half0, linear_half1)`` device images of a stack in a dye of
     :data:`YARN_DYES` (or a dye text): linear sRGB, unadapted, a white diffuser at 1."""
-    from ..colorimetry import XYZ_to_linear_srgb
+    from ..colour.spaces import XYZ_to_linear_srgb
     from ..scene.spectra import reflectance_spectrum
 
     sd = reflectance_spectrum(YARN_DYES.get(dye, dye))
@@ -105,7 +105,7 @@ def _transfer(src_lin, tgt_lin, v_s):
 
 
 def _pair_entry(x_enc, x_lin, y, methods, lit, v_s):
-    from ..colorimetry import srgb_decode
+    from ..colour.encoding import srgb_decode
     from ..texture.mapping import map_pixels
     from .compare import compare_images, compare_with_map
 
@@ -146,7 +146,7 @@ def yarn_experiment(settings, renderer=None, cache=None):
     from colour.difference import delta_E_CIE1976
 
     from ..assets.yarns import DEFAULT_MODEL, render_stack
-    from ..colorimetry import XYZ_to_Lab, linear_srgb_to_XYZ
+    from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
     from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
 
     model = DEFAULT_MODEL

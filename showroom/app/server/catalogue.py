@@ -200,7 +200,7 @@ def _texture_luminance(path: Path, encoding: str) -> np.ndarray:
     (IEC 61966-2-1) for RGB, the value itself for a grey picture."""
     import OpenImageIO as oiio
 
-    from ...colorimetry import srgb_decode
+    from ...colour.encoding import srgb_decode
 
     inp = oiio.ImageInput.open(str(path))
     if inp is None:

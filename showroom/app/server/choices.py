@@ -19,6 +19,7 @@ import numpy as np
 
 from ...errors import InputError
 from ...scene.model import Spectrum
+from ...colour.science import colour_science
 
 __all__ = [
     "COLOUR_SYNTAX",
@@ -58,11 +59,6 @@ ILLUMINANT_MENU = {
     "LED-RGB1": "LED-RGB1 red-green-blue mix (2840 K)",
 }
 
-
-def _colour():
-    import colour
-
-    return colour
 
 
 # --- colours -------------------------------------------------------------------------------------
@@ -112,7 +108,7 @@ def canonical_colour(text: str, variants=()) -> ColourChoice:
     """A client's colour text checked and made canonical (syntax :data:`COLOUR_SYNTAX`), the
     dye not yet recovered (``dye`` None for ``"dye"`` choices): cheap, and an
     :class:`InputError` says what is wrong."""
-    from ...colorimetry import parse_target
+    from ...io.targets import parse_target
 
     raw = str(text).strip()
     if len(raw) > _MAX_TEXT:
@@ -278,7 +274,7 @@ def resolve_illuminant(text: str, spd_dir: Path | None = None) -> Illuminant:
         if path is None or not path.is_file():
             raise InputError(f"no uploaded SPD {raw!r}; upload one first")
         return _uploaded(str(path), m.group(1), path.stat().st_mtime_ns)
-    by_lower = {n.lower(): n for n in _colour().SDS_ILLUMINANTS}
+    by_lower = {n.lower(): n for n in colour_science().SDS_ILLUMINANTS}
     name = by_lower.get(raw.lower())
     if name is None:
         raise InputError(f"unknown illuminant {raw!r}; choose one of: "
@@ -321,11 +317,12 @@ def dye_library() -> list[dict]:
     ``id`` (a colour text for :func:`parse_colour`), ``name``, ``hex`` (sRGB under D65, CIE 1931
     2°, IEC 61966-2-1, clipped), ``Lab`` (D65, CIE 1964 10°: the textile default) and the
     spectrum (``wavelengths`` nm, ``values``)."""
-    from ...colorimetry import XYZ_to_linear_srgb, reflectance_to_Lab, reflectance_to_XYZ, \
-        srgb_encode
+    from ...colour.spaces import XYZ_to_linear_srgb
+    from ...colour.spectral import reflectance_to_Lab, reflectance_to_XYZ
+    from ...colour.encoding import srgb_encode
     from ...scene.spectra import REFLECTANCE_SETS
 
-    table = _colour().SDS_COLOURCHECKERS[REFLECTANCE_SETS["colorchecker"]]
+    table = colour_science().SDS_COLOURCHECKERS[REFLECTANCE_SETS["colorchecker"]]
     out = []
     for name, sd in table.items():
         rgb = srgb_encode(np.clip(XYZ_to_linear_srgb(reflectance_to_XYZ(sd, "D65", 2)), 0, 1))

@@ -61,7 +61,8 @@ def colour_inconstancy_map(xyz_1, white_1, xyz_2, white_2, exposure: float = 1.0
     scaled by ``exposure`` first (CIELAB's white is ``Y = 1``); whites have ``Y = 1``."""
     import colour
 
-    from ...colorimetry import XYZ_to_Lab, delta_E
+    from ...colour.spaces import XYZ_to_Lab
+    from ...colour.difference import delta_E
 
     a = np.asarray(xyz_1, dtype=np.float64) * float(exposure)
     b = np.asarray(xyz_2, dtype=np.float64) * float(exposure)

@@ -75,7 +75,7 @@ def _adaptation_matrix(spectrum) -> np.ndarray:
     matrices around CAT02 von Kries (CIE 159:2004) from the light's white to D65's."""
     import colour
 
-    from ...colorimetry import linear_srgb_to_XYZ, XYZ_to_linear_srgb
+    from ...colour.spaces import linear_srgb_to_XYZ, XYZ_to_linear_srgb
     from .metamerism import light_white_XYZ
 
     white = light_white_XYZ(spectrum)

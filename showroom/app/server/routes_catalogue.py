@@ -204,7 +204,7 @@ def _export(cat: Catalogue, product, part, choice) -> bytes:
     """The product's GLB with the picked colour on ``part`` as the variant
     :data:`EXPORT_VARIANT` (:func:`~showroom.scene.gltf_export.build_colourways_glb`): the dye
     as CIELAB under D65, CIE 1964 10° (the textile default of ``lab:``)."""
-    from ...colorimetry import reflectance_to_Lab
+    from ...colour.spectral import reflectance_to_Lab
     from ...scene.gltf_export import build_colourways_glb
 
     lab = reflectance_to_Lab(choice.dye.to_sd(), "D65", 10)

@@ -51,7 +51,7 @@ def viewer_available(root: Path = NODE_MODULES) -> tuple[bool, str]:
 
 
 def _lab_text(spectrum) -> str:
-    from ...colorimetry import reflectance_to_Lab
+    from ...colour.spectral import reflectance_to_Lab
 
     lab = reflectance_to_Lab(spectrum.to_sd(), "D65", 10)
     return "lab:" + ",".join(f"{v:.3f}" for v in lab)

@@ -1,10 +1,8 @@
 """The sRGB transfer function (IEC 61966-2-1:1999): how stored values relate to linear light.
 
-It lives in the I/O layer because reading and writing images needs it and the I/O layer must not
-import :mod:`showroom.colorimetry` (which reads spectrum files through :mod:`showroom.io`);
-:mod:`showroom.colorimetry` re-exports both functions, and that is the name the rest of the package
-uses.  Written out (not ``colour.cctf_*``) because it sits in every hot path;
-tests/test_colorimetry.py checks it against colour-science.
+The lowest colour module: image reading and writing (:mod:`showroom.io.images`) and every colour
+conversion need it.  Written out (not ``colour.cctf_*``) because it sits in every hot path;
+tests/test_colour.py checks it against colour-science.
 """
 
 from __future__ import annotations
