@@ -64,7 +64,7 @@ def _catalogue(folder: Path, size: str, spp: int):
     w, h = (int(v) for v in size.lower().split("x"))
     path = folder / f"bench-{w}x{h}-{spp}.toml"
     path.write_text(CATALOGUE.format(w=w, h=h, spp=spp,
-                                     scene=(ROOT / "scenes" / "cups.toml").as_posix()))
+                                     scene=(ROOT / "showroom" / "scenes" / "cups.toml").as_posix()))
     return load_catalogue(path)
 
 

@@ -13,14 +13,14 @@ Dr.Jit's compile time: 1 would be nothing but Mitsuba's own sampling); the sidec
 seconds and how each job's scene was made (``loaded`` or ``updated``).
 
 The web showroom's render worker the same way (``--server``, default on): three consecutive jobs
-(a visitor's three colours on the cup of scenes/cups.toml, each under D65 and A at the job form's
+(a visitor's three colours on the cup of showroom/scenes/cups.toml, each under D65 and A at the job form's
 default 160 × 120, 16 spp: one pass a light) through :func:`showroom.app.server.worker.run_render_job`
 in this process (one Dr.Jit thread; before each way a job of another scene, then the product's
 caches dropped), its process's
 session against ``render_scene`` without one (the worker before the session); Σ sampling from the
 renders' own timings.
 
-Products: the cups (scenes/cups.toml: three scene colourways, dyes on one cup) and, where
+Products: the cups (showroom/scenes/cups.toml: three scene colourways, dyes on one cup) and, where
 ../shared/data has it, Khronos' MaterialsVariantsShoe (three KHR_materials_variants: 2048² base-colour
 textures on the generated studio stage).  Other work shares these 2 cores: the load average is
 printed.
@@ -128,11 +128,11 @@ SERVER_COLOURS = ("colorchecker:red", "colorchecker:cyan", "colorchecker:orange 
 
 def forget_caches() -> None:
     """Drop the translation's kept materials and normal maps and the upsampled textures."""
-    from showroom.render import mitsuba_scene, mitsuba_session
+    from showroom.render.mitsuba import materials as mitsuba_materials
+    from showroom.render.mitsuba import session as mitsuba_session
 
-    mitsuba_scene._MATERIALS.clear()
-    mitsuba_scene._unit_normals.cache_clear()
-    mitsuba_session._UPSAMPLED.clear()
+    mitsuba_materials.forget_materials(files=False)
+    mitsuba_session.forget_upsampled()
 
 
 def server_warm(folder: Path) -> None:
@@ -145,7 +145,7 @@ def server_warm(folder: Path) -> None:
     job = folder / f"job-warm-{time.monotonic_ns()}"
     job.mkdir()
     worker.run_render_job(str(job), {
-        "scene": load_scene(ROOT / "scenes" / "swatch-board.toml"),
+        "scene": load_scene(ROOT / "showroom" / "scenes" / "swatch-board.toml"),
         "illuminants": [resolve_illuminant("D50"), resolve_illuminant("D65")], "objects": (),
         "width": 16, "height": 16, "spp": 1, "seed": 0, "tolerance": 1.0})
 
@@ -161,7 +161,7 @@ def server_once(folder: Path, session: bool, size=(160, 120), spp: int = 16) -> 
     worker._SESSION.clear()
     server_warm(folder)
     forget_caches()
-    base = load_scene(ROOT / "scenes" / "cups.toml")
+    base = load_scene(ROOT / "showroom" / "scenes" / "cups.toml")
     lights = [resolve_illuminant("D65"), resolve_illuminant("A")]
     real, seen = backends.render_scene, []
 
@@ -213,12 +213,12 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         warm_cat = folder / "warm.toml"
-        warm_cat.write_text(WARM.format(path=ROOT / "scenes" / "swatch-board.toml"))
+        warm_cat.write_text(WARM.format(path=ROOT / "showroom" / "scenes" / "swatch-board.toml"))
         warm = load_catalogue(warm_cat)
         for name in [n for n in args.products.split(",") if n]:
             if name not in PRODUCTS:
                 ap.error(f"--products: {name!r} is not one of {', '.join(PRODUCTS)}")
-            path = ROOT / "scenes" / "cups.toml" if name == "cups" else shared(*SHOE)
+            path = ROOT / "showroom" / "scenes" / "cups.toml" if name == "cups" else shared(*SHOE)
             if path is None:
                 print(f"{name}: ../shared/data absent, skipped")
                 continue
@@ -250,7 +250,7 @@ def main() -> int:
         if args.server:
             import drjit as dr
 
-            from showroom.render.mitsuba_setup import import_mitsuba
+            from showroom.render.mitsuba.variants import import_mitsuba
 
             import_mitsuba()
             dr.set_thread_count(1)

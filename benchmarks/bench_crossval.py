@@ -26,7 +26,7 @@ from showroom.scene import load_scene
 from showroom.validate import crossval as cv
 from showroom.validate.crossval_cups import _dE94, cup_regions, cups_experiment
 
-CUPS = Path(__file__).resolve().parents[1] / "scenes" / "cups.toml"
+CUPS = Path(__file__).resolve().parents[1] / "showroom" / "scenes" / "cups.toml"
 
 
 def noise_floor(scene, size: int, spp: int, binning: int, renderer, colour: str = "yellow",

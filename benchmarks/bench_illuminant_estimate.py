@@ -2,7 +2,7 @@
 against the same transfer with the known white, on physically rendered glossy objects and on a
 photograph.
 
-1. **Cups** (``scenes/cups.toml``: the ColorChecker red, green, blue and yellow as plastic, a
+1. **Cups** (``showroom/scenes/cups.toml``: the ColorChecker red, green, blue and yellow as plastic, a
    dielectric coat over a spectral diffuse body), rendered by Mitsuba (the cross-validation's
    renderer, :mod:`showroom.validate.crossval`) at 64×64 px under the scene's D65 and, relit, under
    CIE A.  ``V_S`` is estimated from the cup's pixels alone (the object mask a user gives); the
@@ -65,9 +65,9 @@ def cups(size: int, spp: int) -> dict:
         Renderer,
         device_Lab,
         scene_light,
-        scenes_dir,
         to_device,
     )
+    from showroom.io.bundled import scenes_dir
     from showroom.validate.crossval_cups import CUP_OBJECT, cup_regions
 
     base = load_scene(scenes_dir() / "cups.toml")

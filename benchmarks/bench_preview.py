@@ -1,6 +1,6 @@
 """pyrender preview speed and colour (docs/architecture.md §Rendering): the living room at 1280×720.
 
-a. Frames per second of ``scenes/living-room.toml`` (79k triangles, five woven fabrics with α and
+a. Frames per second of ``showroom/scenes/living-room.toml`` (79k triangles, five woven fabrics with α and
    normal maps, sheen, traced visibility, two area lights as spots, ambient fill) in the
    preview's settings, and the latency from a colour change (the sofa's dye replaced) to the
    new frame in hand as a numpy array; goal ≤ 150 ms here.  Two paths: :meth:`Preview.recolour`
@@ -40,8 +40,8 @@ from common import write_results
 from showroom.render.preview import Preview, configure_environment
 
 ROOT = Path(__file__).resolve().parents[1]
-LIVING_ROOM = ROOT / "scenes" / "living-room.toml"
-SWATCH_BOARD = ROOT / "scenes" / "swatch-board.toml"
+LIVING_ROOM = ROOT / "showroom" / "scenes" / "living-room.toml"
+SWATCH_BOARD = ROOT / "showroom" / "scenes" / "swatch-board.toml"
 SETTINGS = {
     "default (normal maps, 4x MSAA)": {},
     "fast (no normal maps, no MSAA)": {"normal_maps": False, "samples": 0},

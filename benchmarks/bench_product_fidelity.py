@@ -142,10 +142,10 @@ def render(scene, backend: str, **options):
 
 def render_physical(scene, sheen: bool):
     """XYZ and the seconds of ``mi.render`` alone, with or without the sheen layer."""
-    from showroom.render.mitsuba_render import render_xyz
-    from showroom.render.mitsuba_scene import (load_mitsuba_scene, register_scene_plugins,
+    from showroom.render.mitsuba.render import render_xyz
+    from showroom.render.mitsuba.scene import (load_mitsuba_scene, register_scene_plugins,
                                                translate_scene)
-    from showroom.render.mitsuba_setup import select_variant
+    from showroom.render.mitsuba.variants import select_variant
 
     select_variant(scene.render.variant)
     register_scene_plugins()
@@ -294,7 +294,7 @@ def main(argv=None) -> None:
         import showroom
 
         print(f"showroom from {Path(showroom.__file__).parent}")
-        from showroom.render.mitsuba_setup import select_variant
+        from showroom.render.mitsuba.variants import select_variant
 
         select_variant(None)  # Dr.Jit's LLVM started before the preview's EGL loads Mesa's
         figures = {"preview_vs_physical": preview_vs_physical(size, args.spp, {}, causes=False)}
@@ -303,7 +303,7 @@ def main(argv=None) -> None:
         return
     from common import write_results
 
-    from showroom.render.mitsuba_setup import select_variant
+    from showroom.render.mitsuba.variants import select_variant
 
     figures: dict = {"size": list(size), "spp": args.spp, "reference_spp": args.reference_spp,
                      "variant": select_variant(None)}

@@ -23,10 +23,10 @@ import time
 import numpy as np
 from common import write_results
 
-from showroom.render.mitsuba_plugins import dye_texture_dict
-from showroom.render.mitsuba_render import load_scene
-from showroom.render.mitsuba_setup import available_variants, select_variant
-from showroom.render.mitsuba_spectra import reflectance_dict
+from showroom.render.mitsuba.dye import dye_texture_dict
+from showroom.render.mitsuba.render import load_scene
+from showroom.render.mitsuba.variants import available_variants, select_variant
+from showroom.render.mitsuba.spectra import reflectance_dict
 
 
 def cornell(size: int, spp: int, white_reflectance=None, fixed_depth=None) -> dict:

@@ -1,5 +1,5 @@
 """A colourway × illuminant grid of physical renders: where the time goes, the old way (every cell
-translated and loaded afresh) against one :class:`~showroom.render.mitsuba_session.MitsubaSession`
+translated and loaded afresh) against one :class:`~showroom.render.mitsuba.session.MitsubaSession`
 (one load; colourway textures and light spectra written through ``mi.traverse``), in one run.
 
 Each product (the generated cushion; the real MaterialsVariantsShoe where ../shared/data has it)
@@ -62,8 +62,8 @@ def run_grid(setup, textures, size: int, spp: int, seeds: int, folder: Path, *,
     """Render every cell; per-phase seconds summed over the grid, and the wall time."""
     from showroom.app.product import _scene_for
     from showroom.render.backends import render_mitsuba
-    from showroom.render.mitsuba_render import xyz_to_outputs
-    from showroom.render.mitsuba_session import MitsubaSession
+    from showroom.render.mitsuba.render import xyz_to_outputs
+    from showroom.render.mitsuba.session import MitsubaSession
     from showroom.validate.crossval import scene_light
 
     sess = MitsubaSession() if session else None
@@ -110,13 +110,11 @@ def run_grid(setup, textures, size: int, spp: int, seeds: int, folder: Path, *,
 def forget_caches(files: bool = True) -> None:
     """Drop the translation's kept materials, normal maps and upsampled textures (and, with
     ``files``, the decoded texture files)."""
-    from showroom.render import mitsuba_scene, mitsuba_session
+    from showroom.render.mitsuba import materials as mitsuba_materials
+    from showroom.render.mitsuba import session as mitsuba_session
 
-    mitsuba_scene._MATERIALS.clear()
-    mitsuba_scene._unit_normals.cache_clear()
-    mitsuba_session._UPSAMPLED.clear()
-    if files:
-        mitsuba_scene._read_pixels.cache_clear()
+    mitsuba_materials.forget_materials(files=files)
+    mitsuba_session.forget_upsampled()
 
 
 def upsampling_alone(setup) -> float:
@@ -126,7 +124,7 @@ def upsampling_alone(setup) -> float:
     import numpy as np
 
     from showroom.io.images import read_image
-    from showroom.render.mitsuba_setup import select_variant
+    from showroom.render.mitsuba.variants import select_variant
 
     select_variant(None)
     lin = np.ascontiguousarray(read_image(setup.texture.path).linear_rgb(), dtype=np.float32)
@@ -151,8 +149,8 @@ def main() -> int:
                "load_average_start": _load(), "products": {}}
     print(f"grid 2 colourways x 3 illuminants, {args.size}x{args.size}, {args.spp} spp, "
           f"{args.seeds} seed(s) per cell; load {_load()}")
-    from showroom.render.mitsuba_scene import register_scene_plugins
-    from showroom.render.mitsuba_setup import select_variant
+    from showroom.render.mitsuba.scene import register_scene_plugins
+    from showroom.render.mitsuba.variants import select_variant
 
     t = time.perf_counter()  # once per process, in neither grid: Mitsuba's import, the variant
     figures["variant"] = select_variant(None)

@@ -1,6 +1,6 @@
 """The project's overhead around ``mi.render``, and the LLVM variant's speed-up over scalar.
 
-a. ``showroom render scenes/living-room.toml --size 512x512 --spp 64`` in a fresh process (what a
+a. ``showroom render showroom/scenes/living-room.toml --size 512x512 --spp 64`` in a fresh process (what a
    user runs), best of ``--repeat``: the wall time measured around the process, split into the
    interpreter and imports, reading the scene file (TOML, Jakob 2019 dye recovery, generated
    meshes), setup (Mitsuba import, variant), build (scene → Mitsuba dict: PLY mesh cache, texture
@@ -36,7 +36,7 @@ from common import write_results
 
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENE = ROOT / "scenes" / "living-room.toml"
+SCENE = ROOT / "showroom" / "scenes" / "living-room.toml"
 PHASES = ("build", "load", "render", "convert", "write")
 OVERHEAD = ("build", "load", "convert", "write")
 
@@ -105,7 +105,7 @@ def in_process(size: int, spp: int, repeat: int, folder: Path) -> dict:
 
 def speedup(width: int, height: int, spp: int) -> dict:
     from showroom.render.backends import render_mitsuba
-    from showroom.render.mitsuba_setup import available_variants
+    from showroom.render.mitsuba.variants import available_variants
     from showroom.scene import load_scene
 
     have = available_variants()

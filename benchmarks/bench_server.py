@@ -74,7 +74,7 @@ def serve(port: int, data: str) -> None:
 
     from showroom.app.server import create_app
 
-    app = create_app(data, scenes_dir=ROOT / "scenes", max_running=1, warm_workers=False,
+    app = create_app(data, scenes_dir=ROOT / "showroom" / "scenes", max_running=1, warm_workers=False,
                      gltf_dirs=[CHAIR] if CHAIR.is_dir() else [])
     uvicorn.run(app, host=HOST, port=port, log_level="warning")
 

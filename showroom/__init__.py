@@ -9,10 +9,10 @@ The main operations as plain functions, in the style of colour-science's flat na
     linear, report = showroom.transfer("cup.png", "#2a6f3b")
     t = showroom.fit_illuminant_transform("D65", "A")
     relit = showroom.apply_illuminant_transform(t, linear)
-    result = showroom.render_scene("scenes/cups.toml", size=(64, 64), spp=16)
-    frame = showroom.preview_scene("scenes/cups.toml", size=(64, 64))
+    result = showroom.render_scene("showroom/scenes/cups.toml", size=(64, 64), spp=16)
+    frame = showroom.preview_scene("showroom/scenes/cups.toml", size=(64, 64))
     summary = showroom.crossval(quick=True).summary
-    showroom.export("scenes/cups.toml", "colourways.toml", "cups.glb")
+    showroom.export("showroom/scenes/cups.toml", "colourways.toml", "cups.glb")
 
 Each function imports the modules it needs when it is called, so ``import showroom`` stays light
 (renderers, the web server and Dask are never imported by it).  The renderers are
@@ -336,7 +336,7 @@ def render_scene(scene: Scene | PathLike, *, illuminant: str | None = None, spp:
     Parameters
     ----------
     scene : Scene or path
-        A scene file (TOML, see scenes/README.md) or a loaded :class:`showroom.scene.Scene`.
+        A scene file (TOML, see showroom/scenes/README.md) or a loaded :class:`showroom.scene.Scene`.
     illuminant : str, optional
         Re-light every light with this CIE illuminant or SPD file.
     spp : int, optional

@@ -174,7 +174,7 @@ def corpus(tmp_path_factory):
     (d / "T_bad.json").write_text('{"format": "showroom illuminant transform", '
                                   '"method": "3x3", "matrix": [[1, 0], [0, 1]]}')
     (d / "scene_passwd.toml").write_text(
-        (ROOT / "scenes" / "cups.toml").read_text().replace(
+        (ROOT / "showroom" / "scenes" / "cups.toml").read_text().replace(
             'dye = "colorchecker:red"', 'dye = "../../../../../../../../../etc/passwd"', 1))
     (d / "readme.txt").write_text("a file, not a folder\n")
     for name, content in (

@@ -404,7 +404,7 @@ def test_preview_crossval_of_a_studio_product_leaves_its_floor_out(tmp_path):
     # a rasteriser's per-vertex shadows differ from the physical render most) is not among them.
     from showroom.app.batch_worker import product_region
     from showroom.app.studio import STAGE_FLOOR, studio_scene
-    from showroom.render.masks import primary_hits
+    from showroom.render.mitsuba.masks import primary_hits
     from showroom.scene import load_scene
 
     chair = shared_file("sheen-chair", "SheenChair.glb")
@@ -416,7 +416,7 @@ def test_preview_crossval_of_a_studio_product_leaves_its_floor_out(tmp_path):
     assert region.shape == (32, 40) and 0.1 < region.mean() < 0.9
     on_product = (hits.shape >= 0) & (hits.shape != floor)
     np.testing.assert_array_equal(region, on_product.all(axis=-1))
-    assert product_region(load_scene(ROOT / "scenes" / "cups.toml")) is None  # no studio stage
+    assert product_region(load_scene(ROOT / "showroom" / "scenes" / "cups.toml")) is None  # no studio stage
 
 
 def test_cli_errors_are_one_line_with_status_2(inputs, tmp_path, capsys):

@@ -20,13 +20,13 @@ import pytest
 
 from showroom.app.cli import main
 from showroom.errors import InputError
-from showroom.render import mitsuba_setup as setup
+from showroom.render.mitsuba import variants as setup
 from showroom.scene import load_scene
 from showroom.validate import crossval as cv
 from showroom.validate.crossval_cups import cup_regions
 
 ROOT = Path(__file__).resolve().parents[1]
-CUPS = ROOT / "scenes" / "cups.toml"
+CUPS = ROOT / "showroom" / "scenes" / "cups.toml"
 
 
 # --- helpers ------------------------------------------------------------------------------------

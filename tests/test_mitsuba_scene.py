@@ -19,13 +19,9 @@ import pytest
 
 from showroom.errors import InputError
 from showroom.render import backends
-from showroom.render import mitsuba_setup as setup
-from showroom.render.mitsuba_scene import (
-    PRODUCT_PLUGIN,
-    multijitter_count,
-    translate_scene,
-    uv_to_mitsuba,
-)
+from showroom.render.mitsuba import variants as setup
+from showroom.render.mitsuba.materials import PRODUCT_PLUGIN, uv_to_mitsuba
+from showroom.render.mitsuba.scene import multijitter_count, translate_scene
 from showroom.scene import load_scene
 from showroom.scene.model import (
     Camera, GeneratedMesh, Light, Material, Object, Render, Scene, Spectrum, Texture, Transform,
@@ -36,7 +32,7 @@ from showroom.scene.spectra import illuminant_spectrum
 import colour
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENE_FILES = sorted((ROOT / "scenes").glob("*.toml"))
+SCENE_FILES = sorted((ROOT / "showroom" / "scenes").glob("*.toml"))
 SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 OHTA = "ColorChecker N Ohta"
 CIE_2 = "CIE 1931 2 Degree Standard Observer"
@@ -144,7 +140,7 @@ def test_importing_the_backends_and_the_command_imports_no_renderer():
     import sys
 
     code = (
-        "import sys, showroom.render.backends, showroom.render.mitsuba_scene, "
+        "import sys, showroom.render.backends, showroom.render.mitsuba.scene, "
         "showroom.app.cmd_render, showroom.app.cli\n"
         "showroom.app.cli.build_parser()\n"
         "print(','.join(m for m in ('mitsuba', 'drjit', 'colour', 'trimesh') if m in sys.modules))"

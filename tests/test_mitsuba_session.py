@@ -1,4 +1,4 @@
-"""One loaded Mitsuba scene for a colourway × illuminant grid (``render/mitsuba_session.py``).
+"""One loaded Mitsuba scene for a colourway × illuminant grid (``render/mitsuba/session.py``).
 
 The truth for every cell is an independent load of that cell's own scene dict rendered with the
 same seed: the grid's pixels must equal it (float32 rounding only), each colourway must show its
@@ -20,8 +20,8 @@ ILLUMINANTS = ("D65", "A", "FL11")
 def _textured_quad(texture: np.ndarray, illuminant: str, *, roughness=None) -> dict:
     """A bitmap-textured diffuse (or rough plastic) square under a constant light and an area
     light of ``illuminant``, seen head-on; the film importance-samples the illuminant."""
-    from showroom.render.mitsuba_render import constant_environment_dict, look_at, xyz_film_dict
-    from showroom.render.mitsuba_spectra import illuminant_dict
+    from showroom.render.mitsuba.render import constant_environment_dict, look_at, xyz_film_dict
+    from showroom.render.mitsuba.spectra import illuminant_dict
 
     refl = {"type": "bitmap", "bitmap": texture.astype(np.float32), "raw": False,
             "filter_type": "bilinear", "wrap_mode": "repeat"}
@@ -49,8 +49,8 @@ def _textures():
 
 
 def test_grid_cells_equal_independent_loads_and_compile_once(llvm):
-    from showroom.render.mitsuba_render import render_xyz
-    from showroom.render.mitsuba_session import MitsubaSession, jit_timer
+    from showroom.render.mitsuba.render import render_xyz
+    from showroom.render.mitsuba.session import MitsubaSession, jit_timer
 
     session = MitsubaSession()
     compiled_after_first, means = [], {}
@@ -74,8 +74,8 @@ def test_grid_cells_equal_independent_loads_and_compile_once(llvm):
 
 
 def test_a_change_the_loaded_scene_cannot_take_reloads(llvm):
-    from showroom.render.mitsuba_render import render_xyz
-    from showroom.render.mitsuba_session import MitsubaSession
+    from showroom.render.mitsuba.render import render_xyz
+    from showroom.render.mitsuba.session import MitsubaSession
 
     tex = _textures()["first"]
     session = MitsubaSession()
@@ -98,7 +98,7 @@ def test_shoe_colourways_through_render_mitsuba_equal_independent_renders(llvm, 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     from showroom.app.product import load_render_source
     from showroom.render.backends import render_mitsuba
-    from showroom.render.mitsuba_session import MitsubaSession
+    from showroom.render.mitsuba.session import MitsubaSession
 
     scene, _ = load_render_source(shoe, size=(SIZE, SIZE))
     session = MitsubaSession()
@@ -152,7 +152,7 @@ def test_render_illuminant_list_equals_one_render_per_command(llvm, tmp_path, ca
     import OpenImageIO as oiio
 
     from showroom.app.cli import main
-    from showroom.validate.crossval import scenes_dir
+    from showroom.io.bundled import scenes_dir
 
     cups = scenes_dir() / "cups.toml"
     common = ["--size", "20x16", "--spp", "4", "--variant", llvm]

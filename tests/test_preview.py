@@ -27,7 +27,7 @@ import colour
 configure_environment()
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENES = ROOT / "scenes"
+SCENES = ROOT / "showroom" / "scenes"
 SCENE_FILES = sorted(SCENES.glob("*.toml"))
 CMFS_2 = "CIE 1931 2 Degree Standard Observer"
 
@@ -43,7 +43,7 @@ def _gl():
 
 def _mitsuba():
     import mitsuba  # noqa: F401 - a hard dependency: a broken install fails here
-    from showroom.render.mitsuba_setup import available_variants
+    from showroom.render.mitsuba.variants import available_variants
 
     if not any(v.endswith("_spectral") for v in available_variants()):
         pytest.skip("no spectral Mitsuba variant works here")

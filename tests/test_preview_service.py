@@ -21,7 +21,7 @@ from showroom.render.preview import configure_environment
 configure_environment()  # EGL before anything imports OpenGL
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENES = ROOT / "scenes"
+SCENES = ROOT / "showroom" / "scenes"
 
 
 def _gl():

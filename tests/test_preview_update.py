@@ -22,7 +22,7 @@ import colour
 configure_environment()  # EGL before anything imports OpenGL
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENES = ROOT / "scenes"
+SCENES = ROOT / "showroom" / "scenes"
 DYES = ("colorchecker:red", "colorchecker:blue sky", "colorchecker:black 2 (1.5 D)",
         "colorchecker:yellow", "colorchecker:white 9.5 (.05 D)", "lab:32,4,-32",
         "colorchecker:dark skin")

@@ -1,6 +1,6 @@
 """Image commands on the renderer's own outputs (linear CIE XYZ EXR) and recolour's error figures.
 
-The XYZ EXRs are written by the renderer's own writer (``showroom.render.mitsuba_render.
+The XYZ EXRs are written by the renderer's own writer (``showroom.render.mitsuba.render.
 xyz_to_outputs``, the function ``showroom render`` uses); references come from colour-science
 (the sRGB colourspace's matrices, CIELAB, CIEDE2000) and from the transform files themselves.
 """
@@ -34,7 +34,7 @@ def de00(a, b):
 @pytest.fixture
 def render_exr(tmp_path):
     """A textured XYZ "render": α·body in linear sRGB → XYZ, with a few colours outside sRGB."""
-    from showroom.render.mitsuba_render import xyz_to_outputs
+    from showroom.render.mitsuba.render import xyz_to_outputs
 
     rng = np.random.default_rng(10)
     alpha = np.clip(0.5 + 0.12 * rng.standard_normal((40, 56, 1)), 0.05, None)
@@ -115,7 +115,7 @@ def test_recolour_xyz_exr_keeps_xyz_and_hits_the_target(render_exr, tmp_path, ca
 
 
 def test_compare_xyz_renders_keeps_colours_outside_srgb(render_exr, tmp_path, capsys):
-    from showroom.render.mitsuba_render import xyz_to_outputs
+    from showroom.render.mitsuba.render import xyz_to_outputs
 
     exr, xyz = render_exr
     other = xyz * np.array([1.0, 1.02, 0.97])
@@ -283,7 +283,7 @@ def test_a_real_tiny_render_goes_through_the_image_commands(llvm, tmp_path, caps
     """``showroom render`` → its XYZ EXR → illuminant apply (xyz2: the render's 2° observer),
     recolour and compare, all through the command line."""
     stem = tmp_path / "cups"
-    assert main(["render", str(ROOT / "scenes" / "cups.toml"), "-o", str(stem), "--size",
+    assert main(["render", str(ROOT / "showroom" / "scenes" / "cups.toml"), "-o", str(stem), "--size",
                  "24x16", "--spp", "4"]) == 0
     exr = stem.with_suffix(".exr")
     src = read_image(exr)

@@ -22,7 +22,7 @@ from showroom.scene.spectra import illuminant_spectrum, reflectance_spectrum
 
 import colour
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
+SCENES = Path(__file__).resolve().parents[1] / "showroom" / "scenes"
 SCENE_FILES = sorted(SCENES.glob("*.toml"))
 OHTA = "ColorChecker N Ohta"
 CMFS_2 = "CIE 1931 2 Degree Standard Observer"

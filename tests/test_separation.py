@@ -383,13 +383,8 @@ def test_dichromatic_locus_on_a_physical_render(llvm):
     # The red plastic cup rendered by Mitsuba (a dielectric coat over a spectral body) under the
     # scene's D65 and under CIE A: V_S from the cup's pixels alone against the lights' own V_S.
     from showroom.scene.load import load_scene
-    from showroom.validate.crossval import (
-        CrossvalSettings,
-        Renderer,
-        scene_light,
-        scenes_dir,
-        to_device,
-    )
+    from showroom.validate.crossval import CrossvalSettings, Renderer, scene_light, to_device
+    from showroom.io.bundled import scenes_dir
     from showroom.validate.crossval_cups import CUP_OBJECT, cup_regions
 
     base = load_scene(scenes_dir() / "cups.toml")

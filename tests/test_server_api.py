@@ -28,7 +28,7 @@ from showroom.app.server import create_app  # noqa: E402
 from showroom.errors import InputError  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENES = ROOT / "scenes"
+SCENES = ROOT / "showroom" / "scenes"
 
 
 def _preview_ok() -> tuple[bool, str]:

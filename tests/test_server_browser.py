@@ -55,7 +55,7 @@ def server(tmp_path_factory):
 
     from showroom.app.server import create_app
 
-    app = create_app(tmp_path_factory.mktemp("showroom-browser"), scenes_dir=ROOT / "scenes",
+    app = create_app(tmp_path_factory.mktemp("showroom-browser"), scenes_dir=ROOT / "showroom" / "scenes",
                      gltf_dirs=[CHAIR] if CHAIR.is_dir() else [], max_running=1, max_queued=2,
                      warm_workers=True)
     port = free_port()

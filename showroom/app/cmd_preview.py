@@ -23,7 +23,7 @@ def register(sub) -> None:
         description="Render a scene file with pyrender (OpenGL; headless through EGL) to an sRGB "
         f"PNG, or open an interactive window where a display exists. A {PREVIEW_NOTE}.",
     )
-    p.add_argument("scene", metavar="SCENE", help="scene file (TOML), e.g. scenes/living-room.toml, or a GLB/glTF "
+    p.add_argument("scene", metavar="SCENE", help="scene file (TOML), e.g. showroom/scenes/living-room.toml, or a GLB/glTF "
                    "product (put on the studio stage, the camera framed on it)")
     p.add_argument("-o", "--output", help="output PNG (required unless --interactive)")
     p.add_argument("--illuminant", help="light every lamp with this illuminant (A, D65, FL11, "

@@ -22,7 +22,7 @@ def register(sub) -> None:
     p = sub.add_parser(
         "render",
         help="render a scene spectrally with Mitsuba 3 (EXR in CIE XYZ, PNG in sRGB)",
-        description="Render a scene file (scenes/README.md) with Mitsuba 3 in a spectral variant "
+        description="Render a scene file (showroom/scenes/README.md) with Mitsuba 3 in a spectral variant "
         "(cuda_ad_spectral, llvm_ad_spectral, else scalar_spectral with a warning): dyes as "
         "reflectance spectra, lights as CIE illuminants. Writes OUT.exr (linear CIE XYZ, "
         "CIE 1931 2 degree observer, a white diffuser under unit irradiance at Y = 1) and "
@@ -110,7 +110,7 @@ def _white_xy(scene):
 def write_outputs(xyz, stem: Path, *, exposure: float = 1.0, illuminant_xy=None) -> dict:
     """Write ``stem.exr`` and ``stem.png``, both or neither: each is written to a temporary file
     beside its destination and the two are renamed only when both are complete."""
-    from ..render.mitsuba_render import xyz_to_outputs
+    from ..render.mitsuba.render import xyz_to_outputs
 
     exr, png = stem.with_suffix(".exr"), stem.with_suffix(".png")
     exr.parent.mkdir(parents=True, exist_ok=True)
@@ -164,7 +164,7 @@ def run(args) -> int:
             and _white_xy(scene) is None:
         raise InputError("--adapt needs one illuminant for all lights; give --illuminant NAME")
     reports = []
-    from ..render.mitsuba_session import MitsubaSession
+    from ..render.mitsuba.session import MitsubaSession
 
     session = MitsubaSession()  # one load for the list: each light's spectrum written into it
     for ill in illuminants:
@@ -222,7 +222,7 @@ def _mask_objects(scene, product_objects, part: str) -> list[str]:
 
 def _write_mask(scene, objects, size, stem: Path, variant) -> dict:
     from ..io.images import write_mask
-    from ..render.masks import coverage, primary_hits
+    from ..render.mitsuba.masks import coverage, primary_hits
 
     cov = coverage(primary_hits(scene, size, k=3, variant=variant), objects)
     path = write_mask(stem.with_name(stem.name + "_mask.png"), cov)

@@ -3,7 +3,7 @@
 Each is a mesh from :mod:`showroom.assets.meshes` (texture coordinates in metres of cloth, so a
 texture tiles at a known physical size) with one fabric part whose base-colour texture is a
 *photograph* of a generated fabric: a physical (spectral Mitsuba) render of a weave swatch of the
-swatch board (``scenes/swatch-board.toml``: the weave's α map times a dye's reflectance, lit like
+swatch board (``showroom/scenes/swatch-board.toml``: the weave's α map times a dye's reflectance, lit like
 a scanner), head-on, encoded as sRGB.  Because the photograph is itself a render of a known
 reflectance, every colourway of it has a physical truth.
 """
@@ -39,7 +39,8 @@ def fabric_photo(path: Path, *, weave: str = PHOTO_WEAVE, colourway: str = PHOTO
     from ..io.images import write_image
     from ..render.backends import render_mitsuba
     from ..scene import load_scene
-    from ..validate.crossval import scene_light, scenes_dir, to_device
+    from ..validate.crossval import scene_light, to_device
+    from ..io.bundled import scenes_dir
     from ..validate.crossval_fabric import swatch_scene
 
     # The board's dyes are CIELAB recovered as spectra; that they are estimates is the board's

@@ -1,6 +1,6 @@
 """Scenes: TOML scene files → a validated, renderer-neutral model; meshes and glTF products.
 
-``load_scene(path)`` reads a scene file (format: ``scenes/README.md``) into a
+``load_scene(path)`` reads a scene file (format: ``showroom/scenes/README.md``) into a
 :class:`~showroom.scene.model.Scene` of objects, materials (dye spectra, weave textures, sheen,
 plastic coats), lights (CIE illuminants, normalised), camera and render settings, which the
 back-ends in :mod:`showroom.render` translate.  trimesh, pygltflib and colour-science are

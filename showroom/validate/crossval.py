@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..io.bundled import scenes_dir
 
 __all__ = [
     "CrossvalSettings",
@@ -50,7 +51,6 @@ __all__ = [
     "patches_experiment",
     "CrossvalResult",
     "run_crossval",
-    "scenes_dir",
 ]
 
 # Mitsuba's default reconstruction filter is a Gaussian of σ = 0.5 px cut at 4σ: a pixel mixes
@@ -150,11 +150,6 @@ def settings_for(quick: bool = False, **overrides) -> CrossvalSettings:
     return replace(base, **changes) if changes else base
 
 
-def scenes_dir() -> Path:
-    """The project's ``scenes/`` folder (cups.toml, swatch-board.toml)."""
-    return Path(__file__).resolve().parents[2] / "scenes"
-
-
 # --- the scene's white and the device -----------------------------------------------------------
 
 
@@ -183,7 +178,7 @@ class SceneLight:
 
 def _light_white(light, point, normal) -> float:
     """Luminance of a perfect white diffuser at ``point`` facing ``normal`` under one light, on
-    the render's reflectance-factor scale (mitsuba_render: white under unit irradiance → Y = 1).
+    the render's reflectance-factor scale (render.mitsuba.render: white under unit irradiance → Y = 1).
     An area light of radiance L, area A at distance d: E ≈ L·A·cosθ_l·cosθ_s/d² (a small source);
     a constant light of radiance L: E = π·L; a directional light of irradiance E: E·cosθ_s."""
     if light.kind == "constant":
@@ -292,7 +287,7 @@ class Renderer:
         if options.get("backend", "mitsuba") == "mitsuba":
             # one loaded scene while the experiments change only dyes, textures and lights
             if getattr(self, "session", None) is None:
-                from ..render.mitsuba_session import MitsubaSession
+                from ..render.mitsuba.session import MitsubaSession
 
                 self.session = MitsubaSession()
             options = {**options, "session": self.session}
@@ -310,8 +305,8 @@ class Renderer:
         averaged over the covered samples."""
         import mitsuba as mi
 
-        from ..render.mitsuba_scene import load_mitsuba_scene, translate_scene
-        from ..render.mitsuba_setup import select_variant
+        from ..render.mitsuba.scene import load_mitsuba_scene, translate_scene
+        from ..render.mitsuba.variants import select_variant
 
         self.bar.set_postfix_str(f"mask {obj}", refresh=False)
         t0 = time.perf_counter()
@@ -341,10 +336,10 @@ class Renderer:
 
 def patches_experiment(settings: CrossvalSettings, renderer: Renderer,
                        illuminants=("A", "D65", "FL11")) -> dict:
-    """:func:`showroom.render.mitsuba_render.patch_check`: the 24 ColorChecker reflectances as
+    """:func:`showroom.render.mitsuba.render.patch_check`: the 24 ColorChecker reflectances as
     flat head-on patches under each illuminant against colour-science's XYZ (ΔE00)."""
-    from ..render.mitsuba_render import patch_check
-    from ..render.mitsuba_setup import select_variant
+    from ..render.mitsuba.render import patch_check
+    from ..render.mitsuba.variants import select_variant
 
     select_variant(settings.variant)
     out = {"illuminants": {}, "spp": settings.patch_spp}
@@ -397,7 +392,7 @@ def run_crossval(settings: CrossvalSettings = DEFAULT_SETTINGS, progress: bool |
     ``scenes/``).  The summary's ``cups`` holds at least ``offdiag_mean``, ``offdiag_max`` and
     ``noise_floor``, ``patches`` holds ``max_dE00``.
     """
-    from ..render.mitsuba_setup import select_variant
+    from ..render.mitsuba.variants import select_variant
     from ..scene import load_scene
     from .crossval_cups import cups_experiment
     from .crossval_fabric import fabric_experiment

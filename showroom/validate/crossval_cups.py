@@ -1,6 +1,6 @@
 """Cups (the chapter's Table 6.3): dichromatic colour transfer against physical renders.
 
-One cup geometry (``scenes/cups.toml``) rendered in four ColorChecker colours as plastic (a
+One cup geometry (``showroom/scenes/cups.toml``) rendered in four ColorChecker colours as plastic (a
 spectral diffuse body under a dielectric coat: (6.10)'s body and interface reflections), same seed,
 pixel-aligned.  For every source ``s`` and target ``t``: the source's ``α``, ``β`` (§6.5.3), the
 target's body colour from the target render's own separation (the chapter's protocol:

@@ -1,6 +1,6 @@
 """2-D fabric mapping against renders, the β = 0 sanity check: an α·R swatch in dye X and in dye Y.
 
-A swatch of the swatch board (``scenes/swatch-board.toml``: the weave's α map times the dye's
+A swatch of the swatch board (``showroom/scenes/swatch-board.toml``: the weave's α map times the dye's
 reflectance, a diffuse fabric with its normal map) is rendered alone, head-on and close, in its own
 dye X and with the dye of another colourway Y (:meth:`Scene.with_dye`: the same α map, so the two
 renders are pixel-aligned).  Every 2-D mapping method

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import InputError
+from ...io.bundled import scenes_dir
 from ...scene.model import Spectrum
 
 __all__ = [
@@ -50,8 +51,7 @@ __all__ = [
 
 log = logging.getLogger("showroom.server")
 
-# showroom/app/server/catalogue.py → the repository's scenes/ folder.
-PROJECT_SCENES = Path(__file__).resolve().parents[3] / "scenes"
+PROJECT_SCENES = scenes_dir()  # the bundled scenes (showroom/scenes, package data)
 ALL_FABRICS = "*fabrics"
 PICKED_PREFIX = "picked:"
 _GLTF_SUFFIXES = (".glb", ".gltf")

@@ -38,7 +38,7 @@ class Slot:
     footprint: float
 
 
-# The living room (scenes/living-room.toml): a sofa against the back wall (x −1…1, z −1.95…
+# The living room (showroom/scenes/living-room.toml): a sofa against the back wall (x −1…1, z −1.95…
 # −1.05), a draped table at (1.65, −1.2), curtains on the left wall; the camera at (0.5, 1.3,
 # 2.4) looks towards (−0.25, 0.8, −1.2).  The slots are clear floor in view.
 ROOM_SLOTS = {

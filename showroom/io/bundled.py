@@ -1,0 +1,47 @@
+"""The files that ship inside the package: the bundled scenes, read through importlib.resources.
+
+A wheel installs them beside the code (``showroom/scenes/*.toml``, declared as package data in
+pyproject.toml), so nothing here depends on a checkout's layout: ``showroom demo`` and the
+cross-validation find their scenes the same way from a clone, an editable install or a wheel.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from ..errors import InputError
+
+__all__ = ["scenes_dir", "bundled_scene"]
+
+
+def scenes_dir() -> Path:
+    """The folder of the bundled scene files (cups, swatch board, living room).
+
+    Examples
+    --------
+    >>> sorted(p.name for p in scenes_dir().glob("*.toml"))[:2]
+    ['cups.toml', 'living-room.toml']
+    """
+    folder = resources.files("showroom") / "scenes"
+    path = Path(str(folder))
+    if not path.is_dir():  # a zipped install: the scene loader needs real files
+        raise InputError("the bundled scenes are not on the file system (a zipped install?); "
+                         "install showroom as a regular wheel", path)
+    return path
+
+
+def bundled_scene(name: str) -> Path:
+    """The path of a bundled scene by its name (``"cups"`` or ``"cups.toml"``).
+
+    Raises
+    ------
+    InputError
+        No bundled scene has that name (the message lists those that do).
+    """
+    stem = name[:-5] if name.endswith(".toml") else name
+    path = scenes_dir() / f"{stem}.toml"
+    if not path.is_file():
+        names = ", ".join(sorted(p.stem for p in scenes_dir().glob("*.toml")))
+        raise InputError(f"no bundled scene {name!r}; the bundled scenes are: {names}")
+    return path
