@@ -33,7 +33,8 @@ def main(argv=None) -> int:
     ap.add_argument("--spp", type=int, default=64)
     ap.add_argument("--out", help="keep the product folder here")
     args = ap.parse_args(argv)
-    from showroom.app.product import run_product
+    from showroom.pipeline.product import run_product
+    from showroom.pipeline.options import ProductOptions
 
     w, h = (int(v) for v in args.size.split("x"))
     work = Path(tempfile.mkdtemp(prefix="bench-product-"))
@@ -46,9 +47,9 @@ def main(argv=None) -> int:
         product, kw, label = "cushion", {}, "generated cushion"
     out = Path(args.out) if args.out else work / "product"
     t = time.perf_counter()
-    res = run_product(product, out, colourways={"navy": "lab:25,2,-25", "sage": "lab:62,-12,10"},
-                      illuminants=["D65", "A", "FL11"], size=(w, h), spp=args.spp,
-                      progress=True, **kw)
+    res = run_product(product, out, ProductOptions(
+        colourways={"navy": "lab:25,2,-25", "sage": "lab:62,-12,10"},
+        illuminants=["D65", "A", "FL11"], size=(w, h), spp=args.spp, **kw), progress=True)
     wall = time.perf_counter() - t
     print(f"{label}: {w}x{h}, {args.spp} spp, whole command {wall:.1f} s; product covers "
           f"{100 * res['frame']['product_share']:.0f} % of the frame, "

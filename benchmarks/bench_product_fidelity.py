@@ -10,7 +10,7 @@
    cause by cause (:func:`preview_vs_physical`); in the catalogue's cross-validation CIELAB
    (white: the illuminant's chromaticity at the physical render's 99th-percentile Y).
 
-Every product stands on the catalogue's generated studio stage (showroom.app.studio.
+Every product stands on the catalogue's generated studio stage (showroom.pipeline.studio.
 studio_scene).  ``--before DIR`` runs the same measurement (2) with the showroom package found
 in DIR (an export of an older commit), for a before/after table.
 
@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from showroom.io.spectrum_syntax import scene_under
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -69,7 +70,7 @@ def _lab_summary(lab) -> dict:
 
 
 def product_scene(key: str, variant, size, spp):
-    from showroom.app.studio import studio_scene
+    from showroom.pipeline.studio import studio_scene
 
     folder, name, _ = PRODUCTS[key]
     from common import shared
@@ -204,7 +205,7 @@ def preview_vs_physical(size, spp, preview_options: dict, noise: bool = True,
         m_prod, _ = masks(scene)
         inner = binary_erosion(m_prod, iterations=2)
         for ill in ILLUMINANTS:
-            s = scene.with_illuminant(ill)
+            s = scene_under(scene, ill)
             phys0, _ = render(s, "mitsuba")
             phys1, _ = render(s.with_seed(1), "mitsuba") if noise else (phys0, 0)
             ref = 0.5 * (np.asarray(phys0.xyz, np.float64) + np.asarray(phys1.xyz, np.float64))

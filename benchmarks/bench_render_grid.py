@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 from common import shared, write_results
+from showroom.io.spectrum_syntax import scene_under
 
 COLOURWAYS = ["navy=lab:25,2,-25", "sage=#8fa382"]
 ILLUMINANTS = ["D65", "A", "FL11"]
@@ -46,22 +47,21 @@ def _load() -> str:
 
 def prepare(product, size: int, folder: Path):
     """The product on the stage and its colourways' textures (not timed: the 2-D mapping)."""
-    from showroom.app.product import (
-        _cache_root, _recolour_textures, load_product, parse_colourways,
-    )
+    from showroom.pipeline.load import cache_root, load_product, parse_colourways
+    from showroom.pipeline.colourways import recolour_textures
     from showroom.texture.mapping import validate_method
 
-    setup = load_product(product, _cache_root(), aspect=1.0)
+    setup = load_product(product, cache_root(), aspect=1.0)
     method = validate_method(None).name
-    textures = _recolour_textures(setup, parse_colourways(COLOURWAYS), method, folder)
+    textures = recolour_textures(setup, parse_colourways(COLOURWAYS), method, folder)
     return setup, textures
 
 
 def run_grid(setup, textures, size: int, spp: int, seeds: int, folder: Path, *,
              session: bool) -> dict:
     """Render every cell; per-phase seconds summed over the grid, and the wall time."""
-    from showroom.app.product import _scene_for
-    from showroom.render.backends import render_mitsuba
+    from showroom.pipeline.colourways import scene_for
+    from showroom.render.mitsuba.backend import render_mitsuba
     from showroom.render.mitsuba.render import xyz_to_outputs
     from showroom.render.mitsuba.session import MitsubaSession
     from showroom.validate.crossval import scene_light
@@ -76,8 +76,8 @@ def run_grid(setup, textures, size: int, spp: int, seeds: int, folder: Path, *,
             if not session:
                 forget_caches(files=False)  # the old way translated every material every cell
             t = time.perf_counter()
-            scene = _scene_for(setup, info["_path"], cw, None, info).with_render(
-                width=size, height=size, spp=spp, seed=0).with_illuminant(ill)
+            scene = scene_under(scene_for(setup, info["_path"], cw, None, info).with_render(
+                width=size, height=size, spp=spp, seed=0), ill)
             white = scene_light(scene).white_xy
             phases["scene"] += time.perf_counter() - t
             r = render_mitsuba(scene, progress=False, more_seeds=tuple(range(1, seeds)),

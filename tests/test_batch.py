@@ -403,9 +403,9 @@ def test_preview_crossval_of_a_studio_product_leaves_its_floor_out(tmp_path):
     # The product's pixels are those whose every ray meets the product; the stage floor (where
     # a rasteriser's per-vertex shadows differ from the physical render most) is not among them.
     from showroom.app.batch_worker import product_region
-    from showroom.app.studio import STAGE_FLOOR, studio_scene
+    from showroom.pipeline.studio import STAGE_FLOOR, studio_scene
     from showroom.render.mitsuba.masks import primary_hits
-    from showroom.scene import load_scene
+    from showroom.io.scene_toml import load_scene
 
     chair = shared_file("sheen-chair", "SheenChair.glb")
     scene, _ = studio_scene(chair, "chair", tmp_path)

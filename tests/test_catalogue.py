@@ -144,8 +144,12 @@ def test_expansion_order_names_and_output_paths(cat):
 
 
 def test_views_rotate_about_the_target():
-    from showroom.scene import Camera, Light, Material, Object, Scene, Spectrum
-    from showroom.scene.model import GeneratedMesh
+    from showroom.model.lights import Camera, Light
+    from showroom.model.materials import Material
+    from showroom.model.geometry import Object
+    from showroom.model.scene import Scene
+    from showroom.model.spectrum import Spectrum
+    from showroom.model.geometry import GeneratedMesh
 
     scene = Scene(objects=(Object("p", GeneratedMesh("patch", {"size": 0.1}), "m"),),
                   materials={"m": Material("m", "diffuse", Spectrum.constant(0.5))},
@@ -290,7 +294,7 @@ def test_a_gltf_product_takes_its_variants_as_colourways(tmp_path):
     # and filling the frame tightly along one axis (pinhole projection computed here).
     import math
 
-    from showroom.scene.gltf import load_gltf
+    from showroom.io.gltf.read import load_gltf
 
     v = np.concatenate([p.vertices for p in load_gltf(chair).parts])
     cam, r = c.jobs[0].scene.camera, c.jobs[0].scene.render
@@ -311,7 +315,7 @@ def test_a_gltf_product_takes_its_variants_as_colourways(tmp_path):
 
 def test_short_name_is_the_name_within_its_group():
     # glTF objects come in as GROUP/name (scene.gltf.gltf_import's group): users give the name.
-    from showroom.app.studio import STAGE_FLOOR, short_name
+    from showroom.pipeline.studio import STAGE_FLOOR, short_name
 
     assert short_name("sofa/cushion") == "cushion"
     assert short_name("sofa/arm/left") == "arm/left"  # only the group is taken off

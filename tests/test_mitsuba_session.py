@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from conftest import shared_file
+from showroom.io.spectrum_syntax import scene_under
 
 SIZE, SPP = 24, 4
 ILLUMINANTS = ("D65", "A", "FL11")
@@ -96,8 +97,8 @@ def test_shoe_colourways_through_render_mitsuba_equal_independent_renders(llvm, 
     the glTF BRDF) under two lights, with one session, against renders without one."""
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    from showroom.app.product import load_render_source
-    from showroom.render.backends import render_mitsuba
+    from showroom.pipeline.load import load_render_source
+    from showroom.render.mitsuba.backend import render_mitsuba
     from showroom.render.mitsuba.session import MitsubaSession
 
     scene, _ = load_render_source(shoe, size=(SIZE, SIZE))
@@ -125,21 +126,25 @@ def test_product_grid_cells_equal_independent_renders(llvm, tmp_path, monkeypatc
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     import OpenImageIO as oiio
 
-    from showroom.app.product import _cache_root, _scene_for, load_product, run_product
+    from showroom.pipeline.load import cache_root, load_product
+    from showroom.pipeline.colourways import scene_for
+    from showroom.pipeline.product import run_product
     from showroom.render.backends import render_scene
 
-    import showroom.app.product as product
+    import showroom.pipeline.product as product
+    from showroom.pipeline.options import ProductOptions
 
     # the physical renders are under test: the previews (another renderer) are left out
     monkeypatch.setattr(product, "_preview_available", lambda: (False, "not under test"))
     out = tmp_path / "out"
-    res = run_product("cushion", out, colourways=["navy=lab:25,2,-25", "sage=#8fa382"],
-                      illuminants=["D65", "A"], size=(32, 24), spp=4, progress=False)
-    setup = load_product("cushion", _cache_root(), aspect=32 / 24)
+    res = run_product("cushion", out, ProductOptions(
+        colourways=["navy=lab:25,2,-25", "sage=#8fa382"], illuminants=["D65", "A"],
+        size=(32, 24), spp=4), progress=False)
+    setup = load_product("cushion", cache_root(), aspect=32 / 24)
     setup.scene = setup.scene.with_render(width=32, height=24, spp=4, seed=0)
     for cw in ("navy", "sage"):
-        scene = _scene_for(setup, out / "textures" / f"{cw}.png", cw)
-        r = render_scene(scene.with_illuminant("A"), progress=False, variant=llvm)
+        scene = scene_for(setup, out / "textures" / f"{cw}.png", cw)
+        r = render_scene(scene_under(scene, "A"), progress=False, variant=llvm)
         got = oiio.ImageBuf(str(out / f"{cw}_A.exr")).get_pixels(oiio.FLOAT)  # X, Y, Z
         np.testing.assert_allclose(np.asarray(got, np.float64), r.xyz, rtol=0,
                                    atol=1e-5 * float(r.xyz.max()))

@@ -71,8 +71,8 @@ def test_an_unobstructed_plane_sees_the_sky_by_its_view_factor(llvm, beta):
 
 def test_a_shelf_over_half_the_light_hides_half_of_it(llvm):
     from showroom.render.preview_visibility import bake_visibility
-    from showroom.scene.model import Light
-    from showroom.scene.spectra import illuminant_spectrum
+    from showroom.model.lights import Light
+    from showroom.io.spectrum_syntax import illuminant_spectrum
 
     light = Light("key", "area", illuminant_spectrum("D65"), 1.0, "D65", (0.0, 4.0, 0.0),
                   (0.0, 0.0, 0.0), (2.0, 2.0))
@@ -101,7 +101,7 @@ def test_the_shoes_collar_is_dark_inside_as_in_the_physical_render(llvm, tmp_pat
     gltf = SHARED_DATA / "materials-variants-shoe" / "glTF" / "MaterialsVariantsShoe.gltf"
     if not gltf.is_file():
         pytest.skip("real data not present: ../shared/data/materials-variants-shoe")
-    from showroom.app.studio import studio_scene
+    from showroom.pipeline.studio import studio_scene
     from showroom.colour.spaces import XYZ_to_Lab
     from showroom.render.backends import render_scene
 
@@ -126,9 +126,12 @@ def test_the_shoes_collar_is_dark_inside_as_in_the_physical_render(llvm, tmp_pat
 
 
 def _sky_patch(dye: float, roughness: float):
-    from showroom.scene.model import (Camera, GeneratedMesh, Light, Material, Object, Render,
-                                      Scene, Sheen, Spectrum)
-    from showroom.scene.spectra import illuminant_spectrum
+    from showroom.model.lights import Camera, Light, Render
+    from showroom.model.geometry import GeneratedMesh, Object
+    from showroom.model.materials import Material, Sheen
+    from showroom.model.scene import Scene
+    from showroom.model.spectrum import Spectrum
+    from showroom.io.spectrum_syntax import illuminant_spectrum
 
     mat = Material("velvet", "fabric", Spectrum.constant(dye),
                    sheen=Sheen(colour=(1.0, 1.0, 1.0), roughness=roughness))
@@ -144,10 +147,10 @@ def _sky_patch(dye: float, roughness: float):
 def test_velvet_under_a_uniform_sky_in_both_renderers(llvm, roughness):
     """A velvet patch seen head-on under uniform light reflects dye·S + E(1): the sheen's
     albedo E and the base scaled by KHR_materials_sheen's min(1 − E(μo), 1 − E(μi)) averaged
-    over the sky (S, integrated here from showroom.render.mitsuba_sheen's scaling, the physical
+    over the sky (S, integrated here from showroom.render.mitsuba.sheen's scaling, the physical
     renderer's).  The view-side factor 1 − E(1) alone would make the base ~15 % too bright."""
     from showroom.colour.spaces import linear_srgb_to_XYZ
-    from showroom.render import mitsuba_sheen as ms
+    from showroom.render.mitsuba import sheen as ms
     from showroom.render.backends import render_scene
     from showroom.render.preview import Preview, preview_available
     from showroom.render.preview_colour import srgb8_to_linear

@@ -19,7 +19,7 @@ from showroom.app.cli import main
 
 @pytest.fixture(scope="module")
 def llvm():
-    from showroom.render import mitsuba_setup as setup
+    from showroom.render.mitsuba import variants as setup
 
     setup.configure_libllvm()
     try:
@@ -35,7 +35,7 @@ def cache(tmp_path, monkeypatch):
 
 
 def _patches(tmp_path, n=40):
-    from showroom.scene import load_scene
+    from showroom.io.scene_toml import load_scene
 
     f = tmp_path / "patches.toml"
     f.write_text(patch_scene_toml(n, n, 4))
@@ -48,7 +48,7 @@ def _patches(tmp_path, n=40):
 def test_part_coverage_equals_the_projected_area(llvm, tmp_path):
     """Patches 0.08 wide at 1 m under a horizontal field of view of 2·atan(0.2): each is exactly
     8 × 8 pixels of a 40² image (pixel-aligned edges), so its coverage sums to 64."""
-    from showroom.render.masks import coverage, primary_hits
+    from showroom.render.mitsuba.masks import coverage, primary_hits
 
     scene = _patches(tmp_path)
     hits = primary_hits(scene, (40, 40), k=4)
@@ -62,12 +62,12 @@ def test_part_coverage_equals_the_projected_area(llvm, tmp_path):
 
 def test_coverage_respects_occlusion(llvm, tmp_path):
     """A patch in front hides the one behind: the hidden one's coverage drops by the overlap."""
-    from showroom.render.masks import coverage, primary_hits
+    from showroom.render.mitsuba.masks import coverage, primary_hits
 
     scene = _patches(tmp_path)
     from dataclasses import replace
 
-    from showroom.scene.model import Transform
+    from showroom.model.geometry import Transform
 
     objs = list(scene.objects)
     # move "white" behind "red", offset by half a patch: half of it is hidden
@@ -85,7 +85,7 @@ def test_coverage_respects_occlusion(llvm, tmp_path):
 
 def test_region_coverage_follows_the_texture_mask(llvm, tmp_path):
     """A texture-space mask of the left half of the texture shows on the patch's left half."""
-    from showroom.render.masks import coverage, primary_hits, region_coverage
+    from showroom.render.mitsuba.masks import coverage, primary_hits, region_coverage
 
     scene = _patches(tmp_path)
     hits = primary_hits(scene, (40, 40), k=4)
@@ -249,7 +249,7 @@ def test_colourway_syntax_and_unknown_product(tmp_path, capsys):
 @pytest.mark.slow
 def test_product_end_to_end_on_the_generated_cushion(llvm, cache, tmp_path, capsys):
     from showroom.io.images import read_image
-    from showroom.scene.gltf import load_gltf
+    from showroom.io.gltf.read import load_gltf
 
     out = tmp_path / "cushion"
     assert main(["product", "cushion", "-o", str(out), "-c", "navy=lab:25,2,-25", "-c",
@@ -285,10 +285,11 @@ def test_glb_variants_carry_exactly_the_rendered_textures(llvm, cache, tmp_path)
     """The shoe, its knit masked: each new variant's base colour is the rendered texture byte for
     byte, its mean within 0.1 ΔE00 of it, and texels outside the mask unchanged."""
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
-    from showroom.app.product import load_product, _recolour_textures
+    from showroom.pipeline.load import load_product
+    from showroom.pipeline.colourways import recolour_textures
     from showroom.io.images import read_image, write_image
-    from showroom.scene.gltf import load_gltf
-    from showroom.scene.gltf_product import write_product_glb
+    from showroom.io.gltf.read import load_gltf
+    from showroom.io.gltf.product import write_product_glb
 
     setup = load_product(shoe, cache, variant="beach", aspect=1.0)
     src = read_image(setup.texture.path)
@@ -298,9 +299,9 @@ def test_glb_variants_carry_exactly_the_rendered_textures(llvm, cache, tmp_path)
     write_image(mpath, np.repeat(mask[..., None].astype(float), 3, -1), bit_depth="uint8",
                 encoding="srgb")
     setup = load_product(shoe, cache, variant="beach", aspect=1.0, mask=mpath)
-    from showroom.app.product import parse_colourways
+    from showroom.pipeline.load import parse_colourways
 
-    tex = _recolour_textures(setup, parse_colourways(["navy=lab:25,2,-25"]), "interreflection",
+    tex = recolour_textures(setup, parse_colourways(["navy=lab:25,2,-25"]), "interreflection",
                              tmp_path / "tex")
     rep = write_product_glb(setup, {"navy": tex["navy"]["_path"]}, tmp_path / "p.glb")
     asset = load_gltf(tmp_path / "p.glb")
@@ -322,7 +323,7 @@ def test_export_mask_keeps_texels_outside_the_region(tmp_path, capsys):
     """``export --mask``: the shoe's atlas recoloured in the masked half only."""
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     from showroom.io.images import read_image, write_image
-    from showroom.scene.gltf import load_gltf
+    from showroom.io.gltf.read import load_gltf
 
     src = read_image(shoe.parent / "diffuseMidnight.jpg")
     mask = np.zeros(src.shape, bool)
@@ -412,8 +413,8 @@ def test_velvet_chair_recolours_what_a_viewer_sees(cache, tmp_path):
     chair = shared_file("sheen-chair", "SheenChair.glb")
     import pygltflib
 
-    from showroom.app.product import _scene_for, load_product, parse_colourways, \
-        _recolour_textures
+    from showroom.pipeline.colourways import scene_for, recolour_textures
+    from showroom.pipeline.load import load_product, parse_colourways
     from showroom.colour.spaces import XYZ_to_linear_srgb
 
     doc = pygltflib.GLTF2().load(str(chair))
@@ -422,9 +423,9 @@ def test_velvet_chair_recolours_what_a_viewer_sees(cache, tmp_path):
     sheen = fabric.extensions["KHR_materials_sheen"]["sheenColorFactor"]
     setup = load_product(chair, cache, part="SheenChair_fabric", aspect=1.0)
     assert setup.factor == pytest.approx(tuple(factor))
-    tex = _recolour_textures(setup, parse_colourways(["teal=lab:45,-20,-10"]), "interreflection",
+    tex = recolour_textures(setup, parse_colourways(["teal=lab:45,-20,-10"]), "interreflection",
                              tmp_path)
-    scene = _scene_for(setup, tex["teal"]["_path"], "teal", info=tex["teal"])
+    scene = scene_for(setup, tex["teal"]["_path"], "teal", info=tex["teal"])
     mat = scene.materials[scene.object(setup.objects[0]).material]
     assert np.allclose(mat.dye.values, 1.0)  # the texture carries the colour
     teal = np.clip(XYZ_to_linear_srgb(tex["teal"]["target_XYZ_D65"]), 0, None)
@@ -436,12 +437,14 @@ def test_velvet_chair_recolours_what_a_viewer_sees(cache, tmp_path):
 def test_a_region_too_small_to_measure_is_said_not_failed(llvm, cache, tmp_path):
     """A region smaller than a pixel at this size: the renders are made, no route is measured,
     and the notes say why (not a failed job)."""
-    from showroom.app.product import run_product
+    from showroom.pipeline.product import run_product
+    from showroom.pipeline.options import ProductOptions
 
     mask = np.zeros((192, 192), bool)
     mask[4:8, 4:8] = True
-    res = run_product("cushion", tmp_path / "o", colourways={"navy": "lab:25,2,-25"},
-                      illuminants=["D65"], size=(16, 12), spp=1, mask=mask, progress=False)
+    res = run_product("cushion", tmp_path / "o", ProductOptions(
+        colourways={"navy": "lab:25,2,-25"}, illuminants=["D65"], size=(16, 12), spp=1,
+        mask=mask), progress=False)
     assert res["crossval"] == [] and res["frame"]["region_pixels"] == 0
     assert any("no whole pixel" in n for n in res["notes"])
     assert (tmp_path / "o" / "navy_D65.exr").is_file()
@@ -471,7 +474,7 @@ def test_automatic_regions_hold_the_shoes_knit(cache, tmp_path):
     part of the atlas out."""
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     from showroom.app.cmd_demo import shoe_knit_mask
-    from showroom.app.product import load_product
+    from showroom.pipeline.load import load_product
     from showroom.io.images import read_mask
 
     setup = load_product(shoe, cache, variant="beach", regions="auto", aspect=1.0)

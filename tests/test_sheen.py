@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from showroom.render import mitsuba_sheen as ms
+from showroom.render.mitsuba import sheen as ms
 from showroom.render.preview import configure_environment
 
 configure_environment()
@@ -72,7 +72,7 @@ def test_numpy_brdf_is_reciprocal(rng):
 @pytest.fixture(scope="module")
 def mi():
     from showroom.errors import InputError
-    from showroom.render import mitsuba_setup as setup
+    from showroom.render.mitsuba import variants as setup
 
     setup.configure_libllvm()
     try:
@@ -81,7 +81,7 @@ def mi():
         pytest.skip(f"llvm_ad_spectral not available: {exc}")
     import mitsuba
 
-    from showroom.render.mitsuba_scene import register_scene_plugins
+    from showroom.render.mitsuba.scene import register_scene_plugins
 
     register_scene_plugins()
     return mitsuba
@@ -149,11 +149,9 @@ def test_plugin_is_reciprocal(mi, rng):
 def test_a_sheen_colour_is_spectral(mi):
     """Navy's sheen colour (0.05, 0.17, 0.5) is recovered to a blue spectrum: the grazing sheen
     of a black base reflects more at 450 nm than at 600 nm."""
-    from showroom.render.mitsuba_scene import _sheen_spectrum
-
-    spec = _sheen_spectrum((0.05, 0.17, 0.5))
+    spec = ms.sheen_spectrum((0.05, 0.17, 0.5))
     assert spec(450.0) > 3 * spec(600.0)
-    from showroom.render.mitsuba_spectra import spectrum_dict
+    from showroom.render.mitsuba.spectra import spectrum_dict
 
     bsdf = mi.load_dict({"type": "showroom_sheen", "sheen_roughness": 0.6, "sheen_weight": 0.5,
                          "sheen_colour": spectrum_dict(spec.wavelengths, spec.values),
@@ -169,9 +167,12 @@ def test_a_sheen_colour_is_spectral(mi):
 
 
 def _patch_scene(theta_deg: float, sheen=(1.0, 1.0, 1.0), roughness=0.6, dye=0.3):
-    from showroom.scene.model import (Camera, GeneratedMesh, Light, Material, Object, Render,
-                                      Scene, Sheen, Spectrum)
-    from showroom.scene.spectra import illuminant_spectrum
+    from showroom.model.lights import Camera, Light, Render
+    from showroom.model.geometry import GeneratedMesh, Object
+    from showroom.model.materials import Material, Sheen
+    from showroom.model.scene import Scene
+    from showroom.model.spectrum import Spectrum
+    from showroom.io.spectrum_syntax import illuminant_spectrum
 
     t = math.radians(theta_deg)
     mat = Material("velvet", "fabric", Spectrum.constant(dye),
@@ -245,7 +246,7 @@ def test_velvet_sofa_variants_look_as_the_khronos_reference(mi, tmp_path):
         pytest.skip(f"the fabric mask needs the preview's segmentation: {why}")
     import OpenImageIO as oiio
 
-    from showroom.app.studio import studio_scene
+    from showroom.pipeline.studio import studio_scene
     from showroom.colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
     from showroom.colour.encoding import srgb_decode
     from showroom.render.backends import render_scene
@@ -276,9 +277,12 @@ def test_velvet_sofa_variants_look_as_the_khronos_reference(mi, tmp_path):
 
 
 def _velvet_ball(sheen: bool):
-    from showroom.scene.model import (Camera, GeneratedMesh, Light, Material, Object, Render,
-                                      Scene, Sheen, Spectrum)
-    from showroom.scene.spectra import illuminant_spectrum
+    from showroom.model.lights import Camera, Light, Render
+    from showroom.model.geometry import GeneratedMesh, Object
+    from showroom.model.materials import Material, Sheen
+    from showroom.model.scene import Scene
+    from showroom.model.spectrum import Spectrum
+    from showroom.io.spectrum_syntax import illuminant_spectrum
 
     mat = Material("navy", "fabric", Spectrum.constant(0.01), brdf="gltf",
                    sheen=Sheen((0.05, 0.17, 0.5), 0.6) if sheen else None)

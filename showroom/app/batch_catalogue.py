@@ -5,7 +5,7 @@ loads every product's scene (a scene file, or a glTF file set on a generated stu
 checks every name against what the scenes define, and expands the catalogue into
 :class:`Job`\\ s in a stable order (product, colourway, view, illuminant).  Errors are one line
 naming the file, the line and the field, as scene files' are (the helpers of
-:mod:`showroom.scene.load`); an error inside a product's scene file names that file.
+:mod:`showroom.io.scene_toml`); an error inside a product's scene file names that file.
 
 Every job carries a content hash (:attr:`Job.digest`) of everything its pixels depend on: the
 scene as this job renders it (its objects and their meshes, the materials they use with their dye
@@ -32,8 +32,17 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import InputError, validate_choice
-from ..scene.load_fields import SceneError, _Ctx, _int, _keys, _num, _str, _vec
-from .studio import studio_scene
+from ..io.toml_fields import (
+    check_keys,
+    field_int,
+    field_number,
+    field_str,
+    field_vec,
+    FieldContext,
+    SceneError,
+)
+from ..pipeline.studio import studio_scene
+from ..io.spectrum_syntax import scene_under
 
 __all__ = ["CROSSVAL_METHODS", "RENDER_VERSION", "DEFAULT_VIEW", "DEFAULT_COLOURWAY",
            "OutputSettings", "View", "Job", "Catalogue", "load_catalogue", "apply_view",
@@ -301,18 +310,18 @@ def apply_view(scene: Any, view: View) -> Any:
 
 def _view(ctx, name: str, table) -> View:
     where = ("views", name)
-    _keys(ctx, table, where, _VIEW_KEYS)
-    kw = {k: _vec(ctx, table[k], where + (k,)) for k in ("position", "target", "up")
+    check_keys(ctx, table, where, _VIEW_KEYS)
+    kw = {k: field_vec(ctx, table[k], where + (k,)) for k in ("position", "target", "up")
           if k in table}
     for key in ("fov", "azimuth", "elevation"):
         if key in table:
-            kw[key] = _num(ctx, table[key], where + (key,))
+            kw[key] = field_number(ctx, table[key], where + (key,))
     if "distance" in table:
-        kw["distance"] = _num(ctx, table["distance"], where + ("distance",))
+        kw["distance"] = field_number(ctx, table["distance"], where + ("distance",))
         if not kw["distance"] > 0:
             raise ctx.error(where + ("distance",), "must be above 0 (a factor on the distance)")
     if "fov_axis" in table:
-        kw["fov_axis"] = _str(ctx, table["fov_axis"], where + ("fov_axis",))
+        kw["fov_axis"] = field_str(ctx, table["fov_axis"], where + ("fov_axis",))
         if kw["fov_axis"] not in ("x", "y"):
             raise ctx.error(where + ("fov_axis",), "choose x or y")
     return View(name, **kw)
@@ -346,7 +355,7 @@ def _names(ctx, value, where, what: str) -> list[str]:
         value = [value]
     if not isinstance(value, list) or not value:
         raise ctx.error(where, f"expected a list of {what} names")
-    out = [_str(ctx, v, where) for v in value]
+    out = [field_str(ctx, v, where) for v in value]
     dup = sorted({v for v in out if out.count(v) > 1})
     if dup:
         raise ctx.error(where, f"{what} {dup[0]!r} is listed twice")
@@ -354,14 +363,14 @@ def _names(ctx, value, where, what: str) -> list[str]:
 
 
 def _render_settings(ctx, table, where) -> dict:
-    _keys(ctx, table, where, _RENDER_KEYS)
+    check_keys(ctx, table, where, _RENDER_KEYS)
     out = {}
     for key in _RENDER_KEYS:
         if key in table:
             if key in ("variant", "backend"):
-                out[key] = _str(ctx, table[key], where + (key,))
+                out[key] = field_str(ctx, table[key], where + (key,))
             else:
-                out[key] = _int(ctx, table[key], where + (key,))
+                out[key] = field_int(ctx, table[key], where + (key,))
     if "backend" in out:
         from ..render.backends import backend_names
 
@@ -374,7 +383,7 @@ def _render_settings(ctx, table, where) -> dict:
 
 def _colourway(ctx, scene, value, where, variants: tuple, base_dir: Path):
     """→ (name, scene with it applied, canonical definition, glTF variants)."""
-    from ..scene.spectra import reflectance_spectrum
+    from ..io.spectrum_syntax import reflectance_spectrum
 
     if isinstance(value, str):
         choices = [DEFAULT_COLOURWAY, *scene.colourways, *variants]
@@ -387,12 +396,12 @@ def _colourway(ctx, scene, value, where, variants: tuple, base_dir: Path):
         else:
             what = "the glTF file's variants" if variants else "the scene's colourways"
             raise ctx.error(where, f"unknown colourway {value!r}; {what}: {', '.join(choices)}")
-    _keys(ctx, value, where, _COLOURWAY_KEYS, ("name",))
-    name = _str(ctx, value["name"], where + ("name",))
+    check_keys(ctx, value, where, _COLOURWAY_KEYS, ("name",))
+    name = field_str(ctx, value["name"], where + ("name",))
     definition = {"base": None, "variants": {}, "materials": {}, "dyes": {}}
     with ctx.at(where):
         if "base" in value:
-            base = _str(ctx, value["base"], where + ("base",))
+            base = field_str(ctx, value["base"], where + ("base",))
             if base != DEFAULT_COLOURWAY:
                 if base not in scene.colourways:
                     raise ctx.error(where + ("base",), f"unknown colourway {base!r}; the "
@@ -407,7 +416,7 @@ def _colourway(ctx, scene, value, where, variants: tuple, base_dir: Path):
                 raise ctx.error(where + (key,), "expected a table")
             for k, v in table.items():
                 w = where + (key, k)
-                v = _str(ctx, v, w)
+                v = field_str(ctx, v, w)
                 with ctx.at(w):
                     if key == "variants":
                         scene = scene.with_gltf_variant(k, None if v == DEFAULT_COLOURWAY else v)
@@ -425,32 +434,32 @@ def _colourway(ctx, scene, value, where, variants: tuple, base_dir: Path):
 def load_catalogue(path: str | Path) -> Catalogue:
     """Read, validate and expand a catalogue file (format: ``catalogues/README.md``).
 
-    Raises :class:`~showroom.scene.load.SceneError` (an :class:`InputError`) naming the file,
+    Raises :class:`~showroom.io.toml_fields.SceneError` (an :class:`InputError`) naming the file,
     line and field.
     """
-    from ..scene import load_scene
-    from ..scene.spectra import illuminant_spectrum
+    from ..io.scene_toml import load_scene
+    from ..io.spectrum_syntax import illuminant_spectrum
 
     path = Path(os.path.abspath(path))
     text, data = _read(path)
-    ctx = _Ctx(path, text)
+    ctx = FieldContext(path, text)
     base = path.parent
-    _keys(ctx, data, (), ("catalogue", "render", "output", "views", "products"), ("products",))
+    check_keys(ctx, data, (), ("catalogue", "render", "output", "views", "products"), ("products",))
     info = data.get("catalogue", {})
-    _keys(ctx, info, ("catalogue",), ("name", "description", "illuminants", "views", "crossval",
+    check_keys(ctx, info, ("catalogue",), ("name", "description", "illuminants", "views", "crossval",
                                       "assets"))
-    crossval = _str(ctx, info.get("crossval", "none"), ("catalogue", "crossval"))
+    crossval = field_str(ctx, info.get("crossval", "none"), ("catalogue", "crossval"))
     if crossval not in CROSSVAL_METHODS:
         raise ctx.error(("catalogue", "crossval"), f"unknown method {crossval!r}; choose one "
                         f"of: {', '.join(CROSSVAL_METHODS)}")
-    assets = Path(os.path.abspath(base / _str(ctx, info.get("assets", "assets/generated"),
+    assets = Path(os.path.abspath(base / field_str(ctx, info.get("assets", "assets/generated"),
                                               ("catalogue", "assets"))))
     render_all = _render_settings(ctx, data.get("render", {}), ("render",))
     out_t = data.get("output", {})
-    _keys(ctx, out_t, ("output",), ("exposure", "adapt", "thumbnail"))
+    check_keys(ctx, out_t, ("output",), ("exposure", "adapt", "thumbnail"))
     output = OutputSettings(
-        exposure=_num(ctx, out_t.get("exposure", 1.0), ("output", "exposure"), 0.0),
-        adapt=out_t.get("adapt", False), thumbnail=_int(ctx, out_t.get("thumbnail", 160),
+        exposure=field_number(ctx, out_t.get("exposure", 1.0), ("output", "exposure"), 0.0),
+        adapt=out_t.get("adapt", False), thumbnail=field_int(ctx, out_t.get("thumbnail", 160),
                                                         ("output", "thumbnail")))
     if not isinstance(output.adapt, bool):
         raise ctx.error(("output", "adapt"), "expected true or false")
@@ -490,8 +499,8 @@ def load_catalogue(path: str | Path) -> Catalogue:
     columns: list[str] = []
     for i, p in enumerate(products):
         where = ("products", i)
-        _keys(ctx, p, where, _PRODUCT_KEYS, ("name",))
-        pname = _str(ctx, p["name"], where + ("name",))
+        check_keys(ctx, p, where, _PRODUCT_KEYS, ("name",))
+        pname = field_str(ctx, p["name"], where + ("name",))
         if pname in names:
             raise ctx.error(where + ("name",), f"product {pname!r} is listed twice")
         names.append(pname)
@@ -506,7 +515,7 @@ def load_catalogue(path: str | Path) -> Catalogue:
         settings = {**render_all, **_render_settings(ctx, p.get("render", {}),
                                                      where + ("render",))}
         if "scene" not in p:
-            from ..scene import Render
+            from ..model.lights import Render
 
             source = ctx.file(where + ("gltf",), p["gltf"], "glTF file")
             default = Render()
@@ -545,7 +554,7 @@ def load_catalogue(path: str | Path) -> Catalogue:
                 with ctx.at(("views", vname)):
                     v_scene = apply_view(cw_scene, views[vname])
                 for ill in ills:
-                    j_scene = v_scene.with_illuminant(spectra[ill])
+                    j_scene = scene_under(v_scene, spectra[ill])
                     job_settings = {"backend": backend, "renderer": renderer_version(backend),
                                     "output": _Canon(base)(output), "crossval": crossval}
                     digest, inputs = _hashes(j_scene, base, job_settings)

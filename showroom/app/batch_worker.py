@@ -4,7 +4,7 @@
 and sends the pixels back as a :class:`RenderOutcome`; :mod:`showroom.app.batch` writes them.  The
 cross-validation ΔE and its CIELAB are described in that module's docstring.
 
-A worker keeps one :class:`~showroom.render.mitsuba_session.MitsubaSession` (one per thread: a
+A worker keeps one :class:`~showroom.render.mitsuba.session.MitsubaSession` (one per thread: a
 Dask worker may run tasks on several) for all the Mitsuba jobs it is given: the next job of the
 same product (another colourway's dyes or textures, another light, another view's camera, the
 noise render's second seed) updates the loaded scene instead of loading it again, and a job of
@@ -55,11 +55,11 @@ _LOCAL = threading.local()
 
 
 def worker_session():
-    """This worker thread's :class:`~showroom.render.mitsuba_session.MitsubaSession`, made on
+    """This worker thread's :class:`~showroom.render.mitsuba.session.MitsubaSession`, made on
     first use and kept for the process's later jobs (module docstring)."""
     session = getattr(_LOCAL, "session", None)
     if session is None:
-        from ..render.mitsuba_session import MitsubaSession
+        from ..render.mitsuba.session import MitsubaSession
 
         session = _LOCAL.session = MitsubaSession()
     return session
@@ -69,7 +69,7 @@ def _prepare_worker(threads: int) -> None:
     """Dr.Jit's thread count, once per process (it fixes the film's summation order)."""
     if _WORKER["threads"] == threads:
         return
-    from ..render.mitsuba_setup import import_mitsuba
+    from ..render.mitsuba.variants import import_mitsuba
 
     import_mitsuba()
     import drjit as dr
@@ -139,8 +139,8 @@ def crossval_delta_e(reference: ArrayLike, sample: ArrayLike, white_xy: ArrayLik
 def product_region(scene) -> np.ndarray | None:
     """``(H, W)`` bool: the pixels wholly covered by a studio product (every object but the
     stage's floor; 3 × 3 rays a pixel), or None for a scene without the studio stage."""
-    from ..render.masks import coverage, primary_hits
-    from .studio import STAGE_FLOOR
+    from ..render.mitsuba.masks import coverage, primary_hits
+    from ..pipeline.studio import STAGE_FLOOR
 
     names = [o.name for o in scene.objects]
     product = [n for n in names if not n.endswith(STAGE_FLOOR)]

@@ -145,15 +145,17 @@ def _run_source(args) -> int:
     import re
 
     from .common import print_json
-    from .product import DEFAULT_ILLUMINANTS, run_product
+    from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
+    from ..pipeline.product import run_product
 
     size = _size(args.size) if args.size else (256, 192)
     name = re.sub(r"[^A-Za-z0-9._-]+", "-", Path(args.source).stem).strip("-") or "product"
     out = Path(args.report) if args.report else Path("out") / f"crossval-{name}"
-    results = run_product(args.source, out, part=args.part, mask=args.mask,
-                          colourways="variants",
-                          illuminants=args.illuminant or list(DEFAULT_ILLUMINANTS), size=size,
-                          spp=args.spp or 64, seed=args.seed or 0, render_variant=args.variant)
+    options = ProductOptions(part=args.part, mask=args.mask, colourways="variants",
+                             illuminants=args.illuminant or list(DEFAULT_ILLUMINANTS), size=size,
+                             spp=args.spp or 64, seed=args.seed or 0,
+                             mitsuba_variant=args.variant)
+    results = run_product(args.source, out, options)
     if args.json:
         print_json(results)
         return 0

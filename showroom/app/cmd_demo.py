@@ -1,6 +1,6 @@
 """``showroom demo -o OUT``: the main job on the project's own generated fabrics, as an HTML report.
 
-0. The product flow (:mod:`showroom.app.product`): the generated cushion, whose fabric photograph
+0. The product flow (:mod:`showroom.pipeline.product`): the generated cushion, whose fabric photograph
    is itself a physical render of a generated weave, in two colourways under D65, A and FL11,
    every picture cross-validated against the physical render; and, where ../shared/data is
    present beside the checkout, the real shoe (its knit masked) the same way.  The report opens
@@ -68,7 +68,8 @@ def shoe_knit_mask(folder: Path, out: Path) -> Path:
 
 def _products(work: Path, args, report, wanted) -> dict:
     from .cmd_render import parse_size
-    from .product import DEFAULT_ILLUMINANTS, run_product
+    from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
+    from ..pipeline.product import run_product
 
     size = parse_size(args.product_size)
     jobs = [("cushion", "cushion", {})] if "cushion" in wanted else []
@@ -88,10 +89,10 @@ def _products(work: Path, args, report, wanted) -> dict:
         "the render's Monte-Carlo noise floor. The cushion's fabric photograph is itself a "
         "physical render of a generated twill.")
     for label, product, kw in jobs:
-        res = run_product(product, work / "product" / label, colourways=PRODUCT_COLOURWAYS,
-                          illuminants=list(DEFAULT_ILLUMINANTS), size=size,
-                          spp=args.product_spp, assets=work / "assets-product", progress=False,
-                          **kw)
+        options = ProductOptions(colourways=PRODUCT_COLOURWAYS,
+                                 illuminants=list(DEFAULT_ILLUMINANTS), size=size,
+                                 spp=args.product_spp, assets=work / "assets-product", **kw)
+        res = run_product(product, work / "product" / label, options, progress=False)
         out[label] = res
         report.heading(label, 3)
         report.link(f"{label}: the whole contact sheet (previews, ΔE maps, product.glb)",

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
+from ..io.spectrum_syntax import scene_under
 
 log = logging.getLogger("showroom")
 
@@ -52,12 +53,12 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def _scene(args):
-    from .product import load_render_source
+    from ..pipeline.load import load_render_source
 
     size = parse_size(args.size) if args.size else None
     scene, _ = load_render_source(args.scene, colourway=args.colourway, size=size)
     if args.illuminant:
-        scene = scene.with_illuminant(args.illuminant, base_dir=Path.cwd())
+        scene = scene_under(scene, args.illuminant, base_dir=Path.cwd())
     if args.size:
         scene = scene.with_size(*parse_size(args.size))
     return scene

@@ -1,5 +1,5 @@
 """``showroom product PRODUCT -o OUTDIR``: a fabric photograph on a 3-D product, rendered under
-several lights, every picture cross-validated (:mod:`showroom.app.product`)."""
+several lights, every picture cross-validated (:mod:`showroom.pipeline.product`)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ log = logging.getLogger("showroom")
 def register(sub) -> None:
     from ..assets.products import GENERATED_PRODUCTS
     from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
-    from .product import DEFAULT_ILLUMINANTS, DEFAULT_SIZE, DEFAULT_SPP
+    from ..pipeline.options import DEFAULT_ILLUMINANTS, DEFAULT_SIZE, DEFAULT_SPP
 
     p = sub.add_parser(
         "product",
@@ -66,17 +66,20 @@ def register(sub) -> None:
 def run(args) -> int:
     from .cmd_render import parse_size
     from .common import print_json
-    from .product import DEFAULT_ILLUMINANTS, run_product
+    from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
+    from ..pipeline.product import run_product
 
     size = parse_size(args.size)
     if args.seed < 0:
         raise InputError(f"--seed {args.seed}: must not be negative")
-    results = run_product(
-        args.product, args.output, part=args.part, photo=args.photo, tile_size=args.tile_size,
-        mask=args.mask, regions=args.regions, colourways=args.colourway,
+    options = ProductOptions(
+        part=args.part, photo=args.photo, tile_size=args.tile_size, mask=args.mask,
+        regions=args.regions, colourways=args.colourway,
         illuminants=args.illuminant or list(DEFAULT_ILLUMINANTS), size=size, spp=args.spp,
         method=args.method, preview_only=args.preview_only, variant=args.variant,
-        seed=args.seed, progress=None if not args.verbose else True)
+        seed=args.seed)
+    results = run_product(args.product, args.output, options,
+                          progress=None if not args.verbose else True)
     if args.json:
         print_json(results)
         return 0

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
+from ..io.spectrum_syntax import scene_under
 
 log = logging.getLogger("showroom")
 
@@ -128,7 +129,7 @@ def write_outputs(xyz, stem: Path, *, exposure: float = 1.0, illuminant_xy=None)
 
 
 def run(args) -> int:
-    from ..render.backends import render_mitsuba
+    from ..render.mitsuba.backend import render_mitsuba
     from .common import check_output, print_json
 
     size = parse_size(args.size)
@@ -139,7 +140,7 @@ def run(args) -> int:
     if not (args.exposure > 0 and args.exposure < float("inf")):
         raise InputError(f"--exposure {args.exposure}: must be a positive number")
     t_scene = time.perf_counter()
-    from .product import load_render_source
+    from ..pipeline.load import load_render_source
 
     scene, product_objects = load_render_source(args.scene, colourway=args.colourway, size=size)
     illuminants = [None]
@@ -148,7 +149,7 @@ def run(args) -> int:
         if not illuminants:
             raise InputError(f"--illuminant {args.illuminant!r}: no illuminant named")
         for ill in illuminants:  # options are checked before any render starts
-            scene.with_illuminant(ill)
+            scene_under(scene, ill)
     t_scene = time.perf_counter() - t_scene
     stem = output_stem(args.output, scene)
     stems = {ill: stem if len(illuminants) == 1 else stem.with_name(
@@ -168,7 +169,7 @@ def run(args) -> int:
 
     session = MitsubaSession()  # one load for the list: each light's spectrum written into it
     for ill in illuminants:
-        sc = scene if ill is None else scene.with_illuminant(ill)
+        sc = scene if ill is None else scene_under(scene, ill)
         white = _white_xy(sc) if args.adapt else None
         result = render_mitsuba(sc, spp=args.spp, size=size, variant=args.variant,
                                 seed=args.seed, progress=sys.stderr.isatty() or args.verbose,
@@ -205,8 +206,8 @@ def run(args) -> int:
 
 def _mask_objects(scene, product_objects, part: str) -> list[str]:
     """The objects a ``--part-mask`` name means."""
-    from .studio import STAGE_FLOOR
-    from .studio import short_name as short
+    from ..pipeline.studio import STAGE_FLOOR
+    from ..pipeline.studio import short_name as short
 
     if part == "product":
         return [o for o in product_objects if not o.endswith(STAGE_FLOOR)]

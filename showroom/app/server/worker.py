@@ -8,14 +8,14 @@ ask it to stop, checked between render passes.  A long render is split into equa
 its own sampler seed; their mean weighted by samples is the render), so that progress moves and
 a cancel is seen within a pass.  All lights share seeds (common random numbers: less noise
 in their differences).  The worker process keeps one loaded Mitsuba scene
-(:class:`~showroom.render.mitsuba_session.MitsubaSession`) for every pass and light of a job and
+(:class:`~showroom.render.mitsuba.session.MitsubaSession`) for every pass and light of a job and
 for its next jobs: another light, seed or colour of the same product updates the loaded scene
 (its spectra, textures and sensor) instead of loading it again; another product loads afresh.
 Each render equals a render of it alone with the same seed.
 
 Display images: all renders on one exposure (``1 / Y`` at the 99.5th percentile of the first,
 so the scene's highlights reach white; with ``expose_on_part``, of the part's pixels only), each adapted to D65 for the display from its own light's
-white (CAT02, :func:`~showroom.render.mitsuba_render.xyz_to_outputs`): the pictures show what an
+white (CAT02, :func:`~showroom.render.mitsuba.render.xyz_to_outputs`): the pictures show what an
 adapted eye sees, which is what the ΔE00 map measures (:mod:`.metamerism`).
 """
 
@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import InputError, ShowroomError
+from ...io.spectrum_syntax import scene_under
 
 __all__ = ["JobCancelled", "Progress", "run_render_job", "run_dress_job", "pass_plan", "warm_up",
            "worker_session", "describe_error"]
@@ -75,7 +76,7 @@ def pass_plan(width: int, height: int, spp: int) -> tuple[int, int]:
 def warm_up() -> int:
     """Import the renderer and pick its variant (the first job then starts at once)."""
     from ...render.backends import validate_backend
-    from ...render.mitsuba_setup import select_variant
+    from ...render.mitsuba.variants import select_variant
 
     validate_backend("mitsuba")
     select_variant(None)
@@ -103,11 +104,11 @@ _SESSION: dict = {}
 
 
 def worker_session():
-    """This worker process's :class:`~showroom.render.mitsuba_session.MitsubaSession` (module
+    """This worker process's :class:`~showroom.render.mitsuba.session.MitsubaSession` (module
     docstring), made on first use."""
     session = _SESSION.get("session")
     if session is None:
-        from ...render.mitsuba_session import MitsubaSession
+        from ...render.mitsuba.session import MitsubaSession
 
         session = _SESSION["session"] = MitsubaSession()
     return session
@@ -146,7 +147,7 @@ def run_render_job(job_dir: str, payload: dict) -> dict:
     copied into the report) and optionally ``mesh_cache`` and ``dye_spectrum`` (the picked
     dye, for the dye-alone measure).
     """
-    from ...render.mitsuba_render import xyz_to_outputs
+    from ...render.mitsuba.render import xyz_to_outputs
     from ...validate.compare import write_delta_e_map
     from ..common import write_json
     from .metamerism import (MEASURE_NOTE, colour_inconstancy_map, dye_inconstancy,
@@ -172,7 +173,7 @@ def run_render_job(job_dir: str, payload: dict) -> dict:
     objects = payload.get("objects") or ()
     mask, why = None, "no part"
     if objects and (n >= 2 or payload.get("expose_on_part")):
-        mask, why = _part_mask(scene.with_illuminant(lights[0].spectrum), objects, w, h)
+        mask, why = _part_mask(scene_under(scene, lights[0].spectrum), objects, w, h)
         if mask is not None and not mask.any():
             mask, why = None, "the part is not in view"
     y = renders[0][..., 1]
@@ -260,7 +261,7 @@ def run_render_job(job_dir: str, payload: dict) -> dict:
 
 
 def run_dress_job(job_dir: str, payload: dict) -> dict:
-    """Dress a product with a fabric photograph: :func:`showroom.app.product.run_product` (the
+    """Dress a product with a fabric photograph: :func:`showroom.pipeline.product.run_product` (the
     ``showroom product`` flow) into ``job_dir/product``, its steps as the job's progress.
 
     ``payload``: ``product`` (a scene or glTF file), ``photo``, optionally ``mask`` (files),
@@ -268,7 +269,8 @@ def run_dress_job(job_dir: str, payload: dict) -> dict:
     (names or SPD files), ``size``, ``spp``, ``preview_only``, ``seed``, ``assets`` (the asset
     cache), ``request`` (the public parameters).  Returns the report: the product flow's
     results (its renders and the measured errors of every route) and the files."""
-    from ..product import run_product
+    from ...pipeline.options import ProductOptions
+    from ...pipeline.product import run_product
 
     t0 = time.perf_counter()
     folder = Path(job_dir)
@@ -280,14 +282,14 @@ def run_dress_job(job_dir: str, payload: dict) -> dict:
 
     out = folder / "product"
     try:
-        results = run_product(payload["product"], out, part=payload.get("part"),
-                              photo=payload.get("photo"), mask=payload.get("mask"),
-                              regions=payload.get("regions"), colourways=payload["colourways"],
-                              illuminants=payload["illuminants"], size=tuple(payload["size"]),
-                              spp=int(payload["spp"]),
-                              preview_only=bool(payload.get("preview_only")),
-                              seed=int(payload.get("seed", 0)), assets=payload.get("assets"),
-                              progress=step)
+        options = ProductOptions(part=payload.get("part"), photo=payload.get("photo"),
+                                 mask=payload.get("mask"), regions=payload.get("regions"),
+                                 colourways=payload["colourways"],
+                                 illuminants=payload["illuminants"], size=tuple(payload["size"]),
+                                 spp=int(payload["spp"]),
+                                 preview_only=bool(payload.get("preview_only")),
+                                 seed=int(payload.get("seed", 0)), assets=payload.get("assets"))
+        results = run_product(payload["product"], out, options, progress=step)
     except InputError as exc:  # without the server's file names (the product is named)
         title = payload.get("request", {}).get("product_title", "the product")
         raise InputError(f"{title}: {exc.message}") from None

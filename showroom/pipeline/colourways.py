@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .product_setup import ProductSetup, _short, shown_texture
+from .load import ProductSetup, short_name, shown_texture
 
-def _recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path) -> dict:
+def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path) -> dict:
     """Each colourway's texture file, with what the mapping reports (mean colour of the region
     against the target, clipped texels)."""
     from ..colour.difference import delta_E
@@ -27,7 +27,7 @@ def _recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path
     region = setup.region if setup.region is not None else np.ones(img.shape[:2], bool)
     for name, target in cws.items():
         if target is None:  # an existing variant: its own texture is the colourway
-            out[name] = _variant_entry(setup, name, region)
+            out[name] = variant_entry(setup, name, region)
             continue
         new, report = recolour_image(img, target, method, setup.region)
         path = folder / f"{name}.png"
@@ -39,7 +39,7 @@ def _recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path
         got = XYZ_to_Lab(mean_xyz, wp)
         want = XYZ_to_Lab(linear_srgb_to_XYZ(np.clip(target.linear_srgb(), 0, 1)), wp)
         if target.spectrum is not None and setup.region is None:
-            out_alpha = _alpha_map(new, target, folder / f"{name}-alpha.png")
+            out_alpha = alpha_map(new, target, folder / f"{name}-alpha.png")
         else:
             out_alpha = None
         out[name] = {"texture": f"textures/{name}.png", "_path": path, "target": target.text,
@@ -59,7 +59,7 @@ def _recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path
 _ALPHA_SCALE = 2.0
 
 
-def _alpha_map(image, target, path: Path) -> Path:
+def alpha_map(image, target, path: Path) -> Path:
     """``α = Y(texel)/Y(target)`` of a recoloured texture, as a 16-bit linear grey PNG holding
     α/2: with the target's measured reflectance ``R(λ)``, ``α·R(λ)`` is the texture's luminance
     pattern in the measured dye (the linear model, β = 0), which a spectral renderer shows under
@@ -75,13 +75,13 @@ def _alpha_map(image, target, path: Path) -> Path:
     return path
 
 
-def _sheen_for(sheen, target_xyz):
-    from ..scene.gltf_product import sheen_colour_for
+def sheen_for(sheen, target_xyz):
+    from ..io.gltf.product import sheen_colour_for
 
     return replace(sheen, colour=sheen_colour_for(sheen.strength, target_xyz))
 
 
-def _variant_entry(setup: ProductSetup, variant: str, region) -> dict:
+def variant_entry(setup: ProductSetup, variant: str, region) -> dict:
     """A KHR_materials_variants variant as a colourway: its texture, and as the target its
     texture's mean colour over the region (the self-reproduction protocol's "mean")."""
     from ..colour.spaces import linear_srgb_to_XYZ
@@ -90,7 +90,7 @@ def _variant_entry(setup: ProductSetup, variant: str, region) -> dict:
     obj = setup.scene.object(setup.objects[0])
     mat = setup.scene.materials[obj.variants.get(variant, obj.material)]
     if mat.base_colour is None:
-        raise InputError(f"variant {variant!r} of part {_short(setup.part)!r} has no "
+        raise InputError(f"variant {variant!r} of part {short_name(setup.part)!r} has no "
                          "base-colour texture")
     lin = read_image(mat.base_colour.path, grey=True).linear_rgb()
     if lin.shape[:2] != region.shape:
@@ -102,13 +102,14 @@ def _variant_entry(setup: ProductSetup, variant: str, region) -> dict:
             "clipped_texels": 0, "notes": []}
 
 
-def _scene_for(setup: ProductSetup, texture_path: Path | None, name: str, variant=None,
+def scene_for(setup: ProductSetup, texture_path: Path | None, name: str, variant=None,
                info: dict | None = None):
     """The product scene with the part's base colour replaced by ``texture_path`` (None: as it
     is, with the setup's texture), or switched to a glTF ``variant``; where the colourway is a
     measured reflectance over the whole texture (``info["_alpha"]``), the part is that
     reflectance times the texture's α map instead (no RGB upsampling)."""
-    from ..scene import Spectrum, Texture
+    from ..model.spectrum import Spectrum
+    from ..model.materials import Texture
 
     scene = setup.scene
     if variant is not None:
@@ -119,12 +120,12 @@ def _scene_for(setup: ProductSetup, texture_path: Path | None, name: str, varian
     if texture_path is not None or setup.photo:  # the texture carries the whole colour now
         new = replace(new, dye=Spectrum.constant(1.0, name="white"))
     if texture_path is not None and info is not None and mat.sheen is not None:
-        new = replace(new, sheen=_sheen_for(mat.sheen, info["target_XYZ_D65"]))
+        new = replace(new, sheen=sheen_for(mat.sheen, info["target_XYZ_D65"]))
     elif texture_path is None and setup.photo and mat.sheen is not None:  # the photo's own hue
         from ..colour.spaces import linear_srgb_to_XYZ
 
         lin = np.asarray(shown_texture(setup).linear_rgb(), np.float64).reshape(-1, 3)
-        new = replace(new, sheen=_sheen_for(mat.sheen, linear_srgb_to_XYZ(lin.mean(axis=0))))
+        new = replace(new, sheen=sheen_for(mat.sheen, linear_srgb_to_XYZ(lin.mean(axis=0))))
     if info is not None and info.get("_alpha") is not None:
         sd = info["_target"].spectrum
         new = replace(mat, name=f"{setup.part}@{name}", base_colour=None,
@@ -137,7 +138,7 @@ def _scene_for(setup: ProductSetup, texture_path: Path | None, name: str, varian
     return scene
 
 
-def _mismatch(info: dict, ill: str) -> dict | None:
+def metamer_mismatch(info: dict, ill: str) -> dict | None:
     """The metamer mismatch region of a colourway's colour D65 → ``ill`` where the colour is known
     only by its coordinates (a measured spectrum, or a variant's texture, has none to report),
     with the 3×3 relight of that colour judged against it: inside, it is as good as the data
@@ -159,7 +160,7 @@ def _mismatch(info: dict, ill: str) -> dict | None:
             "relight_vs_smooth_dE00": p["dE00_to_smooth"], "method": r["method"]}
 
 
-def _texture_mean_Y(setup) -> float:
+def texture_mean_Y(setup) -> float:
     from ..colour.spaces import linear_srgb_to_XYZ
     from ..colour.encoding import srgb_decode
 

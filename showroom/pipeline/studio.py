@@ -15,16 +15,20 @@ from typing import TYPE_CHECKING, Iterable, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
+from ..io.meshes import load_mesh
 
 if TYPE_CHECKING:
-    from ..scene import Camera, Material, Object, Scene
+    from ..model.lights import Camera
+    from ..model.materials import Material
+    from ..model.geometry import Object
+    from ..model.scene import Scene
 
 __all__ = ["FRAME_AZIMUTHS", "STAGE_FLOOR", "short_name", "frame_camera", "studio_stage",
            "studio_scene"]
 
 
 def _world_vertices(obj) -> np.ndarray:
-    v = np.asarray(obj.load_mesh().vertices, dtype=np.float64)
+    v = np.asarray(load_mesh(obj.mesh).vertices, dtype=np.float64)
     return (np.c_[v, np.ones(len(v))] @ obj.matrix().T)[:, :3]
 
 
@@ -34,7 +38,7 @@ def _frame(v: np.ndarray, direction, fov: float, aspect: float, fill: float):
     ``share`` the convex hull of the projected vertices over the frame's area."""
     from scipy.spatial import ConvexHull
 
-    from ..scene import Camera
+    from ..model.lights import Camera
 
     lo, hi = v.min(axis=0), v.max(axis=0)
     centre = (lo + hi) / 2
@@ -104,9 +108,13 @@ def studio_stage(objects: Iterable[Object], materials: Mapping[str, Material], n
     """``objects`` (with their ``materials``) on a grey floor (ColorChecker neutral 6.5) under a
     soft D65 key light and a dim ambient, the camera framing the objects
     (:func:`frame_camera`: vertical field of view 30°, from the front and a little above)."""
-    from ..scene import Light, Material, Object, Render, Scene, Transform
-    from ..scene.model import GeneratedMesh
-    from ..scene.spectra import illuminant_spectrum, named_reflectance
+    from ..model.lights import Light, Render
+    from ..model.materials import Material
+    from ..model.geometry import Object, Transform
+    from ..model.scene import Scene
+    from ..model.geometry import GeneratedMesh
+    from ..io.spectrum_syntax import illuminant_spectrum
+    from ..colour.spectra import named_reflectance
 
     objects, materials = list(objects), dict(materials)
     verts = np.concatenate([_world_vertices(o) for o in objects])
@@ -122,7 +130,7 @@ def studio_stage(objects: Iterable[Object], materials: Mapping[str, Material], n
     d65 = illuminant_spectrum("D65")
     # High above (about 60° up from the camera), out of frame in the usual views (an area light
     # is black from behind); a (3 r)² rectangle 7 r away subtends ~0.18 sr, so intensity 6 puts
-    # a white facing it near Y = 1 on the reflectance-factor scale (showroom.scene.model).
+    # a white facing it near Y = 1 on the reflectance-factor scale (showroom.model).
     key_at = centre + radius * np.array([-0.6, 7.0, 0.6])
     lights = [Light("key", "area", d65, 6.0, "D65", tuple(key_at), tuple(centre),
                     (3 * radius, 3 * radius)),
@@ -145,7 +153,8 @@ def studio_scene(gltf_path: str | Path, name: str, assets: Path, *,
                  aspect: float = 1.0) -> tuple[Scene, tuple[str, ...]]:
     """A glTF file on the studio stage (:func:`studio_stage`).  Returns ``(scene, the file's
     KHR_materials_variants)``: the variants are the product's colourway choices."""
-    from ..scene.gltf import gltf_import, load_gltf
+    from ..io.gltf.to_model import gltf_import
+    from ..io.gltf.read import load_gltf
 
     asset = load_gltf(gltf_path)
     objects, materials = gltf_import(gltf_path, None, group=name,

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import InputError
 from .studio import short_name
+from ..io.meshes import load_mesh
 
 __all__ = ["ProductSetup", "load_product", "parse_colourways", "shown_texture",
            "load_render_source"]
@@ -30,7 +31,7 @@ class ProductSetup:
     kind: str  # "gltf", "scene" or "generated"
     part: str  # the part's material name in the scene
     objects: list[str]
-    texture: object  # showroom.scene.model.Texture
+    texture: object  # showroom.model.Texture
     region: np.ndarray | None = None
     region_source: str = "whole texture"
     gltf: Path | None = None
@@ -46,7 +47,7 @@ class ProductSetup:
 # --- the product and its part --------------------------------------------------------------------
 
 
-def _part_names(scene, group_objects) -> dict[str, list[str]]:
+def part_names(scene, group_objects) -> dict[str, list[str]]:
     """Material name → the objects drawn in it, for the product's own objects."""
     out: dict[str, list[str]] = {}
     for o in scene.objects:
@@ -55,8 +56,8 @@ def _part_names(scene, group_objects) -> dict[str, list[str]]:
     return out
 
 
-def _choose_part(scene, group_objects, part: str | None, label: str) -> tuple[str, list[str]]:
-    parts = _part_names(scene, group_objects)
+def choose_part(scene, group_objects, part: str | None, label: str) -> tuple[str, list[str]]:
+    parts = part_names(scene, group_objects)
     textured = [m for m in parts if scene.materials[m].base_colour is not None]
     if part is None:
         if len(textured) == 1:
@@ -64,30 +65,29 @@ def _choose_part(scene, group_objects, part: str | None, label: str) -> tuple[st
         if not textured:
             raise InputError("has no textured part to dress; give --part and --photo", label)
         raise InputError(f"has {len(textured)} textured parts; choose one with --part: "
-                         f"{', '.join(_short(m) for m in textured)}", label)
+                         f"{', '.join(short_name(m) for m in textured)}", label)
     for m, objs in parts.items():  # a material, by its full or short name
-        if part in (m, _short(m)):
+        if part in (m, short_name(m)):
             return m, objs
     for m, objs in parts.items():  # an object (mesh) name
         for o in objs:
-            if part in (o, _short(o)):
+            if part in (o, short_name(o)):
                 return m, [x for x in objs]
-    choices = sorted({_short(m) for m in parts} | {_short(o) for v in parts.values() for o in v})
+    choices = sorted({short_name(m) for m in parts} | {short_name(o) for v in parts.values() for o in v})
     raise InputError(f"has no part {part!r}; parts: {', '.join(choices)}", label)
 
 
-_short = short_name  # the studio's one helper (GROUP/part → part)
 
 
-def _uv_metres(scene, objects) -> float:
+def uv_metres(scene, objects) -> float:
     """Metres of surface per unit of texture coordinate, from the meshes' areas:
     ``√(Σ 3-D area / Σ texture-space area)``."""
-    from ..scene.load import mesh_has_uv
+    from ..io.meshes import mesh_has_uv
 
     area3, area2 = 0.0, 0.0
     for name in objects:
         obj = scene.object(name)
-        mesh = obj.load_mesh()
+        mesh = load_mesh(obj.mesh)
         if not mesh_has_uv(mesh):
             raise InputError(f"part {name!r} has no texture coordinates: it cannot carry a "
                              "texture")
@@ -113,7 +113,7 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
     the recoloured region in texture space; ``variant`` starts from a KHR_materials_variants
     variant of a glTF product."""
     from ..assets.products import GENERATED_PRODUCTS, generated_product
-    from ..scene import Texture
+    from ..model.materials import Texture
     from .studio import studio_stage
 
     assets = Path(assets)
@@ -122,11 +122,12 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
     gltf, variants, info, kind = None, (), {}, ""
     suffix = path.suffix.lower()
     if suffix in (".glb", ".gltf"):
-        from ..scene.gltf import gltf_import, load_gltf
+        from ..io.gltf.to_model import gltf_import
+        from ..io.gltf.read import load_gltf
 
         if not path.is_file():
             raise InputError("no such glTF/GLB file", path)
-        name = _slug(path.stem)
+        name = slug(path.stem)
         asset = load_gltf(path)
         variants = tuple(asset.variants)
         if variant is not None and variant not in variants:
@@ -137,10 +138,10 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
         group_objects = [o.name for o in objects]
         gltf, kind = path, "gltf"
     elif suffix == ".toml":
-        from ..scene import load_scene
+        from ..io.scene_toml import load_scene
 
         scene = load_scene(path)
-        name = _slug(scene.name or path.stem)
+        name = slug(scene.name or path.stem)
         group_objects = scene.object_names()
         kind = "scene"
         if variant is not None:
@@ -159,16 +160,16 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
                          f"of: {', '.join(GENERATED_PRODUCTS)}")
     label = str(path) if kind != "generated" else text
     if photo is None:
-        part_name, objs = _choose_part(scene, group_objects, part, label)
+        part_name, objs = choose_part(scene, group_objects, part, label)
         texture = scene.materials[part_name].base_colour
         if texture is None:
-            raise InputError(f"part {_short(part_name)!r} has no base-colour texture; give "
+            raise InputError(f"part {short_name(part_name)!r} has no base-colour texture; give "
                              "--photo", label)
     else:
         from ..io.images import read_image
 
         photo = Path(photo)
-        parts = _part_names(scene, group_objects)
+        parts = part_names(scene, group_objects)
         if part is None and len(parts) > 1:
             # the photo goes on the one textured part, else the one fabric (sheen) part
             textured = [m for m in parts if scene.materials[m].base_colour is not None]
@@ -176,17 +177,17 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
             pick = textured if len(textured) == 1 else fabric if len(fabric) == 1 else []
             if not pick:
                 raise InputError(f"has {len(parts)} parts; choose one with --part: "
-                                 f"{', '.join(_short(m) for m in parts)}", label)
-            part = _short(pick[0])
-        part_name, objs = (_choose_part(scene, group_objects, part, label) if part is not None
+                                 f"{', '.join(short_name(m) for m in parts)}", label)
+            part = short_name(pick[0])
+        part_name, objs = (choose_part(scene, group_objects, part, label) if part is not None
                            or len(parts) > 1 else next(iter(parts.items())))
         read_image(photo)  # refuse an unreadable photograph before any work
         old = scene.materials[part_name].base_colour
         if tile_size is not None:
             if not (tile_size > 0 and math.isfinite(tile_size)):
                 raise InputError(f"--tile-size {tile_size}: must be a positive length in metres")
-            repeats = _uv_metres(scene, objs) / float(tile_size)
-            from ..scene.model import uv_affine
+            repeats = uv_metres(scene, objs) / float(tile_size)
+            from ..model.materials import uv_affine
 
             placement = uv_affine((repeats, repeats))
         else:
@@ -194,22 +195,30 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
         texture = Texture(photo, encoding="srgb", uv_transform=placement)
         info["photo"] = str(photo)
         info["tile_size_m"] = tile_size
-    _uv_metres(scene, objs)  # every part object must carry texture coordinates
+    uv_metres(scene, objs)  # every part object must carry texture coordinates
     setup = ProductSetup(scene=scene, name=name, source=label, kind=kind, part=part_name,
                          objects=list(objs), texture=texture, gltf=gltf, variants=variants,
                          info=info, photo=photo is not None)
     if photo is None:
-        setup.factor = _base_factor(setup)
-    setup.region, setup.region_source = _region(texture, mask, regions)
+        setup.factor = base_factor(setup)
+    if regions == "auto" and mask is None and kind == "gltf" and photo is None:
+        # the combined region of the product's own cues (docs/regions.md)
+        from ..io.gltf.product import gltf_material_labels
+        from ..region.combine import auto_texture_region
+
+        index = gltf_material_labels(gltf, name).get(part_name, -1)
+        setup.region, setup.region_source = auto_texture_region(gltf, index, variant=variant)
+    else:
+        setup.region, setup.region_source = choose_region(texture, mask, regions)
     return setup
 
 
-def _base_factor(setup: ProductSetup) -> tuple:
+def base_factor(setup: ProductSetup) -> tuple:
     """The linear RGB that multiplies the part's texture: a glTF material's baseColorFactor, a
     scene material's dye as linear sRGB under D65 (1 for a white dye)."""
     if setup.kind == "gltf":
-        from ..scene.gltf import load_gltf
-        from ..scene.gltf_product import gltf_material_labels
+        from ..io.gltf.read import load_gltf
+        from ..io.gltf.product import gltf_material_labels
 
         i = gltf_material_labels(setup.gltf, setup.name).get(setup.part, -1)
         if i >= 0:
@@ -241,13 +250,13 @@ def shown_texture(setup: ProductSetup):
     return Image(codes, "srgb", False)
 
 
-def _slug(text: str) -> str:
+def slug(text: str) -> str:
     import re
 
     return re.sub(r"[^A-Za-z0-9._-]+", "-", text).strip("-") or "product"
 
 
-def _region(texture, mask, regions):
+def choose_region(texture, mask, regions):
     """The recoloured region of the texture: a mask (file or array), the largest region of an
     automatic segmentation, or the whole texture (None)."""
     from ..io.images import read_image
@@ -302,7 +311,7 @@ def parse_colourways(items) -> dict:
             pairs.append((k.strip(), v.strip()))
     out = {}
     for k, v in pairs:
-        if not k or _slug(k) != k:
+        if not k or slug(k) != k:
             raise InputError(f"colourway name {k!r}: use letters, digits, '.', '_' or '-'")
         if k in out:
             raise InputError(f"colourway {k!r} is given twice")
@@ -315,7 +324,7 @@ def parse_colourways(items) -> dict:
     return out
 
 
-def _cache_root() -> Path:
+def cache_root() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "showroom" / "assets"
 
@@ -326,7 +335,8 @@ def load_render_source(path, *, colourway: str | None = None, size=None, assets=
     KHR_materials_variants variant).  Returns ``(scene, product objects)``."""
     p = Path(path)
     if p.suffix.lower() in (".glb", ".gltf"):
-        from ..scene.gltf import gltf_import, load_gltf
+        from ..io.gltf.to_model import gltf_import
+        from ..io.gltf.read import load_gltf
         from .studio import studio_stage
 
         if not p.is_file():
@@ -336,14 +346,14 @@ def load_render_source(path, *, colourway: str | None = None, size=None, assets=
         if colourway is not None and colourway not in asset.variants:
             raise InputError(f"has no variant {colourway!r}; variants: "
                              f"{', '.join(asset.variants) or '(none)'}", p)
-        root = Path(assets) if assets is not None else _cache_root()
-        name = _slug(p.stem)
+        root = Path(assets) if assets is not None else cache_root()
+        name = slug(p.stem)
         objects, materials = gltf_import(p, colourway, group=name, cache_dir=root / "gltf")
         scene = studio_stage(objects, materials, name, root, aspect=aspect)
         if size:
             scene = scene.with_size(*size)
         return scene, [o.name for o in objects]
-    from ..scene import load_scene
+    from ..io.scene_toml import load_scene
 
     scene = load_scene(p)
     if colourway is not None:

@@ -1,0 +1,390 @@
+"""The product flow as typed stages: a product and its colourways → recoloured textures → the
+dressed 3-D product rendered under several lights → every picture cross-validated against the
+physical render → report and GLB.
+
+:func:`run_product` is what ``showroom product``, the web showroom, the batch runner and
+:func:`showroom.product` run.  Each stage is a function from typed values to typed values that can
+be called and tested on its own:
+
+1. :func:`showroom.pipeline.load.load_product` — the product (a GLB/glTF file, a scene file, or a
+   product the project generates: :mod:`showroom.assets.products`) on the studio stage
+   (:mod:`showroom.pipeline.studio`), the part to dress, its texture and the region to recolour;
+2. :func:`showroom.pipeline.colourways.recolour_textures` — each colourway's texture, the 2-D
+   mapping (:mod:`showroom.texture.engine`) of that texture inside the region;
+3. :func:`render_grid` — every colourway × illuminant rendered physically (Mitsuba, spectral; one
+   loaded scene, :class:`~showroom.render.mitsuba.session.MitsubaSession`) with a second seed for
+   the Monte-Carlo noise floor, and as a preview (pyrender), with the renderer's own masks of the
+   part and of the recoloured region;
+4. :func:`crossval_grid` — the routes of :mod:`showroom.validate.crossval_product` (preview,
+   photo-only recolour, image-only relight) measured over the recoloured region;
+5. :func:`results_of` and :func:`showroom.pipeline.report.write_product_report` — ``results.json``
+   and ``index.html``; ``product.glb`` holds one KHR_materials_variants variant per colourway
+   whose texture is exactly the one rendered.
+
+The folder is built beside its destination and renamed into place at the end
+(:mod:`showroom.pipeline.output`): a failed or interrupted run leaves no partial output.
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..errors import InputError
+from ..io.jsonio import write_json
+from .colourways import metamer_mismatch, recolour_textures, scene_for, texture_mean_Y
+from .load import ProductSetup, cache_root, load_product, parse_colourways, slug
+from .options import MAX_RENDERS, ProductOptions
+from .output import RESULTS_FILE, finish_output, prepare_output
+from .report import write_product_report
+from .studio import short_name
+from ..io.spectrum_syntax import scene_under
+
+log = logging.getLogger("showroom")
+
+__all__ = ["run_product", "checked_illuminants", "GridRenders", "render_grid", "crossval_grid",
+           "results_of"]
+
+
+def checked_illuminants(items: Any) -> list[str]:
+    """The illuminant names of a run (``["D65", "A,FL11"]`` → three), each resolved now so that
+    an unknown name or a bad SPD file stops the run before any work."""
+    from ..io.spectrum_syntax import illuminant_spectrum
+
+    out: list[str] = []
+    for item in items:
+        for name in str(item).split(","):
+            name = name.strip()
+            if not name:
+                continue
+            illuminant_spectrum(name)
+            if name in out:
+                raise InputError(f"illuminant {name!r} is given twice")
+            out.append(name)
+    if not out:
+        raise InputError("--illuminant needs at least one illuminant")
+    return out
+
+
+class _Progress:
+    """A tqdm bar on stderr (where wanted) and/or a ``(done, total, message)`` callback."""
+
+    def __init__(self, total: int, progress: bool | Callable | None):
+        from tqdm import tqdm
+
+        self.callback = progress if callable(progress) else None
+        show = progress if isinstance(progress, bool) else (progress is None and
+                                                             sys.stderr.isatty())
+        self.bar = tqdm(total=total, desc="product", unit="step", file=sys.stderr,
+                        disable=not show, leave=False)
+        self.done, self.total = 0, total
+
+    def step(self, message: str) -> None:
+        self.done += 1
+        self.bar.set_postfix_str(message, refresh=False)
+        self.bar.update(1)
+        if self.callback is not None:
+            self.callback(self.done, self.total, message)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
+                progress: bool | Callable | None = None) -> dict:
+    """Run the whole flow (module docstring) and return the content of ``results.json``.
+
+    Parameters
+    ----------
+    product : path or str
+        A GLB/glTF file, a scene file (TOML) or the name of a generated product.
+    out_dir : path
+        The output folder (replaced whole, atomically; never an input's folder).
+    options : ProductOptions
+        Colourways, illuminants, region, size, samples, …
+    progress : bool or callable, optional
+        True/False for a bar on stderr, or a callable ``(done, total, message)``.
+    """
+    from ..texture.mapping import validate_method
+
+    t_start = time.perf_counter()
+    want_variants = options.colourways == "variants"
+    cws = {} if want_variants else parse_colourways(options.colourways or {})
+    if not cws and not want_variants:
+        raise InputError("give at least one --colourway NAME=COLOUR")
+    ills = checked_illuminants(options.illuminants)
+    method = validate_method(options.method).name
+    if len(cws) * len(ills) > MAX_RENDERS:
+        raise InputError(f"{len(cws)} colourways x {len(ills)} illuminants is more than "
+                         f"{MAX_RENDERS} renders; split the job")
+    out = Path(out_dir)
+    inputs = [p for p in (product, options.photo, options.mask)
+              if isinstance(p, (str, Path)) and Path(p).exists()]
+    for p in inputs:
+        if Path(p).resolve() == out.resolve() or out.resolve() in Path(p).resolve().parents:
+            raise InputError("the output folder would overwrite an input; choose another -o", out)
+    assets = Path(options.assets) if options.assets is not None else cache_root()
+    w, h = options.size
+    setup = load_product(product, assets, part=options.part, photo=options.photo,
+                         tile_size=options.tile_size, mask=options.mask, regions=options.regions,
+                         variant=options.variant, aspect=w / h)
+    if want_variants:
+        if not setup.variants:
+            raise InputError("has no KHR_materials_variants variants to cross-validate; give "
+                             "colourways (showroom product ... --colourway NAME=COLOUR)",
+                             setup.source)
+        cws = {v: None for v in setup.variants}
+    tmp = prepare_output(out, RESULTS_FILE)
+    try:
+        textures = recolour_textures(setup, cws, method, tmp / "textures")
+        n_phys = 0 if options.preview_only else len(cws) * len(ills) + 1
+        bar = _Progress(1 + n_phys + len(cws) * len(ills) + 1, progress)
+        try:
+            grid = render_grid(setup, textures, ills, options, tmp, bar)
+            routes = crossval_grid(setup, textures, grid, method, tmp)
+            glb = _write_glb(setup, textures, tmp / "product.glb")
+            bar.step("product.glb")
+        finally:
+            bar.close()
+        results = results_of(setup, textures, grid, routes, glb, options, ills, method)
+        results["seconds"] = round(time.perf_counter() - t_start, 2)
+        write_json(tmp / RESULTS_FILE, results)
+        write_product_report(tmp, results)
+        finish_output(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return results
+
+
+@dataclass
+class GridRenders:
+    """What :func:`render_grid` made: the region's pixel mask and its share of the frame, each
+    colourway × illuminant's physical XYZ (``physical``) and preview XYZ (``previews``), the
+    original product under D65, the render entries of ``results.json`` and the renderer used."""
+
+    mask: np.ndarray
+    product_share: float
+    measurable: bool
+    entries: list[dict] = field(default_factory=list)
+    physical: dict[tuple[str, str], np.ndarray] = field(default_factory=dict)
+    previews: dict[tuple[str, str], np.ndarray] = field(default_factory=dict)
+    original_d65: np.ndarray | None = None
+    renderer: str | None = None
+    preview_note: str | None = None
+
+
+def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: ProductOptions,
+                folder: Path, bar: _Progress) -> GridRenders:
+    """Stage 3: the masks, the original under D65, and every colourway × illuminant rendered
+    physically (two seeds: the noise floor) and as a preview; images written into ``folder``."""
+    from ..io.images import write_mask
+    from ..render.backends import render_scene
+    from ..render.mitsuba.masks import coverage, primary_hits, region_coverage
+    from ..render.mitsuba.session import MitsubaSession
+    from ..validate.crossval import scene_light
+    from ..validate.crossval_product import noise_floor
+
+    size, spp, seed, variant = options.size, options.spp, options.seed, options.mitsuba_variant
+    session = MitsubaSession()  # one load for every physical render of the grid
+    try:
+        base = setup.scene.with_render(width=size[0], height=size[1], spp=spp, seed=seed)
+        setup.scene = base
+        hits = primary_hits(base, size, k=3, variant=variant)
+        part_cov = coverage(hits, setup.objects)
+        region_cov = part_cov if setup.region is None else region_coverage(
+            hits, setup.objects, setup.region, setup.texture.uv_transform)
+        bar.step("masks")
+        write_mask(folder / "part_mask.png", part_cov)
+        write_mask(folder / "region_mask.png", region_cov)
+        product_share = float(part_cov.mean())
+        if product_share == 0:
+            raise InputError(f"part {short_name(setup.part)!r} is not visible from the camera")
+        # Statistics over pixels wholly inside the region (an edge pixel mixes in the background).
+        mask = region_cov >= 1.0 - 1e-9
+        grid = GridRenders(mask=mask, product_share=product_share, measurable=bool(mask.any()))
+        if not grid.measurable:
+            setup.notes.append("the recoloured region covers no whole pixel at this size: the "
+                               "renders are made but no route is measured; render larger "
+                               "(--size) or widen the region")
+        if not options.preview_only:
+            original = scene_under(scene_for(setup, None, "original"), "D65")
+            r = render_scene(original, progress=False, variant=variant, session=session)
+            grid.original_d65 = np.asarray(r.xyz, np.float64)
+            _write_render(folder, "original_D65", grid.original_d65,
+                          scene_light(original).white_xy)
+            bar.step("original D65")
+            grid.renderer = r.variant
+        preview_ok, note = _preview_available()
+        grid.preview_note = None if preview_ok else note
+        for cw, info in textures.items():
+            scene_cw = scene_for(setup, info.get("_path"), cw, info.get("_variant"), info)
+            for ill in ills:
+                scene = scene_under(scene_cw, ill)
+                light = scene_light(scene)
+                stem = f"{cw}_{slug(ill)}"
+                entry: dict[str, Any] = {"colourway": cw, "illuminant": ill,
+                                         "target": info["target"], "mask": f"{stem}_mask.png"}
+                shutil.copyfile(folder / "region_mask.png", folder / entry["mask"])
+                if not options.preview_only:
+                    # the second seed renders the same loaded scene (the noise floor)
+                    r1 = render_scene(scene, progress=False, variant=variant,
+                                      more_seeds=(seed + 1,), session=session)
+                    bar.step(f"{cw} {ill} (two seeds)")
+                    xyz = np.asarray(r1.xyz, np.float64)
+                    grid.physical[(cw, ill)] = xyz
+                    entry.update(_write_render(folder, stem, xyz, light.white_xy))
+                    entry["noise_floor"] = noise_floor(
+                        xyz, np.asarray(r1.extra["more_xyz"][0], np.float64), mask,
+                        light.white_Y, light.white_xy)
+                if preview_ok:
+                    p = render_scene(scene, backend="pyrender", progress=False)
+                    grid.previews[(cw, ill)] = np.asarray(p.xyz, np.float64)
+                    entry["preview"] = f"{stem}_preview.png"
+                    _write_png(folder / entry["preview"], grid.previews[(cw, ill)],
+                               light.white_xy)
+                bar.step(f"{cw} {ill} preview")
+                grid.entries.append(entry)
+    finally:
+        session.close()
+    return grid
+
+
+def crossval_grid(setup: ProductSetup, textures: dict, grid: GridRenders, method: str,
+                  folder: Path) -> list[dict]:
+    """Stage 4: the routes against the physical renders, over the recoloured region — the
+    preview, the photo-only recolour of the original's D65 render, and the image-only relight of
+    each colourway's D65 render to the other lights; ΔE maps and predictions into ``folder``."""
+    from ..validate.crossval import scene_light
+    from ..validate.crossval_product import recolour_render, region_delta_e, relight_render
+
+    if not grid.physical or not grid.measurable:
+        return []
+    routes: list[dict] = []
+    mask = grid.mask
+    floors = {(e["colourway"], e["illuminant"]): e.get("noise_floor") for e in grid.entries}
+    tex_mean_Y = texture_mean_Y(setup)
+    for (cw, ill), xyz in grid.physical.items():
+        light = scene_light(scene_under(setup.scene, ill))
+        stem = f"{cw}_{slug(ill)}"
+        floor = floors[(cw, ill)]
+        if (cw, ill) in grid.previews:
+            stats, dmap = region_delta_e(xyz, grid.previews[(cw, ill)], mask, light.white_Y,
+                                         light.white_xy)
+            routes.append(_route(cw, ill, "preview", stats, floor,
+                                 _map(folder, f"{stem}_preview_dE.png", dmap, mask)))
+        if ill == "D65" and grid.original_d65 is not None:
+            pred, rep = recolour_render(grid.original_d65, mask,
+                                        textures[cw]["target_XYZ_D65"], tex_mean_Y,
+                                        light.white_Y, method)
+            stats, dmap = region_delta_e(xyz, pred, mask, light.white_Y, light.white_xy)
+            _write_png(folder / f"{stem}_recolour.png", pred, light.white_xy)
+            routes.append(_route(cw, ill, "recolour", stats, floor,
+                                 _map(folder, f"{stem}_recolour_dE.png", dmap, mask),
+                                 material=setup.scene.materials[setup.part],
+                                 image=f"{stem}_recolour.png", method=method,
+                                 shading=rep["shading"]))
+    for (cw, ill), xyz in grid.physical.items():
+        if ill == "D65" or (cw, "D65") not in grid.physical:
+            continue
+        light = scene_light(scene_under(setup.scene, ill))
+        pred, how = relight_render(grid.physical[(cw, "D65")], ill)
+        stats, dmap = region_delta_e(xyz, pred, mask, light.white_Y, light.white_xy)
+        stem = f"{cw}_{slug(ill)}"
+        _write_png(folder / f"{stem}_relight.png", pred, light.white_xy)
+        extra = {}
+        mm = metamer_mismatch(textures[cw], ill)
+        if mm is not None:
+            extra["metamer_mismatch"] = mm
+        routes.append(_route(cw, ill, "relight", stats, floors[(cw, ill)],
+                             _map(folder, f"{stem}_relight_dE.png", dmap, mask),
+                             image=f"{stem}_relight.png", transform=how, **extra))
+    return routes
+
+
+def results_of(setup: ProductSetup, textures: dict, grid: GridRenders, routes: list[dict],
+               glb: dict, options: ProductOptions, ills: list[str], method: str) -> dict:
+    """Stage 5: the content of ``results.json`` from what the stages made."""
+    notes = list(setup.notes)
+    if grid.preview_note is not None:
+        notes.append(f"no preview: {grid.preview_note}")
+    return {
+        "product": {"source": setup.source, "kind": setup.kind, "name": setup.name,
+                    "part": short_name(setup.part), "objects": setup.objects,
+                    "texture": str(setup.texture.path), "region": setup.region_source,
+                    "variants": list(setup.variants), **setup.info},
+        "settings": {"size": list(options.size), "spp": options.spp, "seed": options.seed,
+                     "method": method, "illuminants": ills,
+                     "preview_only": options.preview_only, "renderer": grid.renderer},
+        "frame": {"product_share": grid.product_share,
+                  "region_pixels": int(grid.mask.sum()), "part_mask": "part_mask.png",
+                  "region_mask": "region_mask.png"},
+        "colourways": {k: {kk: vv for kk, vv in v.items() if not kk.startswith(("_", "target_"))}
+                       for k, v in textures.items()},
+        "renders": grid.entries,
+        "crossval": routes,
+        "glb": glb,
+        "notes": notes,
+    }
+
+
+def _route(cw: str, ill: str, route: str, stats: dict, floor: Any, dmap: str,
+           material: Any = None, **extra: Any) -> dict:
+    from ..validate.crossval_product import explain
+
+    out = {"colourway": cw, "illuminant": ill, "route": route, **stats, "noise_floor": floor,
+           "map": dmap, **extra}
+    if stats.get("dE00_mean") is not None and floor is not None:
+        out["within_tolerance"] = bool(stats["dE00_mean"] <= floor + 1.0)
+        why = explain(route, {**stats, **extra}, floor, material)
+        if why:
+            out["why"] = why
+    return out
+
+
+def _write_render(folder: Path, stem: str, xyz: np.ndarray, white_xy: Any) -> dict:
+    from ..render.mitsuba.render import xyz_to_outputs
+
+    rep = xyz_to_outputs(xyz, folder / f"{stem}.exr", folder / f"{stem}.png",
+                         illuminant_xy=white_xy)
+    return {"physical": f"{stem}.exr", "png": f"{stem}.png", "png_clipped": rep["png_clipped"]}
+
+
+def _write_png(path: Path, xyz: np.ndarray, white_xy: Any) -> None:
+    from ..render.mitsuba.render import xyz_to_outputs
+
+    xyz_to_outputs(xyz, None, path, illuminant_xy=white_xy)
+
+
+def _map(folder: Path, name: str, dmap: np.ndarray, mask: np.ndarray) -> str:
+    from ..validate.compare import write_delta_e_map
+
+    write_delta_e_map(folder / name, np.nan_to_num(dmap), mask, vmax=5.0)
+    return name
+
+
+def _preview_available() -> tuple[bool, str]:
+    try:
+        from ..render.preview import preview_available
+
+        return preview_available()
+    except ImportError as exc:  # pyrender missing
+        return False, str(exc)
+
+
+def _write_glb(setup: ProductSetup, textures: dict, path: Path) -> dict:
+    from ..io.gltf.product import write_product_glb
+
+    new = {k: v["_path"] for k, v in textures.items() if "_path" in v}
+    if not new:
+        return {"file": None, "variants": list(setup.variants), "colourways": {},
+                "note": "the product's own variants: no new GLB"}
+    sheens = {k: v["target_XYZ_D65"] for k, v in textures.items() if "_path" in v}
+    return write_product_glb(setup, new, path, sheen_targets=sheens)
