@@ -140,7 +140,7 @@ def server_warm(folder: Path) -> None:
     ΔE maps' code warmed, the cups' caches left cold."""
     from showroom.app.server import worker
     from showroom.app.server.choices import resolve_illuminant
-    from showroom.scene.load import load_scene
+    from showroom.io.scene_toml import load_scene
 
     job = folder / f"job-warm-{time.monotonic_ns()}"
     job.mkdir()
@@ -156,7 +156,7 @@ def server_once(folder: Path, session: bool, size=(160, 120), spp: int = 16) -> 
     from showroom.app.server.catalogue import recolour
     from showroom.app.server.choices import parse_colour, resolve_illuminant
     from showroom.render import backends
-    from showroom.scene.load import load_scene
+    from showroom.io.scene_toml import load_scene
 
     worker._SESSION.clear()
     server_warm(folder)

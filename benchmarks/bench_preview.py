@@ -38,6 +38,7 @@ import numpy as np
 from common import write_results
 
 from showroom.render.preview import Preview, configure_environment
+from showroom.io.meshes import load_mesh
 
 ROOT = Path(__file__).resolve().parents[1]
 LIVING_ROOM = ROOT / "showroom" / "scenes" / "living-room.toml"
@@ -75,7 +76,7 @@ def frame_profile(preview, frames: int = 2) -> dict:
 
 
 def speed(scene, width: int, height: int, rounds: int, settings: dict) -> dict:
-    from showroom.scene.spectra import reflectance_spectrum
+    from showroom.io.spectrum_syntax import reflectance_spectrum
 
     dyes = [reflectance_spectrum(t) for t in ("colorchecker:red", "colorchecker:blue sky",
                                               "lab:32,4,-32", "colorchecker:black 2 (1.5 D)",
@@ -142,7 +143,7 @@ def compare_with_mitsuba(scene, width: int = 320, height: int = 180, spp: int = 
 
     from showroom.colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
     from showroom.colour.difference import delta_E
-    from showroom.render.backends import render_mitsuba
+    from showroom.render.mitsuba.backend import render_mitsuba
     from showroom.render.preview_colour import srgb8_to_linear
 
     scene = scene.with_size(width, height)
@@ -172,11 +173,11 @@ def main(argv=None) -> int:
     ap.add_argument("--no-compare", action="store_true", help="skip the Mitsuba comparison")
     args = ap.parse_args(argv)
     configure_environment()
-    from showroom.scene import load_scene
+    from showroom.io.scene_toml import load_scene
 
     w, h = (int(v) for v in args.size.lower().split("x"))
     scene = load_scene(LIVING_ROOM)
-    tris = sum(len(o.mesh.load().faces) for o in scene.objects)
+    tris = sum(len(load_mesh(o.mesh).faces) for o in scene.objects)
     results: dict = {"scene": "living-room", "size": [w, h], "triangles": tris,
                      "rounds": args.rounds, "speed": {}}
     print(f"living room, {w}x{h}, {tris} triangles, median of {args.rounds} interleaved rounds")

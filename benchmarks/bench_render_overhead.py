@@ -72,8 +72,8 @@ def cli_runs(size: int, spp: int, repeat: int, folder: Path) -> dict:
 
 def in_process(size: int, spp: int, repeat: int, folder: Path) -> dict:
     from showroom.app.cmd_render import write_outputs
-    from showroom.render.backends import render_mitsuba
-    from showroom.scene import load_scene
+    from showroom.render.mitsuba.backend import render_mitsuba
+    from showroom.io.scene_toml import load_scene
 
     t = time.perf_counter()
     scene = load_scene(SCENE)
@@ -104,9 +104,9 @@ def in_process(size: int, spp: int, repeat: int, folder: Path) -> dict:
 
 
 def speedup(width: int, height: int, spp: int) -> dict:
-    from showroom.render.backends import render_mitsuba
+    from showroom.render.mitsuba.backend import render_mitsuba
     from showroom.render.mitsuba.variants import available_variants
-    from showroom.scene import load_scene
+    from showroom.io.scene_toml import load_scene
 
     have = available_variants()
     if "llvm_ad_spectral" not in have or "scalar_spectral" not in have:

@@ -40,7 +40,7 @@ def llvm():
     """Mitsuba's ``llvm_ad_spectral`` variant, or a skip where its LLVM back-end does not run here
     (Mitsuba itself is a hard dependency: a broken install fails, it does not skip)."""
     from showroom.errors import InputError
-    from showroom.render import mitsuba_setup as setup
+    from showroom.render.mitsuba import variants as setup
 
     setup.configure_libllvm()  # before anything starts Dr.Jit's LLVM back-end
     import mitsuba  # noqa: F401

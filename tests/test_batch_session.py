@@ -117,7 +117,7 @@ def test_a_failed_job_drops_the_loaded_scene(one_thread, tmp_path, monkeypatch):
     """A render that stops half-way (here a NaN film, a user error) leaves nothing of its scene
     behind: the next job loads afresh and renders as alone."""
     from showroom.app import batch_worker
-    from showroom.render import mitsuba_render
+    from showroom.render.mitsuba import render as mitsuba_render
 
     jobs = _catalogue(tmp_path, f'"default", {TEAL}').jobs
     assert batch_worker.render_job(jobs[0], 1).load == "loaded"
@@ -160,7 +160,7 @@ def test_server_jobs_share_one_load_and_equal_renders_alone(one_thread, tmp_path
     from showroom.app.server import worker
     from showroom.app.server.catalogue import recolour
     from showroom.app.server.choices import parse_colour, resolve_illuminant
-    from showroom.scene.load import load_scene
+    from showroom.io.scene_toml import load_scene
 
     monkeypatch.setattr(worker, "_SESSION", {})
     monkeypatch.setattr(worker, "_PASS_SAMPLES", 32 * 24 * 2)  # 2 passes of 2 spp

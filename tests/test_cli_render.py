@@ -135,7 +135,7 @@ def test_json_report_and_options(llvm, scene_file, tmp_path, capsys):
 
 def test_outputs_are_both_or_neither(scene_file, tmp_path, monkeypatch):
     from showroom.app import cmd_render
-    from showroom.render import mitsuba_render
+    from showroom.render.mitsuba import render as mitsuba_render
 
     stem = tmp_path / "pair"
     for suffix in (".exr", ".png"):  # an earlier render's files stay as they were

@@ -21,9 +21,10 @@ import pytest
 from showroom.app.cli import main
 from showroom.errors import InputError
 from showroom.render.mitsuba import variants as setup
-from showroom.scene import load_scene
+from showroom.io.scene_toml import load_scene
 from showroom.validate import crossval as cv
 from showroom.validate.crossval_cups import cup_regions
+from showroom.io.spectrum_syntax import scene_under
 
 ROOT = Path(__file__).resolve().parents[1]
 CUPS = ROOT / "showroom" / "scenes" / "cups.toml"
@@ -51,7 +52,7 @@ def test_scene_light_of_the_cups_by_hand():
 
 def test_scene_light_under_a_keeps_the_level_and_takes_a_white():
     scene = load_scene(CUPS)
-    a = cv.scene_light(scene.with_illuminant("A"))
+    a = cv.scene_light(scene_under(scene, "A"))
     assert a.white_Y == pytest.approx(cv.scene_light(scene).white_Y, rel=1e-9)
     # CIE A, 2°: x, y = 0.44757, 0.40745 (CIE 15:2004 Table T.3).
     np.testing.assert_allclose(a.white_xy, [0.44757, 0.40745], atol=5e-4)

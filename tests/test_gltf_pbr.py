@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from showroom.render.preview import configure_environment
+from showroom.io.spectrum_syntax import scene_under
 
 configure_environment()
 
@@ -24,7 +25,7 @@ SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 @pytest.fixture(scope="module")
 def llvm():
     from showroom.errors import InputError
-    from showroom.render import mitsuba_setup as setup
+    from showroom.render.mitsuba import variants as setup
 
     setup.configure_libllvm()
     import mitsuba  # noqa: F401 - a hard dependency: a broken install fails, it does not skip
@@ -51,8 +52,10 @@ def _write_png(path: Path, rgb: np.ndarray) -> Path:
 
 
 def _patch(material, size=2.0, fov=1.2, light_theta=0.0):
-    from showroom.scene.model import Camera, GeneratedMesh, Light, Object, Render, Scene
-    from showroom.scene.spectra import illuminant_spectrum
+    from showroom.model.lights import Camera, Light, Render
+    from showroom.model.geometry import GeneratedMesh, Object
+    from showroom.model.scene import Scene
+    from showroom.io.spectrum_syntax import illuminant_spectrum
 
     t = math.radians(light_theta)
     light = Light("sun", "directional", illuminant_spectrum("D65"), 1.0, "D65",
@@ -87,7 +90,8 @@ def test_metallic_roughness_channels_in_both_renderers(llvm, tmp_path, blue, exp
     """A metallicRoughnessTexture of green 1 (roughness 1) and blue 0 or 1 (metallic), red 0.3
     (occlusion, unused by either here): both renderers read green and blue, not red."""
     from showroom.render.backends import render_scene
-    from showroom.scene.model import Material, Spectrum, Texture
+    from showroom.model.materials import Material, Texture
+    from showroom.model.spectrum import Spectrum
 
     tex = _write_png(tmp_path / f"mr{blue}.png",
                      np.broadcast_to(np.array([0.3, 1.0, blue]), (8, 8, 3)))
@@ -104,7 +108,8 @@ def test_a_placed_texture_lands_in_the_same_place_in_both_renderers(llvm, tmp_pa
     """A two-colour base texture (left half dark) placed with scale 2 and offset 0.25 along u
     (four stripes, shifted): the physical render and the preview agree pixel column by column."""
     from showroom.render.backends import render_scene
-    from showroom.scene.model import Material, Spectrum, Texture, uv_affine
+    from showroom.model.materials import Material, Texture, uv_affine
+    from showroom.model.spectrum import Spectrum
 
     img = np.ones((16, 16, 3))
     img[:, :8] = 0.1
@@ -127,8 +132,8 @@ def test_shoe_translation_reads_its_orm_channels(llvm, tmp_path):
         pytest.skip("real data not present: ../shared/data/materials-variants-shoe")
     import OpenImageIO as oiio
 
-    from showroom.render.mitsuba_scene import material_dict
-    from showroom.scene.gltf import gltf_import
+    from showroom.render.mitsuba.materials import material_dict
+    from showroom.io.gltf.to_model import gltf_import
 
     _, materials = gltf_import(gltf, cache_dir=tmp_path)
     m = next(iter(materials.values()))
@@ -146,7 +151,7 @@ def test_texel_table_is_the_identity_under_d65():
     """Mitsuba's RGB upsampling reproduces an sRGB texel under D65 (its white): the preview's
     texel table is then the identity, to the model's accuracy."""
     from showroom.render.preview_colour import apply_texel_lut, texel_lut
-    from showroom.scene.spectra import illuminant_spectrum
+    from showroom.io.spectrum_syntax import illuminant_spectrum
 
     lut = texel_lut(None, illuminant_spectrum("D65"))
     if lut is None:
@@ -167,13 +172,14 @@ def test_a_textured_patch_under_another_light_matches_the_physical_render(llvm, 
     from showroom.colour.difference import delta_E
     from showroom.colour.encoding import srgb_encode
     from showroom.render.backends import render_scene
-    from showroom.scene.model import Material, Spectrum, Texture
+    from showroom.model.materials import Material, Texture
+    from showroom.model.spectrum import Spectrum
 
     rgb = np.array([0.15, 0.45, 0.2])
     tex = Texture(_write_png(tmp_path / "green.png", np.broadcast_to(srgb_encode(rgb),
                                                                      (8, 8, 3))), "srgb")
     m = Material("cloth", "fabric", Spectrum.constant(1.0), base_colour=tex)
-    scene = _patch(m).with_illuminant(illuminant)
+    scene = scene_under(_patch(m), illuminant)
     white = colour.XYZ_to_xy(colour.sd_to_XYZ(colour.SDS_ILLUMINANTS[illuminant]))
     phys = render_scene(scene, backend="mitsuba", progress=False).xyz[4:12, 4:12].mean((0, 1))
     _gl()

@@ -19,17 +19,21 @@ import pytest
 
 from showroom.errors import InputError
 from showroom.render import backends
+from showroom.render.mitsuba.backend import render_mitsuba
 from showroom.render.mitsuba import variants as setup
 from showroom.render.mitsuba.materials import PRODUCT_PLUGIN, uv_to_mitsuba
 from showroom.render.mitsuba.scene import multijitter_count, translate_scene
-from showroom.scene import load_scene
-from showroom.scene.model import (
-    Camera, GeneratedMesh, Light, Material, Object, Render, Scene, Spectrum, Texture, Transform,
-    uv_affine,
-)
-from showroom.scene.spectra import illuminant_spectrum
+from showroom.io.scene_toml import load_scene
+from showroom.model.lights import Camera, Light, Render
+from showroom.model.geometry import GeneratedMesh, Object, Transform
+from showroom.model.materials import Material, Texture, uv_affine
+from showroom.model.scene import Scene
+from showroom.model.spectrum import Spectrum
+from showroom.io.spectrum_syntax import illuminant_spectrum
 
 import colour
+from showroom.io.spectrum_syntax import scene_under
+from showroom.io.meshes import load_mesh
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE_FILES = sorted((ROOT / "showroom" / "scenes").glob("*.toml"))
@@ -260,7 +264,7 @@ def test_mesh_files_are_content_named_top_left_and_reused(scenes, tmp_path):
     stamp = cup_ply.stat().st_mtime_ns
     again = translate_scene(cups, mesh_cache=tmp_path)
     assert again.meshes == first.meshes and cup_ply.stat().st_mtime_ns == stamp
-    mesh = cups.object("cup").load_mesh()
+    mesh = load_mesh(cups.object("cup").mesh)
     vertex = _read_ply_vertices(cup_ply)
     np.testing.assert_allclose(np.stack([vertex[k] for k in "xyz"], -1), mesh.vertices,
                                atol=1e-6)
@@ -290,7 +294,7 @@ def test_base_colour_texture_is_upsampled_and_says_so(tmp_path):
 
 
 def test_backend_registry_dispatches_and_lists_choices(monkeypatch):
-    assert "mitsuba" in backends.RENDER_BACKENDS
+    assert backends.validate_backend("mitsuba") is render_mitsuba
     with pytest.raises(InputError, match="choose one of: mitsuba, pyrender"):
         backends.validate_backend("povray")
     seen = {}
@@ -400,7 +404,7 @@ def test_alpha_times_reflectance_is_clamped_wavelength_by_wavelength(llvm, tmp_p
         "alpha": r * min(1.5, 1.0 / r.max()),  # α clamped to 1: the dye itself
     }
     for how, refl in expect.items():
-        res = backends.render_mitsuba(scene, progress=False, alpha_clamp=how)
+        res = render_mitsuba(scene, progress=False, alpha_clamp=how)
         got = patch_means(res.xyz, 1)
         sd = colour.SpectralDistribution(dict(zip(wl, refl)))
         ref = _reference_XYZ(sd, "D65")
@@ -441,7 +445,7 @@ def test_normal_map_tilts_the_shading_normal_right_and_up(llvm, tmp_path):
 @pytest.mark.slow
 def test_plastic_cup_highlight_is_the_illuminant_and_body_the_dye(llvm, scenes):
     # The cups scene head-on, a small light below the camera where the tapered wall mirrors it.
-    cups = scenes["cups"].without("table").with_illuminant("A")
+    cups = scene_under(scenes["cups"].without("table"), "A")
     tilt = math.atan((0.04 - 0.028) / 0.09)  # the wall's slope (cups.toml: radii and height)
     key = replace(cups.lights[0], position=(0.0, 0.045 - 0.34 * math.tan(2 * tilt), 0.34),
                   target=(0.0, 0.045, 0.0), size=(0.04, 0.04), intensity=60.0)

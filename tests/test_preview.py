@@ -50,7 +50,7 @@ def _mitsuba():
 
 
 def _spectrum(sd, name=""):
-    from showroom.scene.model import Spectrum
+    from showroom.model.spectrum import Spectrum
 
     return Spectrum.from_sd(sd, name=name or sd.name)
 
@@ -75,7 +75,7 @@ def test_importing_the_preview_imports_no_renderer():
 
 
 def test_illuminant_white_matches_colour_science():
-    from showroom.scene.spectra import illuminant_spectrum
+    from showroom.io.spectrum_syntax import illuminant_spectrum
 
     for name in ("D65", "A", "FL11"):
         s = illuminant_spectrum(name)
@@ -90,7 +90,7 @@ def test_illuminant_white_matches_colour_science():
 def test_albedo_times_light_is_the_dye_under_that_light():
     # The construction of the module docstring: albedo ⊙ light = M·XYZ(R·S) for one illuminant,
     # checked against colour-science's XYZ and sRGB matrix (not the module's own route).
-    from showroom.scene.spectra import illuminant_spectrum
+    from showroom.io.spectrum_syntax import illuminant_spectrum
 
     checker = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]
     m = colour.RGB_COLOURSPACES["sRGB"].matrix_XYZ_to_RGB
@@ -108,7 +108,7 @@ def test_albedo_times_light_is_the_dye_under_that_light():
 
 def test_albedo_of_a_colour_outside_srgb_is_clipped_and_flagged():
     # ColorChecker cyan under D65 has a negative linear-sRGB red (about -0.03).
-    from showroom.scene.spectra import illuminant_spectrum
+    from showroom.io.spectrum_syntax import illuminant_spectrum
 
     albedo, clipped = pc.albedo_rgb(_spectrum(colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]
                                               ["cyan"]), illuminant_spectrum("D65"))
@@ -144,7 +144,7 @@ def test_rectangle_irradiance_against_quadrature_and_limits():
 
 
 def test_reference_light_is_the_strongest_direct_light():
-    from showroom.scene import load_scene
+    from showroom.io.scene_toml import load_scene
 
     scene = load_scene(SCENES / "cups.toml")
     assert pc.reference_light(scene).name == "key"
@@ -210,7 +210,7 @@ def test_the_exact_modes_shader_patch_applies_to_pyrender():
 def test_every_scene_previews(path):
     _gl()
     from showroom.render.preview import Preview
-    from showroom.scene import load_scene
+    from showroom.io.scene_toml import load_scene
 
     scene = load_scene(path)
     with Preview(scene, 40, 30) as p:
@@ -264,7 +264,8 @@ def _alpha_scene(tmp_path, mean_alpha_half: float):
     """A head-on flat patch of neutral 0.5 with a fine α map (values α/2 in a 16-bit PNG,
     factor 2) repeated 64 times: seen at 32 px, the GPU averages it through its mip-maps."""
     from showroom.io.images import write_image
-    from showroom.scene.model import Spectrum, Texture
+    from showroom.model.spectrum import Spectrum
+    from showroom.model.materials import Texture
 
     yy, xx = np.mgrid[0:64, 0:64]
     half = np.where((xx // 4 + yy // 4) % 2 == 0, 2 * mean_alpha_half - 0.05, 0.05)
@@ -308,7 +309,8 @@ def test_textures_of_odd_width_are_not_sheared(tmp_path, width):
 
     from showroom.io.images import write_image
     from showroom.render.preview import Preview
-    from showroom.scene.model import Spectrum, Texture
+    from showroom.model.spectrum import Spectrum
+    from showroom.model.materials import Texture
 
     xx = np.mgrid[0:48, 0:width][1]
     rgb = np.where((xx < width // 2)[..., None], [0.8, 0.1, 0.1], [0.1, 0.1, 0.8])
@@ -329,8 +331,8 @@ def test_textures_of_odd_width_are_not_sheared(tmp_path, width):
 def test_colour_change_fast_path_recolours_only_that_object():
     _gl()
     from showroom.render.preview import Preview
-    from showroom.scene import load_scene
-    from showroom.scene.spectra import reflectance_spectrum
+    from showroom.io.scene_toml import load_scene
+    from showroom.io.spectrum_syntax import reflectance_spectrum
 
     scene = load_scene(SCENES / "cups.toml").with_size(64, 64)  # a red cup
     with Preview(scene) as p:
@@ -352,7 +354,7 @@ def test_colour_change_fast_path_recolours_only_that_object():
 
 def test_preview_rejects_bad_settings():
     from showroom.render.preview import Preview
-    from showroom.scene import load_scene
+    from showroom.io.scene_toml import load_scene
 
     scene = load_scene(SCENES / "cups.toml")
     with pytest.raises(InputError, match="choose one of: exact, gamma, raw"):
@@ -366,7 +368,7 @@ def test_preview_rejects_bad_settings():
 def test_backend_registry_has_pyrender():
     _gl()
     from showroom.render.backends import render_scene
-    from showroom.scene import load_scene
+    from showroom.io.scene_toml import load_scene
 
     r = render_scene(load_scene(SCENES / "cups.toml"), backend="pyrender", size=(32, 24))
     assert r.backend == "pyrender" and r.colorimetric is False

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from showroom.errors import InputError
-from showroom.render import mitsuba_setup as setup
-from showroom.render.mitsuba_spectra import (
+from showroom.render.mitsuba import variants as setup
+from showroom.render.mitsuba.spectra import (
     MITSUBA_RANGE,
     illuminant_dict,
     emitter_samples,
@@ -37,9 +37,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_importing_render_does_not_import_mitsuba():
     code = (
-        "import sys, showroom, showroom.render, showroom.render.mitsuba_setup, "
-        "showroom.render.mitsuba_spectra, showroom.render.mitsuba_plugins, "
-        "showroom.render.mitsuba_render\n"
+        "import sys, showroom, showroom.render, showroom.render.mitsuba.variants, "
+        "showroom.render.mitsuba.spectra, showroom.render.mitsuba.dye, "
+        "showroom.render.mitsuba.render\n"
         "bad = [m for m in ('mitsuba', 'drjit', 'colour') if m in sys.modules]\n"
         "print(','.join(bad))"
     )
@@ -169,7 +169,7 @@ def test_scalar_fallback_logs_a_warning(monkeypatch, caplog):
     fake = FakeMitsuba()
     monkeypatch.setattr(setup, "import_mitsuba", lambda: fake)
     monkeypatch.setattr(setup, "_chosen", {})
-    import showroom.render.mitsuba_plugins as plugins
+    import showroom.render.mitsuba.dye as plugins
 
     monkeypatch.setattr(plugins, "register_plugins", lambda: None)
     with caplog.at_level("WARNING", logger="showroom.render"):
@@ -276,7 +276,7 @@ def test_fl11_reaches_mitsuba_at_5nm():
 
 
 def test_dye_texture_dict_resamples_irregular_to_1nm():
-    from showroom.render.mitsuba_plugins import dye_texture_dict
+    from showroom.render.mitsuba.dye import dye_texture_dict
 
     d = dye_texture_dict([400.0, 500.0, 600.5], [0.2, 0.4, 0.8], alpha=0.5)
     values = np.array([float(x) for x in d["values"].split(",")])
@@ -294,7 +294,7 @@ def test_xyz_outputs_exr_and_png(tmp_path):
     import colour
     import OpenImageIO as oiio
 
-    from showroom.render.mitsuba_render import xyz_to_outputs
+    from showroom.render.mitsuba.render import xyz_to_outputs
 
     cs = colour.RGB_COLOURSPACES["sRGB"]
     white = cs.matrix_RGB_to_XYZ.sum(axis=1)  # linear sRGB (1, 1, 1)
@@ -321,7 +321,7 @@ def test_xyz_outputs_exr_and_png(tmp_path):
 
 @pytest.mark.slow
 def test_patch_check_colorchecker_under_a_d65_fl11(llvm):
-    from showroom.render.mitsuba_render import patch_check
+    from showroom.render.mitsuba.patches import patch_check
 
     result = patch_check(("A", "D65", "FL11"))
     assert result["variant"] == "llvm_ad_spectral"
@@ -336,7 +336,7 @@ def test_patch_check_colorchecker_under_a_d65_fl11(llvm):
 
 @pytest.mark.slow
 def test_patch_check_hdrfilm_and_10_degree_observer(llvm):
-    from showroom.render.mitsuba_render import patch_check
+    from showroom.render.mitsuba.patches import patch_check
 
     hdr = patch_check(("A", "D65"), spp=64, film="hdrfilm", importance=False)
     assert hdr["max_dE00"] <= 0.5
@@ -346,7 +346,8 @@ def test_patch_check_hdrfilm_and_10_degree_observer(llvm):
 
 
 def _patches(reflectances, illuminant="FL11", spp=64, size=8):
-    from showroom.render.mitsuba_render import patch_means, patch_scene_dict, render_xyz
+    from showroom.render.mitsuba.patches import patch_means, patch_scene_dict
+    from showroom.render.mitsuba.render import render_xyz
 
     scene = patch_scene_dict(reflectances, illuminant, size=size, spp=spp)
     return patch_means(render_xyz(scene, spp, progress=False), len(reflectances), size)
@@ -360,7 +361,7 @@ def test_dye_plugin_matches_plain_reflectance_and_colour_science(llvm):
     from showroom.colour.difference import delta_E
     from showroom.colour.spectral import reflectance_to_XYZ
     from showroom.colour.cie import whitepoint_xy
-    from showroom.render.mitsuba_plugins import dye_texture_dict
+    from showroom.render.mitsuba.dye import dye_texture_dict
 
     cc = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]
     sds = [cc[k] for k in ("red", "yellow", "blue", "neutral 5 (.70 D)")]
@@ -377,7 +378,7 @@ def test_dye_plugin_matches_plain_reflectance_and_colour_science(llvm):
 def test_dye_alpha_scales_luminance(llvm):
     import colour
 
-    from showroom.render.mitsuba_plugins import dye_texture_dict
+    from showroom.render.mitsuba.dye import dye_texture_dict
 
     sd = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]["orange"]
     half = np.full((8, 8), 0.5)
@@ -400,8 +401,9 @@ def test_dye_alpha_scales_luminance(llvm):
 def test_dye_alpha_map_varies_across_the_patch(llvm):
     import colour
 
-    from showroom.render.mitsuba_plugins import dye_texture_dict
-    from showroom.render.mitsuba_render import patch_scene_dict, render_xyz
+    from showroom.render.mitsuba.dye import dye_texture_dict
+    from showroom.render.mitsuba.patches import patch_scene_dict
+    from showroom.render.mitsuba.render import render_xyz
 
     sd = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]["white 9.5 (.05 D)"]
     alpha = np.ones((8, 8))
@@ -416,7 +418,7 @@ def test_dye_alpha_map_varies_across_the_patch(llvm):
 
 @pytest.mark.slow
 def test_directional_light_unit_irradiance_gives_white_y_1(llvm):
-    from showroom.render.mitsuba_render import look_at, render_xyz, xyz_film_dict
+    from showroom.render.mitsuba.render import look_at, render_xyz, xyz_film_dict
 
     # A white Lambertian patch facing a directional light of irradiance E (luminance weight 1)
     # returns radiance E/π; the reflectance-factor scale (×π) makes it Y = 1.
@@ -443,7 +445,8 @@ def test_directional_light_unit_irradiance_gives_white_y_1(llvm):
 def test_seeds_and_passes(llvm):
     import colour
 
-    from showroom.render.mitsuba_render import patch_scene_dict, render_xyz
+    from showroom.render.mitsuba.patches import patch_scene_dict
+    from showroom.render.mitsuba.render import render_xyz
 
     sd = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]["purple"]
     scene = patch_scene_dict([reflectance_dict(sd)], "FL11", size=4, spp=16,
@@ -464,7 +467,7 @@ def test_seeds_and_passes(llvm):
 def test_bitmaps_are_fresh_at_each_load(llvm):
     import mitsuba as mi
 
-    from showroom.render.mitsuba_render import load_scene
+    from showroom.render.mitsuba.render import load_scene
 
     rgb = np.full((4, 4, 3), 0.5, dtype=np.float32)
     rgb[..., 0] = 0.8
@@ -483,7 +486,7 @@ def test_bitmaps_are_fresh_at_each_load(llvm):
 def test_dye_plugin_in_scalar_variant(llvm):
     import colour
 
-    from showroom.render.mitsuba_plugins import dye_texture_dict
+    from showroom.render.mitsuba.dye import dye_texture_dict
 
     sd = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]["green"]
     try:

@@ -18,7 +18,7 @@ import pytest
 
 from showroom.assets import yarns
 from showroom.errors import InputError
-from showroom.render import mitsuba_setup as setup
+from showroom.render.mitsuba import variants as setup
 from showroom.validate import crossval_yarn as cy
 
 TINY = yarns.YarnModel(depth=3, fibres=3, plies=2)
@@ -178,7 +178,7 @@ def test_stack_interpolates_an_off_node_albedo_exactly(stack, llvm):
 def test_stack_matches_a_direct_spectral_render_of_a_dye(llvm):
     from showroom.colour.spaces import XYZ_to_Lab, XYZ_to_linear_srgb
     from showroom.colour.encoding import srgb_encode
-    from showroom.scene.spectra import reflectance_spectrum
+    from showroom.io.spectrum_syntax import reflectance_spectrum
     from showroom.validate.compare import compare_images
 
     model = yarns.YarnModel(depth=2, fibres=3, plies=2)
@@ -204,7 +204,7 @@ def test_light_that_meets_the_dye_more_often_is_more_saturated(stack):
     # Multiple dye interactions multiply R(λ) into itself: shadowed (dark) pixels are deeper in
     # colour, so the exponent m of V = g·R^m falls with luminance.
     from showroom.colour.spaces import XYZ_to_linear_srgb
-    from showroom.scene.spectra import reflectance_spectrum
+    from showroom.io.spectrum_syntax import reflectance_spectrum
     from showroom.shading import interreflection_coefficients
 
     lin = XYZ_to_linear_srgb(stack.xyz(reflectance_spectrum(cy.YARN_DYES["madder"])))

@@ -165,7 +165,7 @@ def _thumbnail(xyz: np.ndarray, size: int) -> np.ndarray | None:
 
 def _write_outputs(job, outcome: RenderOutcome, out: Path) -> dict:
     """The job's files, each renamed into place when complete, then its sidecar."""
-    from ..render.mitsuba_render import xyz_to_outputs
+    from ..render.mitsuba.render import xyz_to_outputs
     from .common import write_json
 
     stem = out / job.stem

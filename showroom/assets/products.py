@@ -37,8 +37,8 @@ def fabric_photo(path: Path, *, weave: str = PHOTO_WEAVE, colourway: str = PHOTO
     a known reflectance.  Returns what it was made from."""
     from ..colour.encoding import srgb_encode
     from ..io.images import write_image
-    from ..render.backends import render_mitsuba
-    from ..scene import load_scene
+    from ..render.mitsuba.backend import render_mitsuba
+    from ..io.scene_toml import load_scene
     from ..validate.crossval import scene_light, to_device
     from ..io.bundled import scenes_dir
     from ..validate.crossval_fabric import swatch_scene
@@ -64,9 +64,10 @@ def fabric_photo(path: Path, *, weave: str = PHOTO_WEAVE, colourway: str = PHOTO
 def generated_product(name: str, folder: Path):
     """``(objects, materials, info)`` of generated product ``name``; its photograph is made in
     ``folder`` (kept and reused: the render is a few seconds)."""
-    from ..scene import Material, Object, Texture
-    from ..scene.model import GeneratedMesh
-    from ..scene.model import Spectrum
+    from ..model.materials import Material, Texture
+    from ..model.geometry import Object
+    from ..model.geometry import GeneratedMesh
+    from ..model.spectrum import Spectrum
 
     if name not in GENERATED_PRODUCTS:
         raise InputError(f"unknown product {name!r}; the project generates: "

@@ -377,7 +377,7 @@ def swatch_dict(fabric: str, lighting: str, size: int, spp: int, *, reflectance=
     """A Mitsuba scene dict of the swatch: ``reflectance`` a Mitsuba spectrum dict of the dye
     (default uniform 1), ``illuminant`` the lights' spectrum as a dict at luminance weight 1
     (default uniform 1).  Russian roulette is off so that paths do not depend on the albedo."""
-    from ..render.mitsuba_render import look_at, xyz_film_dict
+    from ..render.mitsuba.render import look_at, xyz_film_dict
 
     if lighting not in LIGHTINGS:
         raise InputError(f"unknown lighting {lighting!r}; choose one of: {', '.join(LIGHTINGS)}")
@@ -433,7 +433,7 @@ def lagrange_basis(nodes: np.ndarray, x) -> np.ndarray:
 
 
 def _grid_1nm():
-    from ..render.mitsuba_spectra import MITSUBA_RANGE
+    from ..render.mitsuba.spectra import MITSUBA_RANGE
 
     lo, hi = MITSUBA_RANGE
     return np.arange(lo, hi + 0.5, 1.0)
@@ -442,12 +442,12 @@ def _grid_1nm():
 def dye_weights(nodes, reflectance, illuminant="D65", observer=2) -> np.ndarray:
     """``(K, 3)``: ``∫E(λ)·cmf(λ)·L_k(R(λ))dλ / ∫ȳ dλ`` on the 1 nm grid with linear
     interpolation and end values held, as the specfilm sees spectra (``reflectance`` a
-    :class:`showroom.scene.model.Spectrum` or ``(wavelengths, values)``; ``illuminant`` a CIE
+    :class:`showroom.model.Spectrum` or ``(wavelengths, values)``; ``illuminant`` a CIE
     name, at luminance weight 1)."""
     import colour
 
     from ..colour.cie import observer_name
-    from ..render.mitsuba_spectra import extend_to_range, emitter_samples, trapezoid
+    from ..render.mitsuba.spectra import extend_to_range, emitter_samples, trapezoid
 
     grid = _grid_1nm()
     w, v = (reflectance.wavelengths, reflectance.values) if hasattr(reflectance, "values") \
@@ -511,8 +511,8 @@ def render_stack(fabric: str, lighting: str, size: int = 64, spp: int = 64, *,
     after each render."""
     import time
 
-    from ..render.mitsuba_render import load_scene, render_xyz
-    from ..render.mitsuba_setup import select_variant
+    from ..render.mitsuba.render import load_scene, render_xyz
+    from ..render.mitsuba.variants import select_variant
 
     if int(spp) < 2:
         raise InputError("the bounce stack needs at least 2 samples per pixel (two halves)")
@@ -557,9 +557,9 @@ def render_direct(fabric: str, lighting: str, reflectance, illuminant="D65", siz
                   cache: Path | None = None) -> np.ndarray:
     """One ordinary spectral render of the swatch in a dye (the check of the stack): XYZ
     ``(H, W, 3)``, a white diffuser facing up at Y = 1."""
-    from ..render.mitsuba_render import render_xyz
-    from ..render.mitsuba_setup import select_variant
-    from ..render.mitsuba_spectra import illuminant_dict, reflectance_dict
+    from ..render.mitsuba.render import render_xyz
+    from ..render.mitsuba.variants import select_variant
+    from ..render.mitsuba.spectra import illuminant_dict, reflectance_dict
 
     select_variant(variant)
     if isinstance(reflectance, (int, float)):

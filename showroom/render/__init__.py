@@ -1,10 +1,10 @@
-"""Rendering back-ends.
+"""Rendering: two back-ends behind one protocol (docs/architecture.md §Rendering).
 
-``mitsuba_*``: Mitsuba 3, spectral and physical (docs/architecture.md §Rendering): variant choice and libLLVM discovery
-(:mod:`.mitsuba_setup`), spectra as Mitsuba dicts (:mod:`.mitsuba_spectra`), the dye texture plugin
-α(uv)·R(λ) (:mod:`.mitsuba_plugins`) and rendering to CIE XYZ (:mod:`.mitsuba_render`).
+:mod:`.protocol` says what a back-end is (:class:`~.protocol.Renderer`, the common options, the
+:class:`~.protocol.RenderResult`); :mod:`.backends` is their registry and dispatcher
+(``render_scene(scene, backend="mitsuba")``, an unknown name refused with the choices).
+:mod:`.mitsuba` is the spectral, physical back-end (Mitsuba 3, CIE XYZ); :mod:`.preview` the
+real-time one (pyrender, not colorimetric).
 
-Nothing here imports Mitsuba, drjit or colour-science at import time; the functions do, when
-called.  Import the submodules directly, e.g. ``from showroom.render.mitsuba_render import
-render_xyz``.
+Nothing here imports Mitsuba, drjit or pyrender at import time; the functions do, when called.
 """

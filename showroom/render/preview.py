@@ -6,7 +6,7 @@ fabrics, so a preview says so (:data:`~showroom.render.preview_colour.PREVIEW_NO
 error against the physical renderer measured on a diffuse scene (:data:`~showroom.render.
 preview_colour.MEASURED_ERROR`, :func:`~showroom.render.preview_colour.measure_preview_error`).
 
-Translation of a :class:`~showroom.scene.model.Scene` (one pyrender scene, built once):
+Translation of a :class:`~showroom.model.Scene` (one pyrender scene, built once):
 
 * meshes from ``Object.mesh.load()`` (trimesh) with their normals and texture coordinates (a
   glTF part's TEXCOORD_1 too); in the exact mode every texture has its own placement
@@ -24,7 +24,7 @@ Translation of a :class:`~showroom.scene.model.Scene` (one pyrender scene, built
   roughness, blue metallic) and occlusionTexture (on the ambient term only, with the
   multi-bounce correction of Jimenez et al. 2016 for the surface's albedo); sheen
   (KHR_materials_sheen) as the Charlie BRDF with the extension's albedo scaling, the same model
-  as :mod:`showroom.render.mitsuba_sheen`;
+  as :mod:`showroom.render.mitsuba.sheen`;
 * area lights as spot lights along the rectangle's normal (2 × 2 over it where it is the scene's
   only area light, else one at its centre), their intensity matched to the rectangle's
   irradiance at its target (the exact formula for a Lambertian rectangle) and falling off as a
@@ -43,7 +43,7 @@ Translation of a :class:`~showroom.scene.model.Scene` (one pyrender scene, built
   KHR_materials_sheen factor averaged over the incident light, not its view-side value alone;
 * the camera from ``Camera.pose()`` (OpenGL camera-to-world) and its vertical field of view.
 
-Pixel values are on the scale of ``showroom render`` (:func:`~showroom.render.mitsuba_render.
+Pixel values are on the scale of ``showroom render`` (:func:`~showroom.render.mitsuba.render.
 render_xyz`'s reflectance-factor scale, π × radiance), times ``exposure``: a white diffuser under
 a directional light of intensity E shows E, under a constant light of intensity L shows π·L, and
 an area light seen directly π·L; so a preview and a render of one scene are equally bright.
@@ -180,7 +180,7 @@ def render_pyrender(scene, *, illuminant=None, spp=None, size=None, variant=None
                     progress: bool = True, colourway=None, colour: str = DEFAULT_COLOUR_MODE,
                     rfilter: str = "gaussian", **options):
     """The ``"pyrender"`` back-end of :mod:`showroom.render.backends`: one preview frame as a
-    :class:`~showroom.render.backends.RenderResult` with ``colorimetric=False``; its XYZ is the
+    :class:`~showroom.render.protocol.RenderResult` with ``colorimetric=False``; its XYZ is the
     8-bit sRGB frame decoded (IEC 61966-2-1) on the render's scale (the frame rendered with an
     exposure of 1 / the largest channel of the reference light's white, unless ``exposure`` is
     given, so that a warm light's whites do not clip, and scaled back), filtered by
@@ -191,7 +191,7 @@ def render_pyrender(scene, *, illuminant=None, spp=None, size=None, variant=None
     import time
 
     from ..colour.spaces import linear_srgb_to_XYZ
-    from .backends import RenderResult, apply_options
+    from .protocol import RenderResult, apply_options
     from .preview_colour import srgb8_to_linear
 
     t0 = time.perf_counter()

@@ -9,7 +9,7 @@ white and the surface carries its colour *relative to that white*, channel by ch
     albedo_rgb = M·XYZ(R·S) / light_rgb        (CIE 15:2004 eq. 7.1–7.3)
 
 so that ``albedo_rgb ⊙ light_rgb = M·XYZ(R·S)``, the dye's linear sRGB under that light,
-unadapted (as :func:`showroom.render.mitsuba_render.xyz_to_outputs` writes a render by default).
+unadapted (as :func:`showroom.render.mitsuba.render.xyz_to_outputs` writes a render by default).
 Under a second illuminant S' the product ``albedo_rgb ⊙ M·XYZ(S')`` is a von Kries-like guess in
 sRGB space, not ``M·XYZ(R·S')``: metamerism and lamp lines cannot show, one reason a preview is
 not colorimetric.  A colour outside the sRGB gamut (a negative channel) is clipped to 0 and counted.
@@ -87,7 +87,7 @@ def _cmfs(observer: str):
 
 def spectrum_XYZ_1nm(reflectance, illuminant, observer=PREVIEW_OBSERVER) -> np.ndarray:
     """XYZ ``(3,)`` of ``reflectance`` (None: a perfect white) under ``illuminant`` (both
-    :class:`~showroom.scene.model.Spectrum`), white ``Y = 1`` (CIE 15:2004 eq. 7.1–7.3 as a
+    :class:`~showroom.model.Spectrum`), white ``Y = 1`` (CIE 15:2004 eq. 7.1–7.3 as a
     1 nm sum; see the module docstring)."""
     from ..colour.spectral import XYZ_1nm  # the one owner of the 1 nm sum
 
@@ -136,7 +136,7 @@ def _texel_spectra():
     (``(17³, 471)``; the same for every dye and light, so fetched once), or None without
     Mitsuba."""
     try:
-        from .mitsuba_setup import import_mitsuba
+        from .mitsuba.variants import import_mitsuba
 
         m = import_mitsuba().scalar_spectral
     except Exception:  # noqa: BLE001 - no Mitsuba, or a build without that variant
@@ -361,15 +361,17 @@ _BOARD_DISTANCE = 40.0
 def patch_board(reflectances, names=None, illuminant: str = "D65", *,
                 columns: int = PATCH_BOARD_COLUMNS, cell_px: int = 16,
                 irradiance: float = 1.0):
-    """A :class:`~showroom.scene.model.Scene` of flat diffuse patches (one per reflectance, a
-    :class:`~showroom.scene.model.Spectrum`) in a grid of unit cells facing +Z, lit head-on by
+    """A :class:`~showroom.model.Scene` of flat diffuse patches (one per reflectance, a
+    :class:`~showroom.model.Spectrum`) in a grid of unit cells facing +Z, lit head-on by
     a directional light of ``irradiance`` (default 1: a patch's Y on the reflectance-factor
     scale of ``showroom render`` is then its reflectance's), seen by a distant camera framing
     the grid exactly at ``cell_px`` pixels a cell.  The scene both renderers are compared on
     (:func:`measure_preview_error`)."""
-    from ..scene.model import (Camera, GeneratedMesh, Light, Material, Object, Render, Scene,
-                               Transform)
-    from ..scene.spectra import illuminant_spectrum
+    from ..model.lights import Camera, Light, Render
+    from ..model.geometry import GeneratedMesh, Object, Transform
+    from ..model.materials import Material
+    from ..model.scene import Scene
+    from ..io.spectrum_syntax import illuminant_spectrum
 
     refl = list(reflectances)
     names = list(names) if names is not None else [r.name or f"patch{i}" for i, r in
@@ -398,9 +400,9 @@ def patch_board(reflectances, names=None, illuminant: str = "D65", *,
 def patch_board_mitsuba(scene, spp: int = 64, observer=PREVIEW_OBSERVER) -> dict:
     """The Mitsuba 3 dict of a :func:`patch_board` scene: rectangles with the dye spectra as
     diffuse reflectance, a directional emitter of the light's spectrum, the same pinhole camera,
-    a CIE XYZ film (:func:`~showroom.render.mitsuba_render.xyz_film_dict`, box filter)."""
-    from .mitsuba_render import look_at, xyz_film_dict
-    from .mitsuba_spectra import reflectance_dict, spectrum_dict
+    a CIE XYZ film (:func:`~showroom.render.mitsuba.render.xyz_film_dict`, box filter)."""
+    from .mitsuba.render import look_at, xyz_film_dict
+    from .mitsuba.spectra import reflectance_dict, spectrum_dict
 
     light = scene.lights[0]
     cam = scene.camera
@@ -449,7 +451,7 @@ def colorchecker_reflectances():
     """The 24 ColorChecker reflectances (N Ohta, colour-science) as Spectra, with their names."""
     import colour
 
-    from ..scene.model import Spectrum
+    from ..model.spectrum import Spectrum
 
     checker = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]
     names = list(checker)
@@ -470,7 +472,7 @@ def measure_preview_error(modes=("exact", "gamma", "raw"), illuminant: str = "D6
     from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
     from ..colour.difference import delta_E
     from ..colour.spectral import reflectance_to_XYZ
-    from .mitsuba_render import render_xyz
+    from .mitsuba.render import render_xyz
     from .preview import Preview
 
     if reflectances is None:
@@ -510,7 +512,7 @@ def measure_preview_error(modes=("exact", "gamma", "raw"), illuminant: str = "D6
         result[mode] = {"mean_dE00": float(de.mean()), "max_dE00": float(de.max()),
                         "max_dE00_in_gamut": float(de[in_gamut].max()) if in_gamut.any() else None,
                         "patches": {k: round(float(v), 3) for k, v in zip(names, de)}}
-    from .mitsuba_setup import current_variant
+    from .mitsuba.variants import current_variant
 
     result["reference"] = f"Mitsuba 3 {current_variant()}, specfilm CIE 1931 2°, {spp} spp"
     return result

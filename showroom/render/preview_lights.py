@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from .preview_colour import illuminant_rgb, rectangle_irradiance
+from ..io.meshes import load_mesh
 
 # Lambertian emitter ↔ pyrender's own spot cone (gamma and raw modes): its fall-off
 # min(1, cosθ / c)² carries the Lambertian flux π·I₀ when 2π(1 − 2c/3) = π, c = 3/4.
@@ -104,7 +105,7 @@ class PreviewLights:
         for obj in self.scene.objects:
             if obj.name == ground:
                 continue
-            tm = obj.mesh.load()
+            tm = load_mesh(obj.mesh)
             m = obj.matrix()
             v = np.asarray(tm.vertices, np.float64) @ m[:3, :3].T + m[:3, 3]
             n = np.asarray(tm.vertex_normals, np.float64) @ np.linalg.inv(m[:3, :3])
@@ -122,7 +123,7 @@ class PreviewLights:
         the scene whose footprint covers every other object's; None when there is none."""
         best, boxes = None, []
         for obj in self.scene.objects:
-            tm = obj.mesh.load()
+            tm = load_mesh(obj.mesh)
             v = np.asarray(tm.vertices) @ obj.matrix()[:3, :3].T + obj.matrix()[:3, 3]
             boxes.append((obj, v.min(axis=0), v.max(axis=0), tm, v))
         for obj, lo, hi, tm, v in boxes:

@@ -14,6 +14,7 @@ import numpy as np
 from ..errors import InputError
 from .preview_colour import albedo_rgb, apply_texel_lut, texel_lut
 from .preview_shader import _DEFAULT_UNIFORMS, _uv4
+from ..io.meshes import load_mesh
 
 
 def _read_texture(tex) -> np.ndarray:
@@ -89,7 +90,7 @@ def ambient_scaling(mu_o, weight: float, roughness: float, n: int = 257) -> np.n
     integrated over a uniform hemisphere of incident light, cosine-weighted), with E the sheen's
     directional albedo at ``roughness``.  Less than the view-side factor 1 − w·E(μo) alone,
     which lets a velvet's base reflect up to ~20 % too much ambient light."""
-    from .mitsuba_sheen import albedo_lookup
+    from .mitsuba.sheen import albedo_lookup
 
     mu_i = np.linspace(0.0, 1.0, n)
     e_i = albedo_lookup(mu_i, np.full(n, roughness))
@@ -208,11 +209,10 @@ class PreviewMaterials:
         reference light), its weight max(C), roughness, and E(μ) at that roughness; a sheen
         map enters by its mean, a roughness map by its mean alpha channel (one value per
         material here)."""
-        from .mitsuba_scene import _sheen_spectrum
-        from .mitsuba_sheen import albedo_lookup
+        from .mitsuba.sheen import albedo_lookup, sheen_spectrum
 
         sheen = m.sheen
-        colour, _ = albedo_rgb(_sheen_spectrum(tuple(float(c) for c in sheen.colour)),
+        colour, _ = albedo_rgb(sheen_spectrum(tuple(float(c) for c in sheen.colour)),
                                self.reference.spectrum, self.observer, self._white)
         weight = float(sheen.strength)
         rough = float(sheen.roughness)
@@ -250,10 +250,10 @@ class PreviewMaterials:
         return self._pr.Texture(source=data, source_channels="RGB")
 
     def _mesh(self, obj, state: _MaterialState, colour0=None):
-        from ..scene.load import mesh_has_uv
+        from ..io.meshes import mesh_has_uv
 
         pr = self._pr
-        tm = obj.mesh.load()
+        tm = load_mesh(obj.mesh)
         kwargs = {}
         if mesh_has_uv(tm):
             uv = np.asarray(tm.visual.uv, dtype=np.float64)

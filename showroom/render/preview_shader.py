@@ -98,7 +98,7 @@ SHADER_PATCHES = (
      "    mat4 uv_occlusion;\n    int occlusion_set;\n    float occlusion_strength;\n"
      "    vec3 ground_light;\n    vec3 sky_up;\n"),
     # Helpers: a texture's placement, and the Charlie sheen (Estevez & Kulla 2017, as
-    # KHR_materials_sheen; showroom.render.mitsuba_sheen has the same model for Mitsuba).
+    # KHR_materials_sheen; showroom.render.mitsuba.sheen has the same model for Mitsuba).
     ("const float min_roughness = 0.04;\n",
      "const float min_roughness = 0.04;\n" + _SHEEN_GLSL),
     ("    vec3 dialectric_spec = vec3(min_roughness);\n"

@@ -388,7 +388,7 @@ class PreviewUpdates:
         return self._materials[material]
 
     def set_dye(self, material: str, dye) -> np.ndarray:
-        """Recolour ``material`` with a dye :class:`~showroom.scene.model.Spectrum` (its RGB
+        """Recolour ``material`` with a dye :class:`~showroom.model.Spectrum` (its RGB
         albedo under the reference light becomes the base colour; in the exact mode a
         base-colour texture is mapped through the new dye and re-uploaded in place).  The next
         :meth:`render` shows it.  Returns the new albedo."""
@@ -412,7 +412,7 @@ class PreviewUpdates:
         of a material in a view renders its three layer frames; a change that needs a new
         frame renders one (:attr:`recolour_fell_back` says which happened).
         :attr:`last_changed` holds the flat pixel indices the change touched (None: all).
-        ``sheen``: the material's new :class:`~showroom.scene.model.Sheen` (or None), where the
+        ``sheen``: the material's new :class:`~showroom.model.Sheen` (or None), where the
         dye brings one (a tinted sheen, as the web showroom's picked parts have); a changed
         sheen takes a new frame."""
         with self._lock:

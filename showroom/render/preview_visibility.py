@@ -79,7 +79,7 @@ def _edge_length(v: np.ndarray, faces) -> np.ndarray:
 
 def _mitsuba_scene(meshes):
     """A Mitsuba scene of the ``(vertices, faces)`` world-space meshes (geometry only)."""
-    from .mitsuba_setup import import_mitsuba, select_variant
+    from .mitsuba.variants import import_mitsuba, select_variant
 
     mi = import_mitsuba()
     if mi.variant() is None:  # any variant traces geometry; the process's own is kept
@@ -107,7 +107,7 @@ def bake_visibility(objects, light=None, *, up=(0.0, 1.0, 0.0), rays: int = HEMI
     """``{name: (V, 4) float32}`` vertex colours (key, sky, ground, 1) of ``objects``, a list of
     ``(name, world vertices (V, 3), world vertex normals (V, 3), faces, occludes)``: every
     object with ``occludes`` blocks rays; ``light`` the area light whose visibility is
-    ``key`` (a :class:`~showroom.scene.model.Light`, or None)."""
+    ``key`` (a :class:`~showroom.model.Light`, or None)."""
     occluders = [(v, f) for _, v, _, f, occ in objects if occ and len(f)]
     if not occluders:
         return {}

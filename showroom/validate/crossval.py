@@ -336,9 +336,9 @@ class Renderer:
 
 def patches_experiment(settings: CrossvalSettings, renderer: Renderer,
                        illuminants=("A", "D65", "FL11")) -> dict:
-    """:func:`showroom.render.mitsuba.render.patch_check`: the 24 ColorChecker reflectances as
+    """:func:`showroom.render.mitsuba.patches.patch_check`: the 24 ColorChecker reflectances as
     flat head-on patches under each illuminant against colour-science's XYZ (ΔE00)."""
-    from ..render.mitsuba.render import patch_check
+    from ..render.mitsuba.patches import patch_check
     from ..render.mitsuba.variants import select_variant
 
     select_variant(settings.variant)
@@ -393,7 +393,7 @@ def run_crossval(settings: CrossvalSettings = DEFAULT_SETTINGS, progress: bool |
     ``noise_floor``, ``patches`` holds ``max_dE00``.
     """
     from ..render.mitsuba.variants import select_variant
-    from ..scene import load_scene
+    from ..io.scene_toml import load_scene
     from .crossval_cups import cups_experiment
     from .crossval_fabric import fabric_experiment
     from .crossval_whatif import whatif_experiment

@@ -2,7 +2,7 @@
 
 Each route predicts an image that a physical (spectral Mitsuba) render also gives, and is judged
 by CIEDE2000 over the pixels it is about (the recoloured region of the part, from the renderer's
-own mask: :mod:`showroom.render.masks`):
+own mask: :mod:`showroom.render.mitsuba.masks`):
 
 ``preview``
     the pyrender preview of the same colourway under the same light (what the real-time view

@@ -79,7 +79,7 @@ def yarn_images(stack, dye: str, illuminant: str = "D65"):
     """``(linear, linear_half0, linear_half1)`` device images of a stack in a dye of
     :data:`YARN_DYES` (or a dye text): linear sRGB, unadapted, a white diffuser at 1."""
     from ..colour.spaces import XYZ_to_linear_srgb
-    from ..scene.spectra import reflectance_spectrum
+    from ..io.spectrum_syntax import reflectance_spectrum
 
     sd = reflectance_spectrum(YARN_DYES.get(dye, dye))
     return tuple(XYZ_to_linear_srgb(stack.xyz(sd, illuminant, half=h)) for h in (None, 0, 1))
@@ -87,7 +87,7 @@ def yarn_images(stack, dye: str, illuminant: str = "D65"):
 
 def _v_s(illuminant: str = "D65") -> np.ndarray:
     from ..synthesis.spectral import illuminant_response
-    from ..render.mitsuba_spectra import illuminant_sd
+    from ..render.mitsuba.spectra import illuminant_sd
 
     return illuminant_response(illuminant_sd(illuminant), "srgb")
 

@@ -4,7 +4,7 @@ Loading a scene (``mi.load_dict``: meshes, BVH, every bitmap spectrally upsample
 ``mi.render`` of it (Dr.Jit tracing and compiling the kernel) cost seconds that a grid of renders
 of one product pays once per cell if each cell reloads.  :class:`MitsubaSession` keeps the loaded
 scene and, for the next cell, compares that cell's scene dictionary (plain data from
-:func:`~showroom.render.mitsuba_scene.translate_scene`) with the loaded one:
+:func:`~showroom.render.mitsuba.scene.translate_scene`) with the loaded one:
 
 * a changed spectrum (``regular``/``irregular`` values of an emitter or a reflectance, a
   ``showroom_dye``'s values) is written into the loaded plugin through ``mi.traverse(scene)`` and
@@ -35,6 +35,9 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .render import load_dict_fresh
+from .scene import load_mitsuba_scene
 
 __all__ = ["MitsubaSession", "Prepared", "jit_timer"]
 
@@ -172,7 +175,7 @@ class MitsubaSession:
     """Render many scene dicts of one structure with one load (module docstring).
 
     ``prepare(scene_dict, variant)`` returns a :class:`Prepared`; render it with
-    :func:`~showroom.render.mitsuba_render.render_xyz` (``sensor=prepared.sensor``).  ``stats``
+    :func:`~showroom.render.mitsuba.render.render_xyz` (``sensor=prepared.sensor``).  ``stats``
     counts loads, updates, parameters written and bitmaps upsampled.  A session holds one loaded
     scene; it is not thread-safe.
     """
@@ -216,8 +219,6 @@ class MitsubaSession:
     # -- loading and updating -----------------------------------------------------------------
 
     def _load(self, scene_dict, rest, camera, variant) -> Prepared:
-        from .mitsuba_scene import load_mitsuba_scene
-
         self.close()
         scene = load_mitsuba_scene(scene_dict, variant)
         self._scene, self._variant, self._rest = scene, variant, rest
@@ -283,8 +284,6 @@ class MitsubaSession:
         if sensor is None:
             import mitsuba as mi
 
-            from .mitsuba_render import load_dict_fresh
-
             sensor = load_dict_fresh(camera, mi)
             self._sensors[key] = sensor
             while len(self._sensors) > _SENSORS_KEPT:
@@ -304,8 +303,6 @@ class MitsubaSession:
             return data
         import mitsuba as mi
 
-        from .mitsuba_render import load_dict_fresh
-
         tex = load_dict_fresh({k: v for k, v in bitmap_dict.items() if k != "to_uv"}, mi)
         data = mi.traverse(tex)["data"]
         _UPSAMPLED[key] = data
@@ -313,6 +310,11 @@ class MitsubaSession:
         while len(_UPSAMPLED) > _UPSAMPLED_KEPT:
             _UPSAMPLED.popitem(last=False)
         return data
+
+
+def forget_upsampled() -> None:
+    """Drop the kept upsampled textures of every session (a benchmark's cold start)."""
+    _UPSAMPLED.clear()
 
 
 def _width(value) -> int:

@@ -1,10 +1,13 @@
-"""Materials → Mitsuba 3 BSDF dictionaries (plain data), for
-:func:`~showroom.render.mitsuba_scene.translate_scene`; the model of the materials, the BSDFs they
-become and the texture maps' decoding are described in :mod:`showroom.render.mitsuba_scene`.
+"""Materials → Mitsuba 3 BSDF dictionaries (plain data): owns the translation of a
+:class:`~showroom.model.Material` (reflectance texture, BSDF, normal map, sheen layer), the
+decoding of its texture maps and the per-process memo of translated materials, for
+:func:`~showroom.render.mitsuba.scene.translate_scene`.  The model of the materials and the BSDFs
+they become are described in :mod:`showroom.render.mitsuba.scene`.
 
 Texture maps are decoded once per file (by path, size and modification time) and a translated
-material is kept per process (:func:`_material_memo`), so that a grid of renders, which changes one
-part's material, finds the others as the same objects.
+material is kept per process (:func:`cached_material_dict`), so that a grid of renders, which
+changes one part's material, finds the others as the same objects; :func:`forget_materials`
+drops both (a benchmark's cold start).
 """
 
 from __future__ import annotations
@@ -17,9 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ...colour.encoding import srgb_decode
+from ...errors import InputError
+from ...io.images import oiio_message
+from .dye import dye_texture_dict
+from .gltf import GLTF_PLUGIN
+from .sheen import SHEEN_PLUGIN, sheen_spectrum
+from .spectra import spectrum_dict
 
-__all__ = ["PRODUCT_PLUGIN", "ALPHA_CLAMPS", "material_dict", "reflectance_dict", "uv_to_mitsuba"]
+__all__ = ["PRODUCT_PLUGIN", "ALPHA_CLAMPS", "TextureReader", "cached_material_dict",
+           "forget_materials", "material_dict", "reflectance_dict", "uv_to_mitsuba"]
 
 log = logging.getLogger("showroom.render")
 
@@ -50,8 +60,10 @@ _MATERIALS: OrderedDict = OrderedDict()
 _MATERIALS_KEPT = 32
 
 
-def _material_memo(material, textures: "_TextureReader", notes: list[str], alpha_clamp: str,
-                   sheen: bool) -> dict:
+def cached_material_dict(material, textures: "TextureReader", notes: list[str],
+                         alpha_clamp: str, sheen: bool) -> dict:
+    """:func:`material_dict`, kept per process by the material, its options and its texture
+    files' stamps (the dict is shared: read it, never modify it)."""
     try:
         stamps = tuple(sorted((role, _file_stamp(t.path))
                               for role, t in material.textures().items()))
@@ -75,6 +87,15 @@ def _material_memo(material, textures: "_TextureReader", notes: list[str], alpha
     return hit[0]
 
 
+def forget_materials(files: bool = True) -> None:
+    """Drop the kept translations and normal maps (and, with ``files``, the decoded texture
+    files): the next translation starts cold."""
+    _MATERIALS.clear()
+    _unit_normals.cache_clear()
+    if files:
+        _read_pixels.cache_clear()
+
+
 def _file_stamp(path) -> tuple:
     try:
         st = Path(path).stat()
@@ -83,7 +104,7 @@ def _file_stamp(path) -> tuple:
     return str(path), st.st_mtime_ns, st.st_size
 
 
-class _TextureReader:
+class TextureReader:
     """Texture maps decoded for Mitsuba, each file read once per translation (and cached across
     translations by path, size and modification time)."""
 
@@ -108,8 +129,6 @@ def _read_pixels(path: str, mtime_ns: int, size: int, encoding: str) -> np.ndarr
 
     inp = oiio.ImageInput.open(path)
     if inp is None:
-        from ..io.images import oiio_message  # OpenImageIO's several lines as one
-
         msg = oiio_message(oiio.geterror()) or "unknown format"
         raise InputError(f"cannot read texture ({msg})",
                          path)
@@ -126,8 +145,6 @@ def _read_pixels(path: str, mtime_ns: int, size: int, encoding: str) -> np.ndarr
     if not np.all(np.isfinite(data)):
         raise InputError("texture contains NaN or infinite values", path)
     if encoding == "srgb":
-        from ..colour.encoding import srgb_decode
-
         colour = srgb_decode(np.clip(data[..., :3], 0.0, 1.0)).astype(np.float32)
         data = np.concatenate([colour, data[..., 3:]], axis=-1) if data.shape[-1] > 3 else colour
     data.setflags(write=False)
@@ -152,7 +169,7 @@ def _grey(pixels: np.ndarray) -> np.ndarray:
 ALPHA_CLAMPS = ("wavelength", "alpha")
 
 
-def _alpha_map(material, textures: _TextureReader, notes: list[str], clamp: str):
+def _alpha_map(material, textures: TextureReader, notes: list[str], clamp: str):
     """α × factor, and whether α·R(λ) can exceed 1 somewhere (then it must be clamped)."""
     a = _grey(textures.pixels(material.alpha)) * np.float32(material.alpha.factor)
     r_max = float(material.dye.values.max())
@@ -176,7 +193,7 @@ def _is_constant_one(spectrum) -> bool:
     return bool(np.all(np.abs(spectrum.values - 1.0) < 1e-9))
 
 
-def reflectance_dict(material, textures: _TextureReader, notes: list[str],
+def reflectance_dict(material, textures: TextureReader, notes: list[str],
                      alpha_clamp: str = "wavelength") -> dict:
     """The spectral reflectance texture of ``material``: dye × α × upsampled base colour, at
     most 1 at every wavelength.
@@ -188,9 +205,6 @@ def reflectance_dict(material, textures: _TextureReader, notes: list[str],
     ``"alpha"`` clamps the α map at 1 / max R (every wavelength darkened: measured on the
     swatch board's madder, the mean colour moves 1.9 ΔE00 against 0.2 for ``"wavelength"``).
     """
-    from .mitsuba_plugins import dye_texture_dict
-    from .mitsuba_spectra import spectrum_dict
-
     if alpha_clamp not in ALPHA_CLAMPS:
         raise InputError(f"alpha clamp {alpha_clamp!r}; choose one of: {', '.join(ALPHA_CLAMPS)}")
     dye = material.dye
@@ -218,24 +232,7 @@ def reflectance_dict(material, textures: _TextureReader, notes: list[str],
     return out
 
 
-@functools.lru_cache(maxsize=256)
-def _sheen_spectrum(rgb: tuple[float, float, float]):
-    """The sheen colour (linear Rec. 709) as a reflectance-like spectrum: constant where the
-    channels are equal, else recovered as glTF base colours are (Jakob & Hanika 2019, D65)."""
-    from ..colour.cie import OBSERVER_2
-    from ..colour.spaces import linear_srgb_to_XYZ
-    from ..scene.model import Spectrum
-    from ..scene.spectra import recover_reflectance
-
-    c = np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0)
-    if np.ptp(c) < 1e-9:
-        return Spectrum.constant(float(c[0]), name="sheen")
-    return recover_reflectance(linear_srgb_to_XYZ(c), "D65", OBSERVER_2, name="sheen",
-                               source=f"sheen colour {[round(float(v), 4) for v in c]}",
-                               warn=False)
-
-
-def _channel_map(material, tex, textures: _TextureReader, channel: int) -> np.ndarray:
+def _channel_map(material, tex, textures: TextureReader, channel: int) -> np.ndarray:
     """One channel of a texture as ``(H, W, 1)`` (a grey map's only channel for any)."""
     px = textures.pixels(tex)
     if tex.texcoord != 0:
@@ -245,15 +242,12 @@ def _channel_map(material, tex, textures: _TextureReader, channel: int) -> np.nd
     return px[..., k:k + 1]
 
 
-def _sheen_bsdf(material, base: dict, textures: _TextureReader, notes: list[str]) -> dict:
-    """``showroom_sheen`` (:mod:`showroom.render.mitsuba_sheen`) over ``base``: the sheen colour
+def _sheen_bsdf(material, base: dict, textures: TextureReader, notes: list[str]) -> dict:
+    """``showroom_sheen`` (:mod:`showroom.render.mitsuba.sheen`) over ``base``: the sheen colour
     a spectrum (times an upsampled sheenColorTexture, or a grey β map), its weight max(C) per
     texel, its roughness r (times the roughness map's alpha channel)."""
-    from .mitsuba_sheen import SHEEN_PLUGIN
-    from .mitsuba_spectra import spectrum_dict
-
     sheen = material.sheen
-    spec = _sheen_spectrum(tuple(float(c) for c in sheen.colour))
+    spec = sheen_spectrum(tuple(float(c) for c in sheen.colour))
     colour: dict = spectrum_dict(spec.wavelengths, spec.values, bounded=True,
                                  what=f"material {material.name!r} sheen colour")
     weight = float(sheen.strength)
@@ -278,7 +272,7 @@ def _sheen_bsdf(material, base: dict, textures: _TextureReader, notes: list[str]
             "sheen_roughness": rough}
 
 
-def _metal_rough(material, textures: _TextureReader, notes: list[str]):
+def _metal_rough(material, textures: TextureReader, notes: list[str]):
     """``(α of the dielectric coat (a float), α of a metal (float or bitmap), metallic (float or
     bitmap))`` from the factors and a glTF metallicRoughnessTexture (green: perceptual roughness,
     blue: metallic; glTF 2.0 §3.9.2).  Mitsuba's roughplastic takes one α, so a textured
@@ -305,7 +299,7 @@ def _metal(refl: dict, alpha) -> dict:
             "alpha": alpha, "specular_reflectance": refl}
 
 
-def _normal_map(material, textures: _TextureReader) -> dict:
+def _normal_map(material, textures: TextureReader) -> dict:
     tex = material.normal
     px = textures.pixels(tex)
     if px.shape[-1] < 3:
@@ -329,13 +323,13 @@ def _unit_normals(path: str, mtime_ns: int, size: int, encoding: str, factor: fl
     return out
 
 
-def material_dict(material, textures: _TextureReader | None = None,
+def material_dict(material, textures: TextureReader | None = None,
                   notes: list[str] | None = None, alpha_clamp: str = "wavelength",
                   sheen: bool = True) -> dict:
-    """The Mitsuba BSDF of a :class:`~showroom.scene.model.Material` (module docstring;
+    """The Mitsuba BSDF of a :class:`~showroom.model.Material` (module docstring;
     ``alpha_clamp``: :func:`reflectance_dict`; ``sheen`` False leaves a material's sheen
     layer out, for measuring what it costs)."""
-    textures = textures if textures is not None else _TextureReader()
+    textures = textures if textures is not None else TextureReader()
     notes = notes if notes is not None else []
     refl = reflectance_dict(material, textures, notes, alpha_clamp)
     if material.brdf == "gltf" and material.kind != "diffuse":
@@ -366,7 +360,7 @@ def material_dict(material, textures: _TextureReader | None = None,
     return _wrap(material, bsdf, textures)
 
 
-def _wrap(material, bsdf: dict, textures: _TextureReader) -> dict:
+def _wrap(material, bsdf: dict, textures: TextureReader) -> dict:
     if material.normal is not None:
         bsdf = {"type": "normalmap", "normalmap": _normal_map(material, textures), "bsdf": bsdf}
     if material.two_sided:
@@ -374,13 +368,11 @@ def _wrap(material, bsdf: dict, textures: _TextureReader) -> dict:
     return bsdf
 
 
-def _gltf_pbr(material, refl: dict, textures: _TextureReader) -> dict:
-    """``showroom_gltf_pbr`` (:mod:`showroom.render.mitsuba_gltf`): base colour ``refl``,
+def _gltf_pbr(material, refl: dict, textures: TextureReader) -> dict:
+    """``showroom_gltf_pbr`` (:mod:`showroom.render.mitsuba.gltf`): base colour ``refl``,
     metallic and perceptual roughness from the factors times a metallicRoughnessTexture's blue
     and green channels; F0 from the IOR for plastics, 0 for fabrics (their sheen is their
     gloss)."""
-    from .mitsuba_gltf import GLTF_PLUGIN
-
     r = math.sqrt(material.roughness)
     metallic: float | dict = float(material.metallic)
     rough: float | dict = r

@@ -1,9 +1,9 @@
-"""A :class:`~showroom.scene.model.Scene` → a Mitsuba 3 scene dictionary (plain data).
+"""A :class:`~showroom.model.Scene` → a Mitsuba 3 scene dictionary (plain data).
 
 :func:`scene_to_mitsuba` returns nested dicts, numbers, strings and NumPy arrays only: no Mitsuba
 object, so the dict is independent of the variant, can be pickled (a Dask worker) and inspected,
 and is loaded by :func:`load_mitsuba_scene` (which turns the ``to_uv`` matrices into Mitsuba
-transforms and hands over to :func:`showroom.render.mitsuba_render.load_scene`, which makes the
+transforms and hands over to :func:`showroom.render.mitsuba.render.load_scene`, which makes the
 ``to_world`` transforms and a fresh ``mi.Bitmap`` per load: the pitfall of docs/architecture.md §Rendering).
 
 Meshes.  Every mesh is written once to a cache folder as binary PLY named by a hash of its
@@ -32,9 +32,9 @@ Materials (the model's ``R(λ, uv) = dye(λ) × α(uv) × upsample(base_colour(u
   perceptual roughness (the metal takes the map; roughplastic takes one α, the map's mean);
 * sheen (KHR_materials_sheen) → ``showroom_sheen`` over that base: the Charlie sheen of
   Estevez & Kulla 2017 with the extension's albedo scaling of the base, its colour a spectrum
-  (the RGB sheen colour recovered like a base colour), :mod:`showroom.render.mitsuba_sheen`;
+  (the RGB sheen colour recovered like a base colour), :mod:`showroom.render.mitsuba.sheen`;
 * a material imported from glTF (``brdf = "gltf"``) → ``showroom_gltf_pbr``, glTF 2.0 Appendix
-  B's BRDF (:mod:`showroom.render.mitsuba_gltf`) with the metallicRoughnessTexture's channels
+  B's BRDF (:mod:`showroom.render.mitsuba.gltf`) with the metallicRoughnessTexture's channels
   as textures, under the sheen layer where it has one;
 * an occlusion map is not used: the path tracer computes occlusion itself;
 * ``diffuse`` → ``diffuse``;
@@ -45,10 +45,10 @@ Materials (the model's ``R(λ, uv) = dye(λ) × α(uv) × upsample(base_colour(u
 
 Lights: ``area`` → a ``rectangle`` (``Light.to_world()``) with an ``area`` emitter of radiance
 ``intensity × spectrum``; ``constant`` → ``constant`` of that radiance; ``directional`` →
-``directional`` of that irradiance.  On :func:`~showroom.render.mitsuba_render.render_xyz`'s
+``directional`` of that irradiance.  On :func:`~showroom.render.mitsuba.render.render_xyz`'s
 reflectance-factor scale (π × the film), a white diffuser under a directional light of intensity
 E has Y = E, under a constant light of intensity L has Y = π·L.  Camera: ``perspective`` with the
-scene's fov and axis, ``look_at``; film: :func:`~showroom.render.mitsuba_render.xyz_film_dict`
+scene's fov and axis, ``look_at``; film: :func:`~showroom.render.mitsuba.render.xyz_film_dict`
 (specfilm, CIE 1931 2° by default, wavelengths importance-sampled by the lights' spectra);
 sampler ``multijitter`` (its sample count: :func:`multijitter_count`); integrator ``path`` with
 the scene's ``max_depth``.  glTF objects carry the material of the variant chosen
@@ -68,14 +68,19 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from .mitsuba_materials import (  # noqa: F401  (materials are translated there; names kept here)
-    _MATERIALS, ALPHA_CLAMPS, PRODUCT_PLUGIN, _material_memo, _read_pixels, _sheen_spectrum,
-    _TextureReader, _unit_normals, material_dict, reflectance_dict, uv_to_mitsuba,
-)
+from ...assets.meshes import write_mesh
+from ...errors import InputError
+from ...model.spectrum import Spectrum
+from .dye import register_plugins
+from .gltf import register_gltf_plugin
+from .materials import PRODUCT_PLUGIN, TextureReader, cached_material_dict
+from .render import load_scene, look_at, xyz_film_dict
+from .sheen import register_sheen_plugin
+from .spectra import spectrum_dict
+from .variants import ensure_variant, select_variant
+from ...io.meshes import load_mesh
 
 __all__ = [
-    "PRODUCT_PLUGIN",
     "MESH_CACHE_ENV",
     "Translation",
     "translate_scene",
@@ -83,7 +88,6 @@ __all__ = [
     "load_mitsuba_scene",
     "mesh_cache_dir",
     "multijitter_count",
-    "uv_to_mitsuba",
     "register_scene_plugins",
 ]
 
@@ -148,8 +152,6 @@ def translate_scene(
     wavelengths by the lights' spectra; ``alpha_clamp`` how α·R ≤ 1 is kept
     (:func:`reflectance_dict`); ``sheen`` False renders sheen materials without their sheen
     layer."""
-    from .mitsuba_render import look_at, xyz_film_dict
-
     settings = scene.render
     width, height = size if size is not None else (settings.width, settings.height)
     spp = multijitter_count(settings.spp if spp is None else spp)
@@ -171,11 +173,11 @@ def translate_scene(
     }
     for i, light in enumerate(scene.lights):
         d[f"light_{i:02d}"] = light_dict(light)
-    textures = _TextureReader()
+    textures = TextureReader()
     ids: dict[str, str] = {}
     for k, (name, material) in enumerate(scene.used_materials().items()):
         ids[name] = f"material_{k:03d}"
-        d[ids[name]] = _material_memo(material, textures, out.notes, alpha_clamp, sheen)
+        d[ids[name]] = cached_material_dict(material, textures, out.notes, alpha_clamp, sheen)
     meshes: dict = {}
     for i, obj in enumerate(scene.objects):
         if obj.mesh not in meshes:
@@ -199,8 +201,6 @@ def scene_to_mitsuba(scene, *, variant: str | None = None, **kwargs) -> dict:
     registered for it), so that :func:`load_mitsuba_scene` can follow; the dict itself is
     plain data, the same for every variant."""
     if variant is not None:
-        from .mitsuba_setup import select_variant
-
         select_variant(variant)
         register_scene_plugins()
     return translate_scene(scene, **kwargs).scene_dict
@@ -216,9 +216,6 @@ def _to_uv_objects(value, mi):
 def load_mitsuba_scene(scene_dict: dict, variant: str | None = None):
     """``mi.load_dict`` of a :func:`scene_to_mitsuba` dict in ``variant`` (default: the current
     spectral variant, else the automatic choice); bitmaps are made fresh for every load."""
-    from .mitsuba_render import load_scene
-    from .mitsuba_setup import ensure_variant
-
     ensure_variant(variant)
     register_scene_plugins()
     import mitsuba as mi
@@ -230,15 +227,13 @@ def load_mitsuba_scene(scene_dict: dict, variant: str | None = None):
 
 
 def _emission(light) -> dict:
-    from .mitsuba_spectra import spectrum_dict
-
     s = light.spectrum
     return spectrum_dict(s.wavelengths, s.values, scale=light.intensity,
                          what=f"light {light.name!r}")
 
 
 def light_dict(light) -> dict:
-    """A Mitsuba emitter (or emitting shape) for a :class:`~showroom.scene.model.Light`."""
+    """A Mitsuba emitter (or emitting shape) for a :class:`~showroom.model.Light`."""
     if light.kind == "area":
         return {
             "type": "rectangle",
@@ -259,8 +254,6 @@ def _importance(lights):
     """The spectrum to importance-sample wavelengths by: the lights' common spectrum, or the
     intensity-weighted sum of theirs (any positive density is unbiased; specfilm keeps a 10 %
     share on the colour-matching functions)."""
-    from ..scene.model import Spectrum
-
     spectra = [l.spectrum for l in lights if l.intensity > 0]
     if not spectra:
         return None
@@ -310,13 +303,11 @@ def _spec_stamp(spec):
 
 def _mesh_file(obj, cache: Path) -> Path:
     """The PLY file (top-left texture coordinates) of an object's mesh, written when missing."""
-    from ..assets.meshes import write_mesh
-
     key = (obj.mesh, _spec_stamp(obj.mesh), str(cache))
     hit = _PLY_MEMO.get(key)
     if hit is not None and hit.is_file():
         return hit
-    mesh = obj.load_mesh()
+    mesh = load_mesh(obj.mesh)
     if len(mesh.faces) == 0:
         raise InputError(f"object {obj.name!r}: its mesh has no triangles")
     arrays = _mesh_arrays(mesh)
@@ -398,11 +389,6 @@ def register_scene_plugins() -> None:
     variant."""
     import drjit as dr
     import mitsuba as mi
-
-    from .mitsuba_plugins import register_plugins
-
-    from .mitsuba_gltf import register_gltf_plugin
-    from .mitsuba_sheen import register_sheen_plugin
 
     register_plugins()
     register_sheen_plugin()

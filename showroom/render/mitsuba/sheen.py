@@ -19,7 +19,8 @@ degenerates at 0):
 numerically (:func:`albedo_table`, a 32 × 32 table over μ and r, bilinear between nodes); ``max(C)``
 the largest channel of the glTF sheen colour (a scalar, so the base is darkened without a hue of
 its own, as the extension says).  In Mitsuba the sheen colour ``C_sheen(λ)`` is a spectrum: the
-RGB ``sheenColorFactor`` recovered to a smooth reflectance like every other glTF colour.
+RGB ``sheenColorFactor`` recovered to a smooth reflectance like every other glTF colour
+(:func:`sheen_spectrum`, which the preview takes too).
 
 Plugin ``showroom_sheen`` parameters: ``base`` (a nested BSDF), ``sheen_colour`` (a spectral
 texture), ``sheen_weight`` (a float or a one-channel texture: ``max(C)`` per texel),
@@ -35,6 +36,11 @@ import math
 
 import numpy as np
 
+from ...colour.cie import OBSERVER_2
+from ...colour.spaces import linear_srgb_to_XYZ
+from ...io.spectrum_syntax import recover_reflectance
+from ...model.spectrum import Spectrum
+
 __all__ = [
     "SHEEN_PLUGIN",
     "MIN_SHEEN_ROUGHNESS",
@@ -48,6 +54,7 @@ __all__ = [
     "albedo_lookup",
     "albedo_scaling",
     "register_sheen_plugin",
+    "sheen_spectrum",
 ]
 
 SHEEN_PLUGIN = "showroom_sheen"
@@ -161,6 +168,18 @@ def albedo_scaling(cos_o, cos_i, weight, roughness) -> np.ndarray:
 # --- the Mitsuba plugin --------------------------------------------------------------------------
 
 _registered: set[str] = set()
+
+
+@functools.lru_cache(maxsize=256)
+def sheen_spectrum(rgb: tuple[float, float, float]):
+    """The sheen colour (linear Rec. 709) as a reflectance-like spectrum: constant where the
+    channels are equal, else recovered as glTF base colours are (Jakob & Hanika 2019, D65)."""
+    c = np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0)
+    if np.ptp(c) < 1e-9:
+        return Spectrum.constant(float(c[0]), name="sheen")
+    return recover_reflectance(linear_srgb_to_XYZ(c), "D65", OBSERVER_2, name="sheen",
+                               source=f"sheen colour {[round(float(v), 4) for v in c]}",
+                               warn=False)
 
 
 def _make_sheen_class(mi, dr):

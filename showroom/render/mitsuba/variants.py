@@ -20,7 +20,8 @@ import re
 import sys
 from pathlib import Path
 
-from ..errors import InputError
+from ...errors import InputError
+from .dye import register_plugins
 
 __all__ = [
     "SPECTRAL_VARIANTS",
@@ -251,8 +252,6 @@ def select_variant(requested: str | None = None) -> str:
         _chosen[requested] = variant
     if mi.variant() != variant:
         mi.set_variant(variant)
-    from .mitsuba_plugins import register_plugins
-
     register_plugins()
     return variant
 
@@ -263,8 +262,6 @@ def ensure_variant(requested: str | None = None) -> str:
     if requested is None:
         current = current_variant()
         if current is not None and "spectral" in current and "polarized" not in current:
-            from .mitsuba_plugins import register_plugins
-
             register_plugins()
             return current
     return select_variant(requested)

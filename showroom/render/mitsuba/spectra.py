@@ -7,7 +7,7 @@ extended to the whole range by repeating its end values (CIE 15:2004 §7.2.2.1, 
 extrapolates), and reaches Mitsuba at its own sampling: a spiky lamp such as FL11 keeps its 5 nm
 lines, nothing is smoothed or resampled.
 
-Scales (see :mod:`showroom.render.mitsuba_render`): a reflectance is a factor in 0–1; an emitter
+Scales (see :mod:`showroom.render.mitsuba.render`): a reflectance is a factor in 0–1; an emitter
 spectrum is scaled so that its luminance-weighted mean ``∫S ȳ dλ / ∫ȳ dλ`` (the normalisation
 Mitsuba's film applies, CIE 1931 2° by default) equals the requested ``intensity``.  Pure functions
 on arrays; Mitsuba itself is never imported here.
@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..colour.cie import illuminant_names
-from ..errors import InputError
-from ..colour.science import colour_science
+from ...colour.cie import illuminant_names
+from ...colour.science import colour_science
+from ...colour.spectral import luminance_weight as cie_luminance_weight  # the one owner
+from ...errors import InputError
 
 __all__ = [
     "MITSUBA_RANGE",
@@ -181,10 +182,8 @@ def luminance_weight(wavelengths, values, observer: str | int = 2) -> float:
     """``∫S ȳ dλ / ∫ȳ dλ`` over 360–830 nm for ``S`` interpolated linearly between its samples
     and extended by its end values, as Mitsuba sees it (trapezoidal rule on the observer's 1 nm
     table)."""
-    from ..colour.spectral import luminance_weight as weight  # the one owner (360–830 nm, 1 nm)
-
     w, v = extend_to_range(*validate_spectrum(wavelengths, values, trim=True))
-    return weight(lambda grid: np.interp(grid, w, v), observer, "trapezoid")
+    return cie_luminance_weight(lambda grid: np.interp(grid, w, v), observer, "trapezoid")
 
 
 def emitter_samples(

@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
-from .mitsuba_spectra import MITSUBA_RANGE, extend_to_range, validate_spectrum
+from ...errors import InputError
+from .spectra import MITSUBA_RANGE, extend_to_range, validate_spectrum
 
 __all__ = ["DYE_PLUGIN", "register_plugins", "dye_texture_dict", "alpha_texture_dict"]
 
@@ -147,7 +147,7 @@ def alpha_texture_dict(alpha) -> dict | float | None:
     ``(H, W)`` / ``(H, W, 1)`` array in 0–1 (row 0 at the top, as images are stored).
 
     An array becomes a one-channel ``raw`` ``bitmap`` texture holding the array itself;
-    :func:`showroom.render.mitsuba_render.load_scene` turns it into a fresh ``mi.Bitmap`` at each
+    :func:`showroom.render.mitsuba.render.load_scene` turns it into a fresh ``mi.Bitmap`` at each
     load (a spectral variant rewrites a ``mi.Bitmap`` passed in a dict: docs/architecture.md §Rendering).
     """
     if alpha is None:

@@ -1,4 +1,5 @@
-"""Render a Mitsuba 3 scene dictionary to CIE XYZ, and write EXR (linear XYZ) and sRGB PNG.
+"""Render a Mitsuba 3 scene dictionary to CIE XYZ, and write EXR (linear XYZ) and sRGB PNG: owns
+the XYZ film, the reflectance-factor scale, loading a dict with fresh bitmaps and the render passes.
 
 Film and observer.  The default film is ``specfilm`` with three channels, colour-science's 1 nm
 CIE 1931 2° (or CIE 1964 10°) colour-matching functions divided by ``∫ȳ dλ``, so a unit spectrum
@@ -12,7 +13,7 @@ Scale.  :func:`render_xyz` returns ``XYZ_SCALE·(film XYZ)`` with ``XYZ_SCALE = 
 reflectance-factor scale, on which a perfect white Lambertian patch under an irradiance whose
 luminance weight ``∫E ȳ dλ / ∫ȳ dλ`` is 1 comes out at Y = 1 (its radiance is E/π), the scale of
 :func:`showroom.colour.spectral.reflectance_to_XYZ` (white Y = 1).  colour-science's illuminants are
-relative; :func:`showroom.render.mitsuba_spectra.illuminant_dict` fixes their luminance weight to
+relative; :func:`showroom.render.mitsuba.spectra.illuminant_dict` fixes their luminance weight to
 ``intensity``, so: a directional light of ``irradiance=illuminant_dict(name, E)`` gives a white
 patch facing it Y = E; a constant environment of ``radiance=illuminant_dict(name, E/π)`` gives every
 white patch Y = E (:func:`constant_environment_dict`); an emitter seen directly, of radiance Y = L,
@@ -35,16 +36,20 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from .mitsuba_setup import ensure_variant
-from .mitsuba_spectra import (
+from ...colour.cie import OBSERVER_2, observer_name
+from ...colour.encoding import srgb_encode
+from ...colour.spaces import XYZ_to_linear_srgb
+from ...errors import InputError
+from ...io.images import write_image, write_planes
+from .spectra import (
     MITSUBA_RANGE,
+    emitter_samples,
+    extend_to_range,
     illuminant_dict,
-    illuminant_sd,
-    reflectance_dict,
     spectrum_dict,
     trapezoid,
 )
+from .variants import ensure_variant
 
 __all__ = [
     "XYZ_SCALE",
@@ -56,11 +61,6 @@ __all__ = [
     "load_dict_fresh",
     "render_xyz",
     "xyz_to_outputs",
-    "patch_scene_dict",
-    "patch_means",
-    "reference_patch_XYZ",
-    "patch_check",
-    "PATCH_CHECK_SPP",
 ]
 
 log = logging.getLogger("showroom.render")
@@ -68,9 +68,6 @@ log = logging.getLogger("showroom.render")
 # Reflectance-factor scale: white Lambertian under unit irradiance → Y = 1 (radiance E/π).
 XYZ_SCALE = math.pi
 FILMS = ("hdrfilm", "specfilm")
-# Samples per pixel of patch_check: spectral noise then below ~0.05 ΔE00 under FL11, leaving the
-# systematic 0.2 of linear interpolation against colour-science's 5 nm ASTM E308 sums.
-PATCH_CHECK_SPP = 144  # 12²: multijitter takes it as it is
 _PASS_SAMPLES = 1 << 23  # samples per render pass (pixels × spp): a few seconds on LLVM here
 
 
@@ -82,8 +79,6 @@ def _mi():
 
 def _cmfs(observer):
     import colour
-
-    from ..colour.cie import observer_name
 
     return colour.MSDS_CMFS[observer_name(observer)]
 
@@ -104,11 +99,9 @@ def xyz_film_dict(
     name or SPD, for a scene lit by that one kind of light) adds a channel that steers the
     wavelength samples towards the light's power (FL11's lines: about 3× less spectral noise).
     ``film="hdrfilm"`` uses Mitsuba's own 5 nm CIE 1931 2° tables (2° only; its systematic error
-    under FL11 is twice specfilm's, see :func:`patch_check`).  ``rfilter`` is a Mitsuba
-    reconstruction filter (``box`` for colorimetric patches, ``gaussian`` for pictures).
+    under FL11 is twice specfilm's, see :func:`~showroom.render.mitsuba.patches.patch_check`).
+    ``rfilter`` is a Mitsuba reconstruction filter (``box`` for colorimetric patches, ``gaussian`` for pictures).
     """
-    from ..colour.cie import OBSERVER_2, observer_name
-
     if int(width) < 1 or int(height) < 1:
         raise InputError(f"image size must be positive, got {width}x{height}")
     obs = observer_name(observer)
@@ -147,8 +140,6 @@ def _importance_channel(w, cmf_sum, illuminant) -> dict:
     """An extra specfilm channel ∝ S(λ)·(x̄+ȳ+z̄): specfilm samples wavelengths in proportion to
     the sum of its channels, so this one steers the samples to where the light is (a spiky FL11
     line gets its share), with the CMF channels as a defensive 10 % mixture."""
-    from .mitsuba_spectra import extend_to_range, emitter_samples
-
     sw, sv = extend_to_range(*emitter_samples(illuminant))
     grid = np.union1d(w, sw)
     c = np.interp(grid, w, cmf_sum)
@@ -219,7 +210,7 @@ def load_dict_fresh(plain: dict, mi=None):
 
 def load_scene(scene_dict: dict, variant: str | None = None):
     """Load a scene dict in ``variant`` (default: the current spectral variant, else the automatic
-    choice of :func:`~showroom.render.mitsuba_setup.select_variant`); bitmaps are made fresh for
+    choice of :func:`~showroom.render.mitsuba.variants.select_variant`); bitmaps are made fresh for
     this load."""
     ensure_variant(variant)
     mi = _mi()
@@ -260,7 +251,7 @@ def render_xyz(
 
     ``spp`` samples per pixel, split into passes of about ``pass_samples`` samples each when the
     image is large; ``progress`` shows a tqdm bar on stderr for more than one pass; ``sensor`` a
-    sensor loaded apart from the scene (:class:`~showroom.render.mitsuba_session.MitsubaSession`:
+    sensor loaded apart from the scene (:class:`~showroom.render.mitsuba.session.MitsubaSession`:
     one scene, a film per light), else the scene's first.
     """
     spp = int(spp)
@@ -326,10 +317,6 @@ def xyz_to_outputs(
     unadapted otherwise) → sRGB encoding, clipped to 0–1.  Both files are written atomically.
     Returns ``{"exr": path, "png": path, "png_clipped": pixels clipped}``.
     """
-    from ..colour.spaces import XYZ_to_linear_srgb
-    from ..colour.encoding import srgb_encode
-    from ..io.images import write_image
-
     xyz = np.asarray(xyz)
     if xyz.ndim != 3 or xyz.shape[-1] != 3:
         raise ValueError("xyz must be (H, W, 3)!")
@@ -353,169 +340,8 @@ def _write_xyz_exr(path, xyz: np.ndarray) -> None:
     # write_image labels its colour channels R, G, B as linear Rec. 709, which XYZ is not: the
     # channels are named X, Y, Z and the OpenEXR chromaticities of the XYZ "primaries" are set
     # (OpenEXR technical introduction, "CIE XYZ colour").
-    from ..io.images import write_planes
-
     write_planes(path, xyz.astype(np.float32), ("X", "Y", "Z"), "float", {
         "chromaticities": ("float[8]", (1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1 / 3, 1 / 3)),
         "showroom:encoding": "xyz",
         "oiio:ColorSpace": "CIE-XYZ",
     })
-
-
-# --- the renderer's own colorimetry (docs/architecture.md §Cross-validation, flat patches) ---------------
-
-
-def _colorchecker():
-    import colour
-
-    return colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]
-
-
-def patch_scene_dict(
-    reflectances,
-    illuminant="D65",
-    *,
-    size: int = 8,
-    spp: int = PATCH_CHECK_SPP,
-    film: str = "specfilm",
-    observer: str | int = 2,
-    sampler: str = "multijitter",
-    importance: bool = True,
-    columns: int = 6,
-) -> dict:
-    """Flat, head-on Lambertian patches, one per reflectance, in a grid of ``size``×``size``-pixel
-    cells seen by an orthographic camera, under a constant environment of unit irradiance.
-
-    The answer is analytic: uniform radiance L(λ) from every direction gives a diffuse patch the
-    outgoing radiance R(λ)·L(λ), so each pixel's XYZ is that of R under the illuminant.  The
-    ``direct`` integrator with BSDF sampling only (cosine-weighted, weight R exactly) leaves no
-    noise but the spectral (wavelength-sampling) noise; ``importance`` samples wavelengths by
-    the illuminant (specfilm only).  ``reflectances`` are ``(wavelengths, values)`` pairs or
-    Mitsuba spectrum dicts.
-    """
-    n = len(reflectances)
-    cols = min(columns, n)
-    rows = -(-n // cols)
-    scene: dict = {
-        "type": "scene",
-        "integrator": {"type": "direct", "emitter_samples": 0, "bsdf_samples": 1},
-        "light": constant_environment_dict(illuminant, 1.0, observer),
-        "camera": {
-            "type": "orthographic",
-            # Orthographic: the film spans [-1, 1] horizontally (and ±rows/cols vertically) in
-            # camera space; scale it to the grid of 2×2 cells.
-            "to_world": look_at([0, 0, 10], [0, 0, 0], [0, 1, 0]) @ np.diag([cols, cols, 1, 1]),
-            "film": xyz_film_dict(
-                cols * size, rows * size, film=film, observer=observer, rfilter="box",
-                importance=illuminant if importance and film == "specfilm" else None,
-            ),
-            "sampler": {"type": sampler, "sample_count": int(spp)},
-        },
-    }
-    for i, refl in enumerate(reflectances):
-        r, c = divmod(i, cols)
-        # Cell (r, c) centre in world units; rows run top to bottom as in the image.
-        x = -cols + 1 + 2 * c
-        y = rows - 1 - 2 * r
-        spec = refl if isinstance(refl, dict) else reflectance_dict(*refl, what=f"patch {i}")
-        scene[f"patch_{i:02d}"] = {
-            "type": "rectangle",
-            "to_world": _translate(x, y, 0.0),
-            "bsdf": {"type": "diffuse", "reflectance": spec},
-        }
-    return scene
-
-
-def _translate(x, y, z) -> np.ndarray:
-    m = np.eye(4)
-    m[:3, 3] = (x, y, z)
-    return m
-
-
-def patch_means(xyz: np.ndarray, n: int, size: int, columns: int = 6) -> np.ndarray:
-    """Mean XYZ ``(n, 3)`` of each cell of a :func:`patch_scene_dict` render."""
-    cols = min(columns, n)
-    out = np.empty((n, 3))
-    for i in range(n):
-        r, c = divmod(i, cols)
-        out[i] = xyz[r * size:(r + 1) * size, c * size:(c + 1) * size].reshape(-1, 3).mean(0)
-    return out
-
-
-def reference_patch_XYZ(sd, illuminant: str, observer: str | int = 2) -> np.ndarray:
-    """colour-science's XYZ of a reflectance under a CIE illuminant, white Y = 1
-    (``colour.sd_to_XYZ``, ASTM E308, CIE 15:2004 eq. 7.1–7.3)."""
-    from ..colour.spectral import reflectance_to_XYZ
-
-    return reflectance_to_XYZ(sd, illuminant, observer)
-
-
-def _white_sd():
-    import colour
-
-    shape = colour.SpectralShape(MITSUBA_RANGE[0], MITSUBA_RANGE[1], 1)
-    return colour.sd_ones(shape)
-
-
-def patch_check(
-    illuminants=("A", "D65", "FL11"),
-    spp: int = PATCH_CHECK_SPP,
-    size: int = 8,
-    *,
-    observer: str | int = 2,
-    film: str = "specfilm",
-    seed: int = 0,
-    variant: str | None = None,
-    sampler: str = "multijitter",
-    importance: bool = True,
-) -> dict:
-    """Render the 24 ColorChecker (N Ohta) reflectances and a perfect white as flat patches
-    under each illuminant and compare with colour-science (same observer as the film).
-
-    Both sides go to CIELAB with colour-science's white of the illuminant (a perfect reflector,
-    Y = 1), so the render's absolute scale is checked too.  Returns ``{"max_dE00", "spp",
-    "size", "variant", "film", "observer", "illuminants": {name: {"max_dE00", "mean_dE00",
-    "white_XYZ", "white_XYZ_reference", "patches": {patch: ΔE00}}}}``.
-    """
-    from ..colour.spaces import XYZ_to_Lab
-    from ..colour.difference import delta_E
-    from ..colour.cie import observer_name
-
-    import colour
-
-    checker = _colorchecker()
-    names = list(checker)
-    sds = [checker[k] for k in names] + [_white_sd()]
-    refl = [(sd.wavelengths, sd.values) for sd in sds]
-    result: dict = {
-        "spp": int(spp),
-        "size": int(size),
-        "film": film,
-        "observer": observer_name(observer),
-        "illuminants": {},
-    }
-    worst = 0.0
-    for ill in illuminants:
-        illuminant_sd(ill)  # validates the name
-        scene = patch_scene_dict(refl, ill, size=size, spp=spp, film=film, observer=observer,
-                                 sampler=sampler, importance=importance)
-        xyz = patch_means(render_xyz(scene, spp, seed=seed, progress=False, variant=variant),
-                          len(sds), size)
-        ref = np.array([reference_patch_XYZ(sd, ill, observer) for sd in sds])
-        white_xy = colour.XYZ_to_xy(ref[-1])
-        de = delta_E(XYZ_to_Lab(xyz, white_xy), XYZ_to_Lab(ref, white_xy), "CIE 2000")
-        entry = {
-            "max_dE00": float(de[:-1].max()),
-            "mean_dE00": float(de[:-1].mean()),
-            "white_dE00": float(de[-1]),
-            "white_XYZ": xyz[-1].round(5).tolist(),
-            "white_XYZ_reference": ref[-1].round(5).tolist(),
-            "patches": {k: round(float(d), 4) for k, d in zip(names, de[:-1])},
-        }
-        result["illuminants"][ill] = entry
-        worst = max(worst, entry["max_dE00"], entry["white_dE00"])
-    result["max_dE00"] = worst
-    from .mitsuba_setup import current_variant
-
-    result["variant"] = current_variant()
-    return result

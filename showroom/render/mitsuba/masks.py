@@ -9,7 +9,7 @@ each ray hits first (occlusion by other objects included, either side of a surfa
 texture coordinates there.  A pixel's *coverage* of a set of objects is the share of its rays that
 hit one of them (a box filter: a mask edge is as anti-aliased as ``k`` allows); a *region* coverage
 looks each hit's texture coordinates up in a texture-space mask (the recoloured region of an
-atlas), through the texture's own placement (:func:`showroom.render.mitsuba_scene.uv_to_mitsuba`).
+atlas), through the texture's own placement (:func:`showroom.render.mitsuba.materials.uv_to_mitsuba`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ...errors import InputError
+from .materials import uv_to_mitsuba
+from .scene import load_mitsuba_scene, translate_scene
+from .variants import select_variant
 
 __all__ = ["PixelHits", "primary_hits", "coverage", "region_coverage"]
 
@@ -41,11 +44,8 @@ class PixelHits:
 
 def primary_hits(scene, size=None, *, k: int = 3, variant: str | None = None) -> PixelHits:
     """Cast ``k × k`` rays a pixel through ``scene``'s camera (a
-    :class:`~showroom.scene.model.Scene`) at ``size = (W, H)`` (default the scene's) and record
+    :class:`~showroom.model.Scene`) at ``size = (W, H)`` (default the scene's) and record
     what each ray hits first.  ``names`` are the scene's object names, in its order."""
-    from .mitsuba_scene import load_mitsuba_scene, translate_scene
-    from .mitsuba_setup import select_variant
-
     k = int(k)
     if not 1 <= k <= 8:
         raise ValueError("k must lie in 1-8 rays a pixel side!")
@@ -109,10 +109,8 @@ def region_coverage(hits: PixelHits, objects, mask: np.ndarray, uv_transform=Non
     """``(H, W)`` float: the share of each pixel's rays that meet one of ``objects`` at a texel
     where the texture-space ``mask`` ``(h, w)`` (bool, top row first, as images are stored) is
     set.  ``uv_transform`` the texture's 2×3 placement in the model's bottom-left coordinates
-    (:class:`~showroom.scene.model.Texture`), applied with wrap-around as the renderer repeats
+    (:class:`~showroom.model.Texture`), applied with wrap-around as the renderer repeats
     the texture."""
-    from .mitsuba_scene import uv_to_mitsuba
-
     mask = np.asarray(mask, dtype=bool)
     if mask.ndim != 2 or mask.size == 0:
         raise ValueError("mask must be (h, w) bool!")
