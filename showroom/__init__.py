@@ -34,22 +34,26 @@ if TYPE_CHECKING:
     import numpy as np
 
     from .colour.targets import ColourTarget
+    from .colour.whatif import Prediction
     from .io.images import Image
-    from .render.backends import RenderResult
-    from .scene.model import Scene
+    from .render.protocol import RenderResult
+    from .model.scene import Scene
     from .synthesis.illuminant import IlluminantTransform
     from .synthesis.transfer import Separation
     from .validate.crossval import CrossvalResult
 
-__version__ = "0.1.0"
+from .version import __version__
 
 __all__ = [
     "__version__",
+    "product",
     "recolour",
     "separate",
     "transfer",
+    "relight",
     "fit_illuminant_transform",
     "apply_illuminant_transform",
+    "predict_colour",
     "render_scene",
     "preview_scene",
     "crossval",
@@ -122,8 +126,8 @@ def _target(target: str | ColourTarget, what: str = "target") -> ColourTarget:
 
 
 def _scene(scene: Scene | PathLike) -> Scene:
-    from .scene import load_scene
-    from .scene.model import Scene
+    from .io.scene_toml import load_scene
+    from .model.scene import Scene
 
     if isinstance(scene, Scene):
         return scene
@@ -160,6 +164,59 @@ def _illuminant_colour(linear: np.ndarray, mask: np.ndarray | None,
 
 
 # --- the operations ---------------------------------------------------------------------------------
+
+
+def product(source: PathLike, out_dir: PathLike, *, colourways: Mapping[str, str] | Sequence[str]
+            | str, progress: bool = False, **options: Any) -> dict:
+    """Dress a 3-D product in each colourway, render it under several lights and cross-validate
+    every picture against the physical render (what ``showroom product`` runs).
+
+    Parameters
+    ----------
+    source : path or str
+        A GLB/glTF product, a scene file (TOML) or a generated product's name (``"cushion"``).
+    out_dir : path
+        The output folder: renders (EXR in CIE XYZ, PNG), masks, ΔE maps, ``product.glb``,
+        ``index.html`` and ``results.json``; written atomically, never over an input.
+    colourways : mapping, sequence of ``"NAME=COLOUR"`` or ``"variants"``
+        The colours (any target syntax), or the product's own glTF colourways.
+    progress : bool
+        Show a progress bar on stderr.
+    **options
+        Fields of :class:`showroom.pipeline.options.ProductOptions` (``illuminants``, ``size``,
+        ``spp``, ``part``, ``mask``, ``regions``, ``method``, ``preview_only``, ``variant``, …).
+
+    Returns
+    -------
+    dict
+        The content of ``results.json``: the product, settings, colourways, renders and the
+        cross-validation routes with their ΔE00 and noise floors.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "cushion"
+    >>> res = product("cushion", out, colourways={"navy": "lab:25,2,-25"},
+    ...               illuminants=["D65"], size=(16, 12), spp=1, preview_only=True)
+    >>> sorted(res["colourways"]), (out / "results.json").is_file()
+    (['navy'], True)
+    """
+    import dataclasses
+
+    from .pipeline.options import ProductOptions
+    from .pipeline.product import run_product
+
+    if not _is_path(source):
+        raise TypeError(f"source must be a path or a product name, not {type(source).__name__}")
+    if not _is_path(out_dir):
+        raise TypeError(f"out_dir must be a path, not {type(out_dir).__name__}")
+    known = {f.name for f in dataclasses.fields(ProductOptions)} - {"colourways"}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise TypeError(f"unknown product option(s) {', '.join(unknown)}; known: "
+                        f"{', '.join(sorted(known))}")
+    opts = ProductOptions(colourways=colourways, **options)
+    return run_product(source, Path(out_dir), opts, progress=bool(progress))
 
 
 def recolour(image: Image | PathLike, target: str | ColourTarget, method: str | None = None, *,
@@ -328,6 +385,70 @@ def apply_illuminant_transform(transform: IlluminantTransform | PathLike,
     return transform.apply(v)
 
 
+def relight(linear: np.ndarray, source: str = "D65", target: str = "A", *,
+            device: str = "srgb", method: str = "3x3",
+            training: str = "colorchecker") -> np.ndarray:
+    """Predict linear responses under another light: :func:`fit_illuminant_transform` then
+    :func:`apply_illuminant_transform` (chapter eq. 6.12) in one call.
+
+    Parameters
+    ----------
+    linear : (..., 3) float array
+        Linear device values under ``source``.
+    source, target, device, method, training
+        As :func:`fit_illuminant_transform`.
+
+    Returns
+    -------
+    (..., 3) array
+        The predicted values under ``target``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> white = relight(np.array([1.0, 1.0, 1.0]), "D65", "D65", method="cat")
+    >>> np.allclose(white, 1.0)
+    True
+    """
+    t = fit_illuminant_transform(source, target, device=device, method=method,
+                                 training=training)
+    return apply_illuminant_transform(t, linear)
+
+
+def predict_colour(xyz: Any, source: Any = "D65", target: Any = "A",
+                   observer: str | int = "10") -> Prediction:
+    """The most likely colour of a surface under ``target`` from its colour under ``source``,
+    with the ΔE00 radius that holds the true colour with 95 % probability.
+
+    A Gaussian-mixture prior over measured reflectances, conditioned on the source colour
+    (:mod:`showroom.colour.whatif`, docs/whatif.md), gives the likely spectra and so the likely
+    colour under the other light; the physical metamer mismatch region stays the absolute bound.
+
+    Parameters
+    ----------
+    xyz : (N, 3) or (3,) array_like
+        CIE XYZ under ``source`` for ``observer``, relative to the source white (Y = 1).
+    source, target : str or spectrum
+        CIE illuminant names (``D65``, ``A``, ``FL11``, ``LED-B3``, …) or spectra.
+    observer : str or int
+        ``"2"`` (CIE 1931) or ``"10"`` (CIE 1964).
+
+    Returns
+    -------
+    Prediction
+        ``.xyz`` (N, 3) relative to the target white (Y = 1) and ``.radius`` (N) in ΔE00.
+
+    Examples
+    --------
+    >>> p = predict_colour([[0.2, 0.2, 0.2]], "D65", "D65")
+    >>> p.xyz.shape, p.radius.shape
+    ((1, 3), (1,))
+    """
+    from .colour.whatif import predict_colour as _predict
+
+    return _predict(xyz, source, target, observer)
+
+
 def render_scene(scene: Scene | PathLike, *, illuminant: str | None = None, spp: int | None = None,
            size: Sequence[int] | None = None, variant: str | None = None, seed: int | None = None,
            colourway: str | None = None, progress: bool = False) -> RenderResult:
@@ -336,7 +457,7 @@ def render_scene(scene: Scene | PathLike, *, illuminant: str | None = None, spp:
     Parameters
     ----------
     scene : Scene or path
-        A scene file (TOML, see showroom/scenes/README.md) or a loaded :class:`showroom.scene.Scene`.
+        A scene file (TOML, see showroom/scenes/README.md) or a loaded :class:`showroom.model.Scene`.
     illuminant : str, optional
         Re-light every light with this CIE illuminant or SPD file.
     spp : int, optional
@@ -442,9 +563,9 @@ def export(source: Scene | PathLike, colourways: PathLike | Mapping[str, Any] | 
     Path
         The written file.
     """
-    from .scene.gltf_export import export_colourways
+    from .io.gltf.export import export_colourways
 
-    from .scene.model import Scene
+    from .model.scene import Scene
 
     if not (_is_path(source) or isinstance(source, Scene)):
         raise TypeError(f"source must be a scene, a scene file or a GLB, not "

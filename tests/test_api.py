@@ -43,7 +43,7 @@ def test_import_is_light_and_lists_the_operations():
 
 def test_functions_survive_importing_the_subpackages():
     import showroom.render.backends  # noqa: F401 - binds showroom.render to the subpackage
-    import showroom.scene  # noqa: F401
+    import showroom.model  # noqa: F401
 
     assert callable(showroom.render_scene) and callable(showroom.preview_scene)
 
@@ -103,7 +103,9 @@ def test_separate_recovers_the_body_chromaticity(rng):
 def test_transfer_gives_the_matte_pixels_the_new_chromaticity(rng):
     img, _, v_s = _dichromatic(rng)
     out, report = showroom.transfer(img, "#2a6f3b", illuminant_colour=v_s)
-    assert out.shape == img.shape and "clipped_pixels" in report or isinstance(report, dict)
+    assert out.shape == img.shape
+    # the report's count of pixels outside [0, 1], recounted from the image it describes
+    assert report["out_of_range_pixels"] == int(((out < 0) | (out > 1)).any(axis=-1).sum())
     # A matte pixel (β = 0, far from the highlight) is α·c⊙V_S/Y(V_S) for the target's linear
     # sRGB c (colour-science): its chromaticity is that of c⊙V_S.
     c = colour.cctf_decoding(colour.notation.HEX_to_RGB("#2a6f3b"), "sRGB") * v_s

@@ -18,8 +18,11 @@ def test_demo_writes_a_complete_report(tmp_path, capsys):
     # The report opens with the product: its contact sheet, the renders and the routes.
     assert html.index("3-D products") < html.index("2-D fabrics")
     cushion = results["products"]["cushion"]
-    assert {r["route"] for r in cushion["crossval"]} == {"preview", "recolour", "relight"} or \
-        {r["route"] for r in cushion["crossval"]} == {"recolour", "relight"}  # no EGL: no preview
+    from showroom.render.preview import preview_available
+
+    # the preview route exactly where this machine can make a preview (EGL)
+    expected = {"recolour", "relight"} | ({"preview"} if preview_available()[0] else set())
+    assert {r["route"] for r in cushion["crossval"]} == expected
     assert (out / "product" / "cushion" / "index.html").is_file()
     for weave, entry in results["weaves"].items():
         assert weave in html

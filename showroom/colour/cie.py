@@ -69,8 +69,8 @@ def whitepoint_xy(illuminant: str = "D65", observer: str | int = 2) -> np.ndarra
 
     Examples
     --------
-    >>> whitepoint_xy("D65", 2).round(4)
-    array([ 0.3127,  0.329 ])
+    >>> whitepoint_xy("D65", 2).round(4).tolist()
+    [0.3127, 0.329]
     """
     # Cached: colour-science's table look-up costs ~10 ms a call (it canonicalises every key),
     # paid twice by each target's conversion.

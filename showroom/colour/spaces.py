@@ -48,8 +48,8 @@ def srgb_matrices() -> tuple[np.ndarray, np.ndarray]:
     Examples
     --------
     >>> M, Minv = srgb_matrices()
-    >>> M.sum(axis=1).round(4)
-    array([ 0.9505,  1.    ,  1.089 ])
+    >>> M.sum(axis=1).round(4).tolist()
+    [0.9505, 1.0, 1.089]
     """
     M, Minv = _srgb_matrices()
     return M.copy(), Minv.copy()
@@ -86,8 +86,8 @@ def XYZ_to_Lab(xyz: ArrayLike, illuminant_xy: ArrayLike | None = None) -> np.nda
 
     Examples
     --------
-    >>> XYZ_to_Lab(linear_srgb_to_XYZ([1.0, 1.0, 1.0])).round(6) + 0.0
-    array([ 100.,    0.,    0.])
+    >>> [abs(round(float(v), 6)) for v in XYZ_to_Lab(linear_srgb_to_XYZ([1.0, 1.0, 1.0]))]
+    [100.0, 0.0, 0.0]
     """
     wp = _srgb_white_xy() if illuminant_xy is None else illuminant_xy
     return colour_science().XYZ_to_Lab(np.asarray(xyz, dtype=np.float64), wp)

@@ -38,9 +38,9 @@ def reflectance_to_XYZ(sd: Any, illuminant: str = TEXTILE_ILLUMINANT,
     Examples
     --------
     >>> import colour
-    >>> white = colour.SpectralDistribution({380: 1.0, 780: 1.0})
-    >>> reflectance_to_XYZ(white, "D65", 10).round(3)
-    array([ 0.948,  1.   ,  1.073])
+    >>> white = colour.SpectralDistribution({w: 1.0 for w in range(380, 790, 10)})
+    >>> reflectance_to_XYZ(white, "D65", 10).round(3).tolist()
+    [0.948, 1.0, 1.073]
     """
     colour = colour_science()
     cmfs = colour.MSDS_CMFS[observer_name(observer)]
@@ -67,7 +67,7 @@ def XYZ_1nm(reflectance: ArrayLike, illuminant: ArrayLike,
 
     Examples
     --------
-    >>> float(XYZ_1nm(np.ones(471), np.ones(471))[1])
+    >>> round(float(XYZ_1nm(np.ones(471), np.ones(471))[1]), 12)
     1.0
     """
     cmfs = cmfs_1nm(observer)

@@ -27,7 +27,7 @@ def scenes_dir() -> Path:
     path = Path(str(folder))
     if not path.is_dir():  # a zipped install: the scene loader needs real files
         raise InputError("the bundled scenes are not on the file system (a zipped install?); "
-                         "install showroom as a regular wheel", path)
+                         "install showroom as a regular wheel", str(path))
     return path
 
 

@@ -68,8 +68,8 @@ def parse_target(text: str, base_dir: str | Path | None = None) -> ColourTarget:
 
     Examples
     --------
-    >>> parse_target("lab:62,-12,10").Lab
-    array([ 62., -12.,  10.])
+    >>> parse_target("lab:62,-12,10").Lab.tolist()
+    [62.0, -12.0, 10.0]
     >>> parse_target("#ffffff").in_srgb_gamut()
     True
     """
