@@ -22,7 +22,7 @@ from pathlib import Path
 
 from common import write_results
 
-from showroom.scene import load_scene
+from showroom.io.scene_toml import load_scene
 from showroom.validate import crossval as cv
 from showroom.validate.crossval_cups import _dE94, cup_regions, cups_experiment
 

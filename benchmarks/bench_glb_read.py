@@ -27,8 +27,8 @@ import warnings
 import numpy as np
 
 from common import SHARED_DATA, best_of, write_results
-from showroom.scene import glb as G
-from showroom.scene import gltf_read
+from showroom.io.gltf import container as G
+from showroom.io.gltf import read as gltf_read
 
 
 def hand_split(data: bytes) -> tuple[dict, bytes | None]:
@@ -86,9 +86,9 @@ def measure(name: str, data: bytes, path, repeat: int, whole: bool) -> dict:
             gltf_read._load_cached.__wrapped__(str(path.resolve()), st.st_mtime_ns, st.st_size)
 
         row["load_gltf_ms"] = best_of(load, max(1, repeat // 2)) * 1e3
-        out = G._glb_from_file(path)
-        G._fix_position_bounds(out)
-        G._declare_extensions(out.doc)
+        out = G.glb_from_file(path)
+        G.fix_position_bounds(out)
+        G.declare_extensions(out.doc)
         written = out.to_bytes()
         row["validate_glb_ms"] = best_of(lambda: G.validate_glb(written), repeat) * 1e3
         row["validate_glb_problems"] = len(G.validate_glb(written))

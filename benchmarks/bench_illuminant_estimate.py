@@ -30,6 +30,7 @@ import time
 
 import numpy as np
 from common import write_results
+from showroom.io.spectrum_syntax import scene_under
 
 ESTIMATES = ("dichromatic-locus", "max-rgb", "grey-world", "dichromatic-planes")
 ILLUMINANTS = ("D65", "A")
@@ -54,7 +55,7 @@ def _estimate(image, mask, name, clip_level=np.inf):
 def cups(size: int, spp: int) -> dict:
     from showroom.colour.difference import delta_E
     from showroom.errors import InputError
-    from showroom.scene.load import load_scene
+    from showroom.io.scene_toml import load_scene
     from showroom.synthesis.transfer import (
         body_from_separation,
         separate_image,
@@ -78,7 +79,7 @@ def cups(size: int, spp: int) -> dict:
     out = {"size": size, "spp": spp, "colourways": names, "per_illuminant": {}}
     t0 = time.perf_counter()
     for ill in ILLUMINANTS:
-        scene = base if ill == "D65" else base.with_illuminant(ill)
+        scene = base if ill == "D65" else scene_under(base, ill)
         light = scene_light(scene)
         images = {c: to_device(renderer.xyz(scene, f"cup {c} {ill}", colourway=c, seed=0,
                                             spp=spp, size=(size, size)), light)

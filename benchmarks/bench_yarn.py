@@ -64,7 +64,7 @@ def real_textures():
 def matched_dye(stack, target_lab, rounds=3):
     """A dye (Lab text, recovered by Jakob 2019) whose yarn render has the mean colour
     ``target_lab``: fixed-point steps on the render's mean CIELAB."""
-    from showroom.scene.spectra import reflectance_spectrum
+    from showroom.io.spectrum_syntax import reflectance_spectrum
 
     lab = np.asarray(target_lab, dtype=np.float64).copy()
     for _ in range(rounds):
@@ -163,7 +163,7 @@ def shoe_pairs():
 
 def noise_vs_spp(fabric, lighting, size, spp_list, model):
     from showroom.colour.encoding import srgb_encode
-    from showroom.scene.spectra import reflectance_spectrum
+    from showroom.io.spectrum_syntax import reflectance_spectrum
     from showroom.validate.compare import compare_images
 
     sd = reflectance_spectrum(cy.YARN_DYES["madder"])
@@ -235,7 +235,7 @@ def main(argv=None):
         figures["tuning"] = tune(reals, 24 if args.quick else 64, 4 if args.quick else 24)
 
     # a. cost
-    from showroom.scene.spectra import reflectance_spectrum
+    from showroom.io.spectrum_syntax import reflectance_spectrum
 
     stacks, cost = {}, {}
     for fabric in yarns.FABRICS:

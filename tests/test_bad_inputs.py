@@ -534,7 +534,7 @@ def test_server_refuses_a_black_texture_like_the_shading_core(tmp_path):
     """α = Y/mean(Y) is undefined for a black picture: an error, not a silent α = 1."""
     from showroom.app.server.catalogue import luminance_alpha
     from showroom.errors import InputError
-    from showroom.scene.model import Texture
+    from showroom.model.materials import Texture
     from showroom.shading import alpha_from_luminance
 
     black = tmp_path / "black.png"

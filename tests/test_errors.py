@@ -55,9 +55,9 @@ def _call(module: str, name: str, *args):
     (_call("showroom.perception.texture_difference", "kw_relation", "purple"),
      "unknown colour centre 'purple'; choose one of:"),
     (_call("showroom.colour.cie", "whitepoint_xy", "D66"), "unknown illuminant 'D66'; choose one"),
-    (_call("showroom.scene.spectra", "named_reflectance", "pantone", "red"),
+    (_call("showroom.colour.spectra", "named_reflectance", "pantone", "red"),
      "unknown reflectance set 'pantone'; choose one of: colorchecker"),
-    (_call("showroom.scene.spectra", "recover_reflectance", (0.2, 0.2, 0.2), "D66"),
+    (_call("showroom.synthesis.reflectance", "recover_reflectance", (0.2, 0.2, 0.2), "D66"),
      "unknown illuminant 'D66'; choose one of: "),
 ])
 def test_more_registries_report_through_the_helper(call, message):

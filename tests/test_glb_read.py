@@ -20,8 +20,8 @@ import pytest
 
 from showroom.app.cli import main
 from showroom.errors import InputError
-from showroom.scene.glb import glb_layout, parse_gltf, read_gltf, validate_glb
-from showroom.scene.gltf import load_gltf
+from showroom.io.gltf.container import glb_layout, parse_gltf, read_gltf, validate_glb
+from showroom.io.gltf.read import load_gltf
 
 JSON, BIN = 0x4E4F534A, 0x004E4942
 SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -209,9 +209,9 @@ def test_uris_that_leave_the_folder_or_are_missing(tmp_path):
         with pytest.raises(InputError, match=message):
             load_gltf(sub / name)
         with pytest.raises(InputError, match=message):  # the exporter's reader as well
-            from showroom.scene.glb import _glb_from_file
+            from showroom.io.gltf.container import glb_from_file
 
-            _glb_from_file(sub / name)
+            glb_from_file(sub / name)
 
 
 def test_faults_that_still_read_load_and_are_reported(tmp_path):
@@ -270,7 +270,7 @@ def test_the_real_products_read_and_their_exports_validate():
     files = sorted(SHARED_DATA.glob("*/*.glb")) + sorted(SHARED_DATA.glob("*/glTF/*.gltf"))
     if not files:
         pytest.skip("real data not present: ../shared/data")
-    from showroom.scene.glb import _declare_extensions, _fix_position_bounds, _glb_from_file
+    from showroom.io.gltf.container import declare_extensions, fix_position_bounds, glb_from_file
 
     for path in files:
         read = read_gltf(path)
@@ -280,9 +280,9 @@ def test_the_real_products_read_and_their_exports_validate():
             assert read.json == json.loads(raw[20:20 + n]) and read.layout == ()
             assert len(read.gltf.binary_blob()) == struct.unpack_from("<I", raw, 20 + n)[0]
         assert len(read.gltf.accessors) == len(read.json["accessors"])
-        out = _glb_from_file(path)
-        _fix_position_bounds(out)
-        _declare_extensions(out.doc)
+        out = glb_from_file(path)
+        fix_position_bounds(out)
+        declare_extensions(out.doc)
         assert validate_glb(out.to_bytes()) == [], path.name
 
 

@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 
 from showroom.errors import InputError
-from showroom.scene import dump_scene, load_scene
-from showroom.scene.gltf import gltf_import, gltf_materials, gltf_objects, load_gltf
+from showroom.io.scene_toml import dump_scene, load_scene
+from showroom.io.gltf.to_model import gltf_import, gltf_materials, gltf_objects
+from showroom.io.gltf.read import load_gltf
+from showroom.io.meshes import load_mesh
 
 SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 
@@ -218,7 +220,7 @@ def test_a_scene_loads_the_chair_with_a_variant(chair, tmp_path):
     assert peacock.object("mine/SheenChair_fabric").material == "cotton"  # override kept
     assert scene.with_gltf_variant("chair", None).object("chair/SheenChair_fabric").material \
         == "chair/fabric Mystere Mango Velvet"  # the file's default
-    mesh = scene.object("chair/SheenChair_label").load_mesh()
+    mesh = load_mesh(scene.object("chair/SheenChair_label").mesh)
     np.testing.assert_allclose(mesh.vertices, load_gltf(chair).part(3, 0).vertices)
     # images were extracted under the scene's assets folder
     assert scene.material_of("chair/SheenChair_fabric").base_colour.path.is_relative_to(
@@ -245,7 +247,7 @@ def test_uris_outside_the_files_folder_are_refused(tmp_path):
     import json as _json
 
     from showroom.errors import InputError
-    from showroom.scene.gltf import load_gltf
+    from showroom.io.gltf.read import load_gltf
 
     (tmp_path / "secret.bin").write_bytes(b"\0" * 64)
     sub = tmp_path / "product"

@@ -17,18 +17,13 @@ import pytest
 
 from showroom.app.cli import main
 from showroom.errors import InputError
-from showroom.scene import load_scene
-from showroom.scene.gltf import GltfTexture, load_gltf
-from showroom.scene.gltf_export import (
-    ExportColourway,
-    build_colourways_glb,
-    colourway_keys,
-    export_colourways,
-    load_colourways,
-    parse_colourways,
-    texture_transform_from_uv,
-    validate_glb,
-)
+from showroom.io.scene_toml import load_scene
+from showroom.io.gltf.read import GltfTexture, load_gltf
+from showroom.io.gltf.colourways import ExportColourway, load_colourways, parse_colourways
+from showroom.io.gltf.export import build_colourways_glb, colourway_keys, export_colourways
+from showroom.io.gltf.write import texture_transform_from_uv
+from showroom.io.gltf.container import validate_glb
+from showroom.io.meshes import load_mesh
 
 SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 D65_10 = colour.CCS_ILLUMINANTS["CIE 1964 10 Degree Standard Observer"]["D65"]
@@ -263,7 +258,7 @@ def test_scene_geometry_preserved(scene_export):
     scene = load_scene(folder / "room.toml")
     asset = load_gltf(out)
     for obj in scene.objects:
-        mesh = obj.load_mesh()
+        mesh = load_mesh(obj.mesh)
         world = np.asarray(mesh.vertices) @ obj.matrix()[:3, :3].T + obj.matrix()[:3, 3]
         part = next(p for p in asset.parts if p.name == obj.name)
         assert len(part.vertices) == len(mesh.vertices) and len(part.faces) == len(mesh.faces)
@@ -281,7 +276,7 @@ def test_scene_geometry_preserved(scene_export):
     loaded = trimesh.load(out)
     assert len(loaded.geometry) == len(scene.objects)
     assert sum(len(g.vertices) for g in loaded.geometry.values()) == sum(
-        len(o.load_mesh().vertices) for o in scene.objects)
+        len(load_mesh(o.mesh).vertices) for o in scene.objects)
     assert validate_glb(data) == []
 
 

@@ -21,17 +21,25 @@ PACKAGE = Path(__file__).resolve().parents[1] / "showroom"
 # generators make): yarns renders fibre geometry through Mitsuba for cross-validation, products
 # stages a generated fabric photograph with validate's helpers.  They are their own units here,
 # and a seam to split off (docs/architecture.md §Open seams).
-SPLIT_UNITS = {"showroom.assets.yarns": "assets.yarns", "showroom.assets.products": "assets.products"}
+# The scene-level file formats of io (the scene TOML, glTF, meshes, the text forms of dyes and
+# illuminants) build model values with colour science, generated assets and reflectance recovery,
+# so they are one unit above those, below the renderers that read them.
+SPLIT_UNITS = {"showroom.assets.yarns": "assets.yarns", "showroom.assets.products": "assets.products",
+               "showroom.io.scene_toml": "io.scene", "showroom.io.gltf": "io.scene",
+               "showroom.io.meshes": "io.scene", "showroom.io.spectrum_syntax": "io.scene"}
 LAYERS: list[tuple[str, ...]] = [
-    ("errors",),
+    ("errors", "version"),
+    ("model",),  # values only: imports errors, never io (io builds model values)
     ("colour",),
     ("io",),
     ("shading", "texture", "characterisation", "assets"),
     ("synthesis", "perception"),
-    ("scene", "render"),
+    ("io.scene",),
+    ("render",),
     ("assets.yarns",),
     ("validate",),
     ("assets.products",),
+    ("pipeline",),
     ("app",),
     ("__main__", "showroom"),  # the entry point and the public API (showroom/__init__.py)
 ]
@@ -130,9 +138,11 @@ def test_units_form_no_cycle():
 
 
 def test_package_init_imports_nothing_eagerly():
-    """``import showroom`` stays light: its public functions import their modules when called."""
+    """``import showroom`` stays light: its public functions import their modules when called
+    (the version string, a constant of :mod:`showroom.version`, is the one eager import)."""
     tree = ast.parse((PACKAGE / "__init__.py").read_text(encoding="utf-8"))
     eager = [n.lineno for n in tree.body if isinstance(n, ast.ImportFrom) and n.level
+             and n.module != "version"
              or isinstance(n, ast.Import) and any(a.name.startswith("showroom") for a in n.names)]
     assert eager == []
 

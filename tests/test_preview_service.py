@@ -17,6 +17,7 @@ import colour
 from fastapi.testclient import TestClient
 
 from showroom.render.preview import configure_environment
+from showroom.io.spectrum_syntax import scene_under
 
 configure_environment()  # EGL before anything imports OpenGL
 
@@ -107,7 +108,7 @@ def test_a_new_colour_is_an_image_space_change_equal_to_a_fresh_preview(app, pro
                             cat.alpha_dir)
     light = resolve_illuminant("A").spectrum
     headroom = adaptation_headroom(light)
-    with Preview(scene.with_illuminant(light).with_size(96, 72), 96, 72,
+    with Preview(scene_under(scene, light).with_size(96, 72), 96, 72,
                  exposure=1.0 / headroom) as fresh:
         expected = display_frame(fresh.linear(), light, headroom, adapt).astype(int)
     assert picked

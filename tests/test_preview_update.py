@@ -37,7 +37,7 @@ def _gl():
 
 
 def _dyes():
-    from showroom.scene.spectra import reflectance_spectrum
+    from showroom.io.spectrum_syntax import reflectance_spectrum
 
     return [reflectance_spectrum(t) for t in DYES]
 
@@ -124,7 +124,7 @@ def test_image_space_recolour_of_a_diffuse_patch_equals_a_new_frame(samples):
 def test_recolour_matches_a_new_frame_on_fabrics_and_plastics(scene_file, material, allowed):
     _gl()
     from showroom.render.preview import Preview
-    from showroom.scene import load_scene
+    from showroom.io.scene_toml import load_scene
 
     scene = load_scene(SCENES / scene_file).with_size(96, 64)
     with Preview(scene) as p:
@@ -146,7 +146,7 @@ def test_changes_in_a_row_stay_within_a_code_of_a_new_frame():
     # Incremental changes do not accumulate error: each is the layers' difference.
     _gl()
     from showroom.render.preview import Preview
-    from showroom.scene import load_scene
+    from showroom.io.scene_toml import load_scene
 
     scene = load_scene(SCENES / "cups.toml").with_size(64, 48)
     dyes = _dyes() * 3
@@ -163,8 +163,8 @@ def test_recolouring_the_ground_relights_the_rest_as_a_fresh_build():
     # The table is the cups' ground: its colour is the light from below on the cup.
     _gl()
     from showroom.render.preview import Preview
-    from showroom.scene import load_scene
-    from showroom.scene.spectra import reflectance_spectrum
+    from showroom.io.scene_toml import load_scene
+    from showroom.io.spectrum_syntax import reflectance_spectrum
 
     scene = load_scene(SCENES / "cups.toml").with_size(64, 48)
     dye = reflectance_spectrum("colorchecker:red")
@@ -183,7 +183,8 @@ def test_recolouring_the_ground_relights_the_rest_as_a_fresh_build():
 def _textured_scene(tmp_path):
     """A patch with a colourful base-colour texture (a hue ramp), lit head-on."""
     from showroom.io.images import write_image
-    from showroom.scene.model import Spectrum, Texture
+    from showroom.model.spectrum import Spectrum
+    from showroom.model.materials import Texture
 
     yy, xx = np.mgrid[0:32, 0:32] / 31.0
     tex = np.stack([0.2 + 0.7 * xx, 0.3 + 0.5 * yy, 0.8 - 0.6 * xx], -1)

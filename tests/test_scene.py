@@ -14,13 +14,16 @@ import numpy as np
 import pytest
 
 from showroom.errors import InputError
-from showroom.scene import (
-    Camera, Light, Spectrum, Transform, dump_scene, load_scene, scene_to_dict,
-    uv_affine, weave_textures,
-)
-from showroom.scene.spectra import illuminant_spectrum, reflectance_spectrum
+from showroom.model.lights import Camera, Light
+from showroom.model.spectrum import Spectrum
+from showroom.model.geometry import Transform
+from showroom.io.scene_toml import dump_scene, load_scene, scene_to_dict, weave_textures
+from showroom.model.materials import uv_affine
+from showroom.io.spectrum_syntax import illuminant_spectrum, reflectance_spectrum
 
 import colour
+from showroom.io.spectrum_syntax import scene_under
+from showroom.io.meshes import load_mesh
 
 SCENES = Path(__file__).resolve().parents[1] / "showroom" / "scenes"
 SCENE_FILES = sorted(SCENES.glob("*.toml"))
@@ -86,7 +89,7 @@ def test_living_room_fabrics_are_woven_and_lit_by_daylight_and_led(scenes):
     names = set(room.object_names())
     assert {"sofa", "cushion-left", "curtain-front", "floor", "back-wall"} <= names
     assert {l.spectrum.name for l in room.lights} >= {"D65", "LED-B3"}
-    assert len(room.object("sofa").load_mesh().faces) <= 50_000
+    assert len(load_mesh(room.object("sofa").mesh).faces) <= 50_000
     for m in room.used_materials().values():
         if m.kind != "fabric":
             continue
@@ -118,7 +121,7 @@ def test_swatch_board_is_four_weaves_by_four_colourways(scenes):
 
 def test_with_illuminant_swaps_every_light_and_keeps_brightness(scenes):
     room = scenes["living-room"]
-    a = room.with_illuminant("A")
+    a = scene_under(room, "A")
     assert [l.intensity for l in a.lights] == [l.intensity for l in room.lights]
     ref = colour.SDS_ILLUMINANTS["A"]
     for light in a.lights:

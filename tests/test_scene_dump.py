@@ -1,6 +1,6 @@
-"""A scene written back out (:func:`showroom.scene.dump_scene`) reads back to equal materials.
+"""A scene written back out (:func:`showroom.io.scene_toml.dump_scene`) reads back to equal materials.
 
-Every field of :class:`~showroom.scene.model.Material` (and of the textures and sheen it holds)
+Every field of :class:`~showroom.model.Material` (and of the textures and sheen it holds)
 survives load → dump → load: one material built by hand that uses each of them, and the materials
 glTF products import (metallic-roughness and occlusion maps, TEXCOORD_1, the glTF BRDF), where the
 products are present in ../shared/data.  The reference is the material before the trip; the file
@@ -18,12 +18,14 @@ import pytest
 from PIL import Image as PILImage
 
 from showroom.errors import InputError
-from showroom.scene import (
-    Camera, GeneratedMesh, Light, Material, Object, Scene, Sheen, Spectrum, Texture, dump_scene,
-    load_scene, uv_affine,
-)
-from showroom.scene.gltf import gltf_materials
-from showroom.scene.spectra import illuminant_spectrum
+from showroom.model.lights import Camera, Light
+from showroom.model.geometry import GeneratedMesh, Object
+from showroom.model.materials import Material, Sheen, Texture, uv_affine
+from showroom.model.scene import Scene
+from showroom.model.spectrum import Spectrum
+from showroom.io.scene_toml import dump_scene, load_scene
+from showroom.io.gltf.to_model import gltf_materials
+from showroom.io.spectrum_syntax import illuminant_spectrum
 
 SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import importlib
 
-from showroom.scene import (
-    Camera, GeneratedMesh, Light, Material, Object, Scene, Spectrum, scene_to_toml,
-)
-from showroom.scene.spectra import illuminant_spectrum
+from showroom.model.lights import Camera, Light
+from showroom.model.geometry import GeneratedMesh, Object
+from showroom.model.materials import Material
+from showroom.model.scene import Scene
+from showroom.model.spectrum import Spectrum
+from showroom.io.scene_toml import scene_to_toml
+from showroom.io.spectrum_syntax import illuminant_spectrum
 
 
 def test_scene_file_header_names_the_writer_that_exists():

@@ -16,6 +16,7 @@ from showroom.synthesis.illuminant_colour import (
     from_white_patch,
 )
 from showroom.synthesis.segmentation import kmeans_chromaticity, segment_regions, silhouette
+from showroom.io.spectrum_syntax import scene_under
 
 V_B = np.array([0.5, 0.3, 0.2])  # a chromaticity: sums to 1, so α is recovered as built
 V_S = np.array([0.9, 0.85, 0.8])
@@ -382,7 +383,7 @@ def test_default_estimate_is_the_locus_one():
 def test_dichromatic_locus_on_a_physical_render(llvm):
     # The red plastic cup rendered by Mitsuba (a dielectric coat over a spectral body) under the
     # scene's D65 and under CIE A: V_S from the cup's pixels alone against the lights' own V_S.
-    from showroom.scene.load import load_scene
+    from showroom.io.scene_toml import load_scene
     from showroom.validate.crossval import CrossvalSettings, Renderer, scene_light, to_device
     from showroom.io.bundled import scenes_dir
     from showroom.validate.crossval_cups import CUP_OBJECT, cup_regions
@@ -391,7 +392,7 @@ def test_dichromatic_locus_on_a_physical_render(llvm):
     r = Renderer(CrossvalSettings(size=(64, 64), spp=64, binning=1), total=3, progress=False)
     mask = cup_regions(r.coverage(base, CUP_OBJECT, (64, 64)), base)["whole"]
     for ill in ("D65", "A"):
-        scene = base if ill == "D65" else base.with_illuminant(ill)
+        scene = base if ill == "D65" else scene_under(base, ill)
         light = scene_light(scene)
         img = to_device(r.xyz(scene, ill, colourway="red", seed=0, spp=64, size=(64, 64)), light)
         est = estimate_illuminant_colour(img, "dichromatic-locus", mask, clip_level=np.inf)

@@ -605,7 +605,7 @@ def test_up_to_six_lights_and_no_repeats(client):
 @pytest.mark.slow
 def test_a_job_under_three_lights_compares_every_pair(client):
     from showroom.app.server.metamerism import dye_inconstancy
-    from showroom.scene.spectra import illuminant_spectrum, reflectance_spectrum
+    from showroom.io.spectrum_syntax import illuminant_spectrum, reflectance_spectrum
 
     lights = ["D65", "A", "FL11"]
     r = client.post("/api/jobs", json={"product": "scene-cups", "colour": "colorchecker:cyan",

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from showroom.synthesis import upsampling
-from showroom.scene.spectra import recover_reflectance
+from showroom.synthesis.reflectance import recover_reflectance
 from showroom.synthesis.spectral import _training_sds
 
 CMFS = colour.MSDS_CMFS["CIE 1964 10 Degree Standard Observer"]

@@ -2,7 +2,7 @@
 
 Each colourway becomes a KHR_materials_variants variant with recoloured base-colour textures
 (2-D fabric mapping, §6.3) or base colour factors, and sheen (KHR_materials_sheen); the file
-format is described in :mod:`showroom.scene.gltf_export`.
+format is described in :mod:`showroom.io.gltf.export`.
 """
 
 from __future__ import annotations
@@ -43,7 +43,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..scene.gltf_export import build_colourways_glb, load_colourways
+    from ..io.gltf.export import build_colourways_glb
+    from ..io.gltf.colourways import load_colourways
     from .common import check_output, print_json
 
     out = Path(args.output)

@@ -86,7 +86,7 @@ def run(args) -> int:
 def _user_files(scenes, catalogues) -> list[tuple[Path, str]]:
     """The user's own products: ``--scene`` files (checked: they must load) and the products
     of ``--catalogue`` files, each with the label the page shows."""
-    from ..scene import load_scene
+    from ..io.scene_toml import load_scene
     from .server.catalogue import catalogue_files
 
     out = []

@@ -5,7 +5,7 @@ Every generator returns a :class:`trimesh.Trimesh` with per-vertex texture coord
 (``mesh.visual.uv``, ``(n, 2)``) and smooth unit vertex normals (``mesh.vertex_normals``); the
 same parameters give bit-identical arrays (no random numbers; only closed-form geometry).
 
-Conventions (as in :mod:`showroom.scene.model`): metres, right-handed, +Y up, the camera of a
+Conventions (as in :mod:`showroom.model`): metres, right-handed, +Y up, the camera of a
 scene usually on +Z; texture coordinates with the origin at the *bottom-left* of an image (OBJ,
 OpenGL and trimesh), and proportional to arc length on the surface, divided by ``uv_length``
 (default the object's largest dimension, so the coordinates lie in [0, 1] and a woven texture has

@@ -41,6 +41,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import InputError
+from ..version import __version__
 from .weave_patterns import WEAVES, WeaveSpec, _parse_pattern, float_lengths, weave_matrix
 from .weave_surface import ALPHA_PNG_SCALE, WeaveMaps, normals_from_height, weave_maps
 
@@ -167,7 +168,6 @@ def generate_assets(
     :func:`render_swatch`; ``progress`` wraps the list of weaves (e.g. a progress bar).  Files are
     staged and renamed only when all are written; the same seed gives byte-identical files.
     """
-    from .. import __version__
     from ..io.jsonio import write_json
     from ..io.targets import parse_target
     from ..io.images import write_image

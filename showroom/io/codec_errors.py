@@ -1,9 +1,9 @@
 """OpenImageIO and the codec libraries under it: their errors as one line a user can act on.
 
 OpenImageIO keeps a pending error per handle and one global one (read, and so cleared, by
-:func:`_drain_oiio_error`); its messages run over several lines and :func:`oiio_message` folds
+:func:`drain_oiio_error`); its messages run over several lines and :func:`oiio_message` folds
 them into one.  Codec libraries (libpng, libjpeg) print their own complaints on the process's
-stderr: :func:`quiet_codecs` captures them while a file is read, and :func:`_codec_reason` turns
+stderr: :func:`quiet_codecs` captures them while a file is read, and :func:`codec_reason` turns
 them into the reason the one-line error gives.
 """
 
@@ -17,18 +17,19 @@ import tempfile
 import threading
 from typing import Iterator
 
-__all__ = ["oiio_message", "quiet_codecs"]
+__all__ = ["oiio_module", "drain_oiio_error", "codec_reason", "oiio_message", "quiet_codecs"]
 
 
-def _oiio():
+def oiio_module():
+    """The OpenImageIO module, imported when an image is first read or written."""
     import OpenImageIO as oiio
 
     return oiio
 
 
-def _drain_oiio_error(obj=None) -> str:
+def drain_oiio_error(obj=None) -> str:
     """Read (and so clear) OpenImageIO's pending error message."""
-    oiio = _oiio()
+    oiio = oiio_module()
     msg = ""
     if obj is not None:
         try:
@@ -103,7 +104,7 @@ def quiet_codecs() -> Iterator[list[str]]:
 _FD2_LOCK = threading.RLock()
 
 
-def _codec_reason(captured: list[str]) -> str:
+def codec_reason(captured: list[str]) -> str:
     """The codec's own complaint, one line: ``libpng error: IDAT: …`` → ``libpng: IDAT: …``."""
     text = (captured[0] if captured else "").strip()
     if not text:

@@ -33,7 +33,7 @@ from ..errors import InputError
 # Three concerns of their own (codec errors, ICC profiles, atomic outputs) live in their modules;
 # their names stay importable from here.
 from .atomic import atomic_path, clean_partials
-from .codec_errors import _codec_reason, _drain_oiio_error, _oiio, oiio_message, quiet_codecs
+from .codec_errors import codec_reason, drain_oiio_error, oiio_module, oiio_message, quiet_codecs
 from .icc import _refuse_foreign_profile, icc_profile_check  # noqa: F401  (re-exported)
 
 __all__ = ["Image", "read_image", "write_image", "write_planes", "read_mask", "ENCODINGS",
@@ -238,7 +238,7 @@ def read_image(path: str | Path, *, grey: bool = False) -> Image:
         raise InputError("is a folder, not an image", path)
     if path.stat().st_size == 0:
         raise InputError("empty file", path)
-    oiio = _oiio()
+    oiio = oiio_module()
     # Keep alpha as stored: by default OpenImageIO premultiplies PNG and TIFF colour by alpha.
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)
@@ -247,7 +247,7 @@ def read_image(path: str | Path, *, grey: bool = False) -> Image:
         inp = oiio.ImageInput.open(str(path), config)
         msg = oiio_message(_drain_oiio_error_text(), size) if inp is None else ""
     if inp is None:
-        reason = msg or _codec_reason(said) or "unknown format"
+        reason = msg or codec_reason(said) or "unknown format"
         raise InputError(f"cannot read image ({reason})", path)
     try:
         spec = inp.spec()
@@ -265,8 +265,8 @@ def read_image(path: str | Path, *, grey: bool = False) -> Image:
         want = fmt if fmt in _INT_FORMATS else "float"
         with quiet_codecs() as said:
             data = inp.read_image(0, 0, 0, nch, want)
-            err = _drain_oiio_error(inp)
-        codec = _codec_reason(said)
+            err = drain_oiio_error(inp)
+        codec = codec_reason(said)
         if data is None or (err and "error" in err.lower()) or "error" in codec.lower():
             reason = codec or err or "truncated"  # the codec's own words say most
             raise InputError(f"damaged or truncated image ({reason})", path)
@@ -276,7 +276,7 @@ def read_image(path: str | Path, *, grey: bool = False) -> Image:
         metadata["oiio:format"] = fmt
     finally:
         inp.close()
-        _drain_oiio_error()
+        drain_oiio_error()
     data = np.asarray(data)
     if data.ndim == 2:
         data = data[:, :, None]
@@ -306,7 +306,7 @@ def read_image(path: str | Path, *, grey: bool = False) -> Image:
 
 def _drain_oiio_error_text() -> str:
     """OpenImageIO's pending global error, all lines (cleared)."""
-    return str(_oiio().geterror() or "")
+    return str(oiio_module().geterror() or "")
 
 
 def _jsonable(v) -> bool:
@@ -410,11 +410,11 @@ def read_job_key(path: str | Path) -> str | None:
     path = Path(path)
     if not path.is_file():
         return None
-    oiio = _oiio()
+    oiio = oiio_module()
     with quiet_codecs():
         inp = oiio.ImageInput.open(str(path))
         if inp is None:
-            _drain_oiio_error()
+            drain_oiio_error()
             return None
         try:
             spec = inp.spec()
@@ -425,7 +425,7 @@ def read_job_key(path: str | Path) -> str | None:
                     key = desc.split(_JOB_TAG, 1)[1].split()[0]
         finally:
             inp.close()
-            _drain_oiio_error()
+            drain_oiio_error()
     return None if key is None else str(key)
 
 
@@ -437,7 +437,7 @@ def write_planes(path: str | Path, data: np.ndarray, names: Sequence[str], depth
     single-channel height maps).  Alpha, where a channel is named ``A``, is written unassociated.
     """
     path = Path(path)
-    oiio = _oiio()
+    oiio = oiio_module()
     data = np.ascontiguousarray(data if data.ndim == 3 else data[..., None])
     h, w, n = data.shape
     spec = oiio.ImageSpec(w, h, n, {"half": "half", "float": "float"}.get(depth, depth))
@@ -455,10 +455,10 @@ def write_planes(path: str | Path, data: np.ndarray, names: Sequence[str], depth
     with atomic_path(path) as tmp:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None:
-            raise InputError(f"cannot write ({_drain_oiio_error()})", path)
+            raise InputError(f"cannot write ({drain_oiio_error()})", path)
         try:
             if not out.open(str(tmp), spec) or not out.write_image(data):
-                raise InputError(f"cannot write ({_drain_oiio_error(out)})", path)
+                raise InputError(f"cannot write ({drain_oiio_error(out)})", path)
         finally:
             out.close()
 
@@ -492,25 +492,25 @@ def read_mask(path: str | Path, shape: tuple[int, int] | None = None) -> np.ndar
         raise InputError("no such mask file", path)
     if path.is_dir():
         raise InputError("is a folder, not a mask image", path)
-    oiio = _oiio()
+    oiio = oiio_module()
     with quiet_codecs() as said:
         inp = oiio.ImageInput.open(str(path))
         msg = oiio_message(_drain_oiio_error_text(), path.stat().st_size) if inp is None else ""
     if inp is None:
-        raise InputError(f"cannot read mask ({msg or _codec_reason(said) or 'unknown format'})",
+        raise InputError(f"cannot read mask ({msg or codec_reason(said) or 'unknown format'})",
                          path)
     try:
         spec = inp.spec()
         with quiet_codecs() as said:
             data = inp.read_image(0, 0, 0, min(spec.nchannels, 3), "float")
-            err = _drain_oiio_error(inp)
-        codec = _codec_reason(said)
+            err = drain_oiio_error(inp)
+        codec = codec_reason(said)
         if data is None or "error" in codec.lower():
             reason = codec or err or "truncated"
             raise InputError(f"cannot read mask pixels ({reason})", path)
     finally:
         inp.close()
-        _drain_oiio_error()
+        drain_oiio_error()
     data = np.asarray(data)
     if data.ndim == 3:
         data = data.mean(axis=-1)

@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import InputError
 from .crossval import bin_pixels, device_Lab, scene_light, to_device
+from ..io.spectrum_syntax import scene_under
 
 __all__ = ["WHATIF_METHODS", "BODY_HIGHLIGHT_SHARE", "whatif_experiment"]
 
@@ -107,7 +108,7 @@ def whatif_experiment(scene, settings, renderer, cache):
     source = "D65"
     masks = cache["masks"]
     cup, outer = masks["whole"], masks["outer"]
-    scene_src = scene.with_illuminant(source)
+    scene_src = scene_under(scene, source)
     light_src = scene_light(scene_src)
     own_d65 = all(l.illuminant == source for l in scene.lights)
     out = {"source": source, "targets": list(settings.whatif_illuminants),
@@ -132,7 +133,7 @@ def whatif_experiment(scene, settings, renderer, cache):
             src = bin_pixels(to_device(xyz, light_src), b)
         entry, imgs = {}, {"source": src}
         for tgt in settings.whatif_illuminants:
-            scene_tgt = scene.with_illuminant(tgt)
+            scene_tgt = scene_under(scene, tgt)
             light_tgt = scene_light(scene_tgt)
             xyz = renderer.xyz(scene_tgt, f"what-if {c} {tgt}", colourway=c, seed=settings.seed,
                                spp=settings.spp, size=settings.size)

@@ -21,7 +21,7 @@ Routes (JSON unless said otherwise; every client value is checked, and an invali
   ``POST /api/uploads/mask`` (multipart field ``file``; 413 beyond the size limit, checked
   while the body arrives);
 * ``GET /api/export.glb?product=&colour=&part=`` the product with the picked colour as a
-  KHR_materials_variants variant (where :mod:`showroom.scene.gltf_export` is present).
+  KHR_materials_variants variant (where :mod:`showroom.io.gltf.export` is present).
 
 The data directory holds ``uploads/spd``, ``products`` (uploaded GLBs), ``gltf`` (glTF models put
 there by hand, listed like ``../shared/data``'s), ``jobs`` and ``cache``.

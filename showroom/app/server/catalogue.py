@@ -1,5 +1,5 @@
 """The showroom's products: the project's scene files and glTF models, each a
-:class:`~showroom.scene.model.Scene` with recolourable parts.
+:class:`~showroom.model.Scene` with recolourable parts.
 
 Products are found by :class:`Catalogue`: ``scenes/*.toml`` (the project's scenes), ``*.glb`` and
 ``*.gltf`` under the glTF folders given (``../shared/data`` where present) and GLB files uploaded
@@ -33,7 +33,8 @@ import numpy as np
 
 from ...errors import InputError
 from ...io.bundled import scenes_dir
-from ...scene.model import Spectrum
+from ...model.spectrum import Spectrum
+from ...io.meshes import load_mesh
 
 __all__ = [
     "catalogue_files",
@@ -117,7 +118,7 @@ def _scene_product(path: Path) -> Product | None:
 
 def _gltf_product(path: Path, source: str, pid: str | None = None,
                   title: str | None = None) -> Product | None:
-    from ...scene.gltf import gltf_variants
+    from ...io.gltf.read import gltf_variants
 
     try:
         variants = tuple(gltf_variants(path))
@@ -143,14 +144,17 @@ def _find_gltf(folder: Path, depth: int = 3) -> list[Path]:
 def gltf_product_scene(path: Path, group: str, cache_dir: Path, title: str = ""):
     """A glTF model as a product scene (module docstring): the model's own materials (default
     variant), floor, camera, key light and ambient; 320 × 240 at 64 spp by default."""
-    from ...scene.gltf import gltf_import
-    from ...scene.model import Camera, GeneratedMesh, Light, Material, Object, Scene, Transform
-    from ...scene.spectra import illuminant_spectrum, reflectance_spectrum
+    from ...io.gltf.to_model import gltf_import
+    from ...model.lights import Camera, Light
+    from ...model.geometry import GeneratedMesh, Object, Transform
+    from ...model.materials import Material
+    from ...model.scene import Scene
+    from ...io.spectrum_syntax import illuminant_spectrum, reflectance_spectrum
 
     objects, materials = gltf_import(path, None, group=group, cache_dir=cache_dir)
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for o in objects:
-        v = np.asarray(o.load_mesh().vertices, dtype=np.float64) @ o.matrix()[:3, :3].T \
+        v = np.asarray(load_mesh(o.mesh).vertices, dtype=np.float64) @ o.matrix()[:3, :3].T \
             + o.matrix()[:3, 3]
         lo, hi = np.minimum(lo, v.min(0)), np.maximum(hi, v.max(0))
     if not np.all(np.isfinite(lo)):
@@ -225,11 +229,11 @@ def _texture_luminance(path: Path, encoding: str) -> np.ndarray:
 
 
 def luminance_alpha(texture, alpha_dir: Path):
-    """A base-colour picture's relative luminance as an α map (:class:`~showroom.scene.model.
+    """A base-colour picture's relative luminance as an α map (:class:`~showroom.model.
     Texture`): ``Y/mean(Y)`` of its linear Rec. 709 values (Y weights of IEC 61966-2-1), written
     once as a 16-bit PNG holding ``α/factor`` and reused."""
     from ...io.images import write_image
-    from ...scene.model import Texture
+    from ...model.materials import Texture
 
     src = Path(texture.path)
     st = src.stat()
@@ -260,7 +264,7 @@ def _sheen_for(sheen, dye: Spectrum):
     if sheen is None or sheen.strength <= 0:
         return sheen
     from ...render.preview_colour import reflectance_rgb
-    from ...scene.spectra import illuminant_spectrum
+    from ...io.spectrum_syntax import illuminant_spectrum
 
     rgb = np.clip(reflectance_rgb(dye, illuminant_spectrum("D65")), 0.0, None)
     top = float(rgb.max())
@@ -424,7 +428,7 @@ class Catalogue:
         with lock:  # one load per product, others wait for it
             if product_id not in self._scenes:
                 if product.kind == "scene":
-                    from ...scene import load_scene
+                    from ...io.scene_toml import load_scene
 
                     scene = load_scene(product.path)
                 else:

@@ -2,7 +2,7 @@
 variants) and an illuminant (CIE and LED illuminants, or an uploaded SPD).
 
 Every choice arrives as text from a client and is checked here against a closed syntax: a colour
-never names a file (``spectrum:FILE`` and bare paths of :func:`~showroom.scene.spectra.
+never names a file (``spectrum:FILE`` and bare paths of :func:`~showroom.io.spectrum_syntax.
 reflectance_spectrum` are refused), and an uploaded SPD is referred to by the identifier the
 upload returned (``upload:`` and 32 hex digits), which maps to a file name the server made.
 """
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import InputError
-from ...scene.model import Spectrum
+from ...model.spectrum import Spectrum
 from ...colour.science import colour_science
 
 __all__ = [
@@ -39,7 +39,7 @@ __all__ = [
 
 COLOUR_SYNTAX = ("original | variant:NAME | #rrggbb | lab:L,a,b | lch:L,C,h | "
                  "colorchecker:PATCH | babelcolor:PATCH | constant:V")
-# Schemes of showroom.scene.spectra.reflectance_spectrum that name no file.
+# Schemes of showroom.io.spectrum_syntax.reflectance_spectrum that name no file.
 _DYE_SCHEMES = ("lab", "lch", "srgb", "colorchecker", "babelcolor", "constant")
 _HEX = re.compile(r"#[0-9a-fA-F]{6}")
 _MAX_TEXT = 200
@@ -87,7 +87,7 @@ class ColourChoice:
 
 @functools.lru_cache(maxsize=512)
 def _dye(text: str) -> Spectrum:
-    from ...scene.spectra import reflectance_spectrum
+    from ...io.spectrum_syntax import reflectance_spectrum
 
     return reflectance_spectrum(text)
 
@@ -238,7 +238,7 @@ class DyeRecovery:
 @dataclass(frozen=True)
 class Illuminant:
     """A resolved light: ``key`` as the client gives it (``"D65"``, ``"upload:…"``), ``label``
-    for people, ``spectrum`` normalised (:func:`~showroom.scene.spectra.normalise_emitter`)."""
+    for people, ``spectrum`` normalised (:func:`~showroom.colour.spectra.normalise_emitter`)."""
 
     key: str
     label: str
@@ -250,7 +250,7 @@ class Illuminant:
 
 @functools.lru_cache(maxsize=64)
 def _named_illuminant(name: str) -> Spectrum:
-    from ...scene.spectra import illuminant_spectrum
+    from ...io.spectrum_syntax import illuminant_spectrum
 
     return illuminant_spectrum(name)
 
@@ -285,7 +285,7 @@ def resolve_illuminant(text: str, spd_dir: Path | None = None) -> Illuminant:
 
 @functools.lru_cache(maxsize=64)
 def _uploaded(path: str, hexid: str, _mtime_ns: int) -> Illuminant:
-    from ...scene.spectra import illuminant_spectrum
+    from ...io.spectrum_syntax import illuminant_spectrum
 
     meta = _upload_meta(Path(path).parent, hexid)
     spec = illuminant_spectrum(path)
@@ -320,7 +320,7 @@ def dye_library() -> list[dict]:
     from ...colour.spaces import XYZ_to_linear_srgb
     from ...colour.spectral import reflectance_to_Lab, reflectance_to_XYZ
     from ...colour.encoding import srgb_encode
-    from ...scene.spectra import REFLECTANCE_SETS
+    from ...colour.spectra import REFLECTANCE_SETS
 
     table = colour_science().SDS_COLOURCHECKERS[REFLECTANCE_SETS["colorchecker"]]
     out = []

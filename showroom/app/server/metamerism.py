@@ -46,7 +46,7 @@ def light_white_XYZ(spectrum, observer=2) -> np.ndarray:
 
 def dye_inconstancy(dye, light_1, light_2, observer=2) -> float:
     """The measure for the dye alone, from spectra (no render): a flat patch of reflectance
-    ``dye`` lit by ``light_1`` and by ``light_2`` (:class:`~showroom.scene.model.Spectrum`
+    ``dye`` lit by ``light_1`` and by ``light_2`` (:class:`~showroom.model.Spectrum`
     each), CIE 15:2004 eq. 7.1–7.3 on Mitsuba's 1 nm grid, then :func:`colour_inconstancy_map`."""
     from ...render.preview_colour import spectrum_XYZ_1nm
 

@@ -34,6 +34,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
+from ...io.spectrum_syntax import scene_under
 
 __all__ = ["PreviewRequest", "PreviewService", "Busy", "encode_png", "adapt_to_d65", "unadapted",
            "adaptation_headroom", "display_frame", "display_matrix"]
@@ -310,7 +311,7 @@ class PreviewService:
                                      self.catalogue.alpha_dir)
         sheens = {name: source.materials[name[len(PICKED_PREFIX):]].sheen for name in picked
                   if name[len(PICKED_PREFIX):] in source.materials}
-        scene = scene.with_illuminant(request.illuminant.spectrum).with_size(request.width,
+        scene = scene_under(scene, request.illuminant.spectrum).with_size(request.width,
                                                                              request.height)
         # Both views come from one frame rendered with headroom (adaptation_headroom).
         headroom = adaptation_headroom(request.illuminant.spectrum)

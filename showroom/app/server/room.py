@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import InputError
+from ...io.meshes import load_mesh
 
 __all__ = ["Slot", "ROOM_SLOTS", "MAX_ROOM_PRODUCTS", "room_slots", "compose_room"]
 
@@ -78,7 +79,7 @@ def _floor_height(scene) -> float:
     lows = []
     for o in scene.objects:
         try:
-            v = np.asarray(o.load_mesh().vertices, float) @ o.matrix()[:3, :3].T + o.matrix()[:3, 3]
+            v = np.asarray(load_mesh(o.mesh).vertices, float) @ o.matrix()[:3, :3].T + o.matrix()[:3, 3]
         except Exception:  # noqa: BLE001 - a mesh that does not load is not the floor
             continue
         lows.append(float(v[:, 1].min()))
@@ -88,7 +89,7 @@ def _floor_height(scene) -> float:
 def _bounds(objects) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for o in objects:
-        v = np.asarray(o.load_mesh().vertices, float) @ o.matrix()[:3, :3].T + o.matrix()[:3, 3]
+        v = np.asarray(load_mesh(o.mesh).vertices, float) @ o.matrix()[:3, :3].T + o.matrix()[:3, 3]
         lo, hi = np.minimum(lo, v.min(0)), np.maximum(hi, v.max(0))
     return lo, hi
 
@@ -101,7 +102,7 @@ def compose_room(room_scene, placed, cache_dir) -> tuple[object, list[str], list
     named ``showroom/…``).  Returns ``(scene, the placed objects' names, placements)``, each
     placement ``{"product", "slot", "scale", "scaled"}`` for the page.
     """
-    from ...scene.model import Object, Transform
+    from ...model.geometry import Object, Transform
 
     if len(placed) > MAX_ROOM_PRODUCTS:
         raise InputError(f"at most {MAX_ROOM_PRODUCTS} products in a room, not {len(placed)}")
@@ -147,7 +148,7 @@ def compose_room(room_scene, placed, cache_dir) -> tuple[object, list[str], list
 
 def _with_matrix(obj, world: np.ndarray, Object, Transform):
     """``obj`` with object-to-world ``world`` (a rotation times a uniform scale, and a shift):
-    as a :class:`~showroom.scene.model.Transform` of translate, x-y-z Euler angles and scale."""
+    as a :class:`~showroom.model.Transform` of translate, x-y-z Euler angles and scale."""
     from dataclasses import replace
 
     m = world[:3, :3]

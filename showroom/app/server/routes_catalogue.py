@@ -184,7 +184,7 @@ def register_export(app: FastAPI, ctx: ServerContext) -> None:
 
 def _glb_export_available() -> bool:
     try:
-        from ...scene import gltf_export  # noqa: F401
+        from ...io.gltf import export as gltf_export  # noqa: F401
     except ImportError:
         return False
     return True
@@ -202,10 +202,10 @@ def _preview_error() -> dict:
 
 def _export(cat: Catalogue, product, part, choice) -> bytes:
     """The product's GLB with the picked colour on ``part`` as the variant
-    :data:`EXPORT_VARIANT` (:func:`~showroom.scene.gltf_export.build_colourways_glb`): the dye
+    :data:`EXPORT_VARIANT` (:func:`~showroom.io.gltf.export.build_colourways_glb`): the dye
     as CIELAB under D65, CIE 1964 10° (the textile default of ``lab:``)."""
     from ...colour.spectral import reflectance_to_Lab
-    from ...scene.gltf_export import build_colourways_glb
+    from ...io.gltf.export import build_colourways_glb
 
     lab = reflectance_to_Lab(choice.dye.to_sd(), "D65", 10)
     target = "lab:" + ",".join(f"{v:.3f}" for v in lab)

@@ -15,7 +15,7 @@ client's file name.  No text from the client becomes part of a path.
   the file's length, the JSON chunk first, chunks inside the file and 4-byte aligned) that
   pygltflib reads; its buffers and images must be inside the file (no ``uri`` but
   ``data:`` ones: a model may not make the server read other files); and it must load through
-  :func:`~showroom.scene.gltf.load_gltf` with at least one triangle mesh; its JSON may nest at
+  :func:`~showroom.io.gltf.read.load_gltf` with at least one triangle mesh; its JSON may nest at
   most :data:`MAX_JSON_DEPTH` levels.
 * A photograph must be PNG, JPEG or TIFF by its signature and decode in full, 8–8192 pixels a
   side; a region mask the same, PNG only (:func:`store_image`).
@@ -77,8 +77,8 @@ def store_spd(data: bytes, filename: str | None, folder: Path) -> dict:
     folder = Path(folder)
     hexid, tmp = _stage(folder, ".csv", data)
     try:
-        from ...scene.model import VISIBLE_NM, Spectrum
-        from ...scene.spectra import luminance_weighted_mean
+        from ...model.spectrum import Spectrum, VISIBLE_NM
+        from ...colour.spectra import luminance_weighted_mean
 
         wl, values = _parse_spd(tmp)
         if wl.size < 3:
@@ -163,8 +163,8 @@ def json_depth(text: str) -> int:
 
 def check_glb_header(data: bytes) -> dict:
     """The JSON of a GLB after checking its container and its JSON (module docstring;
-    :func:`~showroom.scene.glb.glb_layout`, :func:`~showroom.scene.glb.gltf_json`)."""
-    from ...scene.glb import glb_layout, gltf_json
+    :func:`~showroom.io.gltf.container.glb_layout`, :func:`~showroom.io.gltf.container.gltf_json`)."""
+    from ...io.gltf.container import glb_layout, gltf_json
 
     chunk, faults = glb_layout(data)
     if faults:  # what a file on disk may have and still load; an upload must be well formed
@@ -196,7 +196,7 @@ def store_glb(data: bytes, filename: str | None, folder: Path) -> dict:
     folder = Path(folder)
     hexid, tmp = _stage(folder, ".glb", data)
     try:
-        from ...scene.gltf import load_gltf
+        from ...io.gltf.read import load_gltf
 
         try:
             asset = load_gltf(tmp)

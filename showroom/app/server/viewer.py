@@ -14,13 +14,16 @@ colorimetric view; its measured error is stated beside it.
 variants are the product's own (a glTF's variants; a scene's colourways, as each object's
 colourway dye in CIELAB, D65, CIE 1964 10°), so switching them in the browser needs no request,
 and optionally a picked colour on a part as one more variant, :data:`PICK_VARIANT`, with the
-project's recoloured textures (:func:`~showroom.scene.gltf_export.build_colourways_glb`).
+project's recoloured textures (:func:`~showroom.io.gltf.export.build_colourways_glb`).
 KHR_materials_sheen is kept (the viewer draws it: three.js's MeshPhysicalMaterial sheen).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+
+from ...io.gltf.container import declare_extensions, fix_position_bounds, glb_from_file
+from ...io.gltf.write import glb_from_scene
 
 __all__ = ["NODE_MODULES", "VENDOR", "PICK_VARIANT", "vendor_dirs", "viewer_available",
            "product_glb"]
@@ -78,15 +81,13 @@ def _scene_colourways(scene) -> list[dict]:
 
 def _plain_glb(product, scene) -> bytes:
     """The product with its own materials and variants, as one GLB (no colourway added)."""
-    from ...scene import gltf_export as ge
-
     notes: list[str] = []
     if product.kind == "scene":
-        glb, _ = ge._glb_from_scene(scene, notes)
+        glb, _ = glb_from_scene(scene, notes)
     else:
-        glb = ge._glb_from_file(Path(product.path))
-        ge._fix_position_bounds(glb)
-    ge._declare_extensions(glb.doc)
+        glb = glb_from_file(Path(product.path))
+        fix_position_bounds(glb)
+    declare_extensions(glb.doc)
     return glb.to_bytes()
 
 
@@ -94,7 +95,7 @@ def product_glb(catalogue, product, choice=None, part=None) -> tuple[bytes, list
     """``(GLB bytes, variant names)`` of ``product`` for the viewer (module docstring):
     ``choice`` a :class:`~.choices.ColourChoice` with its dye, put on ``part`` as
     :data:`PICK_VARIANT`; None (or not a dye) for the product's own variants only."""
-    from ...scene.gltf_export import build_colourways_glb
+    from ...io.gltf.export import build_colourways_glb
 
     scene = catalogue.scene(product.id)
     colourways = _scene_colourways(scene) if product.kind == "scene" else []

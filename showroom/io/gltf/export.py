@@ -13,7 +13,7 @@ materials:
   factors are linear, §3.9.2), clipped into the gamut with a note where it lies outside;
 * KHR_materials_sheen ``sheenColorFactor`` is the colourway's sheen colour where it gives one,
   else derived from the target: the source's sheen strength (its largest channel,
-  :attr:`Sheen.strength <showroom.scene.model.Sheen.strength>`) times the target's hue (the
+  :attr:`Sheen.strength <showroom.model.Sheen.strength>`) times the target's hue (the
   target divided by its largest channel).  A material without sheen gets it only where the
   colourway asks.
 
@@ -23,7 +23,7 @@ embedded).  From a scene, every object becomes a node with one mesh (positions, 
 coordinates, indices in one binary buffer) and every material a glTF material: the dye's colour
 under D65 (CIE 1931 2°, the observer of sRGB, IEC 61966-2-1) as ``baseColorFactor``, a weave's α
 map as a grey base-colour texture (the model's ``dye × α``: module docstring of
-:mod:`showroom.scene.model`), its normal map as ``normalTexture``, sheen with the β map as
+:mod:`showroom.model`), its normal map as ``normalTexture``, sheen with the β map as
 ``sheenColorTexture``, texture placements as KHR_texture_transform, fabric and diffuse bodies
 without a specular lobe (KHR_materials_specular ``specularFactor`` 0, as the Mitsuba back-end's
 ``principled`` with ``specular`` 0), the camera as a glTF camera.  Lights are not exported (glTF
@@ -41,14 +41,14 @@ Colourways file (TOML or JSON)::
     SheenChair_fabric = { target = "#5f7f6a", sheen = "#a0c0b0", sheen_roughness = 0.6 }
 
 ``materials`` keys name a material of the source (or a part: a glTF node primitive as
-:func:`~showroom.scene.gltf.load_gltf` names it, a scene object; a part key wins over its
+:func:`~showroom.io.gltf.read.load_gltf` names it, a scene object; a part key wins over its
 material's name and applies to its mesh wherever the mesh is instanced); ``target`` any colour of
 :func:`~showroom.io.targets.parse_target`; ``sheen`` a colour of the same syntax or ``[r, g, b]``
 linear in 0–1.  JSON: ``{"colourways": [{"name": ..., "materials": {...}}]}`` or the bare list.
 
-The parts live beside this module: the colourways file in :mod:`~showroom.scene.colourways_file`,
-the GLB container and its checks in :mod:`~showroom.scene.glb`, a scene written as glTF in
-:mod:`~showroom.scene.gltf_write`; this module adds the colourways to the document.
+The parts live beside this module: the colourways file in :mod:`~showroom.io.gltf.colourways`,
+the GLB container and its checks in :mod:`~showroom.io.gltf.container`, a scene written as glTF in
+:mod:`~showroom.io.gltf.write`; this module adds the colourways to the document.
 """
 
 from __future__ import annotations
@@ -61,43 +61,39 @@ from typing import Sequence
 
 import numpy as np
 
-from ..colour.targets import ColourTarget
-from ..colour.encoding import srgb_decode, srgb_encode
-from ..errors import InputError
-from .colourways_file import (
-    COLOURWAY_KEYS,
+from ...colour.difference import delta_E
+from ...colour.encoding import srgb_decode, srgb_encode
+from ...colour.spaces import linear_srgb_to_Lab
+from ...colour.targets import ColourTarget
+from ...errors import InputError
+from ...model.scene import Scene
+from ...texture.engine import recolour_image
+from ...texture.mapping import validate_method
+from ..images import atomic_path, Image, read_mask
+from ..scene_toml import load_scene
+from .colourways import (
     ExportColourway,
-    MaterialColour,
     load_colourways,
+    MaterialColour,
     parse_colourways,
 )
-from .glb import (
+from .container import (
+    declare_extensions,
+    decode_image,
+    encode_png,
+    fix_position_bounds,
+    Glb,
+    glb_from_file,
     SHEEN_EXT,
     TRANSFORM_EXT as TRANSFORM_EXT,
-    VARIANTS_EXT,
-    _declare_extensions,
-    _decode_image,
-    _encode_png,
-    _fix_position_bounds,
-    _Glb,
-    _glb_from_file,
     validate_glb,
+    VARIANTS_EXT,
 )
-from .gltf_write import _glb_from_scene, texture_transform_from_uv
+from .read import load_gltf
+from .write import glb_from_scene
 
-__all__ = [
-    "MaterialColour",
-    "ExportColourway",
-    "ExportResult",
-    "COLOURWAY_KEYS",
-    "parse_colourways",
-    "load_colourways",
-    "colourway_keys",
-    "build_colourways_glb",
-    "export_colourways",
-    "validate_glb",
-    "texture_transform_from_uv",
-]
+__all__ = ["ExportResult", "colourway_keys", "build_colourways_glb", "export_colourways",
+           "variant_mapping", "set_variant_mapping"]
 
 # A sheen added where the source had none: the scene model's default roughness (model.Sheen).
 _DEFAULT_SHEEN_ROUGHNESS = 0.5
@@ -105,8 +101,6 @@ _DEFAULT_SHEEN_ROUGHNESS = 0.5
 
 def _glb_parts(path: Path) -> dict:
     """(mesh, primitive) → the part names :func:`load_gltf` gives (every node instance)."""
-    from .gltf import load_gltf
-
     parts: dict = {}
     for p in load_gltf(path).parts:
         parts.setdefault((p.mesh, p.primitive), []).append(p.name)
@@ -125,25 +119,20 @@ def _clipped_linear(target: ColourTarget, notes: list[str], what: str) -> np.nda
 
 
 def _linear_to_Lab(rgb) -> list[float]:
-    from ..colour.spaces import linear_srgb_to_Lab
-
     return [round(float(v), 4) for v in linear_srgb_to_Lab(np.asarray(rgb, dtype=np.float64))]
 
 
-def _recolour_texture(glb: _Glb, info: dict, factor, target: ColourTarget, method, what: str,
+def _recolour_texture(glb: Glb, info: dict, factor, target: ColourTarget, method, what: str,
                       record: dict, notes: list[str], mask=None) -> dict | None:
     """A new texture whose colour (factor × texture) has the target's mean inside ``mask`` (a
     texture-space bool array; None: everywhere), texels outside it as they were; None where the
     texture is constant (nothing to keep: the factor carries the colour)."""
-    from ..colour.difference import delta_E
-    from ..io.images import Image
-    from ..texture.engine import recolour_image
 
     tex = glb.doc["textures"][info["index"]]
     if "source" not in tex:
         raise InputError(f"{what}: its base-colour texture has no PNG/JPEG source to recolour")
     mime, data = glb.image_bytes(tex["source"])
-    colour, alpha = _decode_image(data, mime, what)
+    colour, alpha = decode_image(data, mime, what)
     shown = srgb_decode(colour) * np.asarray(factor[:3], dtype=np.float64)
     # 16-bit sRGB codes: the fused recolouring kernels, and no banding in dark factors
     codes = np.rint(np.clip(srgb_encode(shown), 0, 1) * 65535).astype(np.uint16)
@@ -157,7 +146,7 @@ def _recolour_texture(glb: _Glb, info: dict, factor, target: ColourTarget, metho
             raise InputError(f"{what}: {exc.message}") from None
         notes.append(f"{what}: its base-colour texture is uniform; the factor carries the colour")
         return None
-    png, clipped = _encode_png(out.rgb.astype(np.float64) / 65535, alpha)
+    png, clipped = encode_png(out.rgb.astype(np.float64) / 65535, alpha)
     shown_out = srgb_decode(np.rint(out.rgb.astype(np.float64) / 257) / 255)
     mean = (shown_out[mask] if mask is not None else shown_out.reshape(-1, 3)).mean(0)
     t_lin = np.clip(target.linear_srgb(), 0, 1)
@@ -173,7 +162,7 @@ def _recolour_texture(glb: _Glb, info: dict, factor, target: ColourTarget, metho
     return {**copy.deepcopy(info), "index": new}
 
 
-def _recoloured_material(glb: _Glb, source: dict, spec: MaterialColour, cw_name: str,
+def _recoloured_material(glb: Glb, source: dict, spec: MaterialColour, cw_name: str,
                          method, notes: list[str], mask=None) -> tuple[dict, dict]:
     name = f"{source.get('name', 'material')} ({cw_name})"
     mat = copy.deepcopy(source)
@@ -217,12 +206,14 @@ def _recoloured_material(glb: _Glb, source: dict, spec: MaterialColour, cw_name:
     return mat, record
 
 
-def _mapping(prim: dict) -> dict[int, int]:
+def variant_mapping(prim: dict) -> dict[int, int]:
+    """A primitive's KHR_materials_variants mappings as variant index → material index."""
     entries = (prim.get("extensions") or {}).get(VARIANTS_EXT, {}).get("mappings", [])
     return {int(v): int(e["material"]) for e in entries for v in e.get("variants", [])}
 
 
-def _set_mapping(prim: dict, mapping: dict[int, int]) -> None:
+def set_variant_mapping(prim: dict, mapping: dict[int, int]) -> None:
+    """Write ``mapping`` (variant index → material index) as the primitive's variant mappings."""
     by_material: dict[int, list[int]] = {}
     for v, m in sorted(mapping.items()):
         by_material.setdefault(m, []).append(v)
@@ -231,7 +222,7 @@ def _set_mapping(prim: dict, mapping: dict[int, int]) -> None:
             {"material": m, "variants": vs} for m, vs in sorted(by_material.items())]}
 
 
-def _add_colourways(glb: _Glb, colourways: Sequence[ExportColourway], parts: dict, method,
+def _add_colourways(glb: Glb, colourways: Sequence[ExportColourway], parts: dict, method,
                     notes: list[str], mask=None) -> list[dict]:
     doc = glb.doc
     root = doc.setdefault("extensions", {}).setdefault(VARIANTS_EXT, {"variants": []})
@@ -261,7 +252,7 @@ def _add_colourways(glb: _Glb, colourways: Sequence[ExportColourway], parts: dic
         created = []
         for mi, mesh in enumerate(doc.get("meshes", [])):
             for pj, prim in enumerate(mesh.get("primitives", [])):
-                mapping = _mapping(prim)
+                mapping = variant_mapping(prim)
                 src = mapping.get(base, prim.get("material")) if base is not None else \
                     prim.get("material")
                 names = [n for n in parts.get((mi, pj), []) if n in cw.materials]
@@ -283,7 +274,7 @@ def _add_colourways(glb: _Glb, colourways: Sequence[ExportColourway], parts: dic
                     mapping[vi] = made[(src, key)]
                 elif src is not None:
                     mapping[vi] = src
-                _set_mapping(prim, mapping)
+                set_variant_mapping(prim, mapping)
         unused = [k for k in cw.materials if k not in used]
         if unused:
             choices = sorted(set(mat_names) | {n for v in parts.values() for n in v})
@@ -307,8 +298,6 @@ class ExportResult:
 
     def write(self, path: str | Path, inputs: Sequence = ()) -> Path:
         """Write atomically to ``path``, refusing to overwrite any of ``inputs``."""
-        from ..io.images import atomic_path
-
         path = Path(path)
         for i in inputs:
             i = Path(i)
@@ -323,12 +312,9 @@ class ExportResult:
 def colourway_keys(source, *, assets_dir: str | Path | None = None) -> dict:
     """What a colourway of ``source`` (as :func:`build_colourways_glb` takes it) may name:
     ``{"materials": [...], "parts": [...], "variants": [...]}`` (materials some part uses, in
-    file order; parts as :func:`~showroom.scene.gltf.load_gltf` or the scene names them;
+    file order; parts as :func:`~showroom.io.gltf.read.load_gltf` or the scene names them;
     existing variants, possible ``base_variant`` values)."""
-    from .model import Scene
-
     if not isinstance(source, Scene) and Path(source).suffix.lower() in (".glb", ".gltf"):
-        from .gltf import load_gltf
 
         asset = load_gltf(source)
         used = {p.material for p in asset.parts} | {
@@ -336,7 +322,6 @@ def colourway_keys(source, *, assets_dir: str | Path | None = None) -> dict:
         return {"materials": [m.name for m in asset.materials if m.index in used],
                 "parts": [p.name for p in asset.parts], "variants": list(asset.variants)}
     if not isinstance(source, Scene):
-        from .load import load_scene
 
         source = load_scene(source, assets_dir=assets_dir)
     return {"materials": list(source.used_materials()),
@@ -357,49 +342,45 @@ def build_colourways_glb(source, colourways, *, method: str | None = None,
     """The GLB of ``source`` with one KHR_materials_variants variant per colourway.
 
     ``source``: a scene file (``.toml``), a glTF/GLB file, or a loaded
-    :class:`~showroom.scene.model.Scene`; ``colourways``: a colourways file, parsed data (a list
+    :class:`~showroom.model.Scene`; ``colourways``: a colourways file, parsed data (a list
     or ``{"colourways": [...]}``, spectrum files refused) or :class:`ExportColourway` objects;
     ``method`` the 2-D mapping method (default :data:`~showroom.texture.mapping.DEFAULT_METHOD`);
     ``assets_dir`` the generated-assets folder of a scene (as :func:`load_scene`'s);
     ``mask`` a texture-space bool array (or an image file) of the region to recolour in every
     recoloured base-colour texture (an atlas holds more than the fabric: soles, laces, labels).
     """
-    from ..texture.mapping import validate_method
-    from .model import Scene
 
     method = validate_method(method).name
     cws = _as_colourways(colourways)
     notes: list[str] = []
     if isinstance(source, Scene):
-        glb, parts = _glb_from_scene(source, notes)
+        glb, parts = glb_from_scene(source, notes)
         label = str(source.path or source.name)
     else:
         path = Path(source)
         suffix = path.suffix.lower()
         if suffix == ".toml":
-            from .load import load_scene
 
-            glb, parts = _glb_from_scene(load_scene(path, assets_dir=assets_dir), notes)
+            glb, parts = glb_from_scene(load_scene(path, assets_dir=assets_dir), notes)
         elif suffix in (".glb", ".gltf"):
             if not path.is_file():
                 raise InputError("no such glTF/GLB file", path)
-            glb = _glb_from_file(path)  # first: it refuses URIs outside the file's folder
+            glb = glb_from_file(path)  # first: it refuses URIs outside the file's folder
             parts = _glb_parts(path)
-            _fix_position_bounds(glb)
+            fix_position_bounds(glb)
         else:
             raise InputError(f"unsupported source {suffix or '(none)'}; give a scene (.toml) or "
                              "a glTF file (.glb, .gltf)", path)
         label = str(path)
     try:
         if mask is not None and not isinstance(mask, np.ndarray):
-            from ..io.images import read_mask
 
             mask = read_mask(mask)
         reports = _add_colourways(glb, cws, parts, method, notes,
                                   None if mask is None else np.asarray(mask, dtype=bool))
     except InputError as exc:
         raise exc if isinstance(source, Scene) else exc.with_path(label)
-    _declare_extensions(glb.doc)
+    declare_extensions(glb.doc)
     data = glb.to_bytes()
     problems = validate_glb(data)
     if problems:

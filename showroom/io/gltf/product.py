@@ -3,7 +3,7 @@ texture is exactly the texture file that was rendered.
 
 A glTF product keeps its own document (every map, extension and node as authored) and gains one
 material and one variant per colourway; a generated product or a scene file is written from the
-scene model (:mod:`showroom.scene.gltf_write`) with the product's own objects only —
+scene model (:mod:`showroom.io.gltf.write`) with the product's own objects only —
 never the studio stage.  A variant maps every primitive of the recoloured part to its
 colourway's material and every other primitive to the material it had, so switching variants in
 a viewer changes the part and nothing else.
@@ -14,17 +14,20 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 
-from ..errors import InputError
-from .glb import (
+from ...colour.spaces import XYZ_to_linear_srgb
+from ...errors import InputError
+from ..images import atomic_path
+from .container import (
+    declare_extensions,
+    fix_position_bounds,
+    glb_from_file,
     SHEEN_EXT,
-    VARIANTS_EXT,
-    _declare_extensions,
-    _fix_position_bounds,
-    _glb_from_file,
     validate_glb,
+    VARIANTS_EXT,
 )
-from .gltf_export import _mapping, _set_mapping
-from .gltf_write import _glb_from_scene, texture_transform_from_uv
+from .export import set_variant_mapping, variant_mapping
+from .read import load_gltf
+from .write import glb_from_scene, texture_transform_from_uv
 
 __all__ = ["write_product_glb", "gltf_material_labels", "sheen_colour_for"]
 
@@ -37,7 +40,6 @@ def sheen_colour_for(strength: float, target_xyz) -> tuple:
     has; the source's own sheen hue would tint the new colour back towards the old."""
     import numpy as np
 
-    from ..colour.spaces import XYZ_to_linear_srgb
 
     t = np.clip(XYZ_to_linear_srgb(np.asarray(target_xyz, dtype=np.float64)), 0.0, None)
     top = float(t.max())
@@ -46,10 +48,8 @@ def sheen_colour_for(strength: float, target_xyz) -> tuple:
 
 
 def gltf_material_labels(path, group: str) -> dict[str, int]:
-    """Scene material name → glTF material index, named as :func:`showroom.scene.gltf.gltf_import`
+    """Scene material name → glTF material index, named as :func:`showroom.io.gltf.to_model.gltf_import`
     names them (``group/name``, ``#k`` for repeated names, in index order)."""
-    from .gltf import load_gltf
-
     asset = load_gltf(path)
     needed = set()
     for p in asset.parts:
@@ -67,16 +67,14 @@ def gltf_material_labels(path, group: str) -> dict[str, int]:
 
 
 def write_product_glb(setup, textures: dict, path: Path, sheen_targets=None) -> dict:
-    """Write ``setup``'s product (a :class:`showroom.app.product.ProductSetup`) with one variant
+    """Write ``setup``'s product (a :class:`showroom.pipeline.load.ProductSetup`) with one variant
     per entry of ``textures`` (colourway → PNG file) to ``path``; returns a report.
     ``sheen_targets`` (colourway → the target's XYZ under D65): a part with sheen gets its
     sheen colour in the target's hue, as the renders had it."""
-    from ..io.images import atomic_path
-
     scene = setup.scene
     if setup.kind == "gltf":
-        glb = _glb_from_file(Path(setup.gltf))
-        _fix_position_bounds(glb)
+        glb = glb_from_file(Path(setup.gltf))
+        fix_position_bounds(glb)
         labels = gltf_material_labels(setup.gltf, setup.name)
         part_index = labels.get(setup.part.split("@")[0])
         if part_index is None or part_index < 0:
@@ -86,7 +84,7 @@ def write_product_glb(setup, textures: dict, path: Path, sheen_targets=None) -> 
         floor = [o.name for o in scene.objects if o.name.endswith("studio-floor")]
         product = scene.without(*floor) if floor else scene
         notes: list[str] = []
-        glb, _ = _glb_from_scene(product, notes)
+        glb, _ = glb_from_scene(product, notes)
         names = [m.get("name") for m in glb.doc["materials"]]
         if setup.part not in names:
             raise InputError(f"part {setup.part!r} is not in the exported document")
@@ -139,15 +137,15 @@ def write_product_glb(setup, textures: dict, path: Path, sheen_targets=None) -> 
         made[cw] = {"variant": name, "material": len(materials) - 1, "texture": str(png)}
         for mesh in doc.get("meshes", []):
             for prim in mesh.get("primitives", []):
-                mapping = _mapping(prim)
+                mapping = variant_mapping(prim)
                 now = mapping.get(start, prim.get("material")) if start is not None else \
                     prim.get("material")
                 if now == part_index:
                     mapping[vi] = len(materials) - 1
                 elif now is not None:
                     mapping[vi] = now
-                _set_mapping(prim, mapping)
-    _declare_extensions(doc)
+                set_variant_mapping(prim, mapping)
+    declare_extensions(doc)
     data = glb.to_bytes()
     problems = validate_glb(data)
     if problems:

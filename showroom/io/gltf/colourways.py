@@ -1,6 +1,6 @@
 """Colourways files (TOML or JSON): what each material of a product becomes in a colourway.
 
-The format is described in :mod:`showroom.scene.gltf_export`; :func:`parse_colourways` checks
+The format is described in :mod:`showroom.io.gltf.export`; :func:`parse_colourways` checks
 parsed data, :func:`load_colourways` reads a file.
 """
 
@@ -14,9 +14,9 @@ from typing import Mapping
 
 import numpy as np
 
-from ..colour.targets import ColourTarget
-from ..io.targets import parse_target
-from ..errors import InputError
+from ...colour.targets import ColourTarget
+from ..targets import parse_target
+from ...errors import InputError
 
 __all__ = ["MaterialColour", "ExportColourway", "COLOURWAY_KEYS", "parse_colourways",
            "load_colourways"]

@@ -1,4 +1,5 @@
-"""glTF 2.0 / GLB import: geometry, PBR materials, KHR_materials_sheen and KHR_materials_variants.
+"""glTF 2.0 / GLB files, read and written: geometry, PBR materials, KHR_materials_sheen and
+KHR_materials_variants.
 
 The file's JSON is read with pygltflib; the geometry of every primitive of every node in the
 default scene is decoded from its accessors here (numpy views of the binary buffers) and handed
@@ -7,7 +8,7 @@ rather than through ``trimesh.load``, keeps an explicit (node, primitive) ↔ ma
 mapping, which trimesh's geometry naming does not expose; tests/test_gltf.py checks the geometry
 against trimesh's own loader.
 
-Conventions carried into :mod:`showroom.scene.model`:
+Conventions carried into :mod:`showroom.model`:
 
 * texture coordinates are flipped to a bottom-left origin, ``v = 1 − v_glTF`` (as trimesh does);
   ``KHR_texture_transform`` is conjugated by that flip so that a texture lands where it did;
@@ -25,27 +26,12 @@ Conventions carried into :mod:`showroom.scene.model`:
 Embedded images (GLB buffer views, data URIs) are written once into a cache folder named after the
 file's content hash, so that every back-end can open them by path.
 
-The records are in :mod:`~showroom.scene.gltf_records`, the reader in
-:mod:`~showroom.scene.gltf_read`, the step into the scene model in
-:mod:`~showroom.scene.gltf_to_model`; this module re-exports every name.
+One module a step: :mod:`~showroom.io.gltf.container` (the GLB container, its checks and the
+low-level editing of a document), :mod:`~showroom.io.gltf.references` (index references checked),
+:mod:`~showroom.io.gltf.read` (the records and the reader), :mod:`~showroom.io.gltf.to_model` (the
+step into the scene model), :mod:`~showroom.io.gltf.write` (a scene model as GLB),
+:mod:`~showroom.io.gltf.colourways` (the colourways file), :mod:`~showroom.io.gltf.export`
+(colourways as KHR_materials_variants) and :mod:`~showroom.io.gltf.product` (a dressed product as
+GLB).  Import from the module that owns a name; this package's ``__init__`` imports nothing.
 """
 
-from __future__ import annotations
-
-from .gltf_read import gltf_variants, load_gltf
-from .gltf_records import GLTF_IOR, GltfAsset, GltfMaterial, GltfPart, GltfTexture
-from .gltf_to_model import default_cache_dir, gltf_import, gltf_materials, gltf_objects
-
-__all__ = [
-    "GltfTexture",
-    "GltfMaterial",
-    "GltfPart",
-    "GltfAsset",
-    "load_gltf",
-    "gltf_import",
-    "gltf_objects",
-    "gltf_materials",
-    "gltf_variants",
-    "default_cache_dir",
-    "GLTF_IOR",
-]

@@ -4,12 +4,12 @@ Reading goes through pygltflib: :func:`parse_gltf` / :func:`read_gltf` give a
 :class:`GltfDocument` (pygltflib's document, the file's own JSON and the container's layout
 faults) after the checks of the container that pygltflib does not make (see
 :func:`glb_layout`); :func:`buffer_data` and :func:`resolve_uri` read the buffers and refuse URIs
-that leave the file's folder.  :class:`_Glb` is a glTF document (a plain JSON dict) with one
-binary buffer that grows 4-byte aligned, written through pygltflib; :func:`_glb_from_file` reads
+that leave the file's folder.  :class:`Glb` is a glTF document (a plain JSON dict) with one
+binary buffer that grows 4-byte aligned, written through pygltflib; :func:`glb_from_file` reads
 a glTF/GLB file into one (every buffer view repacked, external buffers and images embedded);
 :func:`validate_glb` checks a finished GLB.  Embedded images are decoded and encoded here too.
-What goes into the document is :mod:`showroom.scene.gltf_write` (a scene) and
-:mod:`showroom.scene.gltf_export` (colourways).
+What goes into the document is :mod:`showroom.io.gltf.write` (a scene) and
+:mod:`showroom.io.gltf.export` (colourways).
 """
 
 from __future__ import annotations
@@ -27,8 +27,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..errors import InputError
-from .gltf_references import check_references
+from ...errors import InputError
+from ..codec_errors import drain_oiio_error, oiio_module
+from ..images import Image, write_image
+from .references import check_references
 
 __all__ = ["VARIANTS_EXT", "SHEEN_EXT", "TRANSFORM_EXT", "GltfDocument", "glb_layout", "gltf_json",
            "parse_gltf", "read_gltf", "buffer_data", "resolve_uri", "uri_bytes", "validate_glb"]
@@ -41,11 +43,11 @@ _GLB_MAGIC, _JSON_CHUNK, _BIN_CHUNK = b"glTF", 0x4E4F534A, 0x004E4942
 _CHUNK_NAMES = {_JSON_CHUNK: "JSON", _BIN_CHUNK: "BIN"}
 # Accessor component types and buffer-view targets (glTF 2.0 §3.6.2, §3.6.1).
 _FLOAT, _U16, _U32 = 5126, 5123, 5125
-_ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
+ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
 _COMPONENT_SIZE = {5120: 1, 5121: 1, 5122: 2, 5123: 2, 5125: 4, 5126: 4}
 _N_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 _SIGNATURES = {"image/png": b"\x89PNG\r\n\x1a\n", "image/jpeg": b"\xff\xd8\xff"}
-_SUFFIX_MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
+SUFFIX_MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
 
 
 # --- the GLB container ---------------------------------------------------------------------------
@@ -55,7 +57,7 @@ def _pad4(n: int) -> int:
     return (4 - n % 4) % 4
 
 
-class _Glb:
+class Glb:
     """A glTF document (plain JSON dict) with one binary buffer that grows 4-byte aligned."""
 
     def __init__(self, doc: dict):
@@ -312,14 +314,14 @@ def buffer_data(gltf, path: Path) -> list[bytes]:
     return out
 
 
-def _glb_from_file(path: Path) -> _Glb:
+def glb_from_file(path: Path) -> Glb:
     """The file's document with every buffer view copied, 4-byte aligned, into one new buffer
     and every image embedded (external files only from the file's own folder).  The document is
     the file's JSON as written (pygltflib's defaults are filled in once, on writing)."""
     read = read_gltf(path)
     doc = read.json
     buffers = buffer_data(read.gltf, path)
-    glb = _Glb({k: v for k, v in doc.items() if k not in ("buffers", "bufferViews")})
+    glb = Glb({k: v for k, v in doc.items() if k not in ("buffers", "bufferViews")})
     glb.doc["bufferViews"] = []
     for i, view in enumerate(read.gltf.bufferViews):
         b = view.buffer
@@ -336,7 +338,7 @@ def _glb_from_file(path: Path) -> _Glb:
         if "uri" in im:
             uri = im.pop("uri")
             mime = im.get("mimeType") or (uri[5:].split(";")[0] if uri.startswith("data:")
-                                          else _SUFFIX_MIME.get(Path(uri).suffix.lower(), ""))
+                                          else SUFFIX_MIME.get(Path(uri).suffix.lower(), ""))
             im.update(mimeType=mime or "image/png",
                       bufferView=glb.add_view(uri_bytes(path, uri, f"image {i}")))
     return glb
@@ -345,22 +347,20 @@ def _glb_from_file(path: Path) -> _Glb:
 # --- images --------------------------------------------------------------------------------------
 
 
-def _decode_file(path: Path, what: str) -> tuple[np.ndarray, np.ndarray | None]:
+def decode_file(path: Path, what: str) -> tuple[np.ndarray, np.ndarray | None]:
     """Stored values in [0, 1] ``(H, W, 3)`` (grey expanded) and alpha ``(H, W, 1)`` or None."""
-    from ..io.images import _drain_oiio_error, _oiio
-
-    oiio = _oiio()
+    oiio = oiio_module()
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)  # alpha as stored, not premultiplied
     inp = oiio.ImageInput.open(str(path), config)
     if inp is None:
-        raise InputError(f"{what}: cannot decode the image ({_drain_oiio_error()})")
+        raise InputError(f"{what}: cannot decode the image ({drain_oiio_error()})")
     try:
         n = inp.spec().nchannels
         pixels = inp.read_image(0, 0, 0, n, "float")
     finally:
         inp.close()
-        _drain_oiio_error()
+        drain_oiio_error()
     if pixels is None:
         raise InputError(f"{what}: cannot decode the image")
     a = np.asarray(pixels, dtype=np.float64).reshape(pixels.shape[0], pixels.shape[1], -1)
@@ -371,19 +371,17 @@ def _decode_file(path: Path, what: str) -> tuple[np.ndarray, np.ndarray | None]:
     return colour, alpha
 
 
-def _decode_image(data: bytes, mime: str, what: str) -> tuple[np.ndarray, np.ndarray | None]:
-    """:func:`_decode_file` of embedded image bytes."""
+def decode_image(data: bytes, mime: str, what: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`decode_file` of embedded image bytes."""
     suffix = {"image/jpeg": ".jpg"}.get(mime, ".png")
     with tempfile.TemporaryDirectory() as folder:
         f = Path(folder) / f"image{suffix}"
         f.write_bytes(data)
-        return _decode_file(f, what)
+        return decode_file(f, what)
 
 
-def _encode_png(encoded: np.ndarray, alpha: np.ndarray | None = None) -> tuple[bytes, int]:
+def encode_png(encoded: np.ndarray, alpha: np.ndarray | None = None) -> tuple[bytes, int]:
     """8-bit sRGB PNG bytes of encoded values in [0, 1], and the pixels clipped on writing."""
-    from ..io.images import Image, write_image
-
     image = Image(np.asarray(encoded, dtype=np.float64), "srgb", False,
                   extra=alpha, extra_names=("A",) if alpha is not None else ())
     with tempfile.TemporaryDirectory() as folder:
@@ -395,7 +393,7 @@ def _encode_png(encoded: np.ndarray, alpha: np.ndarray | None = None) -> tuple[b
 # --- extensions and bounds -----------------------------------------------------------------------
 
 
-def _declare_extensions(doc: dict) -> None:
+def declare_extensions(doc: dict) -> None:
     """extensionsUsed = every extension the document uses, plus those it already listed."""
     found: set[str] = set()
 
@@ -415,7 +413,7 @@ def _declare_extensions(doc: dict) -> None:
         doc.pop("extensionsRequired", None)
 
 
-def _fix_position_bounds(glb: _Glb) -> None:
+def fix_position_bounds(glb: Glb) -> None:
     """POSITION accessors without min/max (required, glTF 2.0 §3.7.2.1) get them."""
     doc = glb.doc
     for mesh in doc.get("meshes", []):
@@ -568,7 +566,7 @@ def validate_glb(data: bytes) -> list[str]:
     declared = dict.fromkeys(doc.get("extensionsUsed", []))
     copy_doc = {k: v for k, v in doc.items() if k not in ("extensionsUsed", "extensionsRequired")}
     before = list(declared)
-    _declare_extensions(copy_doc)
+    declare_extensions(copy_doc)
     missing = sorted(set(copy_doc["extensionsUsed"]) - set(before))
     if missing:
         problems.append(f"extensionsUsed does not list {', '.join(missing)}")

@@ -1,7 +1,6 @@
 """Lights, camera and render settings of the scene model.
 
-Part of the scene model: :mod:`showroom.scene.model` gives its units and conventions and
-re-exports every name.
+Part of the scene model: its units and conventions are in :mod:`showroom.model`.
 """
 
 from __future__ import annotations
@@ -12,8 +11,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import InputError
-from .model_spectrum import Spectrum
-from .model_values import _finite, _set, _vec
+from .spectrum import Spectrum
+from .checks import finite, set_fields, vector
 
 __all__ = ["LIGHT_KINDS", "Light", "Camera", "Render"]
 
@@ -72,14 +71,14 @@ class Light:
                              f"{', '.join(LIGHT_KINDS)}")
         if not isinstance(self.spectrum, Spectrum):
             raise InputError("a light's spectrum must be a Spectrum")
-        values = {"intensity": _finite(self.intensity, "intensity", 0.0),
-                  "up": _vec(self.up, 3, "up")}
+        values = {"intensity": finite(self.intensity, "intensity", 0.0),
+                  "up": vector(self.up, 3, "up")}
         if self.kind == "area":
             if self.position is None or self.target is None or self.size is None:
                 raise InputError("an area light needs position, target and size")
-            values["position"] = _vec(self.position, 3, "position")
-            values["target"] = _vec(self.target, 3, "target")
-            size = _vec(self.size, 2, "size")
+            values["position"] = vector(self.position, 3, "position")
+            values["target"] = vector(self.target, 3, "target")
+            size = vector(self.size, 2, "size")
             if min(size) <= 0:
                 raise InputError("an area light's size must be positive")
             values["size"] = size
@@ -88,8 +87,8 @@ class Light:
         elif self.kind == "directional":
             if self.direction is None:
                 raise InputError("a directional light needs a direction")
-            values["direction"] = tuple(_unit(_vec(self.direction, 3, "direction"), "direction"))
-        _set(self, **values)
+            values["direction"] = tuple(_unit(vector(self.direction, 3, "direction"), "direction"))
+        set_fields(self, **values)
 
     def to_world(self) -> np.ndarray:
         """``(4, 4)`` for an area light: maps the square [−1, 1]² in z = 0 with normal +Z
@@ -133,9 +132,9 @@ class Camera:
     fov_axis: str = "x"
 
     def __post_init__(self):
-        p = _vec(self.position, 3, "camera position")
-        t = _vec(self.target, 3, "camera target")
-        u = _vec(self.up, 3, "camera up")
+        p = vector(self.position, 3, "camera position")
+        t = vector(self.target, 3, "camera target")
+        u = vector(self.up, 3, "camera up")
         if np.allclose(p, t):
             raise InputError("the camera's target must differ from its position")
         view = np.subtract(t, p)
@@ -143,8 +142,8 @@ class Camera:
             raise InputError("the camera's up is parallel to its view direction")
         if self.fov_axis not in ("x", "y"):
             raise InputError(f"fov_axis {self.fov_axis!r}; choose x or y")
-        _set(self, position=p, target=t, up=u,
-             fov=_finite(self.fov, "fov", 0.0, 179.0, open_lo=True))
+        set_fields(self, position=p, target=t, up=u,
+             fov=finite(self.fov, "fov", 0.0, 179.0, open_lo=True))
 
     def fov_y(self, aspect: float) -> float:
         """Vertical field of view in degrees for an image ``aspect`` = width / height."""
@@ -185,6 +184,6 @@ class Render:
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
                 raise InputError(f"render {key} must be a whole number in {lo}-{hi}, not {v!r}")
-            _set(self, **{key: int(v)})
+            set_fields(self, **{key: int(v)})
         if self.variant is not None and not (isinstance(self.variant, str) and self.variant):
             raise InputError("render variant must be a name such as 'llvm_ad_spectral'")

@@ -1,10 +1,10 @@
-"""Where a scene file's fields are, and typed look-ups that say so.
+"""Where a TOML file's fields are, and typed look-ups that say so (scene and catalogue files).
 
 :class:`SceneError` locates an error by line and field; :class:`_LineIndex` scans a TOML text for
 its table headers and ``key =`` lines (array items counted), which is what a user looks for (the
-file parsed: tomllib itself reports where a file is malformed); :class:`_Ctx` turns any
+file parsed: tomllib itself reports where a file is malformed); :class:`FieldContext` turns any
 :class:`~showroom.errors.InputError` raised inside into one located at a field.  Used by
-:mod:`showroom.scene.load` and the catalogue files of :mod:`showroom.app.batch_catalogue`.
+:mod:`showroom.io.scene_toml` and the catalogue files of :mod:`showroom.app.batch_catalogue`.
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["SceneError"]
+__all__ = ["SceneError", "FieldContext", "check_keys", "field_number", "field_int", "field_str",
+           "field_vec"]
 
 
 class SceneError(InputError):
@@ -156,7 +157,9 @@ def _field(path: tuple) -> str:
     return out
 
 
-class _Ctx:
+class FieldContext:
+    """A parsed TOML file's path and line index: errors located at a field's line."""
+
     def __init__(self, path: Path, text: str):
         self.path = path
         self.base = path.parent
@@ -188,7 +191,8 @@ class _Ctx:
 # --- typed look-ups ------------------------------------------------------------------------------
 
 
-def _keys(ctx: _Ctx, table, where: tuple, allowed, required=()) -> None:
+def check_keys(ctx: FieldContext, table, where: tuple, allowed, required=()) -> None:
+    """Refuse a key of ``table`` outside ``allowed`` (naming the nearest) or a missing one."""
     if not isinstance(table, dict):
         raise ctx.error(where, f"expected a table, got {type(table).__name__}")
     for key in table:
@@ -201,7 +205,8 @@ def _keys(ctx: _Ctx, table, where: tuple, allowed, required=()) -> None:
             raise ctx.error(where, f"missing required field {key!r}")
 
 
-def _num(ctx, value, where, lo=None):
+def field_number(ctx, value, where, lo=None):
+    """``value`` as a finite float (at least ``lo``), else an error at ``where``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ctx.error(where, f"expected a number, got {value!r}")
     if value != value or value in (float("inf"), float("-inf")):
@@ -211,21 +216,24 @@ def _num(ctx, value, where, lo=None):
     return float(value)
 
 
-def _int(ctx, value, where):
+def field_int(ctx, value, where):
+    """``value`` as a whole number (not a bool), else an error at ``where``."""
     if isinstance(value, bool) or not isinstance(value, int):
         raise ctx.error(where, f"expected a whole number, got {value!r}")
     return value
 
 
-def _str(ctx, value, where):
+def field_str(ctx, value, where):
+    """``value`` as a non-empty string, else an error at ``where``."""
     if not isinstance(value, str) or not value:
         raise ctx.error(where, f"expected a non-empty string, got {value!r}")
     return value
 
 
-def _vec(ctx, value, where, n=3):
+def field_vec(ctx, value, where, n=3):
+    """``value`` as ``n`` finite floats (one number repeated where ``n`` is not 3)."""
     if isinstance(value, (int, float)) and not isinstance(value, bool) and n != 3:
         value = [value] * n
     if not isinstance(value, list) or len(value) != n:
         raise ctx.error(where, f"expected {n} numbers, got {value!r}")
-    return tuple(_num(ctx, v, where) for v in value)
+    return tuple(field_number(ctx, v, where) for v in value)

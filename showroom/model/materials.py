@@ -1,7 +1,6 @@
 """Surfaces of the scene model: textures and their placement, cloth sheen, materials.
 
-Part of the scene model: :mod:`showroom.scene.model` gives its units and conventions and
-re-exports every name.
+Part of the scene model: its units and conventions are in :mod:`showroom.model`.
 """
 
 from __future__ import annotations
@@ -13,8 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .model_spectrum import Spectrum
-from .model_values import _finite, _set, _vec
+from .spectrum import Spectrum
+from .checks import finite, set_fields, vector
 
 __all__ = ["MATERIAL_KINDS", "BRDF_MODELS", "TEXTURE_ENCODINGS", "PLASTIC_IOR", "uv_affine",
            "Texture", "Sheen", "Material"]
@@ -34,9 +33,9 @@ def uv_affine(scale=(1.0, 1.0), offset=(0.0, 0.0), rotation: float = 0.0) -> tup
     """The 2×3 affine map (row-major) ``uv' = T·R·S·uv``: scale, then rotate counter-clockwise
     by ``rotation`` degrees about the origin, then offset (the order of glTF's
     KHR_texture_transform, in this model's bottom-left-origin texture coordinates)."""
-    sx, sy = _vec(np.broadcast_to(np.asarray(scale, dtype=float), (2,)), 2, "uv scale")
-    ox, oy = _vec(offset, 2, "uv offset")
-    t = math.radians(_finite(rotation, "uv rotation"))
+    sx, sy = vector(np.broadcast_to(np.asarray(scale, dtype=float), (2,)), 2, "uv scale")
+    ox, oy = vector(offset, 2, "uv offset")
+    t = math.radians(finite(rotation, "uv rotation"))
     c, s = math.cos(t), math.sin(t)
     # + 0.0 turns the −0.0 of a zero rotation into 0.0 (tidier files)
     return tuple(v + 0.0 for v in (c * sx, -s * sy, ox, s * sx, c * sy, oy))
@@ -70,10 +69,10 @@ class Texture:
         if self.encoding not in TEXTURE_ENCODINGS:
             raise InputError(f"texture encoding {self.encoding!r}; choose one of: "
                              f"{', '.join(TEXTURE_ENCODINGS)}")
-        m = _vec(self.uv_transform, 6, "uv_transform")
+        m = vector(self.uv_transform, 6, "uv_transform")
         if abs(m[0] * m[4] - m[1] * m[3]) < 1e-12:
             raise InputError("uv_transform is singular (a zero scale)")
-        _set(self, path=Path(self.path), factor=_finite(self.factor, "texture factor", 0.0),
+        set_fields(self, path=Path(self.path), factor=finite(self.factor, "texture factor", 0.0),
              uv_transform=m)
 
     def uv_matrix(self) -> np.ndarray:
@@ -104,10 +103,10 @@ class Sheen:
     roughness_texture: Texture | None = None
 
     def __post_init__(self):
-        c = _vec(self.colour, 3, "sheen colour")
+        c = vector(self.colour, 3, "sheen colour")
         if any(not 0 <= x <= 1 for x in c):
             raise InputError(f"sheen colour must lie in 0-1, not {list(c)}")
-        _set(self, colour=c, roughness=_finite(self.roughness, "sheen roughness", 0.0, 1.0))
+        set_fields(self, colour=c, roughness=finite(self.roughness, "sheen roughness", 0.0, 1.0))
 
     @property
     def strength(self) -> float:
@@ -174,9 +173,9 @@ class Material:
             t = getattr(self, key)
             if t is not None and not isinstance(t, Texture):
                 raise InputError(f"{key} must be a Texture")
-        _set(self, ior=_finite(self.ior, "ior", 1.0, 4.0, open_lo=True),
-             roughness=_finite(self.roughness, "roughness", 0.0, 1.0),
-             metallic=_finite(self.metallic, "metallic", 0.0, 1.0),
+        set_fields(self, ior=finite(self.ior, "ior", 1.0, 4.0, open_lo=True),
+             roughness=finite(self.roughness, "roughness", 0.0, 1.0),
+             metallic=finite(self.metallic, "metallic", 0.0, 1.0),
              two_sided=bool(self.two_sided))
 
     def textures(self) -> dict[str, Texture]:

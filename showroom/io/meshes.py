@@ -1,14 +1,17 @@
-"""Meshes of a scene, loaded and cached: what :meth:`GeneratedMesh.load
-<showroom.scene.model.GeneratedMesh.load>` and :meth:`MeshFile.load
-<showroom.scene.model.MeshFile.load>` call.
+"""Meshes of a scene, loaded and cached: :func:`load_mesh` turns a mesh source of the model (a
+:class:`~showroom.model.GeneratedMesh`, made by :mod:`showroom.assets.meshes`, or a
+:class:`~showroom.model.MeshFile`, read through trimesh or, for a glTF part, through
+:mod:`showroom.io.gltf.read`) into a ``trimesh.Trimesh``.
 """
 
 from __future__ import annotations
 
 import functools
 
+from ..assets.meshes import generate_mesh
 from ..errors import InputError
-from .model import GeneratedMesh, MeshFile
+from ..model.geometry import GeneratedMesh, MeshFile
+from .gltf.read import load_gltf
 
 __all__ = ["load_mesh", "mesh_has_uv"]
 
@@ -20,9 +23,7 @@ def mesh_has_uv(mesh) -> bool:
 
 
 @functools.lru_cache(maxsize=32)
-def _generated(spec: GeneratedMesh):
-    from ..assets.meshes import generate_mesh
-
+def generated_mesh(spec: GeneratedMesh):
     return generate_mesh(spec.generator, **spec.kwargs())
 
 
@@ -45,11 +46,10 @@ def load_mesh(spec):
     :class:`MeshFile` (a glTF part with its node's world matrix baked in).  Cached; the copy
     returned may be modified."""
     if isinstance(spec, GeneratedMesh):
-        return _generated(spec).copy()
+        return generated_mesh(spec).copy()
     if not isinstance(spec, MeshFile):
         raise InputError(f"not a mesh spec: {spec!r}")
     if spec.is_gltf:
-        from .gltf import load_gltf
 
         asset = load_gltf(spec.path)
         if spec.node is None:
@@ -63,11 +63,10 @@ def load_mesh(spec):
     return _file_mesh(str(spec.path), st.st_mtime_ns, st.st_size).copy()
 
 
-def _spec_has_uv(spec) -> bool:
+def spec_has_uv(spec) -> bool:
     if isinstance(spec, GeneratedMesh):
         return True  # every generator makes texture coordinates
     if spec.is_gltf:
-        from .gltf import load_gltf
 
         asset = load_gltf(spec.path)
         parts = asset.parts if spec.node is None else [asset.part(spec.node, spec.primitive)]

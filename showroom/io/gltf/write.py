@@ -1,7 +1,7 @@
 """A scene model written as a glTF document: materials, meshes, nodes and the camera.
 
-:func:`_glb_from_scene` turns a :class:`~showroom.scene.model.Scene` into a :class:`_Glb`
-(module docstring of :mod:`showroom.scene.gltf_export` says what each part becomes);
+:func:`glb_from_scene` turns a :class:`~showroom.model.Scene` into a :class:`Glb`
+(module docstring of :mod:`showroom.io.gltf.export` says what each part becomes);
 :func:`texture_transform_from_uv` writes a model texture placement as KHR_texture_transform.
 """
 
@@ -11,20 +11,25 @@ import math
 
 import numpy as np
 
-from ..colour.encoding import srgb_decode, srgb_encode
-from ..errors import InputError
-from .glb import (
-    _ARRAY_BUFFER,
-    _ELEMENT_ARRAY_BUFFER,
-    _SUFFIX_MIME,
+from ...colour.cie import OBSERVER_2
+from ...colour.encoding import srgb_decode, srgb_encode
+from ...colour.spaces import XYZ_to_linear_srgb
+from ...colour.spectra import spectrum_XYZ
+from ...errors import InputError
+from ...version import __version__
+from ..meshes import load_mesh, mesh_has_uv
+from .container import (
+    ARRAY_BUFFER,
+    decode_file,
+    ELEMENT_ARRAY_BUFFER,
+    encode_png,
+    Glb,
     SHEEN_EXT,
+    SUFFIX_MIME,
     TRANSFORM_EXT,
-    _decode_file,
-    _encode_png,
-    _Glb,
 )
 
-__all__ = ["texture_transform_from_uv"]
+__all__ = ["texture_transform_from_uv", "glb_from_scene"]
 
 # The glTF dielectric's IOR (glTF 2.0 Appendix B: F0 = 0.04); others need KHR_materials_ior.
 _GLTF_IOR = 1.5
@@ -37,7 +42,7 @@ _FLIP = np.array([[1.0, 0, 0], [0, -1, 1], [0, 0, 1]])  # (u, v) → (u, 1 − v
 
 def texture_transform_from_uv(uv_transform) -> dict | None:
     """KHR_texture_transform ``{offset, rotation, scale}`` of a model texture placement (2×3,
-    bottom-left origin: :class:`~showroom.scene.model.Texture`), i.e. ``F·M·F`` written as
+    bottom-left origin: :class:`~showroom.model.Texture`), i.e. ``F·M·F`` written as
     ``T·R·S`` with the extension's R = [[cos, sin], [−sin, cos]]; None for the identity.  A
     sheared placement has no such form: :class:`InputError`."""
     m = np.eye(3)
@@ -71,11 +76,7 @@ def _texture_info(index: int, uv_transform, **extra) -> dict:
 
 def _dye_linear(dye, notes: list[str], what: str) -> np.ndarray:
     """The dye's colour as linear sRGB under D65 (CIE 1931 2°, as sRGB is defined), clipped."""
-    from ..colour.cie import OBSERVER_2
-    from ..colour.spaces import XYZ_to_linear_srgb
-    from .spectra import spectrum_XYZ
-
-    if np.ptp(dye.values) == 0:  # a neutral: exact (the import's inverse, gltf_to_model._dye)
+    if np.ptp(dye.values) == 0:  # a neutral: exact (the inverse of the import in showroom.io.gltf.to_model)
         rgb = np.full(3, float(dye.values[0]))
     else:
         rgb = XYZ_to_linear_srgb(spectrum_XYZ(dye, "D65", OBSERVER_2))
@@ -88,7 +89,7 @@ def _dye_linear(dye, notes: list[str], what: str) -> np.ndarray:
 class _SceneImages:
     """Scene texture files embedded once each, by (path, how)."""
 
-    def __init__(self, glb: _Glb):
+    def __init__(self, glb: Glb):
         self.glb, self.cache, self.sampler = glb, {}, None
 
     def _sampler(self) -> int:  # linear filtering, mip-mapped, repeat (glTF 2.0 §3.8.4)
@@ -110,7 +111,7 @@ def _read_values(tex) -> np.ndarray:
     """A texture file's values decoded to linear (sRGB decoded where its encoding says so)."""
     if not tex.path.is_file():
         raise InputError("texture file is missing", tex.path)
-    colour, _ = _decode_file(tex.path, str(tex.path))
+    colour, _ = decode_file(tex.path, str(tex.path))
     return srgb_decode(colour) if tex.encoding == "srgb" else colour
 
 
@@ -121,9 +122,9 @@ def _scene_base_colour(material, images: _SceneImages, notes: list[str]):
     if alpha is None and base is None:
         return dye, None
     if (alpha is None and base.encoding == "srgb" and base.factor == 1.0
-            and base.path.suffix.lower() in _SUFFIX_MIME):  # the file as it is
+            and base.path.suffix.lower() in SUFFIX_MIME):  # the file as it is
         idx = images.texture(("file", base.path), lambda: (
-            base.path.read_bytes(), _SUFFIX_MIME[base.path.suffix.lower()], base.path.stem))
+            base.path.read_bytes(), SUFFIX_MIME[base.path.suffix.lower()], base.path.stem))
         return dye, _texture_info(idx, base.uv_transform)
     if alpha is not None and base is not None and alpha.uv_transform != base.uv_transform:
         raise InputError(f"material {material.name!r}: its α map and base-colour texture are "
@@ -141,7 +142,7 @@ def _scene_base_colour(material, images: _SceneImages, notes: list[str]):
 
     def make():
         clipped = int(np.count_nonzero((values > s).any(axis=-1)))
-        data, _ = _encode_png(srgb_encode(np.clip(values / s, 0.0, 1.0)))
+        data, _ = encode_png(srgb_encode(np.clip(values / s, 0.0, 1.0)))
         if clipped:
             notes.append(f"material {material.name!r}: {clipped} texture pixel(s) above "
                          f"{s:.3g} clipped")
@@ -169,10 +170,10 @@ def _scene_material(material, images: _SceneImages, notes: list[str]) -> dict:
     out = {"name": material.name, "pbrMetallicRoughness": pbr}
     if material.normal is not None:
         n = material.normal
-        if n.path.suffix.lower() not in _SUFFIX_MIME:
+        if n.path.suffix.lower() not in SUFFIX_MIME:
             raise InputError("a normal map must be PNG or JPEG for glTF", n.path)
         idx = images.texture(("file", n.path), lambda: (
-            n.path.read_bytes(), _SUFFIX_MIME[n.path.suffix.lower()], n.path.stem))
+            n.path.read_bytes(), SUFFIX_MIME[n.path.suffix.lower()], n.path.stem))
         out["normalTexture"] = _texture_info(idx, n.uv_transform, scale=float(n.factor))
     if material.sheen is not None:
         sh = material.sheen
@@ -183,7 +184,7 @@ def _scene_material(material, images: _SceneImages, notes: list[str]) -> dict:
 
             def make(t=t):  # sheenColorTexture is sRGB-encoded (KHR_materials_sheen README)
                 v = np.clip(_read_values(t) * t.factor, 0.0, 1.0)
-                return _encode_png(srgb_encode(v))[0], "image/png", f"{t.path.stem} sheen"
+                return encode_png(srgb_encode(v))[0], "image/png", f"{t.path.stem} sheen"
 
             entry["sheenColorTexture"] = _texture_info(
                 images.texture(("sheen", t.path, t.factor), make), t.uv_transform)
@@ -196,8 +197,6 @@ def _scene_material(material, images: _SceneImages, notes: list[str]) -> dict:
 
 
 def _mesh_arrays(mesh) -> dict[str, np.ndarray]:
-    from .mesh_load import mesh_has_uv
-
     v = np.asarray(mesh.vertices, dtype=np.float32)
     n = np.asarray(mesh.vertex_normals, dtype=np.float64)
     length = np.linalg.norm(n, axis=1, keepdims=True)
@@ -212,11 +211,10 @@ def _mesh_arrays(mesh) -> dict[str, np.ndarray]:
     return out
 
 
-def _glb_from_scene(scene, notes: list[str]) -> tuple[_Glb, dict]:
-    from .. import __version__
+def glb_from_scene(scene, notes: list[str]) -> tuple[Glb, dict]:
 
-    glb = _Glb({"asset": {"version": "2.0",
-                          "generator": f"showroom {__version__} (showroom.scene.gltf_export)"}})
+    glb = Glb({"asset": {"version": "2.0",
+                          "generator": f"showroom {__version__} (showroom.io.gltf.export)"}})
     images = _SceneImages(glb)
     materials, mat_index = [], {}
     for name, m in scene.used_materials().items():
@@ -227,14 +225,14 @@ def _glb_from_scene(scene, notes: list[str]) -> tuple[_Glb, dict]:
     meshes, nodes, parts = [], [], {}
     for obj in scene.objects:
         if obj.mesh not in accessors:
-            arrays = _mesh_arrays(obj.load_mesh())
-            attrs = {"POSITION": glb.add_accessor(arrays["POSITION"], "VEC3", _ARRAY_BUFFER, True),
-                     "NORMAL": glb.add_accessor(arrays["NORMAL"], "VEC3", _ARRAY_BUFFER)}
+            arrays = _mesh_arrays(load_mesh(obj.mesh))
+            attrs = {"POSITION": glb.add_accessor(arrays["POSITION"], "VEC3", ARRAY_BUFFER, True),
+                     "NORMAL": glb.add_accessor(arrays["NORMAL"], "VEC3", ARRAY_BUFFER)}
             if "TEXCOORD_0" in arrays:
                 attrs["TEXCOORD_0"] = glb.add_accessor(arrays["TEXCOORD_0"], "VEC2",
-                                                       _ARRAY_BUFFER)
+                                                       ARRAY_BUFFER)
             accessors[obj.mesh] = (attrs, glb.add_accessor(arrays["indices"], "SCALAR",
-                                                           _ELEMENT_ARRAY_BUFFER))
+                                                           ELEMENT_ARRAY_BUFFER))
         attrs, indices = accessors[obj.mesh]
         parts[(len(meshes), 0)] = [obj.name]
         meshes.append({"name": obj.name, "primitives": [{

@@ -1,7 +1,7 @@
 """Geometry of the scene model: transforms, mesh sources and the objects that draw them.
 
-Part of the scene model: :mod:`showroom.scene.model` gives its units and conventions and
-re-exports every name.
+A mesh source is a value (a generator and its parameters, or a file and a glTF part); the mesh
+itself is read by :func:`showroom.io.meshes.load_mesh`.  Units: :mod:`showroom.model`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import Mapping, Union
 import numpy as np
 
 from ..errors import InputError
-from .model_values import _frozen, _set, _vec
+from .checks import frozen, set_fields, vector
 
 __all__ = ["Transform", "GeneratedMesh", "MeshFile", "MeshSpec", "Object"]
 
@@ -43,11 +43,11 @@ class Transform:
         s = self.scale
         if np.isscalar(s):
             s = (s, s, s)
-        s = _vec(s, 3, "scale")
+        s = vector(s, 3, "scale")
         if any(x == 0 for x in s):
             raise InputError("scale must not be zero")
-        _set(self, translate=_vec(self.translate, 3, "translate"),
-             rotate=_vec(self.rotate, 3, "rotate"), scale=s)
+        set_fields(self, translate=vector(self.translate, 3, "translate"),
+             rotate=vector(self.rotate, 3, "rotate"), scale=s)
 
     def matrix(self) -> np.ndarray:
         """``(4, 4)`` object-to-world matrix."""
@@ -77,16 +77,10 @@ class GeneratedMesh:
 
     def __post_init__(self):
         p = self.params.items() if isinstance(self.params, Mapping) else self.params
-        _set(self, params=tuple(sorted((str(k), _freeze_value(v)) for k, v in p)))
+        set_fields(self, params=tuple(sorted((str(k), _freeze_value(v)) for k, v in p)))
 
     def kwargs(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.params}
-
-    def load(self):
-        """The mesh (``trimesh.Trimesh`` with UVs and normals, object space); a fresh copy."""
-        from .mesh_load import load_mesh
-
-        return load_mesh(self)
 
     def describe(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.params)
@@ -103,19 +97,13 @@ class MeshFile:
     primitive: int | None = None
 
     def __post_init__(self):
-        _set(self, path=Path(self.path))
+        set_fields(self, path=Path(self.path))
         if (self.node is None) != (self.primitive is None):
             raise InputError("a glTF part needs both node and primitive")
 
     @property
     def is_gltf(self) -> bool:
         return self.path.suffix.lower() in (".glb", ".gltf")
-
-    def load(self):
-        """The mesh (``trimesh.Trimesh``, object space); a fresh copy."""
-        from .mesh_load import load_mesh
-
-        return load_mesh(self)
 
     def describe(self) -> str:
         part = f" node {self.node} primitive {self.primitive}" if self.node is not None else ""
@@ -148,10 +136,7 @@ class Object:
             raise InputError("an object needs a name")
         if not isinstance(self.mesh, (GeneratedMesh, MeshFile)):
             raise InputError("an object's mesh must be a GeneratedMesh or a MeshFile")
-        _set(self, variants=_frozen(self.variants))
+        set_fields(self, variants=frozen(self.variants))
 
     def matrix(self) -> np.ndarray:
         return self.transform.matrix()
-
-    def load_mesh(self):
-        return self.mesh.load()

@@ -1,7 +1,6 @@
 """Sampled spectra of the scene model: reflectances and relative spectral power distributions.
 
-Part of the scene model: :mod:`showroom.scene.model` gives its units and conventions and
-re-exports every name.
+Part of the scene model: its units and conventions are in :mod:`showroom.model`.
 """
 
 from __future__ import annotations
@@ -12,7 +11,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import InputError
-from .model_values import _finite, _set
+from .checks import finite, set_fields
 
 __all__ = ["VISIBLE_NM", "Spectrum"]
 
@@ -68,7 +67,7 @@ class Spectrum:
             raise InputError(f"{label}: values must not be negative")
         wl.setflags(write=False)
         v.setflags(write=False)
-        _set(self, wavelengths=wl, values=v, name=str(self.name), source=str(self.source),
+        set_fields(self, wavelengths=wl, values=v, name=str(self.name), source=str(self.source),
              estimated=bool(self.estimated))
 
     def __eq__(self, other) -> bool:
@@ -104,7 +103,7 @@ class Spectrum:
         return replace(self, wavelengths=wl, values=self(wl))
 
     def scaled(self, factor: float) -> "Spectrum":
-        return replace(self, values=self.values * _finite(factor, "scale factor", 0.0))
+        return replace(self, values=self.values * finite(factor, "scale factor", 0.0))
 
     def to_sd(self):
         """A colour-science ``SpectralDistribution`` (for colour.sd_to_XYZ and friends).
@@ -135,7 +134,7 @@ class Spectrum:
     def constant(cls, value: float, name: str = "", source: str = "") -> "Spectrum":
         """A flat spectrum over 360–830 nm every 5 nm (a neutral reflectance, the equi-energy
         illuminant E)."""
-        v = _finite(value, "constant spectrum", 0.0)
+        v = finite(value, "constant spectrum", 0.0)
         wl = np.arange(VISIBLE_NM[0], VISIBLE_NM[1] + 2.5, 5.0)
         return cls(wl, np.full(wl.shape, v), name or f"constant {v:g}",
                    source or f"constant:{v:g}")

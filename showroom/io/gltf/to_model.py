@@ -1,7 +1,7 @@
 """A glTF file into the scene model: objects (one per node primitive) and materials.
 
-How glTF values become :class:`~showroom.scene.model.Material` fields is listed in
-:mod:`showroom.scene.gltf`, which re-exports every name here.
+How glTF values become :class:`~showroom.model.Material` fields is listed in
+:mod:`showroom.io.gltf`; the file is read by :mod:`showroom.io.gltf.read`.
 """
 
 from __future__ import annotations
@@ -13,10 +13,15 @@ from typing import Mapping
 
 import numpy as np
 
-from ..errors import InputError
-from .gltf_read import load_gltf
-from .gltf_records import GltfAsset, GltfMaterial, GltfTexture
-from .model import Material, MeshFile, Object, Sheen, Spectrum, Texture, Transform
+from ...colour.cie import OBSERVER_2
+from ...colour.spaces import linear_srgb_to_XYZ
+from ...errors import InputError
+from ...model.geometry import MeshFile, Object, Transform
+from ...model.materials import Material, Sheen, Texture
+from ...model.spectrum import Spectrum
+from ...synthesis.reflectance import recover_reflectance
+from ..images import atomic_path
+from .read import GltfAsset, GltfMaterial, GltfTexture, load_gltf
 
 __all__ = ["default_cache_dir", "gltf_import", "gltf_objects", "gltf_materials"]
 
@@ -34,8 +39,6 @@ def default_cache_dir() -> Path:
 
 
 def _image_path(asset: GltfAsset, image: int, cache_dir: Path) -> Path:
-    from ..io.images import atomic_path
-
     if not 0 <= image < len(asset.images):
         raise InputError(f"image {image} does not exist", asset.path)
     mime, data = asset.images[image]
@@ -68,10 +71,6 @@ def _texture(asset, ref: GltfTexture | None, cache_dir: Path, encoding: str,
 
 
 def _dye(m: GltfMaterial) -> Spectrum:
-    from ..colour.cie import OBSERVER_2
-    from ..colour.spaces import linear_srgb_to_XYZ
-    from .spectra import recover_reflectance
-
     rgb = np.clip(np.asarray(m.base_colour_factor[:3], dtype=np.float64), 0.0, 1.0)
     label = f"gltf baseColorFactor {[round(float(v), 4) for v in rgb]}"
     if np.ptp(rgb) < 1e-9:

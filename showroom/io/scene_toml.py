@@ -1,14 +1,13 @@
-"""Scene files: TOML → a validated :class:`~showroom.scene.model.Scene`, and back.
+"""Scene files, the project's TOML format (``showroom/scenes/README.md``): read into a validated
+:class:`~showroom.model.scene.Scene`, and written back.
 
-The format is described in ``scenes/README.md``.  Every error is one line naming the file, the
-line and the field, e.g. ``scenes/x.toml:12: objects[2].material: unknown material 'velvet';
-defined: cotton, wool``.  tomllib reports where a file is malformed; for the fields of a file
-that parses, :class:`~showroom.scene.load_fields._LineIndex` scans the text for the table headers
-and ``key =`` lines (array items counted), which is what a user looks for.  Relative paths are
-relative to the scene file.
-
-Meshes are loaded (and cached) by :mod:`~showroom.scene.mesh_load`, a scene is written back by
-:mod:`~showroom.scene.dump`; both re-exported here.
+Every error is one line naming the file, the line and the field, e.g. ``scenes/x.toml:12:
+objects[2].material: unknown material 'velvet'; defined: cotton, wool``.  tomllib reports where a
+file is malformed; for the fields of a file that parses, :mod:`showroom.io.toml_fields` finds the
+line.  Relative paths are relative to the scene file.  Weave textures a material names are
+generated (:mod:`showroom.assets.weaves`) into the scene's assets folder; meshes are checked for
+texture coordinates through :mod:`showroom.io.meshes`.  :func:`scene_to_toml` writes a file that
+:func:`load_scene` reads back to an equal scene.
 """
 
 from __future__ import annotations
@@ -18,25 +17,32 @@ import re
 import tomllib
 from pathlib import Path
 
+from ..assets.meshes import generator_parameters
+from ..assets.weaves import ALPHA_PNG_SCALE, generate_assets, weave_matrix
+from ..colour.spectra import normalise_emitter
 from ..errors import InputError
-from .dump import dump_scene, scene_to_dict, scene_to_toml
-from .load_fields import (
+from ..model.geometry import GeneratedMesh, MeshFile, Object, Transform
+from ..model.lights import Camera, Light, LIGHT_KINDS, Render
+from ..model.materials import BRDF_MODELS, Material, MATERIAL_KINDS, Sheen, Texture, uv_affine
+from ..model.scene import Colourway, Scene
+from ..model.spectrum import Spectrum
+from .gltf.read import load_gltf
+from .gltf.to_model import gltf_import
+from .atomic import atomic_path
+from .meshes import generated_mesh, spec_has_uv
+from .spectrum_syntax import illuminant_spectrum, inline_spectrum, reflectance_spectrum
+from .toml_fields import (
+    check_keys,
+    field_int,
+    field_number,
+    field_str,
+    field_vec,
+    FieldContext,
     SceneError,
-    _Ctx,
-    _int,
-    _keys,
-    _num,
-    _str,
-    _vec,
-)
-from .mesh_load import _generated, _spec_has_uv, load_mesh, mesh_has_uv
-from .model import (
-    BRDF_MODELS, MATERIAL_KINDS, Camera, Colourway, GeneratedMesh, Light, Material, MeshFile,
-    Object, Render, Scene, Sheen, Spectrum, Texture, Transform, uv_affine,
 )
 
-__all__ = ["SceneError", "load_scene", "load_mesh", "mesh_has_uv", "weave_textures",
-           "scene_to_dict", "scene_to_toml", "dump_scene", "DEFAULT_ASSETS", "DEFAULT_ASSET_SIZE"]
+__all__ = ["load_scene", "weave_textures", "scene_to_dict", "scene_to_toml", "dump_scene",
+           "DEFAULT_ASSETS", "DEFAULT_ASSET_SIZE"]
 
 # Generated assets go beside the scene file unless the file names a folder ([assets] folder).
 DEFAULT_ASSETS = "assets/generated"
@@ -48,12 +54,9 @@ _MESH_SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
 
 
 def _spectrum_value(ctx, value, where, kind: str) -> Spectrum:
-    from .spectra import illuminant_spectrum, inline_spectrum, normalise_emitter, \
-        reflectance_spectrum
-
     with ctx.at(where):
         if isinstance(value, dict):
-            _keys(ctx, value, where, ("wavelengths", "values", "name", "source", "estimated"),
+            check_keys(ctx, value, where, ("wavelengths", "values", "name", "source", "estimated"),
                   ("wavelengths", "values"))
             for key in ("wavelengths", "values"):
                 if not isinstance(value[key], list):
@@ -63,7 +66,7 @@ def _spectrum_value(ctx, value, where, kind: str) -> Spectrum:
                                    source=str(value.get("source", "inline")),
                                    estimated=bool(value.get("estimated", False)))
             return normalise_emitter(spec) if kind == "illuminant" else spec
-        text = _str(ctx, value, where)
+        text = field_str(ctx, value, where)
         if kind == "illuminant":
             return illuminant_spectrum(text, ctx.base)
         return reflectance_spectrum(text, ctx.base)
@@ -87,12 +90,12 @@ def _uv(ctx, table, where, default):
         if any(k in table for k in ("uv_scale", "uv_offset", "uv_rotation")):
             raise ctx.error(where + ("uv_transform",),
                             "give uv_transform or uv_scale/uv_offset/uv_rotation, not both")
-        return _vec(ctx, table["uv_transform"], where + ("uv_transform",), 6)
+        return field_vec(ctx, table["uv_transform"], where + ("uv_transform",), 6)
     if not any(k in table for k in ("uv_scale", "uv_offset", "uv_rotation")):
         return default
-    scale = _vec(ctx, table.get("uv_scale", [1.0, 1.0]), where + ("uv_scale",), 2)
-    offset = _vec(ctx, table.get("uv_offset", [0.0, 0.0]), where + ("uv_offset",), 2)
-    rot = _num(ctx, table.get("uv_rotation", 0.0), where + ("uv_rotation",))
+    scale = field_vec(ctx, table.get("uv_scale", [1.0, 1.0]), where + ("uv_scale",), 2)
+    offset = field_vec(ctx, table.get("uv_offset", [0.0, 0.0]), where + ("uv_offset",), 2)
+    rot = field_number(ctx, table.get("uv_rotation", 0.0), where + ("uv_rotation",))
     with ctx.at(where):
         return uv_affine(scale, offset, rot)
 
@@ -100,11 +103,11 @@ def _uv(ctx, table, where, default):
 def _texture(ctx, value, where, role: str, uv_default) -> Texture:
     if isinstance(value, str):
         value = {"path": value}
-    _keys(ctx, value, where, _TEXTURE_KEYS, ("path",))
+    check_keys(ctx, value, where, _TEXTURE_KEYS, ("path",))
     path = ctx.file(where, value["path"], "texture")
-    factor = _num(ctx, value.get("factor", 1.0), where + ("factor",), 0.0)
+    factor = field_number(ctx, value.get("factor", 1.0), where + ("factor",), 0.0)
     encoding = value.get("encoding", _ROLE_ENCODING[role])
-    texcoord = _int(ctx, value.get("texcoord", 0), where + ("texcoord",))
+    texcoord = field_int(ctx, value.get("texcoord", 0), where + ("texcoord",))
     if texcoord not in (0, 1):
         raise ctx.error(where + ("texcoord",), f"expected 0 or 1 (glTF TEXCOORD_0, TEXCOORD_1), "
                         f"got {texcoord}")
@@ -122,7 +125,6 @@ def weave_textures(pattern: str, folder: str | Path, size: int = DEFAULT_ASSET_S
     """The α, normal, height and β maps of a weave (:mod:`showroom.assets.weaves`) under
     ``folder/weaves/SIZEpx-seedSEED/PATTERN/``, generated there when missing (deterministic:
     the same pattern, size and seed give the same files).  Returns ``{"alpha": path, …}``."""
-    from ..assets.weaves import generate_assets, weave_matrix
 
     weave_matrix(pattern)  # validates the pattern, listing the choices
     out = Path(folder) / "weaves" / f"{int(size)}px-seed{int(seed)}" / _weave_slug(pattern)
@@ -142,18 +144,16 @@ def weave_textures(pattern: str, folder: str | Path, size: int = DEFAULT_ASSET_S
 
 
 def _material(ctx, name: str, table, assets) -> Material:
-    from ..assets.weaves import ALPHA_PNG_SCALE
-
     where = ("materials", name)
-    _keys(ctx, table, where, _MATERIAL_KEYS, ("kind",))
-    kind = _str(ctx, table["kind"], where + ("kind",))
+    check_keys(ctx, table, where, _MATERIAL_KEYS, ("kind",))
+    kind = field_str(ctx, table["kind"], where + ("kind",))
     if kind not in MATERIAL_KINDS:
         raise ctx.error(where + ("kind",), f"unknown material kind {kind!r}; choose one of: "
                         f"{', '.join(MATERIAL_KINDS)}")
     uv_default = _uv(ctx, table, where, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0))
     textures = {}
     if "weave" in table:
-        pattern = _str(ctx, table["weave"], where + ("weave",))
+        pattern = field_str(ctx, table["weave"], where + ("weave",))
         with ctx.at(where + ("weave",)):
             maps = weave_textures(pattern, *assets)
         textures["alpha"] = Texture(maps["alpha"], "linear", ALPHA_PNG_SCALE, uv_default)
@@ -166,14 +166,14 @@ def _material(ctx, name: str, table, assets) -> Material:
     if "sheen" in table:
         sw = where + ("sheen",)
         st = table["sheen"]
-        _keys(ctx, st, sw, ("colour", "strength", "roughness", "texture", "roughness_texture"))
+        check_keys(ctx, st, sw, ("colour", "strength", "roughness", "texture", "roughness_texture"))
         if "colour" in st and "strength" in st:
             raise ctx.error(sw, "give colour or strength, not both")
         if "strength" in st:
-            s = _num(ctx, st["strength"], sw + ("strength",), 0.0)
+            s = field_number(ctx, st["strength"], sw + ("strength",), 0.0)
             colour = (s, s, s)
         else:
-            colour = _vec(ctx, st.get("colour", [0.5, 0.5, 0.5]), sw + ("colour",))
+            colour = field_vec(ctx, st.get("colour", [0.5, 0.5, 0.5]), sw + ("colour",))
         tex = textures.get("beta")
         if "texture" in st:
             tex = _texture(ctx, st["texture"], sw + ("texture",), "sheen", uv_default)
@@ -182,7 +182,7 @@ def _material(ctx, name: str, table, assets) -> Material:
             rough_tex = _texture(ctx, st["roughness_texture"], sw + ("roughness_texture",),
                                  "sheen_roughness", uv_default)
         with ctx.at(sw):
-            sheen = Sheen(colour, _num(ctx, st.get("roughness", 0.5), sw + ("roughness",)), tex,
+            sheen = Sheen(colour, field_number(ctx, st.get("roughness", 0.5), sw + ("roughness",)), tex,
                           rough_tex)
     if "dye" in table:
         dye = _spectrum_value(ctx, table["dye"], where + ("dye",), "reflectance")
@@ -193,7 +193,7 @@ def _material(ctx, name: str, table, assets) -> Material:
     kwargs = {}
     for key, lo, hi in (("ior", 1.0, 4.0), ("roughness", 0.0, 1.0), ("metallic", 0.0, 1.0)):
         if key in table:
-            kwargs[key] = _num(ctx, table[key], where + (key,), lo)
+            kwargs[key] = field_number(ctx, table[key], where + (key,), lo)
             if kwargs[key] > hi or (key == "ior" and kwargs[key] == lo):
                 raise ctx.error(where + (key,), f"must lie in {lo:g}-{hi:g}"
                                 f"{' (above 1)' if key == 'ior' else ''}, got {kwargs[key]:g}")
@@ -202,7 +202,7 @@ def _material(ctx, name: str, table, assets) -> Material:
             raise ctx.error(where + ("two_sided",), "expected true or false")
         kwargs["two_sided"] = table["two_sided"]
     if "brdf" in table:
-        brdf = _str(ctx, table["brdf"], where + ("brdf",))
+        brdf = field_str(ctx, table["brdf"], where + ("brdf",))
         if brdf not in BRDF_MODELS:
             raise ctx.error(where + ("brdf",), f"unknown brdf model {brdf!r}; choose one of: "
                             f"{', '.join(BRDF_MODELS)}")
@@ -223,35 +223,32 @@ def _transform(ctx, table, where) -> Transform:
     kwargs = {}
     for key in ("translate", "rotate"):
         if key in table:
-            kwargs[key] = _vec(ctx, table[key], where + (key,))
+            kwargs[key] = field_vec(ctx, table[key], where + (key,))
     if "scale" in table:
         s = table["scale"]
-        kwargs["scale"] = (_vec(ctx, s, where + ("scale",)) if isinstance(s, list)
-                           else (_num(ctx, s, where + ("scale",)),) * 3)
+        kwargs["scale"] = (field_vec(ctx, s, where + ("scale",)) if isinstance(s, list)
+                           else (field_number(ctx, s, where + ("scale",)),) * 3)
     with ctx.at(where):
         return Transform(**kwargs)
 
 
 def _objects(ctx, i: int, table, assets) -> tuple[list[Object], dict[str, Material]]:
-    from ..assets.meshes import generator_parameters
-    from .gltf import gltf_import, load_gltf
-
     where = ("objects", i)
-    _keys(ctx, table, where, _OBJECT_KEYS, ("name", "mesh"))
-    name = _str(ctx, table["name"], where + ("name",))
+    check_keys(ctx, table, where, _OBJECT_KEYS, ("name", "mesh"))
+    name = field_str(ctx, table["name"], where + ("name",))
     transform = _transform(ctx, table, where)
     mesh = table["mesh"]
     mw = where + ("mesh",)
     if isinstance(mesh, dict):
         if "generator" not in mesh:
             raise ctx.error(mw, "missing required field 'generator'")
-        gen = _str(ctx, mesh["generator"], mw + ("generator",))
+        gen = field_str(ctx, mesh["generator"], mw + ("generator",))
         with ctx.at(mw + ("generator",)):
             allowed = generator_parameters(gen)
-        _keys(ctx, mesh, mw, ("generator", *allowed))
+        check_keys(ctx, mesh, mw, ("generator", *allowed))
         spec = GeneratedMesh(gen, {k: v for k, v in mesh.items() if k != "generator"})
         with ctx.at(mw):
-            _generated(spec)  # builds it once: bad values are reported here, with the line
+            generated_mesh(spec)  # builds it once: bad values are reported here, with the line
     else:
         path = ctx.file(mw, mesh, "mesh file")
         if path.suffix.lower() not in _MESH_SUFFIXES:
@@ -260,7 +257,7 @@ def _objects(ctx, i: int, table, assets) -> tuple[list[Object], dict[str, Materi
         spec = MeshFile(path)
     variant = table.get("variant")
     if variant is not None:
-        variant = _str(ctx, variant, where + ("variant",))
+        variant = field_str(ctx, variant, where + ("variant",))
     material = table.get("material")
     if isinstance(spec, MeshFile) and spec.is_gltf:
         overrides = {}
@@ -275,7 +272,7 @@ def _objects(ctx, i: int, table, assets) -> tuple[list[Object], dict[str, Materi
                     raise ctx.error(where + ("material", part),
                                     f"no part {part!r} in {spec.path.name}; parts: "
                                     f"{', '.join(parts)}")
-                overrides[part] = _str(ctx, m, where + ("material", part))
+                overrides[part] = field_str(ctx, m, where + ("material", part))
         elif material is not None:
             raise ctx.error(where + ("material",), "expected a material name or a table of "
                             "part = material")
@@ -291,7 +288,7 @@ def _objects(ctx, i: int, table, assets) -> tuple[list[Object], dict[str, Materi
                         "not a glTF file")
     if material is None:
         raise ctx.error(where, "missing required field 'material'")
-    material = _str(ctx, material, where + ("material",))
+    material = field_str(ctx, material, where + ("material",))
     return [Object(name=name, mesh=spec, material=material, transform=transform)], {}
 
 
@@ -303,11 +300,9 @@ _LIGHT_KEYS = {
 
 
 def _light(ctx, i: int, table) -> Light:
-    from .model import LIGHT_KINDS
-
     where = ("lights", i)
-    _keys(ctx, table, where, sorted({k for v in _LIGHT_KEYS.values() for k in v}), ("kind",))
-    kind = _str(ctx, table["kind"], where + ("kind",))
+    check_keys(ctx, table, where, sorted({k for v in _LIGHT_KEYS.values() for k in v}), ("kind",))
+    kind = field_str(ctx, table["kind"], where + ("kind",))
     if kind not in LIGHT_KINDS:
         raise ctx.error(where + ("kind",), f"unknown light kind {kind!r}; choose one of: "
                         f"{', '.join(LIGHT_KINDS)}")
@@ -317,11 +312,11 @@ def _light(ctx, i: int, table) -> Light:
                             f"{', '.join(_LIGHT_KEYS[kind])}")
     ill = table.get("illuminant", "D65")
     spectrum = _spectrum_value(ctx, ill, where + ("illuminant",), "illuminant")
-    kwargs = {"intensity": _num(ctx, table.get("intensity", 1.0), where + ("intensity",), 0.0)}
+    kwargs = {"intensity": field_number(ctx, table.get("intensity", 1.0), where + ("intensity",), 0.0)}
     for key, n in (("position", 3), ("target", 3), ("up", 3), ("direction", 3), ("size", 2)):
         if key in table:
-            kwargs[key] = _vec(ctx, table[key], where + (key,), n)
-    name = _str(ctx, table.get("name", f"light{i}"), where + ("name",))
+            kwargs[key] = field_vec(ctx, table[key], where + (key,), n)
+    name = field_str(ctx, table.get("name", f"light{i}"), where + ("name",))
     with ctx.at(where):
         return Light(name=name, kind=kind, spectrum=spectrum,
                      illuminant=ill if isinstance(ill, str) else spectrum.name, **kwargs)
@@ -329,13 +324,13 @@ def _light(ctx, i: int, table) -> Light:
 
 def _camera(ctx, table) -> Camera:
     where = ("camera",)
-    _keys(ctx, table, where, ("position", "target", "up", "fov", "fov_axis"), ("position",))
-    kwargs = {k: _vec(ctx, table[k], where + (k,)) for k in ("position", "target", "up")
+    check_keys(ctx, table, where, ("position", "target", "up", "fov", "fov_axis"), ("position",))
+    kwargs = {k: field_vec(ctx, table[k], where + (k,)) for k in ("position", "target", "up")
               if k in table}
     if "fov" in table:
-        kwargs["fov"] = _num(ctx, table["fov"], where + ("fov",))
+        kwargs["fov"] = field_number(ctx, table["fov"], where + ("fov",))
     if "fov_axis" in table:
-        kwargs["fov_axis"] = _str(ctx, table["fov_axis"], where + ("fov_axis",))
+        kwargs["fov_axis"] = field_str(ctx, table["fov_axis"], where + ("fov_axis",))
     with ctx.at(where):
         return Camera(**kwargs)
 
@@ -343,13 +338,13 @@ def _camera(ctx, table) -> Camera:
 def _render(ctx, table) -> Render:
     where = ("render",)
     keys = ("width", "height", "spp", "seed", "variant", "max_depth")
-    _keys(ctx, table, where, keys)
+    check_keys(ctx, table, where, keys)
     kwargs = {}
     for key in keys:
         if key in table:
             v = table[key]
-            kwargs[key] = (_str(ctx, v, where + (key,)) if key == "variant"
-                           else _int(ctx, v, where + (key,)))
+            kwargs[key] = (field_str(ctx, v, where + (key,)) if key == "variant"
+                           else field_int(ctx, v, where + (key,)))
             with ctx.at(where + (key,)):
                 Render(**{key: kwargs[key]})
     return Render(**kwargs)
@@ -371,9 +366,9 @@ def _colourways(ctx, table, objects, materials) -> dict[str, Colourway]:
                                 f"{', '.join(sorted(names | groups))}")
             if isinstance(value, str):
                 value = {"material": value}
-            _keys(ctx, value, w, ("material", "variant"))
+            check_keys(ctx, value, w, ("material", "variant"))
             if "material" in value:
-                m = _str(ctx, value["material"], w + ("material",))
+                m = field_str(ctx, value["material"], w + ("material",))
                 if m not in materials:
                     raise ctx.error(w, f"unknown material {m!r}; defined: "
                                     f"{', '.join(materials)}")
@@ -381,7 +376,7 @@ def _colourways(ctx, table, objects, materials) -> dict[str, Colourway]:
             if "variant" in value:
                 if obj not in groups:
                     raise ctx.error(w + ("variant",), f"{obj!r} is not a glTF object")
-                variants[obj] = _str(ctx, value["variant"], w + ("variant",))
+                variants[obj] = field_str(ctx, value["variant"], w + ("variant",))
         out[cw] = Colourway(cw, mats, variants)
     return out
 
@@ -424,19 +419,19 @@ def load_scene(path: str | Path, *, assets_dir: str | Path | None = None) -> Sce
     """
     path = Path(path)
     text, data = _read(path)
-    ctx = _Ctx(path, text)
-    _keys(ctx, data, (), _TOP_KEYS, ("camera", "lights", "materials", "objects"))
+    ctx = FieldContext(path, text)
+    check_keys(ctx, data, (), _TOP_KEYS, ("camera", "lights", "materials", "objects"))
     info = data.get("scene", {})
-    _keys(ctx, info, ("scene",), ("name", "description"))
+    check_keys(ctx, info, ("scene",), ("name", "description"))
     at = data.get("assets", {})
-    _keys(ctx, at, ("assets",), ("folder", "size", "seed"))
+    check_keys(ctx, at, ("assets",), ("folder", "size", "seed"))
     folder = at.get("folder", DEFAULT_ASSETS)
     folder = Path(assets_dir) if assets_dir is not None else Path(
-        os.path.abspath(ctx.base / _str(ctx, folder, ("assets", "folder"))))
-    size = _int(ctx, at.get("size", DEFAULT_ASSET_SIZE), ("assets", "size"))
+        os.path.abspath(ctx.base / field_str(ctx, folder, ("assets", "folder"))))
+    size = field_int(ctx, at.get("size", DEFAULT_ASSET_SIZE), ("assets", "size"))
     if not 8 <= size <= 8192:
         raise ctx.error(("assets", "size"), f"must lie in 8-8192 pixels, got {size}")
-    assets = (folder, size, _int(ctx, at.get("seed", 0), ("assets", "seed")))
+    assets = (folder, size, field_int(ctx, at.get("seed", 0), ("assets", "seed")))
     render = _render(ctx, data.get("render", {}))
     camera = _camera(ctx, data["camera"])
 
@@ -504,8 +499,154 @@ def _check_uv(ctx, where, obj: Object, material: Material, cache: dict) -> None:
         return
     if obj.mesh not in cache:
         with ctx.at(("objects", where[1], "mesh") if where[0] == "objects" else where):
-            cache[obj.mesh] = _spec_has_uv(obj.mesh)
+            cache[obj.mesh] = spec_has_uv(obj.mesh)
     if not cache[obj.mesh]:
         raise ctx.error(where, f"material {material.name!r} has textures "
                         f"({', '.join(material.textures())}) but mesh "
                         f"{obj.mesh.describe()!r} has no texture coordinates")
+
+
+# --- a scene back to data: the scene-file schema as plain data, TOML text, a file ----------
+
+
+
+def _rel(p: Path, base) -> str:
+    if base is None:
+        return str(p)
+    try:
+        return os.path.relpath(p, base)
+    except ValueError:  # another drive
+        return str(p)
+
+
+def _spectrum_dict(s: Spectrum, values: bool) -> dict:
+    d = {"name": s.name, "source": s.source, "estimated": s.estimated}
+    if values:
+        d.update(wavelengths=s.wavelengths.tolist(), values=s.values.tolist())
+    else:
+        d.update(range_nm=list(s.range), samples=int(s.wavelengths.size))
+    return d
+
+
+def _texture_dict(t: Texture, base) -> dict:
+    d = {"path": _rel(t.path, base), "encoding": t.encoding, "factor": t.factor,
+         "uv_transform": list(t.uv_transform)}
+    if t.texcoord:
+        d["texcoord"] = t.texcoord
+    return d
+
+
+def _material_dict(m: Material, base, values: bool) -> dict:
+    d = {"kind": m.kind, "dye": _spectrum_dict(m.dye, values)}
+    for role in ("base_colour", "alpha", "normal", "metallic_roughness", "occlusion"):
+        if getattr(m, role) is not None:
+            d[role] = _texture_dict(getattr(m, role), base)
+    if m.sheen is not None:
+        d["sheen"] = {"colour": list(m.sheen.colour), "roughness": m.sheen.roughness}
+        if m.sheen.texture is not None:
+            d["sheen"]["texture"] = _texture_dict(m.sheen.texture, base)
+        if m.sheen.roughness_texture is not None:
+            d["sheen"]["roughness_texture"] = _texture_dict(m.sheen.roughness_texture, base)
+    d.update(ior=m.ior, roughness=m.roughness, metallic=m.metallic, two_sided=m.two_sided)
+    if m.brdf != "layered":  # the default: files and reports without it read as before
+        d["brdf"] = m.brdf
+    return d
+
+
+def _transform_dict(t: Transform) -> dict:
+    return {"translate": list(t.translate), "rotate": list(t.rotate), "scale": list(t.scale)}
+
+
+def _light_dict(light: Light, values: bool) -> dict:
+    s = light.spectrum
+    named = s.source == f"illuminant:{s.name}"
+    d = {"name": light.name, "kind": light.kind,
+         "illuminant": s.name if named else _spectrum_dict(s, True if values else False),
+         "intensity": light.intensity}
+
+    for key in _LIGHT_KEYS[light.kind][4:]:
+        if getattr(light, key) is not None:
+            d[key] = list(getattr(light, key))
+    return d
+
+
+def scene_to_dict(scene: Scene, spectra: bool = True, relative_to=None,
+                  loadable: bool = False) -> dict:
+    """The scene as plain data in the scene-file schema (JSON reports, :func:`scene_to_toml`).
+
+    ``spectra`` includes every spectrum's samples (else name, source and range);
+    ``relative_to`` writes paths relative to that folder; ``loadable`` leaves out the materials
+    a glTF file defines (they are read from the file again) and each glTF group's part list.
+    """
+    values = spectra or loadable
+    gltf_materials = {m for o in scene.objects if o.group for m in o.variants.values()}
+    out = {
+        "scene": {"name": scene.name, "description": scene.description},
+        "render": {k: v for k, v in vars(scene.render).items() if v is not None},
+        "camera": {"position": list(scene.camera.position), "target": list(scene.camera.target),
+                   "up": list(scene.camera.up), "fov": scene.camera.fov,
+                   "fov_axis": scene.camera.fov_axis},
+        "lights": [_light_dict(l, values) for l in scene.lights],
+        "materials": {k: _material_dict(m, relative_to, values)
+                      for k, m in scene.materials.items()
+                      if not (loadable and k in gltf_materials)},
+        "objects": [],
+    }
+    if scene.assets is not None:
+        out["assets"] = {"folder": _rel(scene.assets, relative_to)}
+    done = set()
+    for o in scene.objects:
+        if o.group is None:
+            mesh = (_rel(o.mesh.path, relative_to) if isinstance(o.mesh, MeshFile)
+                    else {"generator": o.mesh.generator, **o.mesh.kwargs()})
+            out["objects"].append({"name": o.name, "mesh": mesh, "material": o.material,
+                                   **_transform_dict(o.transform)})
+            continue
+        if o.group in done:
+            continue
+        done.add(o.group)
+        parts = [p for p in scene.objects if p.group == o.group]
+        d = {"name": o.group, "mesh": _rel(o.mesh.path, relative_to)}
+        if o.variant is not None:
+            d["variant"] = o.variant
+        over = {p.name[len(o.group) + 1:]: p.material for p in parts
+                if p.material != p.variants.get(p.variant or "", p.variants.get(""))}
+        if over:
+            d["material"] = over
+        d.update(_transform_dict(o.transform))
+        if not loadable:
+            d["parts"] = [{"name": p.name, "material": p.material,
+                           "variants": dict(p.variants)} for p in parts]
+        out["objects"].append(d)
+    if scene.colourways:
+        out["colourways"] = {
+            name: {**{k: v for k, v in cw.materials.items() if k not in cw.variants},
+                   **{g: {"variant": v, **({"material": cw.materials[g]}
+                                           if g in cw.materials else {})}
+                      for g, v in cw.variants.items()}}
+            for name, cw in scene.colourways.items()
+        }
+    if not loadable:
+        out["colourway"] = scene.colourway
+        out["path"] = None if scene.path is None else _rel(scene.path, relative_to)
+    return out
+
+
+def scene_to_toml(scene: Scene, relative_to=None) -> str:
+    """A scene file that :func:`load_scene` reads back to an equal scene (spectra written out
+    sample by sample, textures as explicit files), written by tomli-w."""
+    import tomli_w
+
+    d = scene_to_dict(scene, spectra=True, relative_to=relative_to, loadable=True)
+    keys = ("scene", "assets", "render", "camera", "lights", "materials", "objects", "colourways")
+    doc = {k: d[k] for k in keys if k in d and d[k] != []}  # an empty array of tables: none
+    return "# written by showroom.io.scene_toml.scene_to_toml\n\n" + tomli_w.dumps(doc)
+
+
+def dump_scene(scene: Scene, path: str | Path) -> Path:
+    """Write :func:`scene_to_toml` to ``path`` atomically, paths relative to its folder."""
+    path = Path(path)
+    text = scene_to_toml(scene, relative_to=Path(os.path.abspath(path.parent)))
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
+    return path

@@ -1,7 +1,8 @@
-"""Value checks and read-only containers shared by the scene model's dataclasses.
+"""The value checks and the read-only mapping that every dataclass of :mod:`showroom.model` uses.
 
-Each raises :class:`~showroom.errors.InputError` with a message that
-:mod:`showroom.scene.load` locates in the scene file.
+Each check raises :class:`~showroom.errors.InputError` with a message naming the value, which
+:mod:`showroom.io.scene_toml` locates in the scene file; :func:`set_fields` stores normalised
+values on a frozen dataclass from its ``__post_init__``.
 """
 
 from __future__ import annotations
@@ -11,10 +12,11 @@ from typing import Mapping
 
 from ..errors import InputError
 
-__all__ = ["FrozenDict"]
+__all__ = ["FrozenDict", "frozen", "set_fields", "vector", "finite"]
 
 
-def _vec(value, n: int, what: str) -> tuple[float, ...]:
+def vector(value, n: int, what: str) -> tuple[float, ...]:
+    """``value`` as a tuple of ``n`` finite floats; ``what`` names it in the error."""
     try:
         v = tuple(float(x) for x in value)
     except (TypeError, ValueError):
@@ -24,8 +26,9 @@ def _vec(value, n: int, what: str) -> tuple[float, ...]:
     return v
 
 
-def _finite(value, what: str, lo: float | None = None, hi: float | None = None,
-            open_lo: bool = False) -> float:
+def finite(value, what: str, lo: float | None = None, hi: float | None = None,
+           open_lo: bool = False) -> float:
+    """``value`` as a finite float inside ``[lo, hi]`` (``(lo, hi]`` with ``open_lo``)."""
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -56,10 +59,12 @@ class FrozenDict(dict):
         return f"FrozenDict({dict.__repr__(self)})"
 
 
-def _frozen(mapping) -> Mapping:
+def frozen(mapping) -> Mapping:
+    """A :class:`FrozenDict` copy of ``mapping`` (None: an empty one)."""
     return FrozenDict(mapping or {})
 
 
-def _set(obj, **values) -> None:
+def set_fields(obj, **values) -> None:
+    """Set fields of a frozen dataclass (from its ``__post_init__``, after checking them)."""
     for k, v in values.items():
         object.__setattr__(obj, k, v)

@@ -1,33 +1,9 @@
-"""The scene model: frozen, renderer-neutral dataclasses that every back-end translates.
+"""A whole scene and its colourways: what a scene file or a glTF product loads into and every
+back-end renders (the units and conventions of every value: :mod:`showroom.model`).
 
-Units and conventions (one format for Mitsuba and pyrender alike, STYLE: Mitsuba's nested dicts):
-
-* lengths in metres; wavelengths in nanometres, increasing, inside 360–830 nm (the CIE observers'
-  tabulated range, CIE 15:2004 §7.1, and Mitsuba's spectral range); angles in degrees;
-* right-handed coordinates, +Y up (as glTF and OpenGL), a scene's camera usually on +Z;
-* texture coordinates with the origin at the image's *bottom-left* (OBJ, OpenGL, trimesh; glTF's
-  top-left texture coordinates are flipped on import, as trimesh does);
-* a surface's spectral reflectance at a point is
-  ``R(λ, uv) = dye(λ) × α(uv) × upsample(base_colour(uv))``, each factor present only where the
-  material has it: ``dye`` the reflectance spectrum, ``α`` the weave's body coefficient of the
-  dichromatic model (6.10), ``V = α·V_B + β·V_S``, read from a grey map times its ``factor``, and
-  ``base_colour`` an sRGB-encoded RGB texture (a recoloured photograph, a glTF base-colour map) that
-  a spectral renderer must upsample to a smooth spectrum (it cannot show metamerism: docs/architecture.md §Rendering);
-  a renderer should clamp ``R`` to ≤ 1;
-* a light's spectral radiance (area, constant) or irradiance (directional) is
-  ``intensity × spectrum(λ)`` with ``spectrum`` normalised to a luminance-weighted mean of 1,
-  ``∫S ȳ dλ / ∫ȳ dλ = 1`` (CIE 1931 2° ȳ), so lights of the same intensity under different
-  illuminants are equally bright, and a white diffuser under a constant (ambient) light of
-  intensity ``I`` has luminance ``Y = I`` on the film's scale.
-
-Every class validates itself on construction and raises :class:`showroom.errors.InputError` with
-a message that :mod:`showroom.scene.load` locates in the scene file.  Arrays are copied and made
-read-only; vectors are tuples of floats.
-
-The classes live by concept in :mod:`~showroom.scene.model_spectrum`,
-:mod:`~showroom.scene.model_materials`, :mod:`~showroom.scene.model_geometry` and
-:mod:`~showroom.scene.model_lights` (shared value checks in :mod:`~showroom.scene.model_values`);
-this module holds the scene and its colourways and re-exports every name.
+``Scene`` checks its cross-references (object names, materials, colourways) on construction and
+makes its variations (``with_*``, ``only``, ``without``) as new values; it reads no file (the
+loaders are in :mod:`showroom.io`, the illuminant by name in :mod:`showroom.colour.spectra`).
 """
 
 from __future__ import annotations
@@ -37,43 +13,13 @@ from pathlib import Path
 from typing import Mapping
 
 from ..errors import InputError
-from .model_geometry import GeneratedMesh, MeshFile, MeshSpec, Object, Transform
-from .model_lights import LIGHT_KINDS, Camera, Light, Render
-from .model_materials import (
-    BRDF_MODELS as BRDF_MODELS,
-    MATERIAL_KINDS,
-    PLASTIC_IOR as PLASTIC_IOR,
-    TEXTURE_ENCODINGS,
-    Material,
-    Sheen,
-    Texture,
-    uv_affine,
-)
-from .model_spectrum import VISIBLE_NM, Spectrum
-from .model_values import FrozenDict, _frozen, _set
+from .checks import frozen, set_fields
+from .geometry import Object
+from .lights import Camera, Light, Render
+from .materials import Material
+from .spectrum import Spectrum
 
-__all__ = [
-    "VISIBLE_NM",
-    "MATERIAL_KINDS",
-    "LIGHT_KINDS",
-    "TEXTURE_ENCODINGS",
-    "FrozenDict",
-    "Spectrum",
-    "Texture",
-    "uv_affine",
-    "Sheen",
-    "Material",
-    "Transform",
-    "GeneratedMesh",
-    "MeshFile",
-    "MeshSpec",
-    "Object",
-    "Light",
-    "Camera",
-    "Render",
-    "Colourway",
-    "Scene",
-]
+__all__ = ["Colourway", "Scene"]
 
 
 @dataclass(frozen=True)
@@ -87,7 +33,7 @@ class Colourway:
     variants: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
-        _set(self, materials=_frozen(self.materials), variants=_frozen(self.variants))
+        set_fields(self, materials=frozen(self.materials), variants=frozen(self.variants))
 
 
 # --- the scene ---------------------------------------------------------------------------------
@@ -95,7 +41,7 @@ class Colourway:
 
 @dataclass(frozen=True)
 class Scene:
-    """A whole scene: what :func:`showroom.scene.load.load_scene` returns and back-ends render.
+    """A whole scene: what :func:`showroom.io.scene_toml.load_scene` returns and back-ends render.
 
     ``objects`` the drawables (glTF files already expanded into one object per primitive);
     ``materials`` by name; ``colourways`` named material assignments (the cups' four colours);
@@ -118,7 +64,7 @@ class Scene:
     def __post_init__(self):
         objects = tuple(self.objects)
         lights = tuple(self.lights)
-        materials = _frozen(self.materials)
+        materials = frozen(self.materials)
         names = [o.name for o in objects]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -138,8 +84,8 @@ class Scene:
                 )
         if self.colourway is not None and self.colourway not in self.colourways:
             raise InputError(f"unknown colourway {self.colourway!r}")
-        _set(self, objects=objects, lights=lights, materials=materials,
-             colourways=_frozen(self.colourways),
+        set_fields(self, objects=objects, lights=lights, materials=materials,
+             colourways=frozen(self.colourways),
              path=None if self.path is None else Path(self.path),
              assets=None if self.assets is None else Path(self.assets))
 
@@ -175,18 +121,16 @@ class Scene:
         return idx
 
     # variations (each returns a new Scene)
-    def with_illuminant(self, illuminant, base_dir=None) -> "Scene":
-        """Every light's spectrum replaced by ``illuminant`` (a CIE name, an SPD file or a
-        :class:`Spectrum`), intensities kept: the illuminant what-if."""
-        from .spectra import illuminant_spectrum, normalise_emitter
-
-        if isinstance(illuminant, Spectrum):
-            spec, label = normalise_emitter(illuminant), illuminant.name
-        else:
-            base = base_dir if base_dir is not None else (
-                self.path.parent if self.path is not None else None)
-            spec, label = illuminant_spectrum(str(illuminant), base), str(illuminant)
-        return replace(self, lights=tuple(l.with_spectrum(spec, label) for l in self.lights))
+    def with_illuminant(self, spectrum: Spectrum, label: str | None = None) -> "Scene":
+        """Every light's spectrum replaced by ``spectrum`` (normalised as a light's is:
+        :func:`showroom.colour.spectra.normalise_emitter`), intensities kept: the illuminant
+        what-if.  ``label`` names the illuminant (default: the spectrum's name); by name or
+        file: :func:`showroom.colour.spectra.scene_under`."""
+        if not isinstance(spectrum, Spectrum):
+            raise TypeError(f"with_illuminant takes a Spectrum, not {type(spectrum).__name__}; "
+                            "for a name or a file use showroom.colour.spectra.scene_under")
+        label = spectrum.name if label is None else label
+        return replace(self, lights=tuple(l.with_spectrum(spectrum, label) for l in self.lights))
 
     def with_render(self, **settings) -> "Scene":
         return replace(self, render=replace(self.render, **settings))
@@ -276,8 +220,3 @@ class Scene:
         """The materials some object uses."""
         used = {o.material for o in self.objects}
         return {k: m for k, m in self.materials.items() if k in used}
-
-    def to_dict(self, spectra: bool = True) -> dict:
-        from .dump import scene_to_dict
-
-        return scene_to_dict(self, spectra=spectra)
