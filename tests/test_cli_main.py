@@ -30,9 +30,31 @@ def test_a_refused_write_is_one_line(monkeypatch, capsys):
 
     parser = cli.build_parser()
     args = parser.parse_args(["analyse", "x.png"])
-    monkeypatch.setattr(cli, "build_parser", lambda: parser)
+    monkeypatch.setattr(cli, "build_parser", lambda *commands: parser)
     monkeypatch.setattr(parser, "parse_args", lambda argv=None: args)
     args.run = refuse
     assert cli.main(["analyse", "x.png"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["showroom analyse: error: No space left on device: out/x.png"]
+
+
+def test_help_imports_no_command_and_no_numpy():
+    """``showroom --help`` lists every command from the table alone: it imports none of the
+    command modules (nor numpy), so it answers at once."""
+    code = ("import sys\nfrom showroom.app import cli\ntry:\n    cli.main(['--help'])\n"
+            "except SystemExit:\n    pass\n"
+            "print('loaded:', ','.join(sorted(m for m in sys.modules"
+            " if m.startswith('showroom.app.cmd_') or m == 'numpy')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip().splitlines()[-1] == "loaded:"
+    for name, (_, summary) in cli.COMMANDS.items():
+        assert name in out.stdout and summary.split()[0] in out.stdout
+
+
+def test_every_command_registers_under_its_table_name():
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    assert set(sub.choices) == set(cli.COMMANDS)
+    helps = {a.dest: a.help for a in sub._choices_actions}
+    assert helps == {name: summary for name, (_, summary) in cli.COMMANDS.items()}

@@ -10,31 +10,54 @@ import argparse
 import importlib
 import logging
 import sys
+from collections.abc import Iterable, Sequence
 
 from .. import __version__
 from ..errors import ShowroomError
 
-# name → module; each module defines register(subparsers) and run(args) -> int.
-COMMANDS = {
-    "recolour": "showroom.app.cmd_recolour",
-    "fit-sigma": "showroom.app.cmd_fit_sigma",
-    "analyse": "showroom.app.cmd_analyse",
-    "compare": "showroom.app.cmd_compare",
-    "separate": "showroom.app.cmd_separate",
-    "transfer": "showroom.app.cmd_transfer",
-    "illuminant": "showroom.app.cmd_illuminant",
-    "assets": "showroom.app.cmd_assets",
-    "preview": "showroom.app.cmd_preview",
-    "render": "showroom.app.cmd_render",
-    "batch": "showroom.app.cmd_batch",
-    "crossval": "showroom.app.cmd_crossval",
-    "demo": "showroom.app.cmd_demo",
-    "characterise": "showroom.app.cmd_characterise",
-    "grade": "showroom.app.cmd_grade",
-    "experiment": "showroom.app.cmd_experiment",
-    "serve": "showroom.app.cmd_serve",
-    "export": "showroom.app.cmd_export",
-    "product": "showroom.app.cmd_product",
+# name → (module, one-line summary); each module defines register(subparsers) and run(args).
+# The summary lives here, once: ``showroom --help`` lists the commands without importing them.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "product": ("showroom.app.cmd_product", "dress a 3-D product in recoloured fabric, render it "
+                "under several lights and cross-validate every picture"),
+    "regions": ("showroom.app.cmd_regions", "the candidate regions of a product (masks, a "
+                "contact sheet, a table) and the automatic choice"),
+    "recolour": ("showroom.app.cmd_recolour",
+                 "map textured fabric images to a new colour (chapter 6.2-6.4)"),
+    "fit-sigma": ("showroom.app.cmd_fit_sigma", "fit σ_n/σ_Y against the mean colour on sample "
+                  "images (for 'recolour --method scaled')"),
+    "analyse": ("showroom.app.cmd_analyse",
+                "texture statistics: correlations, histograms, W_Y (6.5), NGTDM features"),
+    "compare": ("showroom.app.cmd_compare", "colour differences between two same-size images "
+                "(ΔE76, ΔE94, ΔE00, S-CIELAB)"),
+    "separate": ("showroom.app.cmd_separate", "dichromatic separation: V_S, V_B (6.11), V_BR "
+                 "and the alpha/beta maps (6.10)"),
+    "transfer": ("showroom.app.cmd_transfer", "give a photographed object another body colour "
+                 "(dichromatic model, §6.5.4)"),
+    "illuminant": ("showroom.app.cmd_illuminant",
+                   "fit and apply illuminant transforms T_L (chapter 6.12)"),
+    "assets": ("showroom.app.cmd_assets", "generate procedural woven fabrics (height, normal, "
+               "alpha, sheen maps and swatches)"),
+    "preview": ("showroom.app.cmd_preview", "quick pyrender preview of a scene (headless PNG, "
+                "or a window); not colorimetric"),
+    "render": ("showroom.app.cmd_render", "render a scene spectrally with Mitsuba 3 (EXR in "
+               "CIE XYZ, PNG in sRGB)"),
+    "batch": ("showroom.app.cmd_batch", "render a catalogue (products x colourways x "
+              "illuminants x views), locally or on Dask"),
+    "crossval": ("showroom.app.cmd_crossval",
+                 "cross-validate the image pipeline against physical (Mitsuba) renders"),
+    "demo": ("showroom.app.cmd_demo",
+             "run the main job on generated fabrics and write an HTML report"),
+    "characterise": ("showroom.app.cmd_characterise", "characterise a display (GOG, LUT) or a "
+                     "camera/scanner (from a chart photograph)"),
+    "grade": ("showroom.app.cmd_grade", "textile grading of B against A: ΔE, W_Y, K_W, "
+              "texture-adjusted ΔV, ISO 105-A05 grade"),
+    "experiment": ("showroom.app.cmd_experiment", "psychophysics kit: generate, serve and "
+                   "analyse a grey-scale experiment (§6.4.2)"),
+    "serve": ("showroom.app.cmd_serve", "web showroom: products, colours and lights in the "
+              "browser, previews and physical renders with their colour error"),
+    "export": ("showroom.app.cmd_export",
+               "write a GLB with one KHR_materials_variants variant per colourway"),
 }
 
 
@@ -43,7 +66,21 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+class _Commands:
+    """The sub-parsers action as a command module sees it: its parser gets the table's summary."""
+
+    def __init__(self, sub: argparse._SubParsersAction):
+        self._sub = sub
+
+    def add_parser(self, name: str, **kwargs) -> argparse.ArgumentParser:
+        kwargs.setdefault("help", COMMANDS[name][1])
+        return self._sub.add_parser(name, **kwargs)
+
+
+def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
+    """The ``showroom`` parser; ``commands`` names the sub-commands whose modules are imported
+    and registered in full (default all); the others are listed by their summary only."""
+    wanted = set(COMMANDS) if commands is None else set(commands)
     parser = _Parser(
         prog="showroom",
         description="Colour-accurate simulation of textiles: recolour, analyse, compare, render.",
@@ -52,19 +89,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log more detail")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for name, module in COMMANDS.items():
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name == module:
-                continue  # a command still being built
-            raise
-        mod.register(sub)
+    for name, (module, summary) in COMMANDS.items():
+        if name in wanted:
+            importlib.import_module(module).register(_Commands(sub))
+        else:
+            sub.add_parser(name, help=summary)
     return parser
 
 
-def main(argv=None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # Only the command asked for is imported (``showroom --help`` imports none).
+    command = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser([command] if command in COMMANDS else [])
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,

@@ -22,7 +22,6 @@ def register(sub) -> None:
 
     p = sub.add_parser(
         "analyse",
-        help="texture statistics: correlations, histograms, W_Y (6.5), NGTDM features",
         description="Analyse the texture of a fabric image in 8-bit code values of its "
         "sRGB-encoded RGB: mean and σ per channel and of Y (6.2), correlation of each channel's deviation with "
         "the luminance deviation (Fig. 6.4), histograms (Fig. 6.3), texture strength W_Y (6.5) "

@@ -14,7 +14,6 @@ DEFAULT_FOLDER = "assets/generated"
 def register(sub) -> None:
     p = sub.add_parser(
         "assets",
-        help="generate procedural woven fabrics (height, normal, alpha, sheen maps and swatches)",
         description="Write deterministic procedural woven fabrics: for each weave a 16-bit "
         "height map, an 8-bit tangent-space normal map, a 16-bit dichromatic alpha map "
         "(alpha/2), a 16-bit sheen map and 8-bit sRGB swatches in named colourways, plus "

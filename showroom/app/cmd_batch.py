@@ -13,7 +13,6 @@ log = logging.getLogger("showroom")
 def register(sub) -> None:
     p = sub.add_parser(
         "batch",
-        help="render a catalogue (products x colourways x illuminants x views), locally or on Dask",
         description="Render every product x colourway x illuminant (x view) of a catalogue file "
         "(catalogues/README.md) into OUTDIR/renders: EXR (linear CIE XYZ), PNG (sRGB) and a "
         "sidecar JSON with the job's content hash and the outputs' checksums. A rerun renders "

@@ -19,7 +19,6 @@ def register(sub) -> None:
 
     p = sub.add_parser(
         "characterise",
-        help="characterise a display (GOG, LUT) or a camera/scanner (from a chart photograph)",
         description="Device characterisation: a display model turns colour into drive values, a "
         "camera model turns RGB into XYZ (CIE 122-1996; Berns 1996; Finlayson et al. 2015).",
     )

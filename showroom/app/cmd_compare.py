@@ -17,7 +17,6 @@ DEFAULT_DPI = 300.0
 def register(sub) -> None:
     p = sub.add_parser(
         "compare",
-        help="colour differences between two same-size images (ΔE76, ΔE94, ΔE00, S-CIELAB)",
         description="Compare two images pixel by pixel in CIELAB (the sRGB reference: D65, "
         "2° observer); A is the reference. Prints mean, median, 95th percentile and maximum of "
         "ΔE*ab, ΔE94 (graphic arts and textiles), CIEDE2000 and CMC(2:1). --scielab adds the "

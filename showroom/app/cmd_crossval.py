@@ -31,7 +31,6 @@ def _size(text: str) -> tuple[int, int]:
 def register(sub) -> None:
     p = sub.add_parser(
         "crossval",
-        help="cross-validate the image pipeline against physical (Mitsuba) renders",
         description="Cups (Table 6.3), the illuminant what-if, the 2-D mapping and the "
                     "renderer's colorimetry against Mitsuba 3 renders; a few minutes by default.")
     p.add_argument("source", nargs="?", metavar="SCENE|PRODUCT",

@@ -31,7 +31,7 @@ SOURCE_COLOURWAY = "madder"
 
 
 def register(sub) -> None:
-    p = sub.add_parser("demo", help="run the main job on generated fabrics and write an HTML report")
+    p = sub.add_parser("demo")
     p.add_argument("-o", "--output", default="out/demo", help="report folder (default out/demo)")
     p.add_argument("--size", type=int, default=256, help="swatch size in pixels (default 256)")
     p.add_argument("--seed", type=int, default=0, help="generator seed (default 0)")

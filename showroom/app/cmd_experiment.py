@@ -22,7 +22,6 @@ def register(sub) -> None:
 
     p = sub.add_parser(
         "experiment",
-        help="psychophysics kit: generate, serve and analyse a grey-scale experiment (§6.4.2)",
         description="Texture and perceived colour difference (Shen & Xin §6.4.2): generate "
         "stimuli (colour centres × textures × ΔL* pairs) and the ISO 105-A02 grey scale through "
         "a display profile, run the grading page on a local server, and analyse the answers "

@@ -20,7 +20,6 @@ def register(sub) -> None:
 
     p = sub.add_parser(
         "export",
-        help="write a GLB with one KHR_materials_variants variant per colourway",
         description="Export a scene (TOML) or a glTF/GLB product with colourways as "
         "KHR_materials_variants variants: base-colour textures recoloured by the 2-D mapping, "
         "base colour factors and sheen set from each colourway's targets.",

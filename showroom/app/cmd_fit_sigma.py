@@ -6,7 +6,6 @@ from __future__ import annotations
 def register(sub) -> None:
     p = sub.add_parser(
         "fit-sigma",
-        help="fit σ_n/σ_Y against the mean colour on sample images (for 'recolour --method scaled')",
     )
     p.add_argument("images", nargs="+", metavar="IMAGE",
                    help="one fabric in several colours (at least two)")

@@ -15,7 +15,6 @@ AVERAGING = {
 def register(sub) -> None:
     p = sub.add_parser(
         "grade",
-        help="textile grading of B against A: ΔE, W_Y, K_W, texture-adjusted ΔV, ISO 105-A05 grade",
         description="Grade image B (the specimen) against image A (the original). Prints "
         "pixel-wise ΔE*ab, ΔE94 and CIEDE2000 statistics (A the reference), the texture "
         "strength W_Y (6.5) of A, the parametric factor K_W and texture-adjusted visual "

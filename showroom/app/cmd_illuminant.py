@@ -1,4 +1,5 @@
-"""``showroom illuminant fit|apply|list``: illuminant transforms T_L (chapter eq. 6.12)."""
+"""``showroom illuminant fit|apply|predict|list``: illuminant transforms T_L (chapter eq. 6.12)
+and the what-if of a colour known only by its coordinates (docs/whatif.md)."""
 
 from __future__ import annotations
 
@@ -17,7 +18,6 @@ _TRAINING_HELP = ("colorchecker (24 ColorChecker patches), cie2017 (the 99 CIE 2
 def register(sub) -> None:
     p = sub.add_parser(
         "illuminant",
-        help="fit and apply illuminant transforms T_L (chapter 6.12)",
         description="Predict device responses under a second illuminant from those under a first: "
         "V' = T_L V (6.12), fitted on training colours (3x3, root-polynomial) or a chromatic "
         "adaptation (cat). Illuminants are compared at equal illuminance (the white's Y = 1).",
@@ -56,6 +56,27 @@ def register(sub) -> None:
                    help="output bit depth (default: as the input)")
     a.add_argument("--json", action="store_true", help="print a JSON report")
     a.set_defaults(run=run_apply)
+
+    w = isub.add_parser(
+        "predict", help="what a colour will look like under another light, with its likely range",
+        description="Predict a colour's appearance under --to from its colour under --from alone "
+        "(no spectrum): the most likely colour under a model of measured reflectances, and the "
+        "CIEDE2000 radius that holds the true colour with 95 %% probability (docs/whatif.md). The "
+        "chapter's 3x3 T_L (6.12, ColorChecker) is printed beside it.")
+    w.add_argument("colours", nargs="+", metavar="COLOUR",
+                   help="lab:L,a,b or lch:L,C,h as measured under --from (its white, --observer); "
+                   "#rrggbb or srgb:r,g,b (an sRGB colour, seen under D65); spectrum:FILE (a "
+                   "measured reflectance: its exact colour is printed too)")
+    w.add_argument("--from", dest="source", default="D65",
+                   help="the light the colour is known under: a CIE name or an SPD CSV "
+                   "(default D65)")
+    w.add_argument("--to", dest="target", required=True, help="the light to predict under")
+    w.add_argument("--observer", default="10", help="10 (CIE 1964, default) or 2 (CIE 1931)")
+    w.add_argument("--bound", action="store_true",
+                   help="also the physical limit: the largest ΔE00 to the metamer mismatch "
+                   "region (every reflectance in [0, 1]; a linear program, ~0.3 s a colour)")
+    w.add_argument("--json", action="store_true", help="print the predictions as JSON")
+    w.set_defaults(run=run_predict)
 
     ls = isub.add_parser("list", help="list illuminants, devices, training sets and methods")
     ls.add_argument("--json", action="store_true")
@@ -188,6 +209,97 @@ def _stored_depth(image) -> str:
     """The input's own bit depth: integers as read, half or float as the file stored them."""
     fmt = str(image.metadata.get("oiio:format", ""))
     return fmt if fmt in ("half", "float") else image.bit_depth
+
+
+def _light(text: str):
+    """A CIE name as colour-science spells it, or the spectrum of an SPD file."""
+    from ..colour.science import colour_science
+    from ..synthesis.spectral import resolve_illuminant
+
+    name, sd = resolve_illuminant(text)
+    return name if name in colour_science().SDS_ILLUMINANTS else sd
+
+
+def _source_xyz(text: str, source, observer: str):
+    """XYZ (white Y = 1) under the source light of a COLOUR argument, and its spectrum if given."""
+    import numpy as np
+
+    from ..colour.science import colour_science
+    from ..colour.spaces import Lab_to_XYZ
+    from ..colour.whatif import reflectance_operator
+    from ..io.targets import parse_target
+
+    target = parse_target(text)
+    if target.is_mean:
+        raise InputError(f"{text!r}: give a colour (lab:, lch:, #rrggbb, srgb:, spectrum:)")
+    A1 = reflectance_operator(source, observer)
+    if target.spectrum is not None:
+        sd = target.spectrum
+        r = np.interp(np.arange(380.0, 781.0, 5.0), sd.wavelengths, sd.values)
+        return A1 @ r, r
+    if target.srgb_given is not None:
+        return target.XYZ(), None
+    white = colour_science().XYZ_to_xy(A1.sum(axis=1))
+    return Lab_to_XYZ(target.Lab, white), None
+
+
+def run_predict(args) -> int:
+    import numpy as np
+
+    from ..colour.difference import delta_E
+    from ..colour.science import colour_science
+    from ..colour.spaces import XYZ_to_Lab
+    from ..colour.whatif import predict_colour, reflectance_operator
+    from ..synthesis.illuminant import transform_for
+    from .common import print_json
+
+    source, target = _light(args.source), _light(args.target)
+    pairs = [_source_xyz(t, source, args.observer) for t in args.colours]
+    xyz1 = np.array([p[0] for p in pairs])
+    pred = predict_colour(xyz1, source, target, args.observer)
+    bound = None
+    if args.bound:
+        from ..synthesis.metamerism import mismatch_bound
+
+        bound = mismatch_bound(xyz1, pred.xyz, source, target, args.observer)
+    device = "xyz2" if pred.observer.startswith("CIE 1931") else "xyz"
+    t = transform_for(args.source, args.target, device, "3x3", "colorchecker")
+    A2 = reflectance_operator(target, args.observer)
+    white = colour_science().XYZ_to_xy(A2.sum(axis=1))
+    lab3 = XYZ_to_Lab(t.apply(xyz1), white)
+    rows = []
+    for i, text in enumerate(args.colours):
+        r = pairs[i][1]
+        row = {"colour": text, "source": pred.source, "target": pred.target,
+               "observer": pred.observer, "Lab": pred.lab[i].tolist(),
+               "radius_dE00_95": float(pred.radius[i]),
+               "3x3_colorchecker_Lab": lab3[i].tolist(),
+               "3x3_dE00_from_prediction": float(delta_E(lab3[i], pred.lab[i]))}
+        if bound is not None:
+            row["physical_bound_dE00"] = None if np.isnan(bound[i]) else float(bound[i])
+        if r is not None:
+            exact = XYZ_to_Lab(A2 @ r, white)
+            row["measured_Lab"] = exact.tolist()
+            row["measured_dE00_from_prediction"] = float(delta_E(exact, pred.lab[i]))
+        rows.append(row)
+    if args.json:
+        print_json({"predictions": rows})
+        return 0
+    for row in rows:
+        L, a, b = row["Lab"]
+        print(f"{row['colour']} under {row['source']} -> under {row['target']}: L* {L:.1f} "
+              f"a* {a:.1f} b* {b:.1f}, likely within ±{row['radius_dE00_95']:.1f} ΔE00 (95 %)")
+        L, a, b = row["3x3_colorchecker_Lab"]
+        print(f"  3x3 T_L (ColorChecker): L* {L:.1f} a* {a:.1f} b* {b:.1f}, "
+              f"{row['3x3_dE00_from_prediction']:.1f} ΔE00 from it")
+        if row.get("physical_bound_dE00") is not None:
+            print(f"  physically at most {row['physical_bound_dE00']:.1f} ΔE00 from it (metamer "
+                  "mismatch region, every reflectance in [0, 1])")
+        if "measured_Lab" in row:
+            L, a, b = row["measured_Lab"]
+            print(f"  the measured reflectance gives L* {L:.1f} a* {a:.1f} b* {b:.1f} exactly "
+                  f"({row['measured_dE00_from_prediction']:.1f} ΔE00 from the prediction)")
+    return 0
 
 
 def run_list(args) -> int:

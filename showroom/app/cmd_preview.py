@@ -16,11 +16,10 @@ _SIZE = re.compile(r"^\s*(\d+)\s*[xX×]\s*(\d+)\s*$")
 
 
 def register(sub) -> None:
-    from ..render.preview_colour import PREVIEW_NOTE
+    from ..render.preview.colour import PREVIEW_NOTE
 
     p = sub.add_parser(
         "preview",
-        help="quick pyrender preview of a scene (headless PNG, or a window); not colorimetric",
         description="Render a scene file with pyrender (OpenGL; headless through EGL) to an sRGB "
         f"PNG, or open an interactive window where a display exists. A {PREVIEW_NOTE}.",
     )

@@ -17,8 +17,6 @@ def register(sub) -> None:
 
     p = sub.add_parser(
         "product",
-        help="dress a 3-D product in recoloured fabric, render it under several lights and "
-        "cross-validate every picture",
         description="Put a product (GLB/glTF, a scene file, or a generated product: "
         f"{', '.join(GENERATED_PRODUCTS)}) on the studio stage, recolour its fabric part's "
         "texture (or a photo tiled over it) for every colourway, render every colourway x "

@@ -36,7 +36,6 @@ def register(sub) -> None:
 
     p = sub.add_parser(
         "recolour",
-        help="map textured fabric images to a new colour (chapter 6.2-6.4)",
         description="Recolour textured fabric images, keeping their texture. Each output is "
         "reported with the mean colour of the result against the target (ΔE00), the pixels "
         "clipped and the method's measured accuracy. Methods: "

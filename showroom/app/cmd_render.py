@@ -22,7 +22,6 @@ _SUFFIXES = (".exr", ".png")
 def register(sub) -> None:
     p = sub.add_parser(
         "render",
-        help="render a scene spectrally with Mitsuba 3 (EXR in CIE XYZ, PNG in sRGB)",
         description="Render a scene file (showroom/scenes/README.md) with Mitsuba 3 in a spectral variant "
         "(cuda_ad_spectral, llvm_ad_spectral, else scalar_spectral with a warning): dyes as "
         "reflectance spectra, lights as CIE illuminants. Writes OUT.exr (linear CIE XYZ, "

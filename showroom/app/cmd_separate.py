@@ -101,7 +101,6 @@ def regions_from_args(spec, linear, illuminant, base_mask, image_path, clip_leve
 def register(sub) -> None:
     p = sub.add_parser(
         "separate",
-        help="dichromatic separation: V_S, V_B (6.11), V_BR and the alpha/beta maps (6.10)",
         description="Separate a photographed object into body and highlight terms, "
         "V = α·V_B + β·V_S (6.10), on linear device values (chapter §6.5).",
     )

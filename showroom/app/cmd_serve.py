@@ -18,8 +18,6 @@ _SHARED_DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 def register(sub) -> None:
     p = sub.add_parser(
         "serve",
-        help="web showroom: products, colours and lights in the browser, previews and physical "
-        "renders with their colour error",
         description="Start the web showroom (FastAPI on uvicorn): a catalogue of products (the "
         "project's scenes, glTF models), a colour and light picker, instant pyrender previews, "
         "Mitsuba render jobs under two lights with a ΔE00 map and a metamerism warning, and "

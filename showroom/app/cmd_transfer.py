@@ -35,7 +35,6 @@ def register(sub) -> None:
 
     p = sub.add_parser(
         "transfer",
-        help="give a photographed object another body colour (dichromatic model, §6.5.4)",
         description="Synthesise I1' = α1·V_B2' + β1·V_S' (chapter §6.5.4): SOURCE's geometry "
         "with a target body colour, V_B2's magnitude set through V_BR.",
     )
