@@ -5,7 +5,7 @@ a. Frames per second of ``showroom/scenes/living-room.toml`` (79k triangles, fiv
    preview's settings, and the latency from a colour change (the sofa's dye replaced) to the
    new frame in hand as a numpy array; goal ≤ 150 ms here.  Two paths: :meth:`Preview.recolour`
    (the default: the sofa's layer frames weighted in linear light on its pixels,
-   :mod:`showroom.render.preview_update`; its largest difference from a new GPU frame of the same
+   :mod:`showroom.render.preview.update`; its largest difference from a new GPU frame of the same
    state is reported, and the one-off cost of the layers, five to seven frames, beside it) and
    :meth:`Preview.set_dye` + :meth:`Preview.render` (a uniform changed, a new GPU frame, no
    rebuild).  Where a frame's time goes: a profile of two frames (pyrender's draw loop, whose GL
@@ -15,7 +15,7 @@ a. Frames per second of ``showroom/scenes/living-room.toml`` (79k triangles, fiv
    travel between machines.  Rounds interleave the measurements; each figure is the median
    over rounds.
 b. The preview's colour error against Mitsuba on the diffuse patch board
-   (:func:`~showroom.render.preview_colour.measure_preview_error`, ColorChecker under D65), per
+   (:func:`~showroom.render.preview.accuracy.measure_preview_error`, ColorChecker under D65), per
    colour mode, beside the 8-bit sRGB floor.
 c. On real scenes: CIEDE2000 between the mean colour of each object in the preview and in a
    Mitsuba render (pixels where the preview's segmentation says the object is, eroded by 2 px):
@@ -144,7 +144,7 @@ def compare_with_mitsuba(scene, width: int = 320, height: int = 180, spp: int = 
     from showroom.colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
     from showroom.colour.difference import delta_E
     from showroom.render.mitsuba.backend import render_mitsuba
-    from showroom.render.preview_colour import srgb8_to_linear
+    from showroom.render.preview.colour import srgb8_to_linear
 
     scene = scene.with_size(width, height)
     ref = render_mitsuba(scene, spp=spp, progress=False)
@@ -203,7 +203,7 @@ def main(argv=None) -> int:
               f"sRGB encode {1000 * pf['srgb_encode_s']:.0f} ms, other "
               f"{1000 * pf['other_s']:.0f} ms")
     if not args.no_colour:
-        from showroom.render.preview_colour import measure_preview_error
+        from showroom.render.preview.accuracy import measure_preview_error
 
         e = measure_preview_error(spp=256)
         results["colour_error"] = e

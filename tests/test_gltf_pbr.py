@@ -74,7 +74,7 @@ def _mean_Y(image_xyz) -> float:
 def _preview_xyz(scene):
     from showroom.colour.spaces import linear_srgb_to_XYZ
     from showroom.render.preview import Preview
-    from showroom.render.preview_colour import srgb8_to_linear
+    from showroom.render.preview.colour import srgb8_to_linear
 
     with Preview(scene) as p:
         return linear_srgb_to_XYZ(srgb8_to_linear(p.render()))
@@ -150,7 +150,7 @@ def test_shoe_translation_reads_its_orm_channels(llvm, tmp_path):
 def test_texel_table_is_the_identity_under_d65():
     """Mitsuba's RGB upsampling reproduces an sRGB texel under D65 (its white): the preview's
     texel table is then the identity, to the model's accuracy."""
-    from showroom.render.preview_colour import apply_texel_lut, texel_lut
+    from showroom.render.preview.colour import apply_texel_lut, texel_lut
     from showroom.io.spectrum_syntax import illuminant_spectrum
 
     lut = texel_lut(None, illuminant_spectrum("D65"))

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from showroom.errors import InputError
-from showroom.render import preview_colour as pc
+from showroom.render.preview import accuracy as acc
+from showroom.render.preview import colour as pc
 from showroom.render.preview import configure_environment
 
 import colour
@@ -60,7 +61,7 @@ def _spectrum(sd, name=""):
 
 def test_importing_the_preview_imports_no_renderer():
     code = (
-        "import sys, showroom.render.preview, showroom.render.preview_colour, "
+        "import sys, showroom.render.preview, showroom.render.preview.colour, "
         "showroom.app.cmd_preview\n"
         "bad = [m for m in ('pyrender', 'OpenGL', 'colour', 'mitsuba', 'trimesh') "
         "if m in sys.modules]\n"
@@ -128,7 +129,7 @@ def test_gamma22_lut_by_hand():
 
 
 def test_rectangle_irradiance_against_quadrature_and_limits():
-    from showroom.render.preview_colour import rectangle_irradiance
+    from showroom.render.preview.colour import rectangle_irradiance
 
     L, w, h, d = 3.0, 1.2, 0.7, 0.8
     # E = ∫ L cosθ_s cosθ_l / r² dA over the rectangle, midpoint rule on a 600×350 grid.
@@ -161,13 +162,14 @@ def test_measured_error_is_recorded_for_every_mode():
 
 def test_preview_module_keeps_its_public_names_and_registers_the_backend():
     import showroom.render.preview as preview
-    from showroom.render import preview_scene
-    from showroom.render.backends import BACKEND_MODULES
+    from showroom.render.preview import scene as preview_scene
+    from showroom.render.backends import BACKEND_MODULES, validate_backend
 
     for name in preview.__all__:
         assert getattr(preview, name) is not None, name
     assert preview.Preview is preview_scene.Preview
-    assert BACKEND_MODULES["pyrender"] == preview.__name__
+    assert BACKEND_MODULES["pyrender"] == preview.backend.__name__
+    assert validate_backend("pyrender") is preview.render_pyrender
 
 
 def test_the_stated_product_error_is_the_benchmarks_measurement():
@@ -193,10 +195,10 @@ def test_the_stated_product_error_is_the_benchmarks_measurement():
 
 def test_the_exact_modes_shader_patch_applies_to_pyrender():
     import pyrender
-    from showroom.render.preview import SHADER_PATCHES, _patch_shader
+    from showroom.render.preview.shader import SHADER_PATCHES, patch_shader
 
     text = (Path(pyrender.__file__).parent / "shaders" / "mesh.frag").read_text()
-    patched = _patch_shader(text)
+    patched = patch_shader(text)
     assert "pow(color.xyz, vec3(1.0/2.2))" not in patched
     for _, new in SHADER_PATCHES:
         assert new in patched
@@ -227,11 +229,11 @@ def test_exact_preview_of_patches_matches_colour_science_to_a_code_value():
     _gl()
     from showroom.render.preview import Preview
 
-    refl, names = pc.colorchecker_reflectances()
-    scene = pc.patch_board(refl, names, "D65", cell_px=8)
+    refl, names = acc.colorchecker_reflectances()
+    scene = acc.patch_board(refl, names, "D65", cell_px=8)
     with Preview(scene) as p:
         img = p.render()
-    got = pc.cell_means(img.astype(float), len(refl))
+    got = acc.cell_means(img.astype(float), len(refl))
     m = colour.RGB_COLOURSPACES["sRGB"].matrix_XYZ_to_RGB
     for i, sd in enumerate(colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"].values()):
         lin = m @ (colour.sd_to_XYZ(sd, colour.MSDS_CMFS[CMFS_2],
@@ -248,7 +250,7 @@ def test_preview_colour_error_against_mitsuba():
     # diffuse scene, and pyrender's uncorrected output measurably worse.
     _gl()
     _mitsuba()
-    r = pc.measure_preview_error(spp=64)
+    r = acc.measure_preview_error(spp=64)
     assert r["colour_science"]["max_dE00"] < 0.2  # the reference itself is right
     exact, gamma, raw = r["exact"], r["gamma"], r["raw"]
     assert exact["mean_dE00"] <= 0.4
@@ -272,7 +274,7 @@ def _alpha_scene(tmp_path, mean_alpha_half: float):
     write_image(tmp_path / "alpha.png", np.repeat(half[..., None], 3, -1), bit_depth="uint16",
                 encoding="linear")
     refl, names = [Spectrum.constant(0.5)], ["grey"]
-    scene = pc.patch_board(refl, names, "D65", cell_px=32)
+    scene = acc.patch_board(refl, names, "D65", cell_px=32)
     m = scene.materials["m00"]
     from dataclasses import replace
 
@@ -293,7 +295,7 @@ def test_alpha_textures_are_averaged_in_linear_light(tmp_path):
     for mode in ("exact", "gamma"):
         with Preview(scene, colour=mode) as p:
             img = p.render()
-        ys[mode] = float(pc.srgb8_to_linear(pc.cell_means(img.astype(float), 1)[0]).mean())
+        ys[mode] = float(pc.srgb8_to_linear(acc.cell_means(img.astype(float), 1)[0]).mean())
     assert ys["exact"] == pytest.approx(0.5 * mean_alpha, rel=0.03)
     assert ys["gamma"] < 0.9 * ys["exact"]
 
@@ -315,7 +317,7 @@ def test_textures_of_odd_width_are_not_sheared(tmp_path, width):
     xx = np.mgrid[0:48, 0:width][1]
     rgb = np.where((xx < width // 2)[..., None], [0.8, 0.1, 0.1], [0.1, 0.1, 0.8])
     write_image(tmp_path / "half.png", rgb, bit_depth="uint8", encoding="srgb")
-    scene = pc.patch_board([Spectrum.constant(1.0)], ["white"], "D65", cell_px=64)
+    scene = acc.patch_board([Spectrum.constant(1.0)], ["white"], "D65", cell_px=64)
     m = scene.materials["m00"]
     texture = Texture(tmp_path / "half.png", "srgb", 1.0, (1.0, 0, 0, 0, 1.0, 0))
     for mode in ("exact", "gamma"):

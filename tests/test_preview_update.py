@@ -1,4 +1,4 @@
-"""Colour changes in the preview (showroom.render.preview_update): the exact sRGB encoder against
+"""Colour changes in the preview (showroom.render.preview.update): the exact sRGB encoder against
 colour-science, and every fast path against a new GPU frame of the same state or a preview
 built afresh with the new colour (the maximum code difference each test allows is the one
 measured here, stated beside it).
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from showroom.render import preview_colour as pc
+from showroom.render.preview import accuracy as acc
 from showroom.render.preview import configure_environment
 
 import colour
@@ -43,7 +43,7 @@ def _dyes():
 
 
 def test_encode_srgb8_is_iec_61966_2_1():
-    from showroom.render.preview_update import encode_srgb8
+    from showroom.render.preview.update import encode_srgb8
 
     rng = np.random.default_rng(7)
     x = np.concatenate([rng.random(1_000_000), rng.random(200_000) * 0.01,
@@ -61,7 +61,7 @@ def test_encode_srgb8_is_iec_61966_2_1():
 
 
 def test_layer_weights_reproduce_quadratics_on_each_piece():
-    from showroom.render.preview_update import LAYER_ALBEDOS, layer_weights
+    from showroom.render.preview.update import LAYER_ALBEDOS, layer_weights
 
     nodes = np.asarray(LAYER_ALBEDOS)
     pieces = [(nodes[j], nodes[j + 2]) for j in range(0, len(nodes) - 2, 2)]
@@ -80,10 +80,10 @@ def test_layer_weights_reproduce_quadratics_on_each_piece():
 def test_a_frame_is_its_linear_light_encoded():
     _gl()
     from showroom.render.preview import Preview
-    from showroom.render.preview_update import encode_srgb8
+    from showroom.render.preview.update import encode_srgb8
 
-    refl, names = pc.colorchecker_reflectances()
-    scene = pc.patch_board(refl[:6], names[:6], "D65", cell_px=16)
+    refl, names = acc.colorchecker_reflectances()
+    scene = acc.patch_board(refl[:6], names[:6], "D65", cell_px=16)
     with Preview(scene) as p:
         frame = p.render()
         lin = p.linear()
@@ -97,8 +97,8 @@ def test_image_space_recolour_of_a_diffuse_patch_equals_a_new_frame(samples):
     _gl()
     from showroom.render.preview import Preview
 
-    refl, names = pc.colorchecker_reflectances()
-    scene = pc.patch_board(refl[:6], names[:6], "D65", cell_px=32)
+    refl, names = acc.colorchecker_reflectances()
+    scene = acc.patch_board(refl[:6], names[:6], "D65", cell_px=32)
     scene = scene.with_camera(position=(30.0, -20.0, 240.0), up=(0.2, 1.0, 0.0))
     with Preview(scene, samples=samples) as p:
         before = p.render().astype(int)
@@ -189,7 +189,7 @@ def _textured_scene(tmp_path):
     yy, xx = np.mgrid[0:32, 0:32] / 31.0
     tex = np.stack([0.2 + 0.7 * xx, 0.3 + 0.5 * yy, 0.8 - 0.6 * xx], -1)
     write_image(tmp_path / "base.png", tex, bit_depth="uint16", encoding="linear")
-    scene = pc.patch_board([Spectrum.constant(0.6)], ["grey"], "D65", cell_px=48)
+    scene = acc.patch_board([Spectrum.constant(0.6)], ["grey"], "D65", cell_px=48)
     m = scene.materials["m00"]
     texture = Texture(tmp_path / "base.png", "linear", 1.0, (1.0, 0, 0, 0, 1.0, 0))
     return scene.with_materials(replace(m, kind="fabric", base_colour=texture))
@@ -200,7 +200,7 @@ def test_a_dyed_base_colour_texture_is_remapped_in_place_as_a_fresh_build(tmp_pa
     # dye re-maps the texture (uploaded in place), so a changed preview equals a fresh one.
     _gl()
     from showroom.render.preview import Preview
-    from showroom.render.preview_colour import texel_lut
+    from showroom.render.preview.colour import texel_lut
 
     scene = _textured_scene(tmp_path)
     dyes = _dyes()

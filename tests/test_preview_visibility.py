@@ -1,4 +1,4 @@
-"""The preview's traced vertex visibility (showroom.render.preview_visibility) against closed
+"""The preview's traced vertex visibility (showroom.render.preview.visibility) against closed
 forms: the view factor from a differential area to a parallel coaxial disc, R²/(R² + h²)
 (Howell's catalogue of radiation configuration factors), the view factor of an unobstructed plane's
 sky, (1 + cos β)/2 for a normal tilted β from the zenith, and by symmetry a rectangle light half
@@ -42,7 +42,7 @@ def _receiver(normal=(0.0, 1.0, 0.0)):
 
 @pytest.mark.parametrize("ratio", [0.5, 1.0, 2.0])
 def test_sky_under_a_disc_is_one_minus_the_disc_view_factor(llvm, ratio):
-    from showroom.render.preview_visibility import bake_visibility
+    from showroom.render.preview.visibility import bake_visibility
 
     h = 1.0
     r = ratio * h
@@ -59,7 +59,7 @@ def test_sky_under_a_disc_is_one_minus_the_disc_view_factor(llvm, ratio):
 
 @pytest.mark.parametrize("beta", [0.0, 60.0, 90.0, 135.0])
 def test_an_unobstructed_plane_sees_the_sky_by_its_view_factor(llvm, beta):
-    from showroom.render.preview_visibility import bake_visibility
+    from showroom.render.preview.visibility import bake_visibility
 
     b = math.radians(beta)
     rv, rn, rf = _receiver((math.sin(b), math.cos(b), 0.0))
@@ -70,7 +70,7 @@ def test_an_unobstructed_plane_sees_the_sky_by_its_view_factor(llvm, beta):
 
 
 def test_a_shelf_over_half_the_light_hides_half_of_it(llvm):
-    from showroom.render.preview_visibility import bake_visibility
+    from showroom.render.preview.visibility import bake_visibility
     from showroom.model.lights import Light
     from showroom.io.spectrum_syntax import illuminant_spectrum
 
@@ -153,7 +153,7 @@ def test_velvet_under_a_uniform_sky_in_both_renderers(llvm, roughness):
     from showroom.render.mitsuba import sheen as ms
     from showroom.render.backends import render_scene
     from showroom.render.preview import Preview, preview_available
-    from showroom.render.preview_colour import srgb8_to_linear
+    from showroom.render.preview.colour import srgb8_to_linear
 
     dye = 0.3
     mu = np.linspace(0.0, 1.0, 4001)

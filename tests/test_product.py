@@ -272,7 +272,7 @@ def test_product_end_to_end_on_the_generated_cushion(llvm, cache, tmp_path, caps
     assert res["frame"]["product_share"] >= 0.3  # the product, not the stage, fills the frame
     page = (out / "index.html").read_text()
     assert page.count("<img") >= 4
-    from showroom.render.preview_colour import product_error_text
+    from showroom.render.preview.colour import product_error_text
 
     assert product_error_text() in page  # the preview's measured error on real products
     asset = load_gltf(out / "product.glb")

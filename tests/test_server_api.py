@@ -118,7 +118,7 @@ def test_preview_adaptation_turns_a_grey_under_a_neutral():
     from showroom.app.server.choices import resolve_illuminant
     from showroom.app.server.preview_service import adapt_to_d65
     from showroom.colour.encoding import srgb_encode
-    from showroom.render.preview_colour import illuminant_rgb
+    from showroom.render.preview.colour import illuminant_rgb
 
     a = resolve_illuminant("A").spectrum
     lit = 0.2 * illuminant_rgb(a)  # a 20 % grey lit by A, as the preview draws it (orange)
@@ -645,7 +645,7 @@ def test_headroom_keeps_a_bright_white_neutral_when_adapted():
     from showroom.app.server.choices import resolve_illuminant
     from showroom.app.server.preview_service import adapt_to_d65, adaptation_headroom
     from showroom.colour.encoding import srgb_encode
-    from showroom.render.preview_colour import illuminant_rgb
+    from showroom.render.preview.colour import illuminant_rgb
 
     for name in ("A", "FL11"):
         light = resolve_illuminant(name).spectrum

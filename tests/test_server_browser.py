@@ -257,7 +257,7 @@ def test_a_new_colour_reaches_the_3d_view_as_recoloured_textures(server, browser
 
 
 def test_the_page_says_which_views_are_colorimetric(server, browser):
-    from showroom.render.preview_colour import MEASURED_ERROR
+    from showroom.render.preview.colour import MEASURED_ERROR
 
     page = browser.new_page()
     page.goto(server + "/")
@@ -269,7 +269,7 @@ def test_the_page_says_which_views_are_colorimetric(server, browser):
     # The preview's measured error is stated, from the project's own measurement.
     assert f"mean ΔE00 {MEASURED_ERROR['exact']['mean_dE00']}" in page.inner_text(
         "#preview-error")
-    from showroom.render.preview_colour import product_error_text
+    from showroom.render.preview.colour import product_error_text
 
     assert product_error_text() in page.inner_text("#preview-error")  # per product and light
     page.close()

@@ -199,7 +199,7 @@ def test_both_renderers_match_the_closed_form_on_a_patch(mi, theta):
     from showroom.colour.spaces import linear_srgb_to_XYZ
     from showroom.render.backends import render_scene
     from showroom.render.preview import preview_available
-    from showroom.render.preview_colour import srgb8_to_linear
+    from showroom.render.preview.colour import srgb8_to_linear
 
     scene = _patch_scene(theta)
     expected = _closed_form_Y(theta)

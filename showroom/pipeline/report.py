@@ -34,7 +34,7 @@ def _img(src: str | None, alt: str, width: int = 220) -> str:
 
 
 def _product_error_text() -> str:
-    from ..render.preview_colour import product_error_text
+    from ..render.preview.colour import product_error_text
 
     return product_error_text()
 

@@ -41,7 +41,7 @@ DEFAULT_BACKEND = "mitsuba"
 RENDER_BACKENDS: dict[str, Renderer] = {}
 # Back-ends registered by importing a module (which calls register_backend).
 BACKEND_MODULES: dict[str, str] = {"mitsuba": "showroom.render.mitsuba.backend",
-                                   "pyrender": "showroom.render.preview"}
+                                   "pyrender": "showroom.render.preview.backend"}
 
 
 def register_backend(name: str, fn: Renderer) -> None:

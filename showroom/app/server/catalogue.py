@@ -263,7 +263,7 @@ def luminance_alpha(texture, alpha_dir: Path):
 def _sheen_for(sheen, dye: Spectrum):
     if sheen is None or sheen.strength <= 0:
         return sheen
-    from ...render.preview_colour import reflectance_rgb
+    from ...render.preview.colour import reflectance_rgb
     from ...io.spectrum_syntax import illuminant_spectrum
 
     rgb = np.clip(reflectance_rgb(dye, illuminant_spectrum("D65")), 0.0, None)

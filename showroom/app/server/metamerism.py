@@ -38,8 +38,8 @@ MEASURE_NOTE = (
 
 def light_white_XYZ(spectrum, observer=2) -> np.ndarray:
     """XYZ ``(3,)`` of a light's perfect white, ``Y = 1`` (1 nm sums on Mitsuba's grid, as the
-    renders integrate: :func:`~showroom.render.preview_colour.spectrum_XYZ_1nm`)."""
-    from ...render.preview_colour import spectrum_XYZ_1nm
+    renders integrate: :func:`~showroom.render.preview.colour.spectrum_XYZ_1nm`)."""
+    from ...render.preview.colour import spectrum_XYZ_1nm
 
     return spectrum_XYZ_1nm(None, spectrum, observer)
 
@@ -48,7 +48,7 @@ def dye_inconstancy(dye, light_1, light_2, observer=2) -> float:
     """The measure for the dye alone, from spectra (no render): a flat patch of reflectance
     ``dye`` lit by ``light_1`` and by ``light_2`` (:class:`~showroom.model.Spectrum`
     each), CIE 15:2004 eq. 7.1–7.3 on Mitsuba's 1 nm grid, then :func:`colour_inconstancy_map`."""
-    from ...render.preview_colour import spectrum_XYZ_1nm
+    from ...render.preview.colour import spectrum_XYZ_1nm
 
     return float(colour_inconstancy_map(
         spectrum_XYZ_1nm(dye, light_1, observer), light_white_XYZ(light_1, observer),

@@ -5,7 +5,7 @@ in one thread avoids switching them between threads).  A built :class:`~showroom
 Preview` is kept per *structure* (product, variant, recoloured part, illuminant, size), its
 part's colour layers rendered with its first frame: a new colour on the same structure is a
 :meth:`~showroom.render.preview.Preview.recolour` in image space (milliseconds, within a code
-value of a new frame: :mod:`showroom.render.preview_update`), or one frame where the part
+value of a new frame: :mod:`showroom.render.preview.update`), or one frame where the part
 needs it (a dye-mapped texture, the ground).  Frames stay in linear light up to the display
 transform, which is applied once and encoded exactly.  Finished PNGs are kept by their full
 request, identical requests in flight share one render, and at most ``max_pending`` distinct
@@ -17,7 +17,7 @@ the light's own colour cast.  The whole frame (background, stage and product) is
 one transform, and clipped only after it: frames are rendered with exposure headroom
 (:func:`adaptation_headroom`) so that the light's cast does not clip a channel first.
 
-A preview is for looking, not measuring (:data:`~showroom.render.preview_colour.PREVIEW_NOTE`):
+A preview is for looking, not measuring (:data:`~showroom.render.preview.colour.PREVIEW_NOTE`):
 the PNG says so in a ``tEXt`` chunk and the response in a header.
 """
 
@@ -93,7 +93,7 @@ def adapt_to_d65(rgb8: np.ndarray, spectrum, headroom: float = 1.0) -> np.ndarra
     way), clipped to the sRGB gamut.  ``headroom``: the frame was rendered at ``1/headroom``
     of its exposure (:func:`adaptation_headroom`), so its linear values are multiplied back
     before the adaptation and only the adapted picture is clipped."""
-    from ...render.preview_colour import srgb8_to_linear
+    from ...render.preview.colour import srgb8_to_linear
 
     return display_frame(srgb8_to_linear(rgb8), spectrum, headroom, adapt=True)
 
@@ -102,7 +102,7 @@ def unadapted(rgb8: np.ndarray, headroom: float = 1.0) -> np.ndarray:
     """The frame at its full exposure (``headroom`` as in :func:`adapt_to_d65`), clipped."""
     if headroom == 1.0:
         return rgb8
-    from ...render.preview_colour import srgb8_to_linear
+    from ...render.preview.colour import srgb8_to_linear
 
     return display_frame(srgb8_to_linear(rgb8), None, headroom, adapt=False)
 
@@ -113,8 +113,8 @@ def display_frame(linear: np.ndarray, spectrum, headroom: float = 1.0,
     rendered at ``1/headroom`` of its exposure) as the 8-bit sRGB picture shown: multiplied
     back by ``headroom``, adapted to D65 from ``spectrum``'s white where ``adapt``
     (:func:`adapt_to_d65`), clipped and encoded (IEC 61966-2-1, exactly:
-    :func:`~showroom.render.preview_update.encode_srgb8`)."""
-    from ...render.preview_update import encode_pixels
+    :func:`~showroom.render.preview.update.encode_srgb8`)."""
+    from ...render.preview.update import encode_pixels
 
     linear = np.asarray(linear, dtype=np.float64)
     flat = np.ascontiguousarray(linear.reshape(-1, 3))
@@ -192,7 +192,7 @@ class _Entry:
             shown = self.shown[adapt] = display_frame(p.linear_view(), spectrum,
                                                       self.headroom, adapt)
         elif len(changed):
-            from ...render.preview_update import encode_pixels
+            from ...render.preview.update import encode_pixels
 
             encode_pixels(p.linear_view().reshape(-1, 3), changed,
                           display_matrix(spectrum, self.headroom, adapt), shown.reshape(-1, 3))
@@ -354,7 +354,7 @@ class PreviewService:
 
     @staticmethod
     def _encode(image: np.ndarray, info: dict, fut: concurrent.futures.Future) -> None:
-        from ...render.preview_colour import PREVIEW_NOTE
+        from ...render.preview.colour import PREVIEW_NOTE
 
         try:
             # zlib level 3: a third of level 6's time for a third more bytes, on loopback

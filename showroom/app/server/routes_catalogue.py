@@ -192,7 +192,7 @@ def _glb_export_available() -> bool:
 
 def _preview_error() -> dict:
     """The pyrender preview's measured colour error (for the page's statement)."""
-    from ...render.preview_colour import (MEASURED_ERROR, MEASURED_PRODUCT_ERROR,
+    from ...render.preview.colour import (MEASURED_ERROR, MEASURED_PRODUCT_ERROR,
                                           product_error_text)
 
     return {"scene": MEASURED_ERROR["scene"], "reference": MEASURED_ERROR["reference"],

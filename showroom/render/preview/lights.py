@@ -1,7 +1,7 @@
 """The preview's lights and camera: area lights as Lambertian spot lights matched to the
 rectangle's irradiance (and drawn as emissive quads), directional lights, the sky-over-ground
 ambient with the ground's one-bounce reflection, and the camera.  :class:`PreviewLights` is a
-part of :class:`~showroom.render.preview_scene.Preview`."""
+part of :class:`~showroom.render.preview.scene.Preview`."""
 
 from __future__ import annotations
 
@@ -9,8 +9,10 @@ import math
 
 import numpy as np
 
-from .preview_colour import illuminant_rgb, rectangle_irradiance
-from ..io.meshes import load_mesh
+from ...errors import ShowroomError
+from ...io.meshes import load_mesh
+from .colour import illuminant_rgb, rectangle_irradiance
+from .visibility import bake_visibility
 
 # Lambertian emitter ↔ pyrender's own spot cone (gamma and raw modes): its fall-off
 # min(1, cosθ / c)² carries the Lambertian flux π·I₀ when 2π(1 − 2c/3) = π, c = 3/4.
@@ -36,7 +38,7 @@ def _pose_towards(position, direction, up=(0.0, 1.0, 0.0)) -> np.ndarray:
 
 
 class PreviewLights:
-    """The lights-and-camera half of :class:`~showroom.render.preview_scene.Preview`."""
+    """The lights-and-camera half of :class:`~showroom.render.preview.scene.Preview`."""
 
     def _add_lights(self) -> None:
         pr = self._pr
@@ -89,13 +91,10 @@ class PreviewLights:
         self._ground_light()
 
     def _bake_visibility(self) -> dict:
-        """Each object's traced vertex visibility (:mod:`~showroom.render.preview_visibility`);
+        """Each object's traced vertex visibility (:mod:`~showroom.render.preview.visibility`);
         the ground is not traced and blocks nothing (rays that reach it see its bounce).  The
         key is the area light where the scene has one; with several, their spots stay
         unshadowed."""
-        from ..errors import ShowroomError
-        from .preview_visibility import bake_visibility
-
         found = self._find_ground()
         ground = found[0].name if found is not None else None
         area = [light for light in self.scene.lights if light.kind == "area"]

@@ -1,5 +1,5 @@
 """The preview's exact colour mode: pyrender 0.1.45's ``mesh.frag`` patched at run time
-(:data:`SHADER_PATCHES`, the Charlie sheen and environment-BRDF helpers in ``_SHEEN_GLSL``) and the
+(:data:`SHADER_PATCHES`, the Charlie sheen and environment-BRDF helpers in ``SHEEN_GLSL``) and the
 renderer classes that use the patched copy and upload showroom's per-material uniforms."""
 
 from __future__ import annotations
@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .preview_env import PreviewUnavailable, _destroy_egl_context, import_pyrender
+from .env import PreviewUnavailable, destroy_egl_context, import_pyrender
 
-_FRAMEBUFFER_LOCK = threading.RLock()  # re-entered: a segmentation frame sets up a framebuffer
+FRAMEBUFFER_LOCK = threading.RLock()  # re-entered: a segmentation frame sets up a framebuffer
 
-_SHEEN_GLSL = """
+SHEEN_GLSL = """
 // 1: linear, unclamped light out, for a float framebuffer (preview_update); 0: sRGB.
 uniform int showroom_linear_output;
 #ifdef TEXCOORD_0_LOC
@@ -100,7 +100,7 @@ SHADER_PATCHES = (
     # Helpers: a texture's placement, and the Charlie sheen (Estevez & Kulla 2017, as
     # KHR_materials_sheen; showroom.render.mitsuba.sheen has the same model for Mitsuba).
     ("const float min_roughness = 0.04;\n",
-     "const float min_roughness = 0.04;\n" + _SHEEN_GLSL),
+     "const float min_roughness = 0.04;\n" + SHEEN_GLSL),
     ("    vec3 dialectric_spec = vec3(min_roughness);\n"
      "    vec3 c_diff = mix(vec3(0.0), base_color.rgb * (1 - min_roughness), 1.0 - metallic);\n",
      "    vec3 dialectric_spec = vec3(material.coat_f0);\n"
@@ -220,7 +220,7 @@ SHADER_PATCHES = (
 )
 
 
-def _patch_shader(text: str) -> str:
+def patch_shader(text: str) -> str:
     for old, new in SHADER_PATCHES:
         if text.count(old) != 1:
             raise PreviewUnavailable(
@@ -232,7 +232,7 @@ def _patch_shader(text: str) -> str:
 
 
 @functools.lru_cache(maxsize=1)
-def _shader_dir() -> str:
+def shader_dir() -> str:
     """A per-process copy of pyrender's shaders with mesh.frag patched (removed at exit)."""
     import pyrender
 
@@ -242,12 +242,12 @@ def _shader_dir() -> str:
     for f in src.iterdir():
         if f.is_file():
             shutil.copyfile(f, dst / f.name)
-    (dst / "mesh.frag").write_text(_patch_shader((src / "mesh.frag").read_text()))
+    (dst / "mesh.frag").write_text(patch_shader((src / "mesh.frag").read_text()))
     return str(dst)
 
 
 @functools.lru_cache(maxsize=1)
-def _showroom_classes():
+def showroom_classes():
     """pyrender's ``Renderer`` and ``OffscreenRenderer`` using the patched shader and setting the
     per-material coat uniform (classes made on first use: pyrender is imported lazily)."""
     pyrender = import_pyrender()
@@ -263,13 +263,13 @@ def _showroom_classes():
 
         def __init__(self, *args, **kwargs):
             super().__init__(*args, **kwargs)
-            self._program_cache = ShaderProgramCache(shader_dir=_shader_dir())
+            self._program_cache = ShaderProgramCache(shader_dir=shader_dir())
 
         def _configure_main_framebuffer(self):
             # pyrender hard-codes 4 samples in this call; substitute ours while it runs (the
             # module-level lock keeps two renderers from swapping the function at once).
             samples = int(self.samples)
-            with _FRAMEBUFFER_LOCK:
+            with FRAMEBUFFER_LOCK:
                 original = renderer_module.glRenderbufferStorageMultisample
                 renderer_module.glRenderbufferStorageMultisample = (
                     lambda target, _n, fmt, w, h: original(target, samples, fmt, w, h))
@@ -283,7 +283,7 @@ def _showroom_classes():
                 return super().render(scene, flags, seg_node_map)
             # pyrender turns multisampling off for segmentation; kept on, a segmentation
             # render gives each pixel's coverage, as anti-aliased as the colour frame.
-            with _FRAMEBUFFER_LOCK:
+            with FRAMEBUFFER_LOCK:
                 original = renderer_module.glDisable
                 renderer_module.glDisable = (
                     lambda cap: None if cap == renderer_module.GL_MULTISAMPLE else original(cap))
@@ -296,7 +296,7 @@ def _showroom_classes():
             if not flags & skip:
                 m = primitive.material
                 program.set_uniform("material.coat_f0", float(getattr(m, "showroom_coat_f0", 0.0)))
-                uniforms = getattr(m, "showroom_uniforms", None) or _DEFAULT_UNIFORMS
+                uniforms = getattr(m, "showroom_uniforms", None) or DEFAULT_UNIFORMS
                 for name, value in uniforms.items():
                     if name in ("sheen_E", "sheen_S"):
                         for k, v in enumerate(value):
@@ -324,7 +324,7 @@ def _showroom_classes():
         def delete(self):
             platform = self._platform
             if platform is not None and hasattr(platform, "_egl_context"):
-                platform.delete_context = functools.partial(_destroy_egl_context, platform)
+                platform.delete_context = functools.partial(destroy_egl_context, platform)
             super().delete()
 
     return ShowroomRenderer, PreviewOffscreenRenderer
@@ -342,7 +342,7 @@ def unpack_rows_tightly() -> None:
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1)
 
 
-_DEFAULT_UNIFORMS = {
+DEFAULT_UNIFORMS = {
     "sheen_colour": np.zeros(3, np.float32), "sheen_weight": 0.0, "sheen_roughness": 0.5,
     "uv_base": np.eye(4, dtype=np.float32), "uv_normal": np.eye(4, dtype=np.float32),
     "uv_mr": np.eye(4, dtype=np.float32), "uv_occlusion": np.eye(4, dtype=np.float32),
@@ -351,7 +351,7 @@ _DEFAULT_UNIFORMS = {
 }
 
 
-def _uv4(m3) -> np.ndarray:
+def uv4(m3) -> np.ndarray:
     """A 3×3 homogeneous texture placement as the 4×4 the shader takes (u, v, 0, 1)."""
     m = np.eye(4, dtype=np.float32)
     m3 = np.asarray(m3, dtype=np.float64)

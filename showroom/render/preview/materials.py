@@ -1,7 +1,7 @@
 """Scene materials as pyrender materials for the preview: textures read in linear light, the
 exact mode's texel mapping (what the spectral renderer shows under the reference light), data maps,
 per-material uniforms (texture placements, occlusion, sheen) and meshes.  :class:`PreviewMaterials`
-is a part of :class:`~showroom.render.preview_scene.Preview`."""
+is a part of :class:`~showroom.render.preview.scene.Preview`."""
 
 from __future__ import annotations
 
@@ -11,23 +11,22 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from .preview_colour import albedo_rgb, apply_texel_lut, texel_lut
-from .preview_shader import _DEFAULT_UNIFORMS, _uv4
-from ..io.meshes import load_mesh
+from ...colour.encoding import srgb_decode, srgb_encode
+from ...errors import InputError
+from ...io.images import oiio_message
+from ...io.meshes import load_mesh, mesh_has_uv
+from ..mitsuba.sheen import albedo_lookup, sheen_spectrum
+from .colour import albedo_rgb, apply_texel_lut, texel_lut
+from .shader import DEFAULT_UNIFORMS, uv4
 
 
-def _read_texture(tex) -> np.ndarray:
+def read_texture(tex) -> np.ndarray:
     """A texture's values ``(H, W, C)`` float64 in linear light (grey maps have C = 1)."""
     import OpenImageIO as oiio
-
-    from ..colour.encoding import srgb_decode
 
     path = Path(tex.path)
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        from ..io.images import oiio_message  # OpenImageIO's several lines as one
-
         msg = oiio_message(oiio.geterror()) or "unknown format"
         raise InputError(f"cannot read texture ({msg})",
                          path)
@@ -47,7 +46,7 @@ def _read_texture(tex) -> np.ndarray:
 _TEXEL_SAMPLE = 1 << 14  # texels a large texture's table mapping is fitted on
 
 
-def _map_texels(lut, texels: np.ndarray) -> np.ndarray:
+def map_texels(lut, texels: np.ndarray) -> np.ndarray:
     """:func:`apply_texel_lut` on a texture; on a large one (a 2048² map: 1.5 s here) by the
     3×3 matrix that best maps a random sample of its texels to the table's values (least
     squares; the table is smooth over one texture's colours), 50 ms."""
@@ -69,7 +68,7 @@ def _resample(image: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return zoom(image, f, order=1, grid_mode=True, mode="grid-wrap")
 
 
-class _MaterialState:
+class MaterialState:
     """One scene material in pyrender: the pyrender material shared by its primitives, the
     scale moved out of its texture, and how its colour was made."""
 
@@ -90,8 +89,6 @@ def ambient_scaling(mu_o, weight: float, roughness: float, n: int = 257) -> np.n
     integrated over a uniform hemisphere of incident light, cosine-weighted), with E the sheen's
     directional albedo at ``roughness``.  Less than the view-side factor 1 − w·E(μo) alone,
     which lets a velvet's base reflect up to ~20 % too much ambient light."""
-    from .mitsuba.sheen import albedo_lookup
-
     mu_i = np.linspace(0.0, 1.0, n)
     e_i = albedo_lookup(mu_i, np.full(n, roughness))
     e_o = albedo_lookup(np.asarray(mu_o, np.float64), np.full(np.shape(mu_o), roughness))
@@ -100,9 +97,9 @@ def ambient_scaling(mu_o, weight: float, roughness: float, n: int = 257) -> np.n
 
 
 class PreviewMaterials:
-    """The material half of :class:`~showroom.render.preview_scene.Preview` (its building)."""
+    """The material half of :class:`~showroom.render.preview.scene.Preview` (its building)."""
 
-    def _material_state(self, name: str) -> _MaterialState:
+    def _material_state(self, name: str) -> MaterialState:
         if name in self._materials:
             return self._materials[name]
         pr = self._pr
@@ -130,7 +127,7 @@ class PreviewMaterials:
         if self.colour != "exact" and m.kind != "plastic":
             self.notes.append(f"colour mode {self.colour!r}: pyrender's 4 % white specular is "
                               "added to fabrics and diffuse surfaces")
-        state = _MaterialState(name, m, prm, scale, uv)
+        state = MaterialState(name, m, prm, scale, uv)
         self._materials[name] = state
         self._set_colour(state, m.dye)
         return state
@@ -140,16 +137,16 @@ class PreviewMaterials:
         pr = self._pr
         layers = []
         if m.alpha is not None:  # grey: its first channel
-            layers.append(("alpha", m.alpha, _read_texture(m.alpha)[..., :1] * m.alpha.factor))
+            layers.append(("alpha", m.alpha, read_texture(m.alpha)[..., :1] * m.alpha.factor))
         if m.base_colour is not None:
-            v = _read_texture(m.base_colour)
+            v = read_texture(m.base_colour)
             v = np.broadcast_to(v, v.shape[:2] + (3,)) * m.base_colour.factor
             if self.colour == "exact":
                 # Each texel as the spectral renderer upsamples it, times the dye, under the
                 # reference light (texel_lut): not the texel's D65 RGB times the light's RGB.
                 lut = texel_lut(m.dye, self.reference.spectrum, self.observer, self._white)
                 if lut is not None:
-                    v = _map_texels(lut, v)
+                    v = map_texels(lut, v)
             layers.append(("base_colour", m.base_colour, v))
         if not layers:
             uv = m.normal.uv_matrix() if m.normal is not None else np.eye(3)
@@ -173,8 +170,6 @@ class PreviewMaterials:
         self._texture_means[m.name] = linear.reshape(-1, 3).mean(axis=0)
         v = linear / scale
         if self.colour != "exact":  # pyrender's shader decodes base-colour textures as sRGB
-            from ..colour.encoding import srgb_encode
-
             v = srgb_encode(v)
         data = np.rint(np.clip(v, 0.0, 1.0) * 255.0).astype(np.uint8)
         return pr.Texture(source=data, source_channels="RGB"), scale, uv
@@ -183,7 +178,7 @@ class PreviewMaterials:
         """A linear data map (metallic-roughness, occlusion) as an 8-bit pyrender texture."""
         if tex is None:
             return None
-        v = _read_texture(tex)
+        v = read_texture(tex)
         v = np.repeat(v[..., :1], 3, axis=-1) if v.shape[-1] < 3 else v[..., :3]
         data = np.rint(np.clip(v, 0.0, 1.0) * 255.0).astype(np.uint8)
         return self._pr.Texture(source=data, source_channels="RGB")
@@ -191,11 +186,11 @@ class PreviewMaterials:
     def _uniforms(self, m, uv_base) -> dict:
         """The exact mode's per-material uniforms: texture placements, occlusion, sheen."""
         def place(tex):
-            return _uv4(tex.uv_matrix() if tex is not None else np.eye(3))
+            return uv4(tex.uv_matrix() if tex is not None else np.eye(3))
 
-        out = dict(_DEFAULT_UNIFORMS)
+        out = dict(DEFAULT_UNIFORMS)
         out["ground_light"] = np.asarray(self._ambient, np.float32)  # until a ground is found
-        out.update(uv_base=_uv4(uv_base), uv_normal=place(m.normal),
+        out.update(uv_base=uv4(uv_base), uv_normal=place(m.normal),
                    uv_mr=place(m.metallic_roughness), uv_occlusion=place(m.occlusion))
         if m.occlusion is not None:
             out["occlusion_set"] = int(m.occlusion.texcoord)
@@ -209,15 +204,13 @@ class PreviewMaterials:
         reference light), its weight max(C), roughness, and E(μ) at that roughness; a sheen
         map enters by its mean, a roughness map by its mean alpha channel (one value per
         material here)."""
-        from .mitsuba.sheen import albedo_lookup, sheen_spectrum
-
         sheen = m.sheen
         colour, _ = albedo_rgb(sheen_spectrum(tuple(float(c) for c in sheen.colour)),
                                self.reference.spectrum, self.observer, self._white)
         weight = float(sheen.strength)
         rough = float(sheen.roughness)
         if sheen.texture is not None:
-            v = _read_texture(sheen.texture) * sheen.texture.factor
+            v = read_texture(sheen.texture) * sheen.texture.factor
             mean = v[..., :3].reshape(-1, v.shape[-1] if v.shape[-1] < 3 else 3).mean(axis=0)
             colour = colour * (mean if mean.size == 3 else float(mean[0]))
             weight *= float(v[..., :3].max(axis=-1).mean()) if v.shape[-1] >= 3 else \
@@ -225,7 +218,7 @@ class PreviewMaterials:
             self.notes.append(f"material {m.name!r}: its sheen map enters the preview by its "
                               "mean")
         if sheen.roughness_texture is not None:
-            v = _read_texture(sheen.roughness_texture)
+            v = read_texture(sheen.roughness_texture)
             rough *= float(v[..., min(3, v.shape[-1] - 1)].mean())
             self.notes.append(f"material {m.name!r}: its sheen roughness map enters the preview "
                               "by its mean")
@@ -239,7 +232,7 @@ class PreviewMaterials:
     def _normal_texture(self, m):
         if m.normal is None:
             return None
-        v = _read_texture(replace(m.normal, encoding="linear"))
+        v = read_texture(replace(m.normal, encoding="linear"))
         if v.shape[-1] != 3:
             raise InputError("a normal map needs three channels", m.normal.path)
         n = v * 2.0 - 1.0
@@ -249,9 +242,7 @@ class PreviewMaterials:
         data = np.rint(np.clip((n + 1.0) * 0.5, 0, 1) * 255.0).astype(np.uint8)
         return self._pr.Texture(source=data, source_channels="RGB")
 
-    def _mesh(self, obj, state: _MaterialState, colour0=None):
-        from ..io.meshes import mesh_has_uv
-
+    def _mesh(self, obj, state: MaterialState, colour0=None):
         pr = self._pr
         tm = load_mesh(obj.mesh)
         kwargs = {}

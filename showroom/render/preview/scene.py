@@ -1,6 +1,6 @@
 """The :class:`Preview`: a scene in pyrender, built once (materials from
-:mod:`~showroom.render.preview_materials`, lights from :mod:`~showroom.render.preview_lights`,
-the shader from :mod:`~showroom.render.preview_shader`), rendered and recoloured many times."""
+:mod:`~showroom.render.preview.materials`, lights from :mod:`~showroom.render.preview.lights`,
+the shader from :mod:`~showroom.render.preview.shader`), rendered and recoloured many times."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ import threading
 
 import numpy as np
 
-from ..errors import InputError
-from .preview_colour import (
+from ...colour.encoding import srgb_encode
+from ...errors import InputError
+from .colour import (
     GAMMA,
     MEASURED_ERROR,
     MEASURED_PRODUCT_ERROR,
@@ -20,11 +21,11 @@ from .preview_colour import (
     illuminant_rgb,
     reference_light,
 )
-from .preview_env import import_pyrender
-from .preview_lights import PreviewLights
-from .preview_materials import PreviewMaterials, _MaterialState
-from .preview_shader import _shader_dir
-from .preview_update import PreviewUpdates
+from .env import import_pyrender
+from .lights import PreviewLights
+from .materials import MaterialState, PreviewMaterials
+from .shader import shader_dir
+from .update import PreviewUpdates
 
 COLOUR_MODES = {
     "exact": "showroom's patched shader: sRGB output (IEC 61966-2-1), Lambertian fabrics, "
@@ -65,7 +66,7 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         Observer for spectra → XYZ (sRGB is defined for 2°).
     visibility : bool
         Exact mode: trace each vertex's visibility of the area light, the sky and the ground
-        once, at build (:mod:`~showroom.render.preview_visibility`: soft shadows and ambient
+        once, at build (:mod:`~showroom.render.preview.visibility`: soft shadows and ambient
         occlusion at vertex resolution).
 
     Thread-safe: one lock serialises frames and changes (an OpenGL context is current in one
@@ -107,13 +108,13 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         self.last_changed = None  # the pixels the last recolour() changed (None: all)
         self._pr = import_pyrender()
         if colour == "exact":
-            _shader_dir()  # the shader patched now: a mismatch fails before any work
+            shader_dir()  # the shader patched now: a mismatch fails before any work
         ref = reference_light(scene)
         if ref is None:
             raise InputError("the scene has no lights")
         self.reference = ref
         self._white = illuminant_rgb(ref.spectrum, observer)
-        self._materials: dict[str, _MaterialState] = {}
+        self._materials: dict[str, MaterialState] = {}
         self._nodes: dict[str, object] = {}
         self._texture_means: dict[str, np.ndarray] = {}
         self._build()
@@ -131,8 +132,6 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         # colour bypasses the shader, so it is written encoded.
         bg = np.clip(ambient, 0.0, 1.0)
         if self.colour == "exact":
-            from ..colour.encoding import srgb_encode
-
             bg = srgb_encode(bg)
         else:
             bg = bg ** (1 / GAMMA)

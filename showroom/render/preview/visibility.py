@@ -28,6 +28,8 @@ import math
 
 import numpy as np
 
+from ..mitsuba.variants import import_mitsuba, select_variant
+
 log = logging.getLogger("showroom.render")
 
 HEMISPHERE_RAYS = 64
@@ -79,8 +81,6 @@ def _edge_length(v: np.ndarray, faces) -> np.ndarray:
 
 def _mitsuba_scene(meshes):
     """A Mitsuba scene of the ``(vertices, faces)`` world-space meshes (geometry only)."""
-    from .mitsuba.variants import import_mitsuba, select_variant
-
     mi = import_mitsuba()
     if mi.variant() is None:  # any variant traces geometry; the process's own is kept
         select_variant(None)

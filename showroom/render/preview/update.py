@@ -22,7 +22,7 @@ which allows 2; ``benchmarks/bench_preview.py``), where the nodes 0, ½ and 1 al
 
 What needs a new frame (:attr:`PreviewUpdates.recolour_fell_back`): the other colour modes
 (8-bit frames from pyrender's own pipeline); a material with a base-colour texture in the exact
-mode (each texel is mapped through the dye's spectrum, :func:`~showroom.render.preview_colour.
+mode (each texel is mapped through the dye's spectrum, :func:`~showroom.render.preview.colour.
 texel_lut`: the texture is re-mapped and re-uploaded in place, then one frame); the ground,
 whose colour is the ambient light from below for every other surface; a new sheen with the dye
 (:meth:`PreviewUpdates.recolour`'s ``sheen``); and no frame yet.
@@ -35,10 +35,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..errors import InputError, ShowroomError
-from .preview_colour import GAMMA22_TO_SRGB, albedo_rgb
-from .preview_env import PreviewUnavailable, _first_line
-from .preview_shader import _FRAMEBUFFER_LOCK, _showroom_classes, unpack_rows_tightly
+from ...colour.encoding import srgb_encode
+from ...errors import InputError, ShowroomError
+from .colour import GAMMA22_TO_SRGB, albedo_rgb
+from .env import PreviewUnavailable, first_line
+from .shader import DEFAULT_UNIFORMS, FRAMEBUFFER_LOCK, showroom_classes, unpack_rows_tightly
 
 __all__ = ["encode_srgb8", "encode_pixels", "PreviewUpdates", "LAYER_ALBEDOS", "layer_weights"]
 
@@ -58,8 +59,6 @@ _BINS = 4096  # linear [0, 1] in bins of 1/4096: at most one code boundary in ea
 def _reference_codes(linear) -> np.ndarray:
     """``rint(255 · encode(clip(x, 0, 1)))``: IEC 61966-2-1 eq. 2 on float64, the definition
     :func:`encode_srgb8` reproduces."""
-    from ..colour.encoding import srgb_encode
-
     x = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
     return np.rint(srgb_encode(x) * 255.0).astype(np.uint8)
 
@@ -185,7 +184,7 @@ def _linear_classes():
                            glBlitFramebuffer, glReadPixels)
     from pyrender.constants import RenderFlags
 
-    shader_renderer, offscreen = _showroom_classes()
+    shader_renderer, offscreen = showroom_classes()
     skip = RenderFlags.DEPTH_ONLY | RenderFlags.SEG | RenderFlags.FLAT
 
     def as_float(fmt):
@@ -195,7 +194,7 @@ def _linear_classes():
         linear_bg = None  # the clear colour in linear light (the scene's is encoded)
 
         def _configure_main_framebuffer(self):
-            with _FRAMEBUFFER_LOCK:
+            with FRAMEBUFFER_LOCK:
                 single = renderer_module.glRenderbufferStorage
                 multi = renderer_module.glRenderbufferStorageMultisample
                 renderer_module.glRenderbufferStorage = (
@@ -300,7 +299,7 @@ class _Layers:
 
 
 class PreviewUpdates:
-    """The frames and colour changes of :class:`~showroom.render.preview_scene.Preview`
+    """The frames and colour changes of :class:`~showroom.render.preview.scene.Preview`
     (module docstring): :meth:`render`, :meth:`linear`, :meth:`recolour`, :meth:`set_dye`,
     :meth:`set_albedo`."""
 
@@ -314,12 +313,12 @@ class PreviewUpdates:
                     renderer._renderer.linear_bg = np.append(
                         np.clip(self._ambient, 0.0, 1.0), 1.0)
                 else:
-                    renderer = _showroom_classes()[1](self.width, self.height, 4, patched=False)
+                    renderer = showroom_classes()[1](self.width, self.height, 4, patched=False)
             except ShowroomError:
                 raise
             except Exception as exc:  # noqa: BLE001 - EGL/GL failures come as many types
                 raise PreviewUnavailable(
-                    f"no off-screen OpenGL context ({type(exc).__name__}: {_first_line(exc)}); "
+                    f"no off-screen OpenGL context ({type(exc).__name__}: {first_line(exc)}); "
                     "install Mesa's EGL (scripts/setup.sh) or set PYOPENGL_PLATFORM"
                 ) from None
             self._renderer = renderer
@@ -454,14 +453,12 @@ class PreviewUpdates:
 
     def _set_sheen(self, state, sheen) -> None:
         """``state``'s sheen replaced (its uniforms; its layers, which hold the old one, go)."""
-        from .preview_shader import _DEFAULT_UNIFORMS
-
         m = replace(state.material, sheen=sheen)
         state.material = m
         uniforms = state.pr_material.showroom_uniforms
         if uniforms is not None:
             for key in ("sheen_colour", "sheen_weight", "sheen_roughness"):
-                uniforms[key] = _DEFAULT_UNIFORMS[key]
+                uniforms[key] = DEFAULT_UNIFORMS[key]
             uniforms.pop("sheen_E", None)
             if sheen is not None and m.kind != "diffuse" and sheen.strength > 0:
                 uniforms.update(self._sheen_uniforms(m))

@@ -17,7 +17,7 @@ import sys
 
 import numpy as np
 
-from ..errors import ShowroomError
+from ...errors import ShowroomError
 
 log = logging.getLogger("showroom.render")
 
@@ -65,11 +65,11 @@ def import_pyrender(interactive: bool = False):
         ) from None
     except Exception as exc:  # noqa: BLE001 - PyOpenGL raises various errors for missing libGL/EGL
         raise PreviewUnavailable(f"pyrender could not load OpenGL: {type(exc).__name__}: "
-                                 f"{_first_line(exc)}") from None
+                                 f"{first_line(exc)}") from None
     return pyrender
 
 
-def _first_line(exc) -> str:
+def first_line(exc) -> str:
     text = str(exc).strip()
     return text.splitlines()[0] if text else repr(exc)
 
@@ -85,11 +85,11 @@ def preview_available() -> tuple[bool, str]:
     except PreviewUnavailable as exc:
         return False, str(exc)
     except Exception as exc:  # noqa: BLE001 - EGL/GL failures come as many types
-        return False, f"no off-screen OpenGL context ({type(exc).__name__}: {_first_line(exc)})"
+        return False, f"no off-screen OpenGL context ({type(exc).__name__}: {first_line(exc)})"
     return True, ""
 
 
-def _destroy_egl_context(platform) -> None:
+def destroy_egl_context(platform) -> None:
     """Destroy one pyrender EGL platform's context.  pyrender's own ``delete_context`` also calls
     ``eglTerminate`` on the display, which all renderers of a process share (EGL's default
     device), and so kills every other live renderer; the display stays initialised instead."""

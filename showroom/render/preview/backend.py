@@ -1,0 +1,72 @@
+"""The pyrender back-end (``"pyrender"``, :class:`~showroom.render.protocol.Renderer`): one preview
+frame of a scene as a :class:`~showroom.render.protocol.RenderResult` marked not colorimetric, and
+its registration with :mod:`showroom.render.backends`.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ...colour.spaces import linear_srgb_to_XYZ
+from ...errors import InputError
+from ..backends import register_backend
+from ..protocol import RenderResult, apply_options
+from .colour import PREVIEW_NOTE, illuminant_rgb, reference_light, srgb8_to_linear
+from .env import import_pyrender
+from .scene import DEFAULT_COLOUR_MODE, Preview
+
+__all__ = ["render_pyrender"]
+
+
+def render_pyrender(scene, *, illuminant=None, spp=None, size=None, variant=None, seed=None,
+                    progress: bool = True, colourway=None, colour: str = DEFAULT_COLOUR_MODE,
+                    rfilter: str = "gaussian", **options):
+    """The ``"pyrender"`` back-end of :mod:`showroom.render.backends`: one preview frame as a
+    :class:`~showroom.render.protocol.RenderResult` with ``colorimetric=False``; its XYZ is the
+    8-bit sRGB frame decoded (IEC 61966-2-1) on the render's scale (the frame rendered with an
+    exposure of 1 / the largest channel of the reference light's white, unless ``exposure`` is
+    given, so that a warm light's whites do not clip, and scaled back), filtered by
+    ``rfilter``: ``"gaussian"`` (default) Mitsuba's default pixel filter, ``"box"`` the 4×
+    multisampled frame as it is.  ``spp``, ``variant`` and
+    ``seed`` mean nothing to a rasteriser and are ignored; ``colour`` and the other keywords of
+    :class:`Preview` pass through."""
+    t0 = time.perf_counter()
+    scene = apply_options(scene, illuminant=illuminant, size=size, colourway=colourway)
+    import_pyrender()
+    t1 = time.perf_counter()
+    if "exposure" not in options and scene.lights:
+        # Headroom: an 8-bit frame clips at 1, and the white of a warm light (A) reaches linear
+        # red ≈ 1.8 unadapted; the frame is rendered darker by that much and scaled back.
+        ref = reference_light(scene)
+        options["exposure"] = 1.0 / max(1.0, float(np.max(illuminant_rgb(ref.spectrum))))
+    exposure = float(options.get("exposure", 1.0))
+    with Preview(scene, colour=colour, **options) as p:
+        t2 = time.perf_counter()
+        image = p.render()
+        t3 = time.perf_counter()
+        info = p.info()
+    linear = srgb8_to_linear(image) / exposure
+    if rfilter == "gaussian":
+        # Mitsuba's default reconstruction filter (a Gaussian of σ = 0.5 px), as the physical
+        # render's pixels have it: silhouettes and texture edges then compare like for like.
+        from scipy.ndimage import gaussian_filter
+
+        linear = np.stack([gaussian_filter(linear[..., c], 0.5, mode="nearest", truncate=4.0)
+                           for c in range(3)], -1)
+    elif rfilter != "box":
+        raise InputError(f"reconstruction filter {rfilter!r}; choose gaussian or box")
+    xyz = linear_srgb_to_XYZ(linear).astype(np.float32)
+    t4 = time.perf_counter()
+    timings = {"setup": t1 - t0, "build": t2 - t1, "render": t3 - t2, "convert": t4 - t3,
+               "total": t4 - t0}
+    return RenderResult(
+        xyz=xyz, backend="pyrender", variant=colour, spp=1, width=p.width, height=p.height,
+        seed=0, timings=timings, illuminant=None if illuminant is None else str(illuminant),
+        colourway=scene.colourway, scene=scene.name, notes=(PREVIEW_NOTE, *info["notes"]),
+        colorimetric=False, extra={"preview": info},
+    )
+
+
+register_backend("pyrender", render_pyrender)
