@@ -1,4 +1,5 @@
-"""A scene written back out (:func:`showroom.io.scene_toml.dump_scene`) reads back to equal materials.
+"""A scene written back out (:func:`showroom.io.scene_toml.dump_scene`) reads back to equal materials,
+and its header names the function that wrote it, where it lives.
 
 Every field of :class:`~showroom.model.Material` (and of the textures and sheen it holds)
 survives load → dump → load: one material built by hand that uses each of them, and the materials
@@ -10,6 +11,7 @@ in between is read with tomllib, not with the code under test.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import tomllib
 from pathlib import Path
 
@@ -23,7 +25,7 @@ from showroom.model.geometry import GeneratedMesh, Object
 from showroom.model.materials import Material, Sheen, Texture, uv_affine
 from showroom.model.scene import Scene
 from showroom.model.spectrum import Spectrum
-from showroom.io.scene_toml import dump_scene, load_scene
+from showroom.io.scene_toml import dump_scene, load_scene, scene_to_toml
 from showroom.io.gltf.to_model import gltf_materials
 from showroom.io.spectrum_syntax import illuminant_spectrum
 
@@ -137,3 +139,16 @@ def test_new_keys_are_checked_where_they_are(tmp_path, key, value, field, match)
     path.write_text(text)
     with pytest.raises(InputError, match=f"{path}:4: {field}: {match}"):
         load_scene(path, assets_dir=tmp_path / "assets")
+
+
+def test_scene_file_header_names_the_writer_that_exists():
+    scene = Scene(objects=(Object("patch", GeneratedMesh("patch"), "m"),),
+                  materials={"m": Material("m", "plastic", Spectrum.constant(0.5))},
+                  lights=(Light("sky", "constant", illuminant_spectrum("D65")),),
+                  camera=Camera(position=(0.0, 0.0, 2.0)))
+    first = scene_to_toml(scene).splitlines()[0]
+    assert first.startswith("# written by ")
+    module, _, name = first.removeprefix("# written by ").rpartition(".")
+    # the module named defines the function itself (not a re-export of it)
+    assert getattr(importlib.import_module(module), name).__module__ == module
+    assert name == "scene_to_toml"
