@@ -39,12 +39,16 @@ from showroom.colour.whatif import (  # noqa: E402
 )
 
 OUT = ROOT / "showroom" / "colour" / "data" / MODEL_FILE
-COMPONENTS = 8       # Gaussians per EM fit
-DIMENSIONS = 10      # principal components with a full covariance
+# Chosen by this script's five-fold cross-validation on the training spectra alone (mean ΔE00,
+# D65 → A / FL11): 8 components on 10 dimensions 1.43 / 1.61, 16 on 10 1.38 / 1.55, 8 on 8
+# 1.39 / 1.57, 24 on 8 1.33 / 1.54, 32 on 8 1.33 / 1.56, 16 on 6 1.48 / 1.86.
+COMPONENTS = 24      # Gaussians per EM fit
+DIMENSIONS = 8       # principal components with a full covariance
 STARTS = 5           # EM fits pooled (seeds 0..STARTS-1)
 ITERATIONS = 200
 FOLDS = 5
-CALIBRATION_LIGHTS = ("A", "FL11", "LED-B3", "D50", "FL2")
+SPREADS = (1.0, 1.5, 2.0, 2.5, 3.0)
+CALIBRATION_LIGHTS = ("A", "FL11", "FL2", "FL12", "D50", "LED-B1", "LED-B3", "LED-V1")
 
 SOURCES = {
     "cie2017": ("the 99 colour evaluation samples of CIE 224:2017 (colour fidelity index): natural "
@@ -108,7 +112,8 @@ def _em(Z: np.ndarray, k: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.nd
     return w, m, C
 
 
-def fit_prior(X: np.ndarray, radius_scale: float = 1.0, info: dict | None = None) -> SpectralPrior:
+def fit_prior(X: np.ndarray, radius_scale: float = 1.0, spread: float = 1.0,
+              info: dict | None = None) -> SpectralPrior:
     """The pooled mixture of :data:`STARTS` EM fits on reflectances ``X (N, 81)``."""
     mean = X.mean(axis=0)
     _, _, vt = np.linalg.svd(X - mean, full_matrices=False)
@@ -121,36 +126,55 @@ def fit_prior(X: np.ndarray, radius_scale: float = 1.0, info: dict | None = None
                          weights=np.concatenate([w for w, _, _ in fits]) / STARTS,
                          means=np.concatenate([m for _, m, _ in fits]),
                          covs=np.concatenate([c for _, _, c in fits]),
-                         radius_scale=radius_scale, info=info or {})
+                         radius_scale=radius_scale, spread=spread, info=info or {})
 
 
 def XYZ_to_xy(xyz: np.ndarray) -> np.ndarray:
     return xyz[:2] / xyz.sum()
 
 
-def calibrate(X: np.ndarray) -> tuple[float, dict]:
-    """The radius factor from :data:`FOLDS`-fold cross-validation, and the folds' figures."""
+def calibrate(X: np.ndarray) -> tuple[float, float, dict]:
+    """``(spread, radius_scale, figures)`` from :data:`FOLDS`-fold cross-validation.
+
+    For each spread of :data:`SPREADS` the radius factor is the one that puts 95 % of the held-out
+    folds' true colours inside the radius (pooled over :data:`CALIBRATION_LIGHTS`); the spread
+    kept is the one whose calibrated radius is narrowest (median radius over median error)."""
+    import dataclasses
+
     folds = np.arange(len(X)) % FOLDS
     np.random.default_rng(7).shuffle(folds)
-    ratios, report = [], {}
     A1 = reflectance_operator("D65", "10")
-    for f in range(FOLDS):
-        prior = fit_prior(X[folds != f])
-        test = X[folds == f]
-        for light in CALIBRATION_LIGHTS:
-            A2 = reflectance_operator(light, "10")
-            p = predict_colour(test @ A1.T, "D65", light, "10", prior=prior)
-            truth = XYZ_to_Lab(test @ A2.T, XYZ_to_xy(A2.sum(axis=1)))
-            err = _de00(p.lab, truth)
-            ratios.append(err / np.maximum(p.radius, 1e-9))
-            report.setdefault(light, []).append(err)
-    ratios = np.concatenate(ratios)
-    scale = float(np.quantile(ratios, 0.95))
-    cv = {light: {"mean_dE00": float(np.concatenate(e).mean()),
-                  "p95_dE00": float(np.quantile(np.concatenate(e), 0.95))}
-          for light, e in report.items()}
-    return scale, {"uncalibrated_coverage": float((ratios <= 1).mean()),
-                   "radius_scale": scale, "cross_validated": cv}
+    priors = [fit_prior(X[folds != f]) for f in range(FOLDS)]
+    best = None
+    for spread in SPREADS:
+        ratios, errors, radii, report = [], [], [], {}
+        for f in range(FOLDS):
+            prior = dataclasses.replace(priors[f], spread=spread)
+            test = X[folds == f]
+            for light in CALIBRATION_LIGHTS:
+                A2 = reflectance_operator(light, "10")
+                p = predict_colour(test @ A1.T, "D65", light, "10", prior=prior)
+                truth = XYZ_to_Lab(test @ A2.T, XYZ_to_xy(A2.sum(axis=1)))
+                err = _de00(p.lab, truth)
+                ratios.append(err / np.maximum(p.radius, 1e-9))
+                errors.append(err)
+                radii.append(p.radius)
+                report.setdefault(light, []).append(err)
+        r = np.concatenate(ratios)
+        scale = float(np.quantile(r, 0.95))
+        width = scale * float(np.median(np.concatenate(radii)) / np.median(np.concatenate(errors)))
+        print(f"spread {spread}: radius scale {scale:.3f}, median radius {width:.2f}x the median "
+              "error (cross-validated)")
+        if best is None or width < best[2]:
+            cv = {light: {"mean_dE00": float(np.concatenate(e).mean()),
+                          "p95_dE00": float(np.quantile(np.concatenate(e), 0.95))}
+                  for light, e in report.items()}
+            best = (spread, scale, width, {"uncalibrated_coverage": float((r <= 1).mean()),
+                                           "spread": spread, "radius_scale": scale,
+                                           "radius_over_median_error": width,
+                                           "cross_validated": cv})
+    assert best is not None
+    return best[0], best[1], best[3]
 
 
 def _de00(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -163,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     sets = training_spectra()
     X = np.clip(np.vstack(list(sets.values())), 0.0, 1.0)
-    scale, cal = calibrate(X)
+    spread, scale, cal = calibrate(X)
     info = {
         "format": "showroom what-if reflectance prior", "version": 1,
         "wavelengths_nm": [380, 780, 5],
@@ -174,10 +198,11 @@ def main(argv: list[str] | None = None) -> int:
                         "observer": "CIE 1964 10 Degree Standard Observer", **cal},
         "script": "scripts/fit_whatif_model.py",
     }
-    prior = fit_prior(X, scale, info)
+    prior = fit_prior(X, scale, spread, info)
     arrays = {"mean": prior.mean, "basis": prior.basis, "tau": np.float64(prior.tau),
               "weights": prior.weights, "means": prior.means, "covs": prior.covs,
-              "radius_scale": np.float64(scale), "info": np.array(json.dumps(info))}
+              "radius_scale": np.float64(scale), "spread": np.float64(spread),
+              "info": np.array(json.dumps(info))}
     if args.check:
         with np.load(OUT, allow_pickle=False) as z:
             same = all(np.allclose(z[k], v) for k, v in arrays.items() if k != "info")
@@ -186,7 +211,8 @@ def main(argv: list[str] | None = None) -> int:
     OUT.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(OUT, **arrays)
     print(f"wrote {OUT.relative_to(ROOT)} ({OUT.stat().st_size} bytes): {len(X)} spectra, "
-          f"radius scale {scale:.3f} (uncalibrated coverage {cal['uncalibrated_coverage']:.3f})")
+          f"spread {spread}, radius scale {scale:.3f} (uncalibrated coverage "
+          f"{cal['uncalibrated_coverage']:.3f})")
     print(json.dumps(cal["cross_validated"], indent=1))
     return 0
 

@@ -416,7 +416,7 @@ def relight(linear: np.ndarray, source: str = "D65", target: str = "A", *,
 
 
 def predict_colour(xyz: Any, source: Any = "D65", target: Any = "A",
-                   observer: str | int = "10") -> Prediction:
+                   observer: str | int = "10", *, bound: bool = False) -> Prediction:
     """The most likely colour of a surface under ``target`` from its colour under ``source``,
     with the ΔE00 radius that holds the true colour with 95 % probability.
 
@@ -432,6 +432,10 @@ def predict_colour(xyz: Any, source: Any = "D65", target: Any = "A",
         CIE illuminant names (``D65``, ``A``, ``FL11``, ``LED-B3``, …) or spectra.
     observer : str or int
         ``"2"`` (CIE 1931) or ``"10"`` (CIE 1964).
+    bound : bool
+        Also ``.bound``: the largest ΔE00 from the prediction to the physical metamer mismatch
+        region (:func:`showroom.synthesis.metamerism.mismatch_bound`; a linear program per
+        colour, about 0.3 s each).
 
     Returns
     -------
@@ -444,9 +448,21 @@ def predict_colour(xyz: Any, source: Any = "D65", target: Any = "A",
     >>> p.xyz.shape, p.radius.shape
     ((1, 3), (1,))
     """
-    from .colour.whatif import predict_colour as _predict
+    import dataclasses
 
-    return _predict(xyz, source, target, observer)
+    import numpy as np
+
+    from .colour.whatif import predict_colour as _predict
+    from .colour.whatif import resolve_light
+
+    result = _predict(xyz, source, target, observer)
+    if not bound:
+        return result
+    from .synthesis.metamerism import mismatch_bound
+
+    reach = mismatch_bound(np.asarray(xyz, dtype=np.float64), result.xyz,
+                           resolve_light(source)[1], resolve_light(target)[1], observer)
+    return dataclasses.replace(result, bound=reach.reshape(result.radius.shape))
 
 
 def render_scene(scene: Scene | PathLike, *, illuminant: str | None = None, spp: int | None = None,

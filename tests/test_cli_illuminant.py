@@ -132,3 +132,30 @@ def test_apply_bad_inputs_exit_2_without_output(tmp_path, photo, capsys):
         err = capsys.readouterr().err
         assert message in err and len(err.strip().splitlines()) == 1, err
     assert not out.exists()
+
+
+def test_predict_prints_the_likely_range_beside_the_3x3(tmp_path, capsys):
+    # CIE 13.3 TCS09 (a strong red, not a training spectrum of the what-if model) as a file.
+    sd = colour.quality.datasets.SDS_TCS["CIE 1995"]["TCS09"]
+    spectrum = tmp_path / "tcs09.csv"
+    spectrum.write_text("wavelength,reflectance\n" + "".join(
+        f"{w:g},{v:.6f}\n" for w, v in zip(sd.wavelengths, sd.values)))
+    assert main(["illuminant", "predict", "lab:50,40,20", f"spectrum:{spectrum}",
+                 "--to", "A"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("likely within ±") == 2 and out.count("3x3 T_L (ColorChecker)") == 2
+    assert "the measured reflectance gives" in out
+    assert main(["illuminant", "predict", "lab:50,40,20", "--to", "FL11", "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)["predictions"][0]
+    assert row["target"] == "FL11" and 0 < row["radius_dE00_95"] < 10
+
+
+@pytest.mark.parametrize("args, words", [
+    (["lab:50,40,20", "--to", "TL84-ish"], "unknown illuminant"),
+    (["mean", "--to", "A"], "give a colour"),
+    (["lab:50,40", "--to", "A"], "lab"),
+])
+def test_predict_bad_input_is_one_line(args, words, capsys):
+    assert main(["illuminant", "predict", *args]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

@@ -17,8 +17,9 @@ very unevenly, so the prediction is a conditional expectation under a prior over
   ``πₖ N(x₁; A₁ μₖ, Sₖ)`` normalised (Bishop 2006, §9.2).  Under illuminant 2 every component is a
   Gaussian in XYZ, so the whole computation is on 3 × 3 matrices;
 * ``xyz`` is the mixture's mean colour under illuminant 2; ``radius`` the 95 % quantile of the
-  ΔE00 from it to colours drawn from the mixture (fixed draws, so the answer is repeatable),
-  times a factor calibrated by cross-validation on the training spectra.
+  ΔE00 from it to colours drawn from the likeliest components (fixed draws, so the answer is
+  repeatable), their covariances widened and the quantile scaled by factors calibrated by
+  cross-validation on the training spectra.
 
 The operators ``A`` are colour-science's ASTM E308 integration of a reflectance on that grid
 (``msds_to_XYZ`` of the unit spectra), normalised so that the perfect white has Y = 1, so a
@@ -64,8 +65,9 @@ class SpectralPrior:
     """A mixture of Gaussians over reflectances on :data:`WAVELENGTHS`.
 
     Component ``k`` is ``N(mean + basis·means[k], basis·covs[k]·basisᵀ + tau·(I − basis·basisᵀ))``
-    with weight ``weights[k]``; ``radius_scale`` is the calibration of the 95 % radius and
-    ``info`` the provenance (data, licences, figures) written by the fitting script.
+    with weight ``weights[k]``.  The 95 % radius draws from each component's conditional
+    covariance times ``spread²`` and is then multiplied by ``radius_scale`` (both calibrated by
+    cross-validation); ``info`` is the provenance (data, licences, figures) of the fitting script.
     """
 
     mean: np.ndarray
@@ -75,6 +77,7 @@ class SpectralPrior:
     means: np.ndarray
     covs: np.ndarray
     radius_scale: float = 1.0
+    spread: float = 1.0
     info: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -106,6 +109,7 @@ def load_prior() -> SpectralPrior:
     return SpectralPrior(mean=arrays["mean"], basis=arrays["basis"], tau=float(arrays["tau"]),
                          weights=arrays["weights"], means=arrays["means"], covs=arrays["covs"],
                          radius_scale=float(arrays["radius_scale"]),
+                         spread=float(arrays["spread"]),
                          info=json.loads(str(arrays["info"])))
 
 
@@ -334,7 +338,8 @@ def predict_colour(xyz: ArrayLike, source: object = "D65", target: object = "A",
     xyz2 = np.clip(np.einsum("nk,nki->ni", w, means), 0.0, None)
     white = _white_xy(A2)
     lab = XYZ_to_Lab(xyz2, white)
-    r = (p.radius_scale * _radius(w, means, covs, lab, white) if radius and len(flat)
+    r = (p.radius_scale * _radius(w, means, covs * p.spread ** 2, lab, white)
+         if radius and len(flat)
          else np.full(len(flat), np.nan))
     lead = v.shape[:-1]
     return Prediction(xyz=xyz2.reshape(v.shape), lab=lab.reshape(v.shape),

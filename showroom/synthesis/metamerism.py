@@ -33,7 +33,7 @@ from ..errors import InputError
 from ..colour.science import colour_science
 
 __all__ = ["WAVELENGTHS", "DIRECTIONS", "mismatch_region", "mismatch_extent", "inside",
-           "smooth_prediction", "natural_bounds"]
+           "smooth_prediction", "natural_bounds", "mismatch_bound"]
 
 WAVELENGTHS = np.arange(380.0, 781.0, 5.0)
 # Support directions (a Fibonacci sphere): enough that the largest ΔE00 of the sampled boundary
@@ -284,4 +284,25 @@ def mismatch_extent(xyz_under_1, illuminant_1="D65", illuminant_2="A", observer=
     nat["bounds"] = {"slope_per_5nm": d1, "curvature_per_5nm": d2,
                      "from": "ColorChecker (Ohta) and CIE 224:2017 samples"}
     out["natural"] = nat
+    return out
+
+
+def mismatch_bound(xyz_under_1, xyz_predicted_under_2, illuminant_1="D65", illuminant_2="A",
+                   observer="10", directions: int = 64, natural: bool = False) -> np.ndarray:
+    """The largest ΔE00 from each prediction ``(N, 3)`` under illuminant 2 to the metamer
+    mismatch region of its colour ``(N, 3)`` under illuminant 1: the absolute limit of the
+    error (no reflectance in [0, 1] lies further).  NaN where the colour is no surface colour
+    (outside the object-colour solid)."""
+    x1 = np.asarray(xyz_under_1, dtype=np.float64).reshape(-1, 3)
+    x2 = np.asarray(xyz_predicted_under_2, dtype=np.float64).reshape(-1, 3)
+    A2, _ = _A(illuminant_2, observer)
+    lab2 = _lab(x2, A2)
+    out = np.full(len(x1), np.nan)
+    for i, (a, lab) in enumerate(zip(x1, lab2)):
+        try:
+            pts, _ = mismatch_region(a, illuminant_1, illuminant_2, observer, directions, natural)
+        except InputError:
+            continue
+        lab_pts = _lab(pts, A2)
+        out[i] = float(_dE00(np.broadcast_to(lab, lab_pts.shape), lab_pts).max())
     return out
