@@ -89,11 +89,11 @@ def peak_extra_bytes(fn) -> int:
 def passes(rgb: np.ndarray, repeat: int) -> dict:
     """The 8-bit colour-table path's two pixel passes (interreflection and linear), timed apart,
     beside a read and a copy."""
-    from showroom.texture import kernels_colours as K
+    from showroom.kernels import colour_table as K
 
     count = lambda: K.colour_counts(rgb)  # noqa: E731
     with K.counted_colours(rgb) as (keys, _, table):
-        lookup = lambda: K._lookup(rgb, None, table)  # noqa: E731
+        lookup = lambda: K.lookup_codes(rgb, None, table)  # noqa: E731
         lookup_ms = best_of(lookup, repeat) * 1e3
     return {"count_ms": best_of(count, repeat) * 1e3,
             "lookup_ms": lookup_ms,
@@ -104,21 +104,24 @@ def passes(rgb: np.ndarray, repeat: int) -> dict:
 
 def deep_passes(rgb: np.ndarray, target, repeat: int) -> dict:
     """The 16-bit default method's three passes over the pixels, timed apart, beside a copy."""
+    from showroom.kernels.code_tables import decode_tables
+    from showroom.kernels.interreflection import m_histogram, synthesise_codes
     from showroom.shading import interreflection_matrix
-    from showroom.texture import kernels_interreflection as K
+    from showroom.texture import fused_interreflection as K
+    from showroom.texture.mapping import RIDGE
 
-    stats = lambda: K._deep_statistics(rgb, None)  # noqa: E731
+    stats = lambda: K.deep_statistics(rgb, None)  # noqa: E731
     n, mean_lv, ends = stats()
-    P, q = interreflection_matrix(np.exp(mean_lv), K.RIDGE)
+    P, q = interreflection_matrix(np.exp(mean_lv), RIDGE)
     lo, hi = K.code_range_coefficients(ends, 65535, P, q)
     nbins = K.m_bins(lo[1], hi[1])
-    mhist = lambda: K.m_histogram(rgb, P, q, lo[1], hi[1], nbins, None, hi[0])  # noqa: E731
+    mhist = lambda: m_histogram(rgb, P, q, lo[1], hi[1], nbins, None, hi[0])  # noqa: E731
     body = np.array([0.2, 0.1, 0.3])  # any body colour: the synthesis costs the same
     W = P[0][None, :] + np.log(body)[:, None] * P[1][None, :]
-    synth = lambda: K.synthesise_codes(rgb, W, q[0] + np.log(body) * q[1])  # noqa: E731
+    synth = lambda: synthesise_codes(rgb, W, q[0] + np.log(body) * q[1])  # noqa: E731
     rows = rgb.reshape(rgb.shape[0], -1)
     out = np.empty_like(rows)
-    _, lv = K._decode_tables(65535)
+    _, lv = decode_tables(65535)
     without = lambda: _synthesis_without_encoding(rows, lv, W, q[0] + np.log(body) * q[1], out)  # noqa: E731
     without()
     return {"statistics_ms": best_of(stats, repeat) * 1e3,

@@ -7,7 +7,7 @@ from showroom.io.targets import parse_target
 from showroom.io.images import Image
 from showroom.texture.engine import recolour_image
 from showroom.texture.mapping import recolour
-from showroom.texture.kernels import luma_moments
+from showroom.kernels.luma import luma_moments
 
 
 @pytest.fixture

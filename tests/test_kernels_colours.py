@@ -13,9 +13,9 @@ from conftest import shared_file
 from showroom.io.targets import parse_target
 from showroom.errors import InputError
 from showroom.io.images import Image, read_image
-from showroom.texture import kernels_interreflection as K
+from showroom.texture import fused_interreflection as K
 from showroom.texture.engine import recolour_image
-from showroom.texture.kernels_colours import recolour_linear_colours
+from showroom.texture.fused_linear import recolour_linear_colours
 from showroom.texture.mapping import recolour
 
 
@@ -70,9 +70,9 @@ def test_engine_routes_large_8bit_images_and_reports_the_fast_path(texture, monk
     want, _ = reference(texture, "lab:45,25,-30")
     assert np.abs(out.rgb.astype(int) - want).max() <= 1
     monkeypatch.setattr(K, "COLOUR_TABLE_MIN_PIXELS", 1 << 62)
-    # Below the table's size the fused kernel of kernels_linear (tests/test_kernels_linear.py).
+    # Below the table's size the fused kernel of kernels.linear (tests/test_kernels_linear.py).
     called = []
-    monkeypatch.setattr("showroom.texture.kernels_colours.recolour_linear_colours",
+    monkeypatch.setattr("showroom.texture.engine.recolour_linear_colours",
                         lambda *a: called.append(a))
     out, report = recolour_image(Image(texture, "srgb"), parse_target("lab:45,25,-30"), "linear")
     assert report["fast_path"] is True and not called

@@ -16,7 +16,7 @@ from showroom.io.targets import parse_target
 from showroom.colour.encoding import srgb_decode
 from showroom.errors import InputError
 from showroom.io.images import Image, read_image, write_image
-from showroom.texture import kernels_float as KF
+from showroom.kernels import floats as KF
 from showroom.texture.engine import recolour_image
 from showroom.texture.mapping import MAPPING_METHODS, recolour
 

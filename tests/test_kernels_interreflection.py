@@ -18,9 +18,11 @@ from showroom.shading import (
     interreflection_coefficients,
     interreflection_matrix,
 )
-from showroom.texture import kernels_interreflection as K
+from showroom.kernels import deep as D
+from showroom.kernels import interreflection as KI
+from showroom.kernels.colour_table import colour_counts, counted_colours, lookup_codes
+from showroom.texture import fused_interreflection as K
 from showroom.texture.engine import recolour_image
-from showroom.texture.kernels_colours import _lookup, counted_colours
 from showroom.texture.mapping import RIDGE, recolour
 
 
@@ -84,19 +86,19 @@ def compare(src, target, mask=None, exact=0.995, **params):
 
 
 def test_code_histograms_are_bincounts(fabric):
-    hist = K.code_histograms(fabric)
+    hist = KI.code_histograms(fabric)
     for n in range(3):
         np.testing.assert_array_equal(hist[n], np.bincount(fabric[..., n].ravel(), minlength=256))
     mask = fabric[..., 0] > 90
-    hist = K.code_histograms(fabric, mask)
+    hist = KI.code_histograms(fabric, mask)
     np.testing.assert_array_equal(hist[2], np.bincount(fabric[..., 2][mask], minlength=256))
     deep = fabric.astype(np.uint16) * 257
-    hist = K.code_histograms(deep, mask)
+    hist = KI.code_histograms(deep, mask)
     np.testing.assert_array_equal(hist[1], np.bincount(deep[..., 1][mask], minlength=65536))
 
 
 def test_histogram_statistics_are_the_region_means(fabric):
-    n, mean_lv, mean_enc, mean_lin = K.histogram_statistics(K.code_histograms(fabric))
+    n, mean_lv, mean_enc, mean_lin = K.histogram_statistics(KI.code_histograms(fabric))
     lin = decode(fabric.reshape(-1, 3), 255)
     assert n == fabric.shape[0] * fabric.shape[1]
     np.testing.assert_allclose(mean_lv, np.log(np.maximum(lin, LOG_FLOOR)).mean(0), atol=1e-12)
@@ -112,7 +114,7 @@ def test_synthesis_codes_are_rint_of_the_srgb_encoding(rng, dtype):
     src = rng.integers(0, top + 1, (64, 96, 3)).astype(dtype)
     W = np.array([[0.9, 0.2, -0.1], [0.1, 1.1, 0.05], [-0.2, 0.3, 1.2]])
     b = np.array([0.1, -0.3, 0.2])
-    out, clipped = K.synthesise_codes(src, W, b)
+    out, clipped = KI.synthesise_codes(src, W, b)
     lv = np.log(np.maximum(decode(src, top), LOG_FLOOR))
     U = np.exp(lv @ W.T + b)
     enc = colour.cctf_encoding(np.clip(U, 0, 1), function="sRGB")
@@ -124,7 +126,7 @@ def test_synthesis_codes_are_rint_of_the_srgb_encoding(rng, dtype):
 
 def test_body_from_the_m_histogram_matches_the_exact_solve(fabric):
     # The binning error of the g-weighted m histogram, against body_for_mean on every pixel.
-    hist = K.code_histograms(fabric)
+    hist = KI.code_histograms(fabric)
     n, mean_lv, _, _ = K.histogram_statistics(hist)
     P, q = interreflection_matrix(np.exp(mean_lv), RIDGE)
     lo, hi = K.coefficient_range(hist, P, q)
@@ -138,7 +140,7 @@ def test_body_from_the_m_histogram_matches_the_exact_solve(fabric):
         # default (measured 1.3e-6–4e-6 on the Beach knit, whose m spans 52 units, 5e-8–4e-7 on
         # the wicker).
         for nbins, tol in ((K.m_bins(m_lo, m_hi), 1e-5), (256, 1e-3)):
-            hist_m = K.m_histogram(fabric, P, q, m_lo, m_hi, nbins, log_g_max=hi[0])
+            hist_m = KI.m_histogram(fabric, P, q, m_lo, m_hi, nbins, log_g_max=hi[0])
             binned = K.body_from_m_histogram(*hist_m, n, np.array(target), log_g_max=hi[0])
             np.testing.assert_allclose(binned, exact, rtol=tol)
             # What that does to the mapped mean colour: far below 0.01 ΔE00.
@@ -219,8 +221,6 @@ def test_sixteen_bit_exponential_and_encoding_against_numpy_and_colour_science(r
     # The 16-bit synthesis computes e^y (y ≤ 0), log x and rint(65535·encode(e^u)) itself:
     # against numpy's exp and log and colour-science's IEC 61966-2-1 encoding, over the whole
     # range it meets.
-    from showroom.texture import _deep_kernels as D
-
     u = np.concatenate([rng.uniform(-30, 0, 200_000), np.log(rng.uniform(1e-6, 1, 200_000)),
                         [0.0, -1e-12, np.log(0.0031308), -700.0, 0.3]])
     out = np.empty((u.size, 3))
@@ -270,7 +270,7 @@ def test_fast_path_raises_the_ridge_like_the_reference():
 def test_colour_counts_are_the_distinct_colours(fabric):
     # The 8-bit path's count of each colour against numpy's unique rows.
     for mask in (None, fabric[..., 0] > 90):
-        keys, counts = K.colour_counts(fabric, mask)
+        keys, counts = colour_counts(fabric, mask)
         region = fabric[mask] if mask is not None else fabric.reshape(-1, 3)
         packed = (region[:, 0].astype(np.int64) | region[:, 1].astype(np.int64) << 8
                   | region[:, 2].astype(np.int64) << 16)
@@ -296,13 +296,13 @@ def test_colour_counts_of_every_tail_and_misaligned_bytes(rng, pixels):
     shifted = buf[1:].reshape(img.shape)  # one byte off the allocation's alignment
     shifted[...] = img
     for src in (img, shifted):
-        keys, counts = K.colour_counts(src)
+        keys, counts = colour_counts(src)
         want_keys, want_counts = unique_colours(src.reshape(-1, 3))
         np.testing.assert_array_equal(keys, want_keys)
         np.testing.assert_array_equal(counts, want_counts)
         with counted_colours(src) as (keys, _, table):
             table[keys] = (keys + 0x010203) & 0xFFFFFF  # each colour to a known new one
-            out = _lookup(src, None, table).reshape(-1, 3).astype(np.int64)
+            out = lookup_codes(src, None, table).reshape(-1, 3).astype(np.int64)
         flat = src.reshape(-1, 3).astype(np.int64)
         key = flat[:, 0] | flat[:, 1] << 8 | flat[:, 2] << 16
         new = (key + 0x010203) & 0xFFFFFF
@@ -313,12 +313,12 @@ def test_colour_counts_of_every_tail_and_misaligned_bytes(rng, pixels):
 def test_colour_tables_are_clean_for_the_next_image(fabric, rng):
     # The process keeps its count tables between calls and clears only what a call wrote: a
     # second image (and a call that failed half-way) must count exactly as numpy does.
-    K.colour_counts(fabric)
+    colour_counts(fabric)
     with pytest.raises(InputError):
         K.recolour_interreflection(np.zeros_like(fabric), parse_target("lab:50,0,0"))
     other = rng.integers(0, 256, fabric.shape, dtype=np.uint8)
     for src in (other, fabric):
-        keys, counts = K.colour_counts(src)
+        keys, counts = colour_counts(src)
         want_keys, want_counts = unique_colours(src.reshape(-1, 3))
         np.testing.assert_array_equal(keys, want_keys)
         np.testing.assert_array_equal(counts, want_counts)
@@ -330,7 +330,7 @@ def test_colour_counts_from_threads_at_once(fabric, rng):
 
     images = [rng.integers(0, 256, fabric.shape, dtype=np.uint8) for _ in range(6)]
     with ThreadPoolExecutor(3) as pool:
-        got = list(pool.map(K.colour_counts, images))
+        got = list(pool.map(colour_counts, images))
     for src, (keys, counts) in zip(images, got):
         want_keys, want_counts = unique_colours(src.reshape(-1, 3))
         np.testing.assert_array_equal(keys, want_keys)
@@ -344,7 +344,7 @@ def test_many_colours_odd_shape_and_strided_input(rng):
     big = np.rint(colour.cctf_encoding(lin, function="sRGB") * 255).astype(np.uint8)
     view = big[::2, ::3]  # not contiguous
     assert not view.flags.c_contiguous
-    keys, _ = K.colour_counts(np.ascontiguousarray(big))
+    keys, _ = colour_counts(np.ascontiguousarray(big))
     assert len(keys) > 2 * 65536
     compare(big, parse_target("lab:45,25,-30"))
     compare(view, parse_target("lab:60,-20,30"), mask=view[..., 1] > 100)

@@ -13,9 +13,9 @@ from conftest import shared_file
 from showroom.io.targets import parse_target
 from showroom.errors import InputError
 from showroom.io.images import Image, read_image
-from showroom.texture import kernels_interreflection as K
+from showroom.texture import fused_interreflection as K
 from showroom.texture.engine import recolour_image
-from showroom.texture.kernels_linear import recolour_linear
+from showroom.texture.fused_linear import recolour_linear
 from showroom.texture.mapping import recolour
 
 # In the gamut; its mean target; bright (most pixels clip); outside the gamut on both sides
@@ -153,7 +153,7 @@ def test_engine_routes_integer_images_and_reports_the_fast_path(rng, dtype, monk
     src = texture(rng, (90, 130), dtype)
     monkeypatch.setattr(K, "COLOUR_TABLE_MIN_PIXELS", 0)  # 8-bit would take the colour table
     called = []
-    monkeypatch.setattr("showroom.texture.kernels_linear.recolour_linear",
+    monkeypatch.setattr("showroom.texture.engine.recolour_linear",
                         lambda *a: called.append(a))
     if dtype == np.uint8:
         out, report = recolour_image(Image(src, "srgb"), parse_target("lab:45,25,-30"), "linear")

@@ -32,10 +32,12 @@ LAYERS: list[tuple[str, ...]] = [
     ("model",),  # values only: imports errors, never io (io builds model values)
     ("colour",),
     ("io",),
-    ("shading", "texture", "characterisation", "assets"),
+    ("shading",),  # the dichromatic model: pure functions on linear arrays
+    ("kernels",),  # the fused pixel loops: the model's constants from shading, tables from colour
+    ("texture", "characterisation", "assets"),
     ("synthesis", "perception"),
     ("io.scene",),
-    ("render",),
+    ("render", "region"),  # region: candidate regions of a product from its own cues
     ("assets.yarns",),
     ("validate",),
     ("assets.products",),

@@ -3,11 +3,11 @@
 :func:`recolour_image` takes an :class:`~showroom.io.images.Image` as read and returns one in the
 same encoding (bit depth is chosen on writing).  Integer sRGB images mapped by a method that is an
 affine function of equation (6.2)'s Y — (6.3) and (6.4) — go through the fused kernels of
-:mod:`showroom.texture.kernels`, and by the interreflection method through those of
-:mod:`showroom.texture.kernels_interreflection`; half and float images (linear EXR in, linear EXR
-out) by every method through :mod:`showroom.texture.kernels_float`; integer sRGB images by
-``linear`` through :mod:`showroom.texture.kernels_colours` (8-bit, from ¼ Mpix) or
-:mod:`showroom.texture.kernels_linear`; everything else (linear integer files) through
+:mod:`showroom.kernels.luma` (here), and by the interreflection method through
+:mod:`showroom.texture.fused_interreflection`; half and float images (linear EXR in, linear EXR
+out) by every method through :mod:`showroom.texture.fused_float`; integer sRGB images by
+``linear`` through :mod:`showroom.texture.fused_linear` (8-bit from ¼ Mpix through the table of
+their colours); everything else (linear integer files) through
 :func:`showroom.texture.mapping.recolour`.
 """
 
@@ -15,17 +15,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..colour.encoding import srgb_decode
 from ..colour.targets import ColourTarget
-from ..colour.encoding import srgb_decode, srgb_encode
 from ..errors import InputError
 from ..io.images import Image
+from ..kernels.luma import affine_luma, luma_moments
+from .fused_float import recolour_float
+from . import fused_interreflection
+from .fused_interreflection import recolour_interreflection
+from .fused_linear import recolour_linear, recolour_linear_colours
 from .mapping import (
     MappingResult,
-    into_gamut,
     recolour,
     require_pixels,
     require_texture,
     scaled_gain,
+    target_from_means,
     validate_method,
 )
 
@@ -33,28 +38,24 @@ __all__ = ["recolour_image", "FAST_METHODS"]
 
 # Methods with a fused path on the stored integers: offset_n + gain_n·Y in one pass ("additive",
 # "scaled"), and the interreflection model in two (8-bit, from ¼ Mpix: a table of the colours
-# present, kernels_colours) or three (kernels_interreflection).  8-bit "linear" images from ¼ Mpix
-# take the table of colours too; smaller ones, and 16-bit ones, the fused kernel of kernels_linear.
+# present) or three (fused_interreflection).  8-bit "linear" images from ¼ Mpix take the table of
+# colours too; smaller ones, and 16-bit ones, the fused kernel of fused_linear.
 FAST_METHODS = ("additive", "scaled", "interreflection")
 
 
 def _fast(image: Image, target: ColourTarget, method: str, mask, **params) -> MappingResult:
-    from .kernels import affine_luma, luma_moments
-
     src = image.rgb
     top = float(np.iinfo(src.dtype).max)
     mean_y, sigma_y, n = luma_moments(src, mask)
     require_pixels(n)
     mean_y, sigma_y = mean_y / top, sigma_y / top
     require_texture(sigma_y)
+    mean_enc = mean_lin = None  # read only for the mean target
     if target.is_mean:
         region = src[mask] if mask is not None else src.reshape(-1, 3)
-        t_enc = region.mean(axis=0, dtype=np.float64) / top
-        t_lin = srgb_decode(t_enc)
-    else:
-        t_lin = target.linear_srgb()
-        t_enc = srgb_encode(t_lin)
-    t_enc, t_lin, in_gamut, notes = into_gamut(target, t_enc, t_lin)
+        mean_enc = region.mean(axis=0, dtype=np.float64) / top
+        mean_lin = srgb_decode(mean_enc)
+    t_enc, t_lin, in_gamut, notes = target_from_means(target, mean_enc, mean_lin)
     gain = np.ones(3) if method == "additive" else scaled_gain(t_enc, mean_y, sigma_y, **params)
     offset = top * (t_enc - gain * mean_y)
     out, clipped = affine_luma(src, offset, gain, mask)
@@ -62,12 +63,10 @@ def _fast(image: Image, target: ColourTarget, method: str, mask, **params) -> Ma
 
 
 def _colour_table(image: Image) -> bool:
-    """8-bit sRGB images large enough for the table of their colours (kernels_colours)."""
-    from . import kernels_interreflection as K
-
+    """8-bit sRGB images large enough for the table of their colours (kernels.colour_table)."""
     h, w = image.shape
     return (image.rgb.dtype == np.uint8 and image.encoding == "srgb"
-            and K.COLOUR_TABLE_MIN_PIXELS <= h * w < 2**32)
+            and fused_interreflection.COLOUR_TABLE_MIN_PIXELS <= h * w < 2**32)
 
 
 def recolour_image(image: Image, target: ColourTarget, method: str | None = None, mask=None,
@@ -87,27 +86,19 @@ def recolour_image(image: Image, target: ColourTarget, method: str | None = None
         and known
     )
     if image.rgb.dtype.kind == "f" and known:  # half and float files, every method
-        from .kernels_float import recolour_float
-
         fast = True
         result = recolour_float(image.rgb, image.encoding, target, m.name, mask, **params)
         rgb = result.rgb
     elif m.name == "linear" and known and _colour_table(image):
-        from .kernels_colours import recolour_linear_colours
-
         fast = True
         result = recolour_linear_colours(image.rgb, target, mask)
         rgb = result.rgb
     elif (m.name == "linear" and known and image.rgb.dtype in (np.uint8, np.uint16)
           and image.encoding == "srgb"):
-        from .kernels_linear import recolour_linear
-
         fast = True
         result = recolour_linear(image.rgb, target, mask)
         rgb = result.rgb
     elif fast and m.name == "interreflection":
-        from .kernels_interreflection import recolour_interreflection
-
         result = recolour_interreflection(image.rgb, target, mask, **params)
         rgb = result.rgb
     elif fast:

@@ -45,6 +45,7 @@ __all__ = [
     "require_pixels",
     "require_texture",
     "resolve_target",
+    "target_from_means",
     "validate_method",
 ]
 
@@ -243,6 +244,19 @@ def into_gamut(target: ColourTarget, t_enc, t_lin):
         t_lin = np.clip(t_lin, 0, 1)
         t_enc = srgb_encode(t_lin)
     return t_enc, t_lin, in_gamut, notes
+
+
+def target_from_means(target: ColourTarget, mean_encoded, mean_linear):
+    """``(t_enc, t_lin, in_gamut, notes)`` of ``target`` for a region whose mean colour is
+    ``mean_encoded`` and ``mean_linear`` (read only for the ``mean`` target), brought into the
+    gamut by :func:`into_gamut`: :func:`resolve_target` for the fused paths, which know the
+    region's means, not its pixels."""
+    if target.is_mean:
+        t_enc, t_lin = np.asarray(mean_encoded), np.asarray(mean_linear)
+    else:
+        t_lin = target.linear_srgb()
+        t_enc = srgb_encode(t_lin)
+    return into_gamut(target, t_enc, t_lin)
 
 
 def map_pixels(encoded, method="additive", target_encoded=None, target_linear=None, notes=None,

@@ -1,18 +1,26 @@
-"""The numba kernels of :mod:`showroom.texture.kernels_float`, at module level so that numba's
-cache finds them again in the next process (a kernel that calls a function defined in a closure
-is compiled anew every time).  Imported on first use: importing numba costs ~0.3 s."""
+"""Every mapping method's passes on half and float images, linear or sRGB-encoded
+(docs/architecture.md §Kernels); the method around them is :mod:`showroom.texture.fused_float`.
+
+The sRGB curves (IEC 61966-2-1) and the logarithms and exponentials are evaluated by short
+polynomials on the float32 bit pattern, which LLVM vectorises (numba calls the scalar libm
+otherwise): ``log`` to 2e-6 absolute, ``exp`` to 2e-6 relative for arguments within ±20
+(measured on 10⁷ values against numpy in float64).  Moments and histograms accumulate in float64.
+Each kernel's row function takes its flags (the mask, linear or encoded input, which sums are
+needed) as constants from one dispatch per row, so every combination compiles to its own loop.
+"""
+
+from __future__ import annotations
 
 import numba as nb
 import numpy as np
 
+from .jit import inline, jit, serial
 
 f32 = np.float32
 ln2 = f32(0.6931471805599453)
-inline = nb.njit(fastmath=True, cache=True, error_model="numpy")
-always = nb.njit(inline="always", fastmath=True, error_model="numpy")
-jit = nb.njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
 
-@inline
+
+@serial
 def flog(x):
     # log of a positive normal float32: x = 2^e·m, m in [√½, √2); log m = 2·atanh(t),
     # t = (m − 1)/(m + 1), |t| ≤ 0.172, by its series to t⁹ (truncation < 3e-9).
@@ -24,7 +32,8 @@ def flog(x):
     p = f32(1.0) + t2 * (f32(1 / 3) + t2 * (f32(0.2) + t2 * (f32(1 / 7) + t2 * f32(1 / 9))))
     return f32(e) * ln2 + f32(2.0) * t * p
 
-@inline
+
+@serial
 def fexp(y):
     # e^y = 2^n·2^f, n = round(y·log2 e), |f| ≤ ½; 2^f by its Taylor series to the 6th power
     # (truncation < 2e-8); 2^n from the exponent bits (|n| ≤ 125: no overflow, no denormals).
@@ -35,41 +44,48 @@ def fexp(y):
         f32(1 / 24) + f * (f32(1 / 120) + f * f32(1 / 720))))))
     return p * np.int32((np.int32(n) + np.int32(127)) << 23).view(np.float32)
 
-@inline
+
+@serial
 def encode(v):
     # IEC 61966-2-1 eq. 2 (negatives stay linear, as srgb_encode).
     lin = f32(12.92) * v
     pw = f32(1.055) * fexp(flog(max(v, f32(0.0031308))) * f32(1 / 2.4)) - f32(0.055)
     return lin if v <= f32(0.0031308) else pw
 
-@inline
+
+@serial
 def decode(e):
     # IEC 61966-2-1 eq. 1.
     lin = e * f32(1 / 12.92)
     pw = fexp(f32(2.4) * flog((max(e, f32(0.04045)) + f32(0.055)) * f32(1 / 1.055)))
     return lin if e <= f32(0.04045) else pw
 
-@inline
+
+@serial
 def to_linear(v, linear_in):
     # The reference decodes encode(max(v, 0)) for linear files: max(v, 0) to rounding.
     return max(v, f32(0.0)) if linear_in else decode(v)
 
-@inline
+
+@serial
 def to_encoded(v, linear_in):
     return encode(max(v, f32(0.0))) if linear_in else v
 
-@inline
+
+@serial
 def keep(row, orow, j, linear_in):
     # A pixel outside the region, as the reference returns it.
     for c in range(3):
         v = f32(row[3 * j + c])
         orow[3 * j + c] = max(v, f32(0.0)) if linear_in else v
 
+
 # Each kernel's inner loop is a plain function over one row, called from the parallel loop:
 # written inline in the prange body the same loop ran ~5× slower (its counters and sums
 # were not kept in registers).
 
-@always
+
+@inline
 def span_stats(row, mask, i, use_mask, linear_in, need_log, need_enc, a, yrow):
     # Over the region's pixels of a row: Σ Y601(encoded), Σ Y601², Σ Y(linear), Σ Y²,
     # Σ encoded (3), Σ linear (3), Σ log max(linear, floor) (3), min and max of that log
@@ -145,7 +161,8 @@ def span_stats(row, mask, i, use_mask, linear_in, need_log, need_enc, a, yrow):
     a[10], a[11], a[12], a[13] = sg0, sg1, sg2, cnt
     a[14], a[15], a[16], a[17], a[18], a[19] = lo0, lo1, lo2, hi0, hi1, hi2
 
-@inline
+
+@serial
 def row_stats(row, mask, i, use_mask, linear_in, need_log, need_enc, a, yrow):
     # Flags as constants in each loop: a branch on them per pixel keeps LLVM from
     # vectorising (measured 2.7× slower).
@@ -163,6 +180,7 @@ def row_stats(row, mask, i, use_mask, linear_in, need_log, need_enc, a, yrow):
         return span_stats(row, mask, i, False, False, True, True, a, yrow)
     return span_stats(row, mask, i, False, False, False, True, a, yrow)
 
+
 @jit
 def stats(rows, mask, use_mask, linear_in, need_log, need_enc, ybuf):
     # ybuf: (H, W) where need_enc, else (1, 1) and not written.
@@ -172,7 +190,8 @@ def stats(rows, mask, use_mask, linear_in, need_log, need_enc, ybuf):
                   ybuf[i * np.intp(need_enc)])
     return acc
 
-@always
+
+@inline
 def span_affine(row, yrow, mask, i, use_mask, linear_in, t0, t1, t2, k0, k1, k2, yb, orow):
     # (6.3)/(6.4): U = t + gain·(Y − mean Y) in encoded values, clipped, decoded for linear;
     # Y601 of the encoded pixel from yrow (written by stats).
@@ -197,7 +216,8 @@ def span_affine(row, yrow, mask, i, use_mask, linear_in, t0, t1, t2, k0, k1, k2,
         orow[3 * j + 2] = decode(c2) if linear_in else c2
     return bad
 
-@inline
+
+@serial
 def row_affine(row, yrow, mask, i, use_mask, linear_in, t0, t1, t2, k0, k1, k2, yb, orow):
     # Flags as constants in each loop: a branch on them per pixel keeps LLVM from
     # vectorising (measured 2.7× slower).
@@ -206,6 +226,7 @@ def row_affine(row, yrow, mask, i, use_mask, linear_in, t0, t1, t2, k0, k1, k2, 
     if linear_in:
         return span_affine(row, yrow, mask, i, False, True, t0, t1, t2, k0, k1, k2, yb, orow)
     return span_affine(row, yrow, mask, i, False, False, t0, t1, t2, k0, k1, k2, yb, orow)
+
 
 @jit
 def affine(rows, ybuf, mask, use_mask, linear_in, t, gain, ybar, out):
@@ -216,7 +237,8 @@ def affine(rows, ybuf, mask, use_mask, linear_in, t, gain, ybar, out):
                             f32(gain[2]), f32(ybar), out[i])
     return bad.sum()
 
-@always
+
+@inline
 def span_scale(row, mask, i, use_mask, linear_in, t0, t1, t2, inv, orow):
     # U = α·S, α = Y/mean(Y) in linear light, clipped; encoded for sRGB-encoded files.
     w = row.shape[0] // 3
@@ -243,7 +265,8 @@ def span_scale(row, mask, i, use_mask, linear_in, t0, t1, t2, inv, orow):
         orow[3 * j + 2] = c2 if linear_in else encode(c2)
     return bad
 
-@inline
+
+@serial
 def row_scale(row, mask, i, use_mask, linear_in, t0, t1, t2, inv, orow):
     # Flags as constants in each loop: a branch on them per pixel keeps LLVM from
     # vectorising (measured 2.7× slower).
@@ -253,6 +276,7 @@ def row_scale(row, mask, i, use_mask, linear_in, t0, t1, t2, inv, orow):
         return span_scale(row, mask, i, False, True, t0, t1, t2, inv, orow)
     return span_scale(row, mask, i, False, False, t0, t1, t2, inv, orow)
 
+
 @jit
 def scale_luminance(rows, mask, use_mask, linear_in, t, ybar, out):
     bad = np.zeros(rows.shape[0], dtype=np.int64)
@@ -261,7 +285,8 @@ def scale_luminance(rows, mask, use_mask, linear_in, t, ybar, out):
                            f32(t[0]), f32(t[1]), f32(t[2]), f32(1.0 / ybar), out[i])
     return bad.sum()
 
-@always
+
+@inline
 def span_mhist(row, mask, i, use_mask, linear_in, P, q, log_g_max, m_lo, inv, last, a,
                ks, gs, ds):
     # The g-weighted m histogram: bin k = ⌊(m − m_lo)/width⌋ gets Σ g' and Σ g'·(pos − k − ½),
@@ -297,7 +322,8 @@ def span_mhist(row, mask, i, use_mask, linear_in, P, q, log_g_max, m_lo, inv, la
         a[at] += np.float64(gs[j])
         a[at + 1] += np.float64(ds[j])
 
-@inline
+
+@serial
 def row_mhist(row, mask, i, use_mask, linear_in, P, q, log_g_max, m_lo, inv, last, a,
               ks, gs, ds):
     # Flags as constants in each loop: a branch on them per pixel keeps LLVM from
@@ -310,6 +336,7 @@ def row_mhist(row, mask, i, use_mask, linear_in, P, q, log_g_max, m_lo, inv, las
                           ks, gs, ds)
     return span_mhist(row, mask, i, False, False, P, q, log_g_max, m_lo, inv, last, a,
                       ks, gs, ds)
+
 
 @jit
 def mhist(rows, mask, use_mask, linear_in, P, q, log_g_max, m_lo, width, nbins, nchunks):
@@ -326,7 +353,8 @@ def mhist(rows, mask, use_mask, linear_in, P, q, log_g_max, m_lo, width, nbins, 
                       log_g_max, m_lo, 1.0 / width, nbins - 1, acc[ch], ks, gs, ds)
     return acc
 
-@always
+
+@inline
 def span_power(row, mask, i, use_mask, linear_in, W, b, orow):
     # U_n = exp(Σ_k W_nk·log V_k + b_n), clipped at 1 (counted where any channel exceeds it).
     w = row.shape[0] // 3
@@ -356,7 +384,8 @@ def span_power(row, mask, i, use_mask, linear_in, W, b, orow):
         orow[3 * j + 2] = c2 if linear_in else encode(c2)
     return bad
 
-@inline
+
+@serial
 def row_power(row, mask, i, use_mask, linear_in, W, b, orow):
     # Flags as constants in each loop: a branch on them per pixel keeps LLVM from
     # vectorising (measured 2.7× slower).
@@ -366,6 +395,7 @@ def row_power(row, mask, i, use_mask, linear_in, W, b, orow):
         return span_power(row, mask, i, False, True, W, b, orow)
     return span_power(row, mask, i, False, False, W, b, orow)
 
+
 @jit
 def power_synth(rows, mask, use_mask, linear_in, W, b, out):
     bad = np.zeros(rows.shape[0], dtype=np.int64)
@@ -373,6 +403,7 @@ def power_synth(rows, mask, use_mask, linear_in, W, b, out):
         bad[i] = row_power(rows[i], mask, i, use_mask, linear_in, W, b,
                            out[i])
     return bad.sum()
+
 
 @jit
 def elementwise(x, which, out):
@@ -387,3 +418,30 @@ def elementwise(x, which, out):
             out[i] = encode(v)
         else:
             out[i] = decode(v)
+
+
+def _elementwise(x, which: int) -> np.ndarray:
+    x = np.ascontiguousarray(x, dtype=np.float32).ravel()
+    out = np.empty_like(x)
+    elementwise(x, which, out)
+    return out
+
+
+def fast_log(x):
+    """The kernels' natural logarithm of positive float32 values (for tests)."""
+    return _elementwise(x, 0)
+
+
+def fast_exp(x):
+    """The kernels' exponential, for arguments in about [−86, 86] (for tests)."""
+    return _elementwise(x, 1)
+
+
+def srgb_encode_fast(x):
+    """The kernels' IEC 61966-2-1 encoding (for tests)."""
+    return _elementwise(x, 2)
+
+
+def srgb_decode_fast(x):
+    """The kernels' IEC 61966-2-1 decoding (for tests)."""
+    return _elementwise(x, 3)

@@ -1,6 +1,6 @@
-"""The numba kernels of the interreflection mapping on 16-bit images, at module level so that
-numba's cache finds them again in the next process.  Imported on first use: importing numba costs
-~0.3 s.  :mod:`showroom.texture.kernels_interreflection` explains the passes; here is how each is
+"""The per-pixel kernels of 16-bit sRGB images (docs/architecture.md §Kernels): the statistics, the
+m histogram and the synthesis of the interreflection method, and the ``linear`` method's
+synthesis.  :mod:`showroom.texture.fused_interreflection` explains the passes; here is how each is
 made fast.
 
 A 16-bit texture has nearly as many colours as pixels, so every pass is per pixel.  What bounds a
@@ -18,8 +18,14 @@ pass here is the arithmetic's dependency chains and the table loads, not the mem
   its 400 000-cell index, 1.3 MB together) missed the cache on nearly every pixel.
 """
 
+from __future__ import annotations
+
 import numba as nb
 import numpy as np
+
+from .code_tables import decode_tables
+from .jit import inline, jit
+from .layout import as_rows, mask_args
 
 LN2 = 0.6931471805599453
 SQRT2 = 1.4142135623730951
@@ -28,11 +34,9 @@ LOG_KNEE = float(np.log(0.0031308))
 # Pixels per block of a row: the buffers (3 × 8 bytes a pixel) stay in the first-level cache.
 BLOCK = 512
 
-always = nb.njit(inline="always", fastmath=True, error_model="numpy")
-jit = nb.njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
 
 
-@always
+@inline
 def exp_neg(y):
     # e^y for −700 ≤ y ≤ 0 (the callers clamp), relative error ≤ 4e-13.
     k = np.int32(y * (2.0 / LN2) - 0.5)  # y ≤ 0: truncation of t − ½ rounds t to nearest
@@ -46,7 +50,7 @@ def exp_neg(y):
     return p * scale * (SQRT2 if (k & 1) != 0 else 1.0)
 
 
-@always
+@inline
 def log_pos(x):
     # log x for a positive normal x, absolute error ≤ 1e-14: x = 2^e·m with m in [√½, √2) from
     # the bits, log m = 2·atanh(t), t = (m − 1)/(m + 1), |t| ≤ 0.172, by its series to t^15
@@ -62,7 +66,7 @@ def log_pos(x):
     return np.float64(e) * LN2 + 2.0 * t * p
 
 
-@always
+@inline
 def encode_code(u, ftop):
     # rint(top·encode(min(e^u, 1))) by IEC 61966-2-1 eq. 2; u = log U.
     u = min(max(u, -700.0), 0.0)
@@ -72,14 +76,14 @@ def encode_code(u, ftop):
     return np.int32(v * ftop + 0.5)
 
 
-@always
+@inline
 def encode_block(u, count, orow, base, ftop):
     # orow[base + t] = the code of log U = u[t] for t < count: one loop LLVM vectorises.
     for t in range(count):
         orow[base + t] = np.uint16(encode_code(u[t], ftop))
 
 
-@always
+@inline
 def keep_outside(row, orow, mask, i):
     # The pixels of row i outside the mask keep their codes.
     for j in range(row.shape[0] // 3):
@@ -268,3 +272,13 @@ def elementwise(u, top, out):
         out[t, 1] = exp_neg(max(min(u[t], 0.0), -700.0))
         out[t, 2] = log_pos(np.exp(u[t]))
     return 0
+
+
+def region_statistics(src: np.ndarray, mask: np.ndarray | None = None):
+    """``(n, sum_log, ends)`` of a 16-bit region in one pass: its pixel count, ``Σ log max(decode,
+    LOG_FLOOR)`` of each channel ``(3,)`` and each channel's lowest and highest code ``(3, 2)``."""
+    m, use = mask_args(src.shape, mask)
+    _, lv = decode_tables(65535)
+    per_row = statistics(as_rows(src), m, use, lv)
+    ends = np.stack([per_row[:, 3:6].min(axis=0), per_row[:, 6:9].max(axis=0)], axis=1)
+    return int(per_row[:, 9].sum()), per_row[:, :3].sum(axis=0), ends

@@ -1,0 +1,61 @@
+"""IEC 61966-2-1 tables over the integer codes of 8- and 16-bit sRGB images (docs/architecture.md
+§Kernels): what the kernels look up instead of decoding or encoding a pixel.
+
+:func:`decode_tables` gives each code's linear value (IEC 61966-2-1 eq. 1) and its log, floored at
+:data:`showroom.shading.LOG_FLOOR`; :func:`encode_tables` turns ``log U`` into the code
+``rint(top·encode(U))`` (eq. 2) by a table fine enough that each cell holds at most one rounding
+threshold, and one comparison with that threshold.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from ..colour.encoding import srgb_decode
+from ..shading import LOG_FLOOR, Y_LINEAR_SRGB
+
+
+@lru_cache(maxsize=2)
+def decode_tables(top: int) -> tuple[np.ndarray, np.ndarray]:
+    """Linear value and ``log max(linear, LOG_FLOOR)`` of every code ``0…top`` (read-only)."""
+    lin = srgb_decode(np.arange(top + 1) / top)
+    lv = np.log(np.maximum(lin, LOG_FLOOR))
+    for a in (lin, lv):
+        a.flags.writeable = False
+    return lin, lv
+
+
+@lru_cache(maxsize=2)
+def encode_tables(top: int):
+    """``(lut, thr, lo, scale)`` turning ``log U`` into ``rint(top·encode(U))`` clipped to [0, top].
+
+    ``thr[j]`` (j = 1…top) is the ``log U`` where the code reaches ``j``,
+    ``log decode((j − ½)/top)``; ``thr[0] = −∞``, ``thr[top + 1] = +∞``.  ``lut`` covers
+    ``[lo, 0]`` in cells narrower than the closest two thresholds, so a cell holds at most one:
+    its code is ``lut[cell]`` or one more.
+    """
+    thr = np.empty(top + 2)
+    thr[0], thr[-1] = -np.inf, np.inf
+    thr[1:-1] = np.log(srgb_decode((np.arange(1, top + 1) - 0.5) / top))
+    gap = min(float(np.diff(thr[1:-1]).min()), -float(thr[top]))
+    lo = float(thr[1]) - 1.0
+    cells = int(np.ceil(-lo / (0.9 * gap))) + 1
+    scale = (cells - 1) / -lo
+    edges = lo + np.arange(cells) / scale
+    lut = np.searchsorted(thr[1:-1], edges, side="right").astype(np.uint16)
+    for a in (lut, thr):
+        a.flags.writeable = False
+    return lut, thr, lo, scale
+
+
+@lru_cache(maxsize=2)
+def luminance_table(top: int) -> np.ndarray:
+    """``(3·(top + 1),)``: entry ``n·(top + 1) + c`` is ``w_n·decode(c)``, ``w`` the luminance
+    weights of linear sRGB (:data:`showroom.shading.Y_LINEAR_SRGB`): Y of a pixel is the sum of
+    its three channels' entries."""
+    lin, _ = decode_tables(top)
+    table = (Y_LINEAR_SRGB[:, None] * lin[None, :]).ravel()
+    table.flags.writeable = False
+    return table
