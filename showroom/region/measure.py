@@ -1,0 +1,121 @@
+"""What a recolouring did against the region it was meant for (docs/regions.md §Checks).
+
+The product report checks intent, not self-consistency: given the original texture, the
+recoloured one and the region mask, :func:`region_change` says how many texels changed outside
+the region (the goal is none), how far they moved, what share of the atlas the region covers,
+and whether the region spans more than one material (material-map values) or colour cluster,
+which is worth a warning: a region that takes a white sole along with a knit is not the fabric.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..colour.difference import delta_E
+from ..colour.spaces import srgb_to_Lab
+from .texture_cues import colour_clusters
+
+__all__ = ["RegionChange", "region_change", "CHANGED_DE00"]
+
+# A texel changed where the recolouring moved it by more than this CIEDE2000 (half the
+# textile tolerance of 0.6–1.0 CIELAB units for solid colours; 8-bit rounding moves a texel by
+# well under it).
+CHANGED_DE00 = 0.5
+# Material-map values (roughness, metalness) further apart than this are two materials.
+MATERIAL_STEP = 0.1
+# A second colour cluster or material counts where it holds at least this share of the region.
+SPAN_SHARE = 0.02
+# The colour clusters are counted on at most about this many texels of the region (evenly strided).
+_CLUSTER_SAMPLES = 100_000
+
+
+@dataclass(frozen=True)
+class RegionChange:
+    """The measurements of :func:`region_change`."""
+
+    texels: int
+    region_texels: int
+    share_of_atlas: float
+    changed_outside: int
+    changed_outside_share: float  # of the texels outside the region
+    outside_p99_de00: float
+    outside_max_de00: float
+    changed_inside_share: float
+    colour_clusters: int
+    materials: int | None
+    warnings: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return {k: (round(v, 6) if isinstance(v, float) else v)
+                for k, v in self.__dict__.items()}
+
+
+def _count_materials(values: np.ndarray) -> int:
+    """Distinct material-map values among ``(N, 2)`` roughness/metalness pairs: greedy groups
+    ``MATERIAL_STEP`` wide, counting those holding ``SPAN_SHARE`` of the texels."""
+    q = np.round(np.asarray(values, np.float64) / MATERIAL_STEP).astype(np.int64)
+    keys, counts = np.unique(q, axis=0, return_counts=True)
+    order = np.argsort(-counts)
+    groups: list[tuple[np.ndarray, int]] = []
+    for i in order:
+        for g, (k, n) in enumerate(groups):
+            if np.all(np.abs(keys[i] - k) <= 1):
+                groups[g] = (k, n + int(counts[i]))
+                break
+        else:
+            groups.append((keys[i], int(counts[i])))
+    return sum(1 for _, n in groups if n >= SPAN_SHARE * len(q))
+
+
+def region_change(original: np.ndarray, recoloured: np.ndarray, mask: np.ndarray, *,
+                  materials: np.ndarray | None = None, used: np.ndarray | None = None,
+                  ) -> RegionChange:
+    """Measure a recolouring against its region.
+
+    ``original`` and ``recoloured``: sRGB-encoded float ``(H, W, 3)``; ``mask``: the region
+    ``(H, W)``; ``materials``: optional ``(H, W, 2)`` roughness and metalness
+    (:func:`~showroom.region.texture_cues.material_values`); ``used``: optional texels a
+    triangle covers (the share of the atlas and the counts are then of those only).  ΔE00 is
+    CIEDE2000 (CIE 142-2001) between the two textures' CIELAB values (D65 sRGB)."""
+    a = np.asarray(original, np.float64)
+    b = np.asarray(recoloured, np.float64)
+    m = np.asarray(mask, bool)
+    if a.shape != b.shape or a.shape[:2] != m.shape:
+        raise ValueError(f"original {a.shape}, recoloured {b.shape} and mask {m.shape} differ")
+    sel = np.ones(m.shape, bool) if used is None else np.asarray(used, bool)
+    lab_a = srgb_to_Lab(a[sel])
+    de = np.asarray(delta_E(lab_a, srgb_to_Lab(b[sel]), "CIE 2000"), np.float64)
+    inside = m[sel]
+    out_de = de[~inside]
+    changed_out = int(np.count_nonzero(out_de > CHANGED_DE00))
+    n_out = max(int(out_de.size), 1)
+    region_lab = lab_a[inside]
+    region_lab = region_lab[:: max(1, len(region_lab) // _CLUSTER_SAMPLES)]
+    k = 0
+    if region_lab.size:
+        labels, _, _ = colour_clusters(region_lab)
+        counts = np.bincount(labels)
+        k = int(np.count_nonzero(counts >= SPAN_SHARE * len(labels)))
+    n_mat = None
+    if materials is not None and inside.any():
+        n_mat = _count_materials(np.asarray(materials)[sel][inside])
+    warnings = []
+    if changed_out:
+        warnings.append(f"{changed_out} texels ({100 * changed_out / n_out:.2f} %) outside the "
+                        f"region changed by more than {CHANGED_DE00} ΔE00")
+    if k > 1:
+        warnings.append(f"the region spans {k} colour clusters: it may take more than the "
+                        "fabric")
+    if n_mat is not None and n_mat > 1:
+        warnings.append(f"the region spans {n_mat} materials (roughness/metalness values)")
+    return RegionChange(
+        texels=int(sel.sum()), region_texels=int(inside.sum()),
+        share_of_atlas=float(inside.sum()) / max(int(sel.sum()), 1),
+        changed_outside=changed_out, changed_outside_share=changed_out / n_out,
+        outside_p99_de00=float(np.percentile(out_de, 99)) if out_de.size else 0.0,
+        outside_max_de00=float(out_de.max()) if out_de.size else 0.0,
+        changed_inside_share=float(np.count_nonzero(de[inside] > CHANGED_DE00))
+        / max(int(inside.sum()), 1),
+        colour_clusters=k, materials=n_mat, warnings=warnings)
