@@ -23,8 +23,9 @@ import numpy as np
 import pytest
 
 from showroom.app.batch import (
-    DaskExecutor, LocalPool, check_cached, crossval_delta_e, render_job, run_batch,
+    DaskExecutor, LocalPool, check_cached, render_job, run_batch,
 )
+from showroom.validate.crossval_product import frame_delta_e
 from showroom.app.batch_catalogue import load_catalogue
 from conftest import shared_file
 from scene_texts import patch_scene_toml
@@ -321,7 +322,7 @@ def test_kill_9_of_the_batch_then_a_rerun_completes_with_no_corrupt_file(llvm, i
 # --- cross-validation ΔE, command-line errors ----------------------------------------------------
 
 
-def test_crossval_delta_e_matches_colour_science():
+def test_frame_delta_e_matches_colour_science():
     xy = colour.CCS_ILLUMINANTS[CIE_2]["A"]
     white = colour.xy_to_XYZ(xy)  # Y = 1
     lab = np.array([[95.0, 3.0, -2.0], [40.0, 20.0, 10.0]])
@@ -334,13 +335,13 @@ def test_crossval_delta_e_matches_colour_science():
     sample[3] = 5.0  # under 1 % of the white in the reference: not counted
     dE = np.concatenate([np.full(8, colour.delta_E([100.0, 0, 0], lab[0], "CIE 2000")),
                          np.full(4, colour.delta_E([40.0, 0, 0], lab[1], "CIE 2000"))])
-    got = crossval_delta_e(ref, sample, xy)
+    got = frame_delta_e(ref, sample, xy)
     assert got["pixels"] == 12 and got["white_Y"] == pytest.approx(2.0)
     assert got["dE00_mean"] == pytest.approx(dE.mean(), rel=1e-9)
     assert got["dE00_p95"] == pytest.approx(np.percentile(dE, 95), rel=1e-9)
-    half = crossval_delta_e(ref, sample, xy, 1 / math.sqrt(2))
+    half = frame_delta_e(ref, sample, xy, 1 / math.sqrt(2))
     assert half["dE00_mean"] == pytest.approx(dE.mean() / math.sqrt(2), rel=1e-9)
-    assert crossval_delta_e(ref, ref, xy)["dE00_mean"] == 0.0
+    assert frame_delta_e(ref, ref, xy)["dE00_mean"] == 0.0
 
 
 def test_crossval_over_a_region_and_of_its_means_match_colour_science():
@@ -352,7 +353,7 @@ def test_crossval_over_a_region_and_of_its_means_match_colour_science():
     sample = ref * rng.uniform(0.9, 1.1, ref.shape)
     region = np.zeros((6, 8), bool)
     region[1:4, 2:7] = True
-    got = crossval_delta_e(ref, sample, xy, region=region)
+    got = frame_delta_e(ref, sample, xy, region=region)
     white_Y = np.percentile(ref[..., 1], 99)
 
     def lab(x):
@@ -363,8 +364,8 @@ def test_crossval_over_a_region_and_of_its_means_match_colour_science():
     assert got["dE00_mean"] == pytest.approx(dE.mean(), rel=1e-9)
     want = colour.delta_E(lab(ref[region].mean(0)), lab(sample[region].mean(0)), "CIE 2000")
     assert got["dE00_of_means"] == pytest.approx(want, rel=1e-9)
-    assert "dE00_of_means" not in crossval_delta_e(ref, sample, xy)
-    empty = crossval_delta_e(ref, sample, xy, region=np.zeros((6, 8), bool))
+    assert "dE00_of_means" not in frame_delta_e(ref, sample, xy)
+    empty = frame_delta_e(ref, sample, xy, region=np.zeros((6, 8), bool))
     assert empty["pixels"] == 0 and empty["dE00_mean"] is None
 
 
@@ -381,7 +382,7 @@ def test_crossval_separates_what_the_srgb_gamut_cannot_show():
     sample = colour.RGB_to_XYZ(np.maximum(rgb, 0.0), "sRGB")
     region = np.zeros((4, 5), bool)
     region[1:3, 1:4] = True
-    got = crossval_delta_e(ref, sample, xy, region=region)
+    got = frame_delta_e(ref, sample, xy, region=region)
     white_Y = np.percentile(ref[..., 1], 99)
 
     def lab(x):
@@ -394,7 +395,7 @@ def test_crossval_separates_what_the_srgb_gamut_cannot_show():
     assert got["dE00_of_means_in_gamut"] == pytest.approx(0.0, abs=1e-6)
     caption = _crossval_caption(got)
     assert f"of the means {want:.2f} (0.00 within sRGB" in caption
-    inside = crossval_delta_e(sample, sample, xy, region=region)
+    inside = frame_delta_e(sample, sample, xy, region=region)
     assert inside["gamut_dE00_of_means"] == pytest.approx(0.0, abs=1e-9)
     assert "within sRGB" not in _crossval_caption(inside)
 

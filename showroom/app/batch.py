@@ -67,10 +67,10 @@ from ..errors import InputError
 
 # The worker's side and the executors live in their own modules; their names stay importable here.
 from .batch_executors import DaskExecutor, LocalPool, WorkerLost, open_executor  # noqa: F401
-from .batch_worker import RenderOutcome, _prepare_worker, crossval_delta_e, render_job  # noqa: F401
+from .batch_worker import RenderOutcome, _prepare_worker, render_job  # noqa: F401
 
 __all__ = ["MARKER", "RenderOutcome", "BatchSummary", "render_job", "LocalPool",
-           "DaskExecutor", "open_executor", "run_batch", "check_cached", "crossval_delta_e"]
+           "DaskExecutor", "open_executor", "run_batch", "check_cached"]
 
 log = logging.getLogger("showroom")
 

@@ -24,14 +24,14 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from ..errors import ShowroomError
+from ..validate.crossval_product import frame_delta_e
 
 if TYPE_CHECKING:
     from .batch_catalogue import Job
 
-__all__ = ["RenderOutcome", "render_job", "worker_session", "crossval_delta_e"]
+__all__ = ["RenderOutcome", "render_job", "worker_session"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,53 +89,6 @@ def _watch_parent(parent: int) -> None:
     threading.Thread(target=loop, name="showroom-parent-watch", daemon=True).start()
 
 
-def _lab(xyz, white_Y: float, white_xy):
-    from ..colour.spaces import XYZ_to_Lab
-
-    return XYZ_to_Lab(np.asarray(xyz, dtype=np.float64) / white_Y, white_xy)
-
-
-def crossval_delta_e(reference: ArrayLike, sample: ArrayLike, white_xy: ArrayLike,
-                     scale: float = 1.0, region: ArrayLike | None = None) -> dict:
-    """CIEDE2000 statistics of ``sample`` against ``reference`` (XYZ images) in the module
-    docstring's CIELAB; ``scale`` multiplies every ΔE (1/√2 for the seed-to-seed noise).
-    ``region`` (``(H, W)`` bool) limits them to its pixels, and adds ``dE00_of_means``: the
-    ΔE00 of the region's mean colours (what a spectrophotometer over it would see), and the sRGB
-    gamut's part in it: ``gamut_dE00_of_means``, how far the reference's mean lies from its own
-    pixels clipped to the sRGB gamut (an RGB renderer shows no colour beyond it), and
-    ``dE00_of_means_in_gamut``, the sample's mean against that clipped reference's."""
-    from ..colour.difference import delta_E
-
-    y = np.asarray(reference, dtype=np.float64)[..., 1]
-    white_Y = float(np.percentile(y, 99))
-    if not white_Y > 0:
-        return {"dE00_mean": None, "dE00_p95": None, "pixels": 0}
-    lit = y >= 0.01 * white_Y
-    if region is not None:
-        lit &= np.asarray(region, dtype=bool)
-        if not lit.any():
-            return {"dE00_mean": None, "dE00_p95": None, "pixels": 0, "white_Y": white_Y}
-    a = _lab(np.asarray(reference)[lit], white_Y, white_xy)
-    b = _lab(np.asarray(sample)[lit], white_Y, white_xy)
-    dE = np.asarray(delta_E(a, b, "CIE 2000")) * scale
-    out = {"dE00_mean": float(dE.mean()), "dE00_p95": float(np.percentile(dE, 95)),
-           "pixels": int(lit.sum()), "white_Y": white_Y}
-    if region is not None:
-        from ..colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
-
-        ref = np.asarray(reference, dtype=np.float64)[lit]
-        clipped = linear_srgb_to_XYZ(np.maximum(XYZ_to_linear_srgb(ref), 0.0))
-        ref_m, clip_m, sample_m = (_lab(x.mean(axis=0), white_Y, white_xy) for x in
-                                   (ref, clipped, np.asarray(sample, dtype=np.float64)[lit]))
-
-        def de(a, b) -> float:
-            return float(delta_E(a, b, "CIE 2000")) * scale
-
-        out.update(dE00_of_means=de(ref_m, sample_m), gamut_dE00_of_means=de(ref_m, clip_m),
-                   dE00_of_means_in_gamut=de(clip_m, sample_m))
-    return out
-
-
 def product_region(scene) -> np.ndarray | None:
     """``(H, W)`` bool: the pixels wholly covered by a studio product (every object but the
     stage's floor; 3 × 3 rays a pixel), or None for a scene without the studio stage."""
@@ -157,12 +110,12 @@ def _crossval(job, result, options: dict) -> dict:
         seed = (job.scene.render.seed + 1) % (2**31)
         other = render_scene(job.scene.with_seed(seed), backend=job.backend, progress=False,
                              **options)
-        out = crossval_delta_e(result.xyz, other.xyz, job.white_xy, 1 / math.sqrt(2))
+        out = frame_delta_e(result.xyz, other.xyz, job.white_xy, 1 / math.sqrt(2))
         out["seed"] = seed
     else:  # preview: over the product's pixels on a studio stage, else the frame's
         other = render_scene(job.scene, backend="pyrender", progress=False)
         region = product_region(job.scene)
-        out = crossval_delta_e(result.xyz, other.xyz, job.white_xy, region=region)
+        out = frame_delta_e(result.xyz, other.xyz, job.white_xy, region=region)
         out["region"] = "frame" if region is None else "product"
     return {"method": job.crossval, **out, "seconds": time.perf_counter() - t}
 

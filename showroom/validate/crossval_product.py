@@ -48,11 +48,20 @@ def lab_of(xyz, white_Y: float, white_xy) -> np.ndarray:
     return XYZ_to_Lab(np.asarray(xyz, dtype=np.float64) / float(white_Y), white_xy)
 
 
-def region_delta_e(reference, sample, mask, white_Y: float, white_xy, scale: float = 1.0):
+def region_delta_e(reference, sample, mask, white_Y: float, white_xy, scale: float = 1.0,
+                   gamut: bool = False):
     """``(stats, map)``: CIEDE2000 of ``sample`` against ``reference`` (XYZ ``(H, W, 3)``) over
-    ``mask`` (bool ``(H, W)``), times ``scale``; ``stats`` holds ``dE00_mean``, ``dE00_p95``,
-    ``dE00_max``, ``pixels``; ``map`` is ``(H, W)`` with NaN outside the mask."""
+    ``mask`` (bool ``(H, W)``), times ``scale`` — the package's one region ΔE.
+
+    ``stats`` holds ``dE00_mean``, ``dE00_p95``, ``dE00_max`` and ``pixels`` (per pixel), and
+    ``dE00_of_means``: the ΔE00 of the region's mean colours (what a spectrophotometer over it
+    would see), and ``Y_ratio``.  With ``gamut``, also the sRGB gamut's part in it:
+    ``gamut_dE00_of_means``, how far the reference's mean lies from its own pixels clipped to the
+    sRGB gamut (an RGB renderer shows no colour beyond it), and ``dE00_of_means_in_gamut``, the
+    sample's mean against that clipped reference's.  ``map`` is ``(H, W)``, NaN outside the
+    mask."""
     from ..colour.difference import delta_E
+    from ..colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
 
     mask = np.asarray(mask, dtype=bool)
     ref = np.asarray(reference, dtype=np.float64)
@@ -68,13 +77,42 @@ def region_delta_e(reference, sample, mask, white_Y: float, white_xy, scale: flo
                             lab_of(smp[mask], white_Y, white_xy), "CIE 2000")) * float(scale)
     dmap[mask] = dE
     mean_ref, mean_smp = ref[mask].mean(axis=0), smp[mask].mean(axis=0)
-    of_means = float(np.asarray(delta_E(lab_of(mean_ref, white_Y, white_xy),
-                                        lab_of(mean_smp, white_Y, white_xy), "CIE 2000")))
-    return {"dE00_mean": float(dE.mean()), "dE00_p95": float(np.percentile(dE, 95)),
-            "dE00_max": float(dE.max()), "pixels": n,
-            # where the error comes from: the region's mean colour, and its luminance
-            "dE00_of_means": of_means,
-            "Y_ratio": float(mean_smp[1] / mean_ref[1]) if mean_ref[1] > 0 else None}, dmap
+
+    def of_means(a, b) -> float:
+        return float(np.asarray(delta_E(lab_of(a, white_Y, white_xy), lab_of(b, white_Y, white_xy),
+                                        "CIE 2000"))) * float(scale)
+
+    stats = {"dE00_mean": float(dE.mean()), "dE00_p95": float(np.percentile(dE, 95)),
+             "dE00_max": float(dE.max()), "pixels": n,
+             # where the error comes from: the region's mean colour, and its luminance
+             "dE00_of_means": of_means(mean_ref, mean_smp),
+             "Y_ratio": float(mean_smp[1] / mean_ref[1]) if mean_ref[1] > 0 else None}
+    if gamut:
+        clipped = linear_srgb_to_XYZ(np.maximum(XYZ_to_linear_srgb(ref[mask]), 0.0)).mean(axis=0)
+        stats.update(gamut_dE00_of_means=of_means(mean_ref, clipped),
+                     dE00_of_means_in_gamut=of_means(clipped, mean_smp))
+    return stats, dmap
+
+
+def frame_delta_e(reference, sample, white_xy, scale: float = 1.0, region=None) -> dict:
+    """:func:`region_delta_e` over a whole rendered frame: the white is the reference's 99th
+    percentile of Y, the pixels those lit above 1 % of it (and inside ``region``, ``(H, W)``
+    bool, where given: then with the region's mean colours and the sRGB gamut's part)."""
+    y = np.asarray(reference, dtype=np.float64)[..., 1]
+    white_Y = float(np.percentile(y, 99))
+    if not white_Y > 0:
+        return {"dE00_mean": None, "dE00_p95": None, "pixels": 0}
+    lit = y >= 0.01 * white_Y
+    if region is not None:
+        lit &= np.asarray(region, dtype=bool)
+        if not lit.any():
+            return {"dE00_mean": None, "dE00_p95": None, "pixels": 0, "white_Y": white_Y}
+    stats, _ = region_delta_e(reference, sample, lit, white_Y, white_xy, scale,
+                              gamut=region is not None)
+    keep = ("dE00_mean", "dE00_p95", "pixels")
+    if region is not None:
+        keep += ("dE00_of_means", "gamut_dE00_of_means", "dE00_of_means_in_gamut")
+    return {**{k: stats[k] for k in keep}, "white_Y": white_Y}
 
 
 def noise_floor(render_a, render_b, mask, white_Y: float, white_xy) -> float | None:
