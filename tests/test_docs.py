@@ -35,3 +35,13 @@ def test_every_cited_section_exists():
     assert cited, "no citation of docs/architecture.md found: the pattern is wrong"
     missing = sorted((s, f) for s, f in cited if s not in sections)
     assert missing == [], f"sections cited but not in docs/architecture.md: {missing}"
+
+
+def test_module_map_is_current():
+    """docs/modules.md lists every module with what its docstring says it owns: regenerate it
+    with ``python scripts/module_map.py`` after adding or moving a module."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "module_map.py"), "--check"])
+    assert r.returncode == 0, "docs/modules.md is stale: run python scripts/module_map.py"
