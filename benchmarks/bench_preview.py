@@ -143,11 +143,11 @@ def compare_with_mitsuba(scene, width: int = 320, height: int = 180, spp: int = 
 
     from showroom.colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
     from showroom.colour.difference import delta_E
-    from showroom.render.mitsuba.backend import render_mitsuba
+    from showroom.render.backends import render_scene
     from showroom.render.preview.colour import srgb8_to_linear
 
     scene = scene.with_size(width, height)
-    ref = render_mitsuba(scene, spp=spp, progress=False)
+    ref = render_scene(scene, spp=spp, progress=False)
     with Preview(scene) as p:
         img = p.render()
         masks = {o.name: p.object_mask(o.name) for o in scene.objects}

@@ -61,7 +61,7 @@ def run_grid(setup, textures, size: int, spp: int, seeds: int, folder: Path, *,
              session: bool) -> dict:
     """Render every cell; per-phase seconds summed over the grid, and the wall time."""
     from showroom.pipeline.colourways import scene_for
-    from showroom.render.mitsuba.backend import render_mitsuba
+    from showroom.render.backends import render_scene
     from showroom.render.mitsuba.render import xyz_to_outputs
     from showroom.render.mitsuba.session import MitsubaSession
     from showroom.validate.crossval import scene_light
@@ -80,7 +80,7 @@ def run_grid(setup, textures, size: int, spp: int, seeds: int, folder: Path, *,
                 width=size, height=size, spp=spp, seed=0), ill)
             white = scene_light(scene).white_xy
             phases["scene"] += time.perf_counter() - t
-            r = render_mitsuba(scene, progress=False, more_seeds=tuple(range(1, seeds)),
+            r = render_scene(scene, progress=False, more_seeds=tuple(range(1, seeds)),
                                session=sess)
             tm = r.timings
             up = float(r.extra.get("upsample_s", 0.0))

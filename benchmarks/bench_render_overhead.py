@@ -72,7 +72,7 @@ def cli_runs(size: int, spp: int, repeat: int, folder: Path) -> dict:
 
 def in_process(size: int, spp: int, repeat: int, folder: Path) -> dict:
     from showroom.app.cmd_render import write_outputs
-    from showroom.render.mitsuba.backend import render_mitsuba
+    from showroom.render.backends import render_scene
     from showroom.io.scene_toml import load_scene
 
     t = time.perf_counter()
@@ -80,14 +80,14 @@ def in_process(size: int, spp: int, repeat: int, folder: Path) -> dict:
     scene_s = time.perf_counter() - t
     runs = []
     for k in range(repeat):
-        res = render_mitsuba(scene, size=(size, size), spp=spp, progress=False)
+        res = render_scene(scene, size=(size, size), spp=spp, progress=False)
         t = time.perf_counter()
         write_outputs(res.xyz, folder / f"proc{k}")
         runs.append({**res.timings, "write": time.perf_counter() - t})
     best = {p: min(r[p] for r in runs) for p in (*PHASES, "setup")}
     first = runs[0]
     # The fixed cost: a 1-spp render once compiled (the first 1-spp render compiles its kernel).
-    fixed = min(render_mitsuba(scene, size=(size, size), spp=1, progress=False).timings["render"]
+    fixed = min(render_scene(scene, size=(size, size), spp=1, progress=False).timings["render"]
                 for _ in range(2))
     overhead = sum(best[k] for k in OVERHEAD)
     return {
@@ -104,7 +104,7 @@ def in_process(size: int, spp: int, repeat: int, folder: Path) -> dict:
 
 
 def speedup(width: int, height: int, spp: int) -> dict:
-    from showroom.render.mitsuba.backend import render_mitsuba
+    from showroom.render.backends import render_scene
     from showroom.render.mitsuba.variants import available_variants
     from showroom.io.scene_toml import load_scene
 
@@ -114,7 +114,7 @@ def speedup(width: int, height: int, spp: int) -> dict:
     scene = load_scene(SCENE)
 
     def once(variant, n):
-        return render_mitsuba(scene, size=(width, height), spp=n, variant=variant,
+        return render_scene(scene, size=(width, height), spp=n, variant=variant,
                               progress=False).timings["render"]
 
     # Warm-up: each sample count is its own kernel, compiled once (or found in Dr.Jit's cache).

@@ -19,6 +19,7 @@ import pytest
 
 from showroom.errors import InputError
 from showroom.render import backends
+from showroom.render.backends import render_scene
 from showroom.render.mitsuba.backend import render_mitsuba
 from showroom.render.mitsuba import variants as setup
 from showroom.render.mitsuba.materials import PRODUCT_PLUGIN, uv_to_mitsuba
@@ -299,13 +300,15 @@ def test_backend_registry_dispatches_and_lists_choices(monkeypatch):
         backends.validate_backend("povray")
     seen = {}
 
-    def fake(scene, **options):
-        seen.update(options)
+    def fake(scene, options, **extra):
+        seen.update(vars(options), **extra)
         return "rendered"
 
     monkeypatch.setitem(backends.RENDER_BACKENDS, "fake", fake)
-    assert backends.render_scene("scene", backend="fake", spp=4, size=(8, 6)) == "rendered"
+    assert backends.render_scene("scene", backend="fake", spp=4, size=(8, 6),
+                                 mesh_cache="x") == "rendered"
     assert seen["spp"] == 4 and seen["size"] == (8, 6) and seen["illuminant"] is None
+    assert seen["mesh_cache"] == "x" and seen["progress"] is True
     # A back-end whose module registers it on import.
     monkeypatch.setitem(backends.BACKEND_MODULES, "ghost", "showroom.render.no_such_module")
     with pytest.raises(InputError, match="'ghost' is not available"):
@@ -404,7 +407,7 @@ def test_alpha_times_reflectance_is_clamped_wavelength_by_wavelength(llvm, tmp_p
         "alpha": r * min(1.5, 1.0 / r.max()),  # α clamped to 1: the dye itself
     }
     for how, refl in expect.items():
-        res = render_mitsuba(scene, progress=False, alpha_clamp=how)
+        res = render_scene(scene, progress=False, alpha_clamp=how)
         got = patch_means(res.xyz, 1)
         sd = colour.SpectralDistribution(dict(zip(wl, refl)))
         ref = _reference_XYZ(sd, "D65")

@@ -98,7 +98,7 @@ def test_shoe_colourways_through_render_mitsuba_equal_independent_renders(llvm, 
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     from showroom.pipeline.load import load_render_source
-    from showroom.render.mitsuba.backend import render_mitsuba
+    from showroom.render.backends import render_scene
     from showroom.render.mitsuba.session import MitsubaSession
 
     scene, _ = load_render_source(shoe, size=(SIZE, SIZE))
@@ -107,9 +107,9 @@ def test_shoe_colourways_through_render_mitsuba_equal_independent_renders(llvm, 
     for variant in ("beach", "midnight"):
         sc = scene.with_gltf_variant("MaterialsVariantsShoe", variant)
         for ill in ("D65", "FL11"):
-            grid = render_mitsuba(sc, illuminant=ill, spp=SPP, seed=2, progress=False,
+            grid = render_scene(sc, illuminant=ill, spp=SPP, seed=2, progress=False,
                                   variant=llvm, session=session)
-            alone = render_mitsuba(sc, illuminant=ill, spp=SPP, seed=2, progress=False,
+            alone = render_scene(sc, illuminant=ill, spp=SPP, seed=2, progress=False,
                                    variant=llvm)
             np.testing.assert_allclose(grid.xyz, alone.xyz, rtol=0,
                                        atol=1e-5 * float(alone.xyz.max()))

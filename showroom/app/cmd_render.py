@@ -128,7 +128,7 @@ def write_outputs(xyz, stem: Path, *, exposure: float = 1.0, illuminant_xy=None)
 
 
 def run(args) -> int:
-    from ..render.mitsuba.backend import render_mitsuba
+    from ..render.backends import render_scene
     from .common import check_output, print_json
 
     size = parse_size(args.size)
@@ -170,7 +170,7 @@ def run(args) -> int:
     for ill in illuminants:
         sc = scene if ill is None else scene_under(scene, ill)
         white = _white_xy(sc) if args.adapt else None
-        result = render_mitsuba(sc, spp=args.spp, size=size, variant=args.variant,
+        result = render_scene(sc, spp=args.spp, size=size, variant=args.variant,
                                 seed=args.seed, progress=sys.stderr.isatty() or args.verbose,
                                 session=session)
         t = time.perf_counter()

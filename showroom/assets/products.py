@@ -37,7 +37,7 @@ def fabric_photo(path: Path, *, weave: str = PHOTO_WEAVE, colourway: str = PHOTO
     a known reflectance.  Returns what it was made from."""
     from ..colour.encoding import srgb_encode
     from ..io.images import write_image
-    from ..render.mitsuba.backend import render_mitsuba
+    from ..render.backends import render_scene
     from ..io.scene_toml import load_scene
     from ..validate.crossval import scene_light, to_device
     from ..io.bundled import scenes_dir
@@ -54,7 +54,7 @@ def fabric_photo(path: Path, *, weave: str = PHOTO_WEAVE, colourway: str = PHOTO
         logger.setLevel(level)
     scene, material, centre, normal = swatch_scene(board, weave, colourway)
     light = scene_light(scene, point=centre, normal=normal)
-    result = render_mitsuba(scene, spp=spp, size=(size, size), seed=seed, progress=False)
+    result = render_scene(scene, spp=spp, size=(size, size), seed=seed, progress=False)
     linear = to_device(result.xyz, light)
     write_image(path, srgb_encode(linear.clip(0.0, 1.0)), bit_depth="uint16", encoding="srgb")
     return {"weave": weave, "colourway": colourway, "dye": board.materials[material].dye.source,

@@ -24,7 +24,7 @@ from __future__ import annotations
 import importlib
 
 from ..errors import InputError
-from .protocol import Renderer, RenderResult
+from .protocol import Renderer, RenderOptions, RenderResult
 
 __all__ = [
     "RENDER_BACKENDS",
@@ -45,7 +45,8 @@ BACKEND_MODULES: dict[str, str] = {"mitsuba": "showroom.render.mitsuba.backend",
 
 
 def register_backend(name: str, fn: Renderer) -> None:
-    """Add (or replace) back-end ``name``: ``fn(scene, **options) -> RenderResult``."""
+    """Add (or replace) back-end ``name``: ``fn(scene, options, **backend_options) ->
+    RenderResult`` (:class:`~showroom.render.protocol.Renderer`)."""
     if not isinstance(name, str) or not name:
         raise ValueError("a back-end needs a non-empty name!")
     if not callable(fn):
@@ -79,8 +80,10 @@ def validate_backend(name: str) -> Renderer:
 def render_scene(scene, *, backend: str = DEFAULT_BACKEND, illuminant=None, spp=None, size=None,
                  variant=None, seed=None, progress: bool = True, colourway=None,
                  **options) -> RenderResult:
-    """Render ``scene`` with ``backend`` (default Mitsuba); options as the module docstring
-    says, back-end specific ones passed through."""
+    """Render ``scene`` with ``backend`` (default Mitsuba): the common options
+    (:class:`~showroom.render.protocol.RenderOptions`) by keyword, back-end specific ones
+    (e.g. Mitsuba's ``session``, the preview's ``colour``) passed through."""
     fn = validate_backend(backend)
-    return fn(scene, illuminant=illuminant, spp=spp, size=size, variant=variant, seed=seed,
-              progress=progress, colourway=colourway, **options)
+    common = RenderOptions(illuminant=illuminant, spp=spp, size=size, variant=variant, seed=seed,
+                           progress=progress, colourway=colourway)
+    return fn(scene, common, **options)

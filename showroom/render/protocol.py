@@ -1,11 +1,9 @@
 """What a render back-end is: the :class:`Renderer` protocol every back-end implements, the options
-they all take (:func:`apply_options`) and the result they all give (:class:`RenderResult`).
+they all take (:class:`RenderOptions`, applied to a scene by :func:`apply_options`) and the result
+they all give (:class:`RenderResult`).
 
-A back-end is a callable ``fn(scene, *, illuminant, spp, size, variant, seed, progress,
-colourway, **options) -> RenderResult`` taking a :class:`~showroom.model.Scene`: ``illuminant``
-(a CIE name or SPD file replacing every light's spectrum), ``spp``, ``size = (width, height)``,
-``variant`` (the back-end's own, e.g. a Mitsuba variant), ``seed``, ``progress`` and
-``colourway``; each ``None`` means the scene's own setting, and back-end specific options follow
+A back-end is a callable ``fn(scene, options, **backend_options) -> RenderResult`` taking a
+:class:`~showroom.model.Scene` and a :class:`RenderOptions`; back-end specific options follow
 as keywords.  The two here: :func:`showroom.render.mitsuba.backend.render_mitsuba` (spectral,
 physical) and :func:`showroom.render.preview.backend.render_pyrender` (real-time preview);
 :mod:`showroom.render.backends` is their registry (docs/architecture.md §Rendering).
@@ -25,7 +23,7 @@ from ..io.spectrum_syntax import scene_under
 if TYPE_CHECKING:
     from ..model.scene import Scene
 
-__all__ = ["Renderer", "RenderResult", "apply_options", "overhead_keys"]
+__all__ = ["Renderer", "RenderOptions", "RenderResult", "apply_options", "overhead_keys"]
 
 # Time spent around the renderer itself: the project's own overhead (goal ≤ 10 % of a render:
 # docs/architecture.md §Rendering).
@@ -114,19 +112,39 @@ def overhead_keys(timings: Mapping[str, float]) -> list[str]:
     return [k for k in (*_OVERHEAD, *_CALLER_OVERHEAD) if k in timings]
 
 
+@dataclass(frozen=True)
+class RenderOptions:
+    """The options every back-end takes; each ``None`` keeps the scene's own setting.
+
+    ``illuminant`` a CIE name or SPD file replacing every light's spectrum; ``spp`` samples per
+    pixel; ``size = (width, height)``; ``variant`` the back-end's own (a Mitsuba variant, a
+    preview colour mode is a back-end option instead); ``seed``; ``progress`` a progress bar
+    where the back-end has one; ``colourway`` one of the scene's colourways.
+    """
+
+    illuminant: Any = None
+    spp: int | None = None
+    size: tuple[int, int] | None = None
+    variant: str | None = None
+    seed: int | None = None
+    progress: bool = True
+    colourway: str | None = None
+
+
 class Renderer(Protocol):
     """A render back-end (the module docstring): a scene and the common options in, a
     :class:`RenderResult` out."""
 
-    def __call__(self, scene: "Scene", *, illuminant: Any = None, spp: int | None = None,
-                 size: tuple[int, int] | None = None, variant: str | None = None,
-                 seed: int | None = None, progress: bool = True, colourway: str | None = None,
-                 **options: Any) -> RenderResult: ...
+    def __call__(self, scene: "Scene", options: RenderOptions, /,
+                 **backend_options: Any) -> RenderResult: ...
 
 
-def apply_options(scene, *, illuminant=None, spp=None, size=None, seed=None, colourway=None):
+def apply_options(scene: "Scene", options: RenderOptions) -> "Scene":
     """The scene with the common options applied (a colourway first, then the illuminant, so that
-    ``--illuminant`` wins over a colourway's lights)."""
+    ``--illuminant`` wins over a colourway's lights); ``variant`` and ``progress`` are the
+    back-end's to use."""
+    illuminant, spp, size, seed, colourway = (options.illuminant, options.spp, options.size,
+                                              options.seed, options.colourway)
     if colourway is not None:
         scene = scene.with_colourway(colourway)
     if illuminant is not None:

@@ -14,7 +14,7 @@ import numpy as np
 from ...colour.cie import observer_name
 from ...errors import InputError
 from ..backends import register_backend
-from ..protocol import RenderResult, apply_options
+from ..protocol import RenderOptions, RenderResult, apply_options
 from .render import render_xyz
 from .scene import load_mitsuba_scene, multijitter_count, register_scene_plugins, translate_scene
 from .session import jit_timer
@@ -25,13 +25,13 @@ __all__ = ["render_mitsuba"]
 log = logging.getLogger("showroom.render")
 
 
-def render_mitsuba(scene, *, illuminant=None, spp=None, size=None, variant=None, seed=None,
-                   progress: bool = True, colourway=None, mesh_cache=None,
+def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_cache=None,
                    alpha_clamp: str = "wavelength", observer: str | int = 2,
                    more_seeds=(), session=None) -> RenderResult:
-    """Render ``scene`` spectrally with Mitsuba 3 → :class:`RenderResult` (CIE XYZ).
+    """Render ``scene`` spectrally with Mitsuba 3 → :class:`RenderResult` (CIE XYZ); called
+    through :func:`showroom.render.backends.render_scene` (``backend="mitsuba"``).
 
-    The variant: ``variant``, else the scene's ``[render] variant``, else the automatic choice
+    The variant: ``options.variant``, else the scene's ``[render] variant``, else the automatic choice
     of :func:`~showroom.render.mitsuba.variants.select_variant` (CUDA, LLVM, else scalar with a
     warning; the reason is kept in ``fallback``).  ``mesh_cache``, ``alpha_clamp`` and
     ``observer``: :func:`~showroom.render.mitsuba.scene.translate_scene`.  ``more_seeds``:
@@ -44,10 +44,10 @@ def render_mitsuba(scene, *, illuminant=None, spp=None, size=None, variant=None,
     spent compiling kernels (zero when its cache had them).
     """
     t0 = time.perf_counter()
-    scene = apply_options(scene, illuminant=illuminant, spp=spp, size=size, seed=seed,
-                          colourway=colourway)
+    scene = apply_options(scene, options)
     settings = scene.render
-    chosen, fallback = _variant(variant if variant is not None else settings.variant)
+    chosen, fallback = _variant(options.variant if options.variant is not None
+                                else settings.variant)
     notes = []
     spp_used = multijitter_count(settings.spp)
     if spp_used != settings.spp:
@@ -66,7 +66,7 @@ def render_mitsuba(scene, *, illuminant=None, spp=None, size=None, variant=None,
     t3 = time.perf_counter()
     with _quiet_mitsuba(), jit_timer() as jit:  # passes are re-stratified: Mitsuba warns
         xyz, *more = [np.ascontiguousarray(render_xyz(loaded, spp_used, seed=int(s),
-                                                      progress=progress and k == 0,
+                                                      progress=options.progress and k == 0,
                                                       sensor=sensor), dtype=np.float32)
                       for k, s in enumerate((settings.seed, *more_seeds))]
     t4 = time.perf_counter()
@@ -82,7 +82,7 @@ def render_mitsuba(scene, *, illuminant=None, spp=None, size=None, variant=None,
     return RenderResult(
         xyz=xyz, backend="mitsuba", variant=chosen, spp=spp_used, width=settings.width,
         height=settings.height, seed=settings.seed, timings=timings,
-        illuminant=None if illuminant is None else str(illuminant),
+        illuminant=None if options.illuminant is None else str(options.illuminant),
         colourway=scene.colourway, scene=scene.name, fallback=fallback, notes=tuple(notes),
         observer=observer_name(observer),
         extra={"meshes": len(tr.meshes), "textures": tr.textures, "load": how,

@@ -12,7 +12,7 @@ import numpy as np
 from ...colour.spaces import linear_srgb_to_XYZ
 from ...errors import InputError
 from ..backends import register_backend
-from ..protocol import RenderResult, apply_options
+from ..protocol import RenderOptions, RenderResult, apply_options
 from .colour import PREVIEW_NOTE, illuminant_rgb, reference_light, srgb8_to_linear
 from .env import import_pyrender
 from .scene import DEFAULT_COLOUR_MODE, Preview
@@ -20,9 +20,8 @@ from .scene import DEFAULT_COLOUR_MODE, Preview
 __all__ = ["render_pyrender"]
 
 
-def render_pyrender(scene, *, illuminant=None, spp=None, size=None, variant=None, seed=None,
-                    progress: bool = True, colourway=None, colour: str = DEFAULT_COLOUR_MODE,
-                    rfilter: str = "gaussian", **options):
+def render_pyrender(scene, common: RenderOptions = RenderOptions(), /, *,
+                    colour: str = DEFAULT_COLOUR_MODE, rfilter: str = "gaussian", **options):
     """The ``"pyrender"`` back-end of :mod:`showroom.render.backends`: one preview frame as a
     :class:`~showroom.render.protocol.RenderResult` with ``colorimetric=False``; its XYZ is the
     8-bit sRGB frame decoded (IEC 61966-2-1) on the render's scale (the frame rendered with an
@@ -33,7 +32,9 @@ def render_pyrender(scene, *, illuminant=None, spp=None, size=None, variant=None
     ``seed`` mean nothing to a rasteriser and are ignored; ``colour`` and the other keywords of
     :class:`Preview` pass through."""
     t0 = time.perf_counter()
-    scene = apply_options(scene, illuminant=illuminant, size=size, colourway=colourway)
+    # spp, variant and seed mean nothing to a rasteriser: only the scene-changing options apply.
+    scene = apply_options(scene, RenderOptions(illuminant=common.illuminant, size=common.size,
+                                               colourway=common.colourway))
     import_pyrender()
     t1 = time.perf_counter()
     if "exposure" not in options and scene.lights:
@@ -63,7 +64,8 @@ def render_pyrender(scene, *, illuminant=None, spp=None, size=None, variant=None
                "total": t4 - t0}
     return RenderResult(
         xyz=xyz, backend="pyrender", variant=colour, spp=1, width=p.width, height=p.height,
-        seed=0, timings=timings, illuminant=None if illuminant is None else str(illuminant),
+        seed=0, timings=timings,
+        illuminant=None if common.illuminant is None else str(common.illuminant),
         colourway=scene.colourway, scene=scene.name, notes=(PREVIEW_NOTE, *info["notes"]),
         colorimetric=False, extra={"preview": info},
     )
