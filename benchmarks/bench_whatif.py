@@ -48,13 +48,15 @@ KINDS = {1: "natural", 2: "skin", 3: "textiles", 4: "paints", 5: "plastic", 6: "
          7: "colour system"}
 
 
-def truth_xyz(wl: np.ndarray, R: np.ndarray, light: str) -> np.ndarray:
+def truth_xyz(wl: np.ndarray, R: np.ndarray, light: str, observer: str = OBSERVER) -> np.ndarray:
     """colour-science's ASTM E308 XYZ (white Y = 1) of reflectances ``R (N, W)`` on ``wl``."""
+    from showroom.colour.cie import observer_name
+
     colour = colour_science()
     msds = colour.MultiSpectralDistributions(R.T, wl)
     with warnings.catch_warnings():  # colour-science extends the spectra to its CMFs' range
         warnings.simplefilter("ignore")
-        xyz = colour.msds_to_XYZ(msds, colour.MSDS_CMFS["CIE 1964 10 Degree Standard Observer"],
+        xyz = colour.msds_to_XYZ(msds, colour.MSDS_CMFS[observer_name(observer)],
                                  colour.SDS_ILLUMINANTS[light], method="ASTM E308")
     return np.asarray(xyz, dtype=np.float64).reshape(-1, 3) / 100.0
 
@@ -90,8 +92,8 @@ def heldout_sets(quick: bool) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     return out
 
 
-def _lab(xyz: np.ndarray, light: str) -> np.ndarray:
-    A = reflectance_operator(light, OBSERVER)
+def _lab(xyz: np.ndarray, light: str, observer: str = OBSERVER) -> np.ndarray:
+    A = reflectance_operator(light, observer)
     return XYZ_to_Lab(xyz, colour_science().XYZ_to_xy(A.sum(axis=1)))
 
 
@@ -144,6 +146,30 @@ def measure_set(wl, R, with_smooth: bool = True) -> dict:
         row["reference: best 3x3 on these"] = _stats(delta_E(_lab(best, light), truth,
                                                              "CIE 2000"))
         out[light] = row
+    return out
+
+
+# Other changes of light and the 2° observer: the radius was calibrated from D65 only.
+OTHER_CHANGES = (("A", "D65", "10"), ("FL11", "D65", "10"), ("FL2", "LED-B3", "10"),
+                 ("D65", "A", "2"), ("D65", "FL11", "2"))
+
+
+def other_changes(wl, R) -> dict:
+    """What-if and 3×3 ColorChecker for :data:`OTHER_CHANGES` on one held-out set."""
+    from showroom import fit_illuminant_transform
+
+    out = {}
+    for source, light, observer in OTHER_CHANGES:
+        x1 = truth_xyz(wl, R, source, observer)
+        truth = _lab(truth_xyz(wl, R, light, observer), light, observer)
+        p = predict_colour(x1, source, light, observer)
+        e = delta_E(p.lab, truth, "CIE 2000")
+        t = fit_illuminant_transform(source, light, device="xyz" if observer == "10" else "xyz2")
+        e3 = delta_E(_lab(t.apply(x1), light, observer), truth, "CIE 2000")
+        out[f"{source}->{light} {observer}°"] = {
+            "what-if": {**_stats(e), "coverage_95": float((e <= p.radius).mean()),
+                        "radius_over_median_error": float(np.median(p.radius) / np.median(e))},
+            "3x3 colorchecker": _stats(e3)}
     return out
 
 
@@ -265,8 +291,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     figures: dict = {"observer": "CIE 1964 10°", "source": "D65", "sets": {}}
+    figures["other_changes"] = {}
     for name, (wl, R) in heldout_sets(args.quick).items():
         figures["sets"][name] = measure_set(wl, R)
+        figures["other_changes"][name] = other_changes(wl, R)
     kinds = kind_out()
     if kinds is not None:
         figures["kind_out_cie2017"] = kinds
@@ -282,6 +310,13 @@ def main(argv=None) -> int:
                   f"{w['radius_over_median_error']:.2f}× the median error")
             print("         " + "; ".join(f"{k} {v['mean']:.2f}/{v['p95']:.2f}"
                                           for k, v in row.items() if k != "what-if"))
+    print("\nother changes of light and observer (what-if mean, radius coverage and width; 3x3 "
+          "ColorChecker mean)")
+    for name, rows in figures["other_changes"].items():
+        for change, row in rows.items():
+            w = row["what-if"]
+            print(f"  {name:13} {change:18} {w['mean']:.2f}, {100 * w['coverage_95']:.0f} %, "
+                  f"{w['radius_over_median_error']:.1f}×; 3x3 {row['3x3 colorchecker']['mean']:.2f}")
     if kinds is not None:
         print("\nCIE 2017 samples by kind, each predicted by a prior fitted without its kind "
               "(what-if / 3x3 colorchecker mean ΔE00)")
