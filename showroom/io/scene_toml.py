@@ -410,40 +410,25 @@ def _read(path: Path) -> tuple[str, dict]:
     return text, data
 
 
-def load_scene(path: str | Path, *, assets_dir: str | Path | None = None) -> Scene:
-    """Read and validate a scene file.
-
-    ``assets_dir`` overrides the folder of generated assets (weave maps, extracted glTF images;
-    default the file's ``[assets] folder``, else ``assets/generated`` beside the file).  Raises
-    :class:`SceneError` (an :class:`InputError`) naming the file, line and field.
-    """
-    path = Path(path)
-    text, data = _read(path)
-    ctx = FieldContext(path, text)
-    check_keys(ctx, data, (), _TOP_KEYS, ("camera", "lights", "materials", "objects"))
-    info = data.get("scene", {})
-    check_keys(ctx, info, ("scene",), ("name", "description"))
-    at = data.get("assets", {})
-    check_keys(ctx, at, ("assets",), ("folder", "size", "seed"))
-    folder = at.get("folder", DEFAULT_ASSETS)
+def _assets(ctx, table, assets_dir) -> tuple[Path, int, int]:
+    """``(folder, size, seed)`` of the generated assets: the ``[assets]`` table, the folder
+    overridden by ``assets_dir``."""
+    check_keys(ctx, table, ("assets",), ("folder", "size", "seed"))
+    folder = table.get("folder", DEFAULT_ASSETS)
     folder = Path(assets_dir) if assets_dir is not None else Path(
         os.path.abspath(ctx.base / field_str(ctx, folder, ("assets", "folder"))))
-    size = field_int(ctx, at.get("size", DEFAULT_ASSET_SIZE), ("assets", "size"))
+    size = field_int(ctx, table.get("size", DEFAULT_ASSET_SIZE), ("assets", "size"))
     if not 8 <= size <= 8192:
         raise ctx.error(("assets", "size"), f"must lie in 8-8192 pixels, got {size}")
-    assets = (folder, size, field_int(ctx, at.get("seed", 0), ("assets", "seed")))
-    render = _render(ctx, data.get("render", {}))
-    camera = _camera(ctx, data["camera"])
+    return folder, size, field_int(ctx, table.get("seed", 0), ("assets", "seed"))
 
-    mats = data["materials"]
-    if not isinstance(mats, dict) or not mats:
-        raise ctx.error(("materials",), "expected at least one [materials.NAME] table")
-    materials = {name: _material(ctx, name, t, assets) for name, t in mats.items()}
-    user_materials = set(materials)
 
-    objs = data["objects"]
+def _all_objects(ctx, objs, assets, materials: dict) -> tuple[list[Object], dict[str, int]]:
+    """The ``[[objects]]`` tables (a glTF file expanded into its parts, whose materials are added
+    to ``materials``) and each object's table index; names unique."""
     if not isinstance(objs, list) or not objs:
         raise ctx.error(("objects",), "expected at least one [[objects]] table")
+    user_materials = set(materials)
     objects: list[Object] = []
     seen: dict[str, int] = {}
     for i, table in enumerate(objs):
@@ -459,6 +444,34 @@ def load_scene(path: str | Path, *, assets_dir: str | Path | None = None) -> Sce
                                 "material of this file; rename one")
             materials[k] = m
         objects.extend(new)
+    return objects, seen
+
+
+def load_scene(path: str | Path, *, assets_dir: str | Path | None = None) -> Scene:
+    """Read and validate a scene file.
+
+    ``assets_dir`` overrides the folder of generated assets (weave maps, extracted glTF images;
+    default the file's ``[assets] folder``, else ``assets/generated`` beside the file).  Raises
+    :class:`SceneError` (an :class:`InputError`) naming the file, line and field.
+    """
+    path = Path(path)
+    text, data = _read(path)
+    ctx = FieldContext(path, text)
+    check_keys(ctx, data, (), _TOP_KEYS, ("camera", "lights", "materials", "objects"))
+    info = data.get("scene", {})
+    check_keys(ctx, info, ("scene",), ("name", "description"))
+    assets = _assets(ctx, data.get("assets", {}), assets_dir)
+    folder = assets[0]
+    render = _render(ctx, data.get("render", {}))
+    camera = _camera(ctx, data["camera"])
+
+    mats = data["materials"]
+    if not isinstance(mats, dict) or not mats:
+        raise ctx.error(("materials",), "expected at least one [materials.NAME] table")
+    materials = {name: _material(ctx, name, t, assets) for name, t in mats.items()}
+    user_materials = set(materials)
+
+    objects, seen = _all_objects(ctx, data["objects"], assets, materials)
 
     lights_t = data["lights"]
     if not isinstance(lights_t, list) or not lights_t:

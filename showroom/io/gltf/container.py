@@ -452,6 +452,150 @@ def _accessor_values(doc: dict, blob: bytes, index: int) -> np.ndarray | None:
     return np.ascontiguousarray(rows).view("<f4").reshape(acc["count"], n).astype(np.float64)
 
 
+def _buffer_problems(doc: dict, blob: bytes) -> list[str]:
+    """The binary buffer's length; buffer views inside it and 4-byte aligned."""
+    problems = []
+    buffers = doc.get("buffers", [])
+    if buffers and buffers[0].get("byteLength", -1) > len(blob):
+        problems.append("buffers[0].byteLength exceeds the BIN chunk")
+    for i, v in enumerate(doc.get("bufferViews", [])):
+        off, n = v.get("byteOffset", 0), v.get("byteLength", 0)
+        if v.get("buffer") != 0 or not buffers or "uri" in buffers[0]:
+            problems.append(f"bufferViews[{i}]: not in the GLB's binary buffer")
+        if off % 4:
+            problems.append(f"bufferViews[{i}]: byteOffset {off} is not a multiple of 4")
+        if off + n > len(blob):
+            problems.append(f"bufferViews[{i}]: ends past the buffer")
+    return problems
+
+
+def _accessor_problems(doc: dict) -> list[str]:
+    """Accessors of known types, aligned to their component size and inside their views."""
+    problems = []
+    views = doc.get("bufferViews", [])
+    for i, a in enumerate(doc.get("accessors", [])):
+        size = _COMPONENT_SIZE.get(a.get("componentType"))
+        n = _N_COMPONENTS.get(a.get("type"))
+        if size is None or n is None:
+            problems.append(f"accessors[{i}]: unknown componentType or type")
+            continue
+        if "bufferView" not in a:
+            continue
+        if not 0 <= a["bufferView"] < len(views):
+            problems.append(f"accessors[{i}]: bufferView out of range")
+            continue
+        v = views[a["bufferView"]]
+        off = v.get("byteOffset", 0) + a.get("byteOffset", 0)
+        stride = v.get("byteStride") or size * n
+        if off % size:
+            problems.append(f"accessors[{i}]: offset {off} not aligned to its component size")
+        if a.get("byteOffset", 0) + stride * (a["count"] - 1) + size * n > v.get("byteLength", 0):
+            problems.append(f"accessors[{i}]: reads past its buffer view")
+    return problems
+
+
+def _position_problems(doc: dict, blob: bytes, prim: dict, where: str) -> list[str]:
+    """A primitive's POSITION accessor carries min/max, equal to its data (glTF 2.0 §3.7.2.1)."""
+    accessors = doc.get("accessors", [])
+    pos = prim.get("attributes", {}).get("POSITION")
+    if pos is None or not 0 <= pos < len(accessors):
+        return []
+    a = accessors[pos]
+    if "min" not in a or "max" not in a:
+        return [f"{where}: POSITION accessor without min/max"]
+    try:
+        values = _accessor_values(doc, blob, pos)
+    except (ValueError, KeyError):  # out of range: reported with the accessors
+        values = None
+    if values is not None and not (
+            np.allclose(values.min(0), a["min"], rtol=1e-6, atol=1e-7)
+            and np.allclose(values.max(0), a["max"], rtol=1e-6, atol=1e-7)):
+        return [f"{where}: POSITION min/max differ from the data"]
+    return []
+
+
+def _primitive_problems(doc: dict, blob: bytes) -> list[str]:
+    """Every primitive's POSITION bounds, material and KHR_materials_variants mappings in range."""
+    problems = []
+    n_materials = len(doc.get("materials", []))
+    n_var = len(doc.get("extensions", {}).get(VARIANTS_EXT, {}).get("variants", []))
+    for mi, mesh in enumerate(doc.get("meshes", [])):
+        for pj, prim in enumerate(mesh.get("primitives", [])):
+            where = f"meshes[{mi}].primitives[{pj}]"
+            problems += _position_problems(doc, blob, prim, where)
+            if "material" in prim and not 0 <= prim["material"] < n_materials:
+                problems.append(f"{where}: material out of range")
+            seen: set[int] = set()
+            for e in (prim.get("extensions") or {}).get(VARIANTS_EXT, {}).get("mappings", []):
+                if not 0 <= e.get("material", -1) < n_materials:
+                    problems.append(f"{where}: a variant mapping's material is out of range")
+                for var in e.get("variants", []):
+                    if not 0 <= var < n_var or var in seen:
+                        problems.append(f"{where}: variant {var} out of range or mapped twice")
+                    seen.add(var)
+    names = [v.get("name") for v in doc.get("extensions", {}).get(VARIANTS_EXT, {}).get(
+        "variants", [])]
+    if len(set(names)) != len(names) or not all(names):
+        problems.append("KHR_materials_variants: variant names must be present and unique")
+    return problems
+
+
+def _image_problems(doc: dict, blob: bytes) -> list[str]:
+    """Embedded images with their MIME type's signature; texture sources in range."""
+    problems = []
+    views = doc.get("bufferViews", [])
+    images = doc.get("images", [])
+    for i, im in enumerate(images):
+        if "bufferView" in im:
+            v = views[im["bufferView"]] if 0 <= im["bufferView"] < len(views) else None
+            sig = _SIGNATURES.get(im.get("mimeType"))
+            head = blob[v.get("byteOffset", 0):v.get("byteOffset", 0) + 8] if v else b""
+            if sig is None or not head.startswith(sig):
+                problems.append(f"images[{i}]: not a {im.get('mimeType')} image")
+    for i, t in enumerate(doc.get("textures", [])):
+        if "source" in t and not 0 <= t["source"] < len(images):
+            problems.append(f"textures[{i}]: source out of range")
+    return problems
+
+
+def _material_problems(doc: dict) -> list[str]:
+    """Every ``…Texture`` index of a material (extensions included) in range; base colour 0–1."""
+    problems: list[str] = []
+    n_textures = len(doc.get("textures", []))
+
+    def texture_refs(node, where):
+        if isinstance(node, dict):
+            for k, v in node.items():
+                if k.endswith("Texture") and isinstance(v, dict) and "index" in v:
+                    if not 0 <= v["index"] < n_textures:
+                        problems.append(f"{where}.{k}: texture index out of range")
+                texture_refs(v, where)
+        elif isinstance(node, list):
+            for v in node:
+                texture_refs(v, where)
+
+    for i, m in enumerate(doc.get("materials", [])):
+        texture_refs(m, f"materials[{i}]")
+        factor = m.get("pbrMetallicRoughness", {}).get("baseColorFactor", [1, 1, 1, 1])
+        if len(factor) != 4 or not all(0 <= f <= 1 for f in factor):
+            problems.append(f"materials[{i}]: baseColorFactor outside 0-1")
+    return problems
+
+
+def _extension_problems(doc: dict) -> list[str]:
+    """extensionsUsed lists every extension the document uses; extensionsRequired ⊆ it."""
+    problems = []
+    before = list(dict.fromkeys(doc.get("extensionsUsed", [])))
+    copy_doc = {k: v for k, v in doc.items() if k not in ("extensionsUsed", "extensionsRequired")}
+    declare_extensions(copy_doc)
+    missing = sorted(set(copy_doc["extensionsUsed"]) - set(before))
+    if missing:
+        problems.append(f"extensionsUsed does not list {', '.join(missing)}")
+    if set(doc.get("extensionsRequired", [])) - set(before):
+        problems.append("extensionsRequired lists an extension extensionsUsed does not")
+    return problems
+
+
 def validate_glb(data: bytes) -> list[str]:
     """Structural checks of a GLB (glTF 2.0 §4.4 and §3.6–3.9; KHR_materials_variants): it
     reads through pygltflib (:func:`parse_gltf`), container and chunk alignment, pygltflib's
@@ -470,106 +614,6 @@ def validate_glb(data: bytes) -> list[str]:
     problems = [f"container: {fault}" for fault in read.layout]
     problems += [f"pygltflib: {p}" for p in _pygltflib_problems(read.gltf)]
     doc, blob = read.json, bytes(read.gltf.binary_blob() or b"")
-    buffers = doc.get("buffers", [])
-    if buffers and buffers[0].get("byteLength", -1) > len(blob):
-        problems.append("buffers[0].byteLength exceeds the BIN chunk")
-    views = doc.get("bufferViews", [])
-    for i, v in enumerate(views):
-        off, n = v.get("byteOffset", 0), v.get("byteLength", 0)
-        if v.get("buffer") != 0 or not buffers or "uri" in buffers[0]:
-            problems.append(f"bufferViews[{i}]: not in the GLB's binary buffer")
-        if off % 4:
-            problems.append(f"bufferViews[{i}]: byteOffset {off} is not a multiple of 4")
-        if off + n > len(blob):
-            problems.append(f"bufferViews[{i}]: ends past the buffer")
-    accessors = doc.get("accessors", [])
-    for i, a in enumerate(accessors):
-        size = _COMPONENT_SIZE.get(a.get("componentType"))
-        n = _N_COMPONENTS.get(a.get("type"))
-        if size is None or n is None:
-            problems.append(f"accessors[{i}]: unknown componentType or type")
-            continue
-        if "bufferView" not in a:
-            continue
-        if not 0 <= a["bufferView"] < len(views):
-            problems.append(f"accessors[{i}]: bufferView out of range")
-            continue
-        v = views[a["bufferView"]]
-        off = v.get("byteOffset", 0) + a.get("byteOffset", 0)
-        stride = v.get("byteStride") or size * n
-        if off % size:
-            problems.append(f"accessors[{i}]: offset {off} not aligned to its component size")
-        if a.get("byteOffset", 0) + stride * (a["count"] - 1) + size * n > v.get("byteLength", 0):
-            problems.append(f"accessors[{i}]: reads past its buffer view")
-    materials = doc.get("materials", [])
-    for mi, mesh in enumerate(doc.get("meshes", [])):
-        for pj, prim in enumerate(mesh.get("primitives", [])):
-            where = f"meshes[{mi}].primitives[{pj}]"
-            pos = prim.get("attributes", {}).get("POSITION")
-            if pos is not None and 0 <= pos < len(accessors):
-                a = accessors[pos]
-                if "min" not in a or "max" not in a:
-                    problems.append(f"{where}: POSITION accessor without min/max")
-                else:
-                    try:
-                        values = _accessor_values(doc, blob, pos)
-                    except (ValueError, KeyError):  # out of range: reported above
-                        values = None
-                    if values is not None and not (
-                            np.allclose(values.min(0), a["min"], rtol=1e-6, atol=1e-7)
-                            and np.allclose(values.max(0), a["max"], rtol=1e-6, atol=1e-7)):
-                        problems.append(f"{where}: POSITION min/max differ from the data")
-            if "material" in prim and not 0 <= prim["material"] < len(materials):
-                problems.append(f"{where}: material out of range")
-            n_var = len(doc.get("extensions", {}).get(VARIANTS_EXT, {}).get("variants", []))
-            seen: set[int] = set()
-            for e in (prim.get("extensions") or {}).get(VARIANTS_EXT, {}).get("mappings", []):
-                if not 0 <= e.get("material", -1) < len(materials):
-                    problems.append(f"{where}: a variant mapping's material is out of range")
-                for var in e.get("variants", []):
-                    if not 0 <= var < n_var or var in seen:
-                        problems.append(f"{where}: variant {var} out of range or mapped twice")
-                    seen.add(var)
-    names = [v.get("name") for v in doc.get("extensions", {}).get(VARIANTS_EXT, {}).get(
-        "variants", [])]
-    if len(set(names)) != len(names) or not all(names):
-        problems.append("KHR_materials_variants: variant names must be present and unique")
-    textures = doc.get("textures", [])
-    images = doc.get("images", [])
-    for i, im in enumerate(images):
-        if "bufferView" in im:
-            v = views[im["bufferView"]] if 0 <= im["bufferView"] < len(views) else None
-            sig = _SIGNATURES.get(im.get("mimeType"))
-            head = blob[v.get("byteOffset", 0):v.get("byteOffset", 0) + 8] if v else b""
-            if sig is None or not head.startswith(sig):
-                problems.append(f"images[{i}]: not a {im.get('mimeType')} image")
-    for i, t in enumerate(textures):
-        if "source" in t and not 0 <= t["source"] < len(images):
-            problems.append(f"textures[{i}]: source out of range")
-
-    def texture_refs(node, where):
-        if isinstance(node, dict):
-            for k, v in node.items():
-                if k.endswith("Texture") and isinstance(v, dict) and "index" in v:
-                    if not 0 <= v["index"] < len(textures):
-                        problems.append(f"{where}.{k}: texture index out of range")
-                texture_refs(v, where)
-        elif isinstance(node, list):
-            for v in node:
-                texture_refs(v, where)
-
-    for i, m in enumerate(materials):
-        texture_refs(m, f"materials[{i}]")
-        factor = m.get("pbrMetallicRoughness", {}).get("baseColorFactor", [1, 1, 1, 1])
-        if len(factor) != 4 or not all(0 <= f <= 1 for f in factor):
-            problems.append(f"materials[{i}]: baseColorFactor outside 0-1")
-    declared = dict.fromkeys(doc.get("extensionsUsed", []))
-    copy_doc = {k: v for k, v in doc.items() if k not in ("extensionsUsed", "extensionsRequired")}
-    before = list(declared)
-    declare_extensions(copy_doc)
-    missing = sorted(set(copy_doc["extensionsUsed"]) - set(before))
-    if missing:
-        problems.append(f"extensionsUsed does not list {', '.join(missing)}")
-    if set(doc.get("extensionsRequired", [])) - set(before):
-        problems.append("extensionsRequired lists an extension extensionsUsed does not")
-    return problems
+    return (problems + _buffer_problems(doc, blob) + _accessor_problems(doc)
+            + _primitive_problems(doc, blob) + _image_problems(doc, blob)
+            + _material_problems(doc) + _extension_problems(doc))

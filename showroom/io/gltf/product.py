@@ -66,11 +66,9 @@ def gltf_material_labels(path, group: str) -> dict[str, int]:
     return labels
 
 
-def write_product_glb(setup, textures: dict, path: Path, sheen_targets=None) -> dict:
-    """Write ``setup``'s product (a :class:`showroom.pipeline.load.ProductSetup`) with one variant
-    per entry of ``textures`` (colourway → PNG file) to ``path``; returns a report.
-    ``sheen_targets`` (colourway → the target's XYZ under D65): a part with sheen gets its
-    sheen colour in the target's hue, as the renders had it."""
+def _product_document(setup):
+    """``(Glb, index of the part's material, the variant the part starts in)``: a glTF product's
+    own document, or a scene's product objects (the studio floor left out) written as glTF."""
     scene = setup.scene
     if setup.kind == "gltf":
         glb = glb_from_file(Path(setup.gltf))
@@ -80,16 +78,65 @@ def write_product_glb(setup, textures: dict, path: Path, sheen_targets=None) -> 
         if part_index is None or part_index < 0:
             raise InputError(f"part {setup.part!r} has no glTF material to recolour", setup.gltf)
         start_variant = next((o.variant for o in scene.objects if o.name in setup.objects), None)
-    else:
-        floor = [o.name for o in scene.objects if o.name.endswith("studio-floor")]
-        product = scene.without(*floor) if floor else scene
-        notes: list[str] = []
-        glb, _ = glb_from_scene(product, notes)
-        names = [m.get("name") for m in glb.doc["materials"]]
-        if setup.part not in names:
-            raise InputError(f"part {setup.part!r} is not in the exported document")
-        part_index = names.index(setup.part)
-        start_variant = None
+        return glb, part_index, start_variant
+    floor = [o.name for o in scene.objects if o.name.endswith("studio-floor")]
+    product = scene.without(*floor) if floor else scene
+    notes: list[str] = []
+    glb, _ = glb_from_scene(product, notes)
+    names = [m.get("name") for m in glb.doc["materials"]]
+    if setup.part not in names:
+        raise InputError(f"part {setup.part!r} is not in the exported document")
+    return glb, names.index(setup.part), None
+
+
+def _colourway_material(source: dict, info0: dict, texture: int, cw: str, uv_transform,
+                        sheen_target) -> dict:
+    """The part's material for one colourway: its base colour the colourway's texture (placed as
+    the render placed it), the factor 1, sheen in the target's hue where the part has sheen."""
+    mat = copy.deepcopy(source)
+    mat["name"] = f"{source.get('name', 'part')} {cw}"
+    info = copy.deepcopy(info0)
+    info["index"] = texture
+    tt = texture_transform_from_uv(uv_transform)
+    ext = info.setdefault("extensions", {})
+    ext.pop(_TT_EXT, None)
+    if tt is not None:
+        ext[_TT_EXT] = tt
+    if not ext:
+        info.pop("extensions")
+    pbr = mat.setdefault("pbrMetallicRoughness", {})
+    pbr["baseColorTexture"] = info
+    # the texture is factor × the old texture, recoloured: the factor is 1 now
+    alpha = float(pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0])[3])
+    pbr["baseColorFactor"] = [1.0, 1.0, 1.0, alpha]
+    sheen = (mat.get("extensions") or {}).get(SHEEN_EXT)
+    if sheen is not None and sheen_target is not None:
+        strength = max(sheen.get("sheenColorFactor", [0.0, 0.0, 0.0]))
+        sheen["sheenColorFactor"] = list(sheen_colour_for(strength, sheen_target))
+    return mat
+
+
+def _map_variant(doc: dict, vi: int, start, part_index: int, material: int) -> None:
+    """Variant ``vi``: every primitive of the part drawn in ``material``, every other primitive in
+    the material it has (in the starting variant ``start``, if any)."""
+    for mesh in doc.get("meshes", []):
+        for prim in mesh.get("primitives", []):
+            mapping = variant_mapping(prim)
+            now = mapping.get(start, prim.get("material")) if start is not None else \
+                prim.get("material")
+            if now == part_index:
+                mapping[vi] = material
+            elif now is not None:
+                mapping[vi] = now
+            set_variant_mapping(prim, mapping)
+
+
+def write_product_glb(setup, textures: dict, path: Path, sheen_targets=None) -> dict:
+    """Write ``setup``'s product (a :class:`showroom.pipeline.load.ProductSetup`) with one variant
+    per entry of ``textures`` (colourway → PNG file) to ``path``; returns a report.
+    ``sheen_targets`` (colourway → the target's XYZ under D65): a part with sheen gets its
+    sheen colour in the target's hue, as the renders had it."""
+    glb, part_index, start_variant = _product_document(setup)
     doc = glb.doc
     root = doc.setdefault("extensions", {}).setdefault(VARIANTS_EXT, {"variants": []})
     variants = root.setdefault("variants", [])
@@ -110,41 +157,13 @@ def write_product_glb(setup, textures: dict, path: Path, sheen_targets=None) -> 
     for cw, png in textures.items():
         name = cw if cw not in existing else f"{cw} (showroom)"
         variants.append({"name": name})
-        vi = len(variants) - 1
         image = glb.add_image(Path(png).read_bytes(), "image/png", f"{cw} base colour")
         tex = glb.add_texture(image, sampler, f"{cw} base colour")
-        mat = copy.deepcopy(source)
-        mat["name"] = f"{source.get('name', 'part')} {cw}"
-        info = copy.deepcopy(info0)
-        info["index"] = tex
-        tt = texture_transform_from_uv(setup.texture.uv_transform)
-        ext = info.setdefault("extensions", {})
-        ext.pop(_TT_EXT, None)
-        if tt is not None:
-            ext[_TT_EXT] = tt
-        if not ext:
-            info.pop("extensions")
-        pbr = mat.setdefault("pbrMetallicRoughness", {})
-        pbr["baseColorTexture"] = info
-        # the texture is factor × the old texture, recoloured: the factor is 1 now
-        alpha = float(pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0])[3])
-        pbr["baseColorFactor"] = [1.0, 1.0, 1.0, alpha]
-        sheen = (mat.get("extensions") or {}).get(SHEEN_EXT)
-        if sheen is not None and sheen_targets and cw in sheen_targets:
-            strength = max(sheen.get("sheenColorFactor", [0.0, 0.0, 0.0]))
-            sheen["sheenColorFactor"] = list(sheen_colour_for(strength, sheen_targets[cw]))
-        materials.append(mat)
+        target = sheen_targets.get(cw) if sheen_targets else None
+        materials.append(_colourway_material(source, info0, tex, cw, setup.texture.uv_transform,
+                                             target))
         made[cw] = {"variant": name, "material": len(materials) - 1, "texture": str(png)}
-        for mesh in doc.get("meshes", []):
-            for prim in mesh.get("primitives", []):
-                mapping = variant_mapping(prim)
-                now = mapping.get(start, prim.get("material")) if start is not None else \
-                    prim.get("material")
-                if now == part_index:
-                    mapping[vi] = len(materials) - 1
-                elif now is not None:
-                    mapping[vi] = now
-                set_variant_mapping(prim, mapping)
+        _map_variant(doc, len(variants) - 1, start, part_index, len(materials) - 1)
     declare_extensions(doc)
     data = glb.to_bytes()
     problems = validate_glb(data)
