@@ -39,8 +39,10 @@ def register(sub) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--mask", metavar="MASK", help="the recoloured region in texture space (an "
                    "image of the texture's size; white = recolour)")
-    g.add_argument("--regions", choices=["auto"], help="auto: the largest region of an "
-                   "automatic segmentation of the texture")
+    g.add_argument("--regions", choices=["auto"], help="auto: of a glTF product, the fabric "
+                   "its own cues give (its variants, UV charts, texture statistics, parts; see "
+                   "`showroom regions`, whose region_NN.png masks --mask takes); of other "
+                   "products, the largest region of an automatic segmentation of the texture")
     p.add_argument("--colourway", "-c", action="append", default=[], metavar="NAME=COLOUR",
                    help="a colourway (repeatable): every form --target takes, e.g. "
                    "navy=lab:25,2,-25, sage=#8fa382, dye=spectrum:dye.csv")
@@ -82,18 +84,27 @@ def run(args) -> int:
         print_json(results)
         return 0
     s = results["settings"]
+    sampling = "previews only" if s["spp"] is None else f"{s['spp']} spp"
     print(f"{args.output}: {results['product']['name']} part {results['product']['part']}, "
           f"{len(results['colourways'])} colourway(s) x {len(s['illuminants'])} illuminant(s), "
-          f"{s['size'][0]}x{s['size'][1]}, {s['spp']} spp, {results['seconds']:.0f} s; "
+          f"{s['size'][0]}x{s['size'][1]}, {sampling}, {results['seconds']:.0f} s; "
           f"product covers {100 * results['frame']['product_share']:.0f} % of the frame")
+    if s["spp"] is not None and s["spp"] != s["spp_requested"]:
+        print(f"  sampling: {s['sampler']}")
     for name, cw in results["colourways"].items():
-        print(f"  {name}: texture mean vs target {cw['mean_dE00_vs_target']:.2f} dE00, "
-              f"{cw['clipped_texels']} texel(s) clipped")
+        gamut = ("" if cw.get("target_in_srgb_gamut", True) else
+                 f" (target outside sRGB, clipped into it: {cw['target_gamut_dE00']:.2f} dE00)")
+        print(f"  {name}: texture mean vs target {cw['mean_dE00_vs_target']:.2f} dE00 of the "
+              f"means{gamut}, {cw['clipped_texels']} texel(s) clipped")
+    if results["crossval"]:
+        print(f"  CIEDE2000 against the physical render over {results['frame']['region_pixels']} "
+              "region pixels: per-pixel mean and p95, and of the region means")
     for r in results["crossval"]:
         floor = r["noise_floor"]
         print(f"  {r['colourway']:>10s} {r['illuminant']:>5s} {r['route']:>9s}: mean "
-              f"{r['dE00_mean']:.2f} p95 {r['dE00_p95']:.2f} dE00 (noise floor "
-              f"{floor:.2f})" if r["dE00_mean"] is not None else
+              f"{r['dE00_mean']:.2f} p95 {r['dE00_p95']:.2f}, of the means "
+              f"{r['dE00_of_means']:.2f} dE00 (noise floor {floor:.2f})"
+              if r["dE00_mean"] is not None else
               f"  {r['colourway']} {r['illuminant']} {r['route']}: region not visible")
     for note in results["notes"]:
         print(f"note: {note}")

@@ -65,6 +65,19 @@ def _tile_mask(mask: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return mask[np.ix_(ys, xs)]
 
 
+class _AutoTile:
+    """The automatic choice in one atlas, shown as one region on the sheet."""
+
+    def __init__(self, image: int, regions):
+        self.image = image
+        self.mask = regions.auto_mask(image)
+        self.share = float(self.mask.mean())
+        nums = [c.number for c in regions.candidates if c.number in regions.auto
+                and c.image == image]
+        self.label = f"regions {', '.join(map(str, nums))} of {regions.atlases[image].name}"
+        self.number = 0
+
+
 def write_contact_sheet(regions, dest: Path) -> Path:
     """One PNG: a tile per candidate (its atlas with the region lit, or the part's colour for a
     part without a texture), titled with its number, name, share and verdict; the automatic
@@ -83,7 +96,9 @@ def write_contact_sheet(regions, dest: Path) -> Path:
     for img, atlas in regions.atlases.items():
         step = max(1, int(np.ceil(max(atlas.texture.shape[:2]) / SHEET_TILE)))
         tiles[img] = np.clip(box_downsample(atlas.texture, step), 0, 1)
-    cands = regions.candidates
+    # first, per atlas, the automatic choice as one region; then every candidate
+    cands = [_AutoTile(img, regions) for img in regions.atlases
+             if regions.auto_mask(img) is not None] + list(regions.candidates)
     cols = min(4, len(cands))
     rows = -(-len(cands) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.6 * rows), squeeze=False)
@@ -100,10 +115,14 @@ def write_contact_sheet(regions, dest: Path) -> Path:
                     color="white" if c.lab[0] < 50 else "black")
         share = "" if c.share is None else f", {100 * c.share:.1f} % of atlas"
         auto = "  AUTO" if c.number in regions.auto else ""
+        if isinstance(c, _AutoTile):
+            ax.set_title(f"AUTO: {_wrap(c.label)}\n{100 * c.share:.1f} % of atlas",
+                         fontsize=7, color="darkred")
+            continue
         ax.set_title(f"{c.number}{auto}: {_wrap(c.label)}\n"
                      f"{'fabric' if c.fabric else 'not fabric'}{share}", fontsize=7,
                      color="darkred" if auto else "black")
-    fig.suptitle(f"{regions.path.name}: {len(cands)} candidate regions "
+    fig.suptitle(f"{regions.path.name}: {len(regions.candidates)} candidate regions "
                  f"(atlas overlay; AUTO = the automatic choice)", fontsize=9)
     fig.tight_layout()
     with atomic_path(dest) as tmp:
@@ -168,6 +187,6 @@ def run(args) -> int:
     with atomic_path(out / "regions.json") as tmp:
         Path(tmp).write_text(json.dumps(doc, indent=1, ensure_ascii=False), encoding="utf-8")
     print(table(regions))
-    print(f"auto (*): {', '.join(map(str, regions.auto)) or 'none'}: {regions.reason}")
+    print(f"auto (*): {regions.reason}")
     print(f"wrote {len(written)} masks, {sheet.name} and regions.json to {out}")
     return 0

@@ -504,7 +504,7 @@ def _mean_lab(tex: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 
 # CIELAB hue angles (degrees) up to which a colour takes each word.
-_HUES = ((20, "red"), (55, "orange"), (100, "yellow"), (170, "green"), (215, "cyan"),
+_HUES = ((40, "red"), (70, "orange"), (105, "yellow"), (170, "green"), (215, "cyan"),
          (290, "blue"), (335, "purple"), (360, "red"))
 
 
