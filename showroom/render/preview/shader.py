@@ -246,6 +246,19 @@ def shader_dir() -> str:
     return str(dst)
 
 
+def _set_material_uniforms(program, m) -> None:
+    """The patched shader's per-material uniforms: the coat's F0 and the material's own
+    (placements, occlusion, sheen; :data:`DEFAULT_UNIFORMS` where it has none)."""
+    program.set_uniform("material.coat_f0", float(getattr(m, "showroom_coat_f0", 0.0)))
+    uniforms = getattr(m, "showroom_uniforms", None) or DEFAULT_UNIFORMS
+    for name, value in uniforms.items():
+        if name in ("sheen_E", "sheen_S"):  # arrays: one uniform per element
+            for k, v in enumerate(value):
+                program.set_uniform(f"material.{name}[{k}]", float(v))
+        else:
+            program.set_uniform(f"material.{name}", value)
+
+
 @functools.lru_cache(maxsize=1)
 def showroom_classes():
     """pyrender's ``Renderer`` and ``OffscreenRenderer`` using the patched shader and setting the
@@ -294,15 +307,7 @@ def showroom_classes():
 
         def _bind_and_draw_primitive(self, primitive, pose, program, flags):
             if not flags & skip:
-                m = primitive.material
-                program.set_uniform("material.coat_f0", float(getattr(m, "showroom_coat_f0", 0.0)))
-                uniforms = getattr(m, "showroom_uniforms", None) or DEFAULT_UNIFORMS
-                for name, value in uniforms.items():
-                    if name in ("sheen_E", "sheen_S"):
-                        for k, v in enumerate(value):
-                            program.set_uniform(f"material.{name}[{k}]", float(v))
-                    else:
-                        program.set_uniform(f"material.{name}", value)
+                _set_material_uniforms(program, primitive.material)
             super()._bind_and_draw_primitive(primitive, pose, program, flags)
 
     class PreviewOffscreenRenderer(pyrender.OffscreenRenderer):

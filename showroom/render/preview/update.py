@@ -173,15 +173,41 @@ _IDENTITY = np.eye(3)
 # --- the renderer: a float framebuffer, linear light out --------------------------------------------
 
 
+def _resolved_float_frame(fb_ms, fb, w: int, h: int) -> np.ndarray:
+    """The multisampled float framebuffer ``fb_ms`` resolved into ``fb`` and read back as
+    ``(h, w, 3)`` float32, top row first (the resolve averages light, not code values)."""
+    from OpenGL.GL import (GL_COLOR_BUFFER_BIT, GL_DRAW_FRAMEBUFFER, GL_FLOAT, GL_NEAREST,
+                           GL_READ_FRAMEBUFFER, GL_RGB, glBindFramebuffer, glBlitFramebuffer,
+                           glReadPixels)
+
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, fb_ms)
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fb)
+    glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_NEAREST)
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, fb)
+    data = glReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT)
+    return np.frombuffer(data, dtype=np.float32).reshape(h, w, 3)[::-1]
+
+
+def _replace_texels(texture, data: np.ndarray) -> None:
+    """Write ``data`` (``(H, W, 3)`` uint8, top row first) over an uploaded texture and rebuild its
+    mip-maps; the texture's context must be current."""
+    from OpenGL.GL import GL_RGB, GL_UNSIGNED_BYTE, glBindTexture, glGenerateMipmap, glTexSubImage2D
+
+    glBindTexture(texture.tex_type, texture._texid)
+    flipped = np.ascontiguousarray(np.flip(data, axis=0))  # OpenGL's rows start at the bottom
+    glTexSubImage2D(texture.tex_type, 0, 0, 0, data.shape[1], data.shape[0],
+                    GL_RGB, GL_UNSIGNED_BYTE, flipped)
+    glGenerateMipmap(texture.tex_type)
+    glBindTexture(texture.tex_type, 0)
+
+
 @functools.lru_cache(maxsize=1)
 def _linear_classes():
     """The exact mode's off-screen renderer with a float (RGBA32F) framebuffer and the shader's
     linear output (``showroom_linear_output``); frames come back as float32 linear light."""
     import pyrender
     import pyrender.renderer as renderer_module
-    from OpenGL.GL import (GL_COLOR_BUFFER_BIT, GL_DRAW_FRAMEBUFFER, GL_FLOAT, GL_NEAREST,
-                           GL_READ_FRAMEBUFFER, GL_RGB, GL_RGBA, GL_RGBA32F, glBindFramebuffer,
-                           glBlitFramebuffer, glReadPixels)
+    from OpenGL.GL import GL_RGBA, GL_RGBA32F
     from pyrender.constants import RenderFlags
 
     shader_renderer, offscreen = showroom_classes()
@@ -225,14 +251,7 @@ def _linear_classes():
         def _read_main_framebuffer(self, scene, flags):
             if flags & RenderFlags.DEPTH_ONLY:
                 return super()._read_main_framebuffer(scene, flags)
-            w, h = self._main_fb_dims
-            # The multisample resolve averages the float samples: light, not code values.
-            glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb_ms)
-            glBindFramebuffer(GL_DRAW_FRAMEBUFFER, self._main_fb)
-            glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_NEAREST)
-            glBindFramebuffer(GL_READ_FRAMEBUFFER, self._main_fb)
-            data = glReadPixels(0, 0, w, h, GL_RGB, GL_FLOAT)
-            frame = np.frombuffer(data, dtype=np.float32).reshape(h, w, 3)[::-1]
+            frame = _resolved_float_frame(self._main_fb_ms, self._main_fb, *self._main_fb_dims)
             if flags & RenderFlags.SEG:  # pyrender's segmentation colours are on 0–255
                 frame = frame * np.float32(255.0)
             return frame, None
@@ -248,20 +267,12 @@ def _linear_classes():
         def upload_texture(self, texture, data: np.ndarray) -> None:
             """Replace an uploaded texture's texels in place (same size and channels) and
             rebuild its mip-maps; one not yet uploaded takes ``data`` when first drawn."""
-            from OpenGL.GL import (GL_RGB, GL_UNSIGNED_BYTE, glBindTexture, glGenerateMipmap,
-                                   glTexSubImage2D)
-
             texture.source = data
             if texture._texid is None:
                 return
             self._platform.make_current()
             try:
-                glBindTexture(texture.tex_type, texture._texid)
-                flipped = np.ascontiguousarray(np.flip(data, axis=0))
-                glTexSubImage2D(texture.tex_type, 0, 0, 0, data.shape[1], data.shape[0],
-                                GL_RGB, GL_UNSIGNED_BYTE, flipped)
-                glGenerateMipmap(texture.tex_type)
-                glBindTexture(texture.tex_type, 0)
+                _replace_texels(texture, data)
             finally:
                 self._platform.make_uncurrent()
 
