@@ -12,8 +12,8 @@ Units and conventions (one format for Mitsuba and pyrender alike, STYLE: Mitsuba
   material has it: ``dye`` the reflectance spectrum, ``α`` the weave's body coefficient of the
   dichromatic model (6.10), ``V = α·V_B + β·V_S``, read from a grey map times its ``factor``, and
   ``base_colour`` an sRGB-encoded RGB texture (a recoloured photograph, a glTF base-colour map) that
-  a spectral renderer must upsample to a smooth spectrum (it cannot show metamerism: docs/architecture.md §Rendering);
-  a renderer should clamp ``R`` to ≤ 1;
+  a spectral renderer must upsample to a smooth spectrum (it cannot show metamerism:
+  docs/architecture.md §Rendering); a renderer should clamp ``R`` to ≤ 1;
 * a light's spectral radiance (area, constant) or irradiance (directional) is
   ``intensity × spectrum(λ)`` with ``spectrum`` normalised to a luminance-weighted mean of 1,
   ``∫S ȳ dλ / ∫ȳ dλ = 1`` (CIE 1931 2° ȳ), so lights of the same intensity under different

@@ -47,7 +47,7 @@ class Transform:
         if any(x == 0 for x in s):
             raise InputError("scale must not be zero")
         set_fields(self, translate=vector(self.translate, 3, "translate"),
-             rotate=vector(self.rotate, 3, "rotate"), scale=s)
+                   rotate=vector(self.rotate, 3, "rotate"), scale=s)
 
     def matrix(self) -> np.ndarray:
         """``(4, 4)`` object-to-world matrix."""

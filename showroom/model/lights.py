@@ -143,7 +143,7 @@ class Camera:
         if self.fov_axis not in ("x", "y"):
             raise InputError(f"fov_axis {self.fov_axis!r}; choose x or y")
         set_fields(self, position=p, target=t, up=u,
-             fov=finite(self.fov, "fov", 0.0, 179.0, open_lo=True))
+                   fov=finite(self.fov, "fov", 0.0, 179.0, open_lo=True))
 
     def fov_y(self, aspect: float) -> float:
         """Vertical field of view in degrees for an image ``aspect`` = width / height."""

@@ -73,7 +73,7 @@ class Texture:
         if abs(m[0] * m[4] - m[1] * m[3]) < 1e-12:
             raise InputError("uv_transform is singular (a zero scale)")
         set_fields(self, path=Path(self.path), factor=finite(self.factor, "texture factor", 0.0),
-             uv_transform=m)
+                   uv_transform=m)
 
     def uv_matrix(self) -> np.ndarray:
         """``(3, 3)`` homogeneous form of :attr:`uv_transform`."""
@@ -174,9 +174,9 @@ class Material:
             if t is not None and not isinstance(t, Texture):
                 raise InputError(f"{key} must be a Texture")
         set_fields(self, ior=finite(self.ior, "ior", 1.0, 4.0, open_lo=True),
-             roughness=finite(self.roughness, "roughness", 0.0, 1.0),
-             metallic=finite(self.metallic, "metallic", 0.0, 1.0),
-             two_sided=bool(self.two_sided))
+                   roughness=finite(self.roughness, "roughness", 0.0, 1.0),
+                   metallic=finite(self.metallic, "metallic", 0.0, 1.0),
+                   two_sided=bool(self.two_sided))
 
     def textures(self) -> dict[str, Texture]:
         """The textures this material uses, by role."""

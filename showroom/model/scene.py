@@ -85,9 +85,9 @@ class Scene:
         if self.colourway is not None and self.colourway not in self.colourways:
             raise InputError(f"unknown colourway {self.colourway!r}")
         set_fields(self, objects=objects, lights=lights, materials=materials,
-             colourways=frozen(self.colourways),
-             path=None if self.path is None else Path(self.path),
-             assets=None if self.assets is None else Path(self.assets))
+                   colourways=frozen(self.colourways),
+                   path=None if self.path is None else Path(self.path),
+                   assets=None if self.assets is None else Path(self.assets))
 
     # look-ups
     def object(self, name: str) -> Object:

@@ -68,7 +68,7 @@ class Spectrum:
         wl.setflags(write=False)
         v.setflags(write=False)
         set_fields(self, wavelengths=wl, values=v, name=str(self.name), source=str(self.source),
-             estimated=bool(self.estimated))
+                   estimated=bool(self.estimated))
 
     def __eq__(self, other) -> bool:
         if not isinstance(other, Spectrum):
