@@ -64,7 +64,7 @@ def run_grid(setup, textures, size: int, spp: int, seeds: int, folder: Path, *,
     from showroom.render.backends import render_scene
     from showroom.render.mitsuba.render import xyz_to_outputs
     from showroom.render.mitsuba.session import MitsubaSession
-    from showroom.validate.crossval import scene_light
+    from showroom.validate.scene_white import scene_light
 
     sess = MitsubaSession() if session else None
     forget_caches()  # each way pays the decoding of the product's textures

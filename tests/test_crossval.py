@@ -23,6 +23,7 @@ from showroom.errors import InputError
 from showroom.render.mitsuba import variants as setup
 from showroom.io.scene_toml import load_scene
 from showroom.validate import crossval as cv
+from showroom.validate import scene_white as sw
 from showroom.validate.crossval_cups import cup_regions
 from showroom.io.spectrum_syntax import scene_under
 
@@ -35,7 +36,7 @@ CUPS = ROOT / "showroom" / "scenes" / "cups.toml"
 
 def test_scene_light_of_the_cups_by_hand():
     scene = load_scene(CUPS)
-    light = cv.scene_light(scene)
+    light = sw.scene_light(scene)
     # Key light: radiance 8, 0.24 m square at (-0.22, 0.36, 0.26) aimed at (0, 0.04, 0); the
     # camera's target (0, 0.042, 0) faces it: E = L·A·cosθ_l/d² with d² = 0.22² + 0.318² + 0.26².
     v = np.array([0.22, -0.318, -0.26])
@@ -52,22 +53,22 @@ def test_scene_light_of_the_cups_by_hand():
 
 def test_scene_light_under_a_keeps_the_level_and_takes_a_white():
     scene = load_scene(CUPS)
-    a = cv.scene_light(scene_under(scene, "A"))
-    assert a.white_Y == pytest.approx(cv.scene_light(scene).white_Y, rel=1e-9)
+    a = sw.scene_light(scene_under(scene, "A"))
+    assert a.white_Y == pytest.approx(sw.scene_light(scene).white_Y, rel=1e-9)
     # CIE A, 2°: x, y = 0.44757, 0.40745 (CIE 15:2004 Table T.3).
     np.testing.assert_allclose(a.white_xy, [0.44757, 0.40745], atol=5e-4)
 
 
 def test_bin_pixels_and_mask_by_hand():
     img = np.arange(4 * 6 * 3, dtype=np.float64).reshape(4, 6, 3)
-    b = cv.bin_pixels(img, 2)
+    b = sw.bin_pixels(img, 2)
     assert b.shape == (2, 3, 3)
     # Block (0, 0) holds pixels (0,0), (0,1), (1,0), (1,1): channel 0 values 0, 3, 18, 21.
     assert b[0, 0, 0] == pytest.approx((0 + 3 + 18 + 21) / 4)
-    assert cv.bin_pixels(img, 1) is img
+    assert sw.bin_pixels(img, 1) is img
     mask = np.ones((4, 6), bool)
     mask[3, 5] = False
-    np.testing.assert_array_equal(cv.bin_mask(mask, 2), [[True, True, True], [True, True, False]])
+    np.testing.assert_array_equal(sw.bin_mask(mask, 2), [[True, True, True], [True, True, False]])
 
 
 def test_cup_regions_classify_walls_by_their_normals():

@@ -14,8 +14,10 @@ from showroom.synthesis.illuminant_colour import (
     estimate_illuminant_colour,
     from_user,
     from_white_patch,
+    kmeans_chromaticity,
 )
-from showroom.synthesis.segmentation import kmeans_chromaticity, segment_regions, silhouette
+from showroom.synthesis.clustering import silhouette
+from showroom.synthesis.segmentation import segment_regions
 from showroom.io.spectrum_syntax import scene_under
 
 V_B = np.array([0.5, 0.3, 0.2])  # a chromaticity: sums to 1, so α is recovered as built
@@ -384,7 +386,8 @@ def test_dichromatic_locus_on_a_physical_render(llvm):
     # The red plastic cup rendered by Mitsuba (a dielectric coat over a spectral body) under the
     # scene's D65 and under CIE A: V_S from the cup's pixels alone against the lights' own V_S.
     from showroom.io.scene_toml import load_scene
-    from showroom.validate.crossval import CrossvalSettings, Renderer, scene_light, to_device
+    from showroom.validate.crossval import CrossvalSettings, Renderer
+    from showroom.validate.scene_white import scene_light, to_device
     from showroom.io.bundled import scenes_dir
     from showroom.validate.crossval_cups import CUP_OBJECT, cup_regions
 

@@ -26,8 +26,19 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, validate_choice
+from ..colour.difference import delta_E
+from ..colour.encoding import srgb_decode, srgb_encode
 from ..colour.science import colour_science
+from ..colour.spaces import Lab_to_XYZ, linear_srgb_to_XYZ
+from ..errors import InputError, validate_choice
+from ..io.jsonio import to_jsonable
+from ..io.profiles import (
+    Table,
+    numeric_columns,
+    read_json_document,
+    read_table,
+    write_json_document,
+)
 
 __all__ = [
     "CAMERA_METHODS",
@@ -77,7 +88,6 @@ def validate_method(method: str) -> str:
 class ReferenceChart:
     """Reference colours of a chart: ``XYZ`` ``(P, 3)`` relative to ``white_xy`` (white ``Y = 1``),
     patch ``labels`` and where they came from."""
-
     XYZ: np.ndarray
     white_xy: np.ndarray
     labels: tuple[str, ...]
@@ -101,9 +111,6 @@ def reference_chart(path: str | Path | None = None, patches: int = 24) -> Refere
         xyy = np.array(list(cc.data.values()), dtype=np.float64)
         return ReferenceChart(colour.xyY_to_XYZ(xyy), np.asarray(cc.illuminant, dtype=np.float64),
                               labels, f"colour-science {DEFAULT_REFERENCE} (xyY, D50)")
-    from ..colour.spaces import linear_srgb_to_XYZ
-    from ..colour.encoding import srgb_decode
-    from ..io.profiles import Table, numeric_columns, read_table
 
     table = read_table(path)
     if len(table.rows) != patches:
@@ -166,7 +173,6 @@ _expand = root_polynomial_expansion
 class CameraModel:
     """A fitted RGB → XYZ model: ``matrix`` ``(3, n_terms)`` over :attr:`terms` of linear RGB;
     XYZ relative to ``white_xy`` (white ``Y = 1``)."""
-
     method: str
     matrix: np.ndarray
     degree: int = 1
@@ -253,14 +259,10 @@ class CameraModel:
 
 def load_camera_model(path) -> CameraModel:
     """Read a model written by :func:`save_camera_model` (``showroom characterise camera``)."""
-    from ..io.profiles import read_json_document
-
     return CameraModel.from_dict(read_json_document(path, CAMERA_FORMAT), path)
 
 
 def save_camera_model(model: CameraModel, path) -> None:
-    from ..io.jsonio import to_jsonable
-    from ..io.profiles import write_json_document
 
     write_json_document(path, to_jsonable(model.to_dict()))
 
@@ -295,8 +297,6 @@ def fit_camera(rgb, xyz, method: str = "3x3", degree: int = 2, *, white_xy=None,
     used patches) and ``leave_one_out`` (each patch predicted by a model fitted on the others),
     and per-patch values.
     """
-    from ..colour.difference import delta_E
-
     method = validate_method(method)
     degree = int(degree) if method == "root-polynomial" else 1
     if method == "root-polynomial" and degree not in (2, 3):
@@ -346,9 +346,6 @@ def lab_as_srgb(lab) -> np.ndarray:
     rounding, because the sRGB transfer function and matrix are inverted exactly (negative and
     above-one values included).
     """
-    from ..colour.spaces import Lab_to_XYZ, linear_srgb_to_XYZ
-    from ..colour.encoding import srgb_encode
-
     # The exact inverse of the RGB → XYZ matrix that srgb_to_Lab uses (colour-science's
     # XYZ → sRGB matrix is IEC 61966-2-1's 4-decimal one, which differs in the 4th decimal).
     to_xyz = linear_srgb_to_XYZ(np.eye(3)).T

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..io.profiles import numeric_columns, read_table
 
 __all__ = [
     "ChartLayout",
@@ -54,7 +55,6 @@ MIN_PATCH_PIXELS = 4
 class ChartLayout:
     """A grid of ``columns`` × ``rows`` square patches separated by ``gap`` (a fraction of the
     patch width); patches are numbered row by row from the top-left."""
-
     columns: int = 6
     rows: int = 4
     gap: float = 0.25
@@ -83,7 +83,6 @@ class ChartSample:
     given (e.g. linear RGB), ``encoded_means`` and ``encoded_stds`` ``(P, 3)`` of the encoded
     values, ``counts`` ``(P,)`` pixels per patch and ``centres`` ``(P, 2)`` in image
     coordinates."""
-
     means: np.ndarray
     stds: np.ndarray
     encoded_means: np.ndarray
@@ -232,8 +231,6 @@ def sample_chart(values, corners, layout: ChartLayout = COLORCHECKER_LAYOUT, *,
 def read_boxes(path, layout: ChartLayout = COLORCHECKER_LAYOUT) -> np.ndarray:
     """Patch boxes from a CSV: one row per patch (patch order), columns x0,y0,x1,y1 (a header
     naming them, or none), pixel coordinates, the box's edges included."""
-    from ..io.profiles import numeric_columns, read_table
-
     table = read_table(path)
     boxes = numeric_columns(table, ("x0", "y0", "x1", "y1"), headerless=(0, 1, 2, 3),
                             what="patch boxes need x0,y0,x1,y1")

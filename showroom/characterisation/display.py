@@ -55,9 +55,10 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InputError
-
+from ..colour.difference import delta_E
 from ..colour.science import colour_science
+from ..errors import InputError
+from ..io.profiles import numeric_columns, read_table
 
 # The model (curves, profile, its file) lives in display_profile; its names stay importable here.
 from .display_profile import (
@@ -116,7 +117,6 @@ ADDITIVITY_NOTE = 0.005
 @dataclass(frozen=True)
 class DisplayMeasurements:
     """Drive values ``(N, 3)`` and measured XYZ ``(N, 3)`` read from a file."""
-
     drive: np.ndarray
     xyz: np.ndarray
     path: str = ""
@@ -131,8 +131,6 @@ def read_display_measurements(path: str | Path, bit_depth: int | None = None
     ArgyllCMS ``.ti3`` files (first line ``CTI3``) hold the drive values in percent; they are read
     as such and rescaled to code values of ``bit_depth`` (default 8; a note says so).
     """
-    from ..io.profiles import numeric_columns, read_table
-
     table = read_table(path)
     what = "a display measurement file needs drive values R,G,B and tristimulus values X,Y,Z"
     drive = numeric_columns(table, ("R", "G", "B"), what=what)
@@ -190,7 +188,6 @@ class PatchSets:
     load term; ``mixtures``: everything else with more than one channel driven (never fitted,
     used to check additivity).
     """
-
     black: np.ndarray
     ramps: tuple[np.ndarray, np.ndarray, np.ndarray]
     full: tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -444,8 +441,6 @@ def fit_display(drive: ArrayLike, xyz: ArrayLike, model: str = "gog",
 def evaluate_display(profile: DisplayProfile, drive: ArrayLike, xyz: ArrayLike) -> dict:
     """CIEDE2000 between measured and predicted XYZ in CIELAB relative to the display's white:
     ``{"patches", "mean", "median", "max"}`` (empty patches give ``{"patches": 0}``)."""
-    from ..colour.difference import delta_E
-
     d = np.asarray(drive, dtype=np.float64).reshape(-1, 3)
     x = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
     if len(d) == 0:

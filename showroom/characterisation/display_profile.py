@@ -14,8 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, validate_choice
 from ..colour.science import colour_science
+from ..colour.spaces import linear_srgb_to_XYZ
+from ..errors import InputError, validate_choice
+from ..io.jsonio import to_jsonable
+from ..io.profiles import read_json_document, write_json_document
 
 __all__ = [
     "DISPLAY_MODELS",
@@ -56,7 +59,6 @@ def validate_model(model: str) -> str:
 class GOGCurve:
     """``L = (gain·x + offset)^γ`` for ``gain·x + offset > 0``, else 0; ``x = d/(2^N − 1)``
     (Berns 1996 eq. 3)."""
-
     gain: float
     offset: float
     gamma: float
@@ -78,7 +80,6 @@ class GOGCurve:
 class LUTCurve:
     """A monotone curve through ``(x, L)`` nodes (normalised drive, scalar): PCHIP interpolation
     (Fritsch & Carlson 1980), which keeps monotone data monotone."""
-
     def __init__(self, x, scalar):
         from scipy.interpolate import PchipInterpolator
 
@@ -150,7 +151,6 @@ class DisplayProfile:
     ``matrix`` is ``(3, 3)``, its columns the XYZ of each primary at full drive minus ``black``;
     ``curves`` three :class:`GOGCurve` or :class:`LUTCurve`; XYZ in the measurement's unit.
     """
-
     model: str
     bit_depth: int
     matrix: np.ndarray
@@ -281,8 +281,6 @@ class DisplayProfile:
     def linear_srgb_to_drive(self, linear) -> tuple[np.ndarray, np.ndarray]:
         """Linear sRGB ``(..., 3)`` (white = 1) → drive values: sRGB → XYZ (IEC 61966-2-1),
         then :meth:`relative_to_drive`."""
-        from ..colour.spaces import linear_srgb_to_XYZ
-
         rgb = np.asarray(linear, dtype=np.float64)
         return self.relative_to_drive(linear_srgb_to_XYZ(rgb))
 
@@ -355,16 +353,11 @@ class DisplayProfile:
 def load_display_profile(path: str | Path) -> DisplayProfile:
     """Read a profile written by :func:`save_display_profile` (``showroom characterise
     display``)."""
-    from ..io.profiles import read_json_document
-
     return DisplayProfile.from_dict(read_json_document(path, PROFILE_FORMAT), path)
 
 
 def save_display_profile(profile: DisplayProfile, path: str | Path) -> None:
     """Write ``profile`` as a display-profile JSON file (atomically)."""
-    from ..io.jsonio import to_jsonable
-    from ..io.profiles import write_json_document
-
     write_json_document(path, to_jsonable(profile.to_dict()))
 
 

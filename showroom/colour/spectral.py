@@ -20,8 +20,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError, validate_choice
-from .cie import (OBSERVER_2, TEXTILE_ILLUMINANT, TEXTILE_OBSERVER, VISIBLE_1NM, cmfs_1nm,
-                  illuminant_names, observer_name, whitepoint_xy)
+from .cie import (
+    OBSERVER_2,
+    TEXTILE_ILLUMINANT,
+    TEXTILE_OBSERVER,
+    VISIBLE_1NM,
+    cmfs_1nm,
+    illuminant_names,
+    observer_name,
+    whitepoint_xy,
+)
 from .science import colour_science
 from .spaces import XYZ_to_Lab
 

@@ -34,8 +34,8 @@ import contextlib
 import functools
 import json
 import warnings
-from dataclasses import dataclass, field
 from collections.abc import Iterator
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np

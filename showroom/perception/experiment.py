@@ -55,7 +55,12 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
+from .. import __version__
+from ..assets.weaves import _stem, weave_maps, weave_matrix
+from ..colour.difference import delta_E
 from ..errors import InputError
+from ..io.images import write_image
+from ..texture.analysis import analyse_texture
 
 # The answers and the analysis live in their own modules; their names stay importable here.
 from .experiment_analysis import (
@@ -75,6 +80,7 @@ from .experiment_answers import (
     validate_submission,
 )
 from .experiment_screens import _in_gamut, _ProfileScreen, _SRGBScreen
+from .greyscale import ISO_105_A02_SOURCE, ISO_105_A02_STEPS, grade_label
 
 __all__ = [
     "EXPERIMENT_FORMAT",
@@ -138,7 +144,6 @@ _STRENGTH_ITERATIONS = 30  # bisection steps for the gamut-limited strength (2^-
 @dataclass(frozen=True)
 class TextureSpec:
     """A texture of the experiment: ``flat`` or a weave at a contrast strength ``s``."""
-
     id: str
     pattern: str | None  # None: flat
     strength: float = 0.0
@@ -154,8 +159,6 @@ class TextureSpec:
 def parse_texture(text: str) -> TextureSpec:
     """``flat``, ``PATTERN[@STRENGTH]`` or ``ID=PATTERN[@STRENGTH]`` (a weave of
     :data:`showroom.assets.weaves.WEAVES`, strength ``s ≥ 0``, default 1)."""
-    from ..assets.weaves import _stem, weave_matrix
-
     raw = str(text).strip()
     ident, sep, rest = raw.partition("=")
     if not sep:
@@ -220,7 +223,6 @@ def allowed_grades(step: float = 0.5) -> list[float]:
 
 
 def _grade_label(g: float) -> str:
-    from .greyscale import grade_label
 
     return grade_label(g) if (2 * g) == int(2 * g) else f"{g:g}"
 
@@ -293,13 +295,11 @@ def _fitting_strength(screen, labs, alphas, s: float) -> float:
 
 
 def _delta_E(a, b) -> dict:
-    from ..colour.difference import delta_E
 
     return {m: float(delta_E(np.asarray(a), np.asarray(b), m)) for m in ("CIE 1976", "CIE 2000")}
 
 
 def _W_Y(codes) -> float:
-    from ..texture.analysis import analyse_texture
 
     return float(analyse_texture(codes.astype(np.float64) / 255.0).W_Y)
 
@@ -343,8 +343,6 @@ def generate_experiment(
     design (any other id gets its order from the seed when it starts).  Everything is built in a
     temporary folder beside ``folder`` and renamed into place at the end.
     """
-    from .. import __version__
-
     folder = Path(folder)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
         raise InputError("the experiment folder exists and is not empty; choose a new one "
@@ -387,7 +385,6 @@ def generate_experiment(
                  "management: run Chromium with --force-color-profile=srgb (or the OS with no "
                  "display profile) during the experiment")
 
-    from ..assets.weaves import weave_maps
 
     weaves = {}
     for k, t in enumerate(specs):
@@ -443,7 +440,6 @@ def generate_experiment(
 
 
 def _build(stage: Path, screen, centre_labs, specs, weaves, steps, grades, size, progress) -> dict:
-    from ..io.images import write_image
 
     notes = []
 
@@ -512,7 +508,6 @@ def _build(stage: Path, screen, centre_labs, specs, weaves, steps, grades, size,
     chip = max(8, size // 3)
     # L* of the reference chip, Y/Y_n = 0.12 (CIE 15:2004 eq. 8.1; above the 0.008856 knee).
     l_ref = 116.0 * GREY_SCALE_REFERENCE_Y ** (1.0 / 3.0) - 16.0
-    from .greyscale import ISO_105_A02_STEPS, ISO_105_A02_SOURCE
 
     for step in ISO_105_A02_STEPS:
         ref = np.array([l_ref, 0.0, 0.0])

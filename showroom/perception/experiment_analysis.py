@@ -19,6 +19,10 @@ from typing import Iterable
 import numpy as np
 
 from ..errors import InputError
+from ..io.images import atomic_path
+from .greyscale import fit_grade_polynomial, grade_to_delta_V
+from .performance import pf3, stress
+from .texture_difference import delta_V_tw, fit_kw_relation, parametric_factor_kw
 
 __all__ = ["ExperimentAnalysis", "analyse_experiment", "PLOT_NAMES", "write_experiment_plots"]
 
@@ -40,7 +44,6 @@ def _line(x, y) -> dict | None:
 
 
 def _pf3_or_none(a, b, what: str, notes: list) -> dict | None:
-    from .performance import pf3, stress
 
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
@@ -59,7 +62,6 @@ def _pf3_or_none(a, b, what: str, notes: list) -> dict | None:
 @dataclass
 class ExperimentAnalysis:
     """The result of :func:`analyse_experiment` (see its docstring); ``to_dict`` for JSON."""
-
     polynomial: dict
     observers: list[str]
     pairs: list[dict]
@@ -82,9 +84,6 @@ def analyse_experiment(design: dict, answers: dict[str, list[dict]],
     through the (W_Y, K_W) points of every texture including the flat one (W_Y 0, K_W 1 by (6.8));
     ``anchored`` is the line through (0, 1) (:func:`fit_kw_relation`).
     """
-    from .greyscale import fit_grade_polynomial, grade_to_delta_V
-    from .texture_difference import delta_V_tw, fit_kw_relation, parametric_factor_kw
-
     notes = list(notes)
     if not answers:
         raise InputError("no answers to analyse: answers/ holds no observer's file")
@@ -203,7 +202,6 @@ def write_experiment_plots(analysis: ExperimentAnalysis, folder: str | Path) -> 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from ..io.images import atomic_path
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..io.jsonio import write_json
 
 __all__ = [
     "ANSWERS_FORMAT",
@@ -63,7 +64,6 @@ def trial_order(design: dict, observer: str) -> list[dict]:
 
 class SubmissionError(InputError):
     """A bad answer submission; ``field`` names the offending field (``answers[2].grade``)."""
-
     def __init__(self, field: str, message: str):
         super().__init__(f"{field}: {message}")
         self.field = field
@@ -163,8 +163,6 @@ def save_answers(folder: str | Path, design: dict, observer: str,
                  records: list[dict]) -> dict:
     """Merge ``records`` into the observer's file (a later answer to the same pair and repeat
     replaces the earlier one), written atomically.  Returns the file's content."""
-    from ..io.jsonio import write_json
-
     path = _answers_path(folder, observer)
     merged = {(a["pair"], a["repeat"]): a for a in (read_answers(folder, observer))}
     now = datetime.now(timezone.utc).isoformat(timespec="seconds")

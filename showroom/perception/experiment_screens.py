@@ -11,37 +11,33 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..colour.encoding import srgb_decode, srgb_encode
+from ..colour.spaces import Lab_to_XYZ, XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ
+
 _GAMUT_TOLERANCE = 1e-6
 
 
 class _SRGBScreen:
     """A screen taken as sRGB (IEC 61966-2-1); CIELAB relative to its white (D65, 2°)."""
-
     kind = "srgb"
 
     def Lab_to_XYZ(self, lab):
-        from ..colour.spaces import Lab_to_XYZ
 
         return Lab_to_XYZ(lab)
 
     def XYZ_to_Lab(self, xyz):
-        from ..colour.spaces import XYZ_to_Lab
 
         return XYZ_to_Lab(xyz)
 
     def scalars(self, xyz):
-        from ..colour.spaces import XYZ_to_linear_srgb
 
         return XYZ_to_linear_srgb(xyz)
 
     def codes(self, scalars) -> np.ndarray:
-        from ..colour.encoding import srgb_encode
 
         return np.round(srgb_encode(np.clip(scalars, 0.0, 1.0)) * 255.0).astype(np.uint8)
 
     def displayed_XYZ(self, codes):
-        from ..colour.spaces import linear_srgb_to_XYZ
-        from ..colour.encoding import srgb_decode
 
         return linear_srgb_to_XYZ(srgb_decode(np.asarray(codes, dtype=np.float64) / 255.0))
 
@@ -56,7 +52,6 @@ class _SRGBScreen:
 
 class _ProfileScreen:
     """A characterised display; CIELAB relative to its own white (CIE 122-1996)."""
-
     kind = "display profile"
 
     def __init__(self, profile, source: str = ""):

@@ -40,6 +40,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..colour.difference import delta_E
+from ..colour.spaces import XYZ_to_Lab
 from ..errors import InputError, validate_choice
 
 __all__ = [
@@ -108,7 +110,6 @@ def stress(dE, dV, weights=None) -> float:
 @dataclass(frozen=True)
 class PF3Result:
     """PF/3 (6.6) and its three parts (Guan & Luo 1999), with the scale factors used."""
-
     PF3: float
     gamma: float
     V_AB: float
@@ -178,7 +179,6 @@ def stress_significance(stress_a: float, stress_b: float, n: int,
 @dataclass(frozen=True)
 class VisualDataSet:
     """Colour pairs with visual differences: CIELAB ``(n, 2, 3)`` (standard first) and ``ΔV``."""
-
     name: str
     Lab: np.ndarray
     delta_V: np.ndarray
@@ -198,8 +198,6 @@ def load_visual_dataset(path, name: str | None = None) -> VisualDataSet:
     CIELAB is computed (CIE 15:2004) with the file's reference white; XYZ on the scale where that
     white has Y = 100.
     """
-    from ..colour.spaces import XYZ_to_Lab
-
     path = Path(path)
     try:
         data = json.loads(path.read_text())
@@ -304,8 +302,6 @@ PERFORMANCE_FORMULAS = {
 
 def formula_differences(dataset: VisualDataSet, formula: str) -> np.ndarray:
     """ΔE of every pair of ``dataset`` by a :data:`PERFORMANCE_FORMULAS` name (standard first)."""
-    from ..colour.difference import delta_E
-
     formula = validate_choice(formula, PERFORMANCE_FORMULAS, "formula", fold=str)
     method, kwargs = PERFORMANCE_FORMULAS[formula]
     return np.asarray(delta_E(dataset.Lab[:, 0], dataset.Lab[:, 1], method, **kwargs))

@@ -37,6 +37,9 @@ import math
 
 import numpy as np
 
+from ..colour.difference import delta_E
+from ..colour.encoding import srgb_decode
+from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
 from ..errors import InputError, validate_choice
 
 __all__ = [
@@ -191,9 +194,6 @@ def scielab_Lab(
     filter_set: str = DEFAULT_FILTER_SET,
 ) -> np.ndarray:
     """CIELAB (D65, 2°) of an sRGB-encoded image ``(H, W, 3)`` after S-CIELAB filtering."""
-    from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
-    from ..colour.encoding import srgb_decode
-
     spd = _resolve_spd(samples_per_degree, viewing_distance_mm, dpi)
     xyz = linear_srgb_to_XYZ(srgb_decode(np.asarray(encoded)))
     return XYZ_to_Lab(scielab_filter_XYZ(xyz, spd, filter_set))
@@ -214,8 +214,6 @@ def scielab_delta_e(
     ``method`` is any :func:`showroom.colour.difference.delta_E` method (``"CIE 1976"``,
     ``"CIE 2000"``, ...); ``encoded_a`` is the reference for the asymmetric formulas.
     """
-    from ..colour.difference import delta_E
-
     a = np.asarray(encoded_a)
     b = np.asarray(encoded_b)
     if a.shape != b.shape:

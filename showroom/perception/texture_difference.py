@@ -34,6 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import InputError, validate_choice
+from .greyscale import grade_to_delta_V
 
 __all__ = [
     "KW_POOLED_SLOPE",
@@ -65,7 +66,6 @@ COLOUR_CENTRES = ("grey", "red", "yellow", "green", "blue")
 @dataclass(frozen=True)
 class KWRelation:
     """``K_W = intercept + slope · W_Y`` (W_Y in 8-bit code units), with where it came from."""
-
     slope: float
     intercept: float = 1.0
     centre: str = "pooled"
@@ -129,8 +129,6 @@ def delta_V_tw(grades, polynomial=None) -> float:
     ``grades``: every observer's every grading of the pair (grades in [1, 5]); ``polynomial``: the
     grade → ΔV cubic (default: fitted on the ISO 105-A02 steps).
     """
-    from .greyscale import grade_to_delta_V
-
     g = _finite_1d(grades, "grades")
     return float(np.mean(grade_to_delta_V(g, polynomial)))
 
@@ -184,7 +182,6 @@ def fit_kw_relation(W_Y, K_W, centre: str = "fitted", anchored: bool = True,
 @dataclass(frozen=True)
 class TextureAdjustedDifference:
     """A colour difference as a textured pair is expected to look (``delta_V = K_W · ΔE``)."""
-
     delta_E: float
     W_Y: float
     K_W: float

@@ -9,18 +9,24 @@ from pathlib import Path
 
 import numpy as np
 
+from ..colour.cie import whitepoint_xy
+from ..colour.difference import delta_E
+from ..colour.encoding import srgb_decode
+from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
 from ..errors import InputError
+from ..io.gltf.product import sheen_colour_for
+from ..io.images import read_image, write_image
+from ..model.materials import Texture
+from ..model.spectrum import Spectrum
+from ..synthesis.illuminant import transform_for
+from ..synthesis.metamerism import mismatch_extent
+from ..texture.engine import recolour_image
 from .load import ProductSetup, short_name, shown_texture
+
 
 def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path) -> dict:
     """Each colourway's texture file, with what the mapping reports (mean colour of the region
     against the target, clipped texels)."""
-    from ..colour.difference import delta_E
-    from ..colour.spaces import linear_srgb_to_XYZ, XYZ_to_Lab
-    from ..colour.cie import whitepoint_xy
-    from ..io.images import write_image
-    from ..texture.engine import recolour_image
-
     img = shown_texture(setup)
     folder.mkdir(parents=True, exist_ok=True)
     out = {}
@@ -37,7 +43,11 @@ def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path)
         mean_xyz = linear_srgb_to_XYZ(np.asarray(lin)[region].mean(axis=0))
         wp = whitepoint_xy("D65", 2)
         got = XYZ_to_Lab(mean_xyz, wp)
-        want = XYZ_to_Lab(linear_srgb_to_XYZ(np.clip(target.linear_srgb(), 0, 1)), wp)
+        # against the colour asked for, not its sRGB-clipped stand-in (a target outside the
+        # gamut is mapped to the clipped one: the distance says how far the texture falls short)
+        want = XYZ_to_Lab(linear_srgb_to_XYZ(np.asarray(target.linear_srgb(), np.float64)), wp)
+        clipped_want = XYZ_to_Lab(linear_srgb_to_XYZ(np.clip(target.linear_srgb(), 0, 1)), wp)
+        in_gamut = bool(report.get("target_in_srgb_gamut", True))
         if target.spectrum is not None and setup.region is None:
             out_alpha = alpha_map(new, target, folder / f"{name}-alpha.png")
         else:
@@ -50,6 +60,8 @@ def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path)
                                      "(RGB, upsampled to smooth spectra by the renderer)"),
                      "target_XYZ_D65": linear_srgb_to_XYZ(np.clip(target.linear_srgb(), 0, 1)),
                      "mean_dE00_vs_target": float(delta_E(got, want, "CIE 2000")),
+                     "target_in_srgb_gamut": in_gamut,
+                     "target_gamut_dE00": float(delta_E(clipped_want, want, "CIE 2000")),
                      "clipped_texels": int(report.get("clipped_pixels", 0)),
                      "notes": list(report.get("notes", []))}
     return out
@@ -64,9 +76,6 @@ def alpha_map(image, target, path: Path) -> Path:
     α/2: with the target's measured reflectance ``R(λ)``, ``α·R(λ)`` is the texture's luminance
     pattern in the measured dye (the linear model, β = 0), which a spectral renderer shows under
     any light without upsampling RGB."""
-    from ..colour.spaces import linear_srgb_to_XYZ
-    from ..io.images import write_image
-
     lin = np.asarray(image.linear_rgb(), dtype=np.float64)
     y = linear_srgb_to_XYZ(lin)[..., 1]
     y_target = float(linear_srgb_to_XYZ(np.clip(target.linear_srgb(), 0, 1))[1])
@@ -76,7 +85,6 @@ def alpha_map(image, target, path: Path) -> Path:
 
 
 def sheen_for(sheen, target_xyz):
-    from ..io.gltf.product import sheen_colour_for
 
     return replace(sheen, colour=sheen_colour_for(sheen.strength, target_xyz))
 
@@ -84,9 +92,6 @@ def sheen_for(sheen, target_xyz):
 def variant_entry(setup: ProductSetup, variant: str, region) -> dict:
     """A KHR_materials_variants variant as a colourway: its texture, and as the target its
     texture's mean colour over the region (the self-reproduction protocol's "mean")."""
-    from ..colour.spaces import linear_srgb_to_XYZ
-    from ..io.images import read_image
-
     obj = setup.scene.object(setup.objects[0])
     mat = setup.scene.materials[obj.variants.get(variant, obj.material)]
     if mat.base_colour is None:
@@ -99,6 +104,7 @@ def variant_entry(setup: ProductSetup, variant: str, region) -> dict:
     xyz = linear_srgb_to_XYZ(np.asarray(lin, np.float64)[region].mean(axis=0))
     return {"texture": None, "_variant": variant, "target": f"variant {variant} (mean of its "
             "texture region)", "target_XYZ_D65": xyz, "mean_dE00_vs_target": 0.0,
+            "target_in_srgb_gamut": True, "target_gamut_dE00": 0.0,
             "clipped_texels": 0, "notes": []}
 
 
@@ -108,9 +114,6 @@ def scene_for(setup: ProductSetup, texture_path: Path | None, name: str, variant
     is, with the setup's texture), or switched to a glTF ``variant``; where the colourway is a
     measured reflectance over the whole texture (``info["_alpha"]``), the part is that
     reflectance times the texture's α map instead (no RGB upsampling)."""
-    from ..model.spectrum import Spectrum
-    from ..model.materials import Texture
-
     scene = setup.scene
     if variant is not None:
         return scene.with_gltf_variant(setup.name, variant)
@@ -143,9 +146,6 @@ def metamer_mismatch(info: dict, ill: str) -> dict | None:
     only by its coordinates (a measured spectrum, or a variant's texture, has none to report),
     with the 3×3 relight of that colour judged against it: inside, it is as good as the data
     allow (:mod:`showroom.synthesis.metamerism`)."""
-    from ..synthesis.illuminant import transform_for
-    from ..synthesis.metamerism import mismatch_extent
-
     if info.get("_variant") is not None or info.get("_spectrum"):
         return None
     xyz = np.asarray(info["target_XYZ_D65"], dtype=np.float64)
@@ -161,8 +161,6 @@ def metamer_mismatch(info: dict, ill: str) -> dict | None:
 
 
 def texture_mean_Y(setup) -> float:
-    from ..colour.spaces import linear_srgb_to_XYZ
-    from ..colour.encoding import srgb_decode
 
     lin = srgb_decode(shown_texture(setup).encoded_rgb())
     region = setup.region if setup.region is not None else np.ones(lin.shape[:2], bool)

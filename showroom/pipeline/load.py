@@ -12,9 +12,18 @@ from pathlib import Path
 
 import numpy as np
 
+from ..assets.products import GENERATED_PRODUCTS, generated_product
+from ..colour.encoding import srgb_encode
+from ..colour.spaces import XYZ_to_linear_srgb
+from ..colour.spectral import reflectance_to_XYZ
 from ..errors import InputError
-from .studio import short_name
-from ..io.meshes import load_mesh
+from ..io.images import Image, read_image
+from ..io.meshes import load_mesh, mesh_has_uv
+from ..io.scene_toml import load_scene
+from ..io.targets import parse_target
+from ..model.materials import Texture
+from ..synthesis.segmentation import segment_regions
+from .studio import short_name, studio_stage
 
 __all__ = ["ProductSetup", "load_product", "parse_colourways", "shown_texture",
            "load_render_source"]
@@ -24,7 +33,6 @@ __all__ = ["ProductSetup", "load_product", "parse_colourways", "shown_texture",
 class ProductSetup:
     """A product ready to dress: its scene (on the stage), the part's objects and material, the
     texture to recolour and where in it (``region``, texture space, top row first)."""
-
     scene: object
     name: str
     source: str
@@ -82,8 +90,6 @@ def choose_part(scene, group_objects, part: str | None, label: str) -> tuple[str
 def uv_metres(scene, objects) -> float:
     """Metres of surface per unit of texture coordinate, from the meshes' areas:
     ``√(Σ 3-D area / Σ texture-space area)``."""
-    from ..io.meshes import mesh_has_uv
-
     area3, area2 = 0.0, 0.0
     for name in objects:
         obj = scene.object(name)
@@ -112,18 +118,14 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
     the texture's own placement); ``mask`` (a file or a bool array) or ``regions="auto"`` sets
     the recoloured region in texture space; ``variant`` starts from a KHR_materials_variants
     variant of a glTF product."""
-    from ..assets.products import GENERATED_PRODUCTS, generated_product
-    from ..model.materials import Texture
-    from .studio import studio_stage
-
     assets = Path(assets)
     text = str(product)
     path = Path(text)
     gltf, variants, info, kind = None, (), {}, ""
     suffix = path.suffix.lower()
     if suffix in (".glb", ".gltf"):
-        from ..io.gltf.to_model import gltf_import
         from ..io.gltf.read import load_gltf
+        from ..io.gltf.to_model import gltf_import
 
         if not path.is_file():
             raise InputError("no such glTF/GLB file", path)
@@ -217,16 +219,14 @@ def base_factor(setup: ProductSetup) -> tuple:
     """The linear RGB that multiplies the part's texture: a glTF material's baseColorFactor, a
     scene material's dye as linear sRGB under D65 (1 for a white dye)."""
     if setup.kind == "gltf":
-        from ..io.gltf.read import load_gltf
         from ..io.gltf.product import gltf_material_labels
+        from ..io.gltf.read import load_gltf
 
         i = gltf_material_labels(setup.gltf, setup.name).get(setup.part, -1)
         if i >= 0:
             return tuple(float(v) for v in load_gltf(setup.gltf).materials[i].
                          base_colour_factor[:3])
         return (1.0, 1.0, 1.0)
-    from ..colour.spaces import XYZ_to_linear_srgb
-    from ..colour.spectral import reflectance_to_XYZ
 
     dye = setup.scene.materials[setup.part].dye
     if np.allclose(dye.values, 1.0):
@@ -238,9 +238,6 @@ def base_factor(setup: ProductSetup) -> tuple:
 def shown_texture(setup: ProductSetup):
     """The part's texture as a viewer shows it: factor × texture (an
     :class:`~showroom.io.images.Image`; the file itself where the factor is 1)."""
-    from ..colour.encoding import srgb_encode
-    from ..io.images import Image, read_image
-
     img = read_image(setup.texture.path, grey=True)
     f = np.asarray(setup.factor, dtype=np.float64)
     if np.allclose(f, 1.0):
@@ -259,8 +256,6 @@ def slug(text: str) -> str:
 def choose_region(texture, mask, regions):
     """The recoloured region of the texture: a mask (file or array), the largest region of an
     automatic segmentation, or the whole texture (None)."""
-    from ..io.images import read_image
-
     if mask is not None and regions is not None:
         raise InputError("give --mask or --regions, not both")
     if mask is None and regions is None:
@@ -286,7 +281,6 @@ def choose_region(texture, mask, regions):
         return m, label
     if regions != "auto":
         raise InputError(f"--regions {regions!r}: only 'auto' is supported here (or give --mask)")
-    from ..synthesis.segmentation import segment_regions
 
     # V_S: the photograph's white (an sRGB picture's light is neutral in linear sRGB)
     masks, _ = segment_regions(img.linear_rgb(), np.ones(3) / math.sqrt(3))
@@ -297,8 +291,6 @@ def choose_region(texture, mask, regions):
 
 def parse_colourways(items) -> dict:
     """``["navy=lab:25,2,-25", ...]`` or ``{"navy": "lab:..."}`` → ``{name: ColourTarget}``."""
-    from ..io.targets import parse_target
-
     if isinstance(items, dict):
         pairs = list(items.items())
     else:
@@ -335,8 +327,8 @@ def load_render_source(path, *, colourway: str | None = None, size=None, assets=
     KHR_materials_variants variant).  Returns ``(scene, product objects)``."""
     p = Path(path)
     if p.suffix.lower() in (".glb", ".gltf"):
-        from ..io.gltf.to_model import gltf_import
         from ..io.gltf.read import load_gltf
+        from ..io.gltf.to_model import gltf_import
         from .studio import studio_stage
 
         if not p.is_file():
@@ -353,7 +345,6 @@ def load_render_source(path, *, colourway: str | None = None, size=None, assets=
         if size:
             scene = scene.with_size(*size)
         return scene, [o.name for o in objects]
-    from ..io.scene_toml import load_scene
 
     scene = load_scene(p)
     if colourway is not None:

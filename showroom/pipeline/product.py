@@ -28,6 +28,7 @@ The folder is built beside its destination and renamed into place at the end
 from __future__ import annotations
 
 import logging
+import math
 import shutil
 import sys
 import time
@@ -38,26 +39,40 @@ from typing import Any, Callable
 import numpy as np
 
 from ..errors import InputError
+from ..io.gltf.product import write_product_glb
+from ..io.images import write_mask
 from ..io.jsonio import write_json
+from ..io.spectrum_syntax import illuminant_spectrum, scene_under
+from ..render.backends import render_scene
+from ..render.mitsuba.masks import coverage, primary_hits, region_coverage
+from ..render.mitsuba.render import xyz_to_outputs
+from ..render.mitsuba.session import MitsubaSession
+from ..texture.mapping import validate_method
+from ..validate.compare import write_delta_e_map
+from ..validate.scene_white import scene_light
+from ..validate.crossval_product import (
+    explain,
+    noise_floor,
+    recolour_render,
+    region_delta_e,
+    relight_render,
+)
 from .colourways import metamer_mismatch, recolour_textures, scene_for, texture_mean_Y
 from .load import ProductSetup, cache_root, load_product, parse_colourways, slug
 from .options import MAX_RENDERS, ProductOptions
 from .output import RESULTS_FILE, finish_output, prepare_output
 from .report import write_product_report
 from .studio import short_name
-from ..io.spectrum_syntax import scene_under
 
 log = logging.getLogger("showroom")
 
 __all__ = ["run_product", "checked_illuminants", "GridRenders", "render_grid", "crossval_grid",
-           "results_of"]
+           "results_of", "sampler_text"]
 
 
 def checked_illuminants(items: Any) -> list[str]:
     """The illuminant names of a run (``["D65", "A,FL11"]`` → three), each resolved now so that
     an unknown name or a bad SPD file stops the run before any work."""
-    from ..io.spectrum_syntax import illuminant_spectrum
-
     out: list[str] = []
     for item in items:
         for name in str(item).split(","):
@@ -75,7 +90,6 @@ def checked_illuminants(items: Any) -> list[str]:
 
 class _Progress:
     """A tqdm bar on stderr (where wanted) and/or a ``(done, total, message)`` callback."""
-
     def __init__(self, total: int, progress: bool | Callable | None):
         from tqdm import tqdm
 
@@ -112,8 +126,6 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
     progress : bool or callable, optional
         True/False for a bar on stderr, or a callable ``(done, total, message)``.
     """
-    from ..texture.mapping import validate_method
-
     t_start = time.perf_counter()
     want_variants = options.colourways == "variants"
     cws = {} if want_variants else parse_colourways(options.colourways or {})
@@ -169,7 +181,6 @@ class GridRenders:
     """What :func:`render_grid` made: the region's pixel mask and its share of the frame, each
     colourway × illuminant's physical XYZ (``physical``) and preview XYZ (``previews``), the
     original product under D65, the render entries of ``results.json`` and the renderer used."""
-
     mask: np.ndarray
     product_share: float
     measurable: bool
@@ -179,19 +190,13 @@ class GridRenders:
     original_d65: np.ndarray | None = None
     renderer: str | None = None
     preview_note: str | None = None
+    spp_used: int | None = None
 
 
 def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: ProductOptions,
                 folder: Path, bar: _Progress) -> GridRenders:
     """Stage 3: the masks, the original under D65, and every colourway × illuminant rendered
     physically (two seeds: the noise floor) and as a preview; images written into ``folder``."""
-    from ..io.images import write_mask
-    from ..render.backends import render_scene
-    from ..render.mitsuba.masks import coverage, primary_hits, region_coverage
-    from ..render.mitsuba.session import MitsubaSession
-    from ..validate.crossval import scene_light
-    from ..validate.crossval_product import noise_floor
-
     size, spp, seed, variant = options.size, options.spp, options.seed, options.mitsuba_variant
     session = MitsubaSession()  # one load for every physical render of the grid
     try:
@@ -209,6 +214,7 @@ def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: P
             raise InputError(f"part {short_name(setup.part)!r} is not visible from the camera")
         # Statistics over pixels wholly inside the region (an edge pixel mixes in the background).
         mask = region_cov >= 1.0 - 1e-9
+        write_mask(folder / "measured_mask.png", mask)  # the pixels every statistic is over
         grid = GridRenders(mask=mask, product_share=product_share, measurable=bool(mask.any()))
         if not grid.measurable:
             setup.notes.append("the recoloured region covers no whole pixel at this size: the "
@@ -221,7 +227,7 @@ def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: P
             _write_render(folder, "original_D65", grid.original_d65,
                           scene_light(original).white_xy)
             bar.step("original D65")
-            grid.renderer = r.variant
+            grid.renderer, grid.spp_used = r.variant, int(r.spp)
         preview_ok, note = _preview_available()
         grid.preview_note = None if preview_ok else note
         for cw, info in textures.items():
@@ -262,9 +268,6 @@ def crossval_grid(setup: ProductSetup, textures: dict, grid: GridRenders, method
     """Stage 4: the routes against the physical renders, over the recoloured region — the
     preview, the photo-only recolour of the original's D65 render, and the image-only relight of
     each colourway's D65 render to the other lights; ΔE maps and predictions into ``folder``."""
-    from ..validate.crossval import scene_light
-    from ..validate.crossval_product import recolour_render, region_delta_e, relight_render
-
     if not grid.physical or not grid.measurable:
         return []
     routes: list[dict] = []
@@ -315,17 +318,25 @@ def results_of(setup: ProductSetup, textures: dict, grid: GridRenders, routes: l
     notes = list(setup.notes)
     if grid.preview_note is not None:
         notes.append(f"no preview: {grid.preview_note}")
+    for cw, info in textures.items():
+        notes.extend(f"colourway {cw}: {n}" for n in info.get("notes", []))
+    for e in grid.entries:
+        if e.get("png_clipped"):
+            notes.append(f"{e['png']}: {e['png_clipped']} pixel(s) outside the sRGB gamut, "
+                         f"clipped in the PNG ({e['physical']} keeps the colours)")
     return {
         "product": {"source": setup.source, "kind": setup.kind, "name": setup.name,
                     "part": short_name(setup.part), "objects": setup.objects,
                     "texture": str(setup.texture.path), "region": setup.region_source,
                     "variants": list(setup.variants), **setup.info},
-        "settings": {"size": list(options.size), "spp": options.spp, "seed": options.seed,
-                     "method": method, "illuminants": ills,
+        "settings": {"size": list(options.size), "spp": grid.spp_used,
+                     "spp_requested": options.spp, "sampler": sampler_text(options.spp,
+                                                                           grid.spp_used),
+                     "seed": options.seed, "method": method, "illuminants": ills,
                      "preview_only": options.preview_only, "renderer": grid.renderer},
         "frame": {"product_share": grid.product_share,
                   "region_pixels": int(grid.mask.sum()), "part_mask": "part_mask.png",
-                  "region_mask": "region_mask.png"},
+                  "region_mask": "region_mask.png", "measured_mask": "measured_mask.png"},
         "colourways": {k: {kk: vv for kk, vv in v.items() if not kk.startswith(("_", "target_"))}
                        for k, v in textures.items()},
         "renders": grid.entries,
@@ -335,9 +346,21 @@ def results_of(setup: ProductSetup, textures: dict, grid: GridRenders, routes: l
     }
 
 
+def sampler_text(requested: int, used: int | None) -> str:
+    """What the physical renders sampled, in words: ``used`` samples per pixel (what Mitsuba
+    took; None: no physical render) against the ``requested`` count."""
+    if used is None:
+        return "no physical render (preview only): no samples taken"
+    if used == requested:
+        return f"{used} samples per pixel (multijitter sampler)"
+    r = math.isqrt(requested)
+    return (f"{used} samples per pixel: {requested} asked for, and Mitsuba's multijitter sampler "
+            f"stratifies a pixel into a {r} × {used // r} grid (⌊√{requested}⌋ rows), so it "
+            f"takes {used}")
+
+
 def _route(cw: str, ill: str, route: str, stats: dict, floor: Any, dmap: str,
            material: Any = None, **extra: Any) -> dict:
-    from ..validate.crossval_product import explain
 
     out = {"colourway": cw, "illuminant": ill, "route": route, **stats, "noise_floor": floor,
            "map": dmap, **extra}
@@ -350,7 +373,6 @@ def _route(cw: str, ill: str, route: str, stats: dict, floor: Any, dmap: str,
 
 
 def _write_render(folder: Path, stem: str, xyz: np.ndarray, white_xy: Any) -> dict:
-    from ..render.mitsuba.render import xyz_to_outputs
 
     rep = xyz_to_outputs(xyz, folder / f"{stem}.exr", folder / f"{stem}.png",
                          illuminant_xy=white_xy)
@@ -358,13 +380,11 @@ def _write_render(folder: Path, stem: str, xyz: np.ndarray, white_xy: Any) -> di
 
 
 def _write_png(path: Path, xyz: np.ndarray, white_xy: Any) -> None:
-    from ..render.mitsuba.render import xyz_to_outputs
 
     xyz_to_outputs(xyz, None, path, illuminant_xy=white_xy)
 
 
 def _map(folder: Path, name: str, dmap: np.ndarray, mask: np.ndarray) -> str:
-    from ..validate.compare import write_delta_e_map
 
     write_delta_e_map(folder / name, np.nan_to_num(dmap), mask, vmax=5.0)
     return name
@@ -380,11 +400,16 @@ def _preview_available() -> tuple[bool, str]:
 
 
 def _write_glb(setup: ProductSetup, textures: dict, path: Path) -> dict:
-    from ..io.gltf.product import write_product_glb
 
     new = {k: v["_path"] for k, v in textures.items() if "_path" in v}
     if not new:
         return {"file": None, "variants": list(setup.variants), "colourways": {},
                 "note": "the product's own variants: no new GLB"}
     sheens = {k: v["target_XYZ_D65"] for k, v in textures.items() if "_path" in v}
-    return write_product_glb(setup, new, path, sheen_targets=sheens)
+    report = write_product_glb(setup, new, path, sheen_targets=sheens)
+    # Paths in results.json are relative to the output folder: the folder is built under another
+    # name and renamed into place (showroom.pipeline.output), so an absolute path would name the
+    # temporary folder.
+    for cw, made in report.get("colourways", {}).items():
+        made["texture"] = textures[cw]["texture"]
+    return report

@@ -10,6 +10,9 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
+from ..io.images import atomic_path
+from ..render.preview.colour import product_error_text
+
 __all__ = ["write_product_report", "ROUTE_TEXT"]
 
 ROUTE_TEXT = {
@@ -34,15 +37,31 @@ def _img(src: str | None, alt: str, width: int = 220) -> str:
 
 
 def _product_error_text() -> str:
-    from ..render.preview.colour import product_error_text
 
     return product_error_text()
 
 
+def _sampling(s: dict) -> str:
+    """The physical renders' sampling as the report states it (none in a preview-only run)."""
+    if s.get("spp") is None:
+        return "previews only: no physical render, no samples per pixel"
+    return f"{s.get('sampler') or str(s['spp']) + ' samples per pixel'}, renderer {s['renderer']}"
+
+
+def _colourway_text(info: dict) -> str:
+    """A colourway's texture figures: its region mean against the colour asked for, whether that
+    colour lies outside sRGB (and was clipped into it), and how many texels the mapping clipped."""
+    parts = [f"texture mean vs target {_f(info['mean_dE00_vs_target'])} ΔE00 (of the means)"]
+    if info.get("target_in_srgb_gamut") is False:
+        parts.append(f"target outside sRGB, clipped into it ({_f(info.get('target_gamut_dE00'))} "
+                     "ΔE00 away)")
+    parts.append(f"{info['clipped_texels']} texel(s) clipped")
+    parts.extend(info.get("notes", []))
+    return "; ".join(html.escape(x) for x in parts)
+
+
 def write_product_report(folder: Path, results: dict) -> Path:
     """Write ``folder/index.html`` for ``results`` (the content of results.json)."""
-    from ..io.images import atomic_path
-
     folder = Path(folder)
     p, s = results["product"], results["settings"]
     ills = s["illuminants"]
@@ -58,16 +77,20 @@ def write_product_report(folder: Path, results: dict) -> Path:
            f"<h1>{html.escape(p['name'])}: colourways × illuminants</h1>",
            f"<p>Product <code>{html.escape(Path(str(p['source'])).name)}</code> ({p['kind']}), part "
            f"<b>{html.escape(p['part'])}</b>, recoloured region: {html.escape(p['region'])}; "
-           f"2-D method <b>{html.escape(s['method'])}</b>; {s['size'][0]}×{s['size'][1]} px, "
-           f"{s['spp']} spp, renderer {html.escape(str(s['renderer']))}. The product covers "
+           f"2-D method <b>{html.escape(s['method'])}</b>; {s['size'][0]}×{s['size'][1]} px; "
+           f"{html.escape(_sampling(s))}. The product covers "
            f"{100 * results['frame']['product_share']:.0f} % of the frame; statistics over "
            f"{results['frame']['region_pixels']} pixels wholly inside the recoloured region "
-           "(the renderer's own mask).</p>",
+           "(the renderer's own mask, <a href='measured_mask.png'>measured_mask.png</a>).</p>",
            "<p><b>Colorimetric</b>: the physical render (Mitsuba, spectral; EXR in CIE XYZ, PNG "
-           "shown adapted to D65 by CAT02). <b>For looking</b>: the preview. Each route's ΔE00 "
-           "is measured against the physical render of the same colourway and light; the noise "
-           "floor is the render's own Monte-Carlo error (two seeds). A route within floor + 1.0 "
-           "ΔE00 is marked ✓.</p>",
+           "shown adapted to D65 by CAT02). <b>For looking</b>: the preview. Each route's "
+           "colour difference is CIEDE2000 (ΔE00, CIE 1931 2° observer, CIELAB of the light's "
+           "white) against the physical render of the same colourway and light: <i>per pixel</i> "
+           "the mean and 95th percentile of the pixels' ΔE00, <i>of the means</i> the ΔE00 of "
+           "the region's mean colours (what a spectrophotometer over the region would read). The "
+           "noise floor is the render's own Monte-Carlo error, per-pixel mean ΔE00 (two seeds' "
+           "difference over √2). A route whose per-pixel mean lies within floor + 1.0 ΔE00 is "
+           "marked ✓.</p>",
            f"<p><small>The preview in general, {html.escape(_product_error_text())}, over the "
            "product less a 2-pixel rim against two 256-spp physical renders (the per-pixel "
            "figure includes their noise floor).</small></p>"]
@@ -77,14 +100,16 @@ def write_product_report(folder: Path, results: dict) -> Path:
         info = results["colourways"][cw]
         head = (f"<td><b>{html.escape(cw)}</b><br><small>{html.escape(info['target'])}</small>"
                 f"<br>{_img(info['texture'], 'texture', 120) if info['texture'] else ''}"
-                f"<br><small>texture mean vs target {_f(info['mean_dE00_vs_target'])} ΔE00, "
-                f"{info['clipped_texels']} clipped</small></td>")
+                f"<br><small>{_colourway_text(info)}</small></td>")
         cells = []
         for ill in ills:
             r = renders.get((cw, ill), {})
             parts = [_img(r.get("png"), f"{cw} {ill} physical"),
                      _img(r.get("preview"), f"{cw} {ill} preview", 110)]
-            lines = [f"noise floor {_f(r.get('noise_floor'))}"]
+            lines = ([] if r.get("noise_floor") is None else
+                     [f"noise floor {_f(r.get('noise_floor'))} ΔE00 per pixel"])
+            if r.get("png_clipped"):
+                lines.append(f"{r['png_clipped']} px outside sRGB, clipped in the PNG")
             for route in ("preview", "recolour", "relight"):
                 x = routes.get((cw, ill, route))
                 if x is None:
@@ -96,7 +121,7 @@ def write_product_report(folder: Path, results: dict) -> Path:
                        if x.get("why") else "")
                 of_means = (f"; of the means {_f(x['dE00_of_means'])}"
                             if x.get("dE00_of_means") is not None else "")
-                lines.append(f"<a href='{html.escape(x['map'])}'>{route}</a> "
+                lines.append(f"<a href='{html.escape(x['map'])}'>{route}</a> ΔE00 per pixel "
                              f"<span class=n>{_f(x['dE00_mean'])}</span> (p95 "
                              f"{_f(x['dE00_p95'])}{of_means}){mark}{why}")
                 mm = x.get("metamer_mismatch") or {}
@@ -112,7 +137,7 @@ def write_product_report(folder: Path, results: dict) -> Path:
         out.append("<h2>Where a route misses the physics by more than floor + 1.0 ΔE00</h2><ul>"
                    + "".join(f"<li><b>{html.escape(x['colourway'])} under "
                              f"{html.escape(x['illuminant'])}, {x['route']}</b> "
-                             f"({_f(x['dE00_mean'])} ΔE00; of the region means "
+                             f"({_f(x['dE00_mean'])} ΔE00 per pixel; of the region means "
                              f"{_f(x.get('dE00_of_means'))}): {html.escape(x['why'])}</li>"
                              for x in whys) + "</ul>")
     out.append("<h2>Routes</h2><ul>" + "".join(
@@ -122,7 +147,8 @@ def write_product_report(folder: Path, results: dict) -> Path:
                 f"{html.escape(', '.join(glb['variants']))}) · " if glb.get("file") else "")
     out.append("<h2>Files</h2><p><a href='results.json'>results.json</a> · " + glb_link +
                "<a href='part_mask.png'>part mask</a> · "
-               "<a href='region_mask.png'>region mask</a></p>")
+               "<a href='region_mask.png'>region mask</a> · "
+               "<a href='measured_mask.png'>measured pixels</a></p>")
     if results.get("notes"):
         out.append("<h2>Notes</h2><ul>" + "".join(f"<li>{html.escape(n)}</li>"
                                                  for n in results["notes"]) + "</ul>")

@@ -15,12 +15,21 @@ from typing import TYPE_CHECKING, Iterable, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from ..colour.spectra import named_reflectance
+from ..io.gltf.read import load_gltf
+from ..io.gltf.to_model import gltf_import
 from ..io.meshes import load_mesh
+from ..io.spectrum_syntax import illuminant_spectrum
+from ..model.geometry import GeneratedMesh, Object, Transform
+from ..model.lights import Camera, Light, Render
+from ..model.materials import Material
+from ..model.scene import Scene
 
 if TYPE_CHECKING:
+    from ..model.geometry import Object
     from ..model.lights import Camera
     from ..model.materials import Material
-    from ..model.geometry import Object
     from ..model.scene import Scene
 
 __all__ = ["FRAME_AZIMUTHS", "STAGE_FLOOR", "short_name", "frame_camera", "studio_stage",
@@ -38,7 +47,6 @@ def _frame(v: np.ndarray, direction, fov: float, aspect: float, fill: float):
     ``share`` the convex hull of the projected vertices over the frame's area."""
     from scipy.spatial import ConvexHull
 
-    from ..model.lights import Camera
 
     lo, hi = v.min(axis=0), v.max(axis=0)
     centre = (lo + hi) / 2
@@ -108,14 +116,6 @@ def studio_stage(objects: Iterable[Object], materials: Mapping[str, Material], n
     """``objects`` (with their ``materials``) on a grey floor (ColorChecker neutral 6.5) under a
     soft D65 key light and a dim ambient, the camera framing the objects
     (:func:`frame_camera`: vertical field of view 30°, from the front and a little above)."""
-    from ..model.lights import Light, Render
-    from ..model.materials import Material
-    from ..model.geometry import Object, Transform
-    from ..model.scene import Scene
-    from ..model.geometry import GeneratedMesh
-    from ..io.spectrum_syntax import illuminant_spectrum
-    from ..colour.spectra import named_reflectance
-
     objects, materials = list(objects), dict(materials)
     verts = np.concatenate([_world_vertices(o) for o in objects])
     lo, hi = verts.min(axis=0), verts.max(axis=0)
@@ -153,9 +153,6 @@ def studio_scene(gltf_path: str | Path, name: str, assets: Path, *,
                  aspect: float = 1.0) -> tuple[Scene, tuple[str, ...]]:
     """A glTF file on the studio stage (:func:`studio_stage`).  Returns ``(scene, the file's
     KHR_materials_variants)``: the variants are the product's colourway choices."""
-    from ..io.gltf.to_model import gltf_import
-    from ..io.gltf.read import load_gltf
-
     asset = load_gltf(gltf_path)
     objects, materials = gltf_import(gltf_path, None, group=name,
                                      cache_dir=Path(assets) / "gltf")

@@ -12,7 +12,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..colour.difference import delta_E
+from ..colour.spaces import srgb_to_Lab
 from ..errors import InputError
+from ..io.images import atomic_path, write_planes
+from ..perception.scielab import (
+    DEFAULT_FILTER_SET,
+    SCIELAB_FILTER_SETS,
+    samples_per_degree,
+    scielab_Lab,
+)
 
 __all__ = [
     "LAB_REFERENCE",
@@ -111,8 +120,6 @@ def compare_with_map(encoded_a, encoded_b, mask=None, scielab=None, method: str 
 
 
 def _compare(encoded_a, encoded_b, mask, scielab, map_method):
-    from ..colour.difference import delta_E
-    from ..colour.spaces import srgb_to_Lab
 
     a, b = _check_pair(encoded_a, encoded_b)
     m = _check_mask(mask, a.shape)
@@ -152,13 +159,6 @@ def _compare(encoded_a, encoded_b, mask, scielab, map_method):
 
 
 def _scielab_summary(a, b, mask, params: dict) -> dict:
-    from ..colour.difference import delta_E
-    from ..perception.scielab import (
-        DEFAULT_FILTER_SET,
-        SCIELAB_FILTER_SETS,
-        samples_per_degree,
-        scielab_Lab,
-    )
 
     unknown = set(params) - {"samples_per_degree", "viewing_distance_mm", "dpi", "filter_set"}
     if unknown:
@@ -202,9 +202,6 @@ def _scielab_summary(a, b, mask, params: dict) -> dict:
 
 def delta_e_map(encoded_a, encoded_b, method: str = "CIE 2000") -> np.ndarray:
     """Per-pixel colour difference ``(H, W)`` between two sRGB-encoded images (A the reference)."""
-    from ..colour.difference import delta_E
-    from ..colour.spaces import srgb_to_Lab
-
     a, b = _check_pair(encoded_a, encoded_b)
     return np.asarray(delta_E(srgb_to_Lab(a), srgb_to_Lab(b), method), dtype=np.float64)
 
@@ -221,8 +218,6 @@ def write_delta_e_map(path, dE, mask=None, vmax=None, title=None) -> Path:
     ``dE`` in float32, 0 outside the mask, plus a ``mask`` channel (1 = in) when a mask is given.
     Written to a temporary file beside ``path`` and renamed into place.
     """
-    from ..io.images import atomic_path
-
     path = Path(path)
     ext = path.suffix.lower()
     if ext not in _MAP_FORMATS:
@@ -242,7 +237,6 @@ def write_delta_e_map(path, dE, mask=None, vmax=None, title=None) -> Path:
 
 
 def _write_exr(values: np.ndarray, mask, path: Path) -> None:
-    from ..io.images import write_planes
 
     planes = [np.where(mask, values, 0.0) if mask is not None else values]
     names = ["dE"]

@@ -24,7 +24,6 @@ returns a :class:`CrossvalResult` (a JSON-ready summary and the images for the r
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -32,32 +31,29 @@ from pathlib import Path
 
 import numpy as np
 
+from ..assets.yarns import FABRICS, LIGHTINGS
 from ..errors import InputError
 from ..io.bundled import scenes_dir
+from ..io.scene_toml import load_scene
+from ..render.backends import render_scene
+from ..render.mitsuba.patches import patch_check
+from ..render.mitsuba.scene import load_mitsuba_scene, translate_scene
+from ..render.mitsuba.variants import select_variant
+from .crossval_cups import cups_experiment
+from .crossval_fabric import fabric_experiment
+from .crossval_whatif import whatif_experiment
+from .crossval_yarn import YARN_DYES, yarn_experiment
 
 __all__ = [
     "CrossvalSettings",
     "DEFAULT_SETTINGS",
     "QUICK_SETTINGS",
     "settings_for",
-    "SceneLight",
-    "scene_light",
-    "to_device",
-    "device_Lab",
-    "bin_pixels",
-    "bin_mask",
-    "FILTER_RADIUS_PX",
     "Renderer",
     "patches_experiment",
     "CrossvalResult",
     "run_crossval",
 ]
-
-# Mitsuba's default reconstruction filter is a Gaussian of σ = 0.5 px cut at 4σ: a pixel mixes
-# the samples of its neighbours up to 2 px away, so masks are eroded by this much before a region
-# is taken as pure (mitsuba3 src/rfilters/gaussian.cpp).
-FILTER_RADIUS_PX = 2
-
 
 @dataclass(frozen=True)
 class CrossvalSettings:
@@ -75,7 +71,6 @@ class CrossvalSettings:
     ``yarn_targets`` (:data:`~showroom.validate.crossval_yarn.YARN_DYES`); ``patch_spp`` the
     samples of the flat-patch check; ``variant`` the Mitsuba variant (None: automatic).
     """
-
     size: tuple[int, int] = (192, 192)
     spp: int = 1024
     binning: int = 2
@@ -120,8 +115,6 @@ class CrossvalSettings:
 
 
 def _check_yarn(st) -> None:
-    from ..assets.yarns import FABRICS, LIGHTINGS
-    from .crossval_yarn import YARN_DYES
 
     for what, given, known in (("yarn fabric", st.yarn_fabrics, FABRICS),
                                ("yarn lighting", st.yarn_lightings, LIGHTINGS),
@@ -150,123 +143,12 @@ def settings_for(quick: bool = False, **overrides) -> CrossvalSettings:
     return replace(base, **changes) if changes else base
 
 
-# --- the scene's white and the device -----------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class SceneLight:
-    """The white of a scene at a point: ``white_Y`` the luminance of a perfect white diffuser
-    there (the render's scale), ``V_S`` its linear sRGB at ``white_Y = 1`` (the illuminant colour
-    of (6.10), known from the scene's lights), ``white_xy`` its chromaticity (CIE 1931 2°), and
-    ``shares`` each light's part of ``white_Y``."""
-
-    white_Y: float
-    V_S: np.ndarray
-    white_XYZ: np.ndarray
-    white_xy: np.ndarray
-    shares: dict
-
-    def to_dict(self) -> dict:
-        return {"white_Y": self.white_Y, "V_S": self.V_S.tolist(),
-                "white_XYZ": self.white_XYZ.tolist(), "white_xy": self.white_xy.tolist(),
-                "light_shares": self.shares,
-                "V_S_source": "known from the scene's lights (their spectra through the device)",
-                "white_source": "a perfect white diffuser at the camera's target facing the key "
-                                "light (point-source approximation of the area lights, "
-                                "unoccluded ambient)"}
-
-
-def _light_white(light, point, normal) -> float:
-    """Luminance of a perfect white diffuser at ``point`` facing ``normal`` under one light, on
-    the render's reflectance-factor scale (render.mitsuba.render: white under unit irradiance → Y = 1).
-    An area light of radiance L, area A at distance d: E ≈ L·A·cosθ_l·cosθ_s/d² (a small source);
-    a constant light of radiance L: E = π·L; a directional light of irradiance E: E·cosθ_s."""
-    if light.kind == "constant":
-        return math.pi * light.intensity
-    if light.kind == "directional":
-        return light.intensity * max(float(-np.dot(normal, light.direction)), 0.0)
-    p = np.asarray(light.position, dtype=np.float64)
-    v = np.asarray(point, dtype=np.float64) - p
-    d = float(np.linalg.norm(v))
-    cos_l = max(float(np.dot(light.normal, v / d)), 0.0)
-    cos_s = max(float(-np.dot(normal, v / d)), 0.0)
-    return light.intensity * light.area * cos_l * cos_s / (d * d)
-
-
-def scene_light(scene, point=None, normal=None) -> SceneLight:
-    """The scene's white at ``point`` (default the camera's target) for a surface facing
-    ``normal`` (default: the area light that gives the most; else the camera)."""
-    import colour
-
-    from ..synthesis.spectral import illuminant_response
-
-    p = np.asarray(scene.camera.target if point is None else point, dtype=np.float64)
-    if normal is None:
-        best, normal = -1.0, None
-        for light in scene.lights:
-            if light.kind == "area":
-                n = np.asarray(light.position) - p
-                n = n / np.linalg.norm(n)
-                y = _light_white(light, p, n)
-                if y > best:
-                    best, normal = y, n
-        if normal is None:
-            normal = np.asarray(scene.camera.position) - p
-    n = np.asarray(normal, dtype=np.float64)
-    n = n / np.linalg.norm(n)
-    shares = {light.name: _light_white(light, p, n) for light in scene.lights}
-    total = sum(shares.values())
-    if not total > 0:
-        raise InputError(f"scene {scene.name!r}: no light reaches the camera's target")
-    vs = np.zeros(3)
-    xyz = np.zeros(3)
-    for light in scene.lights:
-        w = shares[light.name] / total
-        if w > 0:
-            sd = light.spectrum.to_sd()
-            vs += w * illuminant_response(sd, "srgb")
-            xyz += w * illuminant_response(sd, "xyz2")
-    return SceneLight(float(total), vs, xyz, np.asarray(colour.XYZ_to_xy(xyz)),
-                      {k: round(v, 6) for k, v in shares.items()})
-
-
-def to_device(xyz, light: SceneLight) -> np.ndarray:
-    """Rendered XYZ → the pipeline's device: linear sRGB, unadapted, the scene's white at Y = 1."""
-    from ..colour.spaces import XYZ_to_linear_srgb
-
-    return XYZ_to_linear_srgb(np.asarray(xyz, dtype=np.float64) / light.white_Y)
-
-
-def device_Lab(linear, light: SceneLight) -> np.ndarray:
-    """CIELAB of device values relative to the scene's white (its own chromaticity, 2°)."""
-    from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
-
-    return XYZ_to_Lab(linear_srgb_to_XYZ(linear), light.white_xy)
-
-
-def bin_pixels(image, factor: int) -> np.ndarray:
-    """Mean of ``factor``×``factor`` pixel blocks of ``(H, W, ...)`` (edges that do not fill a
-    block are dropped)."""
-    a = np.asarray(image)
-    if factor == 1:
-        return a
-    h, w = (a.shape[0] // factor) * factor, (a.shape[1] // factor) * factor
-    return a[:h, :w].reshape(h // factor, factor, w // factor, factor, *a.shape[2:]).mean(
-        axis=(1, 3))
-
-
-def bin_mask(mask, factor: int) -> np.ndarray:
-    """A binned pixel is in the mask when all of its pixels are."""
-    return bin_pixels(np.asarray(mask, dtype=np.float64), factor) > 1.0 - 1e-9
-
-
 # --- rendering ----------------------------------------------------------------------------------
 
 
 class Renderer:
     """Renders for the experiments through :func:`showroom.render.backends.render_scene`, with one
     progress bar (tqdm on stderr) over all of them and the render time summed."""
-
     def __init__(self, settings: CrossvalSettings, total: int, progress: bool | None = True):
         from tqdm import tqdm
 
@@ -280,8 +162,6 @@ class Renderer:
 
     def xyz(self, scene, label: str, **options) -> np.ndarray:
         """``render_scene(scene, **options)``'s XYZ ``(H, W, 3)`` float64."""
-        from ..render.backends import render_scene
-
         self.bar.set_postfix_str(label, refresh=False)
         t0 = time.perf_counter()
         if options.get("backend", "mitsuba") == "mitsuba":
@@ -305,8 +185,6 @@ class Renderer:
         averaged over the covered samples."""
         import mitsuba as mi
 
-        from ..render.mitsuba.scene import load_mitsuba_scene, translate_scene
-        from ..render.mitsuba.variants import select_variant
 
         self.bar.set_postfix_str(f"mask {obj}", refresh=False)
         t0 = time.perf_counter()
@@ -338,9 +216,6 @@ def patches_experiment(settings: CrossvalSettings, renderer: Renderer,
                        illuminants=("A", "D65", "FL11")) -> dict:
     """:func:`showroom.render.mitsuba.patches.patch_check`: the 24 ColorChecker reflectances as
     flat head-on patches under each illuminant against colour-science's XYZ (ΔE00)."""
-    from ..render.mitsuba.patches import patch_check
-    from ..render.mitsuba.variants import select_variant
-
     select_variant(settings.variant)
     out = {"illuminants": {}, "spp": settings.patch_spp}
     for ill in illuminants:
@@ -365,7 +240,6 @@ def patches_experiment(settings: CrossvalSettings, renderer: Renderer,
 class CrossvalResult:
     """``summary`` (JSON-ready: settings, cups, whatif, fabric, patches, timings) and
     ``images``: per experiment, the arrays the report shows (device linear sRGB, ΔE maps, masks)."""
-
     summary: dict
     images: dict = field(default_factory=dict)
 
@@ -392,13 +266,6 @@ def run_crossval(settings: CrossvalSettings = DEFAULT_SETTINGS, progress: bool |
     ``scenes/``).  The summary's ``cups`` holds at least ``offdiag_mean``, ``offdiag_max`` and
     ``noise_floor``, ``patches`` holds ``max_dE00``.
     """
-    from ..render.mitsuba.variants import select_variant
-    from ..io.scene_toml import load_scene
-    from .crossval_cups import cups_experiment
-    from .crossval_fabric import fabric_experiment
-    from .crossval_whatif import whatif_experiment
-    from .crossval_yarn import yarn_experiment
-
     folder = Path(scenes) if scenes is not None else scenes_dir()
     t0 = time.perf_counter()
     variant = select_variant(settings.variant)

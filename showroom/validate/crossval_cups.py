@@ -30,15 +30,12 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from ..colour.difference import delta_E
 from ..errors import InputError
-from .crossval import (
-    FILTER_RADIUS_PX,
-    bin_mask,
-    bin_pixels,
-    device_Lab,
-    scene_light,
-    to_device,
-)
+from ..synthesis.body_colour import DEFAULT_FRACTION, select_body_pixels, usable_pixels
+from ..synthesis.illuminant_colour import DARK_LEVEL
+from ..synthesis.transfer import body_from_separation, separate_image, synthesise_transfer
+from .scene_white import FILTER_RADIUS_PX, bin_mask, bin_pixels, device_Lab, scene_light, to_device
 
 __all__ = ["CUP_OBJECT", "REGION_VARIANTS", "HEADLINE_REGION", "cup_regions", "transfer_matrix",
            "cups_experiment", "GOAL"]
@@ -91,7 +88,6 @@ def _regions_for(variant: str, masks: dict) -> tuple[list[np.ndarray], np.ndarra
 
 
 def _dE94(reference, sample, light, mask) -> np.ndarray:
-    from ..colour.difference import delta_E
 
     return delta_E(device_Lab(reference[mask], light), device_Lab(sample[mask], light), "CIE 1994")
 
@@ -101,8 +97,6 @@ def transfer_matrix(images: dict, light, regions: list[np.ndarray], evaluate: np
     """The ΔE94 matrix (rows: source, columns: target) of every transfer between ``images``
     (name → device image), with ``regions`` separated independently; returns the matrix, the
     separations and the synthesised images of the pairs in ``keep``."""
-    from ..synthesis.transfer import body_from_separation, separate_image, synthesise_transfer
-
     names = list(images)
     seps = {}
     for c in names:
@@ -125,9 +119,6 @@ def transfer_matrix(images: dict, light, regions: list[np.ndarray], evaluate: np
 def _R_B_share(image, masks, light) -> float:
     """The share of a whole-cup ``R_B`` (§6.5.2: the 10 % of pixels farthest from ``V_S``) that
     lies on the inner wall: the diagnosis of the 'whole' variant."""
-    from ..synthesis.body_colour import DEFAULT_FRACTION, select_body_pixels, usable_pixels
-    from ..synthesis.illuminant_colour import DARK_LEVEL
-
     px = image[masks["whole"]]
     sel = select_body_pixels(px, light.V_S, DEFAULT_FRACTION,
                              usable_pixels(px, np.inf, DARK_LEVEL))

@@ -22,8 +22,11 @@ import math
 
 import numpy as np
 
+from ..colour.encoding import srgb_decode, srgb_encode
 from ..errors import InputError
-from .crossval import scene_light, to_device
+from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS, map_pixels
+from .compare import compare_images, compare_with_map
+from .scene_white import scene_light, to_device
 
 __all__ = ["FRAME_SHARE", "CAMERA_DISTANCE", "LABEL", "swatch_scene", "fabric_experiment"]
 
@@ -59,10 +62,6 @@ def swatch_scene(board, weave: str, colourway: str):
 
 def fabric_experiment(board, settings, renderer):
     """Returns ``(summary, images)``."""
-    from ..colour.encoding import srgb_decode, srgb_encode
-    from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS, map_pixels
-    from .compare import compare_images, compare_with_map
-
     weave, src = settings.fabric_weave, settings.fabric_source
     scene, material, centre, normal = swatch_scene(board, weave, src)
     light = scene_light(scene, point=centre, normal=normal)

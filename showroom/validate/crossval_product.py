@@ -22,7 +22,7 @@ own mask: :mod:`showroom.render.mitsuba.masks`):
 The Monte-Carlo noise floor is a second render with another seed: ``ΔE00(seed 1, seed 2)/√2``
 estimates one render's error against the noise-free image (the two errors are independent and
 equal in size).  CIELAB is formed relative to the scene's white as the light reaches the product
-(:func:`showroom.validate.crossval.scene_light`), with the light's own chromaticity (no
+(:func:`showroom.validate.scene_white.scene_light`), with the light's own chromaticity (no
 adaptation: both images are under the same light).
 """
 
@@ -32,7 +32,12 @@ import math
 
 import numpy as np
 
+from ..colour.difference import delta_E
+from ..colour.encoding import srgb_decode, srgb_encode
+from ..colour.spaces import XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ
 from ..errors import InputError
+from ..synthesis.illuminant import transform_for
+from ..texture.mapping import map_pixels, validate_method
 
 __all__ = ["ROUTES", "region_delta_e", "noise_floor", "recolour_render", "relight_render",
            "lab_of", "explain"]
@@ -43,8 +48,6 @@ ROUTES = ("preview", "recolour", "relight")
 def lab_of(xyz, white_Y: float, white_xy) -> np.ndarray:
     """CIELAB of XYZ pixels relative to a white of luminance ``white_Y`` and chromaticity
     ``white_xy``."""
-    from ..colour.spaces import XYZ_to_Lab
-
     return XYZ_to_Lab(np.asarray(xyz, dtype=np.float64) / float(white_Y), white_xy)
 
 
@@ -60,9 +63,6 @@ def region_delta_e(reference, sample, mask, white_Y: float, white_xy, scale: flo
     sRGB gamut (an RGB renderer shows no colour beyond it), and ``dE00_of_means_in_gamut``, the
     sample's mean against that clipped reference's.  ``map`` is ``(H, W)``, NaN outside the
     mask."""
-    from ..colour.difference import delta_E
-    from ..colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
-
     mask = np.asarray(mask, dtype=bool)
     ref = np.asarray(reference, dtype=np.float64)
     smp = np.asarray(sample, dtype=np.float64)
@@ -127,10 +127,6 @@ def recolour_render(original_xyz, mask, target_xyz, texture_mean_Y: float, white
     ``original_xyz`` aimed at ``target_xyz`` (the colourway's D65 colour, white Y = 1) scaled by
     the region's shading, ``mean Y(render region) / (white_Y · texture_mean_Y)``.  Returns
     ``(xyz, report)``; pixels outside the mask are the original's."""
-    from ..colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
-    from ..colour.encoding import srgb_decode, srgb_encode
-    from ..texture.mapping import map_pixels, validate_method
-
     m = validate_method(method)
     mask = np.asarray(mask, dtype=bool)
     if not mask.any():
@@ -156,8 +152,6 @@ def relight_render(xyz_d65, illuminant: str, method: str = "3x3"):
     """The chapter's illuminant transform (6.12), D65 → ``illuminant``, trained on the 24
     ColorChecker patches in CIE XYZ (2°), applied to every pixel of a D65 render.  Returns
     ``(xyz, description)``."""
-    from ..synthesis.illuminant import transform_for
-
     key = (illuminant, method)
     if key not in _TRANSFORMS:
         _TRANSFORMS[key] = transform_for("D65", illuminant, device="xyz2", method=method,

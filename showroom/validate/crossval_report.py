@@ -12,6 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..colour.difference import delta_E
+from ..colour.encoding import srgb_encode
+from ..io.images import atomic_path, write_image
+from ..io.jsonio import write_json
+from ..io.report import Report
+from .compare import write_delta_e_map
+from .scene_white import device_Lab
+
 __all__ = ["write_report", "write_summary_plot"]
 
 # Heat-map ranges, fixed per experiment so that maps compare at a glance.
@@ -19,13 +27,11 @@ _VMAX = {"cups": 2.0, "whatif": 3.0, "fabric": 3.0, "yarn": 4.0}
 
 
 def _display(linear) -> np.ndarray:
-    from ..colour.encoding import srgb_encode
 
     return srgb_encode(np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0))
 
 
 def _save(folder: Path, rel: str, encoded) -> Path:
-    from ..io.images import write_image
 
     path = folder / rel
     write_image(path, np.asarray(encoded, dtype=np.float64), bit_depth="uint8", encoding="srgb")
@@ -33,7 +39,6 @@ def _save(folder: Path, rel: str, encoded) -> Path:
 
 
 def _map(folder: Path, rel: str, dE, mask, vmax, title) -> Path:
-    from .compare import write_delta_e_map
 
     return write_delta_e_map(folder / rel, dE, mask=mask, vmax=vmax, title=title)
 
@@ -51,8 +56,6 @@ def _part(s: dict, variant: str, part: str) -> str:
 
 
 def _cups(report, folder: Path, s: dict, imgs: dict) -> None:
-    from ..colour.difference import delta_E
-    from .crossval import device_Lab
 
     names = s["colourways"]
     report.heading("a. Cups: dichromatic transfer against renders (Table 6.3)")
@@ -283,7 +286,6 @@ def write_summary_plot(path, summary: dict) -> Path:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from ..io.images import atomic_path
 
     cups, whatif, fabric = summary["cups"], summary["whatif"], summary["fabric"]
     fig = Figure(figsize=(16, 4.2), dpi=100, layout="constrained")
@@ -350,9 +352,6 @@ def write_summary_plot(path, summary: dict) -> Path:
 def write_report(result, folder) -> Path:
     """Write the report of a :class:`~showroom.validate.crossval.CrossvalResult` into
     ``folder``; returns the path of ``index.html``."""
-    from ..io.jsonio import write_json
-    from ..io.report import Report
-
     folder = Path(folder)
     s = result.summary
     report = Report("showroom crossval: the image pipeline against physical renders", folder)

@@ -28,9 +28,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..colour.difference import delta_E
+from ..colour.spaces import linear_srgb_to_XYZ
 from ..errors import InputError
-from .crossval import bin_pixels, device_Lab, scene_light, to_device
 from ..io.spectrum_syntax import scene_under
+from ..shading import Y_LINEAR_SRGB, separate
+from ..synthesis.illuminant import transform_for
+from ..synthesis.metamerism import mismatch_extent
+from ..synthesis.spectral import device_responses
+from .scene_white import bin_pixels, device_Lab, scene_light, to_device
 
 __all__ = ["WHATIF_METHODS", "BODY_HIGHLIGHT_SHARE", "whatif_experiment"]
 
@@ -49,9 +55,7 @@ BODY_HIGHLIGHT_SHARE = 0.05
 
 def _response(sd, light, scene) -> np.ndarray:
     """Device response (linear sRGB, white Y = 1) of reflectance ``sd`` under the scene's mix of
-    lights, each weighted by its share of the white (:func:`~.crossval.scene_light`)."""
-    from ..synthesis.spectral import device_responses
-
+    lights, each weighted by its share of the white (:func:`~.scene_white.scene_light`)."""
     total = sum(light.shares.values())
     out = np.zeros(3)
     for lt in scene.lights:
@@ -62,7 +66,6 @@ def _response(sd, light, scene) -> np.ndarray:
 
 
 def _spectral(image, region, sd, scene_src, light_src, scene_tgt, light_tgt, t_L):
-    from ..shading import Y_LINEAR_SRGB, separate
 
     vb_src = _response(sd, light_src, scene_src)
     vb_tgt = _response(sd, light_tgt, scene_tgt)
@@ -87,10 +90,6 @@ def _mismatch(info, source, target) -> dict:
     """The metamer mismatch region of the dye's colour known only by its D65 coordinates
     (:func:`showroom.synthesis.metamerism.mismatch_extent`, 2°: the device's observer), with each
     route's prediction of that flat colour judged inside or outside it."""
-    from ..colour.spaces import linear_srgb_to_XYZ
-    from ..synthesis.illuminant import transform_for
-    from ..synthesis.metamerism import mismatch_extent
-
     vb = np.asarray(info["V_B_D65"])
     flat = {"none": vb, "spectral": np.asarray(info["V_B_target"])}
     for method in ("3x3", "root-polynomial", "cat"):
@@ -102,9 +101,6 @@ def _mismatch(info, source, target) -> dict:
 
 def whatif_experiment(scene, settings, renderer, cache):
     """Returns ``(summary, images)``; ``cache`` from :func:`.crossval_cups.cups_experiment`."""
-    from ..colour.difference import delta_E
-    from ..synthesis.illuminant import transform_for
-
     source = "D65"
     masks = cache["masks"]
     cup, outer = masks["whole"], masks["outer"]

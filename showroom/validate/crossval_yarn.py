@@ -24,6 +24,18 @@ import math
 
 import numpy as np
 
+from ..assets.yarns import DEFAULT_MODEL, render_stack
+from ..colour.encoding import srgb_decode, srgb_encode
+from ..colour.spaces import XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ
+from ..io.spectrum_syntax import reflectance_spectrum
+from ..render.mitsuba.spectra import illuminant_sd
+from ..shading import LOG_FLOOR, interreflection_coefficients
+from ..synthesis.spectral import illuminant_response
+from ..synthesis.transfer import body_from_separation, separate_image, synthesise_transfer
+from ..texture.analysis import analyse_texture
+from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS, RIDGE, map_pixels
+from .compare import compare_images, compare_with_map
+
 __all__ = ["YARN_DYES", "DYE_PAIR_LIMIT", "texture_statistics", "yarn_images", "yarn_experiment",
            "TRANSFER"]
 
@@ -49,11 +61,6 @@ def texture_statistics(encoded, mask=None) -> dict:
     distribution of the interreflection exponent ``m`` of ``V = g·R^m`` (the mapping's own solve,
     its ridge included) over the pixels: percentiles 5, 25, 50, 75, 95 and its spread (p95 − p5).
     """
-    from ..colour.encoding import srgb_decode
-    from ..shading import LOG_FLOOR, interreflection_coefficients
-    from ..texture.analysis import analyse_texture
-    from ..texture.mapping import RIDGE
-
     a = np.clip(np.asarray(encoded, dtype=np.float64), 0.0, 1.0)
     t = analyse_texture(a, mask=mask)
     px = a[mask] if mask is not None else a.reshape(-1, 3)
@@ -69,7 +76,6 @@ def texture_statistics(encoded, mask=None) -> dict:
 
 
 def _encoded(lin):
-    from ..colour.encoding import srgb_encode
 
     clipped = int(np.count_nonzero(((lin < 0) | (lin > 1)).any(axis=-1)))
     return srgb_encode(np.clip(lin, 0.0, 1.0)), clipped
@@ -78,16 +84,11 @@ def _encoded(lin):
 def yarn_images(stack, dye: str, illuminant: str = "D65"):
     """``(linear, linear_half0, linear_half1)`` device images of a stack in a dye of
     :data:`YARN_DYES` (or a dye text): linear sRGB, unadapted, a white diffuser at 1."""
-    from ..colour.spaces import XYZ_to_linear_srgb
-    from ..io.spectrum_syntax import reflectance_spectrum
-
     sd = reflectance_spectrum(YARN_DYES.get(dye, dye))
     return tuple(XYZ_to_linear_srgb(stack.xyz(sd, illuminant, half=h)) for h in (None, 0, 1))
 
 
 def _v_s(illuminant: str = "D65") -> np.ndarray:
-    from ..synthesis.spectral import illuminant_response
-    from ..render.mitsuba.spectra import illuminant_sd
 
     return illuminant_response(illuminant_sd(illuminant), "srgb")
 
@@ -95,8 +96,6 @@ def _v_s(illuminant: str = "D65") -> np.ndarray:
 def _transfer(src_lin, tgt_lin, v_s):
     """The dichromatic transfer of the source render to the target's body colour (both
     separated with the lights' ``V_S``, as the cups experiment does)."""
-    from ..synthesis.transfer import body_from_separation, separate_image, synthesise_transfer
-
     sep_s = separate_image(src_lin, v_s, clip_level=np.inf)
     sep_t = separate_image(tgt_lin, v_s, clip_level=np.inf)
     out, _ = synthesise_transfer(src_lin, sep_s, [body_from_separation(sep_t.regions[0],
@@ -105,9 +104,6 @@ def _transfer(src_lin, tgt_lin, v_s):
 
 
 def _pair_entry(x_enc, x_lin, y, methods, lit, v_s):
-    from ..colour.encoding import srgb_decode
-    from ..texture.mapping import map_pixels
-    from .compare import compare_images, compare_with_map
 
     y_lin, y_h0, y_h1 = y
     y_enc, y_clip = _encoded(y_lin)
@@ -145,9 +141,6 @@ def yarn_experiment(settings, renderer=None, cache=None):
     ``yarn_targets`` dye.  Returns ``(summary, images)``."""
     from colour.difference import delta_E_CIE1976
 
-    from ..assets.yarns import DEFAULT_MODEL, render_stack
-    from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
-    from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
 
     model = DEFAULT_MODEL
     if settings.yarn_depth is not None:
