@@ -31,6 +31,33 @@ DYE_PLUGIN = "showroom_dye"
 _registered: set[str] = set()  # variants the plugin is registered for
 
 
+def _uniform_samples(props) -> tuple[float, float, np.ndarray]:
+    """``(wavelength_min, wavelength_max, values)`` of a ``showroom_dye``'s properties, checked."""
+    lo = float(props.get("wavelength_min", MITSUBA_RANGE[0]))
+    hi = float(props.get("wavelength_max", MITSUBA_RANGE[1]))
+    values = np.array([float(s) for s in str(props["values"]).replace(",", " ").split()],
+                      dtype=np.float64)
+    if values.size < 2 or not hi > lo or not np.all(np.isfinite(values)):
+        raise ValueError("showroom_dye: 'values' needs two or more finite numbers over "
+                         "wavelength_min < wavelength_max")
+    return lo, hi, values
+
+
+def _interp_uniform(mi, dr, values, lo: float, inv_step: float, n: int, wavelengths, active):
+    """``values`` (a JIT array on a uniform grid from ``lo``, ``inv_step`` samples a nanometre)
+    interpolated linearly at each of a ray's wavelengths, vectorised over the lanes; clamped to
+    the end values (CIE 15:2004 §7.2.2.1)."""
+    t = dr.clip((wavelengths - lo) * inv_step, 0.0, n - 1.0)
+    i0 = dr.minimum(dr.uint32_array_t(type(t))(t), n - 2)
+    w1 = t - type(t)(i0)
+    out = mi.UnpolarizedSpectrum(0.0)
+    for k in range(len(wavelengths)):
+        v0 = dr.gather(mi.Float, values, i0[k], active)
+        v1 = dr.gather(mi.Float, values, i0[k] + 1, active)
+        out[k] = dr.fma(w1[k], v1 - v0, v0)
+    return out
+
+
 def _make_dye_class(mi, dr):
     """The plugin class for Mitsuba's current variant (``mi.Texture`` differs per variant)."""
 
@@ -39,17 +66,7 @@ def _make_dye_class(mi, dr):
 
         def __init__(self, props):
             super().__init__(props)
-            lo = float(props.get("wavelength_min", MITSUBA_RANGE[0]))
-            hi = float(props.get("wavelength_max", MITSUBA_RANGE[1]))
-            values = np.array(
-                [float(s) for s in str(props["values"]).replace(",", " ").split()],
-                dtype=np.float64,
-            )
-            if values.size < 2 or not hi > lo or not np.all(np.isfinite(values)):
-                raise ValueError(
-                    "showroom_dye: 'values' needs two or more finite numbers over "
-                    "wavelength_min < wavelength_max"
-                )
+            lo, hi, values = _uniform_samples(props)
             self.m_lo, self.m_hi = lo, hi
             self.m_n = int(values.size)
             self.m_inv_step = (self.m_n - 1) / (hi - lo)
@@ -67,17 +84,8 @@ def _make_dye_class(mi, dr):
                 return mi.UnpolarizedSpectrum(
                     *np.interp(lam, self.m_grid, self.m_values_np).tolist()
                 )
-            # Linear interpolation on the uniform grid, vectorised over the lanes and over the
-            # packet of wavelengths each ray carries; clamped to the end values.
-            t = dr.clip((wavelengths - self.m_lo) * self.m_inv_step, 0.0, self.m_n - 1.0)
-            i0 = dr.minimum(dr.uint32_array_t(type(t))(t), self.m_n - 2)
-            w1 = t - type(t)(i0)
-            out = mi.UnpolarizedSpectrum(0.0)
-            for k in range(len(wavelengths)):
-                v0 = dr.gather(mi.Float, self.m_values, i0[k], active)
-                v1 = dr.gather(mi.Float, self.m_values, i0[k] + 1, active)
-                out[k] = dr.fma(w1[k], v1 - v0, v0)
-            return out
+            return _interp_uniform(mi, dr, self.m_values, self.m_lo, self.m_inv_step, self.m_n,
+                                   wavelengths, active)
 
         def _alpha(self, si, active):
             return 1.0 if self.m_alpha is None else self.m_alpha.eval_1(si, active)

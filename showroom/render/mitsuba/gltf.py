@@ -29,6 +29,29 @@ MIN_ROUGHNESS = 0.04  # pyrender's min_roughness (shaders/mesh.frag)
 _registered: set[str] = set()
 
 
+def _ggx(mi, alpha):
+    """Mitsuba's GGX distribution of roughness ``alpha``, visible normals sampled."""
+    return mi.MicrofacetDistribution(mi.MicrofacetType.GGX, alpha, True)
+
+
+def _gltf_brdf_cos(mi, dr, wi, wo, h, base, metallic, alpha, f0):
+    """glTF 2.0 Appendix B's BRDF times cosθi: mix(dielectric, metal, metallic) with the GGX
+    distribution D, the height-correlated Smith visibility V and Schlick's Fresnel; the
+    dielectric's Fresnel from ``f0``, the metal's from the base colour."""
+    co, ci = mi.Frame3f.cos_theta(wi), mi.Frame3f.cos_theta(wo)
+    a2 = dr.square(alpha)
+    nh = mi.Frame3f.cos_theta(h)
+    D = a2 / (dr.pi * dr.square(dr.square(nh) * (a2 - 1.0) + 1.0))
+    mu_o, mu_i = dr.maximum(co, 1e-6), dr.maximum(ci, 1e-6)
+    V = 0.5 / (mu_i * dr.sqrt(dr.square(mu_o) * (1.0 - a2) + a2)
+               + mu_o * dr.sqrt(dr.square(mu_i) * (1.0 - a2) + a2))
+    schlick = dr.power(1.0 - dr.clip(dr.dot(wi, h), 0.0, 1.0), 5.0)
+    f_d = f0 + (1.0 - f0) * schlick
+    f_m = base + (1.0 - base) * schlick
+    dielectric = (1.0 - f_d) * base * dr.inv_pi + f_d * D * V
+    return ((1.0 - metallic) * dielectric + metallic * f_m * D * V) * ci
+
+
 def _make_class(mi, dr):
     class GltfPbrBSDF(mi.BSDF):
         """glTF 2.0's metallic-roughness BRDF (module docstring)."""
@@ -51,8 +74,9 @@ def _make_class(mi, dr):
             alpha = dr.square(dr.clip(r, MIN_ROUGHNESS, 1.0))
             return dr.clip(m, 0.0, 1.0), alpha
 
-        def _distr(self, alpha):
-            return mi.MicrofacetDistribution(mi.MicrofacetType.GGX, alpha, True)
+        def _base(self, si, active):
+            return mi.UnpolarizedSpectrum(0.5) if self.m_base is None else \
+                self.m_base.eval(si, active)
 
         def _eval_pdf(self, si, wo, active):
             m, alpha = self._params(si, active)
@@ -60,23 +84,10 @@ def _make_class(mi, dr):
             ci = mi.Frame3f.cos_theta(wo)
             up = active & (co > 0) & (ci > 0)
             h = dr.normalize(si.wi + wo)
-            vh = dr.clip(dr.dot(si.wi, h), 0.0, 1.0)
-            a2 = dr.square(alpha)
-            nh = mi.Frame3f.cos_theta(h)
-            D = a2 / (dr.pi * dr.square(dr.square(nh) * (a2 - 1.0) + 1.0))
-            mu_o, mu_i = dr.maximum(co, 1e-6), dr.maximum(ci, 1e-6)
-            V = 0.5 / (mu_i * dr.sqrt(dr.square(mu_o) * (1.0 - a2) + a2)
-                       + mu_o * dr.sqrt(dr.square(mu_i) * (1.0 - a2) + a2))
-            schlick = dr.power(1.0 - vh, 5.0)
-            base = mi.UnpolarizedSpectrum(0.5) if self.m_base is None else \
-                self.m_base.eval(si, up)
-            f_d = self.m_f0 + (1.0 - self.m_f0) * schlick
-            f_m = base + (1.0 - base) * schlick
-            dielectric = (1.0 - f_d) * base * dr.inv_pi + f_d * D * V
-            value = ((1.0 - m) * dielectric + m * f_m * D * V) * ci
+            value = _gltf_brdf_cos(mi, dr, si.wi, wo, h, self._base(si, up), m, alpha, self.m_f0)
             value = dr.select(up, value, 0.0)
             p_spec = 0.2 + 0.8 * m
-            pdf_spec = self._distr(alpha).pdf(si.wi, h) / (4.0 * dr.maximum(dr.dot(wo, h), 1e-6))
+            pdf_spec = _ggx(mi, alpha).pdf(si.wi, h) / (4.0 * dr.maximum(dr.dot(wo, h), 1e-6))
             pdf = (1.0 - p_spec) * mi.warp.square_to_cosine_hemisphere_pdf(wo) + p_spec * pdf_spec
             return value, dr.select(up, pdf, 0.0)
 
@@ -93,7 +104,7 @@ def _make_class(mi, dr):
             m, alpha = self._params(si, active)
             p_spec = 0.2 + 0.8 * m
             spec = sample1 < p_spec
-            normal, _ = self._distr(alpha).sample(si.wi, sample2)
+            normal, _ = _ggx(mi, alpha).sample(si.wi, sample2)
             wo_spec = mi.reflect(si.wi, normal)
             wo_diff = mi.warp.square_to_cosine_hemisphere(sample2)
             bs = dr.zeros(mi.BSDFSample3f)
@@ -109,9 +120,7 @@ def _make_class(mi, dr):
 
         def eval_diffuse_reflectance(self, si, active=True):
             m, _ = self._params(si, active)
-            base = mi.UnpolarizedSpectrum(0.5) if self.m_base is None else \
-                self.m_base.eval(si, active)
-            return base * (1.0 - m)
+            return self._base(si, active) * (1.0 - m)
 
         def traverse(self, callback):
             if self.m_base is not None:

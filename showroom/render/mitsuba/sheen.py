@@ -182,6 +182,82 @@ def sheen_spectrum(rgb: tuple[float, float, float]):
                                warn=False)
 
 
+def _bilinear(mi, dr, table, n: int, mu, r, active):
+    """The ``n × n`` albedo table (:func:`albedo_table`, flattened, rows by r) at ``(μ, r)``,
+    bilinear between nodes, per lane (the JIT variants' :func:`albedo_lookup`)."""
+    x = dr.clip(mu, 0.0, 1.0) * (n - 1)
+    y = r * (n - 1)
+    x0 = dr.minimum(mi.UInt32(x), n - 2)
+    y0 = dr.minimum(mi.UInt32(y), n - 2)
+    fx, fy = x - mi.Float(x0), y - mi.Float(y0)
+    i = y0 * n + x0
+    g = lambda k: dr.gather(mi.Float, table, k, active)  # noqa: E731
+    v0 = dr.lerp(g(i), g(i + 1), fx)
+    v1 = dr.lerp(g(i + n), g(i + n + 1), fx)
+    return dr.lerp(v0, v1, fy)
+
+
+def _lambda_dr(dr, mu, alpha):
+    """Λ(μ) of Estevez & Kulla 2017 (eq. 3, Table 1 interpolated by (1 − α)²) on Dr.Jit arrays:
+    :func:`sheen_lambda`."""
+    t = dr.square(1.0 - alpha)
+    p0, p1 = LAMBDA_FIT[0.0], LAMBDA_FIT[1.0]
+    a, b, c, d, e = (p1[k] + (p0[k] - p1[k]) * t for k in range(5))
+
+    def L(x):
+        return a / (1.0 + b * dr.power(x, c)) + d * x + e
+
+    return dr.select(mu < 0.5, dr.exp(L(mu)), dr.exp(2.0 * L(0.5) - L(1.0 - mu)))
+
+
+def _white_sheen_cos(mi, dr, wi, wo, r):
+    """A white sheen's D·V·cosθi (no colour) for perceptual roughness ``r`` on Dr.Jit arrays:
+    :func:`sheen_brdf` times cosθi."""
+    alpha = dr.square(dr.maximum(r, MIN_SHEEN_ROUGHNESS))
+    co = mi.Frame3f.cos_theta(wi)
+    ci = mi.Frame3f.cos_theta(wo)
+    h = dr.normalize(wi + wo)
+    sin2 = dr.maximum(1.0 - dr.square(mi.Frame3f.cos_theta(h)), 0.0)
+    D = (2.0 + 1.0 / alpha) * dr.power(sin2, 0.5 / alpha) * (0.5 / dr.pi)
+    mu_o, mu_i = dr.clip(co, 1e-4, 1.0), dr.clip(ci, 1e-4, 1.0)
+    G = 1.0 / (1.0 + _lambda_dr(dr, mu_o, alpha) + _lambda_dr(dr, mu_i, alpha))
+    return D * G / (4.0 * mu_o)  # × cosθi / (4 μo μi)
+
+
+def _texture_or_none(props, name: str, default: float):
+    """The plugin parameter ``name`` as a texture where it is given, else ``None`` (the code
+    then uses its default without evaluating a texture)."""
+    return props.get_texture(name, default) if name in props else None
+
+def _layer_flags(mi, base) -> tuple[int, list[int]]:
+    """The layer's BSDF flags and its components' (the sheen lobe first, then the base's)."""
+    flags = mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide | mi.BSDFFlags.SpatiallyVarying
+    components = [int(flags)] + [base.flags(i) for i in range(base.component_count())]
+    return int(flags) | int(base.flags()), components
+
+
+def _sample_layer(mi, dr, bsdf, ctx, si, sample1, sample2, active):
+    """One sample of the layer: the sheen lobe (cosine hemisphere) with the probability of its
+    albedo estimate, else the base's own sampling, weighed by the mixture's pdf (unbiased for
+    any choice of probability)."""
+    r, w = bsdf._params(si, active)
+    p = bsdf._sample_prob(si, r, w, active)
+    pick_sheen = active & (sample1 < p)
+    s1 = dr.select(pick_sheen, sample1, (sample1 - p) / dr.maximum(1.0 - p, 1e-6))
+    bs, _ = bsdf.m_base.sample(ctx, si, s1, sample2, active & ~pick_sheen)
+    wo_sheen = mi.warp.square_to_cosine_hemisphere(sample2)
+    bs.wo = dr.select(pick_sheen, wo_sheen, bs.wo)
+    bs.sampled_type = dr.select(pick_sheen, mi.UInt32(int(mi.BSDFFlags.DiffuseReflection)),
+                                bs.sampled_type)
+    bs.sampled_component = dr.select(pick_sheen, mi.UInt32(0), bs.sampled_component + 1)
+    bs.eta = dr.select(pick_sheen, 1.0, bs.eta)
+    value, pdf = bsdf._eval_pdf(ctx, si, bs.wo, active)
+    bs.pdf = pdf
+    ok = active & (pdf > 0) & (mi.Frame3f.cos_theta(si.wi) > 0)
+    weight = dr.select(ok, value / dr.maximum(pdf, 1e-12), 0.0)
+    return bs, weight
+
+
 def _make_sheen_class(mi, dr):
     table = albedo_table()
     n = int(table.shape[0])
@@ -192,21 +268,13 @@ def _make_sheen_class(mi, dr):
         def __init__(self, props):
             super().__init__(props)
             self.m_base = props["base"]
-            self.m_colour = props.get_texture("sheen_colour", 1.0) if "sheen_colour" in props \
-                else None
-            self.m_weight = props.get_texture("sheen_weight", 1.0) if "sheen_weight" in props \
-                else None
-            self.m_rough = props.get_texture("sheen_roughness", 0.5) if "sheen_roughness" in \
-                props else None
+            self.m_colour = _texture_or_none(props, "sheen_colour", 1.0)
+            self.m_weight = _texture_or_none(props, "sheen_weight", 1.0)
+            self.m_rough = _texture_or_none(props, "sheen_roughness", 0.5)
             self.m_jit = bool(dr.is_jit_v(mi.Float))
             flat = np.ascontiguousarray(table, dtype=np.float32).ravel()
             self.m_table = mi.Float(flat) if self.m_jit else flat.astype(np.float64)
-            flags = (mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide
-                     | mi.BSDFFlags.SpatiallyVarying)
-            base_flags = self.m_base.flags()
-            self.m_flags = int(flags) | int(base_flags)
-            self.m_components = [int(flags)] + [self.m_base.flags(i) for i in
-                                                range(self.m_base.component_count())]
+            self.m_flags, self.m_components = _layer_flags(mi, self.m_base)
 
         # -- pieces
 
@@ -219,38 +287,7 @@ def _make_sheen_class(mi, dr):
         def _albedo(self, mu, r, active):
             if not self.m_jit:  # scalar variants: one ray at a time
                 return mi.Float(float(albedo_lookup(float(mu), float(r))))
-            x = dr.clip(mu, 0.0, 1.0) * (n - 1)
-            y = r * (n - 1)
-            x0 = dr.minimum(mi.UInt32(x), n - 2)
-            y0 = dr.minimum(mi.UInt32(y), n - 2)
-            fx, fy = x - mi.Float(x0), y - mi.Float(y0)
-            i = y0 * n + x0
-            g = lambda k: dr.gather(mi.Float, self.m_table, k, active)  # noqa: E731
-            v0 = dr.lerp(g(i), g(i + 1), fx)
-            v1 = dr.lerp(g(i + n), g(i + n + 1), fx)
-            return dr.lerp(v0, v1, fy)
-
-        def _lam(self, mu, alpha):
-            t = dr.square(1.0 - alpha)
-            p0, p1 = LAMBDA_FIT[0.0], LAMBDA_FIT[1.0]
-            a, b, c, d, e = (p1[k] + (p0[k] - p1[k]) * t for k in range(5))
-
-            def L(x):
-                return a / (1.0 + b * dr.power(x, c)) + d * x + e
-
-            return dr.select(mu < 0.5, dr.exp(L(mu)), dr.exp(2.0 * L(0.5) - L(1.0 - mu)))
-
-        def _sheen(self, si, wo, r, active):
-            """White D·V·cosθi (no colour)."""
-            alpha = dr.square(dr.maximum(r, MIN_SHEEN_ROUGHNESS))
-            co = mi.Frame3f.cos_theta(si.wi)
-            ci = mi.Frame3f.cos_theta(wo)
-            h = dr.normalize(si.wi + wo)
-            sin2 = dr.maximum(1.0 - dr.square(mi.Frame3f.cos_theta(h)), 0.0)
-            D = (2.0 + 1.0 / alpha) * dr.power(sin2, 0.5 / alpha) * (0.5 / dr.pi)
-            mu_o, mu_i = dr.clip(co, 1e-4, 1.0), dr.clip(ci, 1e-4, 1.0)
-            G = 1.0 / (1.0 + self._lam(mu_o, alpha) + self._lam(mu_i, alpha))
-            return D * G / (4.0 * mu_o)  # × cosθi / (4 μo μi)
+            return _bilinear(mi, dr, self.m_table, n, mu, r, active)
 
         def _colour(self, si, active):
             return mi.UnpolarizedSpectrum(1.0) if self.m_colour is None else \
@@ -267,7 +304,7 @@ def _make_sheen_class(mi, dr):
             up = active & (co > 0) & (ci > 0)
             base_value, base_pdf = self.m_base.eval_pdf(ctx, si, wo, active)
             scale = dr.minimum(1.0 - w * self._albedo(co, r, up), 1.0 - w * self._albedo(ci, r, up))
-            sheen = self._colour(si, up) * self._sheen(si, wo, r, up)
+            sheen = self._colour(si, up) * _white_sheen_cos(mi, dr, si.wi, wo, r)
             value = dr.select(up, sheen + base_value * scale, base_value)
             p = self._sample_prob(si, r, w, active)
             pdf = (1.0 - p) * base_pdf + p * dr.select(up, mi.warp.square_to_cosine_hemisphere_pdf(wo), 0.0)
@@ -285,22 +322,7 @@ def _make_sheen_class(mi, dr):
             return self._eval_pdf(ctx, si, wo, active)
 
         def sample(self, ctx, si, sample1, sample2, active=True):
-            r, w = self._params(si, active)
-            p = self._sample_prob(si, r, w, active)
-            pick_sheen = active & (sample1 < p)
-            s1 = dr.select(pick_sheen, sample1, (sample1 - p) / dr.maximum(1.0 - p, 1e-6))
-            bs, _ = self.m_base.sample(ctx, si, s1, sample2, active & ~pick_sheen)
-            wo_sheen = mi.warp.square_to_cosine_hemisphere(sample2)
-            bs.wo = dr.select(pick_sheen, wo_sheen, bs.wo)
-            bs.sampled_type = dr.select(pick_sheen, mi.UInt32(int(mi.BSDFFlags.DiffuseReflection)),
-                                        bs.sampled_type)
-            bs.sampled_component = dr.select(pick_sheen, mi.UInt32(0), bs.sampled_component + 1)
-            bs.eta = dr.select(pick_sheen, 1.0, bs.eta)
-            value, pdf = self._eval_pdf(ctx, si, bs.wo, active)
-            bs.pdf = pdf
-            ok = active & (pdf > 0) & (mi.Frame3f.cos_theta(si.wi) > 0)
-            weight = dr.select(ok, value / dr.maximum(pdf, 1e-12), 0.0)
-            return bs, weight
+            return _sample_layer(mi, dr, self, ctx, si, sample1, sample2, active)
 
         def eval_diffuse_reflectance(self, si, active=True):
             return self.m_base.eval_diffuse_reflectance(si, active)
