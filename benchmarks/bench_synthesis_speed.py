@@ -4,9 +4,9 @@ a. End to end in memory on a 4-megapixel (2000 × 2000) linear image with shadin
    noise, V_S given: R_B selection, the line fit (6.11), V_BR, α and β for every pixel and the
    synthesis I1' = α1·V_B2' + β1·V_S' clipped to [0, 1], for one region (the whole image) and for
    three (the two halves of a two-coloured sphere and the ground) — by the fused kernels that the
-   ``separate`` and ``transfer`` commands use (:func:`~showroom.synthesis.transfer.separate_image_fast`
-   and :func:`~showroom.synthesis.transfer.synthesise_transfer_fast`, the CLI path, and the one-region
-   :func:`showroom.synthesis.transfer.transfer_fast`) and by the numpy path
+   ``separate`` and ``transfer`` commands use (:func:`~showroom.synthesis.transfer_fast.separate_image_fast`
+   and :func:`~showroom.synthesis.transfer_fast.synthesise_transfer_fast`, the CLI path, and the one-region
+   :func:`showroom.synthesis.transfer_fast.transfer_fast`) and by the numpy path
    (:func:`separate_image` + :func:`synthesise_transfer`), each against a numpy copy of the same
    array (the floor: one read and one write of the image), measured beside it.
 b. The vectorised exact NNLS (:func:`showroom.shading.separate`) against scipy.optimize.nnls
@@ -70,6 +70,7 @@ def measure(repeat: int = 5) -> dict:
 
     from showroom.shading import separate
     from showroom.synthesis import transfer as T
+    from showroom.synthesis import transfer_fast as TF
 
     out = {}
     for regions in (1, 3):
@@ -78,15 +79,15 @@ def measure(repeat: int = 5) -> dict:
                 img, masks = test_image(dtype=dtype), None
             else:
                 img, masks = test_image(dtype=dtype, two_colours=True)
-            T.transfer_fast(img[:64, :64], V_S, TARGET)  # compile (or load the cache) first
+            TF.transfer_fast(img[:64, :64], V_S, TARGET)  # compile (or load the cache) first
             copy_s = best_of(img.copy, repeat)
             row = {"pixels": img.shape[0] * img.shape[1], "regions": regions}
             if regions == 1:  # the one-region kernel, clipped output
-                _time("fused", lambda: T.transfer_fast(img, V_S, TARGET), copy_s, repeat, row)
+                _time("fused", lambda: TF.transfer_fast(img, V_S, TARGET), copy_s, repeat, row)
 
             def fused_path():  # what the separate and transfer commands run
-                sep = T.separate_image_fast(img, V_S, masks)
-                T.synthesise_transfer_fast(img, sep, TARGET)
+                sep = TF.separate_image_fast(img, V_S, masks)
+                TF.synthesise_transfer_fast(img, sep, TARGET)
 
             fused_path()
             fused = _time("fused_cli", fused_path, copy_s, repeat, row)

@@ -219,7 +219,7 @@ def test_transfer_to_another_illuminant(files, scene, tmp_path, capsys):
 
 
 def test_transfer_spectral_route(files, scene, tmp_path, capsys):
-    mod = _illuminant_api()
+    _illuminant_api()
     import colour
 
     _, alpha, beta, on = scene
@@ -235,9 +235,10 @@ def test_transfer_spectral_route(files, scene, tmp_path, capsys):
     # In the region: α/α_R·(D ⊙ V_A(R)) + β·V_S ⊙ W_A/W_D65, D the diagonal from the device's
     # D65 white (Y = 1) to the scene's white V_S/Y(V_S), W the perfect white's responses.
     from showroom.io.spectra import read_spectrum
+    from showroom.synthesis.spectral import illuminant_response, reilluminate_reflectance
 
-    w65, wa = (np.asarray(mod.illuminant_response(i, "srgb")) for i in ("D65", "A"))
-    _, v_a = mod.reilluminate_reflectance(read_spectrum(csv), "D65", "A", "srgb")
+    w65, wa = (np.asarray(illuminant_response(i, "srgb")) for i in ("D65", "A"))
+    _, v_a = reilluminate_reflectance(read_spectrum(csv), "D65", "A", "srgb")
     y = w65 @ [0.2126, 0.7152, 0.0722]
     D = (V_S / (V_S @ [0.2126, 0.7152, 0.0722])) / (w65 / y)
     alpha_R = rep["source"]["regions"][0]["alpha_R"]

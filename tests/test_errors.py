@@ -50,7 +50,7 @@ def _call(module: str, name: str, *args):
 @pytest.mark.parametrize("call, message", [
     (_call("showroom.characterisation.display", "validate_model", "crt"),
      "unknown display model 'crt'; choose one of: gog, lut"),
-    (_call("showroom.synthesis.transfer", "_validate_synthesis", "nope"),
+    (_call("showroom.synthesis.transfer", "validate_synthesis", "nope"),
      "unknown synthesis method 'nope'; choose one of: dichromatic, residual"),
     (_call("showroom.perception.texture_difference", "kw_relation", "purple"),
      "unknown colour centre 'purple'; choose one of:"),
@@ -67,11 +67,11 @@ def test_more_registries_report_through_the_helper(call, message):
 
 
 def test_registries_take_names_as_users_vary_them():
-    from showroom.characterisation.display import validate_model
+    from showroom.characterisation.display_profile import validate_model
     from showroom.colour.cie import whitepoint_xy
-    from showroom.synthesis.transfer import _validate_synthesis
+    from showroom.synthesis.transfer import validate_synthesis
 
-    assert validate_model(" GOG ") == "gog" and _validate_synthesis("Residual") == "residual"
+    assert validate_model(" GOG ") == "gog" and validate_synthesis("Residual") == "residual"
     # CIE 15:2004 Table T.3: D65 for the 2° observer is x, y = 0.31272, 0.32903 (colour-science
     # tabulates them to four places).
     assert whitepoint_xy("d65") == pytest.approx([0.31272, 0.32903], abs=5e-5)

@@ -11,6 +11,7 @@ from showroom.app.cli import main
 from showroom.errors import InputError
 from showroom.io.images import Image, read_image, write_image
 from showroom.synthesis import transfer as T
+from showroom.synthesis import transfer_fast as TF
 from test_separation import V_S, build, sphere
 
 V_B_RIGHT = np.array([0.15, 0.35, 0.5])
@@ -59,7 +60,7 @@ def test_separation_matches_the_numpy_path(rng, dtype, regions):
     alpha, beta, on = sphere(60, 80)
     arg = {"whole": None, "mask": on, "three": masks}[regions]
     ref = T.separate_image(img.astype(np.float64), V_S, arg)
-    fast = T.separate_image_fast(img, V_S, arg)
+    fast = TF.separate_image_fast(img, V_S, arg)
     # float32: the angle keys are float32 cosines, so pixels within rounding of the R_B threshold
     # may swap; the fit moves by far less than the 8-bit chromaticity noise.
     assert_same_separation(fast, ref, 1e-10 if dtype == np.float64 else 2e-5)
@@ -68,7 +69,7 @@ def test_separation_matches_the_numpy_path(rng, dtype, regions):
 def test_separation_takes_ties_like_the_numpy_path(rng):
     img, masks = two_coloured(rng, quantise=True)
     ref = T.separate_image(img, V_S, masks)
-    fast = T.separate_image_fast(img, V_S, masks)
+    fast = TF.separate_image_fast(img, V_S, masks)
     assert_same_separation(fast, ref, 1e-10)
     for r in fast.regions:  # exactly ceil(10 % of the usable pixels), ties included
         assert r.body.pixels == int(np.ceil(0.1 * r.body.usable_pixels))
@@ -80,13 +81,13 @@ def test_transfer_matches_the_numpy_path(rng, method, regions):
     img, masks = two_coloured(rng)
     arg = None if regions == "whole" else masks
     sep = T.separate_image(img, V_S, arg)
-    fast_sep = T.separate_image_fast(img, V_S, arg)
+    fast_sep = TF.separate_image_fast(img, V_S, arg)
     # Bright enough that some pixels leave [0, 1] (counted, not clipped).
     targets = ([np.array([0.9, 0.6, 1.0])] if regions == "whole" else
                [np.array([0.1, 0.25, 0.5]), np.array([0.6, 0.2, 0.1]), np.array([1.3, 0.9, 0.2])])
     vs_new = np.array([1.0, 0.8, 0.5])
     ref, ref_report = T.synthesise_transfer(img, sep, targets, vs_new, method)
-    out, report = T.synthesise_transfer_fast(img, fast_sep, targets, vs_new, method)
+    out, report = TF.synthesise_transfer_fast(img, fast_sep, targets, vs_new, method)
     assert out.dtype == np.float64 and out.shape == img.shape
     np.testing.assert_allclose(out, ref, atol=1e-12)  # unclipped, like the numpy path
     assert report["out_of_range_pixels"] == ref_report["out_of_range_pixels"] > 0
@@ -116,7 +117,7 @@ def test_refusals_are_the_numpy_paths(rng):
         with pytest.raises(InputError) as ref:
             T.separate_image(image, V_S, m, **kw)
         with pytest.raises(InputError) as fast:
-            T.separate_image_fast(image, V_S, m, **kw)
+            TF.separate_image_fast(image, V_S, m, **kw)
         assert str(fast.value) == str(ref.value)
 
 

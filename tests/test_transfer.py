@@ -13,9 +13,9 @@ from showroom.synthesis.transfer import (
     body_from_separation,
     separate_image,
     synthesise_transfer,
-    transfer_fast,
     white_relative,
 )
+from showroom.synthesis.transfer_fast import transfer_fast
 from test_separation import V_B, V_S, build, sphere
 
 

@@ -8,7 +8,7 @@ import pytest
 
 from showroom.synthesis import upsampling
 from showroom.synthesis.reflectance import recover_reflectance
-from showroom.synthesis.spectral import _training_sds
+from showroom.synthesis.spectral import training_spectra
 
 CMFS = colour.MSDS_CMFS["CIE 1964 10 Degree Standard Observer"]
 D65 = colour.SDS_ILLUMINANTS["D65"]
@@ -24,7 +24,7 @@ def _lab(sd, ill):
 @pytest.fixture(scope="module")
 def samples():
     """XYZ under D65 (10°) of the ColorChecker (Ohta) and the 99 CIE 224:2017 samples."""
-    sds = list(_training_sds("colorchecker")) + list(_training_sds("cie2017"))
+    sds = training_spectra("colorchecker") + training_spectra("cie2017")
     assert len(sds) == 24 + 99
     return np.array([colour.sd_to_XYZ(sd, CMFS, D65) / 100 for sd in sds])
 

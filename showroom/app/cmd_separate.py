@@ -137,8 +137,9 @@ def _vec(v) -> str:
 def run(args) -> int:
     from ..io.images import read_image, read_mask
     from ..synthesis.illuminant_colour import DARK_LEVEL, linear_clip_level
-    from ..synthesis.transfer import separate_image_fast as separate_image  # fused kernels
-    from .common import check_output, print_json, write_json
+    from ..synthesis.transfer_fast import separate_image_fast as separate_image  # fused kernels
+    from .common import check_output, print_json
+    from ..io.jsonio import write_json
 
     image = read_image(args.image)
     linear = image.linear_rgb()

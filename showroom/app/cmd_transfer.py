@@ -102,7 +102,7 @@ def _targets_from_image(args, sep, scene_vs, clip, dark):
     from ..synthesis.illuminant_colour import from_user
     from ..synthesis.segmentation import pair_regions
     from ..synthesis.transfer import body_from_separation
-    from ..synthesis.transfer import separate_image_fast as separate_image
+    from ..synthesis.transfer_fast import separate_image_fast as separate_image
 
     image = read_image(args.body_from)
     linear = image.linear_rgb()
@@ -142,10 +142,10 @@ def linear_clip_level_of(image) -> float:
 
 def _spectral_bodies(tgts, scene_vs, src_ill, dst_ill, sep):
     """Body terms under the target light and V_S' from the reflectances (the spectral route)."""
+    from ..synthesis.spectral import illuminant_response, reilluminate_reflectance
     from ..synthesis.transfer import white_relative
 
-    mod = _illuminant_module()
-    w_src, w_tgt = (np.asarray(mod.illuminant_response(i, "srgb"), dtype=np.float64)
+    w_src, w_tgt = (np.asarray(illuminant_response(i, "srgb"), dtype=np.float64)
                     for i in (src_ill, dst_ill))
     y = float(w_src @ np.array([0.2126, 0.7152, 0.0722]))
     if not y > 0:
@@ -154,7 +154,7 @@ def _spectral_bodies(tgts, scene_vs, src_ill, dst_ill, sep):
     D = white_relative(scene_vs) / (w_src / y)
     bodies = []
     for t in tgts:
-        _, c_tgt = mod.reilluminate_reflectance(t.spectrum, src_ill, dst_ill, "srgb")
+        _, c_tgt = reilluminate_reflectance(t.spectrum, src_ill, dst_ill, "srgb")
         bodies.append(D * np.asarray(c_tgt, dtype=np.float64) / y)
     if len(bodies) == 1 and len(sep.regions) > 1:
         bodies = bodies * len(sep.regions)
@@ -166,8 +166,8 @@ def run(args) -> int:
     from ..io.images import read_image, read_mask, write_image
     from ..synthesis.illuminant_colour import DARK_LEVEL
     # The fused kernels: the numpy path's results (tests/test_transfer.py), in a few passes.
-    from ..synthesis.transfer import separate_image_fast as separate_image
-    from ..synthesis.transfer import synthesise_transfer_fast as synthesise_transfer
+    from ..synthesis.transfer_fast import separate_image_fast as separate_image
+    from ..synthesis.transfer_fast import synthesise_transfer_fast as synthesise_transfer
     from .common import DISPLAY_NOTE, check_output, encode_for_display, load_display, print_json
 
     inputs = [args.source, args.body_from, args.mask, args.target_mask, args.white_mask,

@@ -11,7 +11,7 @@ Three measurements of a region of a base-colour texture, each the project's own:
   NGTDM coarseness says whether the variation is fine (texel to texel) or a slow gradient
   (baked shading, which is not a yarn);
 * **colour clusters**: k-means of the texels' CIELAB colours (silhouette-chosen ``k``,
-  :func:`showroom.synthesis.segmentation.kmeans_features`): one dye is one cluster;
+  :func:`showroom.synthesis.clustering.kmeans_features`): one dye is one cluster;
 * **material maps**: a glTF metallic-roughness texture (glTF 2.0 §3.9.2: roughness in G,
   metalness in B) holds one value per material, so texels of one colour but different
   roughness or metalness are different materials.
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..synthesis.segmentation import kmeans_features
+from ..synthesis.clustering import kmeans_features
 from ..texture.analysis import analyse_texture
 
 __all__ = ["FabricEvidence", "fabric_evidence", "colour_clusters", "material_values",

@@ -29,6 +29,10 @@ __all__ = [
     "line_from_moments",
     "fit_line_through_origin",
     "body_chromaticity",
+    "check_body_count",
+    "check_body_angle",
+    "refuse_no_usable",
+    "body_colour_from",
     "estimate_body_colour",
 ]
 
@@ -37,7 +41,7 @@ DEFAULT_FRACTION = 0.10  # the chapter's 10 % of pixels with the largest angle t
 # chromaticity noise of 8-bit pixels of moderate brightness is about 1°.
 MIN_BODY_ANGLE = 2.0
 MIN_BODY_PIXELS = 3  # a line through the origin needs a few points to be a fit
-_SCATTER_SAMPLES = 5000  # R_B pixels kept for the plot of Fig. 6.12
+SCATTER_SAMPLES = 5000  # R_B pixels kept for the plot of Fig. 6.12
 
 
 @dataclass(frozen=True)
@@ -158,17 +162,15 @@ def body_chromaticity(direction) -> tuple[np.ndarray, tuple[float, float]]:
     return vb, eta
 
 
-def _check_body_count(n: int, fraction: float) -> None:
+def check_body_count(n: int, fraction: float) -> None:
     """Refuse a body-colour estimate on fewer than :data:`MIN_BODY_PIXELS` pixels."""
     if n < MIN_BODY_PIXELS:
         raise InputError(f"only {n} body-colour pixel(s) at fraction {fraction:g}; "
                          "raise --fraction or enlarge the region")
 
 
-def _check_body_angle(vb, s, min_angle: float) -> float:
+def check_body_angle(vb, s, min_angle: float) -> float:
     """The fitted body colour's angle to V_S (degrees); refused below ``min_angle``."""
-    from ..shading import angle_to
-
     theta = float(angle_to(vb[None], s)[0])
     if not theta >= min_angle:
         raise InputError(
@@ -178,6 +180,47 @@ def _check_body_angle(vb, s, min_angle: float) -> float:
             "--illuminant-colour) or a region with the object's colour"
         )
     return theta
+
+
+def refuse_no_usable(n_usable: int, n_pixels: int, n_clipped: int, dark_level: float) -> None:
+    """Refuse a region with fewer than :data:`MIN_BODY_PIXELS` usable pixels, saying how many
+    of its ``n_pixels`` are clipped and how many too dark."""
+    if n_usable < MIN_BODY_PIXELS:
+        raise InputError(
+            f"no body-colour pixels: of {n_pixels} pixels {n_clipped} are clipped and "
+            f"{n_pixels - n_clipped - n_usable} too dark (largest channel < {dark_level:g}); "
+            "expose the object properly or choose a region that shows its colour"
+        )
+
+
+def body_colour_from(rb: np.ndarray, moments, illuminant, fraction: float, usable: int,
+                     weights=None, min_angle: float = MIN_BODY_ANGLE,
+                     brightest=None) -> BodyColour:
+    """Steps 2–4 from ``R_B``: the body colour of pixels ``rb`` ``(M, 3)`` (float64) with
+    ``moments`` ``Σ v vᵀ`` ``(3, 3)`` of them, ``usable`` the region's usable pixel count.
+
+    ``brightest(V_B) -> (α_R, index)`` finds ``V_BR`` (default: :func:`showroom.shading.separate`
+    on ``rb``); the fused path passes its kernel.  Refuses too few pixels and a body colour
+    along ``V_S``.
+    """
+    s = np.asarray(illuminant, dtype=np.float64)
+    check_body_count(len(rb), fraction)
+    u, rms = line_from_moments(moments)
+    vb, eta = body_chromaticity(u)
+    theta = check_body_angle(vb, s, min_angle)
+    if brightest is None:
+        alpha, _ = separate(rb, vb, s, weights)
+        j = int(np.argmax(alpha))
+        alpha_R = alpha[j]
+    else:
+        alpha_R, j = brightest(vb)
+    step = max(len(rb) // SCATTER_SAMPLES, 1)
+    return BodyColour(
+        V_B=vb, eta=eta, V_BR=rb[j].copy(), alpha_R=float(alpha_R), pixels=len(rb),
+        usable_pixels=usable, fraction=float(fraction),
+        min_angle=float(angle_to(rb, s).min()), angle_to_V_S=theta, line_rms=rms,
+        samples=rb[::step][:SCATTER_SAMPLES].copy(),
+    )
 
 
 def estimate_body_colour(linear, illuminant, fraction: float = DEFAULT_FRACTION, mask=None,
@@ -198,24 +241,7 @@ def estimate_body_colour(linear, illuminant, fraction: float = DEFAULT_FRACTION,
     ok = usable_pixels(px, clip, dark_level)
     n_ok = int(ok.sum())
     if n_ok < MIN_BODY_PIXELS:
-        n_clip = int((px >= clip).any(axis=1).sum())
-        raise InputError(
-            f"no body-colour pixels: of {len(px)} pixels {n_clip} are clipped and "
-            f"{len(px) - n_clip - n_ok} too dark (largest channel < {dark_level:g}); expose the "
-            "object properly or choose a region that shows its colour"
-        )
+        refuse_no_usable(n_ok, len(px), int((px >= clip).any(axis=1).sum()), dark_level)
     sel = select_body_pixels(px, s, fraction, ok)
-    _check_body_count(sel.size, fraction)
     rb = px[sel].astype(np.float64)
-    u, rms = fit_line_through_origin(rb)
-    vb, eta = body_chromaticity(u)
-    theta = _check_body_angle(vb, s, min_angle)
-    alpha, _ = separate(rb, vb, s, weights)
-    j = int(np.argmax(alpha))
-    step = max(len(rb) // _SCATTER_SAMPLES, 1)
-    return BodyColour(
-        V_B=vb, eta=eta, V_BR=rb[j].copy(), alpha_R=float(alpha[j]), pixels=int(sel.size),
-        usable_pixels=n_ok, fraction=float(fraction),
-        min_angle=float(angle_to(rb, s).min()), angle_to_V_S=theta, line_rms=rms,
-        samples=rb[::step][:_SCATTER_SAMPLES].copy(),
-    )
+    return body_colour_from(rb, rb.T @ rb, s, fraction, n_ok, weights, min_angle)

@@ -30,24 +30,20 @@ import numpy as np
 
 from ..characterisation.camera import ROOT_POLYNOMIAL_TERMS, root_polynomial_expansion
 from ..colour.difference import delta_E
+from ..colour.science import colour_science
 from ..errors import InputError, fold_name, validate_choice
+from ..io.atomic import atomic_path
 from .spectral import (
     TRAINING_SETS,
-    device_responses,
     get_device,
     illuminant_response,
-    predict_by_recovery,
-    recover_reflectance,
-    reilluminate_reflectance,
     resolve_illuminant,
     responses_to_XYZ,
     training_pairs,
 )
-from ..colour.science import colour_science
 
 __all__ = [
     "TRANSFORM_METHODS",
-    "ROOT_POLYNOMIAL_TERMS",
     "IlluminantTransform",
     "validate_method",
     "cat_name",
@@ -59,13 +55,6 @@ __all__ = [
     "other_training_set",
     "load_transform",
     "save_transform",
-    # re-exported from .spectral, the spectral route
-    "device_responses",
-    "illuminant_response",
-    "training_pairs",
-    "reilluminate_reflectance",
-    "recover_reflectance",
-    "predict_by_recovery",
 ]
 
 TRANSFORM_METHODS = {
@@ -241,8 +230,6 @@ def load_transform(path) -> IlluminantTransform:
 
 def save_transform(transform: IlluminantTransform, path) -> None:
     """Write a transform as JSON, atomically."""
-    from ..io.images import atomic_path
-
     with atomic_path(path) as tmp:
         tmp.write_text(transform.to_json() + "\n", encoding="utf-8")
 

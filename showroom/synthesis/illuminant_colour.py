@@ -22,7 +22,11 @@ from typing import Callable
 
 import numpy as np
 
+from ..colour.encoding import srgb_decode
+from ..colour.science import colour_science
 from ..errors import InputError
+from .clustering import SEED, kmeans_features
+from .spectral import illuminant_response
 
 __all__ = [
     "FULL_SCALE_CLIP",
@@ -38,6 +42,7 @@ __all__ = [
     "DEFAULT_ESTIMATE",
     "estimate_illuminant_colour",
     "chromaticity",
+    "kmeans_chromaticity",
 ]
 
 # A channel at or above 0.99 of full scale (in the stored encoding) counts as clipped: the sensor
@@ -62,8 +67,6 @@ NON_UNIFORM = 0.03
 def linear_clip_level(encoding: str = "srgb") -> float:
     """:data:`FULL_SCALE_CLIP` in linear units for an image stored in ``encoding``."""
     if encoding == "srgb":
-        from ..colour.encoding import srgb_decode
-
         return float(srgb_decode(FULL_SCALE_CLIP))
     return FULL_SCALE_CLIP
 
@@ -74,6 +77,13 @@ def chromaticity(rgb) -> np.ndarray:
     s = v.sum(axis=-1, keepdims=True)
     safe = np.where(s > 0, s, 1.0)
     return np.where(s > 0, v / safe, 1.0 / 3.0)
+
+
+def kmeans_chromaticity(px, k: int | str = "auto", k_max: int = 6, seed: int = SEED):
+    """:func:`~showroom.synthesis.clustering.kmeans_features` of linear pixels ``(N, 3)`` in
+    ``(r, g)`` chromaticity."""
+    v = np.asarray(px, dtype=np.float64).reshape(-1, 3)
+    return kmeans_features(chromaticity(v)[:, :2], k, k_max, seed)
 
 
 @dataclass(frozen=True)
@@ -293,8 +303,6 @@ def _dichromatic_planes(px, clip_level, dark_level, k=None, min_pixels=50):
     # pixels of each surface span the plane of its V_B and V_S, so V_S is the direction common to
     # all planes: the eigenvector of Σ_k w_k n_k n_kᵀ with the smallest eigenvalue (n_k the planes'
     # normals, w_k how well each surface fills a plane rather than a line).
-    from .segmentation import kmeans_chromaticity
-
     good = _usable(px, clip_level, dark_level)
     one_surface = ("the dichromatic-planes estimate needs at least two differently coloured "
                    "surfaces with highlights, and {what}; for a single-coloured object use "
@@ -375,10 +383,7 @@ def _locus_device(device: str = "srgb"):
 
 
 def _locus_cached_impl(device):
-    import colour
-
-    from .spectral import illuminant_response
-
+    colour = colour_science()
     mired = np.linspace(1e6 / LOCUS_KELVIN[0], 1e6 / LOCUS_KELVIN[1], _LOCUS_SAMPLES)
     kelvin = 1e6 / mired
     shape = colour.SpectralShape(360, 830, 5)

@@ -29,8 +29,11 @@ import functools
 
 import numpy as np
 
-from ..errors import InputError
+from ..colour.cie import observer_name
 from ..colour.science import colour_science
+from ..errors import InputError
+from .spectral import training_spectra
+from .upsampling import upsample_XYZ
 
 __all__ = ["WAVELENGTHS", "DIRECTIONS", "mismatch_region", "mismatch_extent", "inside",
            "smooth_prediction", "natural_bounds", "mismatch_bound"]
@@ -43,10 +46,7 @@ DIRECTIONS = 128
 INSIDE_TOLERANCE = 2e-4
 
 
-
 def _observer(observer) -> str:
-    from ..colour.cie import observer_name
-
     return observer_name(observer)
 
 
@@ -95,11 +95,9 @@ def _fibonacci(n: int) -> np.ndarray:
 def natural_bounds() -> tuple[float, float]:
     """``(slope, curvature)``: the largest ``|Δr|`` and ``|Δ²r|`` per 5 nm step over
     380-780 nm among the ColorChecker (Ohta) and CIE 224:2017 reflectances."""
-    from .spectral import _training_sds
-
     d1 = d2 = 0.0
     for name in ("colorchecker", "cie2017"):
-        for sd in _training_sds(name):
+        for sd in training_spectra(name):
             r = np.interp(WAVELENGTHS, sd.wavelengths, sd.values)
             d1 = max(d1, float(np.abs(np.diff(r)).max()))
             d2 = max(d2, float(np.abs(np.diff(r, 2)).max()))
@@ -176,8 +174,6 @@ def smooth_prediction(xyz_under_1, illuminant_1="D65", illuminant_2="A", observe
     """XYZ under illuminant 2 of the smooth reflectance recovered from ``xyz_under_1`` (Jakob &
     Hanika 2019 through :mod:`showroom.synthesis.upsampling`), and that reflectance on
     :data:`WAVELENGTHS`."""
-    from .upsampling import upsample_XYZ
-
     colour = colour_science()
     xyz1 = _check_xyz(xyz_under_1)
     obs = _observer(observer)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..io.images import write_planes
 
 __all__ = ["OUTPUT_NAMES", "write_separation_files", "alpha_preview", "beta_preview"]
 
@@ -93,8 +94,6 @@ def _scatter(sep):
 
 def write_separation_files(sep, folder) -> list[Path]:
     """Write :data:`OUTPUT_NAMES` into ``folder`` (created if missing), all or nothing."""
-    from ..io.images import write_planes
-
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise InputError("the plots folder is a file; give a folder", folder)

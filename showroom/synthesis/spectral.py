@@ -33,8 +33,11 @@ from pathlib import Path
 import numpy as np
 
 from ..colour.cie import OBSERVER_2, OBSERVER_10, observer_name
-from ..errors import InputError
 from ..colour.science import colour_science
+from ..colour.spaces import srgb_matrices
+from ..errors import InputError
+from ..io.spectra import read_spectrum
+from .upsampling import upsample_XYZ
 
 __all__ = [
     "DEVICE_ALIASES",
@@ -116,8 +119,6 @@ def _device(key: str) -> Device:
     if key == "xyz2":
         return Device("xyz2", "xyz", OBSERVER_2, colour.MSDS_CMFS[OBSERVER_2])
     if key == "srgb":
-        from ..colour.spaces import srgb_matrices
-
         m = srgb_matrices()[1]  # the exact inverse of the primaries' matrix, as colorimetry
         m.setflags(write=False)
         return Device("srgb", "rgb", OBSERVER_2, colour.MSDS_CMFS[OBSERVER_2], m)
@@ -163,8 +164,6 @@ def resolve_illuminant(illuminant) -> tuple[str, object]:
         return key, table[key]
     path = Path(text)
     if path.suffix.lower() in (".csv", ".txt", ".cgats", ".cxf", ".ti3") or path.exists():
-        from ..io.spectra import read_spectrum
-
         sd = read_spectrum(path)
         if not np.any(sd.values > 0):
             raise InputError("illuminant spectrum has no power", path)
@@ -401,8 +400,6 @@ def _recover_many(xyz, ill_sd, cmfs, method: str) -> list:
         if method == "Jakob 2019":
             # The cached coefficient table polished to each colour, all at once; colour-science's
             # exact fit where a colour lies outside it (showroom.synthesis.upsampling).
-            from .upsampling import upsample_XYZ
-
             wl, values, _ = upsample_XYZ(xyz, cmfs, ill_sd)
             return [colour.SpectralDistribution(v, wl) for v in values]
         if method == "Mallett 2019":  # works in sRGB: D65, 2°, reflectances within its gamut

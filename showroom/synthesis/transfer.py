@@ -23,12 +23,10 @@ Two synthesis methods (:data:`SYNTHESIS_METHODS`): ``dichromatic``, the chapter'
 ``residual``, which also keeps what the model does not explain of each pixel (``I1 − α1·V_B1 −
 β1·V_S``: reflections of coloured surroundings, noise, fine texture).
 
-:func:`transfer_fast` does separation and synthesis of one region with fused numba kernels: three
-passes over the pixels (angle keys; gathering ``R_B``; α, β and the synthesis) and an exact
-histogram selection of ``R_B`` on the keys, with no full-size float temporaries;
-tests/test_transfer.py checks it against the numpy path.  The fused path lives in
-:mod:`showroom.synthesis.transfer_fast` (it builds on this module's types); its three functions
-stay importable from here.
+This module is the numpy reference and owns the types (:class:`Separation`), the region masks
+and targets and the synthesis methods; :mod:`showroom.synthesis.transfer_fast` is the same
+separation and synthesis by fused numba kernels (tests/test_transfer.py checks it against this
+path), built on these.
 """
 
 from __future__ import annotations
@@ -59,9 +57,9 @@ __all__ = [
     "body_from_colour",
     "white_relative",
     "synthesise_transfer",
-    "transfer_fast",  # noqa: F822  (the three: module __getattr__, below)
-    "separate_image_fast",  # noqa: F822
-    "synthesise_transfer_fast",  # noqa: F822
+    "validate_synthesis",
+    "region_masks",
+    "region_targets",
 ]
 
 SYNTHESIS_METHODS = {
@@ -72,7 +70,8 @@ SYNTHESIS_METHODS = {
 DEFAULT_SYNTHESIS = "dichromatic"
 
 
-def _validate_synthesis(method: str) -> str:
+def validate_synthesis(method: str) -> str:
+    """The synthesis method's name, or an :class:`InputError` listing :data:`SYNTHESIS_METHODS`."""
     return validate_choice(method, SYNTHESIS_METHODS, "synthesis method")
 
 
@@ -140,7 +139,9 @@ class Separation:
                 "regions": [r.to_dict() for r in self.regions]}
 
 
-def _masks_list(masks, shape) -> list[np.ndarray]:
+def region_masks(masks, shape) -> list[np.ndarray]:
+    """The regions as a list of boolean masks ``(H, W)``: ``None`` is the whole image, one mask
+    one region; each must match ``shape``, select pixels and overlap no other."""
     if masks is None:
         return [np.ones(shape, dtype=bool)]
     if isinstance(masks, np.ndarray) and masks.ndim == 2:
@@ -181,7 +182,7 @@ def separate_image(linear: ArrayLike, illuminant: IlluminantColour | np.ndarray,
     ill = illuminant if isinstance(illuminant, IlluminantColour) else IlluminantColour(
         np.asarray(illuminant, dtype=np.float64), "given")
     regions = []
-    masks = _masks_list(masks, v.shape[:2])
+    masks = region_masks(masks, v.shape[:2])
     for j, m in enumerate(masks):
         try:
             body = estimate_body_colour(v, ill.rgb, fraction, m, clip_level, dark_level, weights,
@@ -233,7 +234,7 @@ def body_from_separation(region: RegionSeparation | BodyColour,
     return term
 
 
-def _region_targets(targets, sep: Separation) -> list[np.ndarray]:
+def region_targets(targets, sep: Separation) -> list[np.ndarray]:
     """One target body colour per region of ``sep``: a single one is used for every region."""
     out = [np.asarray(t, dtype=np.float64) for t in
            (targets if isinstance(targets, (list, tuple)) else [targets])]
@@ -254,9 +255,9 @@ def synthesise_transfer(linear: ArrayLike, sep: Separation,
     is ``V_S'`` (default ``V_S``).  Returns the unclipped linear image (float64) and a report with
     the scaled body colours and the count of region pixels outside [0, 1] (clip them on writing).
     """
-    method = _validate_synthesis(method)
+    method = validate_synthesis(method)
     v = np.asarray(linear)
-    targets = _region_targets(targets, sep)
+    targets = region_targets(targets, sep)
     s_new = sep.V_S if illuminant_new is None else np.asarray(illuminant_new, dtype=np.float64)
     out = np.array(v, dtype=np.float64, copy=True)
     rows, outside = [], 0
@@ -274,16 +275,3 @@ def synthesise_transfer(linear: ArrayLike, sep: Separation,
                      [float(x) for x in t], "out_of_range_pixels": bad})
     return out, {"method": method, "regions": rows, "out_of_range_pixels": outside,
                  "V_S_new": [float(x) for x in s_new]}
-
-
-_FAST = ("transfer_fast", "separate_image_fast", "synthesise_transfer_fast")
-
-
-def __getattr__(name: str):
-    """The fused path's functions, from :mod:`.transfer_fast` on first use (PEP 562): that module
-    imports this one's types, so it cannot be imported at the top of this one."""
-    if name in _FAST:
-        from . import transfer_fast
-
-        return getattr(transfer_fast, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
