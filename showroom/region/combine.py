@@ -40,7 +40,8 @@ from .texture_cues import (FabricEvidence, box_downsample, colour_clusters, fabr
 from .variants import variant_difference, varying_parts
 
 __all__ = ["Candidate", "Atlas", "ProductRegions", "find_regions", "texture_candidates",
-           "auto_texture_region", "DEFAULT_SIZE", "CHROMATIC", "HUE_FAMILY_DEG"]
+           "auto_texture_region", "merge_close_colours", "DEFAULT_SIZE", "CHROMATIC",
+           "HUE_FAMILY_DEG"]
 
 # Cues are computed on the texture box-averaged to at most this many texels a side.
 DEFAULT_SIZE = 1024
@@ -193,7 +194,7 @@ def texture_candidates(texture: np.ndarray, charts: np.ndarray,
     lab = srgb_to_Lab(texture)
     smooth = np.stack([uniform_filter(lab[..., i], 3) for i in range(3)], -1)
     labels_used, centres, _ = colour_clusters(smooth[used])
-    labels_used = _merge_close(labels_used, centres)
+    labels_used = merge_close_colours(labels_used, centres)
     k = int(labels_used.max()) + 1
     cluster = np.full(charts.shape, -1, np.int64)
     cluster[used] = labels_used
@@ -239,8 +240,9 @@ def texture_candidates(texture: np.ndarray, charts: np.ndarray,
     return out
 
 
-def _merge_close(labels: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """Clusters whose centres lie within ``_SAME_COLOUR`` ΔE*ab are one colour (k-means cuts
+def merge_close_colours(labels: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """Cluster ``labels`` renumbered so that clusters whose ``centres`` (CIELAB) lie within
+    ``_SAME_COLOUR`` ΔE*ab are one colour (k-means cuts
     a single dye's spread of shades in two as readily as it separates two dyes)."""
     k = len(centres)
     root = list(range(k))

@@ -3,7 +3,8 @@
 The product report checks intent, not self-consistency: given the original texture, the
 recoloured one and the region mask, :func:`region_change` says how many texels changed outside
 the region (the goal is none), how far they moved, what share of the atlas the region covers,
-and whether the region spans more than one material (material-map values) or colour cluster,
+and whether the region spans more than one material (material-map values) or colour cluster
+(k-means of its CIELAB colours, clusters within 12 ΔE*ab one colour, as for the candidates),
 which is worth a warning: a region that takes a white sole along with a knit is not the fabric.
 """
 
@@ -15,6 +16,7 @@ import numpy as np
 
 from ..colour.difference import delta_E
 from ..colour.spaces import srgb_to_Lab
+from .combine import merge_close_colours
 from .texture_cues import colour_clusters
 
 __all__ = ["RegionChange", "region_change", "CHANGED_DE00"]
@@ -95,8 +97,8 @@ def region_change(original: np.ndarray, recoloured: np.ndarray, mask: np.ndarray
     region_lab = region_lab[:: max(1, len(region_lab) // _CLUSTER_SAMPLES)]
     k = 0
     if region_lab.size:
-        labels, _, _ = colour_clusters(region_lab)
-        counts = np.bincount(labels)
+        labels, centres, _ = colour_clusters(region_lab)
+        counts = np.bincount(merge_close_colours(labels, centres))
         k = int(np.count_nonzero(counts >= SPAN_SHARE * len(labels)))
     n_mat = None
     if materials is not None and inside.any():
