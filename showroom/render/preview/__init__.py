@@ -79,7 +79,7 @@ from .backend import render_pyrender
 from .env import (PreviewUnavailable, configure_environment, have_display, import_pyrender,
                   preview_available)
 from .render import open_viewer, render_preview, write_preview_png
-from .scene import COLOUR_MODES, DEFAULT_COLOUR_MODE, Preview
+from .scene import COLOUR_MODES, DEFAULT_COLOUR_MODE, Preview, PreviewSettings
 from .shader import SHADER_PATCHES
 
 __all__ = [
@@ -92,6 +92,7 @@ __all__ = [
     "have_display",
     "preview_available",
     "Preview",
+    "PreviewSettings",
     "render_preview",
     "write_preview_png",
     "open_viewer",

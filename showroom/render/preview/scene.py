@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 import threading
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +39,28 @@ COLOUR_MODES = {
 DEFAULT_COLOUR_MODE = "exact"
 
 
+@dataclass(frozen=True)
+class PreviewSettings:
+    """How a :class:`Preview` renders (its parameters below), checked on construction."""
+
+    colour: str = DEFAULT_COLOUR_MODE
+    shadows: bool = False
+    normal_maps: bool = True
+    samples: int = 4
+    exposure: float = 1.0
+    observer: Any = PREVIEW_OBSERVER
+    visibility: bool = True
+
+    def __post_init__(self):
+        if self.colour not in COLOUR_MODES:
+            raise InputError(f"unknown preview colour mode {self.colour!r}; choose one of: "
+                             f"{', '.join(COLOUR_MODES)}")
+        if not (math.isfinite(self.exposure) and self.exposure > 0):
+            raise InputError(f"exposure must be a positive number, not {self.exposure!r}")
+        if self.samples not in (0, 2, 4, 8):
+            raise InputError(f"multisampling takes 0, 2, 4 or 8 samples, not {self.samples!r}")
+
+
 class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
     """A scene in pyrender, kept for repeated frames: build once, :meth:`render` many times,
     change a dye with :meth:`recolour` (in image space where it can be, :mod:`~showroom.render.
@@ -48,6 +72,8 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         The scene (a colourway or illuminant already applied with ``Scene.with_*``).
     width, height : int, optional
         Frame size; default the scene's render size.
+    settings : PreviewSettings, optional
+        The settings below as one value; keywords given beside it replace its fields.
     colour : str
         A name of :data:`COLOUR_MODES` (default ``"exact"``).
     shadows : bool
@@ -73,28 +99,25 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
     thread at a time).
     """
 
-    def __init__(self, scene, width: int | None = None, height: int | None = None, *,
-                 colour: str = DEFAULT_COLOUR_MODE, shadows: bool = False,
-                 normal_maps: bool = True, samples: int = 4, exposure: float = 1.0,
-                 observer=PREVIEW_OBSERVER, visibility: bool = True):
-        if colour not in COLOUR_MODES:
-            raise InputError(f"unknown preview colour mode {colour!r}; choose one of: "
-                             f"{', '.join(COLOUR_MODES)}")
-        if not (math.isfinite(exposure) and exposure > 0):
-            raise InputError(f"exposure must be a positive number, not {exposure!r}")
+    def __init__(self, scene, width: int | None = None, height: int | None = None,
+                 settings: PreviewSettings | None = None, **changes: Any):
+        try:
+            s = replace(settings or PreviewSettings(), **changes)
+        except TypeError as exc:  # an unknown keyword: a programming error
+            raise TypeError(f"Preview: {exc}") from None
+        colour, observer = s.colour, s.observer
+        self.settings = s
         self.scene = scene
         self.width = int(width or scene.render.width)
         self.height = int(height or scene.render.height)
         if self.width < 1 or self.height < 1:
             raise InputError(f"preview size must be positive, not {self.width}x{self.height}")
         self.colour = colour
-        self.shadows = bool(shadows)
-        self.normal_maps = bool(normal_maps)
-        self.visibility = bool(visibility) and colour == "exact"
-        if samples not in (0, 2, 4, 8):
-            raise InputError(f"multisampling takes 0, 2, 4 or 8 samples, not {samples!r}")
-        self.samples = int(samples)
-        self.exposure = float(exposure)
+        self.shadows = bool(s.shadows)
+        self.normal_maps = bool(s.normal_maps)
+        self.visibility = bool(s.visibility) and colour == "exact"
+        self.samples = int(s.samples)
+        self.exposure = float(s.exposure)
         # pyrender shades n·l·I·albedo/π: lights × π put pixels on render_xyz's scale.
         self._scale = math.pi * self.exposure
         self.observer = observer
