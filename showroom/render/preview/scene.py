@@ -63,8 +63,9 @@ class PreviewSettings:
 
 class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
     """A scene in pyrender, kept for repeated frames: build once, :meth:`render` many times,
-    change a dye with :meth:`recolour` (in image space where it can be, :mod:`~showroom.render.
-    preview_update`) or :meth:`set_dye` (a uniform, no rebuild), :meth:`close` when done.
+    change a dye with :meth:`recolour` (in image space where it can be,
+    :mod:`~showroom.render.preview.update`) or :meth:`set_dye` (a uniform, no rebuild),
+    :meth:`close` when done.
 
     Parameters
     ----------
@@ -126,7 +127,7 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         self._renderer = None
         self._last: np.ndarray | None = None  # the latest frame, for recolour()
         self._linear: np.ndarray | None = None  # the same in linear light (exact mode)
-        self._layers: dict = {}  # per material: its pixels' colour layers (preview_update)
+        self._layers: dict = {}  # per material: its pixels' colour layers (update.py)
         self.recolour_fell_back = False  # whether the last recolour() rendered a frame instead
         self.last_changed = None  # the pixels the last recolour() changed (None: all)
         self._pr = import_pyrender()

@@ -18,7 +18,7 @@ from .env import PreviewUnavailable, destroy_egl_context, import_pyrender
 FRAMEBUFFER_LOCK = threading.RLock()  # re-entered: a segmentation frame sets up a framebuffer
 
 SHEEN_GLSL = """
-// 1: linear, unclamped light out, for a float framebuffer (preview_update); 0: sRGB.
+// 1: linear, unclamped light out, for a float framebuffer (preview/update.py); 0: sRGB.
 uniform int showroom_linear_output;
 #ifdef TEXCOORD_0_LOC
 vec2 showroom_uv(mat4 m) { return (m * vec4(uv_0, 0.0, 1.0)).xy; }
@@ -150,7 +150,7 @@ SHADER_PATCHES = (
      " * (texture(material.occlusion_texture, uv_ao).r - 1.0);\n#endif\n"
      "    vec3 amb = mix(material.ground_light, ambient_light,"
      " clamp(0.5 + 0.5 * dot(normalize(n), material.sky_up), 0.0, 1.0));\n"
-     # Traced visibility (preview_visibility: g the sky's, b the ground's view factor): the
+     # Traced visibility (preview/visibility.py: g the sky's, b the ground's view factor): the
      # ambient is what the vertex sees of each, its occlusion the larger of the map's and the
      # traced one.
      "#ifdef COLOR_0_LOC\n"
@@ -180,7 +180,7 @@ SHADER_PATCHES = (
     # Two-sided sheets (curtains) lit on the side the camera sees.
     ("    vec3 n = normalize(get_normal());\n",
      "    vec3 n = get_normal();\n    if (!gl_FrontFacing) n = -n;\n"),
-    # The area light's traced visibility at the vertex (preview_visibility, r): its soft
+    # The area light's traced visibility at the vertex (preview/visibility.py, r): its soft
     # shadow; the vertex colour multiplies nothing else.
     ("#ifdef SPOT_LIGHT_SHADOWS\n        float nl = clamp(dot(n,l), 0.0, 1.0);\n",
      "#ifdef COLOR_0_LOC\n        res = res * color_multiplier.r;\n#endif\n"
@@ -209,7 +209,7 @@ SHADER_PATCHES = (
     # pyrender multiplies the emissive factor in twice.
     ("    color.xyz += emissive * material.emissive_factor;\n", "    color.xyz += emissive;\n"),
     # IEC 61966-2-1 eq. 2 instead of a plain 1/2.2 power; or linear light, unclamped, into
-    # a float framebuffer (encoded on the CPU: preview_update).
+    # a float framebuffer (encoded on the CPU: preview/update.py).
     ("    frag_color = clamp(vec4(pow(color.xyz, vec3(1.0/2.2)), color.a * base_color.a), "
      "0.0, 1.0);\n",
      "    vec3 lin = clamp(color.xyz, 0.0, 1.0);\n"
