@@ -95,7 +95,7 @@ def _timed_batch(catalogue, executor, folder: Path) -> tuple[float, float, float
 
 
 def scaling(catalogue, folder: Path, repeat: int, kinds=("dask", "pool")) -> dict:
-    from showroom.app.batch import DaskExecutor, LocalPool
+    from showroom.app.batch_executors import DaskExecutor, LocalPool
 
     out = {}
     for kind in kinds:
@@ -123,7 +123,9 @@ def scaling(catalogue, folder: Path, repeat: int, kinds=("dask", "pool")) -> dic
 def overhead(catalogue, folder: Path, repeat: int) -> dict:
     from distributed import as_completed
 
-    from showroom.app.batch import DaskExecutor, _prepare_worker, _write_outputs, render_job
+    from showroom.app.batch_executors import DaskExecutor
+    from showroom.app.batch import _prepare_worker, _write_outputs
+    from showroom.app.batch_worker import render_job
 
     jobs = list(catalogue.jobs)
     _prepare_worker(1)  # one Dr.Jit thread here too, as in a worker

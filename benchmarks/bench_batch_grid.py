@@ -103,7 +103,9 @@ def _catalogue(folder: Path, name: str, path: Path, size: int, spp: int) -> Path
 
 def run_once(catalogue, folder: Path, warm, session: bool) -> dict:
     """One batch of the grid on a fresh warmed one-worker pool → wall time and sidecar sums."""
-    from showroom.app.batch import LocalPool, render_job, run_batch
+    from showroom.app.batch_executors import LocalPool
+    from showroom.app.batch_worker import render_job
+    from showroom.app.batch import run_batch
 
     fn = render_job if session else functools.partial(render_job, session=False)
     out = folder / f"out-{'session' if session else 'reload'}-{time.monotonic_ns()}"

@@ -106,7 +106,9 @@ def main(argv=None):
     else:
         print("../shared/data/clearcoat-wicker absent: wicker skipped", file=sys.stderr)
     try:
-        from showroom.assets.weaves import WEAVES, render_swatch, weave_maps
+        from showroom.assets.weave_patterns import WEAVES
+        from showroom.assets.weaves import render_swatch
+        from showroom.assets.weave_surface import weave_maps
         from showroom.io.targets import parse_target
 
         dye = parse_target("lab:45,25,15").linear_srgb()

@@ -446,7 +446,7 @@ def test_mapping_refuses_integer_arrays():
 def test_icc_profile_check_recognises_srgb_and_refuses_p3():
     """Profiles built from primaries (colour-science): sRGB's pass, Display P3 and Adobe RGB do
     not; a file with sRGB's profile reads as sRGB from its metadata."""
-    from showroom.io.images import icc_profile_check
+    from showroom.io.icc import icc_profile_check
 
     srgb = icc_profile([[0.64, 0.33], [0.30, 0.60], [0.15, 0.06]], name="my monitor")
     adobe = icc_profile([[0.64, 0.33], [0.21, 0.71], [0.15, 0.06]], name="Adobe RGB (1998)")

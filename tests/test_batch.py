@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from showroom.app.batch import (
-    DaskExecutor, LocalPool, check_cached, render_job, run_batch,
-)
+from showroom.app.batch_executors import DaskExecutor, LocalPool
+from showroom.app.batch import check_cached, run_batch
+from showroom.app.batch_worker import render_job
 from showroom.validate.crossval_product import frame_delta_e
 from showroom.app.batch_catalogue import load_catalogue
 from conftest import shared_file

@@ -135,7 +135,8 @@ def test_a_failed_job_drops_the_loaded_scene(one_thread, tmp_path, monkeypatch):
 def test_the_process_pool_loads_once_and_writes_the_renders_alone(one_thread, tmp_path):
     """Through ``run_batch`` on a one-worker pool: one load for the 2 × 2 grid (the sidecars
     say so), every EXR the render of its job alone, and a rerun finds everything cached."""
-    from showroom.app.batch import LocalPool, run_batch
+    from showroom.app.batch_executors import LocalPool
+    from showroom.app.batch import run_batch
 
     catalogue = _catalogue(tmp_path, f'"default", {TEAL}')
     out = tmp_path / "out"

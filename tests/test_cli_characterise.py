@@ -21,7 +21,7 @@ from test_display import (
 )
 
 from showroom.app.cli import main
-from showroom.characterisation.display import load_display_profile
+from showroom.characterisation.display_profile import load_display_profile
 from showroom.io.images import Image, read_image, write_image
 
 

@@ -15,14 +15,16 @@ import colour
 import numpy as np
 import pytest
 
-from showroom.characterisation.display import (
+from showroom.characterisation.display_profile import (
     DisplayProfile,
+    load_display_profile,
+    save_display_profile,
+)
+from showroom.characterisation.display import (
     characterise_display,
     evaluate_display,
     fit_display,
-    load_display_profile,
     read_display_measurements,
-    save_display_profile,
 )
 from showroom.errors import InputError
 

@@ -11,16 +11,15 @@ import numpy as np
 import pytest
 
 from showroom.errors import InputError
-from showroom.perception.experiment import (
+from showroom.perception.experiment_answers import (
     SubmissionError,
-    analyse_experiment,
-    generate_experiment,
-    load_design,
     read_answers,
     save_answers,
     trial_order,
     validate_submission,
 )
+from showroom.perception.experiment_analysis import analyse_experiment
+from showroom.perception.experiment import generate_experiment, load_design
 
 # ISO 105-A02 §2.4: step ΔE*ab and its tolerance (the standard's table, written out here).
 A02_TOLERANCE = {0.0: 0.2, 0.8: 0.2, 1.7: 0.3, 2.5: 0.35, 3.4: 0.4, 4.8: 0.5, 6.8: 0.6,
@@ -423,8 +422,11 @@ def test_generation_through_a_display_profile(tmp_path):
     import colour
 
     from showroom.app.cli import main
-    from showroom.characterisation.display import (DisplayProfile, GOGCurve,
-                                                   save_display_profile)
+    from showroom.characterisation.display_profile import (
+        DisplayProfile,
+        GOGCurve,
+        save_display_profile,
+    )
     from showroom.io.images import read_image
 
     curve = GOGCurve(_GAIN, _OFFSET, _GAMMA)

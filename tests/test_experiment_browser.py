@@ -56,8 +56,8 @@ def served(tmp_path):
 
 
 def test_click_through_experiment(browser, served, tmp_path):
-    from showroom.perception.experiment import (analyse_experiment, load_all_answers,
-                                                trial_order)
+    from showroom.perception.experiment_analysis import analyse_experiment
+    from showroom.perception.experiment_answers import load_all_answers, trial_order
 
     expdir, design, url = served
     pairs = {p["id"]: p for p in design["pairs"]}

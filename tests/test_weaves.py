@@ -6,16 +6,9 @@ import json
 import numpy as np
 import pytest
 
-from showroom.assets.weaves import (
-    ALPHA_PNG_SCALE,
-    WEAVES,
-    float_lengths,
-    generate_assets,
-    normals_from_height,
-    render_swatch,
-    weave_maps,
-    weave_matrix,
-)
+from showroom.assets.weave_surface import ALPHA_PNG_SCALE, normals_from_height, weave_maps
+from showroom.assets.weave_patterns import WEAVES, float_lengths, weave_matrix
+from showroom.assets.weaves import generate_assets, render_swatch
 from showroom.errors import InputError
 
 ALL_WEAVES = list(WEAVES) + ["twill:2/1", "twill:3/1", "satin:5/3", "satin:8/3", "rhomb:2/2/4"]

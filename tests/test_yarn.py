@@ -66,7 +66,7 @@ def test_single_bounce_weights_are_the_dye_under_d65():
 @pytest.mark.parametrize("fabric,pattern", [("plain", "plain"), ("twill", "twill:2/2"),
                                             ("satin", "satin:5/2")])
 def test_woven_yarns_cross_as_the_weave_matrix_says(fabric, pattern):
-    from showroom.assets.weaves import weave_matrix
+    from showroom.assets.weave_patterns import weave_matrix
 
     m = weave_matrix(pattern)  # row = weft pick, column = warp end, 1 = warp over weft
     lines, floor = yarns.yarn_centrelines(fabric, half=2.0)

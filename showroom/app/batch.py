@@ -67,10 +67,9 @@ from ..errors import InputError
 
 # The worker's side and the executors live in their own modules; their names stay importable here.
 from .batch_executors import DaskExecutor, LocalPool, WorkerLost, open_executor  # noqa: F401
-from .batch_worker import RenderOutcome, _prepare_worker, render_job  # noqa: F401
+from .batch_worker import RenderOutcome, prepare_worker, render_job  # noqa: F401
 
-__all__ = ["MARKER", "RenderOutcome", "BatchSummary", "render_job", "LocalPool",
-           "DaskExecutor", "open_executor", "run_batch", "check_cached"]
+__all__ = ["MARKER", "BatchSummary", "run_batch", "check_cached"]
 
 log = logging.getLogger("showroom")
 
@@ -166,7 +165,7 @@ def _thumbnail(xyz: np.ndarray, size: int) -> np.ndarray | None:
 def _write_outputs(job, outcome: RenderOutcome, out: Path) -> dict:
     """The job's files, each renamed into place when complete, then its sidecar."""
     from ..render.mitsuba.render import xyz_to_outputs
-    from .common import write_json
+    from ..io.jsonio import write_json
 
     stem = out / job.stem
     stem.parent.mkdir(parents=True, exist_ok=True)
@@ -235,8 +234,8 @@ def _csv_row(r: dict) -> dict:
 
 def write_manifest(out: Path, catalogue: Any, records: list[dict], summary: dict) -> None:
     """``manifest.json`` and ``manifest.csv`` (one row per output), both atomic."""
-    from ..io.images import atomic_path
-    from .common import write_json
+    from ..io.atomic import atomic_path
+    from ..io.jsonio import write_json
 
     write_json(out / "manifest.json", {
         "catalogue": {"name": catalogue.name, "path": str(catalogue.path),
@@ -278,8 +277,8 @@ def _crossval_caption(cv: dict) -> str:
 def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
                         summary: dict) -> Path:
     """``index.html``: one row per product × colourway × view, one column per illuminant."""
-    from ..io.images import atomic_path
-    from .report import Report
+    from ..io.atomic import atomic_path
+    from ..io.report import Report
 
     report = Report(f"showroom batch: {catalogue.name}", out)
     if catalogue.description:

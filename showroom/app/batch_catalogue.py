@@ -188,7 +188,7 @@ def renderer_version(backend: str) -> str:
     """``showroom X; mitsuba Y; batch N``: what a change of re-renders everything."""
     from importlib import metadata
 
-    from .. import __version__
+    from ..version import __version__
 
     dist = {"mitsuba": "mitsuba", "pyrender": "pyrender"}.get(backend, backend)
     try:

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from .batch_worker import _watch_parent
+from .batch_worker import watch_parent
 
 __all__ = ["WorkerLost", "LocalPool", "DaskExecutor", "open_executor"]
 
@@ -27,7 +27,7 @@ class WorkerLost(RuntimeError):
 
 
 def _pool_init(parent: int) -> None:
-    _watch_parent(parent)
+    watch_parent(parent)
 
 
 def _pool_task(fn, job, threads: int, marks: str):

@@ -65,7 +65,7 @@ def worker_session():
     return session
 
 
-def _prepare_worker(threads: int) -> None:
+def prepare_worker(threads: int) -> None:
     """Dr.Jit's thread count, once per process (it fixes the film's summation order)."""
     if _WORKER["threads"] == threads:
         return
@@ -78,7 +78,7 @@ def _prepare_worker(threads: int) -> None:
     _WORKER["threads"] = threads
 
 
-def _watch_parent(parent: int) -> None:
+def watch_parent(parent: int) -> None:
     """Exit when the process that started this worker is gone (kill -9 of the batch)."""
     def loop():
         while True:
@@ -132,7 +132,7 @@ def render_job(job: Job, threads: int = 1, session: bool = True) -> RenderOutcom
     options = {}
     try:
         if job.backend == "mitsuba":
-            _prepare_worker(threads)
+            prepare_worker(threads)
             if session:
                 options["session"] = worker_session()
         result = render_scene(job.scene, backend=job.backend, progress=False, **options)

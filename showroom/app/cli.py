@@ -12,7 +12,7 @@ import logging
 import sys
 from collections.abc import Iterable, Sequence
 
-from .. import __version__
+from ..version import __version__
 from ..errors import ShowroomError
 
 # name → (module, one-line summary); each module defines register(subparsers) and run(args).

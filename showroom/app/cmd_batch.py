@@ -43,7 +43,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from .batch import open_executor, run_batch
+    from .batch_executors import open_executor
+    from .batch import run_batch
     from .batch_catalogue import load_catalogue
     from .common import print_json
 

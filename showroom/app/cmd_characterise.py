@@ -15,7 +15,7 @@ log = logging.getLogger("showroom")
 
 def register(sub) -> None:
     from ..characterisation.camera import CAMERA_METHODS, DEFAULT_REFERENCE
-    from ..characterisation.display import DISPLAY_MODELS
+    from ..characterisation.display_profile import DISPLAY_MODELS
 
     p = sub.add_parser(
         "characterise",
@@ -96,9 +96,8 @@ def run_display(args) -> int:
         characterise_display,
         classify_patches,
         read_display_measurements,
-        save_display_profile,
-        validate_model,
     )
+    from ..characterisation.display_profile import save_display_profile, validate_model
     from .common import check_output, print_json
 
     model = validate_model(args.model)
@@ -162,7 +161,7 @@ def _other_columns(table, used) -> list[int]:
 
 
 def run_apply(args) -> int:
-    from ..characterisation.display import load_display_profile
+    from ..characterisation.display_profile import load_display_profile
     from ..io.profiles import numeric_columns, read_table, write_csv
     from .common import check_output
 

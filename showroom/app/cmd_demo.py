@@ -123,8 +123,9 @@ def run(args) -> int:
     from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
     from ..texture.plots import write_texture_plots
     from ..validate.compare import compare_images, compare_with_map, write_delta_e_map
-    from .common import progress, write_json
-    from .report import Report
+    from .common import progress
+    from ..io.jsonio import write_json
+    from ..io.report import Report
 
     if args.size < 64 or args.size > 4096:
         raise InputError(f"--size {args.size}: choose 64 to 4096 pixels")

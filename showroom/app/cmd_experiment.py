@@ -78,7 +78,7 @@ def run_generate(args) -> int:
 
     profile = None
     if args.display:
-        from ..characterisation.display import load_display_profile
+        from ..characterisation.display_profile import load_display_profile
 
         profile = load_display_profile(args.display)
     try:
@@ -145,8 +145,9 @@ def run_serve(args) -> int:
 
 
 def run_analyse(args) -> int:
-    from ..perception.experiment import (analyse_experiment, load_all_answers, load_design,
-                                         write_experiment_plots)
+    from ..perception.experiment_analysis import analyse_experiment, write_experiment_plots
+    from ..perception.experiment_answers import load_all_answers
+    from ..perception.experiment import load_design
     from .common import print_json
 
     design = load_design(args.expdir)

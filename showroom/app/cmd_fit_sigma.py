@@ -20,7 +20,8 @@ def run(args) -> int:
     from ..errors import InputError
     from ..io.images import read_image, read_mask
     from ..texture.sigma import fit_sigma_relation, sample_statistics
-    from .common import check_output, print_json, progress, write_json
+    from .common import check_output, print_json, progress
+    from ..io.jsonio import write_json
 
     masks = args.mask or []
     if len(masks) not in (0, 1, len(args.images)):

@@ -161,7 +161,7 @@ def _file_digest(path, cache: dict) -> str:
 
 def _job_key(args, src, target: _Target, dst: Path, digests: dict) -> str:
     """What an output was made from: input bytes, target, method, options, package version."""
-    from .. import __version__
+    from ..version import __version__
 
     parts = [__version__, _file_digest(src, digests), target.text, args.method.lower(),
              str(args.sigma), _file_digest(args.relation, digests), str(args.ridge),
@@ -216,7 +216,8 @@ def accuracy_line(method: str, acc: dict | None) -> str:
 
 
 def run(args) -> int:
-    from ..io.images import clean_partials, read_image, read_job_key, read_mask, write_image
+    from ..io.atomic import clean_partials
+    from ..io.images import read_image, read_job_key, read_mask, write_image
     from ..texture.engine import recolour_image
     from ..texture.mapping import validate_method
     from .common import DISPLAY_NOTE, encode_for_display, load_display, print_json, progress

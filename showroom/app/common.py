@@ -8,10 +8,17 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from ..io.jsonio import to_jsonable, write_json  # re-exported: the JSON helpers live in io
+from ..io.jsonio import to_jsonable  # re-exported: the JSON helpers live in io
 
-__all__ = ["check_output", "check_writable", "progress", "print_json", "to_jsonable", "write_json",
-           "add_display_argument", "load_display", "encode_for_display"]
+__all__ = [
+    "check_output",
+    "check_writable",
+    "progress",
+    "print_json",
+    "add_display_argument",
+    "load_display",
+    "encode_for_display",
+]
 
 
 def _same(a: Path, b: Path) -> bool:
@@ -95,7 +102,7 @@ def load_display(path):
     """The :class:`~showroom.characterisation.display.DisplayProfile` at ``path``, or ``None``."""
     if path is None:
         return None
-    from ..characterisation.display import load_display_profile
+    from ..characterisation.display_profile import load_display_profile
 
     return load_display_profile(path)
 

@@ -20,10 +20,9 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from ..errors import InputError
 from ..io.jsonio import to_jsonable
-from ..perception.experiment import (
-    WEB_FILES,
+from ..perception.experiment import WEB_FILES, load_design
+from ..perception.experiment_answers import (
     SubmissionError,
-    load_design,
     read_answers,
     save_answers,
     trial_order,

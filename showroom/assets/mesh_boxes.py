@@ -12,13 +12,13 @@ import numpy as np
 
 from ..errors import InputError
 from .mesh_build import (
-    _concatenate,
-    _count,
-    _finish,
-    _grid_faces,
-    _outward,
-    _positive,
-    _uv_length,
+    concatenate_meshes,
+    require_count,
+    finish_mesh,
+    grid_faces,
+    outward_normals,
+    require_positive,
+    uv_length_for,
 )
 
 __all__ = ["rounded_box", "cushion", "sofa"]
@@ -61,8 +61,8 @@ def _rounded_box_parts(half, radius, per_metre, round_steps, uv_length, centre=(
                 q = c + radius * d / np.linalg.norm(d, axis=1, keepdims=True)
             else:
                 q = p
-            f = _grid_faces(len(sb) - 1, len(sa) - 1)
-            f = _outward(q, f, np.zeros(3))
+            f = grid_faces(len(sb) - 1, len(sa) - 1)
+            f = outward_normals(q, f, np.zeros(3))
             # u, v: face-plane coordinates (arc length of the flat box), from the face's corner.
             t = np.stack([(ga.ravel() + half[a]), (gb.ravel() + half[b])], 1) / uv_length
             verts.append(q)
@@ -90,14 +90,14 @@ def rounded_box(
     """A box ``width × height × depth`` (x, y, z) centred at the origin, its edges and corners
     rounded with ``radius``; ``per_metre`` divisions of the flat parts, ``round_steps`` per face
     across each rounded edge."""
-    _positive("rounded_box", width=width, height=height, depth=depth, per_metre=per_metre)
-    _count("rounded_box", round_steps=round_steps)
+    require_positive("rounded_box", width=width, height=height, depth=depth, per_metre=per_metre)
+    require_count("rounded_box", round_steps=round_steps)
     if not 0 <= radius <= 0.5 * min(width, height, depth):
         raise InputError("rounded_box: radius must lie between 0 and half the smallest side")
-    L = _uv_length(uv_length, "rounded_box", width, height, depth)
+    L = uv_length_for(uv_length, "rounded_box", width, height, depth)
     v, f, t = _rounded_box_parts((width / 2, height / 2, depth / 2), radius, per_metre,
                                  round_steps, L)
-    return _finish(v, f, t, closed=True, name="rounded_box")
+    return finish_mesh(v, f, t, closed=True, name="rounded_box")
 
 
 
@@ -115,17 +115,17 @@ def cushion(
     """A filled cushion ``width × height`` (x, y) and ``thickness`` (z) at its centre, centred at
     the origin: a rounded box (edge ``radius``, default 0.45 × thickness) whose thickness falls
     towards the rim by the fraction ``puff`` (0 = a box, 0.5 = half as thick at the edges)."""
-    _positive("cushion", width=width, height=height, thickness=thickness, per_metre=per_metre)
-    _count("cushion", round_steps=round_steps)
+    require_positive("cushion", width=width, height=height, thickness=thickness, per_metre=per_metre)
+    require_count("cushion", round_steps=round_steps)
     if not 0 <= puff < 0.9:
         raise InputError("cushion: puff must lie in 0-0.9")
     r = 0.45 * thickness if radius is None else float(radius)
     if not 0 <= r <= 0.5 * min(width, height, thickness):
         raise InputError("cushion: radius must lie between 0 and half the thickness")
-    L = _uv_length(uv_length, "cushion", width, height)
+    L = uv_length_for(uv_length, "cushion", width, height)
     v, f, t = _rounded_box_parts((width / 2, height / 2, thickness / 2), r, per_metre,
                                  round_steps, L, puff=puff)
-    return _finish(v, f, t, closed=True, name="cushion")
+    return finish_mesh(v, f, t, closed=True, name="cushion")
 
 
 def sofa(
@@ -146,16 +146,16 @@ def sofa(
     cushions, standing on y = 0, centred in x, the seat facing +Z.  Separate closed shells that
     touch and overlap (as upholstery parts do) but share no faces; 27k triangles at the
     defaults."""
-    _positive("sofa", width=width, depth=depth, height=height, seat_height=seat_height,
+    require_positive("sofa", width=width, depth=depth, height=height, seat_height=seat_height,
               arm_width=arm_width, arm_height=arm_height, back_depth=back_depth,
               per_metre=per_metre)
-    _count("sofa", round_steps=round_steps)
+    require_count("sofa", round_steps=round_steps)
     if not (isinstance(seat_cushions, int) and 0 <= seat_cushions <= 6):
         raise InputError("sofa: seat_cushions must be a whole number in 0-6")
     if not (seat_height < arm_height <= height and 2 * arm_width < width and back_depth < depth):
         raise InputError("sofa: need seat_height < arm_height <= height, two arms narrower "
                          "than the sofa and a back shallower than it")
-    L = _uv_length(uv_length, "sofa", width, depth, height)
+    L = uv_length_for(uv_length, "sofa", width, depth, height)
     base_h = seat_height - (0.12 if seat_cushions else 0.0)
     parts = []
 
@@ -182,6 +182,6 @@ def sofa(
             v, f, t = _rounded_box_parts((cw / 2 - 0.005, cd / 2 - 0.005, 0.065), 0.05,
                                          per_metre, round_steps, L, puff=0.3)
             v = np.stack([v[:, 0] + x, v[:, 2] + base_h + 0.06, -v[:, 1] + back_depth / 2], 1)
-            f = _outward(v, f, np.array([x, base_h + 0.06, back_depth / 2]))
+            f = outward_normals(v, f, np.array([x, base_h + 0.06, back_depth / 2]))
             parts.append((v, f, t))
-    return _concatenate(parts, closed=True, name="sofa")
+    return concatenate_meshes(parts, closed=True, name="sofa")

@@ -20,7 +20,7 @@ def _trimesh():
     return trimesh
 
 
-def _grid_faces(nv: int, nu: int) -> np.ndarray:
+def grid_faces(nv: int, nu: int) -> np.ndarray:
     """Triangles of a ``(nv + 1) × (nu + 1)`` vertex grid (row-major), counter-clockwise when
     columns run along +x and rows along +y (normal +z)."""
     i, j = np.meshgrid(np.arange(nv), np.arange(nu), indexing="ij")
@@ -40,7 +40,7 @@ def _merged_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.asarray(merged.vertex_normals)[inverse]
 
 
-def _finish(vertices, faces, uv, *, closed: bool, name: str, normals=None):
+def finish_mesh(vertices, faces, uv, *, closed: bool, name: str, normals=None):
     """A Trimesh with UVs and unit vertex normals; a closed mesh is turned outward if needed."""
     trimesh = _trimesh()
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
@@ -63,7 +63,7 @@ def _finish(vertices, faces, uv, *, closed: bool, name: str, normals=None):
     return mesh
 
 
-def _concatenate(parts, *, closed: bool, name: str):
+def concatenate_meshes(parts, *, closed: bool, name: str):
     """One mesh from several ``(vertices, faces, uv)`` parts (separate shells)."""
     vs, fs, uvs, offset = [], [], [], 0
     for v, f, t in parts:
@@ -71,11 +71,11 @@ def _concatenate(parts, *, closed: bool, name: str):
         fs.append(f + offset)
         uvs.append(t)
         offset += len(v)
-    return _finish(np.concatenate(vs), np.concatenate(fs), np.concatenate(uvs),
+    return finish_mesh(np.concatenate(vs), np.concatenate(fs), np.concatenate(uvs),
                    closed=closed, name=name)
 
 
-def _outward(vertices, faces, centre) -> np.ndarray:
+def outward_normals(vertices, faces, centre) -> np.ndarray:
     """Faces of one shell wound so that their normals point away from ``centre``."""
     tri = vertices[faces]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -84,20 +84,20 @@ def _outward(vertices, faces, centre) -> np.ndarray:
     return faces
 
 
-def _positive(name: str, **values) -> None:
+def require_positive(name: str, **values) -> None:
     for key, v in values.items():
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise InputError(f"{name}: {key} must be a positive number of metres, not {v!r}")
 
 
-def _count(name: str, **values) -> None:
+def require_count(name: str, **values) -> None:
     for key, v in values.items():
         if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 1 <= v <= 4096):
             raise InputError(f"{name}: {key} must be a whole number in 1-4096, not {v!r}")
 
 
-def _uv_length(uv_length, name: str, *dims: float) -> float:
+def uv_length_for(uv_length, name: str, *dims: float) -> float:
     if uv_length is None:
         return float(max(dims))
-    _positive(name, uv_length=uv_length)
+    require_positive(name, uv_length=uv_length)
     return float(uv_length)

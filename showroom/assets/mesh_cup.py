@@ -12,10 +12,10 @@ import numpy as np
 
 from ..errors import InputError
 from .mesh_build import (
-    _concatenate,
-    _count,
-    _grid_faces,
-    _positive,
+    concatenate_meshes,
+    require_count,
+    grid_faces,
+    require_positive,
 )
 
 __all__ = ["cup"]
@@ -85,7 +85,7 @@ def _lathe(profile: np.ndarray, segments: int):
     n = segments + 1
     for row in (0, k - 1):
         uv[row * n : row * n + segments, 0] = (np.arange(segments) + 0.5) / segments
-    faces = _grid_faces(k - 1, segments)
+    faces = grid_faces(k - 1, segments)
     a = faces.reshape(2, k - 1, segments, 3)
     keep_lower = np.ones((k - 1, segments), bool)
     keep_upper = np.ones((k - 1, segments), bool)
@@ -109,7 +109,7 @@ def _tube_along_arc(centre, radius, angle0, angle1, tube_radius, n_along, n_arou
     verts = (axis_pts[:, None, :] + tube_radius * ring).reshape(-1, 3)
     uv = np.stack(np.broadcast_arrays((psi / (2 * np.pi))[None, :],
                                       np.linspace(0, 1, n_along + 1)[:, None]), -1).reshape(-1, 2)
-    faces = _grid_faces(n_along, n_around)
+    faces = grid_faces(n_along, n_around)
     # caps: a fan from each end's centre
     ends = []
     base = len(verts)
@@ -172,9 +172,9 @@ def cup(
     y = 0 with its axis along +Y.  ``handle`` adds a C-shaped closed tube whose ends are buried in
     the wall (a second shell).  About ``270 × segments`` triangles (17k at 64).
     """
-    _positive("cup", height=height, radius_top=radius_top, radius_bottom=radius_bottom,
+    require_positive("cup", height=height, radius_top=radius_top, radius_bottom=radius_bottom,
               wall=wall, base=base, fillet=fillet)
-    _count("cup", segments=segments)
+    require_count("cup", segments=segments)
     if lip < 0 or not math.isfinite(lip):
         raise InputError(f"cup: lip must be zero or a positive number of metres, not {lip!r}")
     if wall >= 0.5 * min(radius_top, radius_bottom) or base >= 0.5 * height:
@@ -202,7 +202,7 @@ def cup(
     verts, faces, uv = _lathe(profile, segments)
     parts = [(verts, faces, uv)]
     if handle:
-        _positive("cup", handle_height=handle_height, handle_reach=handle_reach,
+        require_positive("cup", handle_height=handle_height, handle_reach=handle_reach,
                   handle_thickness=handle_thickness)
         yc = 0.55 * height
         hr = 0.5 * handle_height
@@ -214,4 +214,4 @@ def cup(
         if _signed_volume(verts, faces) < 0:
             parts[0] = (verts, faces[:, ::-1].copy(), uv)
         parts.append((hv, hf, huv))
-    return _concatenate(parts, closed=True, name="cup")
+    return concatenate_meshes(parts, closed=True, name="cup")

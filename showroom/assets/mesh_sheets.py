@@ -12,11 +12,11 @@ import numpy as np
 
 from ..errors import InputError
 from .mesh_build import (
-    _count,
-    _finish,
-    _grid_faces,
-    _positive,
-    _uv_length,
+    require_count,
+    finish_mesh,
+    grid_faces,
+    require_positive,
+    uv_length_for,
 )
 
 __all__ = ["patch", "wall", "floor", "curtain", "drape"]
@@ -26,53 +26,53 @@ def _sheet(x, y, z, uv, name: str):
     """A grid sheet from ``(rows, cols)`` coordinate arrays; faces counter-clockwise in (x, y)."""
     rows, cols = x.shape
     verts = np.stack([x, y, z], -1).reshape(-1, 3)
-    faces = _grid_faces(rows - 1, cols - 1)
-    return _finish(verts, faces, uv.reshape(-1, 2), closed=False, name=name)
+    faces = grid_faces(rows - 1, cols - 1)
+    return finish_mesh(verts, faces, uv.reshape(-1, 2), closed=False, name=name)
 
 
 def patch(size: float = 1.0, divisions: int = 1):
     """A flat square ``size × size`` in the z = 0 plane, centred, facing +Z (the camera), UVs
     [0, 1]²: the renderer's colorimetry check (a head-on patch of known reflectance)."""
-    _positive("patch", size=size)
-    _count("patch", divisions=divisions)
+    require_positive("patch", size=size)
+    require_count("patch", divisions=divisions)
     s = np.linspace(0.0, 1.0, divisions + 1)
     gu, gv = np.meshgrid(s, s)
     x, y = (gu - 0.5) * size, (gv - 0.5) * size
     normals = np.tile([0.0, 0.0, 1.0], (x.size, 1))
     verts = np.stack([x, y, np.zeros_like(x)], -1).reshape(-1, 3)
-    return _finish(verts, _grid_faces(divisions, divisions), np.stack([gu, gv], -1).reshape(-1, 2),
+    return finish_mesh(verts, grid_faces(divisions, divisions), np.stack([gu, gv], -1).reshape(-1, 2),
                    closed=False, name="patch", normals=normals)
 
 
 def wall(width: float = 4.0, height: float = 2.6, divisions: int = 4,
          uv_length: float | None = None):
     """A wall ``width`` (x, centred) × ``height`` (y from 0) in the z = 0 plane, facing +Z."""
-    _positive("wall", width=width, height=height)
-    _count("wall", divisions=divisions)
-    L = _uv_length(uv_length, "wall", width, height)
+    require_positive("wall", width=width, height=height)
+    require_count("wall", divisions=divisions)
+    L = uv_length_for(uv_length, "wall", width, height)
     gu, gv = np.meshgrid(np.linspace(0, 1, divisions + 1), np.linspace(0, 1, divisions + 1))
     x, y = (gu - 0.5) * width, gv * height
     uv = np.stack([gu * width, gv * height], -1) / L
     verts = np.stack([x, y, np.zeros_like(x)], -1).reshape(-1, 3)
     normals = np.tile([0.0, 0.0, 1.0], (x.size, 1))
-    return _finish(verts, _grid_faces(divisions, divisions), uv.reshape(-1, 2), closed=False,
+    return finish_mesh(verts, grid_faces(divisions, divisions), uv.reshape(-1, 2), closed=False,
                    name="wall", normals=normals)
 
 
 def floor(width: float = 4.0, depth: float = 4.0, divisions: int = 4,
           uv_length: float | None = None):
     """A floor ``width`` (x) × ``depth`` (z), centred, in the y = 0 plane, facing +Y."""
-    _positive("floor", width=width, depth=depth)
-    _count("floor", divisions=divisions)
-    L = _uv_length(uv_length, "floor", width, depth)
+    require_positive("floor", width=width, depth=depth)
+    require_count("floor", divisions=divisions)
+    L = uv_length_for(uv_length, "floor", width, depth)
     gu, gv = np.meshgrid(np.linspace(0, 1, divisions + 1), np.linspace(0, 1, divisions + 1))
     # rows run towards −z so that the grid's counter-clockwise winding faces +y
     x, z = (gu - 0.5) * width, (0.5 - gv) * depth
     uv = np.stack([gu * width, gv * depth], -1) / L
     verts = np.stack([x, np.zeros_like(x), z], -1).reshape(-1, 3)
     normals = np.tile([0.0, 1.0, 0.0], (x.size, 1))
-    faces = _grid_faces(divisions, divisions)
-    return _finish(verts, faces, uv.reshape(-1, 2), closed=False, name="floor", normals=normals)
+    faces = grid_faces(divisions, divisions)
+    return finish_mesh(verts, faces, uv.reshape(-1, 2), closed=False, name="floor", normals=normals)
 
 
 def curtain(
@@ -93,8 +93,8 @@ def curtain(
     by the folding), ``v`` the height, both over ``uv_length`` (default the flat cloth's larger
     side).
     """
-    _positive("curtain", width=width, height=height, depth=depth)
-    _count("curtain", pleats=pleats, per_pleat=per_pleat, rows=rows)
+    require_positive("curtain", width=width, height=height, depth=depth)
+    require_count("curtain", pleats=pleats, per_pleat=per_pleat, rows=rows)
     if not 0 <= flare <= 3:
         raise InputError("curtain: flare must lie in 0-3")
     cols = pleats * per_pleat
@@ -109,7 +109,7 @@ def curtain(
     seg = np.hypot(np.diff(x, axis=1), np.diff(z, axis=1))
     arc = np.concatenate([np.zeros((rows + 1, 1)), np.cumsum(seg, axis=1)], axis=1)
     flat_width = float(arc[:, -1].max())
-    L = _uv_length(uv_length, "curtain", flat_width, height)
+    L = uv_length_for(uv_length, "curtain", flat_width, height)
     uv = np.stack([arc, y], -1) / L
     return _sheet(x, y, z, uv, "curtain")
 
@@ -139,8 +139,8 @@ def drape(
     ``floor_height`` (None: no floor) spreads out on the floor.  ``uv`` is the flat cloth's own
     coordinates over ``uv_length`` (default ``size``: [0, 1]²).
     """
-    _positive("drape", size=size, radius=radius, top=top, hang=hang)
-    _count("drape", folds=folds, resolution=resolution)
+    require_positive("drape", size=size, radius=radius, top=top, hang=hang)
+    require_count("drape", folds=folds, resolution=resolution)
     if support not in ("disc", "sphere"):
         raise InputError(f"drape: unknown support {support!r}; choose one of: disc, sphere")
     if support == "sphere" and not 5.0 <= contact <= 90.0:
@@ -189,9 +189,9 @@ def drape(
         r = r + below  # the length that would pass the floor lies out on it
     x = r * np.cos(phi)
     z = r * np.sin(phi)
-    uv = np.stack([gu, gv], -1) * (size / _uv_length(uv_length, "drape", size))
+    uv = np.stack([gu, gv], -1) * (size / uv_length_for(uv_length, "drape", size))
     verts = np.stack([x, y, z], -1).reshape(-1, 3)
-    faces = _grid_faces(resolution, resolution)
+    faces = grid_faces(resolution, resolution)
     # The grid maps (cx, cy) → (x, −z) near the centre, so its faces are counter-clockwise seen
     # from +y, like the floor's: the top of the cloth faces up.
-    return _finish(verts, faces, uv.reshape(-1, 2), closed=False, name="drape")
+    return finish_mesh(verts, faces, uv.reshape(-1, 2), closed=False, name="drape")

@@ -37,21 +37,7 @@ from .mesh_boxes import cushion, rounded_box, sofa
 from .mesh_cup import cup
 from .mesh_sheets import curtain, drape, floor, patch, wall
 
-__all__ = [
-    "MESH_GENERATORS",
-    "generate_mesh",
-    "generator_parameters",
-    "write_mesh",
-    "cup",
-    "rounded_box",
-    "cushion",
-    "sofa",
-    "curtain",
-    "drape",
-    "floor",
-    "wall",
-    "patch",
-]
+__all__ = ["MESH_GENERATORS", "generate_mesh", "generator_parameters", "write_mesh"]
 
 
 # --- registry ------------------------------------------------------------------------------------
@@ -119,7 +105,7 @@ def write_mesh(mesh, path: str | Path, uv_origin: str = "bottom-left") -> Path:
     top-left: it flips an OBJ's ``vt`` on loading but takes a PLY's ``u, v`` as they are
     (measured with mitsuba 3.9), so a PLY meant for Mitsuba wants ``uv_origin="top-left"``.
     """
-    from ..io.images import atomic_path
+    from ..io.atomic import atomic_path
 
     path = Path(path)
     suffix = path.suffix.lower()

@@ -39,7 +39,7 @@ def fabric_photo(path: Path, *, weave: str = PHOTO_WEAVE, colourway: str = PHOTO
     from ..io.images import write_image
     from ..render.backends import render_scene
     from ..io.scene_toml import load_scene
-    from ..validate.crossval import scene_light, to_device
+    from ..validate.scene_white import scene_light, to_device
     from ..io.bundled import scenes_dir
     from ..validate.crossval_fabric import swatch_scene
 

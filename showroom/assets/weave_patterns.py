@@ -81,7 +81,7 @@ WEAVES: dict[str, WeaveSpec] = {
 }
 
 
-def _parse_pattern(pattern: str) -> tuple[WeaveSpec, tuple[int, ...], str]:
+def parse_pattern(pattern: str) -> tuple[WeaveSpec, tuple[int, ...], str]:
     text = str(pattern).strip().lower()
     name, _, params = text.partition(":")
     if name not in WEAVES:
@@ -110,7 +110,7 @@ def weave_matrix(pattern: str) -> np.ndarray:
     :class:`InputError` listing the choices for an unknown name or a weave that does not hold
     together (a row or column without an interlacing).
     """
-    spec, numbers, canonical = _parse_pattern(pattern)
+    spec, numbers, canonical = parse_pattern(pattern)
     if numbers and (sum(numbers[:2]) if spec.name != "satin" else numbers[0]) > MAX_REPEAT:
         raise InputError(f"weave {canonical!r}: at most {MAX_REPEAT} ends in a repeat")
     if spec.name == "rhomb" and numbers[2] > MAX_REPEAT // 2:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from .weave_patterns import _parse_pattern, float_lengths, weave_matrix
+from .weave_patterns import parse_pattern, float_lengths, weave_matrix
 
 __all__ = ["ALPHA_PNG_SCALE", "WeaveMaps", "weave_maps", "normals_from_height"]
 
@@ -148,7 +148,7 @@ def weave_maps(
     if not (yarn_px > 0 and 0.3 <= yarn_width <= 1.0 and undulation >= 0):
         raise InputError("yarn_px must be positive and yarn_width in 0.3-1.0")
     matrix = weave_matrix(pattern)
-    canonical = _parse_pattern(pattern)[2]
+    canonical = parse_pattern(pattern)[2]
     r_rep, c_rep = matrix.shape
     if repeat_px is not None:
         yarn_px = float(repeat_px) / max(r_rep, c_rep)

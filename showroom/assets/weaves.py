@@ -42,22 +42,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..version import __version__
-from .weave_patterns import WEAVES, WeaveSpec, _parse_pattern, float_lengths, weave_matrix
-from .weave_surface import ALPHA_PNG_SCALE, WeaveMaps, normals_from_height, weave_maps
+from .weave_patterns import WEAVES, parse_pattern
+from .weave_surface import ALPHA_PNG_SCALE, WeaveMaps, weave_maps
 
-__all__ = [
-    "WEAVES",
-    "WeaveSpec",
-    "weave_matrix",
-    "float_lengths",
-    "WeaveMaps",
-    "weave_maps",
-    "normals_from_height",
-    "render_swatch",
-    "COLOURWAYS",
-    "ALPHA_PNG_SCALE",
-    "generate_assets",
-]
+__all__ = ["render_swatch", "COLOURWAYS", "generate_assets"]
 
 # Textile colourways as CIELAB targets, D65 and the CIE 1964 10° observer (the textile default).
 COLOURWAYS = {
@@ -131,9 +119,9 @@ def render_swatch(
 # --- files -------------------------------------------------------------------------------------
 
 
-def _stem(pattern: str) -> str:
+def pattern_stem(pattern: str) -> str:
     """File-name stem: the weave's name, with its parameters where they are not the default."""
-    spec, numbers, canonical = _parse_pattern(pattern)
+    spec, numbers, canonical = parse_pattern(pattern)
     if canonical.partition(":")[2] == spec.default:
         return spec.name
     return canonical.replace(":", "-").replace("/", "-")
@@ -176,7 +164,7 @@ def generate_assets(
     kappa = float(interreflection)
     names = list(WEAVES) if weaves is None else list(weaves)
     colourways = dict(COLOURWAYS if colourways is None else colourways)
-    stems = [_stem(p) for p in names]  # validates every weave before anything is written
+    stems = [pattern_stem(p) for p in names]  # validates every weave before anything is written
     if len(set(stems)) != len(stems):
         raise InputError(f"weaves {', '.join(names)}: the same weave is named twice")
     for cw in colourways:
@@ -217,7 +205,7 @@ def generate_assets(
     try:
         for pattern in names if progress is None else progress(names):
             maps = weave_maps(pattern, (size, size), yarn_px=yarn_px, seed=seed)
-            stem = _stem(pattern)
+            stem = pattern_stem(pattern)
             files = {k: f"{stem}_{k}.png" for k in ("height", "normal", "alpha", "beta")}
             stage(files["height"], _grey3(maps.height), "uint16", "linear")
             stage(files["normal"], maps.normal * 0.5 + 0.5, "uint8", "linear")

@@ -217,7 +217,7 @@ def _crossing_profile(states: np.ndarray, t: np.ndarray) -> np.ndarray:
 def _woven(fabric: str, model: YarnModel, half: float, rng):
     """Centrelines ``[(kind, index, points (n, 3), arc length (n,))]`` of the warp ends (along y
     at x = index) and weft picks (along x at y = index), and the backing height."""
-    from .weaves import weave_matrix
+    from .weave_patterns import weave_matrix
 
     m = weave_matrix(WOVEN[fabric])  # (R picks, C ends), 1 = warp over weft
     rows, cols = m.shape

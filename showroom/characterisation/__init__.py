@@ -15,15 +15,13 @@ from .camera import (
     save_camera_model,
 )
 from .chart import COLORCHECKER_LAYOUT, ChartLayout, patch_means, sample_chart
-from .display import (
+from .display_profile import (
     DISPLAY_MODELS,
     DisplayProfile,
-    characterise_display,
-    fit_display,
     load_display_profile,
-    read_display_measurements,
     save_display_profile,
 )
+from .display import characterise_display, fit_display, read_display_measurements
 
 __all__ = [
     "CAMERA_METHODS",

@@ -62,32 +62,22 @@ from ..io.profiles import numeric_columns, read_table
 
 # The model (curves, profile, its file) lives in display_profile; its names stay importable here.
 from .display_profile import (
-    _CHANNELS,
-    DISPLAY_MODELS,
+    CHANNELS,
     GAMUT_TOLERANCE,  # noqa: F401  (re-exported)
     LOADING_BOUNDS,
-    PROFILE_FORMAT,
     DisplayProfile,
     GOGCurve,
     LUTCurve,
-    _forward,
-    _pool_adjacent_violators,
-    load_display_profile,
-    save_display_profile,
+    forward_model,
+    pool_adjacent_violators,
     validate_model,
 )
 
 __all__ = [
-    "DISPLAY_MODELS",
-    "PROFILE_FORMAT",
     "MIN_RAMP_LEVELS",
     "MONOTONIC_TOLERANCE",
     "DisplayMeasurements",
     "PatchSets",
-    "GOGCurve",
-    "LUTCurve",
-    "DisplayProfile",
-    "validate_model",
     "read_display_measurements",
     "infer_bit_depth",
     "classify_patches",
@@ -95,8 +85,6 @@ __all__ = [
     "fit_display",
     "evaluate_display",
     "characterise_display",
-    "load_display_profile",
-    "save_display_profile",
 ]
 
 # Ramp levels a channel needs strictly between black and full drive, after any hold-out: the GOG
@@ -273,7 +261,7 @@ def _lut_channel(levels_x, means, counts) -> LUTCurve:
     w = np.concatenate([[1e9], counts.astype(np.float64), [1e9]])  # the end points are exact
     keep = np.concatenate([[True], np.diff(x) > 0])
     x, y, w = x[keep], y[keep], w[keep]
-    return LUTCurve(x, np.clip(_pool_adjacent_violators(y, w), 0.0, 1.0))
+    return LUTCurve(x, np.clip(pool_adjacent_violators(y, w), 0.0, 1.0))
 
 
 def _unload(m, a):
@@ -312,7 +300,7 @@ def _fit_in_lab(model, d_fit, x_fit, white, top, matrix, black, curves, ramp_dat
 
     def predict(curve_list, a):
         L = np.stack([curve_list[c](xs[:, c]) for c in range(3)], axis=-1)
-        return _forward(L, matrix / (1.0 - a), a, black)
+        return forward_model(L, matrix / (1.0 - a), a, black)
 
     lo, hi = LOADING_BOUNDS
     if model == "gog":
@@ -363,7 +351,7 @@ def fit_display(drive: ArrayLike, xyz: ArrayLike, model: str = "gog",
     sets = classify_patches(d, n)
     if sets.black.size == 0:
         raise InputError("no black patch (drive 0,0,0): it is needed for XYZ_black", path)
-    missing = [ch for ch, f in zip(_CHANNELS, sets.full) if f.size == 0]
+    missing = [ch for ch, f in zip(CHANNELS, sets.full) if f.size == 0]
     if missing:
         raise InputError(f"no full-drive patch ({top}) for channel(s) {', '.join(missing)}: the "
                          "primaries' XYZ define the matrix", path)
@@ -375,7 +363,7 @@ def fit_display(drive: ArrayLike, xyz: ArrayLike, model: str = "gog",
                          "positive luminance above black", path)
     scalars = (x - black) @ np.linalg.inv(matrix).T
     curves, fit_notes, crosstalk = [], [], 0.0
-    for c, ch in enumerate(_CHANNELS):
+    for c, ch in enumerate(CHANNELS):
         ramp = sets.intermediate(c)
         if ramp.size:
             others = [k for k in range(3) if k != c]
@@ -457,7 +445,7 @@ def _holdout_mask(d, sets: PatchSets, fraction: float, seed: int):
     train = np.ones(len(d), dtype=bool)
     train[sets.mixtures] = False
     capped = []
-    for c, ch in enumerate(_CHANNELS):
+    for c, ch in enumerate(CHANNELS):
         ramp = sets.intermediate(c)
         levels = np.unique(d[ramp, c])
         k = int(round(fraction * levels.size))

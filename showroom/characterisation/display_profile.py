@@ -42,7 +42,7 @@ PROFILE_FORMAT = "showroom display profile"
 GAMUT_TOLERANCE = 1e-6
 # The load coefficients' bounds: a patch dims by at most 30 % (or brightens by 10 %).
 LOADING_BOUNDS = (-0.1, 0.3)
-_CHANNELS = ("R", "G", "B")
+CHANNELS = ("R", "G", "B")
 _INVERSE_GRID = 1 << 16  # samples of a LUT curve for the first guess of its inverse
 
 
@@ -125,7 +125,7 @@ class LUTCurve:
         return {"drive": (self.x * top).tolist(), "scalar": self.scalar.tolist()}
 
 
-def _pool_adjacent_violators(y: np.ndarray, w: np.ndarray) -> np.ndarray:
+def pool_adjacent_violators(y: np.ndarray, w: np.ndarray) -> np.ndarray:
     """The weighted least-squares non-decreasing fit to ``y`` (isotonic regression, PAV)."""
     vals, wts, counts = [], [], []
     for yi, wi in zip(y, w):
@@ -211,7 +211,7 @@ class DisplayProfile:
     def forward(self, drive) -> np.ndarray:
         """Drive values → XYZ: ``M·L + XYZ_black`` (CIE 122-1996 eq. 1), with the load term
         ``(M_u·L)(1 − a·L) + XYZ_black`` where one was fitted."""
-        return _forward(self.scalars(drive), self.unloaded_matrix, self.loading, self.black)
+        return forward_model(self.scalars(drive), self.unloaded_matrix, self.loading, self.black)
 
     def scalars_of_XYZ(self, xyz) -> np.ndarray:
         """``L = M⁻¹(XYZ − XYZ_black)``, unclipped; with a load, ``q = M_u⁻¹(XYZ − XYZ_black)
@@ -288,7 +288,7 @@ class DisplayProfile:
     def parameters(self) -> dict:
         if self.model == "gog":
             return {k: [getattr(c, k) for c in self.curves] for k in ("gain", "offset", "gamma")}
-        return {ch: c.to_dict(self.max_drive) for ch, c in zip(_CHANNELS, self.curves)}
+        return {ch: c.to_dict(self.max_drive) for ch, c in zip(CHANNELS, self.curves)}
 
     def to_dict(self) -> dict:
         return {
@@ -302,7 +302,7 @@ class DisplayProfile:
                             "positive (Berns 1996; CIE 122-1996)" if self.model == "gog" else
                             "; L = PCHIP interpolation of the measured ramp")),
             "bit_depth": self.bit_depth,
-            "channels": list(_CHANNELS),
+            "channels": list(CHANNELS),
             "matrix": self.matrix.tolist(),
             "black": self.black.tolist(),
             "loading": self.loading.tolist(),
@@ -336,7 +336,7 @@ class DisplayProfile:
             else:
                 top = 2**n - 1
                 curves = tuple(LUTCurve(np.array(p[ch]["drive"], dtype=np.float64) / top,
-                                        p[ch]["scalar"]) for ch in _CHANNELS)
+                                        p[ch]["scalar"]) for ch in CHANNELS)
             loading = np.array(data.get("loading", [0.0, 0.0, 0.0]), dtype=np.float64)
             if loading.shape != (3,) or not np.all(np.isfinite(loading)):
                 raise InputError("loading must be three finite numbers")
@@ -361,6 +361,6 @@ def save_display_profile(profile: DisplayProfile, path: str | Path) -> None:
     write_json_document(path, to_jsonable(profile.to_dict()))
 
 
-def _forward(L, M_u, loading, black) -> np.ndarray:
+def forward_model(L, M_u, loading, black) -> np.ndarray:
     """``(M_u·L)(1 − a·L) + XYZ_black`` for scalars ``L (..., 3)``."""
     return (L @ M_u.T) * (1.0 - L @ loading)[..., None] + black

@@ -1,7 +1,7 @@
 """Embedded ICC profiles: is an image's profile sRGB?
 
 An image read as sRGB must be sRGB: a profile naming other primaries (Display P3, Adobe RGB, …)
-is refused rather than misread (:func:`_refuse_foreign_profile`).  The profile's tag table is read
+is refused rather than misread (:func:`refuse_foreign_profile`).  The profile's tag table is read
 directly (ICC.1:2010 §7.3): its description and its colorants, compared with sRGB's
 (:func:`icc_profile_check`).
 """
@@ -91,7 +91,7 @@ def icc_profile_check(data: bytes | bytearray | ArrayLike) -> tuple[str, bool]:
     return desc, "srgb" in desc.lower() or "61966" in desc
 
 
-def _refuse_foreign_profile(spec, path) -> None:
+def refuse_foreign_profile(spec, path) -> None:
     icc = spec.getattribute("ICCProfile")
     if icc is None:
         return

@@ -32,13 +32,20 @@ from ..errors import InputError
 
 # Three concerns of their own (codec errors, ICC profiles, atomic outputs) live in their modules;
 # their names stay importable from here.
-from .atomic import atomic_path, clean_partials
+from .atomic import atomic_path
 from .codec_errors import codec_reason, drain_oiio_error, oiio_module, oiio_message, quiet_codecs
-from .icc import _refuse_foreign_profile, icc_profile_check  # noqa: F401  (re-exported)
+from .icc import refuse_foreign_profile, icc_profile_check  # noqa: F401  (re-exported)
 
-__all__ = ["Image", "read_image", "write_image", "write_planes", "read_mask", "ENCODINGS",
-           "atomic_path", "oiio_message", "IMAGE_EXTENSIONS", "clean_partials", "read_job_key",
-           "quiet_codecs"]
+__all__ = [
+    "Image",
+    "read_image",
+    "write_image",
+    "write_planes",
+    "read_mask",
+    "ENCODINGS",
+    "IMAGE_EXTENSIONS",
+    "read_job_key",
+]
 
 # Colour encodings an image can carry: sRGB-encoded, linear sRGB (Rec. 709 primaries), CIE XYZ.
 ENCODINGS = ("srgb", "linear", "xyz")
@@ -261,7 +268,7 @@ def read_image(path: str | Path, *, grey: bool = False) -> Image:
                 "needed: convert greyscale images to RGB first",
                 path,
             )
-        _refuse_foreign_profile(spec, path)
+        refuse_foreign_profile(spec, path)
         want = fmt if fmt in _INT_FORMATS else "float"
         with quiet_codecs() as said:
             data = inp.read_image(0, 0, 0, nch, want)

@@ -43,7 +43,7 @@ def dumps(obj: Any) -> str:
 
 def write_json(path: str | Path, obj: Any) -> None:
     """Write ``obj`` as JSON to ``path`` atomically (temporary file, then rename)."""
-    from .images import atomic_path
+    from .atomic import atomic_path
 
     with atomic_path(path) as tmp:
         tmp.write_text(dumps(obj) + "\n")

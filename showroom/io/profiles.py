@@ -215,7 +215,7 @@ def _format(v) -> str:
 
 def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence]) -> None:
     """Write a CSV table atomically: ``header`` a sequence of names, ``rows`` of values."""
-    from .images import atomic_path
+    from .atomic import atomic_path
 
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
@@ -241,7 +241,7 @@ def read_json_document(path: str | Path, fmt: str) -> dict:
 
 def write_json_document(path: str | Path, data: dict) -> None:
     """Write a JSON object atomically (NaN and infinity refused: they are not JSON)."""
-    from .images import atomic_path
+    from .atomic import atomic_path
 
     text = json.dumps(data, indent=2, ensure_ascii=False, allow_nan=False)
     with atomic_path(path) as tmp:

@@ -18,7 +18,9 @@ import tomllib
 from pathlib import Path
 
 from ..assets.meshes import generator_parameters
-from ..assets.weaves import ALPHA_PNG_SCALE, generate_assets, weave_matrix
+from ..assets.weave_surface import ALPHA_PNG_SCALE
+from ..assets.weaves import generate_assets
+from ..assets.weave_patterns import weave_matrix
 from ..colour.spectra import normalise_emitter
 from ..errors import InputError
 from ..model.geometry import GeneratedMesh, MeshFile, Object, Transform

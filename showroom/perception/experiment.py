@@ -55,36 +55,25 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-from .. import __version__
-from ..assets.weaves import _stem, weave_maps, weave_matrix
+from ..version import __version__
+from ..assets.weaves import pattern_stem
+from ..assets.weave_surface import weave_maps
+from ..assets.weave_patterns import weave_matrix
 from ..colour.difference import delta_E
 from ..errors import InputError
 from ..io.images import write_image
 from ..texture.analysis import analyse_texture
 
 # The answers and the analysis live in their own modules; their names stay importable here.
-from .experiment_analysis import (
-    PLOT_NAMES,
-    ExperimentAnalysis,
-    analyse_experiment,
-    write_experiment_plots,
-)
 from .experiment_answers import (
-    ANSWERS_FORMAT,
-    SubmissionError,
-    load_all_answers,
-    read_answers,
-    save_answers,
     trial_order,
     validate_observer,
-    validate_submission,
 )
-from .experiment_screens import _in_gamut, _ProfileScreen, _SRGBScreen
+from .experiment_screens import in_gamut, ProfileScreen, SRGBScreen
 from .greyscale import ISO_105_A02_SOURCE, ISO_105_A02_STEPS, grade_label
 
 __all__ = [
     "EXPERIMENT_FORMAT",
-    "ANSWERS_FORMAT",
     "COLOUR_CENTRES_LAB",
     "COLOUR_CENTRES_SOURCE",
     "DEFAULT_TEXTURES",
@@ -96,17 +85,6 @@ __all__ = [
     "allowed_grades",
     "generate_experiment",
     "load_design",
-    "trial_order",
-    "SubmissionError",
-    "validate_observer",
-    "validate_submission",
-    "read_answers",
-    "save_answers",
-    "load_all_answers",
-    "analyse_experiment",
-    "write_experiment_plots",
-    "ExperimentAnalysis",
-    "PLOT_NAMES",
 ]
 
 EXPERIMENT_FORMAT = "showroom psychophysics experiment"
@@ -176,7 +154,7 @@ def parse_texture(text: str) -> TextureSpec:
     if not (math.isfinite(s) and s > 0):
         raise InputError(f"texture {raw!r}: the strength must be a positive number")
     weave_matrix(pattern)  # validates the weave, listing the choices
-    ident = ident.strip() or _stem(pattern)
+    ident = ident.strip() or pattern_stem(pattern)
     if not re.fullmatch(r"[a-z0-9][a-z0-9_-]{0,31}", ident):
         raise InputError(f"texture id {ident!r}: use lower-case letters, digits, '-' and '_'")
     return TextureSpec(ident, pattern, s)
@@ -257,7 +235,7 @@ def _patch(screen, lab, alpha) -> tuple[np.ndarray, int, np.ndarray]:
     """
     xyz = np.asarray(screen.Lab_to_XYZ(np.asarray(lab, dtype=np.float64)))
     s = screen.scalars(alpha[..., None] * xyz)
-    clipped = int(np.count_nonzero(~_in_gamut(s)))
+    clipped = int(np.count_nonzero(~in_gamut(s)))
     if np.ptp(alpha) == 0 and alpha.flat[0] == 1:
         codes = np.broadcast_to(_nearest_uniform_codes(screen, lab), s.shape).copy()
     else:
@@ -281,7 +259,7 @@ def _fitting_strength(screen, labs, alphas, s: float) -> float:
             a = _alpha_at_strength(alpha, strength)
             lo, hi = float(a.min()), float(a.max())
             for xyz in extremes:
-                if not _in_gamut(screen.scalars(np.array([lo * xyz, hi * xyz]))).all():
+                if not in_gamut(screen.scalars(np.array([lo * xyz, hi * xyz]))).all():
                     return False
         return True
 
@@ -370,7 +348,7 @@ def generate_experiment(
         raise InputError("each ΔL* step must be a number in (0, 20]")
     for name in observers:
         validate_observer(name)
-    screen = _SRGBScreen() if display is None else _ProfileScreen(display, display_source)
+    screen = SRGBScreen() if display is None else ProfileScreen(display, display_source)
     builtin = [c for c, v in centre_labs.items()
                if tuple(v) == COLOUR_CENTRES_LAB.get(c)]
     notes = []

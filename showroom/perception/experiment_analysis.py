@@ -19,7 +19,7 @@ from typing import Iterable
 import numpy as np
 
 from ..errors import InputError
-from ..io.images import atomic_path
+from ..io.atomic import atomic_path
 from .greyscale import fit_grade_polynomial, grade_to_delta_V
 from .performance import pf3, stress
 from .texture_difference import delta_V_tw, fit_kw_relation, parametric_factor_kw

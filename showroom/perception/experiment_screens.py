@@ -17,7 +17,7 @@ from ..colour.spaces import Lab_to_XYZ, XYZ_to_Lab, XYZ_to_linear_srgb, linear_s
 _GAMUT_TOLERANCE = 1e-6
 
 
-class _SRGBScreen:
+class SRGBScreen:
     """A screen taken as sRGB (IEC 61966-2-1); CIELAB relative to its white (D65, 2°)."""
     kind = "srgb"
 
@@ -50,7 +50,7 @@ class _SRGBScreen:
         }
 
 
-class _ProfileScreen:
+class ProfileScreen:
     """A characterised display; CIELAB relative to its own white (CIE 122-1996)."""
     kind = "display profile"
 
@@ -87,6 +87,6 @@ class _ProfileScreen:
                 "white_xy": p.white_xy.tolist(), "note": "; ".join(notes)}
 
 
-def _in_gamut(scalars) -> np.ndarray:
+def in_gamut(scalars) -> np.ndarray:
     s = np.asarray(scalars)
     return ((s >= -_GAMUT_TOLERANCE) & (s <= 1 + _GAMUT_TOLERANCE)).all(axis=-1)

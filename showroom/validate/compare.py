@@ -15,7 +15,8 @@ import numpy as np
 from ..colour.difference import delta_E
 from ..colour.spaces import srgb_to_Lab
 from ..errors import InputError
-from ..io.images import atomic_path, write_planes
+from ..io.atomic import atomic_path
+from ..io.images import write_planes
 from ..perception.scielab import (
     DEFAULT_FILTER_SET,
     SCIELAB_FILTER_SETS,

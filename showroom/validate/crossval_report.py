@@ -14,7 +14,8 @@ import numpy as np
 
 from ..colour.difference import delta_E
 from ..colour.encoding import srgb_encode
-from ..io.images import atomic_path, write_image
+from ..io.atomic import atomic_path
+from ..io.images import write_image
 from ..io.jsonio import write_json
 from ..io.report import Report
 from .compare import write_delta_e_map

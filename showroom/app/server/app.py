@@ -43,21 +43,16 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
-from ... import __version__
+from ...version import __version__
 from . import routes_catalogue, routes_dress, routes_jobs, routes_room, routes_uploads
 from . import uploads as upload_checks
 from .api_common import STATIC_DIR, NotFound, ServerContext, error, json_safe
-from .api_models import (MAX_DRESS_COLOURWAYS, MAX_JOB_LIGHTS, MAX_JOB_SAMPLES, DressRequest,
-                         JobRequest, RoomItem, RoomRequest)
 from .body_limit import BodyLimit
 from .catalogue import PROJECT_SCENES, Catalogue
 from .choices import DyeRecovery
-from .routes_catalogue import EXPORT_VARIANT
 
 # The factory, and the names this module has always offered (now defined beside it).
-__all__ = ["create_app", "JobRequest", "STATIC_DIR", "MAX_JOB_SAMPLES", "MAX_JOB_LIGHTS",
-           "MAX_DRESS_COLOURWAYS", "RoomItem", "RoomRequest", "DressRequest", "BodyLimit",
-           "EXPORT_VARIANT"]
+__all__ = ["create_app"]
 
 
 def create_app(data_dir, *, scenes_dir=PROJECT_SCENES, gltf_dirs=(), max_running: int = 2,

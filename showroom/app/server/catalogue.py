@@ -208,7 +208,7 @@ def _texture_luminance(path: Path, encoding: str) -> np.ndarray:
 
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        from ...io.images import oiio_message  # OpenImageIO's several lines as one
+        from ...io.codec_errors import oiio_message  # OpenImageIO's several lines as one
 
         msg = oiio_message(oiio.geterror()) or "unknown format"
         raise InputError(f"cannot read texture ({msg})",
@@ -254,13 +254,13 @@ def luminance_alpha(texture, alpha_dir: Path):
         Path(alpha_dir).mkdir(parents=True, exist_ok=True)
         write_image(out, np.repeat((alpha / factor)[..., None], 3, axis=-1), bit_depth="uint16",
                     encoding="linear")
-        from ..common import write_json
+        from ...io.jsonio import write_json
 
         write_json(meta, {"source": src.name, "factor": factor})
     return Texture(out, encoding="linear", factor=factor, uv_transform=texture.uv_transform)
 
 
-def _sheen_for(sheen, dye: Spectrum):
+def sheen_for_dye(sheen, dye: Spectrum):
     if sheen is None or sheen.strength <= 0:
         return sheen
     from ...render.preview.colour import reflectance_rgb
@@ -287,7 +287,7 @@ def recolour(scene, objects, dye: Spectrum, alpha_dir: Path):
                     alpha = luminance_alpha(base, alpha_dir)
                 base = None  # the picked dye replaces the picture's colour
             made[new_name] = replace(m, name=new_name, dye=dye, alpha=alpha, base_colour=base,
-                                     sheen=_sheen_for(m.sheen, dye))
+                                     sheen=sheen_for_dye(m.sheen, dye))
         assign[name] = new_name
     scene = scene.with_materials(*made.values())
     for name, material in assign.items():

@@ -336,7 +336,7 @@ class PreviewService:
             preview = entry.preview
             changed = None
             if request.colour.kind == "dye":
-                from .catalogue import _sheen_for as sheen_for  # the dye's tint, as at build
+                from .catalogue import sheen_for_dye as sheen_for  # the dye's tint, as at build
 
                 dye, parts = request.colour.dye, []
                 for name in entry.picked:  # image space where it can be; a tinted sheen: a frame

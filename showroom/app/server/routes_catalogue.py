@@ -14,7 +14,7 @@ from fastapi import Path as PathParam
 from fastapi.responses import FileResponse, Response
 from starlette.concurrency import run_in_threadpool
 
-from ... import __version__
+from ...version import __version__
 from ...errors import InputError, ShowroomError
 from .api_common import (NOTE_HEADER, STATIC_DIR, ServerContext, catalogue, error, invalid,
                          with_dye)

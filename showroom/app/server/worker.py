@@ -149,7 +149,7 @@ def run_render_job(job_dir: str, payload: dict) -> dict:
     """
     from ...render.mitsuba.render import xyz_to_outputs
     from ...validate.compare import write_delta_e_map
-    from ..common import write_json
+    from ...io.jsonio import write_json
     from .metamerism import (MEASURE_NOTE, colour_inconstancy_map, dye_inconstancy,
                              light_white_XYZ, mean_colour_inconstancy, summarise)
 
@@ -301,7 +301,7 @@ def run_dress_job(job_dir: str, payload: dict) -> dict:
               "product_files": files, "contact_sheet": "index.html" if "index.html" in files
               else None, "files": {"report.json": "this report"},
               "timings_s": {"total": round(time.perf_counter() - t0, 3)}}
-    from ..common import write_json
+    from ...io.jsonio import write_json
 
     progress(0.99, "writing the report")
     write_json(folder / "report.json", report)

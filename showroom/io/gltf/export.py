@@ -69,7 +69,8 @@ from ...errors import InputError
 from ...model.scene import Scene
 from ...texture.engine import recolour_image
 from ...texture.mapping import validate_method
-from ..images import atomic_path, Image, read_mask
+from ..atomic import atomic_path
+from ..images import Image, read_mask
 from ..scene_toml import load_scene
 from .colourways import (
     ExportColourway,

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from ...colour.spaces import XYZ_to_linear_srgb
 from ...errors import InputError
-from ..images import atomic_path
+from ..atomic import atomic_path
 from .container import (
     declare_extensions,
     fix_position_bounds,

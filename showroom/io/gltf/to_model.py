@@ -20,7 +20,7 @@ from ...model.geometry import MeshFile, Object, Transform
 from ...model.materials import Material, Sheen, Texture
 from ...model.spectrum import Spectrum
 from ...synthesis.reflectance import recover_reflectance
-from ..images import atomic_path
+from ..atomic import atomic_path
 from .read import GltfAsset, GltfMaterial, GltfTexture, load_gltf
 
 __all__ = ["default_cache_dir", "gltf_import", "gltf_objects", "gltf_materials"]

@@ -22,7 +22,7 @@ import numpy as np
 
 from ...colour.encoding import srgb_decode
 from ...errors import InputError
-from ...io.images import oiio_message
+from ...io.codec_errors import oiio_message
 from .dye import dye_texture_dict
 from .gltf import GLTF_PLUGIN
 from .sheen import SHEEN_PLUGIN, sheen_spectrum

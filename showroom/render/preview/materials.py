@@ -13,7 +13,7 @@ import numpy as np
 
 from ...colour.encoding import srgb_decode, srgb_encode
 from ...errors import InputError
-from ...io.images import oiio_message
+from ...io.codec_errors import oiio_message
 from ...io.meshes import load_mesh, mesh_has_uv
 from ..mitsuba.sheen import albedo_lookup, sheen_spectrum
 from .colour import albedo_rgb, apply_texel_lut, texel_lut
