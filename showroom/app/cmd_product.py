@@ -92,8 +92,8 @@ def run(args) -> int:
     if s["spp"] is not None and s["spp"] != s["spp_requested"]:
         print(f"  sampling: {s['sampler']}")
     for name, cw in results["colourways"].items():
-        gamut = ("" if cw.get("target_in_srgb_gamut", True) else
-                 f" (target outside sRGB, clipped into it: {cw['target_gamut_dE00']:.2f} dE00)")
+        gamut = ("" if cw.get("in_srgb_gamut", True) else
+                 f" (target outside sRGB, clipped into it: {cw['gamut_clip_dE00']:.2f} dE00)")
         print(f"  {name}: texture mean vs target {cw['mean_dE00_vs_target']:.2f} dE00 of the "
               f"means{gamut}, {cw['clipped_texels']} texel(s) clipped")
     if results["crossval"]:

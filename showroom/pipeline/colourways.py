@@ -60,8 +60,8 @@ def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path)
                                      "(RGB, upsampled to smooth spectra by the renderer)"),
                      "target_XYZ_D65": linear_srgb_to_XYZ(np.clip(target.linear_srgb(), 0, 1)),
                      "mean_dE00_vs_target": float(delta_E(got, want, "CIE 2000")),
-                     "target_in_srgb_gamut": in_gamut,
-                     "target_gamut_dE00": float(delta_E(clipped_want, want, "CIE 2000")),
+                     "in_srgb_gamut": in_gamut,
+                     "gamut_clip_dE00": float(delta_E(clipped_want, want, "CIE 2000")),
                      "clipped_texels": int(report.get("clipped_pixels", 0)),
                      "notes": list(report.get("notes", []))}
     return out
@@ -104,7 +104,7 @@ def variant_entry(setup: ProductSetup, variant: str, region) -> dict:
     xyz = linear_srgb_to_XYZ(np.asarray(lin, np.float64)[region].mean(axis=0))
     return {"texture": None, "_variant": variant, "target": f"variant {variant} (mean of its "
             "texture region)", "target_XYZ_D65": xyz, "mean_dE00_vs_target": 0.0,
-            "target_in_srgb_gamut": True, "target_gamut_dE00": 0.0,
+            "in_srgb_gamut": True, "gamut_clip_dE00": 0.0,
             "clipped_texels": 0, "notes": []}
 
 

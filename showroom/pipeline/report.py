@@ -10,7 +10,7 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-from ..io.images import atomic_path
+from ..io.atomic import atomic_path
 from ..render.preview.colour import product_error_text
 
 __all__ = ["write_product_report", "ROUTE_TEXT"]
@@ -21,7 +21,10 @@ ROUTE_TEXT = {
     "relight": "illuminant transform (3×3, ColorChecker) of this colourway's D65 render; beside "
                "it the metamer mismatch region of the colourway's colour (how far, in ΔE00, its "
                "metamers can land from the smooth spectrum's colour under that light) and "
-               "whether the 3×3 lands inside it",
+               "whether the 3×3 lands inside it; and the what-if of the region's mean colour "
+               "(docs/whatif.md: the likely colour under that light from a prior over measured "
+               "reflectances, the render's shading divided out) with its 95 % radius and, "
+               "measured, its ΔE00 from the physical render's region mean",
 }
 
 
@@ -52,8 +55,8 @@ def _colourway_text(info: dict) -> str:
     """A colourway's texture figures: its region mean against the colour asked for, whether that
     colour lies outside sRGB (and was clipped into it), and how many texels the mapping clipped."""
     parts = [f"texture mean vs target {_f(info['mean_dE00_vs_target'])} ΔE00 (of the means)"]
-    if info.get("target_in_srgb_gamut") is False:
-        parts.append(f"target outside sRGB, clipped into it ({_f(info.get('target_gamut_dE00'))} "
+    if info.get("in_srgb_gamut") is False:
+        parts.append(f"target outside sRGB, clipped into it ({_f(info.get('gamut_clip_dE00'))} "
                      "ΔE00 away)")
     parts.append(f"{info['clipped_texels']} texel(s) clipped")
     parts.extend(info.get("notes", []))
@@ -128,6 +131,11 @@ def write_product_report(folder: Path, results: dict) -> Path:
                 if mm.get("reach_from_smooth_dE00") is not None:
                     lines.append(f"&nbsp;metamers reach {mm['reach_from_smooth_dE00']:.0f}; "
                                  f"3×3 {'inside' if mm['relight_inside'] else 'outside'}")
+                wi = x.get("whatif")
+                if wi:  # the what-if of the region's mean colour (docs/whatif.md)
+                    lines.append(f"&nbsp;what-if: under {html.escape(ill)}: likely within "
+                                 f"±{wi['radius_dE00']:.1f} ΔE00 (measured: "
+                                 f"{wi['dE00_to_physical']:.1f})")
             cells.append("<td>" + "<br>".join(parts) + "<br><small>" + "<br>".join(lines)
                          + "</small></td>")
         out.append("<tr>" + head + "".join(cells) + "</tr>")

@@ -1,0 +1,170 @@
+"""Every report of a real product run is true: each path that ``results.json``, ``index.html``
+and the command's output name exists after the run, and each figure they give is recounted here
+from the files the pictures are (docs/architecture.md §Errors: no partial output).
+
+One tiny run of the generated cushion (16×12 px, 3 spp; a colourway outside sRGB so that the
+clipping counts are not all zero) and one preview-only run.  The recounts use colour-science, not
+the project's colour code.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from showroom.app.cli import main
+
+FILE = re.compile(r"[\w./-]+\.(?:png|exr|json|html|glb)\b")
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    """One asset cache for the module's runs (the cushion's texture is generated once)."""
+    base = tmp_path_factory.mktemp("reports-cache")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("XDG_CACHE_HOME", str(base))
+    yield base
+    mp.undo()
+
+
+@pytest.fixture(scope="module")
+def run(llvm, cache, tmp_path_factory):
+    """``(out, results, page, printed)`` of one product run into a fresh folder."""
+    out = tmp_path_factory.mktemp("reports") / "cushion"
+    import io
+    from contextlib import redirect_stderr, redirect_stdout
+
+    buf = io.StringIO()
+    with redirect_stdout(buf), redirect_stderr(buf):
+        rc = main(["-v", "product", "cushion", "-o", str(out), "-c", "navy=lab:25,2,-25",
+                   "-c", "cyan=lab:60,-90,-60", "--illuminant", "D65,A", "--size", "16x12",
+                   "--spp", "3"])
+    assert rc == 0, buf.getvalue()
+    res = json.loads((out / "results.json").read_text())
+    return out, res, (out / "index.html").read_text(encoding="utf-8"), buf.getvalue()
+
+
+def _strings(value):
+    if isinstance(value, str):
+        yield value
+    elif isinstance(value, dict):
+        for v in value.values():
+            yield from _strings(v)
+    elif isinstance(value, list):
+        for v in value:
+            yield from _strings(v)
+
+
+def _exists(name: str, out: Path) -> bool:
+    p = Path(name)
+    return (p if p.is_absolute() else out / p).exists() or p.exists()
+
+
+def test_every_path_named_exists(run):
+    out, res, page, printed = run
+    named = [s for s in _strings(res) if FILE.fullmatch(s)]
+    assert len(named) > 20
+    for s in named:
+        assert _exists(s, out), f"results.json names {s}, which is not there"
+    links = re.findall(r"(?:href|src)=['\"]([^'\"]+)['\"]", page)
+    assert len(links) > 20
+    for s in links:
+        assert (out / s).is_file(), f"index.html links {s}, which is not there"
+    for s in FILE.findall(printed):
+        assert _exists(s, out), f"the output names {s}, which is not there"
+    everything = json.dumps(res) + page + printed
+    assert ".partial" not in everything and ".old" not in everything
+    assert not [p.name for p in out.parent.iterdir() if p.name.startswith(".cushion")]
+
+
+def _grey(path: Path) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(path).convert("L")) >= 128
+
+
+def test_every_figure_is_the_files(run):
+    import colour
+
+    from showroom.io.images import read_image
+
+    out, res, page, _ = run
+    w, h = res["settings"]["size"]
+    f = res["frame"]
+    measured, region, part = (_grey(out / f[k]) for k in ("measured_mask", "region_mask",
+                                                          "part_mask"))
+    assert measured.shape == (h, w)
+    assert f["region_pixels"] == int(measured.sum()) > 0
+    assert not (measured & ~region).any()  # whole pixels of the region lie inside its mask
+    assert abs(f["product_share"] - part.mean()) < 0.1  # coverage against its 0.5 threshold
+    for r in res["crossval"]:
+        assert r["pixels"] == f["region_pixels"]
+    # PNG clipping recounted from the EXR (the D65 renders: no adaptation to undo)
+    for e in res["renders"]:
+        img = read_image(out / e["physical"])
+        assert img.shape == (h, w)
+        if e["illuminant"] != "D65":
+            continue
+        xyz = np.asarray(img.rgb, np.float64)
+        rgb = colour.XYZ_to_sRGB(xyz, apply_cctf_encoding=False)
+        clearly = int(((rgb < -1e-3) | (rgb > 1 + 1e-3)).any(-1).sum())
+        loosely = int(((rgb < -1e-5) | (rgb > 1 + 1e-5)).any(-1).sum())
+        assert clearly <= e["png_clipped"] <= loosely, e
+    # the texture's mean colour against the Lab asked for, and the gamut said as it is
+    for name, lab in (("navy", (25, 2, -25)), ("cyan", (60, -90, -60))):
+        cw = res["colourways"][name]
+        enc = read_image(out / cw["texture"]).float_rgb()  # codes / (2^bits - 1)
+        lin = colour.cctf_decoding(enc, function="sRGB").reshape(-1, 3).mean(0)
+        got = colour.XYZ_to_Lab(colour.sRGB_to_XYZ(lin, apply_cctf_decoding=False))
+        # a target's Lab is relative to D65 for the 10° observer (ISO 105-J01), shown in sRGB
+        # (D65, 2°) after CAT02 (CIE 159:2004)
+        w10 = colour.CCS_ILLUMINANTS["CIE 1964 10 Degree Standard Observer"]["D65"]
+        w2 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
+        xyz10 = colour.Lab_to_XYZ(np.array(lab, float), w10)
+        want = colour.XYZ_to_Lab(colour.chromatic_adaptation(
+            xyz10, colour.xy_to_XYZ(w10), colour.xy_to_XYZ(w2), method="Von Kries",
+            transform="CAT02"), w2)
+        assert cw["mean_dE00_vs_target"] == pytest.approx(
+            float(colour.delta_E(got, want, method="CIE 2000")), abs=0.02)
+    cyan, navy = res["colourways"]["cyan"], res["colourways"]["navy"]
+    assert cyan["in_srgb_gamut"] is False and navy["in_srgb_gamut"] is True
+    assert cyan["mean_dE00_vs_target"] > 5  # lab:60,-90,-60 is far outside sRGB
+    # the page says what results.json says, with units and method
+    assert "target outside sRGB, clipped into it" in page
+    assert page.count("target outside sRGB") == 1
+    for r in res["crossval"]:
+        assert f"{r['dE00_mean']:.2f}</span> (p95 {r['dE00_p95']:.2f}; of the means " \
+               f"{r['dE00_of_means']:.2f}" in page
+    assert "ΔE00 per pixel" in page and "of the region's mean colours" in page
+    for e in res["renders"]:
+        if e["png_clipped"]:
+            assert f"{e['png_clipped']} px outside sRGB, clipped in the PNG" in page
+    s = res["settings"]
+    assert s["spp"] == s["spp_requested"] == 3 and "3 samples per pixel" in page
+
+
+def test_the_sample_count_is_mitsubas():
+    from showroom.pipeline.product import sampler_text
+
+    # Mitsuba 3's multijitter sampler: ⌊√spp⌋ rows × ⌈spp / rows⌉ columns (multijitter.cpp)
+    text = sampler_text(32, 35)
+    assert text.startswith("35 samples per pixel") and "32 asked for" in text and "5 × 7" in text
+    assert "no samples" in sampler_text(32, None)
+
+
+def test_a_preview_only_run_states_no_sample_count(llvm, cache, tmp_path, capsys):
+    out = tmp_path / "pv"
+    assert main(["product", "cushion", "-o", str(out), "-c", "navy=lab:25,2,-25",
+                 "--illuminant", "D65", "--size", "16x12", "--preview-only"]) == 0
+    printed = capsys.readouterr().out
+    res = json.loads((out / "results.json").read_text())
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert res["settings"]["spp"] is None and res["crossval"] == []
+    assert not re.search(r"\d+ spp|samples per pixel,", printed + page)
+    assert "previews only" in printed and "no physical render" in page
+    for s in re.findall(r"(?:href|src)=['\"]([^'\"]+)['\"]", page):
+        assert (out / s).is_file(), s
