@@ -38,6 +38,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..colour.cie import illuminant_names
 from ..errors import InputError
 from ..io.gltf.product import write_product_glb
 from ..io.images import write_mask
@@ -55,6 +56,7 @@ from ..validate.crossval_product import (
     noise_floor,
     recolour_render,
     region_delta_e,
+    region_whatif,
     relight_render,
 )
 from .colourways import metamer_mismatch, recolour_textures, scene_for, texture_mean_Y
@@ -297,15 +299,21 @@ def crossval_grid(setup: ProductSetup, textures: dict, grid: GridRenders, method
     for (cw, ill), xyz in grid.physical.items():
         if ill == "D65" or (cw, "D65") not in grid.physical:
             continue
-        light = scene_light(scene_under(setup.scene, ill))
+        scene = scene_under(setup.scene, ill)
+        light = scene_light(scene)
         pred, how = relight_render(grid.physical[(cw, "D65")], ill)
         stats, dmap = region_delta_e(xyz, pred, mask, light.white_Y, light.white_xy)
         stem = f"{cw}_{slug(ill)}"
         _write_png(folder / f"{stem}_relight.png", pred, light.white_xy)
-        extra = {}
+        extra: dict[str, Any] = {}
         mm = metamer_mismatch(textures[cw], ill)
         if mm is not None:
             extra["metamer_mismatch"] = mm
+        # the what-if of the region's mean colour (docs/whatif.md), beside the per-pixel 3×3
+        extra["whatif"] = region_whatif(
+            grid.physical[(cw, "D65")], xyz, mask, scene_light(scene_under(setup.scene, "D65")),
+            light, _whatif_target(scene, ill),
+            albedo_Y=float(np.asarray(textures[cw]["target_XYZ_D65"])[1]))
         routes.append(_route(cw, ill, "relight", stats, floors[(cw, ill)],
                              _map(folder, f"{stem}_relight_dE.png", dmap, mask),
                              image=f"{stem}_relight.png", transform=how, **extra))
@@ -370,6 +378,13 @@ def _route(cw: str, ill: str, route: str, stats: dict, floor: Any, dmap: str,
         if why:
             out["why"] = why
     return out
+
+
+def _whatif_target(scene: Any, ill: str) -> Any:
+    """The light as the what-if takes it: its CIE name, or the spectrum of an SPD file."""
+    if ill.strip().upper() in {n.upper() for n in illuminant_names()}:
+        return ill
+    return scene.lights[0].spectrum.to_sd()
 
 
 def _write_render(folder: Path, stem: str, xyz: np.ndarray, white_xy: Any) -> dict:

@@ -19,6 +19,12 @@ own mask: :mod:`showroom.render.mitsuba.masks`):
     light.  Its error is bounded below by metamerism: a texture known only as RGB gives every
     texel a smooth spectrum, and no 3×3 maps every spectrum's D65 colour to its A colour.
 
+Beside ``relight``, :func:`region_whatif` gives the what-if of the region's *mean* colour
+(:func:`showroom.colour.whatif.predict_colour`, docs/whatif.md): the most likely colour under the
+other light and the ΔE00 radius that holds it with 95 % probability, judged against the physical
+render's region mean.  The prior is over reflectances, so it is used on the region's mean (a
+shaded reflectance factor), not per pixel.
+
 The Monte-Carlo noise floor is a second render with another seed: ``ΔE00(seed 1, seed 2)/√2``
 estimates one render's error against the noise-free image (the two errors are independent and
 equal in size).  CIELAB is formed relative to the scene's white as the light reaches the product
@@ -34,13 +40,14 @@ import numpy as np
 
 from ..colour.difference import delta_E
 from ..colour.encoding import srgb_decode, srgb_encode
-from ..colour.spaces import XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ
+from ..colour.spaces import Lab_to_XYZ, XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ
+from ..colour.whatif import predict_colour, reflectance_operator
 from ..errors import InputError
 from ..synthesis.illuminant import transform_for
 from ..texture.mapping import map_pixels, validate_method
 
 __all__ = ["ROUTES", "region_delta_e", "noise_floor", "recolour_render", "relight_render",
-           "lab_of", "explain"]
+           "lab_of", "region_whatif", "explain"]
 
 ROUTES = ("preview", "recolour", "relight")
 
@@ -158,6 +165,52 @@ def relight_render(xyz_d65, illuminant: str, method: str = "3x3"):
                                          training="colorchecker")
     t = _TRANSFORMS[key]
     return np.asarray(t.apply(np.asarray(xyz_d65, dtype=np.float64))), t.describe()
+
+
+def region_whatif(xyz_d65, xyz_target, mask, light_d65, light_target, target,
+                  albedo_Y: float | None = None, observer: str = "2") -> dict | None:
+    """The what-if of a region's mean colour, D65 → ``target``, against the physical render.
+
+    ``xyz_d65`` and ``xyz_target`` are physical renders ``(H, W, 3)`` of one colourway under D65
+    and under ``target`` (a CIE illuminant name or a spectrum, as
+    :func:`~showroom.colour.whatif.predict_colour` takes it), ``light_d65`` / ``light_target``
+    their scene whites (:class:`~showroom.validate.scene_white.SceneLight`).  A render's white is
+    neither at Y = 1 nor exactly at the integration's white chromaticity, so the D65 region mean
+    is carried over through its CIELAB relative to the scene's white (as :func:`region_delta_e`
+    forms it) to XYZ relative to the what-if's D65 white (ASTM E308, Y = 1), and the prediction's
+    CIELAB (relative to the target's white) is compared with the physical region mean's CIELAB
+    relative to the target scene's white.
+
+    The prior is over reflectances, and a render's region mean is the fabric's colour times
+    its shading there, which the prior would read as a darker fabric.  With ``albedo_Y`` (the
+    fabric's mean luminance factor in the region: its texture's) both region means are first
+    divided by the shading ``s = Y(D65 region mean) / (white_Y · albedo_Y)`` (one factor for
+    both lights: the geometry is the same), so the what-if is of the fabric's colour.  Returns
+    ``predicted_Lab``, ``radius_dE00`` (95 %), ``physical_Lab``, ``dE00_to_physical``,
+    ``inside_radius``, ``shading``, ``source_XYZ`` (what was predicted from) and ``observer``;
+    None where the mask is empty or unlit."""
+    mask = np.asarray(mask, dtype=bool)
+    if not mask.any():
+        return None
+    m1 = np.asarray(xyz_d65, dtype=np.float64)[mask].mean(axis=0)
+    m2 = np.asarray(xyz_target, dtype=np.float64)[mask].mean(axis=0)
+    shading = 1.0
+    if albedo_Y is not None:
+        shading = float(m1[1] / (light_d65.white_Y * albedo_Y)) if albedo_Y > 0 else 0.0
+        if not shading > 0:
+            return None
+        m1, m2 = m1 / shading, m2 / shading
+    lab1 = lab_of(m1, light_d65.white_Y, light_d65.white_xy)
+    white = reflectance_operator("D65", observer).sum(axis=1)
+    x1 = np.clip(Lab_to_XYZ(lab1, white[:2] / white.sum()), 0.0, None)
+    pred = predict_colour(x1, "D65", target, observer)
+    lab2 = lab_of(m2, light_target.white_Y, light_target.white_xy)
+    d = float(np.asarray(delta_E(pred.lab, lab2, "CIE 2000")))
+    r = float(pred.radius)
+    return {"predicted_Lab": [round(float(v), 3) for v in pred.lab],
+            "radius_dE00": r, "physical_Lab": [round(float(v), 3) for v in lab2],
+            "dE00_to_physical": d, "inside_radius": bool(d <= r), "shading": shading,
+            "source_XYZ": [float(v) for v in x1], "observer": pred.observer}
 
 
 # Measured by benchmarks/bench_illuminant.py (README, "Dichromatic synthesis and illuminant
