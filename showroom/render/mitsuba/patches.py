@@ -10,6 +10,7 @@ import numpy as np
 
 from ...colour.cie import observer_name
 from ...colour.difference import delta_E
+from ...colour.science import colour_science
 from ...colour.spaces import XYZ_to_Lab
 from ...colour.spectral import reflectance_to_XYZ
 from .render import constant_environment_dict, look_at, render_xyz, xyz_film_dict
@@ -25,8 +26,7 @@ PATCH_CHECK_SPP = 144  # 12²: multijitter takes it as it is
 
 
 def _colorchecker():
-    import colour
-
+    colour = colour_science()
     return colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]
 
 
@@ -108,8 +108,7 @@ def reference_patch_XYZ(sd, illuminant: str, observer: str | int = 2) -> np.ndar
 
 
 def _white_sd():
-    import colour
-
+    colour = colour_science()
     shape = colour.SpectralShape(MITSUBA_RANGE[0], MITSUBA_RANGE[1], 1)
     return colour.sd_ones(shape)
 
@@ -134,8 +133,7 @@ def patch_check(
     "size", "variant", "film", "observer", "illuminants": {name: {"max_dE00", "mean_dE00",
     "white_XYZ", "white_XYZ_reference", "patches": {patch: ΔE00}}}}``.
     """
-    import colour
-
+    colour = colour_science()
     checker = _colorchecker()
     names = list(checker)
     sds = [checker[k] for k in names] + [_white_sd()]

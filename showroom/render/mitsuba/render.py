@@ -38,6 +38,7 @@ import numpy as np
 
 from ...colour.cie import OBSERVER_2, observer_name
 from ...colour.encoding import srgb_encode
+from ...colour.science import colour_science
 from ...colour.spaces import XYZ_to_linear_srgb
 from ...errors import InputError
 from ...io.images import write_image, write_planes
@@ -78,8 +79,7 @@ def _mi():
 
 
 def _cmfs(observer):
-    import colour
-
+    colour = colour_science()
     return colour.MSDS_CMFS[observer_name(observer)]
 
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from ...colour.difference import delta_E
 from ...colour.encoding import srgb_decode, srgb_encode
+from ...colour.science import colour_science
 from ...colour.spaces import XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ
 from ...colour.spectral import reflectance_to_XYZ
 from ...io.spectrum_syntax import illuminant_spectrum
@@ -117,8 +118,7 @@ def cell_means(image: np.ndarray, n: int, columns: int = PATCH_BOARD_COLUMNS,
 
 def colorchecker_reflectances():
     """The 24 ColorChecker reflectances (N Ohta, colour-science) as Spectra, with their names."""
-    import colour
-
+    colour = colour_science()
     checker = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]
     names = list(checker)
     return [Spectrum.from_sd(checker[k], name=k, source=f"colorchecker:{k}") for k in names], names
