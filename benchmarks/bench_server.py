@@ -73,9 +73,11 @@ def serve(port: int, data: str) -> None:
     import uvicorn
 
     from showroom.app.server import create_app
+    from showroom.app.server.options import ServerOptions
 
-    app = create_app(data, scenes_dir=ROOT / "showroom" / "scenes", max_running=1, warm_workers=False,
-                     gltf_dirs=[CHAIR] if CHAIR.is_dir() else [])
+    app = create_app(data, ServerOptions(
+        scenes_dir=ROOT / "showroom" / "scenes", max_running=1, warm_workers=False,
+        gltf_dirs=(CHAIR,) if CHAIR.is_dir() else ()))
     uvicorn.run(app, host=HOST, port=port, log_level="warning")
 
 

@@ -43,9 +43,10 @@ def _png(data: bytes) -> np.ndarray:
 @pytest.fixture(scope="module")
 def app(tmp_path_factory):
     from showroom.app.server import create_app
+    from showroom.app.server.options import ServerOptions
 
-    application = create_app(tmp_path_factory.mktemp("data"), scenes_dir=SCENES, gltf_dirs=(),
-                             max_running=1, warm_workers=False, recovery_workers=1)
+    application = create_app(tmp_path_factory.mktemp("data"), ServerOptions(
+        scenes_dir=SCENES, gltf_dirs=(), max_running=1, warm_workers=False, recovery_workers=1))
     with TestClient(application) as client:
         yield client
 

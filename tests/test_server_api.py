@@ -25,6 +25,7 @@ import httpx  # noqa: F401 - a hard dependency: a broken install fails here
 from fastapi.testclient import TestClient  # noqa: E402
 
 from showroom.app.server import create_app  # noqa: E402
+from showroom.app.server.options import ServerOptions  # noqa: E402
 from showroom.errors import InputError  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,8 +49,9 @@ def data_dir(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def client(data_dir):
-    app = create_app(data_dir, scenes_dir=SCENES, gltf_dirs=(), max_running=2, max_queued=1,
-                     warm_workers=True, cancel_grace_s=2.0, recovery_workers=1)
+    app = create_app(data_dir, ServerOptions(
+        scenes_dir=SCENES, gltf_dirs=(), max_running=2, max_queued=1, warm_workers=True,
+        cancel_grace_s=2.0, recovery_workers=1))
     with TestClient(app) as c:
         yield c
 
@@ -376,7 +378,7 @@ def test_finished_jobs_are_read_back_after_a_restart(tmp_path):
 
 
 def test_503_while_shutting_down(tmp_path):
-    app = create_app(tmp_path, scenes_dir=SCENES, warm_workers=False)
+    app = create_app(tmp_path, ServerOptions(scenes_dir=SCENES, warm_workers=False))
     with TestClient(app) as c:
         c.app.state.jobs.close()
         r = c.post("/api/jobs", json={"product": "scene-cups", "spp": 1})
@@ -751,8 +753,8 @@ def test_the_users_scene_and_catalogue_are_listed_first(tmp_path):
     mine = tmp_path / "my-room.toml"
     mine.write_text((SCENES / "cups.toml").read_text().replace('name = "cups"',
                                                                'name = "my room"', 1))
-    app = create_app(tmp_path / "data", scenes_dir=None, warm_workers=False,
-                     recovery_workers=0, files=[(mine, "your scene")])
+    app = create_app(tmp_path / "data", ServerOptions(
+        scenes_dir=None, warm_workers=False, recovery_workers=0, files=((mine, "your scene"),)))
     with TestClient(app) as c:
         products = c.get("/api/products").json()["products"]
         assert products[0]["id"] == "scene-my-room" and products[0]["source"] == "your scene"

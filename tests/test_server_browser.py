@@ -54,10 +54,11 @@ def server(tmp_path_factory):
     import uvicorn
 
     from showroom.app.server import create_app
+    from showroom.app.server.options import ServerOptions
 
-    app = create_app(tmp_path_factory.mktemp("showroom-browser"), scenes_dir=ROOT / "showroom" / "scenes",
-                     gltf_dirs=[CHAIR] if CHAIR.is_dir() else [], max_running=1, max_queued=2,
-                     warm_workers=True)
+    app = create_app(tmp_path_factory.mktemp("showroom-browser"), ServerOptions(
+        scenes_dir=ROOT / "showroom" / "scenes", gltf_dirs=(CHAIR,) if CHAIR.is_dir() else (),
+        max_running=1, max_queued=2, warm_workers=True))
     port = free_port()
     srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
     thread = threading.Thread(target=srv.run, daemon=True)

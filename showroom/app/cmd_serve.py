@@ -47,6 +47,7 @@ def run(args) -> int:
         import uvicorn
 
         from .server import create_app
+        from .server.options import ServerOptions
     except ImportError as exc:
         raise InputError(f"the showroom server needs FastAPI and uvicorn ({exc}); "
                          "pip install fastapi uvicorn python-multipart") from None
@@ -70,8 +71,8 @@ def run(args) -> int:
     if data.exists() and not data.is_dir():
         raise InputError("the data directory is a file", data)
     files = _user_files(args.scene, args.catalogue)
-    app = create_app(data, gltf_dirs=gltf, max_running=args.workers, max_queued=args.queue,
-                     files=files)
+    app = create_app(data, ServerOptions(
+        gltf_dirs=gltf, max_running=args.workers, max_queued=args.queue, files=files))
     print(f"showroom: http://{args.host}:{args.port}/ (data in {data}; Ctrl-C stops)")
     uvicorn.run(app, host=args.host, port=args.port,
                 log_level="info" if args.verbose else "warning")

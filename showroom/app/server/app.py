@@ -48,36 +48,27 @@ from . import routes_catalogue, routes_dress, routes_jobs, routes_room, routes_u
 from . import uploads as upload_checks
 from .api_common import STATIC_DIR, NotFound, ServerContext, error, json_safe
 from .body_limit import BodyLimit
-from .catalogue import PROJECT_SCENES, Catalogue
+from .catalogue import Catalogue
 from .choices import DyeRecovery
+from .options import ServerOptions
 
 # The factory, and the names this module has always offered (now defined beside it).
 __all__ = ["create_app"]
 
 
-def create_app(data_dir, *, scenes_dir=PROJECT_SCENES, gltf_dirs=(), max_running: int = 2,
-               max_queued: int = 8, warm_workers: bool = True, job_task=None,
-               cancel_grace_s: float = 5.0, spd_limit: int = upload_checks.SPD_LIMIT,
-               glb_limit: int = upload_checks.GLB_LIMIT, preview_max_pending: int = 64,
-               mp_context: str = "spawn", recovery_workers: int = 2,
-               node_modules=None, files=()) -> FastAPI:
-    """The showroom application over ``data_dir`` (created if missing).
-
-    ``scenes_dir`` the scene files offered (default the project's ``scenes/``), ``gltf_dirs``
-    folders of glTF models (e.g. ``../shared/data``); ``max_running`` and ``max_queued`` bound
-    the render jobs (:class:`~.jobs.JobQueue`; ``job_task``, ``cancel_grace_s`` and
-    ``mp_context`` pass to it, ``warm_workers`` starts its workers at start-up);
-    ``spd_limit``/``glb_limit`` bytes per upload; ``preview_max_pending`` distinct previews may
-    wait before 429; ``recovery_workers`` processes recover reflectances from picked colours
-    (:class:`~.choices.DyeRecovery`; 0: in a thread); ``node_modules`` where the 3-D viewer
-    was installed (default the repository's, :mod:`.viewer`); ``files`` the user's own scene
-    and glTF files, ``(path, source label)`` pairs, listed first.  Services start with the
-    application's lifespan (``with TestClient(app)``, or uvicorn).
+def create_app(data_dir, options: ServerOptions | None = None, *, job_task=None) -> FastAPI:
+    """The showroom application over ``data_dir`` (created if missing), set up by ``options``
+    (:class:`~.options.ServerOptions`; default its defaults); ``job_task`` replaces the render
+    jobs' work (tests).  Services start with the application's lifespan (``with
+    TestClient(app)``, or uvicorn).
     """
+    o = ServerOptions() if options is None else options
+    scenes_dir, gltf_dirs, files = o.scenes_dir, o.gltf_dirs, o.files
+    spd_limit, glb_limit = o.spd_limit, o.glb_limit
     from .viewer import NODE_MODULES
 
     data = Path(data_dir)
-    node_modules = Path(node_modules) if node_modules is not None else NODE_MODULES
+    node_modules = Path(o.node_modules) if o.node_modules is not None else NODE_MODULES
     dirs = {"spd": data / "uploads" / "spd", "photos": data / "uploads" / "photos",
             "masks": data / "uploads" / "masks", "products": data / "products",
             "gltf": data / "gltf", "jobs": data / "jobs", "cache": data / "cache"}
@@ -94,13 +85,14 @@ def create_app(data_dir, *, scenes_dir=PROJECT_SCENES, gltf_dirs=(), max_running
         catalogue = Catalogue(scenes_dir, [*gltf_dirs, dirs["gltf"]], dirs["products"],
                               dirs["cache"], files=files)
         app.state.catalogue = catalogue
-        app.state.previews = PreviewService(catalogue, max_pending=preview_max_pending)
-        app.state.jobs = JobQueue(dirs["jobs"], max_running=max_running, max_queued=max_queued,
-                                  task=job_task, cancel_grace_s=cancel_grace_s,
-                                  warm=warm_workers, mp_context=mp_context)
+        app.state.previews = PreviewService(catalogue, max_pending=o.preview_max_pending)
+        app.state.jobs = JobQueue(dirs["jobs"], max_running=o.max_running,
+                                  max_queued=o.max_queued, task=job_task,
+                                  cancel_grace_s=o.cancel_grace_s, warm=o.warm_workers,
+                                  mp_context=o.mp_context)
         app.state.exports = OrderedDict()
         app.state.models = OrderedDict()
-        app.state.dyes = DyeRecovery(recovery_workers)
+        app.state.dyes = DyeRecovery(o.recovery_workers)
         try:
             yield
         finally:
