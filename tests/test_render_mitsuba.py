@@ -169,9 +169,7 @@ def test_scalar_fallback_logs_a_warning(monkeypatch, caplog):
     fake = FakeMitsuba()
     monkeypatch.setattr(setup, "import_mitsuba", lambda: fake)
     monkeypatch.setattr(setup, "_chosen", {})
-    import showroom.render.mitsuba.dye as plugins
-
-    monkeypatch.setattr(plugins, "register_plugins", lambda: None)
+    monkeypatch.setattr(setup, "register_plugins", lambda: None)  # the name variants calls
     with caplog.at_level("WARNING", logger="showroom.render"):
         assert setup.select_variant() == "scalar_spectral"
     assert fake.current == "scalar_spectral"

@@ -23,12 +23,12 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import InputError
+from .register import register_plugin
 from .spectra import MITSUBA_RANGE, extend_to_range, validate_spectrum
 
 __all__ = ["DYE_PLUGIN", "register_plugins", "dye_texture_dict", "alpha_texture_dict"]
 
 DYE_PLUGIN = "showroom_dye"
-_registered: set[str] = set()  # variants the plugin is registered for
 
 
 def _uniform_samples(props) -> tuple[float, float, np.ndarray]:
@@ -139,15 +139,7 @@ def _make_dye_class(mi, dr):
 
 def register_plugins() -> None:
     """Register ``showroom_dye`` for Mitsuba's current variant (a no-op when done already)."""
-    import drjit as dr
-    import mitsuba as mi
-
-    variant = mi.variant()
-    if variant is None or variant in _registered:
-        return
-    cls = _make_dye_class(mi, dr)
-    mi.register_texture(DYE_PLUGIN, lambda props: cls(props))
-    _registered.add(variant)
+    register_plugin("texture", DYE_PLUGIN, _make_dye_class)
 
 
 def alpha_texture_dict(alpha) -> dict | float | None:

@@ -22,11 +22,12 @@ weighed by the mixture's pdf.
 
 from __future__ import annotations
 
+from .register import register_plugin
+
 __all__ = ["GLTF_PLUGIN", "MIN_ROUGHNESS", "register_gltf_plugin"]
 
 GLTF_PLUGIN = "showroom_gltf_pbr"
 MIN_ROUGHNESS = 0.04  # pyrender's min_roughness (shaders/mesh.frag)
-_registered: set[str] = set()
 
 
 def _ggx(mi, alpha):
@@ -134,12 +135,4 @@ def _make_class(mi, dr):
 
 def register_gltf_plugin() -> None:
     """Register ``showroom_gltf_pbr`` for Mitsuba's current variant (once per variant)."""
-    import drjit as dr
-    import mitsuba as mi
-
-    variant = mi.variant()
-    if variant is None or variant in _registered:
-        return
-    cls = _make_class(mi, dr)
-    mi.register_bsdf(GLTF_PLUGIN, lambda props: cls(props))
-    _registered.add(variant)
+    register_plugin("bsdf", GLTF_PLUGIN, _make_class)

@@ -74,6 +74,7 @@ from ...model.spectrum import Spectrum
 from .dye import register_plugins
 from .gltf import register_gltf_plugin
 from .materials import PRODUCT_PLUGIN, TextureReader, cached_material_dict
+from .register import register_plugin
 from .render import load_scene, look_at, xyz_film_dict
 from .sheen import register_sheen_plugin
 from .spectra import spectrum_dict
@@ -330,7 +331,6 @@ def _mesh_file(obj, cache: Path) -> Path:
 
 # --- a product texture -------------------------------------------------------------------------
 
-_registered: set[str] = set()
 
 
 def _make_product_class(mi, dr):
@@ -387,15 +387,7 @@ def _make_product_class(mi, dr):
 def register_scene_plugins() -> None:
     """Register ``showroom_product`` (and the dye and sheen plugins) for Mitsuba's current
     variant."""
-    import drjit as dr
-    import mitsuba as mi
-
     register_plugins()
     register_sheen_plugin()
     register_gltf_plugin()
-    variant = mi.variant()
-    if variant is None or variant in _registered:
-        return
-    cls = _make_product_class(mi, dr)
-    mi.register_texture(PRODUCT_PLUGIN, lambda props: cls(props))
-    _registered.add(variant)
+    register_plugin("texture", PRODUCT_PLUGIN, _make_product_class)

@@ -40,6 +40,7 @@ from ...colour.cie import OBSERVER_2
 from ...colour.spaces import linear_srgb_to_XYZ
 from ...io.spectrum_syntax import recover_reflectance
 from ...model.spectrum import Spectrum
+from .register import register_plugin
 
 __all__ = [
     "SHEEN_PLUGIN",
@@ -167,7 +168,6 @@ def albedo_scaling(cos_o, cos_i, weight, roughness) -> np.ndarray:
 
 # --- the Mitsuba plugin --------------------------------------------------------------------------
 
-_registered: set[str] = set()
 
 
 @functools.lru_cache(maxsize=256)
@@ -340,12 +340,4 @@ def _make_sheen_class(mi, dr):
 
 def register_sheen_plugin() -> None:
     """Register ``showroom_sheen`` for Mitsuba's current variant (a no-op when done already)."""
-    import drjit as dr
-    import mitsuba as mi
-
-    variant = mi.variant()
-    if variant is None or variant in _registered:
-        return
-    cls = _make_sheen_class(mi, dr)
-    mi.register_bsdf(SHEEN_PLUGIN, lambda props: cls(props))
-    _registered.add(variant)
+    register_plugin("bsdf", SHEEN_PLUGIN, _make_sheen_class)
