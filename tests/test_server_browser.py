@@ -132,6 +132,9 @@ def test_pick_product_colour_and_light_changes_the_preview(server, browser, tmp_
     assert "illuminant=FL11" in page.get_attribute("#preview", "data-request")
     assert max(abs(a - b) for a, b in zip(daylight, fl11)) > 1.0
     assert "light=FL11" in page.url and "colour=colorchecker" in page.url
+    # beside the light, the what-if of the picked colour under it (/api/whatif)
+    page.wait_for_function("document.getElementById('whatif').textContent"
+                           ".startsWith('under FL11: likely within ±')", timeout=30_000)
     shot = tmp_path / "showroom.png"
     page.screenshot(path=str(shot), full_page=True)
     assert shot.stat().st_size > 10_000

@@ -34,6 +34,7 @@ __all__ = [
     "resolve_illuminant",
     "dye_library",
     "illuminant_menu",
+    "colour_whatif",
     "UPLOAD_ID",
 ]
 
@@ -305,6 +306,64 @@ def illuminant_menu(spd_dir: Path | None = None) -> list[dict]:
                 out.append({"key": f"upload:{p.stem}",
                             "label": f"uploaded SPD: {meta.get('name') or p.stem[:8]}",
                             "uploaded": True})
+    return out
+
+
+# --- the what-if beside the light switcher ------------------------------------------------------
+
+
+def _whatif_source(choice: ColourChoice) -> tuple[np.ndarray, str, str, np.ndarray | None]:
+    """``(XYZ, illuminant, observer, reflectance or None)`` of a picked dye colour as the
+    what-if takes it: the colour's own coordinates (white Y = 1), and where the dye is a
+    tabulated reflectance, that reflectance on the what-if's grid."""
+    from ...colour.spaces import Lab_to_XYZ
+    from ...colour.whatif import WAVELENGTHS, reflectance_operator
+    from ...io.targets import parse_target
+
+    if choice.dye is not None and not needs_recovery(choice.key):
+        r = np.interp(WAVELENGTHS, choice.dye.wavelengths, choice.dye.values)
+        return reflectance_operator("D65", "10") @ r, "D65", "10", r
+    target = parse_target(choice.key)
+    if target.srgb_given is not None:  # sRGB is defined for D65 and the 2° observer
+        return np.asarray(target.XYZ(), np.float64), "D65", "2", None
+    obs = target.observer
+    white = reflectance_operator(target.illuminant, obs).sum(axis=1)
+    return np.asarray(Lab_to_XYZ(target.Lab, white[:2] / white.sum())), target.illuminant, obs, None
+
+
+def colour_whatif(choice: ColourChoice, light: Illuminant) -> dict:
+    """What the light switcher says beside a light (docs/whatif.md): the picked colour's most
+    likely CIELAB under ``light`` from its coordinates alone and the CIEDE2000 radius that holds
+    a real fabric of that colour with 95 % probability
+    (:func:`showroom.colour.whatif.predict_colour`); where the dye is a tabulated reflectance,
+    also its own colour there.  The product's own colours (its texture, its variants) have no
+    one colour to predict from: ``available`` False and why."""
+    from ...colour.difference import delta_E
+    from ...colour.spaces import XYZ_to_Lab
+    from ...colour.whatif import predict_colour, reflectance_operator
+
+    out: dict = {"colour": choice.key, "illuminant": light.key, "available": False}
+    if choice.kind != "dye":
+        out["note"] = ("the product's own colour is a texture, not one colour: no what-if; "
+                       "pick a colour or a dye")
+        return out
+    xyz, source, observer, r = _whatif_source(choice)
+    target = light.key if light.key in colour_science().SDS_ILLUMINANTS else \
+        light.spectrum.to_sd()
+    p = predict_colour(xyz, source, target, observer)
+    radius = float(p.radius)
+    out.update(available=True, source=source, observer=p.observer,
+               Lab=[round(float(v), 2) for v in p.lab], radius_dE00=round(radius, 2))
+    if light.key == source:
+        out["text"] = f"under {light.key}: the colour as given"
+    else:
+        out["text"] = f"under {light.key}: likely within ±{radius:.1f} ΔE00"
+    if r is not None:  # the tabulated reflectance's own colour under the light
+        A2 = reflectance_operator(target, observer)
+        white = A2.sum(axis=1)
+        lab = XYZ_to_Lab(A2 @ r, white[:2] / white.sum())
+        out["reflectance_Lab"] = [round(float(v), 2) for v in lab]
+        out["reflectance_dE00"] = round(float(delta_E(lab, p.lab, "CIE 2000")), 2)
     return out
 
 

@@ -16,11 +16,12 @@ from starlette.concurrency import run_in_threadpool
 
 from ...version import __version__
 from ...errors import InputError, ShowroomError
-from .api_common import (NOTE_HEADER, STATIC_DIR, ServerContext, catalogue, error, invalid,
-                         with_dye)
+from .api_common import (NOTE_HEADER, STATIC_DIR, ServerContext, catalogue, check, error,
+                         invalid, with_dye)
 from .api_models import MAX_JOB_LIGHTS, MAX_JOB_SAMPLES, PRODUCT_ID
 from .catalogue import Catalogue
-from .choices import dye_library, illuminant_menu
+from .choices import (ColourChoice, canonical_colour, colour_whatif, dye_library,
+                      illuminant_menu, resolve_illuminant)
 
 __all__ = ["register", "register_export", "EXPORT_VARIANT"]
 
@@ -113,6 +114,20 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
     @app.get("/api/illuminants")
     async def illuminants():
         return {"illuminants": illuminant_menu(ctx.dirs["spd"])}
+
+    @app.get("/api/whatif")
+    async def whatif(colour: str = Query(..., max_length=200),
+                     illuminant: str = Query("A", max_length=100)):
+        """The light switcher's what-if: the picked colour under the light, likely within ±r
+        ΔE00 (:func:`~.choices.colour_whatif`, docs/whatif.md)."""
+        low = colour.strip().lower()
+        if low in ("", "original") or low.startswith("variant:"):
+            choice = ColourChoice(low or "original",
+                                  "variant" if low.startswith("variant:") else "original")
+        else:
+            choice = check(("query", "colour"), canonical_colour, colour)
+        light = check(("query", "illuminant"), resolve_illuminant, illuminant, ctx.dirs["spd"])
+        return await run_in_threadpool(colour_whatif, choice, light)
 
     # -- preview
 

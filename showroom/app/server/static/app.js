@@ -119,6 +119,7 @@ function pickColour(key) {
   showColourKey();
   updateViewer();
   requestPreview();
+  showWhatif();
 }
 
 async function loadDyes() {
@@ -210,6 +211,28 @@ function showLightChoices() {
     cb.disabled = main || (full && !cb.checked);
     if (main) cb.checked = true;
     else cb.checked = state.lights.includes(cb.value);
+  }
+}
+
+// The what-if beside the light (docs/whatif.md): the picked colour under that light from its
+// coordinates alone, and the ΔE00 radius that holds a real fabric of that colour with 95 %
+// probability (/api/whatif). Only the latest answer is shown.
+let whatifSeq = 0;
+
+async function showWhatif() {
+  const el = $("whatif");
+  const seq = ++whatifSeq;
+  const p = new URLSearchParams({colour: state.colour, illuminant: state.light});
+  try {
+    const w = await api(`/api/whatif?${p}`);
+    if (seq !== whatifSeq) return;
+    el.textContent = w.available ? w.text : "";
+    el.title = !w.available ? w.note || "" :
+      `most likely L*a*b* ${w.Lab.join(", ")} under ${w.illuminant} (${w.observer}); 95 % of real ` +
+      "fabrics of this colour fall within the radius" +
+      (w.reflectance_dE00 == null ? "" : `; this dye's own spectrum lands ${w.reflectance_dE00} ΔE00 from it`);
+  } catch (e) {
+    if (seq === whatifSeq) { el.textContent = ""; el.title = e.message; }
   }
 }
 
@@ -600,6 +623,7 @@ function setupUploads() {
       $("illuminant").value = r.id;
       state.light = r.id;
       requestPreview();
+      showWhatif();
     }
   });
   $("glb-form").addEventListener("submit", async (ev) => {
@@ -624,6 +648,7 @@ async function start() {
     state.lights = state.lights.filter((k) => k !== state.light);
     showLightChoices();
     requestPreview();
+    showWhatif();
   });
   $("adapt").addEventListener("change", requestPreview);
   $("render-btn").addEventListener("click", submitJob);
@@ -641,6 +666,7 @@ async function start() {
   const [products] = await Promise.all([loadProducts(), loadDyes(), loadIlluminants()]);
   const first = products.find((p) => p.id === state.product) || products[0];
   if (first) await selectProduct(first.id, false);
+  showWhatif();
   const job = state.job || localStorage.getItem("showroom.job");
   if (job) followJob(job);
   document.body.dataset.ready = "true";
