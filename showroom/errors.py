@@ -6,6 +6,7 @@ file and the problem and exits with status 2.  Programming errors stay ordinary 
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterable, Mapping
 
 __all__ = ["ShowroomError", "InputError", "fold_name", "validate_choice"]
@@ -14,7 +15,7 @@ __all__ = ["ShowroomError", "InputError", "fold_name", "validate_choice"]
 class ShowroomError(ValueError):
     """A problem with the user's input, printed as one line by the CLI."""
 
-    def __init__(self, message: str, path: str | None = None):
+    def __init__(self, message: str, path: str | os.PathLike[str] | None = None):
         super().__init__(message)
         self.path = None if path is None else str(path)
         self.message = message
