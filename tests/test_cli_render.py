@@ -182,7 +182,7 @@ BAD_OPTIONS = {
     "bad size": (["--size", "12by3"], "expected WIDTHxHEIGHT"),
     "zero spp": (["--spp", "0"], "must be at least 1"),
     "unknown colourway": (["--colourway", "tartan"], "unknown colourway 'tartan'"),
-    "not spectral": (["--variant", "scalar_rgb"], "renders spectrally"),
+    "not spectral": (["--mitsuba-variant", "scalar_rgb"], "renders spectrally"),
 }
 
 

@@ -213,7 +213,7 @@ def test_transfer_to_another_illuminant(files, scene, tmp_path, capsys):
     by_file = tmp_path / "file.exr"
     assert main(["transfer", str(files["exr"]), "-o", str(by_file), "--body", "lab:50,20,-30",
                  "--mask", str(files["mask"]), "--illuminant-colour", "0.9,0.85,0.8",
-                 "--illuminant", str(tj)]) == 0
+                 "--illuminant-transform", str(tj)]) == 0
     np.testing.assert_allclose(read_image(by_file).linear_rgb(), read_image(out).linear_rgb(),
                                atol=1e-6)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 
 from ..errors import InputError
+from .common import square_size
 
 log = logging.getLogger("showroom")
 
@@ -21,7 +22,8 @@ def register(sub) -> None:
     )
     p.add_argument("-o", "--output", default=DEFAULT_FOLDER,
                    help=f"output folder (default {DEFAULT_FOLDER})")
-    p.add_argument("--size", type=int, default=512, help="image size in pixels (default 512)")
+    p.add_argument("--size", type=square_size, metavar="N", default=512,
+                   help="image size in pixels, a square (default 512)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--yarn-px", type=float, default=12.0,
                    help="yarn spacing in pixels, rounded to tile (default 12)")

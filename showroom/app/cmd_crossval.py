@@ -15,17 +15,9 @@ import tempfile
 from pathlib import Path
 
 from ..errors import InputError
+from .common import add_mitsuba_variant_argument, parse_size, print_json
 
 MARKER = ".showroom-crossval"
-
-
-def _size(text: str) -> tuple[int, int]:
-    parts = str(text).lower().replace("×", "x").split("x")
-    try:
-        w, h = (int(p) for p in parts) if len(parts) == 2 else (int(parts[0]),) * 2
-    except ValueError:
-        raise InputError(f"--size {text!r}: expected WxH in pixels, e.g. 192x192") from None
-    return w, h
 
 
 def register(sub) -> None:
@@ -39,7 +31,8 @@ def register(sub) -> None:
                    "textured part) under --illuminant, every route against the physical render "
                    "(as showroom product does; report in --report DIR, default out/crossval-NAME)")
     p.add_argument("--illuminant", action="append", metavar="LIST",
-                   help="with SCENE|PRODUCT: illuminants, comma-separated (default D65,A,FL11)")
+                   help="with SCENE|PRODUCT: illuminants, comma-separated or repeated: CIE names or "
+                   "SPD files (default D65,A,FL11)")
     p.add_argument("--mask", metavar="MASK", help="with SCENE|PRODUCT: the region in texture "
                    "space to measure (default the whole part)")
     p.add_argument("--part", help="with SCENE|PRODUCT: the part (default its only textured one)")
@@ -50,7 +43,7 @@ def register(sub) -> None:
     p.add_argument("--bin", type=int, dest="binning", metavar="N",
                    help="compare NxN-binned pixels (default 2)")
     p.add_argument("--seed", type=int, help="render seed (default 0; the noise floor uses seed+1)")
-    p.add_argument("--variant", help="Mitsuba variant (default: the automatic choice)")
+    add_mitsuba_variant_argument(p)
     p.add_argument("--quick", action="store_true",
                    help="tiny renders (seconds): structure and coarse numbers only")
     p.set_defaults(run=run)
@@ -101,16 +94,15 @@ def _headline(s: dict) -> str:
 
 def run(args) -> int:
     from ..validate.crossval import run_crossval, settings_for
-    from .common import print_json
 
     if args.source is not None:
         return _run_source(args)
     for flag in ("illuminant", "mask", "part"):
         if getattr(args, flag) is not None:
             raise InputError(f"--{flag} needs a SCENE|PRODUCT to cross-validate")
-    overrides = {"spp": args.spp, "binning": args.binning, "variant": args.variant}
+    overrides = {"spp": args.spp, "binning": args.binning, "variant": args.mitsuba_variant}
     if args.size is not None:
-        overrides["size"] = _size(args.size)
+        overrides["size"] = parse_size(args.size)
     if args.seed is not None:
         overrides["seed"], overrides["noise_seed"] = args.seed, args.seed + 1
     settings = settings_for(quick=args.quick, **overrides)
@@ -143,17 +135,16 @@ def _run_source(args) -> int:
     """``crossval SCENE|PRODUCT``: the product flow's routes on the product's own colourways."""
     import re
 
-    from .common import print_json
     from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
     from ..pipeline.product import run_product
 
-    size = _size(args.size) if args.size else (256, 192)
+    size = parse_size(args.size) if args.size else (256, 192)
     name = re.sub(r"[^A-Za-z0-9._-]+", "-", Path(args.source).stem).strip("-") or "product"
     out = Path(args.report) if args.report else Path("out") / f"crossval-{name}"
     options = ProductOptions(part=args.part, mask=args.mask, colourways="variants",
                              illuminants=args.illuminant or list(DEFAULT_ILLUMINANTS), size=size,
                              spp=args.spp or 64, seed=args.seed or 0,
-                             mitsuba_variant=args.variant)
+                             mitsuba_variant=args.mitsuba_variant)
     results = run_product(args.source, out, options)
     if args.json:
         print_json(results)

@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
+from .common import parse_size, square_size
 
 MARKER = ".showroom-demo"
 SOURCE_COLOURWAY = "madder"
@@ -33,7 +34,8 @@ SOURCE_COLOURWAY = "madder"
 def register(sub) -> None:
     p = sub.add_parser("demo")
     p.add_argument("-o", "--output", default="out/demo", help="report folder (default out/demo)")
-    p.add_argument("--size", type=int, default=256, help="swatch size in pixels (default 256)")
+    p.add_argument("--size", type=square_size, metavar="N", default=256,
+                   help="swatch size in pixels, a square (default 256)")
     p.add_argument("--seed", type=int, default=0, help="generator seed (default 0)")
     p.add_argument("--product-size", default="160x120", metavar="WxH",
                    help="render size of the product section (default 160x120)")
@@ -67,7 +69,6 @@ def shoe_knit_mask(folder: Path, out: Path) -> Path:
 
 
 def _products(work: Path, args, report, wanted) -> dict:
-    from .cmd_render import parse_size
     from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
     from ..pipeline.product import run_product
 

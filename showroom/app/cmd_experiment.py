@@ -13,6 +13,7 @@ import logging
 from pathlib import Path
 
 from ..errors import InputError
+from .common import square_size
 
 log = logging.getLogger("showroom")
 
@@ -43,7 +44,8 @@ def register(sub) -> None:
                    help="comma-separated textures: flat, PATTERN[@STRENGTH] "
                    f"(default {','.join(DEFAULT_TEXTURES)})")
     g.add_argument("--steps", default="5", help="comma-separated |ΔL*| of the pairs (default 5)")
-    g.add_argument("--size", type=int, default=160, help="patch size in pixels (default 160)")
+    g.add_argument("--size", type=square_size, metavar="N", default=160,
+                   help="patch size in pixels, a square (default 160)")
     g.add_argument("--yarn-px", type=float, default=10.0, help="yarn spacing in pixels")
     g.add_argument("--grade-step", type=float, default=0.5, choices=[0.5, 0.25],
                    help="grades offered: half steps (default) or quarter steps")

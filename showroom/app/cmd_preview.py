@@ -3,17 +3,14 @@
 from __future__ import annotations
 
 import logging
-import re
 import time
 from pathlib import Path
 
 from ..errors import InputError
 from ..io.spectrum_syntax import scene_under
+from .common import parse_size
 
 log = logging.getLogger("showroom")
-
-_SIZE = re.compile(r"^\s*(\d+)\s*[xX×]\s*(\d+)\s*$")
-
 
 def register(sub) -> None:
     from ..render.preview.colour import PREVIEW_NOTE
@@ -26,9 +23,10 @@ def register(sub) -> None:
     p.add_argument("scene", metavar="SCENE", help="scene file (TOML), e.g. showroom/scenes/living-room.toml, or a GLB/glTF "
                    "product (put on the studio stage, the camera framed on it)")
     p.add_argument("-o", "--output", help="output PNG (required unless --interactive)")
-    p.add_argument("--illuminant", help="light every lamp with this illuminant (A, D65, FL11, "
-                   "LED-B3, ... or an SPD file), keeping intensities")
-    p.add_argument("--size", help="WxH in pixels (default: the scene's render size)")
+    p.add_argument("--illuminant", metavar="NAME", help="light every lamp with this "
+                   "illuminant, keeping intensities: a CIE name (A, D65, FL11, LED-B3, ...) or an "
+                   "SPD file (one: a preview is one picture)")
+    p.add_argument("--size", metavar="WxH", help="WxH in pixels (default: the scene's render size)")
     p.add_argument("--colourway", help="apply a colourway of the scene file (for a GLB/glTF "
                    "product: one of its KHR_materials_variants variants)")
     p.add_argument("--interactive", action="store_true",
@@ -42,13 +40,6 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print a JSON report")
     p.set_defaults(run=run)
 
-
-def parse_size(text: str) -> tuple[int, int]:
-    """``"1280x720"`` → ``(1280, 720)``."""
-    m = _SIZE.match(str(text))
-    if not m or int(m.group(1)) < 1 or int(m.group(2)) < 1 or max(map(int, m.groups())) > 16384:
-        raise InputError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 1280x720 (1-16384 each)")
-    return int(m.group(1)), int(m.group(2))
 
 
 def _scene(args):

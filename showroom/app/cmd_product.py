@@ -4,8 +4,10 @@ several lights, every picture cross-validated (:mod:`showroom.pipeline.product`)
 from __future__ import annotations
 
 import logging
+import sys
 
 from ..errors import InputError
+from .common import parse_size, print_json
 
 log = logging.getLogger("showroom")
 
@@ -37,11 +39,14 @@ def register(sub) -> None:
                    help="with --photo: the photo covers this many metres of the part (default: "
                    "once over the part's texture placement)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--mask", metavar="MASK", help="the recoloured region in texture space (an "
-                   "image of the texture's size; white = recolour)")
+    g.add_argument("--region", type=int, metavar="N", help="recolour region N as `showroom "
+                   "regions PRODUCT` (with the same --variant) numbers it")
+    g.add_argument("--region-mask", "--mask", dest="mask", metavar="MASK", help="the "
+                   "recoloured region in texture space (an image of the texture's size; white = "
+                   "recolour), e.g. a region_NN.png of `showroom regions`")
     g.add_argument("--regions", choices=["auto"], help="auto: of a glTF product, the fabric "
                    "its own cues give (its variants, UV charts, texture statistics, parts; see "
-                   "`showroom regions`, whose region_NN.png masks --mask takes); of other "
+                   "`showroom regions`); of other "
                    "products, the largest region of an automatic segmentation of the texture")
     p.add_argument("--colourway", "-c", action="append", default=[], metavar="NAME=COLOUR",
                    help="a colourway (repeatable): every form --target takes, e.g. "
@@ -64,8 +69,6 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from .cmd_render import parse_size
-    from .common import print_json
     from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
     from ..pipeline.product import run_product
 
@@ -74,12 +77,14 @@ def run(args) -> int:
         raise InputError(f"--seed {args.seed}: must not be negative")
     options = ProductOptions(
         part=args.part, photo=args.photo, tile_size=args.tile_size, mask=args.mask,
-        regions=args.regions, colourways=args.colourway,
+        regions=args.regions, region=args.region, colourways=args.colourway,
         illuminants=args.illuminant or list(DEFAULT_ILLUMINANTS), size=size, spp=args.spp,
         method=args.method, preview_only=args.preview_only, variant=args.variant,
         seed=args.seed)
     results = run_product(args.product, args.output, options,
                           progress=None if not args.verbose else True)
+    # which region was recoloured and why, one line in the log (the report says it too)
+    print(f"region: {results['product']['region']}", file=sys.stderr)
     if args.json:
         print_json(results)
         return 0

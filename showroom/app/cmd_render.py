@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
+from .common import add_mitsuba_variant_argument, check_output, parse_size, print_json
 from ..io.spectrum_syntax import scene_under
 
 log = logging.getLogger("showroom")
@@ -33,12 +34,13 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", metavar="OUT",
                    help="output path without suffix (default out/<scene name>); writes OUT.exr "
                    "and OUT.png")
-    p.add_argument("--illuminant", help="replace every light's spectrum: a CIE name (A, D50, "
-                   "D65, FL1-FL12, LED-B1, ...) or an SPD file; a comma-separated list renders "
-                   "each, to OUT_NAME.exr and OUT_NAME.png")
+    p.add_argument("--illuminant", action="append", metavar="LIST",
+                   help="replace every light's spectrum: a CIE name (A, D50, D65, FL1-FL12, "
+                   "LED-B1, ...) or an SPD file; a comma-separated list (or the option "
+                   "repeated) renders each, to OUT_NAME.exr and OUT_NAME.png")
     p.add_argument("--spp", type=int, help="samples per pixel (default: the scene's)")
     p.add_argument("--size", metavar="WxH", help="image size, e.g. 640x480 (default: the scene's)")
-    p.add_argument("--variant", help="Mitsuba variant, e.g. llvm_ad_spectral (default: automatic)")
+    add_mitsuba_variant_argument(p)
     p.add_argument("--colourway", help="a colourway of the scene file (for a GLB/glTF product: "
                    "one of its KHR_materials_variants variants)")
     p.add_argument("--part-mask", metavar="PART", help="also write OUT_mask.png: the pixels "
@@ -52,19 +54,6 @@ def register(sub) -> None:
                    "adapted to the scene's light sees it); needs one illuminant for all lights")
     p.add_argument("--json", action="store_true", help="print a JSON report")
     p.set_defaults(run=run)
-
-
-def parse_size(text: str | None) -> tuple[int, int] | None:
-    """``"640x480"`` → ``(640, 480)``."""
-    if text is None:
-        return None
-    m = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", text)
-    if not m or int(m.group(1)) < 1 or int(m.group(2)) < 1:
-        raise InputError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 640x480")
-    w, h = int(m.group(1)), int(m.group(2))
-    if w > 16384 or h > 16384:
-        raise InputError(f"--size {text!r}: at most 16384 pixels a side")
-    return w, h
 
 
 def output_stem(out: str | None, scene) -> Path:
@@ -129,7 +118,6 @@ def write_outputs(xyz, stem: Path, *, exposure: float = 1.0, illuminant_xy=None)
 
 def run(args) -> int:
     from ..render.backends import render_scene
-    from .common import check_output, print_json
 
     size = parse_size(args.size)
     if args.spp is not None and args.spp < 1:
@@ -144,9 +132,12 @@ def run(args) -> int:
     scene, product_objects = load_render_source(args.scene, colourway=args.colourway, size=size)
     illuminants = [None]
     if args.illuminant is not None:
-        illuminants = [x.strip() for x in args.illuminant.split(",") if x.strip()]
+        given = ",".join(args.illuminant)
+        illuminants = [x.strip() for x in given.split(",") if x.strip()]
         if not illuminants:
-            raise InputError(f"--illuminant {args.illuminant!r}: no illuminant named")
+            raise InputError(f"--illuminant {given!r}: no illuminant named")
+        if len(set(illuminants)) != len(illuminants):
+            raise InputError(f"--illuminant {given!r}: an illuminant is given twice")
         for ill in illuminants:  # options are checked before any render starts
             scene_under(scene, ill)
     t_scene = time.perf_counter() - t_scene
@@ -170,7 +161,7 @@ def run(args) -> int:
     for ill in illuminants:
         sc = scene if ill is None else scene_under(scene, ill)
         white = _white_xy(sc) if args.adapt else None
-        result = render_scene(sc, spp=args.spp, size=size, variant=args.variant,
+        result = render_scene(sc, spp=args.spp, size=size, variant=args.mitsuba_variant,
                                 seed=args.seed, progress=sys.stderr.isatty() or args.verbose,
                                 session=session)
         t = time.perf_counter()
@@ -186,7 +177,7 @@ def run(args) -> int:
         reports.append((ill, result, files, white))
     mask_file = None
     if mask_objects is not None:
-        mask_file = _write_mask(scene, mask_objects, size, stem, args.variant)
+        mask_file = _write_mask(scene, mask_objects, size, stem, args.mitsuba_variant)
     if args.json:
         out = [{**r.to_dict(), "illuminant": ill, "outputs": f, "adapted": w is not None}
                for ill, r, f, w in reports]

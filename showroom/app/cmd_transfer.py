@@ -4,11 +4,11 @@
 SOURCE keeps its geometry (α, β) and takes the target's body colour, from another photograph
 (its own separation) or from a colour (``lab:``, ``lch:``, ``#rrggbb``, ``srgb:``, ``spectrum:``).
 Multi-coloured objects: ``--regions`` (auto, K or masks), one body colour per region.  A new
-illuminant: ``--illuminant T.json`` (a fitted 3×3 or other transform, applied to the synthesised
-linear image, V' = T_L·V (6.12)) or ``--to ILLUMINANT [--from D65]`` (a spectral route where the
-body colour is a measured spectrum, else the transform computed for the two illuminants).  The
-output keeps the source's encoding and bit depth; pixels outside the regions are copied unless the
-illuminant changes.
+illuminant: ``--illuminant-transform T.json`` (a fitted 3×3 or other transform, applied to the
+synthesised linear image, V' = T_L·V (6.12)) or ``--to ILLUMINANT [--from D65]`` (a spectral
+route where the body colour is a measured spectrum, else the transform computed for the two
+illuminants).  The output keeps the source's encoding and bit depth; pixels outside the regions
+are copied unless the illuminant changes.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ log = logging.getLogger("showroom")
 def register(sub) -> None:
     from ..colour.targets import TARGET_SYNTAX
     from ..synthesis.transfer import DEFAULT_SYNTHESIS, SYNTHESIS_METHODS
-    from .common import add_display_argument
+    from .common import add_deprecated_alias, add_display_argument
 
     p = sub.add_parser(
         "transfer",
@@ -58,8 +58,10 @@ def register(sub) -> None:
     p.add_argument("--method", default=DEFAULT_SYNTHESIS,
                    help="; ".join(f"{k}: {v}" for k, v in SYNTHESIS_METHODS.items()))
     ill = p.add_mutually_exclusive_group()
-    ill.add_argument("--illuminant", metavar="T.json",
+    ill.add_argument("--illuminant-transform", metavar="T.json", dest="illuminant",
                      help="apply a fitted illuminant transform (showroom illuminant fit)")
+    add_deprecated_alias(ill, "--illuminant", "--illuminant-transform (--illuminant names a "
+                         "light in the other commands)", "illuminant")
     ill.add_argument("--to", metavar="ILLUMINANT", help="re-illuminate to a CIE illuminant")
     p.add_argument("--from", dest="from_", default="D65", metavar="ILLUMINANT",
                    help="the light SOURCE was taken under, for --to (default D65)")

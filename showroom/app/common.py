@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -16,6 +18,10 @@ __all__ = [
     "progress",
     "print_json",
     "add_display_argument",
+    "add_mitsuba_variant_argument",
+    "add_deprecated_alias",
+    "parse_size",
+    "square_size",
     "load_display",
     "encode_for_display",
 ]
@@ -88,6 +94,70 @@ def print_json(obj) -> None:
 
 DISPLAY_NOTE = ("pixels are drive values for the display profiled in {path} ({model}), not sRGB: "
                 "show the file on that display without colour management")
+
+
+class _Deprecated(argparse.Action):
+    """An option's old spelling: stores into the new option's ``dest`` with a note on stderr."""
+
+    def __init__(self, option_strings, dest, new: str = "", **kwargs):
+        self.new = new
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"showroom: {option_string} is deprecated here and will be removed in the next "
+              f"release; use {self.new}", file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+
+def add_deprecated_alias(parser, old: str, new: str, dest: str) -> None:
+    """Keep ``old`` (hidden from the help) as a spelling of ``new`` for one release."""
+    parser.add_argument(old, dest=dest, action=_Deprecated, new=new, help=argparse.SUPPRESS)
+
+
+MAX_SIDE = 16384  # pixels a side that any --size may ask for
+
+
+def parse_size(text: str | None, option: str = "--size") -> tuple[int, int] | None:
+    """``--size`` of every command that renders or writes a picture: ``"640x480"`` → ``(640,
+    480)``, ``"256"`` → ``(256, 256)`` (a square); None stays None."""
+    if text is None:
+        return None
+    m = re.fullmatch(r"\s*(\d+)\s*(?:[xX×]\s*(\d+)\s*)?", str(text))
+    if not m:
+        raise InputError(f"{option} {text!r}: expected WIDTHxHEIGHT, e.g. 640x480 (or one "
+                         "number for a square)")
+    w = int(m.group(1))
+    h = int(m.group(2)) if m.group(2) is not None else w
+    if w < 1 or h < 1:
+        raise InputError(f"{option} {text!r}: expected WIDTHxHEIGHT, e.g. 640x480 (or one "
+                         "number for a square)")
+    if w > MAX_SIDE or h > MAX_SIDE:
+        raise InputError(f"{option} {text!r}: at most {MAX_SIDE} pixels a side")
+    return w, h
+
+
+def square_size(text: str) -> int:
+    """An argparse ``type`` for the commands whose pictures are square (swatches, patches):
+    ``"256"`` or ``"256x256"`` → 256, the same syntax as every other ``--size``."""
+    try:
+        size = parse_size(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc).split(": ", 1)[-1]) from None
+    assert size is not None
+    if size[0] != size[1]:
+        raise argparse.ArgumentTypeError(f"{text!r}: these pictures are square; give one "
+                                         "number, e.g. 256")
+    return size[0]
+
+
+def add_mitsuba_variant_argument(parser) -> None:
+    """``--mitsuba-variant NAME``: the Mitsuba 3 variant to render with (``--variant``, its old
+    spelling, still read with a deprecation note)."""
+    parser.add_argument("--mitsuba-variant", metavar="NAME", dest="mitsuba_variant",
+                        help="Mitsuba 3 variant, e.g. llvm_ad_spectral (default: the automatic "
+                        "choice: CUDA, LLVM, else scalar)")
+    add_deprecated_alias(parser, "--variant", "--mitsuba-variant (--variant names a glTF "
+                         "colourway in product and regions)", "mitsuba_variant")
 
 
 def add_display_argument(parser) -> None:
