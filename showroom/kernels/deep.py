@@ -25,7 +25,7 @@ import numpy as np
 
 from .code_tables import decode_tables
 from .jit import inline, jit
-from .layout import as_rows, mask_args
+from .layout import as_rows, keep_outside, mask_args
 
 LN2 = 0.6931471805599453
 SQRT2 = 1.4142135623730951
@@ -81,16 +81,6 @@ def encode_block(u, count, orow, base, ftop):
     # orow[base + t] = the code of log U = u[t] for t < count: one loop LLVM vectorises.
     for t in range(count):
         orow[base + t] = np.uint16(encode_code(u[t], ftop))
-
-
-@inline
-def keep_outside(row, orow, mask, i):
-    # The pixels of row i outside the mask keep their codes.
-    for j in range(row.shape[0] // 3):
-        if not mask[i, j]:
-            orow[3 * j] = row[3 * j]
-            orow[3 * j + 1] = row[3 * j + 1]
-            orow[3 * j + 2] = row[3 * j + 2]
 
 
 @jit
@@ -217,7 +207,7 @@ def synthesise(rows, mask, use_mask, lv, W, b, top, out):
                 rc += 1 if bad else 0
             encode_block(u, 3 * nn, orow, 3 * j0, ftop)
         if use_mask:
-            keep_outside(row, orow, mask, i)
+            keep_outside(row, orow, mask[i])
         clipped += rc
     return clipped
 
@@ -258,7 +248,7 @@ def linear_synthesise(rows, mask, use_mask, lin, wy, b, top, out):
                 rc += 1 if bad else 0
             encode_block(u, 3 * nn, orow, 3 * j0, ftop)
         if use_mask:
-            keep_outside(row, orow, mask, i)
+            keep_outside(row, orow, mask[i])
         clipped += rc
     return clipped
 

@@ -15,8 +15,8 @@ import numpy as np
 
 from . import deep
 from .code_tables import decode_tables, encode_tables
-from .jit import inline, jit, threads
-from .layout import as_rows, mask_args
+from .jit import jit, threads
+from .layout import as_rows, keep_outside, mask_args
 
 
 @jit
@@ -93,62 +93,72 @@ def mhist(rows, mask, use_mask, gt, pt, nbins, nchunks):
     return acc
 
 
-@inline
-def synth_row(row, orow, mrow, use_mask, lv, coef, lut, thr, cast):
-    # One row of synth; returns its clipped region pixels.  coef: W (row by row), b, the table's
-    # scale and last cell, 0 and u at U = 1, in the arithmetic's type.  Codes go through int32
-    # and the pixels outside the mask are restored in a second loop: a select on the mask per
-    # pixel, or a direct conversion to the stored width, keeps LLVM from vectorising the loop.
-    # Called with use_mask a constant, so each case compiles to its own loop.
-    w = row.shape[0] // 3
-    w00, w01, w02, w10, w11, w12, w20, w21, w22, b0, b1, b2, fs, last, zero, one = coef
-    rc = 0
-    for j in range(w):
-        l0 = lv[np.intp(row[3 * j])]
-        l1 = lv[np.intp(row[3 * j + 1])]
-        l2 = lv[np.intp(row[3 * j + 2])]
-        u0 = w00 * l0 + w01 * l1 + w02 * l2 + b0
-        u1 = w10 * l0 + w11 * l1 + w12 * l2 + b1
-        u2 = w20 * l0 + w21 * l1 + w22 * l2 + b2
-        bad = max(u0, max(u1, u2)) > one
-        k0 = np.int32(lut[np.int32(min(max(u0 * fs, zero), last))])
-        k1 = np.int32(lut[np.int32(min(max(u1 * fs, zero), last))])
-        k2 = np.int32(lut[np.int32(min(max(u2 * fs, zero), last))])
-        k0 += np.int32(u0 >= thr[k0 + 1])
-        k1 += np.int32(u1 >= thr[k1 + 1])
-        k2 += np.int32(u2 >= thr[k2 + 1])
-        if use_mask:
-            rc += bad & mrow[j]
-        else:
-            rc += bad
-        orow[3 * j] = cast(k0)
-        orow[3 * j + 1] = cast(k1)
-        orow[3 * j + 2] = cast(k2)
-    if use_mask:
-        for j in range(w):  # outside the mask the pixel is kept
-            if not mrow[j]:
-                orow[3 * j] = row[3 * j]
-                orow[3 * j + 1] = row[3 * j + 1]
-                orow[3 * j + 2] = row[3 * j + 2]
-    return rc
-
-
 @jit
 def synth(rows, mask, use_mask, lv, W, b, lut, scale, thr, out, cast, ft):
     # u_n = log U_n − lo = Σ_k W_nk·lv_k + b_n (b already shifted by −lo); the code is
-    # lut[⌊u·scale⌋] or one more where u reaches the next threshold (thr shifted by −lo too);
-    # b[3] is u at U = 1: above it encode(U) > 1, clipped (mapping.recolour's count).  The
-    # coefficients are converted once, outside the rows (inside each row the loop ran ~6 %
-    # slower).
-    coef = (ft(W[0, 0]), ft(W[0, 1]), ft(W[0, 2]), ft(W[1, 0]), ft(W[1, 1]), ft(W[1, 2]),
-            ft(W[2, 0]), ft(W[2, 1]), ft(W[2, 2]), ft(b[0]), ft(b[1]), ft(b[2]), ft(scale),
-            ft(lut.shape[0] - 1), ft(0.0), ft(b[3]))
+    # lut[⌊u·scale⌋] or one more where u reaches the next threshold (thr shifted by −lo too).
+    # The masked and unmasked loops are written apart and codes go through int32: a select on
+    # the mask per pixel, or a direct conversion to the stored width, keeps LLVM from
+    # vectorising the loop.  Unlike the affine kernel of .luma, this one keeps two copies of
+    # the loop: one inlined row function called with use_mask a constant (as there) measured
+    # 3–5 % slower unmasked (6.35–6.76 against 6.71–7.08 ms on 1.5 Mpix, one thread, the same
+    # process), equal masked.
+    h = rows.shape[0]
+    w = rows.shape[1] // 3
+    w00, w01, w02 = ft(W[0, 0]), ft(W[0, 1]), ft(W[0, 2])
+    w10, w11, w12 = ft(W[1, 0]), ft(W[1, 1]), ft(W[1, 2])
+    w20, w21, w22 = ft(W[2, 0]), ft(W[2, 1]), ft(W[2, 2])
+    b0, b1, b2 = ft(b[0]), ft(b[1]), ft(b[2])
+    fs = ft(scale)
+    last = ft(lut.shape[0] - 1)
+    zero = ft(0.0)
+    one = ft(b[3])  # u of U = 1: above it encode(U) > 1, clipped (mapping.recolour's count)
     clipped = 0
-    for i in nb.prange(rows.shape[0]):
+    for i in nb.prange(h):
+        row = rows[i]
+        orow = out[i]
+        rc = 0
         if use_mask:
-            clipped += synth_row(rows[i], out[i], mask[i], True, lv, coef, lut, thr, cast)
+            mrow = mask[i]
+            for j in range(w):
+                l0 = lv[np.intp(row[3 * j])]
+                l1 = lv[np.intp(row[3 * j + 1])]
+                l2 = lv[np.intp(row[3 * j + 2])]
+                u0 = w00 * l0 + w01 * l1 + w02 * l2 + b0
+                u1 = w10 * l0 + w11 * l1 + w12 * l2 + b1
+                u2 = w20 * l0 + w21 * l1 + w22 * l2 + b2
+                bad = max(u0, max(u1, u2)) > one
+                k0 = np.int32(lut[np.int32(min(max(u0 * fs, zero), last))])
+                k1 = np.int32(lut[np.int32(min(max(u1 * fs, zero), last))])
+                k2 = np.int32(lut[np.int32(min(max(u2 * fs, zero), last))])
+                k0 += np.int32(u0 >= thr[k0 + 1])
+                k1 += np.int32(u1 >= thr[k1 + 1])
+                k2 += np.int32(u2 >= thr[k2 + 1])
+                rc += bad & mrow[j]
+                orow[3 * j] = cast(k0)
+                orow[3 * j + 1] = cast(k1)
+                orow[3 * j + 2] = cast(k2)
+            keep_outside(row, orow, mrow)
         else:
-            clipped += synth_row(rows[i], out[i], mask[0], False, lv, coef, lut, thr, cast)
+            for j in range(w):
+                l0 = lv[np.intp(row[3 * j])]
+                l1 = lv[np.intp(row[3 * j + 1])]
+                l2 = lv[np.intp(row[3 * j + 2])]
+                u0 = w00 * l0 + w01 * l1 + w02 * l2 + b0
+                u1 = w10 * l0 + w11 * l1 + w12 * l2 + b1
+                u2 = w20 * l0 + w21 * l1 + w22 * l2 + b2
+                bad = max(u0, max(u1, u2)) > one
+                k0 = np.int32(lut[np.int32(min(max(u0 * fs, zero), last))])
+                k1 = np.int32(lut[np.int32(min(max(u1 * fs, zero), last))])
+                k2 = np.int32(lut[np.int32(min(max(u2 * fs, zero), last))])
+                k0 += np.int32(u0 >= thr[k0 + 1])
+                k1 += np.int32(u1 >= thr[k1 + 1])
+                k2 += np.int32(u2 >= thr[k2 + 1])
+                rc += bad
+                orow[3 * j] = cast(k0)
+                orow[3 * j + 1] = cast(k1)
+                orow[3 * j + 2] = cast(k2)
+        clipped += rc
     return clipped
 
 

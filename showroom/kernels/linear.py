@@ -19,7 +19,7 @@ from ..shading import Y_LINEAR_SRGB
 from . import deep
 from .code_tables import decode_tables, encode_tables, luminance_table
 from .jit import jit
-from .layout import as_rows, mask_args
+from .layout import as_rows, keep_pixel, mask_args
 
 
 @jit
@@ -42,9 +42,7 @@ def linear_synth(rows, mask, use_mask, ylut, b, lut, scale, thr, out, cast):
         rc = 0
         for j in range(w):
             if use_mask and not mask[i, j]:
-                orow[3 * j] = row[3 * j]
-                orow[3 * j + 1] = row[3 * j + 1]
-                orow[3 * j + 2] = row[3 * j + 2]
+                keep_pixel(row, orow, j)
                 continue
             y = (ylut[np.intp(row[3 * j])] + ylut[np.intp(row[3 * j + 1]) + ncodes]
                  + ylut[np.intp(row[3 * j + 2]) + 2 * ncodes])

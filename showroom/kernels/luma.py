@@ -15,7 +15,7 @@ import numpy as np
 
 from .code_tables import luminance_table
 from .jit import inline, jit
-from .layout import as_rows, mask_args
+from .layout import as_rows, keep_outside, mask_args
 
 f32 = np.float32
 
@@ -81,11 +81,7 @@ def affine_row(row, orow, mrow, use_mask, offset, gain, top, cast):
         orow[3 * j + 1] = cast(k1)
         orow[3 * j + 2] = cast(k2)
     if use_mask:
-        for j in range(w):  # outside the mask the pixel is kept
-            if not mrow[j]:
-                orow[3 * j] = row[3 * j]
-                orow[3 * j + 1] = row[3 * j + 1]
-                orow[3 * j + 2] = row[3 * j + 2]
+        keep_outside(row, orow, mrow)
     return rc
 
 

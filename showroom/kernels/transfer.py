@@ -15,6 +15,7 @@ import numba as nb
 import numpy as np
 
 from .jit import exact_inline, exact_jit, exact_serial, threads
+from .layout import keep_pixel
 
 # Bins of the key histogram that narrows the R_B threshold to one bin before a partition.
 KEY_BINS = 1 << 16
@@ -207,9 +208,7 @@ def synth(rows, mask, use_mask, nnls_P, nnls_WA, nnls_G, targets, out, amap, bma
         rc = 0
         for j in range(w):
             if use_mask and not mask[i, j]:
-                orow[3 * j] = row[3 * j]
-                orow[3 * j + 1] = row[3 * j + 1]
-                orow[3 * j + 2] = row[3 * j + 2]
+                keep_pixel(row, orow, j)
                 continue
             r = np.float64(row[3 * j])
             g = np.float64(row[3 * j + 1])

@@ -29,11 +29,15 @@ from ..errors import InputError, validate_choice
 from ..shading import (
     LOG_FLOOR,
     alpha_from_luminance,
+    body_for_mean,
     interreflection_coefficients,
     interreflection_synthesise,
     luma_601,
+    relative_luminance,
+    solve_body_with_ridge,
     synthesise,
 )
+from .sigma import predict_ratio
 
 __all__ = [
     "MappingMethod",
@@ -122,16 +126,12 @@ def scaled_gain(target_encoded, mean_y: float, sigma_y: float, sigma=None, relat
     if sigma is not None:
         return np.broadcast_to(np.asarray(sigma, dtype=np.float64), (3,)) / sigma_y
     if relation is not None:
-        from .sigma import predict_ratio
-
         return predict_ratio(relation, target_encoded)
     return np.asarray(target_encoded, dtype=np.float64) / max(mean_y, CONSTANT_SIGMA)
 
 
 def map_linear(encoded, linear, target_encoded, target_linear):
     """Dichromatic body term with β = 0 in linear light: ``U = α·S``, ``α = Y/mean(Y)``."""
-    from ..shading import relative_luminance
-
     _sigma_y(relative_luminance(linear))
     alpha = alpha_from_luminance(linear)
     return srgb_encode(synthesise(alpha, target_linear))
@@ -149,8 +149,6 @@ def map_interreflection(encoded, linear, target_encoded, target_linear, ridge=RI
     spectrophotometer would measure it.
     """
     import logging
-
-    from ..shading import body_for_mean, relative_luminance, solve_body_with_ridge
 
     _sigma_y(relative_luminance(linear))
     lin = np.maximum(linear, LOG_FLOOR)
