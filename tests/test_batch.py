@@ -445,6 +445,39 @@ def test_dry_run_lists_jobs_and_writes_nothing(inputs, tmp_path, capsys):
     assert not out.exists()
 
 
+def test_the_contact_sheet_gives_the_whatif_of_a_dye_under_another_light(inputs, tmp_path):
+    """The teal colourway (colorchecker:cyan on the blue patch) under A: the what-if radius of
+    the dye's D65 colour (docs/whatif.md), as ``showroom.predict_colour`` gives it from the
+    colour colour-science integrates; none under D65, none for colourways without dyes."""
+    import re
+
+    import showroom
+    from showroom.app.batch import write_contact_sheet
+
+    cat = load_catalogue(inputs / "cat.toml")
+    records = [{"id": j.id, "product": j.product, "colourway": j.colourway, "view": j.view,
+                "illuminant": j.illuminant, "status": "done", "render_s": 0.5,
+                "outputs": {"png": {"path": f"{j.stem}.png"}}} for j in cat.jobs]
+    summary = {"jobs": len(records), "rendered": 0, "cached": 0, "failed": 0,
+               "executor": "none", "wall_s": 0.0}
+    page = write_contact_sheet(tmp_path, cat, records, summary).read_text(encoding="utf-8")
+    obs = "CIE 1964 10 Degree Standard Observer"
+    cyan = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]["cyan"]
+    shape = colour.SpectralShape(380, 780, 5)
+    with colour.utilities.suppress_warnings(colour_usage_warnings=True,
+                                            colour_runtime_warnings=True):
+        xyz = colour.sd_to_XYZ(cyan, colour.MSDS_CMFS[obs], colour.SDS_ILLUMINANTS["D65"],
+                               method="ASTM E308", shape=shape) / 100
+    r = float(showroom.predict_colour(xyz, "D65", "A").radius)
+    captions = re.findall(r'alt="([^"]+)"></a><br><span class="cap">([^<]*)</span>', page)
+    assert len(captions) == 6
+    for job_id, cap in captions:
+        if job_id == "patches/teal/default/A":
+            assert f"what-if from D65: ±{r:.1f} ΔE00" in cap
+        else:
+            assert "what-if" not in cap, job_id
+
+
 def test_a_second_batch_on_the_same_folder_is_locked_out(inputs, tmp_path, capsys):
     import fcntl
 

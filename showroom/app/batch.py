@@ -63,7 +63,10 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..colour.cie import illuminant_names
+from ..colour.whatif import predict_colour
 from ..errors import InputError
+from ..io.spectrum_syntax import whatif_source
 
 # The worker's side and the executors live in their own modules; their names stay importable here.
 from .batch_executors import DaskExecutor, LocalPool, WorkerLost, open_executor  # noqa: F401
@@ -274,6 +277,30 @@ def _crossval_caption(cv: dict) -> str:
     return text
 
 
+def _whatif_caption(job: Any, base_dir: Path, memo: dict) -> str:
+    """The what-if of a colourway's dyes under the job's light from their colour under D65
+    (docs/whatif.md: the ΔE00 radius that holds a real fabric of that colour with 95 %
+    probability), ``what-if from D65: ±r ΔE00`` (per material where there are several); empty
+    under D65 or for a colourway without dyes."""
+    if job.illuminant.upper() == "D65" or not job.dyes:
+        return ""
+    names = {n.upper(): n for n in illuminant_names()}
+    target = names.get(job.illuminant.upper()) or job.scene.lights[0].spectrum.to_sd()
+    parts = []
+    for material, dye in job.dyes:
+        key = (dye, job.illuminant)
+        if key not in memo:
+            try:
+                xyz, _ = whatif_source(dye, "D65", "10", base_dir)
+                memo[key] = float(predict_colour(xyz, "D65", target, "10").radius)
+            except InputError:  # a dye file gone since the catalogue was read
+                memo[key] = None
+        if memo[key] is not None:
+            parts.append(f"{material} ±{memo[key]:.1f}" if len(job.dyes) > 1
+                         else f"±{memo[key]:.1f}")
+    return f"what-if from D65: {', '.join(parts)} ΔE00 · " if parts else ""
+
+
 def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
                         summary: dict) -> Path:
     """``index.html``: one row per product × colourway × view, one column per illuminant."""
@@ -295,6 +322,12 @@ def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
                          "mean colours, and where the physical colour lies outside the sRGB "
                          "gamut, which no RGB preview can show, that figure within it), then "
                          "the render time.", note=True)
+    report.paragraph("Under a colourway with dyes rendered under another light than D65: the "
+                     "what-if of each dye's colour (its D65 coordinates alone, docs/whatif.md), "
+                     "the ΔE00 radius that holds a real fabric of that colour under the light "
+                     "with 95 % probability.", note=True)
+    jobs = {j.id: j for j in catalogue.jobs}
+    memo: dict = {}
     cols = list(catalogue.illuminants)
     rows: dict[tuple, dict] = {}
     for r in records:
@@ -315,7 +348,10 @@ def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
             else:
                 o = r["outputs"]
                 img = o.get("thumbnail", o["png"])["path"]
-                cap = _crossval_caption(r.get("crossval") or {}) + f"{r.get('render_s', 0):.2f} s"
+                job = jobs.get(r["id"])
+                cap = (_crossval_caption(r.get("crossval") or {})
+                       + (_whatif_caption(job, catalogue.path.parent, memo) if job else "")
+                       + f"{r.get('render_s', 0):.2f} s")
                 parts.append(f"<td><a href=\"{html.escape(o['png']['path'])}\"><img src=\""
                              f"{html.escape(img)}\" loading=\"lazy\" alt=\"{html.escape(r['id'])}"
                              f"\"></a><br><span class=\"cap\">{html.escape(cap)}</span></td>")

@@ -98,7 +98,8 @@ class Job:
     ``scene`` is the scene as rendered (colourway, illuminant, view and render settings applied);
     ``stem`` the output path relative to the output folder without suffix; ``digest`` the
     content hash (module docstring); ``inputs`` the hashes it was made from, for the manifest;
-    ``white_xy`` the illuminant's chromaticity (CIE 1931 2°).
+    ``white_xy`` the illuminant's chromaticity (CIE 1931 2°); ``dyes`` the colourway's dyes as
+    ``(material, dye text)`` pairs (the contact sheet's what-if, docs/whatif.md).
     """
 
     id: str
@@ -115,6 +116,7 @@ class Job:
     inputs: Mapping[str, object]
     gltf_variants: Mapping[str, str]
     white_xy: tuple[float, float]
+    dyes: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -569,7 +571,8 @@ def load_catalogue(path: str | Path) -> Catalogue:
                                         f"same files ({stem}); rename one")
                     stems[stem] = jid
                     jobs.append(Job(jid, pname, cw_name, vname, ill, stem, j_scene, backend,
-                                    output, crossval, digest, inputs, gltf, whites[ill]))
+                                    output, crossval, digest, inputs, gltf, whites[ill],
+                                    tuple((k, d["dye"]) for k, d in definition["dyes"].items())))
     return Catalogue(name=str(info.get("name", path.stem)),
                      description=str(info.get("description", "")), path=path, jobs=tuple(jobs),
                      products=tuple(names), illuminants=tuple(columns), crossval=crossval)

@@ -65,8 +65,9 @@ def register(sub) -> None:
         "chapter's 3x3 T_L (6.12, ColorChecker) is printed beside it.")
     w.add_argument("colours", nargs="+", metavar="COLOUR",
                    help="lab:L,a,b or lch:L,C,h as measured under --from (its white, --observer); "
-                   "#rrggbb or srgb:r,g,b (an sRGB colour, seen under D65); spectrum:FILE (a "
-                   "measured reflectance: its exact colour is printed too)")
+                   "#rrggbb or srgb:r,g,b (an sRGB colour, seen under D65); spectrum:FILE, "
+                   "colorchecker:PATCH or another tabulated dye (a reflectance: its exact colour "
+                   "is printed too)")
     w.add_argument("--from", dest="source", default="D65",
                    help="the light the colour is known under: a CIE name or an SPD CSV "
                    "(default D65)")
@@ -220,29 +221,6 @@ def _light(text: str):
     return name if name in colour_science().SDS_ILLUMINANTS else sd
 
 
-def _source_xyz(text: str, source, observer: str):
-    """XYZ (white Y = 1) under the source light of a COLOUR argument, and its spectrum if given."""
-    import numpy as np
-
-    from ..colour.science import colour_science
-    from ..colour.spaces import Lab_to_XYZ
-    from ..colour.whatif import reflectance_operator
-    from ..io.targets import parse_target
-
-    target = parse_target(text)
-    if target.is_mean:
-        raise InputError(f"{text!r}: give a colour (lab:, lch:, #rrggbb, srgb:, spectrum:)")
-    A1 = reflectance_operator(source, observer)
-    if target.spectrum is not None:
-        sd = target.spectrum
-        r = np.interp(np.arange(380.0, 781.0, 5.0), sd.wavelengths, sd.values)
-        return A1 @ r, r
-    if target.srgb_given is not None:
-        return target.XYZ(), None
-    white = colour_science().XYZ_to_xy(A1.sum(axis=1))
-    return Lab_to_XYZ(target.Lab, white), None
-
-
 def run_predict(args) -> int:
     import numpy as np
 
@@ -250,11 +228,12 @@ def run_predict(args) -> int:
     from ..colour.science import colour_science
     from ..colour.spaces import XYZ_to_Lab
     from ..colour.whatif import predict_colour, reflectance_operator
+    from ..io.spectrum_syntax import whatif_source
     from ..synthesis.illuminant import transform_for
     from .common import print_json
 
     source, target = _light(args.source), _light(args.target)
-    pairs = [_source_xyz(t, source, args.observer) for t in args.colours]
+    pairs = [whatif_source(t, source, args.observer) for t in args.colours]
     xyz1 = np.array([p[0] for p in pairs])
     pred = predict_colour(xyz1, source, target, args.observer)
     bound = None

@@ -31,8 +31,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..colour.cie import OBSERVER_2
-from ..colour.spectra import (REFLECTANCE_SETS, cie_illuminant, illuminant_choices,
-                              named_reflectance, normalise_emitter)
+from ..colour.spaces import Lab_to_XYZ
+from ..colour.spectra import (
+    REFLECTANCE_SETS,
+    cie_illuminant,
+    illuminant_choices,
+    named_reflectance,
+    normalise_emitter,
+)
+from ..colour.whatif import WAVELENGTHS, reflectance_operator
 from ..errors import InputError
 from ..model.scene import Scene
 from ..model.spectrum import Spectrum
@@ -40,7 +47,7 @@ from ..synthesis.reflectance import recover_reflectance
 from .spectra import read_spectra
 from .targets import parse_target
 
-__all__ = ["DYE_SYNTAX", "reflectance_spectrum", "inline_spectrum", "illuminant_spectrum",
+__all__ = ["DYE_SYNTAX", "reflectance_spectrum", "whatif_source", "inline_spectrum", "illuminant_spectrum",
            "scene_under"]
 
 DYE_SYNTAX = (
@@ -119,6 +126,29 @@ def reflectance_spectrum(text: str, base_dir: str | Path | None = None) -> Spect
     if _looks_like_file(raw):
         return _file_spectrum(raw, base_dir)
     raise InputError(f"unknown dye {raw!r}; syntax: {DYE_SYNTAX}")
+
+
+def whatif_source(text: str, source: object = "D65", observer: str | int = "10",
+                  base_dir: str | Path | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """A dye text as the illuminant what-if takes it (docs/whatif.md): its XYZ under ``source``
+    for ``observer`` (white Y = 1), and its reflectance on the what-if's grid where the text
+    names one (a tabulated or measured spectrum), else None.  A colour (``lab:``, ``lch:``,
+    ``#rrggbb``, ``srgb:``) is its coordinates alone, CIELAB read against the source light's
+    white: nothing is recovered."""
+    raw = str(text).strip()
+    scheme, sep, _ = raw.partition(":")
+    A1 = reflectance_operator(source, observer)
+    if raw.lower() == "mean":
+        raise InputError(f"{raw!r}: give a colour (lab:, lch:, #rrggbb, srgb:) or a dye")
+    if raw.startswith("#") or (sep and scheme.lower() in ("lab", "lch", "srgb", "srgb255")):
+        target = parse_target(raw)
+        if target.srgb_given is not None:
+            return np.asarray(target.XYZ(), dtype=np.float64), None
+        white = A1.sum(axis=1)
+        return np.asarray(Lab_to_XYZ(target.Lab, white[:2] / white.sum())), None
+    sd = reflectance_spectrum(raw, base_dir)
+    r = np.interp(WAVELENGTHS, sd.wavelengths, sd.values)
+    return A1 @ r, r
 
 
 # --- illuminants ---------------------------------------------------------------------------------

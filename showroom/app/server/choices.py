@@ -312,25 +312,6 @@ def illuminant_menu(spd_dir: Path | None = None) -> list[dict]:
 # --- the what-if beside the light switcher ------------------------------------------------------
 
 
-def _whatif_source(choice: ColourChoice) -> tuple[np.ndarray, str, str, np.ndarray | None]:
-    """``(XYZ, illuminant, observer, reflectance or None)`` of a picked dye colour as the
-    what-if takes it: the colour's own coordinates (white Y = 1), and where the dye is a
-    tabulated reflectance, that reflectance on the what-if's grid."""
-    from ...colour.spaces import Lab_to_XYZ
-    from ...colour.whatif import WAVELENGTHS, reflectance_operator
-    from ...io.targets import parse_target
-
-    if choice.dye is not None and not needs_recovery(choice.key):
-        r = np.interp(WAVELENGTHS, choice.dye.wavelengths, choice.dye.values)
-        return reflectance_operator("D65", "10") @ r, "D65", "10", r
-    target = parse_target(choice.key)
-    if target.srgb_given is not None:  # sRGB is defined for D65 and the 2° observer
-        return np.asarray(target.XYZ(), np.float64), "D65", "2", None
-    obs = target.observer
-    white = reflectance_operator(target.illuminant, obs).sum(axis=1)
-    return np.asarray(Lab_to_XYZ(target.Lab, white[:2] / white.sum())), target.illuminant, obs, None
-
-
 def colour_whatif(choice: ColourChoice, light: Illuminant) -> dict:
     """What the light switcher says beside a light (docs/whatif.md): the picked colour's most
     likely CIELAB under ``light`` from its coordinates alone and the CIEDE2000 radius that holds
@@ -341,13 +322,15 @@ def colour_whatif(choice: ColourChoice, light: Illuminant) -> dict:
     from ...colour.difference import delta_E
     from ...colour.spaces import XYZ_to_Lab
     from ...colour.whatif import predict_colour, reflectance_operator
+    from ...io.spectrum_syntax import whatif_source
 
     out: dict = {"colour": choice.key, "illuminant": light.key, "available": False}
     if choice.kind != "dye":
         out["note"] = ("the product's own colour is a texture, not one colour: no what-if; "
                        "pick a colour or a dye")
         return out
-    xyz, source, observer, r = _whatif_source(choice)
+    source, observer = "D65", "10"  # a colour as the picker gives it: D65, 10° (ISO 105-J01)
+    xyz, r = whatif_source(choice.key, source, observer)
     target = light.key if light.key in colour_science().SDS_ILLUMINANTS else \
         light.spectrum.to_sd()
     p = predict_colour(xyz, source, target, observer)
