@@ -168,3 +168,70 @@ def test_a_preview_only_run_states_no_sample_count(llvm, cache, tmp_path, capsys
     assert "previews only" in printed and "no physical render" in page
     for s in re.findall(r"(?:href|src)=['\"]([^'\"]+)['\"]", page):
         assert (out / s).is_file(), s
+
+
+# --- the documented JSON (showroom/schemas/*.schema.json, docs/outputs.md) ----------------------
+
+
+def _validator(name: str):
+    from importlib.resources import files
+
+    import jsonschema
+    from referencing import Registry, Resource
+
+    folder = files("showroom") / "schemas"
+    schemas = {p.name: json.loads(p.read_text(encoding="utf-8")) for p in folder.iterdir()
+               if p.name.endswith(".schema.json")}
+    assert {"product", "crossval", "export", "batch"} <= {k.split(".")[0] for k in schemas}
+    registry = Registry().with_resources(
+        [(k, Resource.from_contents(v)) for k, v in schemas.items()])
+    schema = schemas[f"{name}.schema.json"]
+    jsonschema.Draft202012Validator.check_schema(schema)
+    return jsonschema.Draft202012Validator(schema, registry=registry)
+
+
+def _errors(name: str, document) -> list[str]:
+    return [f"{'/'.join(map(str, e.absolute_path))}: {e.message}"
+            for e in _validator(name).iter_errors(document)]
+
+
+def test_product_results_follow_their_schema(run):
+    _, res, _, _ = run
+    assert _errors("product", res) == []
+    broken = json.loads(json.dumps(res))
+    broken["glb"]["colourways"]["navy"]["texture"] = "/tmp/.cushion.1.partial/textures/navy.png"
+    del broken["settings"]["spp_requested"]
+    assert len(_errors("product", broken)) == 2  # the schema would catch either
+
+
+def test_crossval_export_and_batch_outputs_follow_their_schemas(run, cache, tmp_path, capsys):
+    out = run[0]
+    glb = out / "product.glb"  # its own variants: navy and cyan
+    cv = tmp_path / "cv"
+    assert main(["crossval", str(glb), "--report", str(cv), "--illuminant", "D65", "--size",
+                 "16x12", "--spp", "2"]) == 0
+    res = json.loads((cv / "results.json").read_text())
+    assert set(res["colourways"]) == {"navy", "cyan"}
+    assert _errors("crossval", res) == []
+    assert _errors("crossval", run[1])  # a product run's new textures are not a crossval's
+    capsys.readouterr()
+
+    cw = tmp_path / "cw.toml"
+    cw.write_text('[[colourways]]\nname = "sage"\n[colourways.materials]\n'
+                  '"cushion/cover" = "lch:58,20,140"\n')
+    assert main(["export", str(glb), "-c", str(cw), "-o", str(tmp_path / "x.glb"),
+                 "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert _errors("export", report) == [] and report["bytes"] == (tmp_path / "x.glb").stat(
+        ).st_size
+
+    cat = tmp_path / "cat.toml"
+    cat.write_text(f'[catalogue]\nname = "tiny"\nilluminants = ["D65"]\n\n[render]\nwidth = 16\n'
+                   f'height = 12\nspp = 2\n\n[[products]]\nname = "cushion"\n'
+                   f'gltf = "{glb}"\ncolourways = ["navy"]\n')
+    assert main(["batch", str(cat), "-o", str(tmp_path / "b"), "--workers", "1"]) == 0
+    manifest = json.loads((tmp_path / "b" / "manifest.json").read_text())
+    assert _errors("batch", manifest) == []
+    for entry in manifest["outputs"]:
+        for f in entry["outputs"].values():
+            assert (tmp_path / "b" / f["path"]).stat().st_size == f["bytes"]
