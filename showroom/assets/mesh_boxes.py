@@ -13,10 +13,10 @@ import numpy as np
 from ..errors import InputError
 from .mesh_build import (
     concatenate_meshes,
-    require_count,
     finish_mesh,
     grid_faces,
     outward_normals,
+    require_count,
     require_positive,
     uv_length_for,
 )

@@ -13,8 +13,8 @@ import numpy as np
 from ..errors import InputError
 from .mesh_build import (
     concatenate_meshes,
-    require_count,
     grid_faces,
+    require_count,
     require_positive,
 )
 

@@ -12,9 +12,9 @@ import numpy as np
 
 from ..errors import InputError
 from .mesh_build import (
-    require_count,
     finish_mesh,
     grid_faces,
+    require_count,
     require_positive,
     uv_length_for,
 )

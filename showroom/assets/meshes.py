@@ -33,6 +33,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import InputError, validate_choice
+from ..io.atomic import atomic_path
 from .mesh_boxes import cushion, rounded_box, sofa
 from .mesh_cup import cup
 from .mesh_sheets import curtain, drape, floor, patch, wall
@@ -105,8 +106,6 @@ def write_mesh(mesh, path: str | Path, uv_origin: str = "bottom-left") -> Path:
     top-left: it flips an OBJ's ``vt`` on loading but takes a PLY's ``u, v`` as they are
     (measured with mitsuba 3.9), so a PLY meant for Mitsuba wants ``uv_origin="top-left"``.
     """
-    from ..io.atomic import atomic_path
-
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".ply", ".obj"):

@@ -13,7 +13,17 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
+from ..colour.encoding import srgb_encode
 from ..errors import InputError
+from ..io.bundled import scenes_dir
+from ..io.images import write_image
+from ..io.scene_toml import load_scene
+from ..model.geometry import GeneratedMesh, Object
+from ..model.materials import Material, Texture
+from ..model.spectrum import Spectrum
+from ..render.backends import render_scene
+from ..validate.crossval_fabric import swatch_scene
+from ..validate.scene_white import scene_light, to_device
 
 __all__ = ["GENERATED_PRODUCTS", "generated_product", "fabric_photo"]
 
@@ -35,14 +45,6 @@ def fabric_photo(path: Path, *, weave: str = PHOTO_WEAVE, colourway: str = PHOTO
     """Render the swatch ``WEAVE-COLOURWAY`` of the swatch board head-on (Mitsuba, spectral) and
     write it to ``path`` as a 16-bit sRGB PNG, the scene's white at 1: a fabric "photograph" of
     a known reflectance.  Returns what it was made from."""
-    from ..colour.encoding import srgb_encode
-    from ..io.images import write_image
-    from ..render.backends import render_scene
-    from ..io.scene_toml import load_scene
-    from ..validate.scene_white import scene_light, to_device
-    from ..io.bundled import scenes_dir
-    from ..validate.crossval_fabric import swatch_scene
-
     # The board's dyes are CIELAB recovered as spectra; that they are estimates is the board's
     # own business (it is the photograph's truth here), so its warnings are not repeated.
     logger = logging.getLogger("showroom")
@@ -64,11 +66,6 @@ def fabric_photo(path: Path, *, weave: str = PHOTO_WEAVE, colourway: str = PHOTO
 def generated_product(name: str, folder: Path):
     """``(objects, materials, info)`` of generated product ``name``; its photograph is made in
     ``folder`` (kept and reused: the render is a few seconds)."""
-    from ..model.materials import Material, Texture
-    from ..model.geometry import Object
-    from ..model.geometry import GeneratedMesh
-    from ..model.spectrum import Spectrum
-
     if name not in GENERATED_PRODUCTS:
         raise InputError(f"unknown product {name!r}; the project generates: "
                          f"{', '.join(GENERATED_PRODUCTS)} (or give a .glb, .gltf or .toml file)")

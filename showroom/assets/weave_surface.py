@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from .weave_patterns import parse_pattern, float_lengths, weave_matrix
+from .weave_patterns import float_lengths, parse_pattern, weave_matrix
 
 __all__ = ["ALPHA_PNG_SCALE", "WeaveMaps", "weave_maps", "normals_from_height"]
 

@@ -40,7 +40,12 @@ from typing import Callable
 
 import numpy as np
 
+from ..colour.encoding import srgb_encode
 from ..errors import InputError
+from ..io.images import write_image
+from ..io.jsonio import write_json
+from ..io.targets import parse_target
+from ..shading import LOG_FLOOR, Y_LINEAR_SRGB, relative_luminance, synthesise
 from ..version import __version__
 from .weave_patterns import WEAVES, parse_pattern
 from .weave_surface import ALPHA_PNG_SCALE, WeaveMaps, weave_maps
@@ -81,9 +86,6 @@ def render_swatch(
     matte scan under diffuse light, docs/architecture.md §Shading).  ``weft_dye_linear_rgb`` dyes the weft
     differently (yarn-dyed cloth).  The result is clipped to [0, 1] before encoding.
     """
-    from ..colour.encoding import srgb_encode
-    from ..shading import LOG_FLOOR, Y_LINEAR_SRGB, relative_luminance, synthesise
-
     def checked(value) -> np.ndarray:
         d = np.asarray(value, dtype=np.float64)
         if d.shape != (3,) or not np.all(np.isfinite(d)) or np.any(d < 0):
@@ -156,10 +158,6 @@ def generate_assets(
     :func:`render_swatch`; ``progress`` wraps the list of weaves (e.g. a progress bar).  Files are
     staged and renamed only when all are written; the same seed gives byte-identical files.
     """
-    from ..io.jsonio import write_json
-    from ..io.targets import parse_target
-    from ..io.images import write_image
-
     folder = Path(folder)
     kappa = float(interreflection)
     names = list(WEAVES) if weaves is None else list(weaves)

@@ -41,7 +41,19 @@ from pathlib import Path
 
 import numpy as np
 
+from ..colour.cie import observer_name
 from ..errors import InputError
+from ..render.mitsuba.render import load_scene, look_at, render_xyz, xyz_film_dict
+from ..render.mitsuba.spectra import (
+    MITSUBA_RANGE,
+    emitter_samples,
+    extend_to_range,
+    illuminant_dict,
+    reflectance_dict,
+    trapezoid,
+)
+from ..render.mitsuba.variants import select_variant
+from .weave_patterns import weave_matrix
 
 __all__ = [
     "FABRICS",
@@ -91,7 +103,6 @@ class YarnModel:
     lowest yarn and the backing; ``depth`` the dye interactions a path may have (the stack
     holds ``depth + 1`` renders).
     """
-
     yarn_radius: float = 0.4
     plies: int = 3
     fibres: int = 7
@@ -217,8 +228,6 @@ def _crossing_profile(states: np.ndarray, t: np.ndarray) -> np.ndarray:
 def _woven(fabric: str, model: YarnModel, half: float, rng):
     """Centrelines ``[(kind, index, points (n, 3), arc length (n,))]`` of the warp ends (along y
     at x = index) and weft picks (along x at y = index), and the backing height."""
-    from .weave_patterns import weave_matrix
-
     m = weave_matrix(WOVEN[fabric])  # (R picks, C ends), 1 = warp over weft
     rows, cols = m.shape
     reach = half + 2.0
@@ -377,8 +386,6 @@ def swatch_dict(fabric: str, lighting: str, size: int, spp: int, *, reflectance=
     """A Mitsuba scene dict of the swatch: ``reflectance`` a Mitsuba spectrum dict of the dye
     (default uniform 1), ``illuminant`` the lights' spectrum as a dict at luminance weight 1
     (default uniform 1).  Russian roulette is off so that paths do not depend on the albedo."""
-    from ..render.mitsuba.render import look_at, xyz_film_dict
-
     if lighting not in LIGHTINGS:
         raise InputError(f"unknown lighting {lighting!r}; choose one of: {', '.join(LIGHTINGS)}")
     cache = default_cache_dir() if cache is None else Path(cache)
@@ -433,7 +440,6 @@ def lagrange_basis(nodes: np.ndarray, x) -> np.ndarray:
 
 
 def _grid_1nm():
-    from ..render.mitsuba.spectra import MITSUBA_RANGE
 
     lo, hi = MITSUBA_RANGE
     return np.arange(lo, hi + 0.5, 1.0)
@@ -446,8 +452,6 @@ def dye_weights(nodes, reflectance, illuminant="D65", observer=2) -> np.ndarray:
     name, at luminance weight 1)."""
     import colour
 
-    from ..colour.cie import observer_name
-    from ..render.mitsuba.spectra import extend_to_range, emitter_samples, trapezoid
 
     grid = _grid_1nm()
     w, v = (reflectance.wavelengths, reflectance.values) if hasattr(reflectance, "values") \
@@ -470,7 +474,6 @@ class BounceStack:
     """The renders ``P_p(r_k)`` ``(K, H, W)`` of one swatch at the uniform albedos ``nodes``
     (two halves of the samples, ``halves`` ``(2, K, H, W)``, whose mean is ``images``), with
     what made them."""
-
     nodes: np.ndarray
     halves: np.ndarray
     meta: dict
@@ -511,8 +514,6 @@ def render_stack(fabric: str, lighting: str, size: int = 64, spp: int = 64, *,
     after each render."""
     import time
 
-    from ..render.mitsuba.render import load_scene, render_xyz
-    from ..render.mitsuba.variants import select_variant
 
     if int(spp) < 2:
         raise InputError("the bounce stack needs at least 2 samples per pixel (two halves)")
@@ -557,10 +558,6 @@ def render_direct(fabric: str, lighting: str, reflectance, illuminant="D65", siz
                   cache: Path | None = None) -> np.ndarray:
     """One ordinary spectral render of the swatch in a dye (the check of the stack): XYZ
     ``(H, W, 3)``, a white diffuser facing up at Y = 1."""
-    from ..render.mitsuba.render import render_xyz
-    from ..render.mitsuba.variants import select_variant
-    from ..render.mitsuba.spectra import illuminant_dict, reflectance_dict
-
     select_variant(variant)
     if isinstance(reflectance, (int, float)):
         refl = {"type": "uniform", "value": float(reflectance)}

@@ -28,13 +28,14 @@ from typing import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..colour.encoding import srgb_decode, srgb_encode
 from ..errors import InputError
 
 # Three concerns of their own (codec errors, ICC profiles, atomic outputs) live in their modules;
 # their names stay importable from here.
 from .atomic import atomic_path
-from .codec_errors import codec_reason, drain_oiio_error, oiio_module, oiio_message, quiet_codecs
-from .icc import refuse_foreign_profile, icc_profile_check  # noqa: F401  (re-exported)
+from .codec_errors import codec_reason, drain_oiio_error, oiio_message, oiio_module, quiet_codecs
+from .icc import icc_profile_check, refuse_foreign_profile  # noqa: F401  (re-exported)
 
 __all__ = [
     "Image",
@@ -66,7 +67,6 @@ class Image:
     channels) or ``None``; ``encoding`` is ``"srgb"`` or ``"linear"``; ``assumed`` says whether the
     encoding came from a default rather than the file's metadata.
     """
-
     rgb: np.ndarray
     encoding: str = "srgb"
     assumed: bool = True
@@ -96,8 +96,6 @@ class Image:
 
     def linear_rgb(self) -> np.ndarray:
         """Colour channels as linear-light float64 sRGB (XYZ through the IEC 61966-2-1 matrix)."""
-        from ..colour.encoding import srgb_decode
-
         v = self.float_rgb()
         if self.encoding == "xyz":
             return v @ _srgb_xyz_matrices()[1].T
@@ -105,8 +103,6 @@ class Image:
 
     def encoded_rgb(self) -> np.ndarray:
         """Colour channels as sRGB-encoded float64 in [0, 1] (encoded if the file was linear)."""
-        from ..colour.encoding import srgb_encode
-
         if self.encoding == "srgb":
             return self.float_rgb()
         return srgb_encode(np.clip(self.linear_rgb(), 0, None))
@@ -130,8 +126,6 @@ class Image:
     def encode_linear(self, linear: np.ndarray) -> np.ndarray:
         """Linear sRGB values as float64 in this image's encoding (sRGB-encoded after clipping at
         0, linear as given, XYZ through the matrix), not quantised."""
-        from ..colour.encoding import srgb_encode
-
         v = np.asarray(linear, dtype=np.float64)
         if self.encoding == "xyz":
             return v @ _srgb_xyz_matrices()[0].T

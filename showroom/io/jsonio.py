@@ -11,6 +11,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from .atomic import atomic_path
+
 __all__ = ["to_jsonable", "write_json", "dumps"]
 
 
@@ -43,7 +45,5 @@ def dumps(obj: Any) -> str:
 
 def write_json(path: str | Path, obj: Any) -> None:
     """Write ``obj`` as JSON to ``path`` atomically (temporary file, then rename)."""
-    from .atomic import atomic_path
-
     with atomic_path(path) as tmp:
         tmp.write_text(dumps(obj) + "\n")

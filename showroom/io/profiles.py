@@ -25,6 +25,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from ..errors import InputError
+from .atomic import atomic_path
 
 __all__ = [
     "Table",
@@ -56,7 +57,6 @@ class Table:
     ``lines`` holds each row's line number in the file (for error messages); ``keywords`` the
     CGATS header keywords (``ORIGINATOR``, ``DEVICE_CLASS``, …); ``kind`` is ``csv`` or ``cgats``.
     """
-
     fields: tuple[str, ...] | None
     rows: tuple[tuple[str, ...], ...]
     lines: tuple[int, ...]
@@ -215,8 +215,6 @@ def _format(v) -> str:
 
 def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence]) -> None:
     """Write a CSV table atomically: ``header`` a sequence of names, ``rows`` of values."""
-    from .atomic import atomic_path
-
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh)
@@ -241,8 +239,6 @@ def read_json_document(path: str | Path, fmt: str) -> dict:
 
 def write_json_document(path: str | Path, data: dict) -> None:
     """Write a JSON object atomically (NaN and infinity refused: they are not JSON)."""
-    from .atomic import atomic_path
-
     text = json.dumps(data, indent=2, ensure_ascii=False, allow_nan=False)
     with atomic_path(path) as tmp:
         tmp.write_text(text + "\n", encoding="utf-8")

@@ -18,29 +18,29 @@ import tomllib
 from pathlib import Path
 
 from ..assets.meshes import generator_parameters
+from ..assets.weave_patterns import weave_matrix
 from ..assets.weave_surface import ALPHA_PNG_SCALE
 from ..assets.weaves import generate_assets
-from ..assets.weave_patterns import weave_matrix
 from ..colour.spectra import normalise_emitter
 from ..errors import InputError
 from ..model.geometry import GeneratedMesh, MeshFile, Object, Transform
-from ..model.lights import Camera, Light, LIGHT_KINDS, Render
-from ..model.materials import BRDF_MODELS, Material, MATERIAL_KINDS, Sheen, Texture, uv_affine
+from ..model.lights import LIGHT_KINDS, Camera, Light, Render
+from ..model.materials import BRDF_MODELS, MATERIAL_KINDS, Material, Sheen, Texture, uv_affine
 from ..model.scene import Colourway, Scene
 from ..model.spectrum import Spectrum
+from .atomic import atomic_path
 from .gltf.read import load_gltf
 from .gltf.to_model import gltf_import
-from .atomic import atomic_path
 from .meshes import generated_mesh, spec_has_uv
 from .spectrum_syntax import illuminant_spectrum, inline_spectrum, reflectance_spectrum
 from .toml_fields import (
+    FieldContext,
+    SceneError,
     check_keys,
     field_int,
     field_number,
     field_str,
     field_vec,
-    FieldContext,
-    SceneError,
 )
 
 __all__ = ["load_scene", "weave_textures", "scene_to_dict", "scene_to_toml", "dump_scene",

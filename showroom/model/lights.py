@@ -11,8 +11,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import InputError
-from .spectrum import Spectrum
 from .checks import finite, set_fields, vector
+from .spectrum import Spectrum
 
 __all__ = ["LIGHT_KINDS", "Light", "Camera", "Render"]
 

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .spectrum import Spectrum
 from .checks import finite, set_fields, vector
+from .spectrum import Spectrum
 
 __all__ = ["MATERIAL_KINDS", "BRDF_MODELS", "TEXTURE_ENCODINGS", "PLASTIC_IOR", "uv_affine",
            "Texture", "Sheen", "Material"]

@@ -15,8 +15,8 @@ from typing import Mapping
 import numpy as np
 
 from ...colour.targets import ColourTarget
-from ..targets import parse_target
 from ...errors import InputError
+from ..targets import parse_target
 
 __all__ = ["MaterialColour", "ExportColourway", "COLOURWAY_KEYS", "parse_colourways",
            "load_colourways"]

@@ -74,22 +74,22 @@ from ..images import Image, read_mask
 from ..scene_toml import load_scene
 from .colourways import (
     ExportColourway,
-    load_colourways,
     MaterialColour,
+    load_colourways,
     parse_colourways,
 )
 from .container import (
+    SHEEN_EXT,
+    VARIANTS_EXT,
+    Glb,
     declare_extensions,
     decode_image,
     encode_png,
     fix_position_bounds,
-    Glb,
     glb_from_file,
-    SHEEN_EXT,
-    TRANSFORM_EXT as TRANSFORM_EXT,
     validate_glb,
-    VARIANTS_EXT,
 )
+from .container import TRANSFORM_EXT as TRANSFORM_EXT
 from .read import load_gltf
 from .write import glb_from_scene
 

@@ -18,12 +18,12 @@ from ...colour.spaces import XYZ_to_linear_srgb
 from ...errors import InputError
 from ..atomic import atomic_path
 from .container import (
+    SHEEN_EXT,
+    VARIANTS_EXT,
     declare_extensions,
     fix_position_bounds,
     glb_from_file,
-    SHEEN_EXT,
     validate_glb,
-    VARIANTS_EXT,
 )
 from .export import set_variant_mapping, variant_mapping
 from .read import load_gltf

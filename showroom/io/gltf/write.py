@@ -20,13 +20,13 @@ from ...version import __version__
 from ..meshes import load_mesh, mesh_has_uv
 from .container import (
     ARRAY_BUFFER,
-    decode_file,
     ELEMENT_ARRAY_BUFFER,
-    encode_png,
-    Glb,
     SHEEN_EXT,
     SUFFIX_MIME,
     TRANSFORM_EXT,
+    Glb,
+    decode_file,
+    encode_png,
 )
 
 __all__ = ["texture_transform_from_uv", "glb_from_scene"]
