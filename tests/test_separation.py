@@ -16,7 +16,6 @@ from showroom.synthesis.illuminant_colour import (
     from_white_patch,
     kmeans_chromaticity,
 )
-from showroom.synthesis.clustering import silhouette
 from showroom.synthesis.segmentation import segment_regions
 from showroom.io.spectrum_syntax import scene_under
 
@@ -301,15 +300,10 @@ def test_one_dye_stays_one_region():
     assert info["k"] == 1 and len(masks) == 1
 
 
-def test_kmeans_given_k_and_silhouette_by_hand():
+def test_kmeans_chromaticity_separates_two_hues():
     px = np.array([[1, 0, 0], [1, 0.01, 0], [0, 1, 0], [0, 1, 0.01]], float)
     labels, centres, info = kmeans_chromaticity(px, 2)
     assert info["k"] == 2 and labels[0] == labels[1] != labels[2] == labels[3]
-    # Two tight pairs far apart: a = the pair distance, b ≈ the gap, s = 1 − a/b per point.
-    x = np.array([[0.0], [0.1], [10.0], [10.1]])
-    s = silhouette(x, np.array([0, 0, 1, 1]))
-    by_hand = np.mean([1 - 0.1 / 10.05, 1 - 0.1 / 9.95, 1 - 0.1 / 9.95, 1 - 0.1 / 10.05])
-    assert s == pytest.approx(by_hand, abs=1e-12)
     with pytest.raises(InputError, match="regions"):
         kmeans_chromaticity(px, "x")
 

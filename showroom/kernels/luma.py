@@ -4,7 +4,7 @@ equations (6.3) and (6.4) on the stored codes.
 
 numpy's broadcasting of a (3,) vector over interleaved RGB makes several passes and float
 temporaries (~70 Mpix/s here); these kernels make one pass per statistic over each row as a flat
-array of interleaved integers, in parallel over rows.  tests/test_kernels.py checks them against
+array of interleaved integers, in parallel over rows.  tests/test_kernels_luma.py checks them against
 the float reference in :mod:`showroom.texture.mapping` (≤ 1 code value, almost all exact).
 """
 

@@ -15,7 +15,7 @@ pixels with no float64 temporaries of the image's size:
   :mod:`showroom.texture.fused_interreflection`, binning error ≤ 4e-6 in ``S'``); then
   ``U_n = exp(Σ_k W_nk·log V_k + b_n)`` clipped at 1.
 
-A result matches the float reference to ≤ 1e-4 relative (tests/test_kernels_float.py).
+A result matches the float reference to ≤ 1e-4 relative (tests/test_kernels_floats.py).
 """
 
 from __future__ import annotations

@@ -52,7 +52,7 @@ def test_fast_path_matches_float_reference(photo, method, params, dtype, masked)
 
 
 def test_float_images_take_the_fused_float_path(photo):
-    # (tests/test_kernels_float.py checks that path against the reference)
+    # (tests/test_kernels_floats.py checks that path against the reference)
     img = Image((photo / 255).astype(np.float32), encoding="srgb")
     out, report = recolour_image(img, parse_target("#808040"), "additive")
     assert report["fast_path"] and out.rgb.dtype == np.float32
