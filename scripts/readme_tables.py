@@ -38,9 +38,11 @@ class Figure:
 
     name: str
     results: str  # benchmarks/results/<results>.json
-    value: Callable[[dict], float]  # figures → the number
+    value: Callable[[dict], float] | None  # figures → the number
     decimals: int
     context: str  # text the README has around it, "{}" where the number stands
+    # figures → the README's text itself, where it is more than one number (a table row)
+    text: Callable[[dict], str] | None = None
 
 
 def _illuminant(target: str, route: str, key: str) -> Callable[[dict], float]:
@@ -56,6 +58,25 @@ _SPEED_ROWS = (("uint8", "8-bit"), ("uint16", "16-bit"), ("half", "half, linear"
 
 def _stress(formula: str) -> Callable[[dict], float]:
     return lambda f: _row(f["rows"], dataset="combined", formula=formula)["STRESS"]
+
+
+# The what-if table (README "What-if under another light"): one row per held-out set and light,
+# every cell formatted as the README writes it.
+_WHATIF_SETS = (("tcs+vs", "TCS + VS"), ("tm30-4880", "IES TM-30"), ("munsell-1269", "Munsell"))
+_WHATIF_LIGHTS = ("A", "FL11", "LED-B3")
+
+
+def _whatif_row(key: str, label: str, light: str) -> Callable[[dict], str]:
+    def row(f: dict) -> str:
+        s = f["sets"][key]
+        r = s[light]
+        w = r["what-if"]
+        cells = [f"{label} ({s['n']})", light, f"{w['mean']:.2f} / {w['p95']:.2f}",
+                 f"{100 * w['coverage_95']:.1f} %", f"{w['radius_over_median_error']:.1f}",
+                 f"{r['3x3 colorchecker']['mean']:.2f}", f"{r['smooth (Jakob 2019)']['mean']:.2f}",
+                 f"{r['reference: best 3x3 on these']['mean']:.2f}"]
+        return "| " + " | ".join(cells) + " |"
+    return row
 
 
 FIGURES: tuple[Figure, ...] = (
@@ -95,6 +116,11 @@ FIGURES: tuple[Figure, ...] = (
            f"| {label} | `{method}` | {{}}× |")
     for image, label in _SPEED_ROWS
     for method in ("additive", "scaled", "linear", "interreflection")
+) + tuple(
+    Figure(f"what-if {label} {light}", "whatif", None, 0, "{}",
+           text=_whatif_row(key, label, light))
+    for key, label in _WHATIF_SETS
+    for light in _WHATIF_LIGHTS
 )
 
 
@@ -117,7 +143,12 @@ def check(readme: str, figures: tuple[Figure, ...] = FIGURES) -> list[tuple[Figu
         if record is None:
             out.append((fig, "", "not measured here"))
             continue
-        text = f"{fig.value(record['figures']):.{fig.decimals}f}"
+        if fig.text is not None:
+            text = fig.text(record["figures"])
+        elif fig.value is not None:
+            text = f"{fig.value(record['figures']):.{fig.decimals}f}"
+        else:
+            raise ValueError(f"figure {fig.name!r} has neither a value nor a text")
         out.append((fig, text, "ok" if fig.context.format(text) in readme else "MISMATCH"))
     return out
 
