@@ -135,7 +135,6 @@ def test_json_report_and_options(llvm, scene_file, tmp_path, capsys):
 
 def test_outputs_are_both_or_neither(scene_file, tmp_path, monkeypatch):
     from showroom.app import cmd_render
-    from showroom.render.mitsuba import render as mitsuba_render
 
     stem = tmp_path / "pair"
     for suffix in (".exr", ".png"):  # an earlier render's files stay as they were
@@ -145,7 +144,7 @@ def test_outputs_are_both_or_neither(scene_file, tmp_path, monkeypatch):
         exr_path.write_bytes(b"exr written")
         raise InputError("disk full", png_path)
 
-    monkeypatch.setattr(mitsuba_render, "xyz_to_outputs", half_done)
+    monkeypatch.setattr(cmd_render, "xyz_to_outputs", half_done)  # the name write_outputs calls
     with pytest.raises(InputError, match="disk full"):
         cmd_render.write_outputs(np.zeros((2, 2, 3), np.float32), stem)
     assert stem.with_suffix(".exr").read_bytes() == b"old"

@@ -169,7 +169,10 @@ def test_linear_mapping_of_a_matte_fabric_is_within_the_noise_floor(quick):
 
 @pytest.mark.slow
 def test_cli_json_and_report(quick, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cv, "run_crossval", lambda settings, progress=None: quick)
+    import showroom.app.cmd_crossval as cmd_crossval
+
+    # the name the command calls
+    monkeypatch.setattr(cmd_crossval, "run_crossval", lambda settings, progress=None: quick)
     out = tmp_path / "report"
     assert main(["crossval", "--quick", "--json", "--report", str(out)]) == 0
     printed = json.loads(capsys.readouterr().out)

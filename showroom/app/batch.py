@@ -66,11 +66,16 @@ import numpy as np
 from ..colour.cie import illuminant_names
 from ..colour.whatif import predict_colour
 from ..errors import InputError
+from ..io.atomic import atomic_path
+from ..io.jsonio import write_json
+from ..io.report import Report
 from ..io.spectrum_syntax import whatif_source
+from ..render.mitsuba.render import xyz_to_outputs
 
 # The worker's side and the executors live in their own modules; their names stay importable here.
 from .batch_executors import DaskExecutor, LocalPool, WorkerLost, open_executor  # noqa: F401
 from .batch_worker import RenderOutcome, prepare_worker, render_job  # noqa: F401
+from .common import progress as bar
 
 __all__ = ["MARKER", "BatchSummary", "run_batch", "check_cached"]
 
@@ -167,9 +172,6 @@ def _thumbnail(xyz: np.ndarray, size: int) -> np.ndarray | None:
 
 def _write_outputs(job, outcome: RenderOutcome, out: Path) -> dict:
     """The job's files, each renamed into place when complete, then its sidecar."""
-    from ..render.mitsuba.render import xyz_to_outputs
-    from ..io.jsonio import write_json
-
     stem = out / job.stem
     stem.parent.mkdir(parents=True, exist_ok=True)
     white = job.white_xy if job.output.adapt else None
@@ -237,9 +239,6 @@ def _csv_row(r: dict) -> dict:
 
 def write_manifest(out: Path, catalogue: Any, records: list[dict], summary: dict) -> None:
     """``manifest.json`` and ``manifest.csv`` (one row per output), both atomic."""
-    from ..io.atomic import atomic_path
-    from ..io.jsonio import write_json
-
     write_json(out / "manifest.json", {
         "catalogue": {"name": catalogue.name, "path": str(catalogue.path),
                       "description": catalogue.description, "crossval": catalogue.crossval},
@@ -256,7 +255,6 @@ def write_manifest(out: Path, catalogue: Any, records: list[dict], summary: dict
 _SHEET_CSS = """table.sheet td{text-align:center;vertical-align:top}
 table.sheet img{width:160px;image-rendering:pixelated;border:1px solid #ddd}
 table.sheet .cap{font-size:.8em;color:#555}td.failed{background:#fbeaea}"""
-
 
 # Beyond this the physical colour lies noticeably outside what any sRGB frame can show.
 GAMUT_NOTE_DE00 = 0.5
@@ -304,9 +302,6 @@ def _whatif_caption(job: Any, base_dir: Path, memo: dict) -> str:
 def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
                         summary: dict) -> Path:
     """``index.html``: one row per product × colourway × view, one column per illuminant."""
-    from ..io.atomic import atomic_path
-    from ..io.report import Report
-
     report = Report(f"showroom batch: {catalogue.name}", out)
     if catalogue.description:
         report.paragraph(catalogue.description)
@@ -370,7 +365,6 @@ def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
 @dataclass
 class BatchSummary:
     """What a batch did: counts, the records (one per job, catalogue order) and the files."""
-
     jobs: int
     rendered: int
     cached: int
@@ -398,8 +392,6 @@ def run_batch(catalogue: Any, out: str | Path, executor: Any = None, *,
     ``dry_run`` only checks the cache.  Workers are spawned processes, which re-import the
     main module: a script calling this needs an ``if __name__ == "__main__":`` guard.
     """
-    from .common import progress as bar
-
     t0 = time.perf_counter()
     with _locked(Path(out), write=not dry_run) as out:
         records: dict[str, dict] = {}

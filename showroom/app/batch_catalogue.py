@@ -31,18 +31,21 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..colour.cie import OBSERVER_2
 from ..errors import InputError, validate_choice
+from ..io.scene_toml import load_scene
+from ..io.spectrum_syntax import illuminant_spectrum, reflectance_spectrum, scene_under
 from ..io.toml_fields import (
+    FieldContext,
+    SceneError,
     check_keys,
     field_int,
     field_number,
     field_str,
     field_vec,
-    FieldContext,
-    SceneError,
 )
 from ..pipeline.studio import studio_scene
-from ..io.spectrum_syntax import scene_under
+from ..version import __version__
 
 __all__ = ["CROSSVAL_METHODS", "RENDER_VERSION", "DEFAULT_VIEW", "DEFAULT_COLOURWAY",
            "OutputSettings", "View", "Job", "Catalogue", "load_catalogue", "apply_view",
@@ -67,7 +70,6 @@ class OutputSettings:
     """How a render is written: the PNG's ``exposure`` (XYZ multiplied before encoding), ``adapt``
     (CAT02 from the illuminant's white to D65 for the PNG), ``thumbnail`` (longest side in pixels
     of the contact sheet's thumbnails; larger renders get a ``.thumb.png``)."""
-
     exposure: float = 1.0
     adapt: bool = False
     thumbnail: int = 160
@@ -79,7 +81,6 @@ class View:
     the scene's), then relative moves about the target: ``azimuth`` (degrees, right-handed about
     the camera's up axis: from +Z towards +X for +Y up), ``elevation`` (degrees towards up) and
     ``distance`` (a factor on the camera-to-target distance)."""
-
     name: str
     position: tuple | None = None
     target: tuple | None = None
@@ -101,7 +102,6 @@ class Job:
     ``white_xy`` the illuminant's chromaticity (CIE 1931 2°); ``dyes`` the colourway's dyes as
     ``(material, dye text)`` pairs (the contact sheet's what-if, docs/whatif.md).
     """
-
     id: str
     product: str
     colourway: str
@@ -122,7 +122,6 @@ class Job:
 @dataclass(frozen=True)
 class Catalogue:
     """A loaded catalogue: ``jobs`` in order; ``illuminants`` the contact sheet's columns."""
-
     name: str
     description: str
     path: Path
@@ -190,7 +189,6 @@ def renderer_version(backend: str) -> str:
     """``showroom X; mitsuba Y; batch N``: what a change of re-renders everything."""
     from importlib import metadata
 
-    from ..version import __version__
 
     dist = {"mitsuba": "mitsuba", "pyrender": "pyrender"}.get(backend, backend)
     try:
@@ -208,7 +206,6 @@ def _sha(obj) -> str:
 class _Canon:
     """Canonical, JSON-able form of the scene model for hashing; file paths become their bytes'
     hash (recorded in :attr:`files`, relative to ``base``), arrays their bytes' hash."""
-
     def __init__(self, base: Path):
         self.base = base
         self.files: dict[str, str] = {}
@@ -265,7 +262,6 @@ def _white_xy(spectrum) -> tuple[float, float]:
     colour-matching functions (CIE 15:2004 §7.1), the spectrum interpolated linearly."""
     import colour
 
-    from ..colour.cie import OBSERVER_2
 
     cmfs = colour.MSDS_CMFS[OBSERVER_2]
     xyz = spectrum(cmfs.wavelengths) @ cmfs.values
@@ -385,8 +381,6 @@ def _render_settings(ctx, table, where) -> dict:
 
 def _colourway(ctx, scene, value, where, variants: tuple, base_dir: Path):
     """→ (name, scene with it applied, canonical definition, glTF variants)."""
-    from ..io.spectrum_syntax import reflectance_spectrum
-
     if isinstance(value, str):
         choices = [DEFAULT_COLOURWAY, *scene.colourways, *variants]
         if value == DEFAULT_COLOURWAY:
@@ -439,9 +433,6 @@ def load_catalogue(path: str | Path) -> Catalogue:
     Raises :class:`~showroom.io.toml_fields.SceneError` (an :class:`InputError`) naming the file,
     line and field.
     """
-    from ..io.scene_toml import load_scene
-    from ..io.spectrum_syntax import illuminant_spectrum
-
     path = Path(os.path.abspath(path))
     text, data = _read(path)
     ctx = FieldContext(path, text)

@@ -204,9 +204,9 @@ class DaskExecutor:
         return self.label
 
     def run(self, fn, jobs, retries: int = 2):
-        from distributed import as_completed
-
         import uuid
+
+        from distributed import as_completed
 
         run, by_key, futures = uuid.uuid4().hex[:8], {}, []
         for job in jobs:

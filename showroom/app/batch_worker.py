@@ -26,6 +26,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import ShowroomError
+from ..pipeline.studio import STAGE_FLOOR
+from ..render.backends import render_scene
+from ..render.mitsuba.masks import coverage, primary_hits
+from ..render.mitsuba.variants import import_mitsuba
 from ..validate.crossval_product import frame_delta_e
 
 if TYPE_CHECKING:
@@ -37,7 +41,6 @@ __all__ = ["RenderOutcome", "render_job", "worker_session"]
 @dataclass(frozen=True, eq=False)
 class RenderOutcome:
     """What a worker sends back: the pixels, timings and the cross-validation ΔE, or an error."""
-
     xyz: np.ndarray | None
     timings: dict
     variant: str | None = None
@@ -69,7 +72,6 @@ def prepare_worker(threads: int) -> None:
     """Dr.Jit's thread count, once per process (it fixes the film's summation order)."""
     if _WORKER["threads"] == threads:
         return
-    from ..render.mitsuba.variants import import_mitsuba
 
     import_mitsuba()
     import drjit as dr
@@ -92,9 +94,6 @@ def watch_parent(parent: int) -> None:
 def product_region(scene) -> np.ndarray | None:
     """``(H, W)`` bool: the pixels wholly covered by a studio product (every object but the
     stage's floor; 3 × 3 rays a pixel), or None for a scene without the studio stage."""
-    from ..render.mitsuba.masks import coverage, primary_hits
-    from ..pipeline.studio import STAGE_FLOOR
-
     names = [o.name for o in scene.objects]
     product = [n for n in names if not n.endswith(STAGE_FLOOR)]
     if len(product) == len(names) or not product:
@@ -103,7 +102,6 @@ def product_region(scene) -> np.ndarray | None:
 
 
 def _crossval(job, result, options: dict) -> dict:
-    from ..render.backends import render_scene
 
     t = time.perf_counter()
     if job.crossval == "noise":
@@ -125,8 +123,6 @@ def render_job(job: Job, threads: int = 1, session: bool = True) -> RenderOutcom
     cross-validation ΔE; a user error (a bad scene, a NaN render) comes back as ``error``.
     ``session``: a Mitsuba job through the worker's :func:`worker_session` (False: the scene
     loaded for this job alone, as a benchmark's baseline)."""
-    from ..render.backends import render_scene
-
     t0 = time.perf_counter()
     worker = f"{socket.gethostname()}:{os.getpid()}"
     options = {}

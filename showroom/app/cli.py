@@ -12,8 +12,8 @@ import logging
 import sys
 from collections.abc import Iterable, Sequence
 
-from ..version import __version__
 from ..errors import ShowroomError
+from ..version import __version__
 
 # name → (module, one-line summary); each module defines register(subparsers) and run(args).
 # The summary lives here, once: ``showroom --help`` lists the commands without importing them.

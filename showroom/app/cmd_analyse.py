@@ -12,13 +12,15 @@ import logging
 from pathlib import Path
 
 from ..errors import InputError
+from ..io.images import read_image, read_mask
+from ..texture.analysis import DEFAULT_LEVELS, DEFAULT_SMOOTHING, analyse_texture
+from ..texture.ngtdm import NEIGHBOURHOODS
+from .common import check_output, print_json
 
 log = logging.getLogger("showroom")
 
 
 def register(sub) -> None:
-    from ..texture.analysis import DEFAULT_LEVELS, DEFAULT_SMOOTHING
-    from ..texture.ngtdm import NEIGHBOURHOODS
 
     p = sub.add_parser(
         "analyse",
@@ -74,9 +76,6 @@ def _summary(path, colour, d: dict, plots) -> str:
 
 
 def run(args) -> int:
-    from ..io.images import read_image, read_mask
-    from ..texture.analysis import analyse_texture
-    from .common import check_output, print_json
 
     image = read_image(args.image)
     mask = read_mask(args.mask, image.shape) if args.mask is not None else None

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import logging
 
+from ..assets.weaves import generate_assets
 from ..errors import InputError
-from .common import square_size
+from .common import print_json, progress, square_size
 
 log = logging.getLogger("showroom")
 
@@ -37,8 +38,6 @@ def register(sub) -> None:
 def run(args) -> int:
     from pathlib import Path
 
-    from ..assets.weaves import generate_assets
-    from .common import print_json, progress
 
     if not 8 <= args.size <= 16384:
         raise InputError(f"--size {args.size}: choose 8-16384 pixels")

@@ -6,6 +6,10 @@ from __future__ import annotations
 import logging
 
 from ..errors import InputError
+from .batch import run_batch
+from .batch_catalogue import load_catalogue
+from .batch_executors import open_executor
+from .common import print_json
 
 log = logging.getLogger("showroom")
 
@@ -43,10 +47,6 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from .batch_executors import open_executor
-    from .batch import run_batch
-    from .batch_catalogue import load_catalogue
-    from .common import print_json
 
     for name in ("workers", "dask_local", "threads"):
         v = getattr(args, name)

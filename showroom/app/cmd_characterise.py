@@ -8,14 +8,40 @@ from pathlib import Path
 
 import numpy as np
 
+from ..characterisation.camera import (
+    CAMERA_METHODS,
+    DEFAULT_REFERENCE,
+    fit_camera,
+    reference_chart,
+    save_camera_model,
+)
+from ..characterisation.chart import (
+    COLORCHECKER_LAYOUT,
+    check_chart,
+    parse_corners,
+    read_boxes,
+    sample_image,
+)
+from ..characterisation.display import (
+    characterise_display,
+    classify_patches,
+    read_display_measurements,
+)
+from ..characterisation.display_profile import (
+    DISPLAY_MODELS,
+    load_display_profile,
+    save_display_profile,
+    validate_model,
+)
 from ..errors import InputError
+from ..io.images import read_image
+from ..io.profiles import COLUMN_ALIASES, numeric_columns, read_table, write_csv
+from .common import check_output, print_json
 
 log = logging.getLogger("showroom")
 
 
 def register(sub) -> None:
-    from ..characterisation.camera import CAMERA_METHODS, DEFAULT_REFERENCE
-    from ..characterisation.display_profile import DISPLAY_MODELS
 
     p = sub.add_parser(
         "characterise",
@@ -92,13 +118,6 @@ def _stat(label: str, e: dict, extra: str = "") -> str:
 
 
 def run_display(args) -> int:
-    from ..characterisation.display import (
-        characterise_display,
-        classify_patches,
-        read_display_measurements,
-    )
-    from ..characterisation.display_profile import save_display_profile, validate_model
-    from .common import check_output, print_json
 
     model = validate_model(args.model)
     out = check_output(args.output, [args.measurements, args.holdout_file])
@@ -153,7 +172,6 @@ def run_display(args) -> int:
 
 
 def _other_columns(table, used) -> list[int]:
-    from ..io.profiles import COLUMN_ALIASES
 
     names = {a.upper() for k in used for a in COLUMN_ALIASES[k]} | {"OUT_OF_GAMUT"}
     return [] if table.fields is None else [j for j, f in enumerate(table.fields)
@@ -161,9 +179,6 @@ def _other_columns(table, used) -> list[int]:
 
 
 def run_apply(args) -> int:
-    from ..characterisation.display_profile import load_display_profile
-    from ..io.profiles import numeric_columns, read_table, write_csv
-    from .common import check_output
 
     out = check_output(args.output, [args.profile, args.patches])
     profile = load_display_profile(args.profile)
@@ -207,16 +222,6 @@ CLIPPED_LEVEL = 0.99
 def run_camera(args) -> int:
     from dataclasses import replace
 
-    from ..characterisation.camera import fit_camera, reference_chart, save_camera_model
-    from ..characterisation.chart import (
-        COLORCHECKER_LAYOUT,
-        check_chart,
-        parse_corners,
-        read_boxes,
-        sample_image,
-    )
-    from ..io.images import read_image
-    from .common import check_output, print_json
 
     out = check_output(args.output, [args.photo, args.reference, args.boxes])
     reference = reference_chart(args.reference, COLORCHECKER_LAYOUT.patches)

@@ -7,6 +7,8 @@ import math
 from pathlib import Path
 
 from ..errors import InputError
+from ..validate.compare import compare_images, compare_with_map, write_delta_e_map
+from .common import check_output, print_json, read_image_pair
 
 log = logging.getLogger("showroom")
 
@@ -77,7 +79,6 @@ def _encoded(image):
 
 
 def _check_map_path(path: str, inputs) -> Path:
-    from .common import check_output
 
     out = check_output(path, inputs)
     if out.suffix.lower() not in (".png", ".exr"):
@@ -88,8 +89,6 @@ def _check_map_path(path: str, inputs) -> Path:
 
 
 def run(args) -> int:
-    from ..validate.compare import compare_images, compare_with_map, write_delta_e_map
-    from .common import print_json
 
     distance = _positive(args.viewing_distance, "--viewing-distance")
     dpi = _positive(args.dpi, "--dpi")
@@ -102,7 +101,6 @@ def run(args) -> int:
 
         camera = load_camera_model(args.camera)
 
-    from .common import read_image_pair
 
     image_a, image_b, mask = read_image_pair(args.image_a, args.image_b, args.mask)
 

@@ -15,6 +15,9 @@ import tempfile
 from pathlib import Path
 
 from ..errors import InputError
+from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
+from ..pipeline.product import run_product
+from ..validate.crossval import run_crossval, settings_for
 from .common import add_mitsuba_variant_argument, parse_size, print_json
 
 MARKER = ".showroom-crossval"
@@ -93,7 +96,6 @@ def _headline(s: dict) -> str:
 
 
 def run(args) -> int:
-    from ..validate.crossval import run_crossval, settings_for
 
     if args.source is not None:
         return _run_source(args)
@@ -135,8 +137,6 @@ def _run_source(args) -> int:
     """``crossval SCENE|PRODUCT``: the product flow's routes on the product's own colourways."""
     import re
 
-    from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
-    from ..pipeline.product import run_product
 
     size = parse_size(args.size) if args.size else (256, 192)
     name = re.sub(r"[^A-Za-z0-9._-]+", "-", Path(args.source).stem).strip("-") or "product"

@@ -24,8 +24,21 @@ import tempfile
 import time
 from pathlib import Path
 
+from ..assets.weaves import COLOURWAYS, generate_assets
+from ..colour.spaces import srgb_to_Lab
 from ..errors import InputError
-from .common import parse_size, square_size
+from ..io.images import read_image, write_image, write_mask
+from ..io.jsonio import write_json
+from ..io.report import Report
+from ..io.targets import parse_target
+from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
+from ..pipeline.product import run_product
+from ..texture.analysis import analyse_texture
+from ..texture.engine import recolour_image
+from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
+from ..texture.plots import write_texture_plots
+from ..validate.compare import compare_images, compare_with_map, write_delta_e_map
+from .common import parse_size, progress, square_size
 
 MARKER = ".showroom-demo"
 SOURCE_COLOURWAY = "madder"
@@ -58,8 +71,6 @@ def shoe_knit_mask(folder: Path, out: Path) -> Path:
     6 texels."""
     from scipy.ndimage import binary_erosion
 
-    from ..colour.spaces import srgb_to_Lab
-    from ..io.images import read_image, write_mask
 
     lab = {k: srgb_to_Lab(read_image(folder / f"diffuse{k}.jpg").encoded_rgb())
            for k in ("Beach", "Midnight")}
@@ -69,8 +80,6 @@ def shoe_knit_mask(folder: Path, out: Path) -> Path:
 
 
 def _products(work: Path, args, report, wanted) -> dict:
-    from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
-    from ..pipeline.product import run_product
 
     size = parse_size(args.product_size)
     jobs = [("cushion", "cushion", {})] if "cushion" in wanted else []
@@ -116,17 +125,6 @@ def _prepare(out: Path) -> Path:
 
 
 def run(args) -> int:
-    from ..assets.weaves import COLOURWAYS, generate_assets
-    from ..io.targets import parse_target
-    from ..io.images import read_image, write_image
-    from ..texture.analysis import analyse_texture
-    from ..texture.engine import recolour_image
-    from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
-    from ..texture.plots import write_texture_plots
-    from ..validate.compare import compare_images, compare_with_map, write_delta_e_map
-    from .common import progress
-    from ..io.jsonio import write_json
-    from ..io.report import Report
 
     if args.size < 64 or args.size > 4096:
         raise InputError(f"--size {args.size}: choose 64 to 4096 pixels")

@@ -13,13 +13,15 @@ import logging
 from pathlib import Path
 
 from ..errors import InputError
-from .common import square_size
+from ..perception.experiment import DEFAULT_TEXTURES, generate_experiment, load_design
+from ..perception.experiment_analysis import analyse_experiment, write_experiment_plots
+from ..perception.experiment_answers import load_all_answers
+from .common import print_json, progress, square_size
 
 log = logging.getLogger("showroom")
 
 
 def register(sub) -> None:
-    from ..perception.experiment import DEFAULT_TEXTURES
 
     p = sub.add_parser(
         "experiment",
@@ -75,8 +77,6 @@ def _split(text: str) -> list[str]:
 
 
 def run_generate(args) -> int:
-    from ..perception.experiment import generate_experiment
-    from .common import print_json, progress
 
     profile = None
     if args.display:
@@ -124,7 +124,7 @@ def make_server(expdir, host: str = "127.0.0.1", port: int = 0):
     """The experiment in ``expdir`` on FastAPI and uvicorn, like ``showroom serve`` (not started:
     call ``serve_forever``); ``port`` 0 picks a free port (``server.server_address``).  See
     :mod:`showroom.app.experiment_server`."""
-    from .experiment_server import ExperimentServer
+    from .experiment_server import ExperimentServer  # FastAPI and uvicorn: only to serve
 
     return ExperimentServer(expdir, host, port)
 
@@ -147,10 +147,6 @@ def run_serve(args) -> int:
 
 
 def run_analyse(args) -> int:
-    from ..perception.experiment_analysis import analyse_experiment, write_experiment_plots
-    from ..perception.experiment_answers import load_all_answers
-    from ..perception.experiment import load_design
-    from .common import print_json
 
     design = load_design(args.expdir)
     answers, notes = load_all_answers(args.expdir, design)

@@ -11,12 +11,15 @@ import logging
 from pathlib import Path
 
 from ..errors import InputError
+from ..io.gltf.colourways import load_colourways
+from ..io.gltf.export import build_colourways_glb
+from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
+from .common import check_output, print_json
 
 log = logging.getLogger("showroom")
 
 
 def register(sub) -> None:
-    from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
 
     p = sub.add_parser(
         "export",
@@ -42,9 +45,6 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..io.gltf.export import build_colourways_glb
-    from ..io.gltf.colourways import load_colourways
-    from .common import check_output, print_json
 
     out = Path(args.output)
     if out.suffix.lower() != ".glb":

@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+from ..errors import InputError
+from ..io.images import read_image, read_mask
+from ..io.jsonio import write_json
+from ..texture.sigma import fit_sigma_relation, sample_statistics
+from .common import check_output, print_json, progress
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -17,11 +23,6 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..errors import InputError
-    from ..io.images import read_image, read_mask
-    from ..texture.sigma import fit_sigma_relation, sample_statistics
-    from .common import check_output, print_json, progress
-    from ..io.jsonio import write_json
 
     masks = args.mask or []
     if len(masks) not in (0, 1, len(args.images)):

@@ -4,6 +4,16 @@ from __future__ import annotations
 
 import logging
 
+from ..colour.difference import delta_E
+from ..colour.encoding import srgb_decode
+from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ, srgb_to_Lab
+from ..errors import InputError
+from ..perception.greyscale import grade_iso105_a05
+from ..perception.texture_difference import texture_adjusted_difference
+from ..texture.analysis import analyse_texture
+from ..validate.compare import compare_images
+from .common import print_json, read_image_pair
+
 log = logging.getLogger("showroom")
 
 AVERAGING = {
@@ -35,8 +45,6 @@ def region_Lab(encoded, mask, average: str):
     """CIELAB ``(3,)`` (D65, 2°) of a region of an sRGB-encoded image by ``average``."""
     import numpy as np
 
-    from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ, srgb_to_Lab
-    from ..colour.encoding import srgb_decode
 
     px = encoded[mask] if mask is not None else encoded.reshape(-1, 3)
     if average == "lab":
@@ -46,13 +54,6 @@ def region_Lab(encoded, mask, average: str):
 
 def grade_images(encoded_a, encoded_b, mask=None, average: str = "xyz") -> dict:
     """The ``grade`` report of two sRGB-encoded float images ``(H, W, 3)`` (JSON-ready)."""
-    from ..colour.difference import delta_E
-    from ..errors import InputError
-    from ..perception.greyscale import grade_iso105_a05
-    from ..perception.texture_difference import texture_adjusted_difference
-    from ..texture.analysis import analyse_texture
-    from ..validate.compare import compare_images
-
     if average not in AVERAGING:
         raise InputError(f"unknown averaging {average!r}; choose one of: {', '.join(AVERAGING)}")
     report = compare_images(encoded_a, encoded_b, mask=mask)
@@ -99,7 +100,6 @@ def grade_images(encoded_a, encoded_b, mask=None, average: str = "xyz") -> dict:
 
 
 def run(args) -> int:
-    from .common import print_json, read_image_pair
 
     image_a, image_b, mask = read_image_pair(args.image_a, args.image_b, args.mask)
     report = grade_images(image_a.encoded_rgb(), image_b.encoded_rgb(), mask, args.average)

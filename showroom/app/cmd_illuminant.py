@@ -6,7 +6,29 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
+from ..colour.difference import delta_E
+from ..colour.science import colour_science
+from ..colour.spaces import XYZ_to_Lab, XYZ_to_linear_srgb
+from ..colour.whatif import predict_colour, reflectance_operator
 from ..errors import InputError
+from ..io.images import read_image, write_image
+from ..io.spectrum_syntax import whatif_source
+from ..synthesis.illuminant import (
+    TRANSFORM_METHODS,
+    evaluate_transform,
+    load_transform,
+    other_training_set,
+    save_transform,
+    transform_for,
+)
+from ..synthesis.spectral import (
+    TRAINING_SETS,
+    device_names,
+    illuminant_names,
+    resolve_illuminant,
+    training_pairs,
+)
+from .common import check_output, print_json
 
 log = logging.getLogger("showroom")
 
@@ -94,14 +116,6 @@ def _line(label: str, e: dict) -> str:
 def run_fit(args) -> int:
     from dataclasses import replace
 
-    from ..synthesis.illuminant import (
-        evaluate_transform,
-        other_training_set,
-        save_transform,
-        transform_for,
-    )
-    from ..synthesis.spectral import training_pairs
-    from .common import check_output, print_json
 
     out = None
     if args.output is not None:
@@ -136,9 +150,6 @@ def run_fit(args) -> int:
 def run_apply(args) -> int:
     import numpy as np
 
-    from ..io.images import read_image, write_image
-    from ..synthesis.illuminant import load_transform
-    from .common import check_output, print_json
 
     out = check_output(args.output, [args.transform, args.image], image=True)
     t = load_transform(args.transform)
@@ -200,7 +211,6 @@ def _xyz_to_srgb():
     """M⁻¹: XYZ (D65, white Y = 1) → linear sRGB, the matrix of IEC 61966-2-1 inverted."""
     import numpy as np
 
-    from ..colour.spaces import XYZ_to_linear_srgb
 
     # XYZ_to_linear_srgb(v) = v @ M⁻¹ᵀ: its rows for the unit vectors are M⁻¹ᵀ, so M⁻¹ = that ᵀ.
     return np.asarray(XYZ_to_linear_srgb(np.eye(3))).T
@@ -214,9 +224,6 @@ def _stored_depth(image) -> str:
 
 def _light(text: str):
     """A CIE name as colour-science spells it, or the spectrum of an SPD file."""
-    from ..colour.science import colour_science
-    from ..synthesis.spectral import resolve_illuminant
-
     name, sd = resolve_illuminant(text)
     return name if name in colour_science().SDS_ILLUMINANTS else sd
 
@@ -224,13 +231,6 @@ def _light(text: str):
 def run_predict(args) -> int:
     import numpy as np
 
-    from ..colour.difference import delta_E
-    from ..colour.science import colour_science
-    from ..colour.spaces import XYZ_to_Lab
-    from ..colour.whatif import predict_colour, reflectance_operator
-    from ..io.spectrum_syntax import whatif_source
-    from ..synthesis.illuminant import transform_for
-    from .common import print_json
 
     source, target = _light(args.source), _light(args.target)
     pairs = [whatif_source(t, source, args.observer) for t in args.colours]
@@ -282,9 +282,6 @@ def run_predict(args) -> int:
 
 
 def run_list(args) -> int:
-    from ..synthesis.illuminant import TRANSFORM_METHODS
-    from ..synthesis.spectral import TRAINING_SETS, device_names, illuminant_names
-    from .common import print_json
 
     info = {"illuminants": illuminant_names(), "devices": device_names(),
             "training_sets": TRAINING_SETS, "methods": TRANSFORM_METHODS}

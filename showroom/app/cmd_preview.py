@@ -8,12 +8,21 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io.spectrum_syntax import scene_under
-from .common import parse_size
+from ..pipeline.load import load_render_source
+from ..render.preview import (
+    DEFAULT_COLOUR_MODE,
+    Preview,
+    PreviewUnavailable,
+    configure_environment,
+    have_display,
+    write_preview_png,
+)
+from ..render.preview.colour import PREVIEW_NOTE
+from .common import check_output, parse_size
 
 log = logging.getLogger("showroom")
 
 def register(sub) -> None:
-    from ..render.preview.colour import PREVIEW_NOTE
 
     p = sub.add_parser(
         "preview",
@@ -43,7 +52,6 @@ def register(sub) -> None:
 
 
 def _scene(args):
-    from ..pipeline.load import load_render_source
 
     size = parse_size(args.size) if args.size else None
     scene, _ = load_render_source(args.scene, colourway=args.colourway, size=size)
@@ -55,8 +63,6 @@ def _scene(args):
 
 
 def run(args) -> int:
-    from ..render.preview import (DEFAULT_COLOUR_MODE, PreviewUnavailable, configure_environment,
-                                  have_display)
 
     colour = args.colour or DEFAULT_COLOUR_MODE
     if args.interactive:
@@ -73,7 +79,6 @@ def run(args) -> int:
         return 0
     if not args.output:
         raise InputError("give -o OUT.png (or --interactive where a display exists)")
-    from .common import check_output
 
     out = check_output(args.output, [args.scene])
     if out.suffix.lower() != ".png":
@@ -82,7 +87,6 @@ def run(args) -> int:
     if args.size:
         parse_size(args.size)  # a bad size fails before the scene loads
     scene = _scene(args)
-    from ..render.preview import Preview, write_preview_png
 
     t0 = time.perf_counter()
     with Preview(scene, colour=colour, shadows=args.shadows, normal_maps=not args.no_normal_maps,

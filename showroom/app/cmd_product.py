@@ -6,16 +6,17 @@ from __future__ import annotations
 import logging
 import sys
 
+from ..assets.products import GENERATED_PRODUCTS
 from ..errors import InputError
+from ..pipeline.options import DEFAULT_ILLUMINANTS, DEFAULT_SIZE, DEFAULT_SPP, ProductOptions
+from ..pipeline.product import run_product
+from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
 from .common import parse_size, print_json
 
 log = logging.getLogger("showroom")
 
 
 def register(sub) -> None:
-    from ..assets.products import GENERATED_PRODUCTS
-    from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
-    from ..pipeline.options import DEFAULT_ILLUMINANTS, DEFAULT_SIZE, DEFAULT_SPP
 
     p = sub.add_parser(
         "product",
@@ -69,8 +70,6 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
-    from ..pipeline.product import run_product
 
     size = parse_size(args.size)
     if args.seed < 0:

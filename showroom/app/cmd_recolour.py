@@ -22,7 +22,24 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..colour.targets import TARGET_SYNTAX
 from ..errors import InputError
+from ..io.atomic import clean_partials
+from ..io.images import IMAGE_EXTENSIONS, read_image, read_job_key, read_mask, write_image
+from ..io.targets import parse_target
+from ..texture.engine import recolour_image
+from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS, RIDGE, validate_method
+from ..texture.mapping_quality import MEASURED, SOURCE
+from ..version import __version__
+from .common import (
+    DISPLAY_NOTE,
+    add_display_argument,
+    check_output,
+    encode_for_display,
+    load_display,
+    print_json,
+    progress,
+)
 
 log = logging.getLogger("showroom")
 
@@ -30,9 +47,6 @@ _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
 
 
 def register(sub) -> None:
-    from ..colour.targets import TARGET_SYNTAX
-    from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS, RIDGE
-    from .common import add_display_argument
 
     p = sub.add_parser(
         "recolour",
@@ -95,8 +109,6 @@ class _Target:
 
 def parse_targets(texts) -> list[_Target]:
     """``[NAME=]COLOUR`` texts → named targets (names unique, default t1, t2, …)."""
-    from ..io.targets import parse_target
-
     targets = []
     for k, text in enumerate(texts):
         name, sep, rest = text.partition("=")
@@ -117,9 +129,6 @@ def parse_targets(texts) -> list[_Target]:
 
 def _outputs(args, targets) -> list[tuple[str, _Target, Path]]:
     """``(input, target, output)`` for every job, every output checked before any work."""
-    from ..io.images import IMAGE_EXTENSIONS
-    from .common import check_output
-
     inputs = [Path(i) for i in args.images]
     guarded = inputs + [args.mask, args.display, args.relation]
     out = Path(args.output)
@@ -161,8 +170,6 @@ def _file_digest(path, cache: dict) -> str:
 
 def _job_key(args, src, target: _Target, dst: Path, digests: dict) -> str:
     """What an output was made from: input bytes, target, method, options, package version."""
-    from ..version import __version__
-
     parts = [__version__, _file_digest(src, digests), target.text, args.method.lower(),
              str(args.sigma), _file_digest(args.relation, digests), str(args.ridge),
              _file_digest(args.mask, digests), _file_digest(args.display, digests),
@@ -197,8 +204,6 @@ def error_figures(result, source, mask, target) -> dict:
 
 def measured_accuracy(method: str) -> dict | None:
     """The method's figures from the package's benchmark table, or ``None`` if not measured."""
-    from ..texture.mapping_quality import MEASURED, SOURCE
-
     m = MEASURED.get(method)
     if m is None:
         return None
@@ -216,11 +221,6 @@ def accuracy_line(method: str, acc: dict | None) -> str:
 
 
 def run(args) -> int:
-    from ..io.atomic import clean_partials
-    from ..io.images import read_image, read_job_key, read_mask, write_image
-    from ..texture.engine import recolour_image
-    from ..texture.mapping import validate_method
-    from .common import DISPLAY_NOTE, encode_for_display, load_display, print_json, progress
 
     targets = parse_targets(args.target)
     method = validate_method(args.method)

@@ -16,7 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..colour.encoding import srgb_encode
+from ..colour.spaces import Lab_to_linear_srgb
 from ..errors import InputError
+from ..io.atomic import atomic_path
+from ..io.images import write_mask
+from ..region.combine import DEFAULT_SIZE, find_regions
+from ..region.texture_cues import box_downsample
 
 log = logging.getLogger("showroom")
 
@@ -25,7 +31,6 @@ SHEET_TILE = 384
 
 
 def register(sub) -> None:
-    from ..region.combine import DEFAULT_SIZE
 
     p = sub.add_parser(
         "regions",
@@ -67,7 +72,6 @@ def _tile_mask(mask: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 
 class _AutoTile:
     """The automatic choice in one atlas, shown as one region on the sheet."""
-
     def __init__(self, image: int, regions):
         self.image = image
         self.mask = regions.auto_mask(image)
@@ -87,10 +91,6 @@ def write_contact_sheet(regions, dest: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..colour.spaces import Lab_to_linear_srgb
-    from ..colour.encoding import srgb_encode
-    from ..io.atomic import atomic_path
-    from ..region.texture_cues import box_downsample
 
     tiles = {}
     for img, atlas in regions.atlases.items():
@@ -156,9 +156,6 @@ def table(regions) -> str:
 
 
 def run(args) -> int:
-    from ..io.atomic import atomic_path
-    from ..io.images import write_mask
-    from ..region.combine import find_regions
 
     product = Path(args.product)
     if product.suffix.lower() not in (".glb", ".gltf"):

@@ -11,9 +11,18 @@ import sys
 import time
 from pathlib import Path
 
+from ..colour.cie import OBSERVER_2
 from ..errors import InputError
-from .common import add_mitsuba_variant_argument, check_output, parse_size, print_json
+from ..io.images import write_mask
 from ..io.spectrum_syntax import scene_under
+from ..pipeline.load import load_render_source
+from ..pipeline.studio import STAGE_FLOOR
+from ..pipeline.studio import short_name as short
+from ..render.backends import render_scene
+from ..render.mitsuba.masks import coverage, primary_hits
+from ..render.mitsuba.render import xyz_to_outputs
+from ..render.mitsuba.session import MitsubaSession
+from .common import add_mitsuba_variant_argument, check_output, parse_size, print_json
 
 log = logging.getLogger("showroom")
 
@@ -89,7 +98,6 @@ def _white_xy(scene):
         return None
     import colour
 
-    from ..colour.cie import OBSERVER_2
 
     sd = spectra[0].to_sd()
     xyz = colour.sd_to_XYZ(sd, colour.MSDS_CMFS[OBSERVER_2])
@@ -99,8 +107,6 @@ def _white_xy(scene):
 def write_outputs(xyz, stem: Path, *, exposure: float = 1.0, illuminant_xy=None) -> dict:
     """Write ``stem.exr`` and ``stem.png``, both or neither: each is written to a temporary file
     beside its destination and the two are renamed only when both are complete."""
-    from ..render.mitsuba.render import xyz_to_outputs
-
     exr, png = stem.with_suffix(".exr"), stem.with_suffix(".png")
     exr.parent.mkdir(parents=True, exist_ok=True)
     with contextlib.ExitStack() as stack:
@@ -117,7 +123,6 @@ def write_outputs(xyz, stem: Path, *, exposure: float = 1.0, illuminant_xy=None)
 
 
 def run(args) -> int:
-    from ..render.backends import render_scene
 
     size = parse_size(args.size)
     if args.spp is not None and args.spp < 1:
@@ -127,7 +132,6 @@ def run(args) -> int:
     if not (args.exposure > 0 and args.exposure < float("inf")):
         raise InputError(f"--exposure {args.exposure}: must be a positive number")
     t_scene = time.perf_counter()
-    from ..pipeline.load import load_render_source
 
     scene, product_objects = load_render_source(args.scene, colourway=args.colourway, size=size)
     illuminants = [None]
@@ -155,7 +159,6 @@ def run(args) -> int:
             and _white_xy(scene) is None:
         raise InputError("--adapt needs one illuminant for all lights; give --illuminant NAME")
     reports = []
-    from ..render.mitsuba.session import MitsubaSession
 
     session = MitsubaSession()  # one load for the list: each light's spectrum written into it
     for ill in illuminants:
@@ -196,9 +199,6 @@ def run(args) -> int:
 
 def _mask_objects(scene, product_objects, part: str) -> list[str]:
     """The objects a ``--part-mask`` name means."""
-    from ..pipeline.studio import STAGE_FLOOR
-    from ..pipeline.studio import short_name as short
-
     if part == "product":
         return [o for o in product_objects if not o.endswith(STAGE_FLOOR)]
     objs = [o.name for o in scene.objects if part in (o.name, short(o.name), o.material,
@@ -212,8 +212,6 @@ def _mask_objects(scene, product_objects, part: str) -> list[str]:
 
 
 def _write_mask(scene, objects, size, stem: Path, variant) -> dict:
-    from ..io.images import write_mask
-    from ..render.mitsuba.masks import coverage, primary_hits
 
     cov = coverage(primary_hits(scene, size, k=3, variant=variant), objects)
     path = write_mask(stem.with_name(stem.name + "_mask.png"), cov)

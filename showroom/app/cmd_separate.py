@@ -14,14 +14,24 @@ import logging
 from pathlib import Path
 
 from ..errors import InputError
+from ..io.images import read_image, read_mask
+from ..io.jsonio import write_json
+from ..synthesis import illuminant_colour as ic
+from ..synthesis.illuminant_colour import (
+    DARK_LEVEL,
+    DEFAULT_ESTIMATE,
+    ESTIMATION_METHODS,
+    linear_clip_level,
+)
+from ..synthesis.segmentation import segment_regions
+from ..synthesis.transfer_fast import separate_image_fast as separate_image
+from .common import check_output, print_json
 
 log = logging.getLogger("showroom")
 
 
 def add_illuminant_arguments(p) -> None:
     """The ``V_S`` options shared by ``separate`` and ``transfer``."""
-    from ..synthesis.illuminant_colour import DEFAULT_ESTIMATE, ESTIMATION_METHODS
-
     g = p.add_mutually_exclusive_group()
     g.add_argument("--white-box", metavar="x0,y0,x1,y1",
                    help="V_S from a white patch: a box in pixels (x1, y1 exclusive)")
@@ -49,9 +59,6 @@ def add_region_arguments(p, flag: str = "--regions") -> None:
 def illuminant_from_args(args, linear, image_path, clip_level, mask=None):
     """``V_S`` (an :class:`IlluminantColour`) from the options of
     :func:`add_illuminant_arguments`."""
-    from ..io.images import read_mask
-    from ..synthesis import illuminant_colour as ic
-
     dark = ic.DARK_LEVEL if args.dark_level is None else args.dark_level
     try:
         if args.white_box is not None:
@@ -74,9 +81,6 @@ def illuminant_from_args(args, linear, image_path, clip_level, mask=None):
 
 def regions_from_args(spec, linear, illuminant, base_mask, image_path, clip_level, dark):
     """Region masks from ``--regions`` (``auto``, ``K`` or mask files) within ``base_mask``."""
-    from ..io.images import read_mask
-    from ..synthesis.segmentation import segment_regions
-
     if not spec:
         return ([base_mask] if base_mask is not None else None), None
     if len(spec) == 1 and (spec[0].lower() == "auto" or spec[0].isdigit()):
@@ -135,11 +139,6 @@ def _vec(v) -> str:
 
 
 def run(args) -> int:
-    from ..io.images import read_image, read_mask
-    from ..synthesis.illuminant_colour import DARK_LEVEL, linear_clip_level
-    from ..synthesis.transfer_fast import separate_image_fast as separate_image  # fused kernels
-    from .common import check_output, print_json
-    from ..io.jsonio import write_json
 
     image = read_image(args.image)
     linear = image.linear_rgb()

@@ -8,6 +8,9 @@ import logging
 from pathlib import Path
 
 from ..errors import InputError
+from ..io.scene_toml import load_scene
+from .server.catalogue import catalogue_files
+from .server.processes import stop_resource_tracker
 
 log = logging.getLogger("showroom")
 
@@ -76,7 +79,6 @@ def run(args) -> int:
     print(f"showroom: http://{args.host}:{args.port}/ (data in {data}; Ctrl-C stops)")
     uvicorn.run(app, host=args.host, port=args.port,
                 log_level="info" if args.verbose else "warning")
-    from .server.processes import stop_resource_tracker
 
     stop_resource_tracker()  # the workers have ended with the app: nothing is left to track
     return 0
@@ -85,9 +87,6 @@ def run(args) -> int:
 def _user_files(scenes, catalogues) -> list[tuple[Path, str]]:
     """The user's own products: ``--scene`` files (checked: they must load) and the products
     of ``--catalogue`` files, each with the label the page shows."""
-    from ..io.scene_toml import load_scene
-    from .server.catalogue import catalogue_files
-
     out = []
     for text in scenes:
         path = Path(text)

@@ -17,21 +17,43 @@ import logging
 
 import numpy as np
 
+from ..colour.encoding import srgb_encode
+from ..colour.targets import TARGET_SYNTAX
 from ..errors import InputError
+from ..io.images import read_image, read_mask, write_image
+from ..io.targets import parse_target
+from ..synthesis.illuminant_colour import DARK_LEVEL, from_user, linear_clip_level
+from ..synthesis.segmentation import pair_regions
+from ..synthesis.spectral import illuminant_response, reilluminate_reflectance
+from ..synthesis.transfer import (
+    DEFAULT_SYNTHESIS,
+    SYNTHESIS_METHODS,
+    body_from_colour,
+    body_from_separation,
+    white_relative,
+)
+from ..synthesis.transfer_fast import separate_image_fast as separate_image
+from ..synthesis.transfer_fast import synthesise_transfer_fast as synthesise_transfer
 from .cmd_separate import (
     add_illuminant_arguments,
     add_region_arguments,
     illuminant_from_args,
     regions_from_args,
 )
+from .common import (
+    DISPLAY_NOTE,
+    add_deprecated_alias,
+    add_display_argument,
+    check_output,
+    encode_for_display,
+    load_display,
+    print_json,
+)
 
 log = logging.getLogger("showroom")
 
 
 def register(sub) -> None:
-    from ..colour.targets import TARGET_SYNTAX
-    from ..synthesis.transfer import DEFAULT_SYNTHESIS, SYNTHESIS_METHODS
-    from .common import add_deprecated_alias, add_display_argument
 
     p = sub.add_parser(
         "transfer",
@@ -81,8 +103,6 @@ def _illuminant_module():
 
 
 def _targets_from_colours(texts, sep, scene_vs):
-    from ..io.targets import parse_target
-    from ..synthesis.transfer import body_from_colour
 
     targets = []
     for t in texts:
@@ -100,11 +120,6 @@ def _targets_from_colours(texts, sep, scene_vs):
 
 
 def _targets_from_image(args, sep, scene_vs, clip, dark):
-    from ..io.images import read_image, read_mask
-    from ..synthesis.illuminant_colour import from_user
-    from ..synthesis.segmentation import pair_regions
-    from ..synthesis.transfer import body_from_separation
-    from ..synthesis.transfer_fast import separate_image_fast as separate_image
 
     image = read_image(args.body_from)
     linear = image.linear_rgb()
@@ -137,16 +152,12 @@ def _targets_from_image(args, sep, scene_vs, clip, dark):
 
 
 def linear_clip_level_of(image) -> float:
-    from ..synthesis.illuminant_colour import linear_clip_level
 
     return linear_clip_level(image.encoding)
 
 
 def _spectral_bodies(tgts, scene_vs, src_ill, dst_ill, sep):
     """Body terms under the target light and V_S' from the reflectances (the spectral route)."""
-    from ..synthesis.spectral import illuminant_response, reilluminate_reflectance
-    from ..synthesis.transfer import white_relative
-
     w_src, w_tgt = (np.asarray(illuminant_response(i, "srgb"), dtype=np.float64)
                     for i in (src_ill, dst_ill))
     y = float(w_src @ np.array([0.2126, 0.7152, 0.0722]))
@@ -164,13 +175,7 @@ def _spectral_bodies(tgts, scene_vs, src_ill, dst_ill, sep):
 
 
 def run(args) -> int:
-    from ..io.targets import parse_target
-    from ..io.images import read_image, read_mask, write_image
-    from ..synthesis.illuminant_colour import DARK_LEVEL
     # The fused kernels: the numpy path's results (tests/test_transfer.py), in a few passes.
-    from ..synthesis.transfer_fast import separate_image_fast as separate_image
-    from ..synthesis.transfer_fast import synthesise_transfer_fast as synthesise_transfer
-    from .common import DISPLAY_NOTE, check_output, encode_for_display, load_display, print_json
 
     inputs = [args.source, args.body_from, args.mask, args.target_mask, args.white_mask,
               args.illuminant, args.display, *(args.regions or []), *(args.target_regions or [])]
@@ -287,8 +292,6 @@ def _to_stored(image, linear, changed):
     renderer's EXRs) get XYZ back.  NaN cannot arise (the solve has no division by a
     pixel value), but a NaN from a transform would be caught here rather than written.
     """
-    from ..colour.encoding import srgb_encode
-
     if not np.all(np.isfinite(linear[changed])):
         raise InputError("the synthesis produced non-finite values; check the transform")
     integer = image.rgb.dtype.kind == "u"

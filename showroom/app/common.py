@@ -9,7 +9,9 @@ import re
 import sys
 from pathlib import Path
 
+from ..characterisation.display_profile import load_display_profile
 from ..errors import InputError
+from ..io.images import read_image, read_mask
 from ..io.jsonio import to_jsonable  # re-exported: the JSON helpers live in io
 
 __all__ = [
@@ -98,7 +100,6 @@ DISPLAY_NOTE = ("pixels are drive values for the display profiled in {path} ({mo
 
 class _Deprecated(argparse.Action):
     """An option's old spelling: stores into the new option's ``dest`` with a note on stderr."""
-
     def __init__(self, option_strings, dest, new: str = "", **kwargs):
         self.new = new
         super().__init__(option_strings, dest, **kwargs)
@@ -172,7 +173,6 @@ def load_display(path):
     """The :class:`~showroom.characterisation.display.DisplayProfile` at ``path``, or ``None``."""
     if path is None:
         return None
-    from ..characterisation.display_profile import load_display_profile
 
     return load_display_profile(path)
 
@@ -209,7 +209,6 @@ def read_image_pair(path_a, path_b, mask_path=None):
     """Two images of one size and an optional mask; warns where a colour encoding was assumed."""
     import logging
 
-    from ..io.images import read_image, read_mask
 
     image_a, image_b = read_image(path_a), read_image(path_b)
     if image_a.shape != image_b.shape:

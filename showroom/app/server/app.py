@@ -43,6 +43,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
+from ...render.preview import configure_environment
 from ...version import __version__
 from . import routes_catalogue, routes_dress, routes_jobs, routes_room, routes_uploads
 from . import uploads as upload_checks
@@ -50,7 +51,10 @@ from .api_common import STATIC_DIR, NotFound, ServerContext, error, json_safe
 from .body_limit import BodyLimit
 from .catalogue import Catalogue
 from .choices import DyeRecovery
+from .jobs import JobQueue
 from .options import ServerOptions
+from .preview_service import PreviewService
+from .viewer import NODE_MODULES, vendor_dirs
 
 # The factory, and the names this module has always offered (now defined beside it).
 __all__ = ["create_app"]
@@ -65,7 +69,6 @@ def create_app(data_dir, options: ServerOptions | None = None, *, job_task=None)
     o = ServerOptions() if options is None else options
     scenes_dir, gltf_dirs, files = o.scenes_dir, o.gltf_dirs, o.files
     spd_limit, glb_limit = o.spd_limit, o.glb_limit
-    from .viewer import NODE_MODULES
 
     data = Path(data_dir)
     node_modules = Path(o.node_modules) if o.node_modules is not None else NODE_MODULES
@@ -75,9 +78,6 @@ def create_app(data_dir, options: ServerOptions | None = None, *, job_task=None)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI):
-        from ...render.preview import configure_environment
-        from .jobs import JobQueue
-        from .preview_service import PreviewService
 
         for d in dirs.values():
             d.mkdir(parents=True, exist_ok=True)
@@ -109,7 +109,6 @@ def create_app(data_dir, options: ServerOptions | None = None, *, job_task=None)
                                           "/api/uploads/photo": upload_checks.PHOTO_LIMIT,
                                           "/api/uploads/mask": upload_checks.MASK_LIMIT})
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
-    from .viewer import vendor_dirs
 
     for name, folder in vendor_dirs(node_modules).items():  # the viewer, served locally
         app.mount(f"/vendor/{name}", StaticFiles(directory=folder, check_dir=False),

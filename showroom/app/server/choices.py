@@ -17,9 +17,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import InputError
-from ...model.spectrum import Spectrum
+from ...colour.difference import delta_E
+from ...colour.encoding import srgb_encode
 from ...colour.science import colour_science
+from ...colour.spaces import XYZ_to_Lab, XYZ_to_linear_srgb
+from ...colour.spectra import REFLECTANCE_SETS
+from ...colour.spectral import reflectance_to_Lab, reflectance_to_XYZ
+from ...colour.whatif import predict_colour, reflectance_operator
+from ...errors import InputError
+from ...io.spectrum_syntax import illuminant_spectrum, reflectance_spectrum, whatif_source
+from ...io.targets import parse_target
+from ...model.spectrum import Spectrum
+from .processes import stop_executor
 
 __all__ = [
     "COLOUR_SYNTAX",
@@ -70,7 +79,6 @@ class ColourChoice:
     """A picked colour: ``kind`` ``"original"`` (the product as it is), ``"variant"`` (one of its
     own colourways / glTF variants: ``variant``) or ``"dye"`` (a reflectance ``dye`` put on the
     chosen part).  ``key`` is the canonical text (cache keys, reports)."""
-
     key: str
     kind: str
     variant: str | None = None
@@ -88,7 +96,6 @@ class ColourChoice:
 
 @functools.lru_cache(maxsize=512)
 def _dye(text: str) -> Spectrum:
-    from ...io.spectrum_syntax import reflectance_spectrum
 
     return reflectance_spectrum(text)
 
@@ -109,8 +116,6 @@ def canonical_colour(text: str, variants=()) -> ColourChoice:
     """A client's colour text checked and made canonical (syntax :data:`COLOUR_SYNTAX`), the
     dye not yet recovered (``dye`` None for ``"dye"`` choices): cheap, and an
     :class:`InputError` says what is wrong."""
-    from ...io.targets import parse_target
-
     raw = str(text).strip()
     if len(raw) > _MAX_TEXT:
         raise InputError(f"a colour is at most {_MAX_TEXT} characters")
@@ -157,7 +162,6 @@ class DyeRecovery:
     processes (0: in the calling thread), an LRU of ``cache`` results, identical requests in
     flight shared.  A recovery is pure Python numerics (an optimisation per colour), so in
     threads it would hold the interpreter lock against the web server and the previews."""
-
     def __init__(self, workers: int = 2, cache: int = 1024):
         import collections
         import threading
@@ -227,8 +231,6 @@ class DyeRecovery:
 
     def close(self, grace_s: float = 1.0) -> None:
         """End the recovery processes (a busy one too) within about ``grace_s``."""
-        from .processes import stop_executor
-
         pool, self._pool = self._pool, None
         stop_executor(pool, grace_s)
 
@@ -240,7 +242,6 @@ class DyeRecovery:
 class Illuminant:
     """A resolved light: ``key`` as the client gives it (``"D65"``, ``"upload:…"``), ``label``
     for people, ``spectrum`` normalised (:func:`~showroom.colour.spectra.normalise_emitter`)."""
-
     key: str
     label: str
     spectrum: Spectrum
@@ -251,7 +252,6 @@ class Illuminant:
 
 @functools.lru_cache(maxsize=64)
 def _named_illuminant(name: str) -> Spectrum:
-    from ...io.spectrum_syntax import illuminant_spectrum
 
     return illuminant_spectrum(name)
 
@@ -286,7 +286,6 @@ def resolve_illuminant(text: str, spd_dir: Path | None = None) -> Illuminant:
 
 @functools.lru_cache(maxsize=64)
 def _uploaded(path: str, hexid: str, _mtime_ns: int) -> Illuminant:
-    from ...io.spectrum_syntax import illuminant_spectrum
 
     meta = _upload_meta(Path(path).parent, hexid)
     spec = illuminant_spectrum(path)
@@ -319,11 +318,6 @@ def colour_whatif(choice: ColourChoice, light: Illuminant) -> dict:
     (:func:`showroom.colour.whatif.predict_colour`); where the dye is a tabulated reflectance,
     also its own colour there.  The product's own colours (its texture, its variants) have no
     one colour to predict from: ``available`` False and why."""
-    from ...colour.difference import delta_E
-    from ...colour.spaces import XYZ_to_Lab
-    from ...colour.whatif import predict_colour, reflectance_operator
-    from ...io.spectrum_syntax import whatif_source
-
     out: dict = {"colour": choice.key, "illuminant": light.key, "available": False}
     if choice.kind != "dye":
         out["note"] = ("the product's own colour is a texture, not one colour: no what-if; "
@@ -359,11 +353,6 @@ def dye_library() -> list[dict]:
     ``id`` (a colour text for :func:`parse_colour`), ``name``, ``hex`` (sRGB under D65, CIE 1931
     2°, IEC 61966-2-1, clipped), ``Lab`` (D65, CIE 1964 10°: the textile default) and the
     spectrum (``wavelengths`` nm, ``values``)."""
-    from ...colour.spaces import XYZ_to_linear_srgb
-    from ...colour.spectral import reflectance_to_Lab, reflectance_to_XYZ
-    from ...colour.encoding import srgb_encode
-    from ...colour.spectra import REFLECTANCE_SETS
-
     table = colour_science().SDS_COLOURCHECKERS[REFLECTANCE_SETS["colorchecker"]]
     out = []
     for name, sd in table.items():

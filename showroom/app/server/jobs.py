@@ -34,6 +34,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .processes import executor_processes, stop_executor
 from .worker import JobCancelled, describe_error, run_render_job, warm_up
 
 __all__ = ["JOB_STATES", "Job", "JobQueue", "QueueFull", "Unavailable"]
@@ -51,16 +52,13 @@ _REST_S = 30.0
 class QueueFull(Exception):
     """Every worker busy and the queue full (HTTP 429)."""
 
-
 class Unavailable(Exception):
     """Shutting down, or no worker can be started (HTTP 503)."""
-
 
 @dataclass
 class Job:
     """One render job; ``params`` what the client asked (public), ``payload`` what the worker
     needs (dropped when the job ends)."""
-
     id: str
     folder: Path
     params: dict
@@ -157,8 +155,6 @@ class _Slot:
         """Whether the slot's executor can take a job: none yet (one is started on demand),
         or one not broken whose workers all live.  A worker that died while idle leaves an
         executor that would lose the next job given to it."""
-        from .processes import executor_processes
-
         if self.executor is None:
             return True
         if getattr(self.executor, "_broken", False):
@@ -176,8 +172,6 @@ class _Slot:
 
     def reset(self, grace_s: float | None = None) -> None:
         """Drop the executor; with ``grace_s``, also end its workers (shutdown)."""
-        from .processes import stop_executor
-
         if self.executor is not None:
             if grace_s is not None:
                 stop_executor(self.executor, grace_s)
@@ -193,7 +187,6 @@ class JobQueue:
     """Render jobs under ``root`` (module docstring).  ``task(job_dir, payload) -> report`` runs
     in the workers (default :func:`~.worker.run_render_job`); ``warm`` starts the workers and
     imports the renderer at once, so the first job does not wait for it.  Thread-safe."""
-
     def __init__(self, root, *, max_running: int = 2, max_queued: int = 8, task=None,
                  mp_context: str = "spawn", cancel_grace_s: float = 5.0, warm: bool = False,
                  restore: bool = True):
@@ -322,7 +315,6 @@ class JobQueue:
 
     @staticmethod
     def _retire(executor) -> None:
-        from .processes import stop_executor
 
         stop_executor(executor, 2.0)
 

@@ -20,6 +20,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...colour.difference import delta_E
+from ...colour.spaces import XYZ_to_Lab
+from ...render.preview.colour import spectrum_XYZ_1nm
+from ...validate.compare import delta_e_statistics
+
 __all__ = ["INCONSTANCY_TOLERANCE", "ADAPTATION", "MEASURE_NOTE", "light_white_XYZ",
            "colour_inconstancy_map", "mean_colour_inconstancy", "dye_inconstancy", "summarise"]
 
@@ -39,8 +44,6 @@ MEASURE_NOTE = (
 def light_white_XYZ(spectrum, observer=2) -> np.ndarray:
     """XYZ ``(3,)`` of a light's perfect white, ``Y = 1`` (1 nm sums on Mitsuba's grid, as the
     renders integrate: :func:`~showroom.render.preview.colour.spectrum_XYZ_1nm`)."""
-    from ...render.preview.colour import spectrum_XYZ_1nm
-
     return spectrum_XYZ_1nm(None, spectrum, observer)
 
 
@@ -48,8 +51,6 @@ def dye_inconstancy(dye, light_1, light_2, observer=2) -> float:
     """The measure for the dye alone, from spectra (no render): a flat patch of reflectance
     ``dye`` lit by ``light_1`` and by ``light_2`` (:class:`~showroom.model.Spectrum`
     each), CIE 15:2004 eq. 7.1–7.3 on Mitsuba's 1 nm grid, then :func:`colour_inconstancy_map`."""
-    from ...render.preview.colour import spectrum_XYZ_1nm
-
     return float(colour_inconstancy_map(
         spectrum_XYZ_1nm(dye, light_1, observer), light_white_XYZ(light_1, observer),
         spectrum_XYZ_1nm(dye, light_2, observer), light_white_XYZ(light_2, observer)))
@@ -61,8 +62,6 @@ def colour_inconstancy_map(xyz_1, white_1, xyz_2, white_2, exposure: float = 1.0
     scaled by ``exposure`` first (CIELAB's white is ``Y = 1``); whites have ``Y = 1``."""
     import colour
 
-    from ...colour.spaces import XYZ_to_Lab
-    from ...colour.difference import delta_E
 
     a = np.asarray(xyz_1, dtype=np.float64) * float(exposure)
     b = np.asarray(xyz_2, dtype=np.float64) * float(exposure)
@@ -92,8 +91,6 @@ def summarise(dE, mask=None, tolerance: float = INCONSTANCY_TOLERANCE,
     """The measure for a report: ``mean_colour`` (:func:`mean_colour_inconstancy`, the
     headline) against ``tolerance`` → ``warning``, and the per-pixel map's mean, median, 95th
     percentile and maximum over ``mask`` (all pixels when None or empty)."""
-    from ...validate.compare import delta_e_statistics
-
     d = np.asarray(dE, dtype=np.float64)
     m = None if mask is None or not np.any(mask) else np.asarray(mask, dtype=bool)
     stats = delta_e_statistics(d, m)

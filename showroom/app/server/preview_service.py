@@ -34,7 +34,14 @@ from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
+
+from ...colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
 from ...io.spectrum_syntax import scene_under
+from ...render.preview import Preview, preview_available
+from ...render.preview.colour import PREVIEW_NOTE, srgb8_to_linear
+from ...render.preview.update import encode_pixels
+from .catalogue import PICKED_PREFIX, apply_choice
+from .metamerism import light_white_XYZ
 
 __all__ = ["PreviewRequest", "PreviewService", "Busy", "encode_png", "adapt_to_d65", "unadapted",
            "adaptation_headroom", "display_frame", "display_matrix"]
@@ -44,7 +51,6 @@ log = logging.getLogger("showroom.server")
 
 class Busy(Exception):
     """Too many previews waiting."""
-
 
 def _chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
@@ -76,8 +82,6 @@ def _adaptation_matrix(spectrum) -> np.ndarray:
     matrices around CAT02 von Kries (CIE 159:2004) from the light's white to D65's."""
     import colour
 
-    from ...colour.spaces import linear_srgb_to_XYZ, XYZ_to_linear_srgb
-    from .metamerism import light_white_XYZ
 
     white = light_white_XYZ(spectrum)
     d65 = linear_srgb_to_XYZ(np.ones(3))  # sRGB's own white, Y = 1
@@ -93,8 +97,6 @@ def adapt_to_d65(rgb8: np.ndarray, spectrum, headroom: float = 1.0) -> np.ndarra
     way), clipped to the sRGB gamut.  ``headroom``: the frame was rendered at ``1/headroom``
     of its exposure (:func:`adaptation_headroom`), so its linear values are multiplied back
     before the adaptation and only the adapted picture is clipped."""
-    from ...render.preview.colour import srgb8_to_linear
-
     return display_frame(srgb8_to_linear(rgb8), spectrum, headroom, adapt=True)
 
 
@@ -102,7 +104,6 @@ def unadapted(rgb8: np.ndarray, headroom: float = 1.0) -> np.ndarray:
     """The frame at its full exposure (``headroom`` as in :func:`adapt_to_d65`), clipped."""
     if headroom == 1.0:
         return rgb8
-    from ...render.preview.colour import srgb8_to_linear
 
     return display_frame(srgb8_to_linear(rgb8), None, headroom, adapt=False)
 
@@ -114,8 +115,6 @@ def display_frame(linear: np.ndarray, spectrum, headroom: float = 1.0,
     back by ``headroom``, adapted to D65 from ``spectrum``'s white where ``adapt``
     (:func:`adapt_to_d65`), clipped and encoded (IEC 61966-2-1, exactly:
     :func:`~showroom.render.preview.update.encode_srgb8`)."""
-    from ...render.preview.update import encode_pixels
-
     linear = np.asarray(linear, dtype=np.float64)
     flat = np.ascontiguousarray(linear.reshape(-1, 3))
     out = np.empty(flat.shape, dtype=np.uint8)
@@ -147,7 +146,6 @@ def adaptation_headroom(spectrum) -> float:
 class PreviewRequest:
     """What to preview: a :class:`~.catalogue.Product`, a :class:`~.catalogue.Part`, a
     :class:`~.choices.ColourChoice`, an :class:`~.choices.Illuminant` and a frame size."""
-
     product: object
     part: object
     colour: object
@@ -208,7 +206,6 @@ class PreviewService:
     and at most ``max_pending`` distinct renders wait.  :meth:`submit` returns a
     ``concurrent.futures.Future`` of ``(png bytes, etag, info)``.
     """
-
     def __init__(self, catalogue, *, max_scenes: int = 4, max_images: int = 256,
                  max_pending: int = 64):
         self.catalogue = catalogue
@@ -259,8 +256,6 @@ class PreviewService:
 
     def available(self) -> tuple[bool, str]:
         """Whether pyrender can render here (checked once, in the OpenGL thread)."""
-        from ...render.preview import preview_available
-
         return self._executor.submit(preview_available).result()
 
     def close(self) -> None:
@@ -298,8 +293,6 @@ class PreviewService:
             entry.preview.close()
 
     def _entry(self, request: PreviewRequest) -> _Entry:
-        from ...render.preview import Preview
-        from .catalogue import PICKED_PREFIX, apply_choice
 
         skey = request.structure
         entry = self._previews.get(skey)
@@ -354,7 +347,6 @@ class PreviewService:
 
     @staticmethod
     def _encode(image: np.ndarray, info: dict, fut: concurrent.futures.Future) -> None:
-        from ...render.preview.colour import PREVIEW_NOTE
 
         try:
             # zlib level 3: a third of level 6's time for a third more bytes, on loopback

@@ -23,6 +23,7 @@ import numpy as np
 
 from ...errors import InputError
 from ...io.meshes import load_mesh
+from ...model.geometry import Object, Transform
 
 __all__ = ["Slot", "ROOM_SLOTS", "MAX_ROOM_PRODUCTS", "room_slots", "compose_room"]
 
@@ -33,7 +34,6 @@ MAX_ROOM_PRODUCTS = 3
 class Slot:
     """Where a product stands: ``position`` on the floor (x, y, z, metres), turned ``yaw``
     degrees about +y, fitting within ``footprint`` metres (the larger horizontal side)."""
-
     position: tuple[float, float, float]
     yaw: float
     footprint: float
@@ -102,8 +102,6 @@ def compose_room(room_scene, placed, cache_dir) -> tuple[object, list[str], list
     named ``showroom/…``).  Returns ``(scene, the placed objects' names, placements)``, each
     placement ``{"product", "slot", "scale", "scaled"}`` for the page.
     """
-    from ...model.geometry import Object, Transform
-
     if len(placed) > MAX_ROOM_PRODUCTS:
         raise InputError(f"at most {MAX_ROOM_PRODUCTS} products in a room, not {len(placed)}")
     slots = room_slots(room_scene, len(placed))

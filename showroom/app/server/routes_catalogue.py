@@ -14,14 +14,33 @@ from fastapi import Path as PathParam
 from fastapi.responses import FileResponse, Response
 from starlette.concurrency import run_in_threadpool
 
-from ...version import __version__
+from ...colour.spectral import reflectance_to_Lab
 from ...errors import InputError, ShowroomError
-from .api_common import (NOTE_HEADER, STATIC_DIR, ServerContext, catalogue, check, error,
-                         invalid, with_dye)
+from ...io.gltf.export import build_colourways_glb
+from ...render.preview.colour import MEASURED_ERROR, MEASURED_PRODUCT_ERROR, product_error_text
+from ...version import __version__
+from .api_common import (
+    NOTE_HEADER,
+    STATIC_DIR,
+    ServerContext,
+    catalogue,
+    check,
+    error,
+    invalid,
+    with_dye,
+)
 from .api_models import MAX_JOB_LIGHTS, MAX_JOB_SAMPLES, PRODUCT_ID
 from .catalogue import Catalogue
-from .choices import (ColourChoice, canonical_colour, colour_whatif, dye_library,
-                      illuminant_menu, resolve_illuminant)
+from .choices import (
+    ColourChoice,
+    canonical_colour,
+    colour_whatif,
+    dye_library,
+    illuminant_menu,
+    resolve_illuminant,
+)
+from .preview_service import Busy, PreviewRequest
+from .viewer import product_glb, viewer_available
 
 __all__ = ["register", "register_export", "EXPORT_VARIANT"]
 
@@ -30,8 +49,6 @@ EXPORT_VARIANT = "showroom pick"
 
 def register(app: FastAPI, ctx: ServerContext) -> None:
     """The page, health, the catalogue's lists and the preview, on ``app``."""
-    from .viewer import viewer_available
-
     @app.get("/", include_in_schema=False)
     async def index():
         return FileResponse(STATIC_DIR / "index.html", headers={"Cache-Control": "no-cache"})
@@ -70,27 +87,31 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
     async def product_model(request: Request,
                             product_id: str = PathParam(pattern=PRODUCT_ID, max_length=100),
                             colour: str = Query("original", max_length=200),
-                            part: str | None = Query(None, max_length=200)):
+                            part: str | None = Query(None, max_length=200),
+                            base: str | None = Query(None, max_length=200)):
         """The product as GLB for the 3-D view: its own variants, and a picked colour on a
-        part as the variant ``showroom pick`` (:func:`~.viewer.product_glb`)."""
-        from .viewer import product_glb
-
+        part as the variant ``showroom pick`` over the variant ``base`` on show
+        (:func:`~.viewer.product_glb`)."""
         cat = catalogue(request)
         try:
-            cat.get(product_id)
+            shown = cat.get(product_id)
         except InputError as exc:
             return error(404, exc.message)
+        if base is not None and base not in shown.variants:
+            raise invalid(("query", "base"), f"the product has no variant {base!r}; variants: "
+                          f"{', '.join(shown.variants) or '(none)'}", base)
         prod, prt, choice, _ = await run_in_threadpool(ctx.resolve, cat, "query", product_id,
                                                        colour, part, [])
         choice = await with_dye(request, "query", choice)
         key = (prod.id, prt.id if choice.kind == "dye" else None,
-               choice.key if choice.kind == "dye" else None)
+               choice.key if choice.kind == "dye" else None,
+               base if choice.kind == "dye" else None)
         cache = request.app.state.models
         if key not in cache:
             try:
                 cache[key] = await run_in_threadpool(product_glb, cat, prod,
                                                      choice if choice.kind == "dye" else None,
-                                                     prt)
+                                                     prt, base)
             except InputError as exc:
                 raise invalid(("query", "product"), f"cannot show it in 3-D: {exc}") from None
             while len(cache) > 12:
@@ -140,7 +161,6 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
                       width: int = Query(320, ge=32, le=1024),
                       height: int = Query(240, ge=32, le=1024),
                       adapt: bool = Query(True)):
-        from .preview_service import Busy, PreviewRequest
 
         prod, prt, choice, lights = await run_in_threadpool(
             ctx.resolve, catalogue(request), "query", product, colour, part, [illuminant])
@@ -169,7 +189,6 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
 
 def register_export(app: FastAPI, ctx: ServerContext) -> None:
     """``GET /api/export.glb`` on ``app``: the product with the picked colour as a variant."""
-
     @app.get("/api/export.glb", responses={200: {"content": {"model/gltf-binary": {}}}})
     async def export_glb(request: Request, product: str = Query(..., max_length=100),
                          colour: str = Query(..., max_length=200),
@@ -207,9 +226,6 @@ def _glb_export_available() -> bool:
 
 def _preview_error() -> dict:
     """The pyrender preview's measured colour error (for the page's statement)."""
-    from ...render.preview.colour import (MEASURED_ERROR, MEASURED_PRODUCT_ERROR,
-                                          product_error_text)
-
     return {"scene": MEASURED_ERROR["scene"], "reference": MEASURED_ERROR["reference"],
             **MEASURED_ERROR["exact"], "products": MEASURED_PRODUCT_ERROR,
             "products_text": product_error_text()}
@@ -219,9 +235,6 @@ def _export(cat: Catalogue, product, part, choice) -> bytes:
     """The product's GLB with the picked colour on ``part`` as the variant
     :data:`EXPORT_VARIANT` (:func:`~showroom.io.gltf.export.build_colourways_glb`): the dye
     as CIELAB under D65, CIE 1964 10° (the textile default of ``lab:``)."""
-    from ...colour.spectral import reflectance_to_Lab
-    from ...io.gltf.export import build_colourways_glb
-
     lab = reflectance_to_Lab(choice.dye.to_sd(), "D65", 10)
     target = "lab:" + ",".join(f"{v:.3f}" for v in lab)
     # Keys: a glTF part by its name in the file (after the product's group), a scene object.

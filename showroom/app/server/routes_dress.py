@@ -16,6 +16,7 @@ from .api_common import STATIC_DIR, NotFound, ServerContext, catalogue, check, i
 from .api_models import JOB_ID, MAX_JOB_SAMPLES, DressRequest
 from .choices import canonical_colour, resolve_illuminant
 from .routes_jobs import check_lights_and_samples, find_job, queue_job
+from .worker import run_dress_job
 
 __all__ = ["register"]
 
@@ -30,7 +31,6 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
 
     @app.post("/api/dress/jobs", status_code=202)
     async def submit_dress_job(request: Request, body: DressRequest):
-        from .worker import run_dress_job
 
         check_lights_and_samples(body)
         n_renders = len(body.colourways) * len(body.illuminants)

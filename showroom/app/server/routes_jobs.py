@@ -12,6 +12,8 @@ from starlette.concurrency import run_in_threadpool
 
 from .api_common import NotFound, ServerContext, catalogue, error, invalid, with_dye
 from .api_models import FILE_NAME, JOB_ID, MAX_JOB_SAMPLES, JobRequest
+from .catalogue import apply_choice
+from .jobs import QueueFull, Unavailable
 
 __all__ = ["register", "register_status", "job_json", "check_lights_and_samples", "queue_job",
            "find_job"]
@@ -52,8 +54,6 @@ async def queue_job(request: Request, params: dict, payload_fn, task=None,
                     fresh: bool = False):
     """Submit a job (its payload made in a worker thread): 202 with its state, 429 when the
     queue is full, 503 when no worker can take it."""
-    from .jobs import QueueFull, Unavailable
-
     try:
         job = request.app.state.jobs.submit(params, await run_in_threadpool(payload_fn),
                                             task=task, fresh=fresh)
@@ -74,7 +74,6 @@ def find_job(request: Request, job_id: str):
 
 def register(app: FastAPI, ctx: ServerContext) -> None:
     """``POST /api/jobs`` on ``app``: a physical render of the product as picked."""
-
     @app.post("/api/jobs", status_code=202)
     async def submit_job(request: Request, body: JobRequest):
         check_lights_and_samples(body)
@@ -85,7 +84,6 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
         cat = catalogue(request)
 
         def payload():
-            from .catalogue import apply_choice
 
             scene, _ = apply_choice(cat.scene(prod.id), prod, choice, prt, cat.alpha_dir)
             return {"scene": scene, "illuminants": lights, "objects": prt.objects,
@@ -101,7 +99,6 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
 
 def register_status(app: FastAPI) -> None:
     """A job's state, cancelling it and its files, on ``app`` (any kind of job)."""
-
     @app.get("/api/jobs/{job_id}")
     async def get_job(request: Request, job_id: str = PathParam(pattern=JOB_ID)):
         return job_json(request, find_job(request, job_id))

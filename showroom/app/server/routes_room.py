@@ -12,6 +12,8 @@ from starlette.concurrency import run_in_threadpool
 from ...errors import InputError
 from .api_common import STATIC_DIR, ServerContext, catalogue, invalid, with_dye
 from .api_models import RoomRequest
+from .catalogue import apply_choice
+from .room import MAX_ROOM_PRODUCTS, compose_room
 from .routes_jobs import check_lights_and_samples, queue_job
 
 __all__ = ["register"]
@@ -19,7 +21,6 @@ __all__ = ["register"]
 
 def register(app: FastAPI, ctx: ServerContext) -> None:
     """The room page, its listing and its job on ``app``."""
-
     @app.get("/room", include_in_schema=False)
     async def room_page():
         return FileResponse(STATIC_DIR / "room.html", headers={"Cache-Control": "no-cache"})
@@ -27,8 +28,6 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
     @app.get("/api/rooms")
     async def rooms(request: Request):
         """Rooms (scene products) and the products that can be placed in them (glTF)."""
-        from .room import MAX_ROOM_PRODUCTS
-
         cat = catalogue(request)
 
         def listing():
@@ -50,8 +49,6 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
 
     @app.post("/api/room/jobs", status_code=202)
     async def submit_room_job(request: Request, body: RoomRequest):
-        from .catalogue import apply_choice
-        from .room import compose_room
 
         check_lights_and_samples(body)
         cat = catalogue(request)

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import InputError
+from ...io.gltf.container import glb_layout, gltf_json
 
 __all__ = ["SPD_LIMIT", "GLB_LIMIT", "PHOTO_LIMIT", "MASK_LIMIT", "clean_name", "store_spd",
            "store_glb", "check_glb_header", "json_depth", "store_image", "stored_image"]
@@ -77,8 +78,8 @@ def store_spd(data: bytes, filename: str | None, folder: Path) -> dict:
     folder = Path(folder)
     hexid, tmp = _stage(folder, ".csv", data)
     try:
-        from ...model.spectrum import Spectrum, VISIBLE_NM
         from ...colour.spectra import luminance_weighted_mean
+        from ...model.spectrum import VISIBLE_NM, Spectrum
 
         wl, values = _parse_spd(tmp)
         if wl.size < 3:
@@ -164,8 +165,6 @@ def json_depth(text: str) -> int:
 def check_glb_header(data: bytes) -> dict:
     """The JSON of a GLB after checking its container and its JSON (module docstring;
     :func:`~showroom.io.gltf.container.glb_layout`, :func:`~showroom.io.gltf.container.gltf_json`)."""
-    from ...io.gltf.container import glb_layout, gltf_json
-
     chunk, faults = glb_layout(data)
     if faults:  # what a file on disk may have and still load; an upload must be well formed
         raise InputError(f"the GLB's container is malformed: {faults[0]}")

@@ -22,8 +22,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ...colour.spectral import reflectance_to_Lab
 from ...io.gltf.container import declare_extensions, fix_position_bounds, glb_from_file
+from ...io.gltf.export import build_colourways_glb
 from ...io.gltf.write import glb_from_scene
+from .pick_view import pick_glb
 
 __all__ = ["NODE_MODULES", "VENDOR", "PICK_VARIANT", "vendor_dirs", "viewer_available",
            "product_glb"]
@@ -54,7 +57,6 @@ def viewer_available(root: Path = NODE_MODULES) -> tuple[bool, str]:
 
 
 def _lab_text(spectrum) -> str:
-    from ...colour.spectral import reflectance_to_Lab
 
     lab = reflectance_to_Lab(spectrum.to_sd(), "D65", 10)
     return "lab:" + ",".join(f"{v:.3f}" for v in lab)
@@ -91,12 +93,16 @@ def _plain_glb(product, scene) -> bytes:
     return glb.to_bytes()
 
 
-def product_glb(catalogue, product, choice=None, part=None) -> tuple[bytes, list[str]]:
+def product_glb(catalogue, product, choice=None, part=None,
+                base: str | None = None) -> tuple[bytes, list[str]]:
     """``(GLB bytes, variant names)`` of ``product`` for the viewer (module docstring):
     ``choice`` a :class:`~.choices.ColourChoice` with its dye, put on ``part`` as
-    :data:`PICK_VARIANT`; None (or not a dye) for the product's own variants only."""
-    from ...io.gltf.export import build_colourways_glb
-
+    :data:`PICK_VARIANT`; None (or not a dye) for the product's own variants only.  On a glTF
+    product the pick starts from the variant ``base`` on show (None: the file's default) and is
+    the product flow's texture in the product's region (:mod:`.pick_view`)."""
+    if choice is not None and choice.kind == "dye" and part is not None \
+            and product.kind == "gltf":
+        return pick_glb(catalogue, product, choice, part, PICK_VARIANT, base)
     scene = catalogue.scene(product.id)
     colourways = _scene_colourways(scene) if product.kind == "scene" else []
     if choice is not None and choice.kind == "dye" and part is not None:

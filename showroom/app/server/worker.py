@@ -30,7 +30,22 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import InputError, ShowroomError
+from ...io.jsonio import write_json
 from ...io.spectrum_syntax import scene_under
+from ...pipeline.options import ProductOptions
+from ...pipeline.product import run_product
+from ...render.backends import render_scene, validate_backend
+from ...render.mitsuba.render import xyz_to_outputs
+from ...render.mitsuba.variants import select_variant
+from ...validate.compare import write_delta_e_map
+from .metamerism import (
+    MEASURE_NOTE,
+    colour_inconstancy_map,
+    dye_inconstancy,
+    light_white_XYZ,
+    mean_colour_inconstancy,
+    summarise,
+)
 
 __all__ = ["JobCancelled", "Progress", "run_render_job", "run_dress_job", "pass_plan", "warm_up",
            "worker_session", "describe_error"]
@@ -45,11 +60,9 @@ _MAX_PASSES = 8
 class JobCancelled(Exception):
     """The server asked the job to stop."""
 
-
 class Progress:
     """Writes ``progress.json`` in the job folder; raises :class:`JobCancelled` once the server
     has created ``cancel`` there."""
-
     def __init__(self, job_dir):
         self.dir = Path(job_dir)
         self.pid = os.getpid()
@@ -75,9 +88,6 @@ def pass_plan(width: int, height: int, spp: int) -> tuple[int, int]:
 
 def warm_up() -> int:
     """Import the renderer and pick its variant (the first job then starts at once)."""
-    from ...render.backends import validate_backend
-    from ...render.mitsuba.variants import select_variant
-
     validate_backend("mitsuba")
     select_variant(None)
     return os.getpid()
@@ -115,7 +125,6 @@ def worker_session():
 
 
 def _render(scene, illuminant, payload, plan, progress, span, label):
-    from ...render.backends import render_scene
 
     n_pass, per = plan
     total, samples, result = None, 0, None
@@ -147,12 +156,6 @@ def run_render_job(job_dir: str, payload: dict) -> dict:
     copied into the report) and optionally ``mesh_cache`` and ``dye_spectrum`` (the picked
     dye, for the dye-alone measure).
     """
-    from ...render.mitsuba.render import xyz_to_outputs
-    from ...validate.compare import write_delta_e_map
-    from ...io.jsonio import write_json
-    from .metamerism import (MEASURE_NOTE, colour_inconstancy_map, dye_inconstancy,
-                             light_white_XYZ, mean_colour_inconstancy, summarise)
-
     t0 = time.perf_counter()
     folder = Path(job_dir)
     progress = Progress(folder)
@@ -269,9 +272,6 @@ def run_dress_job(job_dir: str, payload: dict) -> dict:
     (names or SPD files), ``size``, ``spp``, ``preview_only``, ``seed``, ``assets`` (the asset
     cache), ``request`` (the public parameters).  Returns the report: the product flow's
     results (its renders and the measured errors of every route) and the files."""
-    from ...pipeline.options import ProductOptions
-    from ...pipeline.product import run_product
-
     t0 = time.perf_counter()
     folder = Path(job_dir)
     progress = Progress(folder)
@@ -301,7 +301,6 @@ def run_dress_job(job_dir: str, payload: dict) -> dict:
               "product_files": files, "contact_sheet": "index.html" if "index.html" in files
               else None, "files": {"report.json": "this report"},
               "timings_s": {"total": round(time.perf_counter() - t0, 3)}}
-    from ...io.jsonio import write_json
 
     progress(0.99, "writing the report")
     write_json(folder / "report.json", report)

@@ -4,7 +4,8 @@
 "use strict";
 
 // $, api, option and MAX_LIGHTS: common.js.
-const state = {product: null, part: null, colour: "original", light: "D65", lights: ["A"],
+// base: the product's own variant on show, which a picked colour starts from (null: the file's).
+const state = {product: null, part: null, colour: "original", base: null, light: "D65", lights: ["A"],
                job: null, details: null, health: null};
 // Time from a pick to its preview on screen (ms), for benchmarks/bench_server.py.
 window.showroomTimings = [];
@@ -14,7 +15,7 @@ window.showroomPreviewCount = 0;
 
 function readHash() {
   const p = new URLSearchParams(location.hash.slice(1));
-  for (const k of ["product", "part", "colour", "light", "job"]) {
+  for (const k of ["product", "part", "colour", "base", "light", "job"]) {
     if (p.has(k)) state[k] = p.get(k);
   }
   // "lights": the other lights of a physical render, comma separated ("light2": one, as before).
@@ -24,7 +25,7 @@ function readHash() {
 
 function writeHash() {
   const p = new URLSearchParams();
-  for (const k of ["product", "part", "colour", "light", "job"]) {
+  for (const k of ["product", "part", "colour", "base", "light", "job"]) {
     if (state[k]) p.set(k, state[k]);
   }
   p.set("lights", state.lights.join(","));
@@ -83,6 +84,7 @@ async function selectProduct(id, userPick) {
     v.appendChild(b);
   }
   if (userPick && state.colour.startsWith("variant:")) state.colour = "original";
+  if (userPick || (state.base && !details.variants.includes(state.base))) state.base = null;
   showColourKey();
   loadViewer();
   requestPreview();
@@ -116,6 +118,8 @@ function showColourKey() {
 
 function pickColour(key) {
   state.colour = key;
+  if (key === "original") state.base = null;
+  else if (key.startsWith("variant:")) state.base = key.slice(8);
   showColourKey();
   updateViewer();
   requestPreview();
@@ -386,6 +390,7 @@ function modelUrl() {
   if (!dyePicked()) return base;
   const p = new URLSearchParams({colour: state.colour});
   if (state.part) p.set("part", state.part);
+  if (state.base) p.set("base", state.base);
   return `${base}?${p}`;
 }
 
