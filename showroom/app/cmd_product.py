@@ -110,6 +110,11 @@ def run(args) -> int:
               f"{r['dE00_of_means']:.2f} dE00 (noise floor {floor:.2f})"
               if r["dE00_mean"] is not None else
               f"  {r['colourway']} {r['illuminant']} {r['route']}: region not visible")
+        w = r.get("whatif")
+        if w:  # the what-if of the region's mean colour (docs/whatif.md)
+            print(f"  {'':>10s} {'':>5s} {'what-if':>9s}: under {r['illuminant']} likely within "
+                  f"±{w['radius_dE00']:.1f} dE00 of the means (measured: "
+                  f"{w['dE00_to_physical']:.1f})")
     for note in results["notes"]:
         print(f"note: {note}")
     return 0
