@@ -36,6 +36,7 @@ if TYPE_CHECKING:
     from .colour.targets import ColourTarget
     from .colour.whatif import Prediction
     from .io.images import Image
+    from .pipeline.texture import ColourwayTexture
     from .render.protocol import RenderResult
     from .model.scene import Scene
     from .synthesis.illuminant import IlluminantTransform
@@ -48,6 +49,7 @@ __all__ = [
     "__version__",
     "product",
     "recolour",
+    "colourway_texture",
     "separate",
     "transfer",
     "relight",
@@ -250,6 +252,48 @@ def recolour(image: Image | PathLike, target: str | ColourTarget, method: str | 
 
     img = _image(image)
     return recolour_image(img, _target(target), method, _mask(mask, img.rgb.shape), **params)
+
+
+def colourway_texture(source: PathLike, target: str | ColourTarget, *, part: str | None = None,
+                      variant: str | None = None, regions: str | None = None,
+                      mask: np.ndarray | PathLike | None = None, method: str | None = None,
+                      cache: PathLike | None = None) -> ColourwayTexture:
+    """A product's colourway texture, the one every view shows (``showroom product``, the web
+    page's 3-D view): the part's texture as a viewer shows it, recoloured inside the product's
+    region (docs/architecture.md §Rendering).
+
+    Parameters
+    ----------
+    source : path or str
+        A GLB/glTF product, a scene file (TOML) or a generated product's name (``"cushion"``).
+    target : str or ColourTarget
+        The colourway's colour (any target syntax, see :func:`recolour`).
+    part : str, optional
+        The part to dress (material or object name); default the one textured part.
+    variant : str, optional
+        The KHR_materials_variants variant to start from (the colourway on show).
+    regions : str, optional
+        ``"auto"``: the product's own region (docs/regions.md), as ``--regions auto``.
+    mask : (H, W) bool array or path, optional
+        The region in texture space instead.
+    method : str, optional
+        The mapping method (default ``interreflection``).
+    cache : path, optional
+        Where images taken out of glTF files are kept (default: the product flow's cache).
+
+    Returns
+    -------
+    ColourwayTexture
+        ``png`` (the encoded bytes), ``image``, ``report`` and ``region``.
+    """
+    from .pipeline.load import cache_root, load_product
+    from .pipeline.texture import setup_texture
+
+    if not _is_path(source):
+        raise TypeError(f"source must be a path or a product name, not {type(source).__name__}")
+    setup = load_product(source, Path(cache) if cache is not None else cache_root(), part=part,
+                         variant=variant, regions=regions, mask=mask)
+    return setup_texture(setup, _target(target), method)
 
 
 def separate(image: Image | PathLike | np.ndarray, *, mask: np.ndarray | PathLike | None = None,

@@ -20,8 +20,8 @@ from ..model.materials import Texture
 from ..model.spectrum import Spectrum
 from ..synthesis.illuminant import transform_for
 from ..synthesis.metamerism import mismatch_extent
-from ..texture.engine import recolour_image
 from .load import ProductSetup, short_name, shown_texture
+from .texture import colourway_texture, target_XYZ_D65
 
 
 def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path) -> dict:
@@ -35,10 +35,9 @@ def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path)
         if target is None:  # an existing variant: its own texture is the colourway
             out[name] = variant_entry(setup, name, region)
             continue
-        new, report = recolour_image(img, target, method, setup.region)
-        path = folder / f"{name}.png"
-        write_image(path, new, bit_depth="uint16" if img.rgb.dtype != np.uint8 else "uint8",
-                    encoding="srgb")
+        made = colourway_texture(img, setup.region, target, method)  # one texture per colour
+        new, report = made.image, made.report
+        path = made.write(folder / f"{name}.png")
         lin = new.linear_rgb()
         mean_xyz = linear_srgb_to_XYZ(np.asarray(lin)[region].mean(axis=0))
         wp = whitepoint_xy("D65", 2)
@@ -58,7 +57,7 @@ def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path)
                      "rendered_as": ("the measured reflectance × the texture's α map"
                                      if out_alpha is not None else "the recoloured texture "
                                      "(RGB, upsampled to smooth spectra by the renderer)"),
-                     "target_XYZ_D65": linear_srgb_to_XYZ(np.clip(target.linear_srgb(), 0, 1)),
+                     "target_XYZ_D65": target_XYZ_D65(target),
                      "mean_dE00_vs_target": float(delta_E(got, want, "CIE 2000")),
                      "in_srgb_gamut": in_gamut,
                      "gamut_clip_dE00": float(delta_E(clipped_want, want, "CIE 2000")),

@@ -26,7 +26,7 @@ from ...colour.spectral import reflectance_to_Lab
 from ...io.gltf.container import declare_extensions, fix_position_bounds, glb_from_file
 from ...io.gltf.export import build_colourways_glb
 from ...io.gltf.write import glb_from_scene
-from .pick_view import pick_glb
+from .pick_view import pick_applies, pick_glb
 
 __all__ = ["NODE_MODULES", "VENDOR", "PICK_VARIANT", "vendor_dirs", "viewer_available",
            "product_glb"]
@@ -100,10 +100,10 @@ def product_glb(catalogue, product, choice=None, part=None,
     :data:`PICK_VARIANT`; None (or not a dye) for the product's own variants only.  On a glTF
     product the pick starts from the variant ``base`` on show (None: the file's default) and is
     the product flow's texture in the product's region (:mod:`.pick_view`)."""
-    if choice is not None and choice.kind == "dye" and part is not None \
-            and product.kind == "gltf":
-        return pick_glb(catalogue, product, choice, part, PICK_VARIANT, base)
     scene = catalogue.scene(product.id)
+    if choice is not None and choice.kind == "dye" and part is not None \
+            and product.kind == "gltf" and pick_applies(scene, part):
+        return pick_glb(catalogue, product, choice, part, PICK_VARIANT, base)
     colourways = _scene_colourways(scene) if product.kind == "scene" else []
     if choice is not None and choice.kind == "dye" and part is not None:
         target = _lab_text(choice.dye)
