@@ -27,10 +27,15 @@ def cache(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def run(llvm, cache, tmp_path_factory):
+    import io
+    from contextlib import redirect_stdout
+
     out = tmp_path_factory.mktemp("whatif") / "cushion"
-    assert main(["product", "cushion", "-o", str(out), "-c", "navy=lab:25,2,-25",
-                 "--illuminant", "D65,A", "--size", "16x12", "--spp", "2"]) == 0
-    return out, json.loads((out / "results.json").read_text())
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        assert main(["product", "cushion", "-o", str(out), "-c", "navy=lab:25,2,-25",
+                     "--illuminant", "D65,A", "--size", "16x12", "--spp", "2"]) == 0
+    return out, json.loads((out / "results.json").read_text()), buf.getvalue()
 
 
 def _astm_white_xy(colour, name: str) -> np.ndarray:
@@ -51,7 +56,7 @@ def test_the_relight_route_carries_the_whatif_of_the_region_mean(run, cache):
     from showroom.pipeline.load import cache_root, load_product
     from showroom.validate.scene_white import scene_light
 
-    out, res = run
+    out, res, printed = run
     relight = [r for r in res["crossval"] if r["route"] == "relight"]
     assert [(r["colourway"], r["illuminant"]) for r in relight] == [("navy", "A")]
     w = relight[0]["whatif"]
@@ -87,3 +92,5 @@ def test_the_relight_route_carries_the_whatif_of_the_region_mean(run, cache):
     page = (out / "index.html").read_text(encoding="utf-8")
     assert f"under A: likely within ±{w['radius_dE00']:.1f} ΔE00" in page
     assert f"(measured: {w['dE00_to_physical']:.1f})" in page
+    assert (f"what-if: under A likely within ±{w['radius_dE00']:.1f} dE00 of the means "
+            f"(measured: {w['dE00_to_physical']:.1f})") in printed
