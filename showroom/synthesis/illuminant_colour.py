@@ -443,6 +443,21 @@ def _dichromatic_locus(px, clip_level, dark_level, device="srgb", min_highlights
     # The body cluster's spread (noise, texture): 1.4826·MAD is σ for Gaussian scatter.
     sigma = 1.4826 * float(np.median(to_body))
     margin = max(0.5, 3.0 * sigma)
+    b, h, lean, how = _dichromatic_line(u, b, L, to_body, margin, min_highlights)
+    n = np.cross(b, h)
+    # The highlights' reach: a high quantile, not the maximum (stray pixels of other surfaces).
+    reach = float(np.quantile(lean, 0.95))
+    notes = [f"{len(good)} unclipped pixels; the dichromatic line from {how}, highlights "
+             f"reaching {reach:.1f}° from the body colour"]
+    v = _light_on_locus((kelvin, L, kinds), b, h, n, reach, margin, notes)
+    s = np.clip(v, 0, None)
+    return s * (good.max() / s.max()), notes
+
+
+def _dichromatic_line(u, b, L, to_body, margin: float, min_highlights: int):
+    """``(b, h, lean, how)``: the dichromatic plane of unit pixels ``u`` as the body direction
+    ``b`` and the unit direction ``h`` towards the highlights, each highlight's angle from the
+    body colour in that plane (``lean``, degrees) and how the plane was found."""
     locus_b = float(_angle_deg(L, b).min())
     locus_u = _angle_deg(u, L.T).min(axis=1) if len(u) * len(L) < 5e7 else np.array(
         [_angle_deg(L, x).min() for x in u])
@@ -459,29 +474,31 @@ def _dichromatic_locus(px, clip_level, dark_level, device="srgb", min_highlights
         h -= (h @ b) * b
         h /= np.linalg.norm(h)
         lean = np.degrees(np.arctan2(p @ h, u[high] @ b))
-        how = f"{int(high.sum())} highlight pixels"
-    else:
-        # Highlights within the body's own scatter (faint, soft ones): the plane of all the
-        # pixels, the two largest eigenvectors of their second moments (Tominaga & Wandell 1989).
-        evals, evecs = np.linalg.eigh(u.T @ u / len(u))
-        if not (evals[1] > PLANE_CONDITION * max(evals[0], 1e-300)
-                and evals[1] > 1e-8 * evals[2]):
-            raise InputError(
-                "the dichromatic-locus estimate needs highlights: the pixels barely leave the "
-                "body colour (no pixel leans towards any daylight or incandescent light beyond "
-                f"the {margin:.1f}° scatter, and they fill no plane); a matte object, or its "
-                "highlights clipped: give a white patch or --illuminant-colour")
-        b = evecs[:, 2] if evecs[:, 2].sum() >= 0 else -evecs[:, 2]
-        h = np.cross(evecs[:, 0], b)
-        th = np.degrees(np.arctan2(u @ h, u @ b))
-        med = np.median(th)
-        if np.quantile(th, 0.99) - med < med - np.quantile(th, 0.01):
-            h, th = -h, -th
-        lean = th[th > med]
-        how = "the plane of all pixels (no highlight beyond the body's scatter)"
-    n = np.cross(b, h)
-    # The highlights' reach: a high quantile, not the maximum (stray pixels of other surfaces).
-    reach = float(np.quantile(lean, 0.95))
+        return b, h, lean, f"{int(high.sum())} highlight pixels"
+    # Highlights within the body's own scatter (faint, soft ones): the plane of all the
+    # pixels, the two largest eigenvectors of their second moments (Tominaga & Wandell 1989).
+    evals, evecs = np.linalg.eigh(u.T @ u / len(u))
+    if not (evals[1] > PLANE_CONDITION * max(evals[0], 1e-300)
+            and evals[1] > 1e-8 * evals[2]):
+        raise InputError(
+            "the dichromatic-locus estimate needs highlights: the pixels barely leave the "
+            "body colour (no pixel leans towards any daylight or incandescent light beyond "
+            f"the {margin:.1f}° scatter, and they fill no plane); a matte object, or its "
+            "highlights clipped: give a white patch or --illuminant-colour")
+    b = evecs[:, 2] if evecs[:, 2].sum() >= 0 else -evecs[:, 2]
+    h = np.cross(evecs[:, 0], b)
+    th = np.degrees(np.arctan2(u @ h, u @ b))
+    med = np.median(th)
+    if np.quantile(th, 0.99) - med < med - np.quantile(th, 0.01):
+        h, th = -h, -th
+    return b, h, th[th > med], "the plane of all pixels (no highlight beyond the body's scatter)"
+
+
+def _light_on_locus(locus, b, h, n, reach: float, margin: float, notes: list) -> np.ndarray:
+    """The locus point where the dichromatic plane (normal ``n``, spanned by ``b`` and ``h``)
+    crosses it, the first crossing beyond the highlights' ``reach``; the nearest locus point
+    where the plane misses it.  What was chosen, and why, goes into ``notes``."""
+    kelvin, L, kinds = locus
     f = L @ n
     roots = []
     for i in np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) <= 0):
@@ -493,31 +510,27 @@ def _dichromatic_locus(px, clip_level, dark_level, device="srgb", min_highlights
         crossing = float(np.degrees(np.arcsin(min(abs(tangent @ n), 1.0))))
         ang = float(np.degrees(np.arctan2(v @ h, v @ b)))
         roots.append((v, T, crossing, ang, str(kinds[i])))
-    notes = [f"{len(good)} unclipped pixels; the dichromatic line from {how}, highlights "
-             f"reaching {reach:.1f}° from the body colour"]
-    if roots:
-        beyond = [r for r in roots if r[3] >= reach - margin]
-        pool = beyond or roots
-        v, T, crossing, ang, kind = min(pool, key=lambda r: abs(r[3] - reach))
-        if not beyond:
-            notes.append("no locus crossing lies beyond the highlights; the nearest is used")
-        elif len(roots) > 1:
-            notes.append(f"the dichromatic line crosses the locus {len(roots)} times; the first "
-                         "beyond the highlights is taken")
-        notes.append(f"on the {kind} locus at {T:.0f} K (crossing at {crossing:.0f}°)")
-        if crossing < SHALLOW_CROSSING_DEG:
-            notes.append(f"the dichromatic line runs nearly along the locus (crossing at "
-                         f"{crossing:.0f}° < {SHALLOW_CROSSING_DEG:.0f}°): the light's colour is "
-                         "uncertain along the locus; a white patch is safer")
-    else:
+    if not roots:
         i = int(np.argmin(np.abs(f)))
-        v, T = L[i], float(kelvin[i])
+        T = float(kelvin[i])
         miss = float(np.degrees(np.arcsin(min(abs(f[i]), 1.0))))
         notes.append(f"the dichromatic line misses the locus (by {miss:.1f}° at its nearest, "
                      f"{T:.0f} K): that nearest light is used; the light may not be a daylight "
                      "or incandescent one")
-    s = np.clip(v, 0, None)
-    return s * (good.max() / s.max()), notes
+        return L[i]
+    beyond = [r for r in roots if r[3] >= reach - margin]
+    v, T, crossing, ang, kind = min(beyond or roots, key=lambda r: abs(r[3] - reach))
+    if not beyond:
+        notes.append("no locus crossing lies beyond the highlights; the nearest is used")
+    elif len(roots) > 1:
+        notes.append(f"the dichromatic line crosses the locus {len(roots)} times; the first "
+                     "beyond the highlights is taken")
+    notes.append(f"on the {kind} locus at {T:.0f} K (crossing at {crossing:.0f}°)")
+    if crossing < SHALLOW_CROSSING_DEG:
+        notes.append(f"the dichromatic line runs nearly along the locus (crossing at "
+                     f"{crossing:.0f}° < {SHALLOW_CROSSING_DEG:.0f}°): the light's colour is "
+                     "uncertain along the locus; a white patch is safer")
+    return v
 
 
 ESTIMATION_METHODS: dict[str, EstimationMethod] = {
