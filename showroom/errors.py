@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Iterable, Mapping
 
-__all__ = ["ShowroomError", "InputError", "fold_name", "validate_choice"]
+__all__ = ["ShowroomError", "InputError", "OutputError", "fold_name", "validate_choice"]
 
 
 class ShowroomError(ValueError):
@@ -32,6 +32,11 @@ class ShowroomError(ValueError):
 
 class InputError(ShowroomError):
     """An input file or argument that cannot be used as given."""
+
+
+class OutputError(ShowroomError):
+    """An output that could not be written (no space left, a file-size limit): one line naming
+    the output, after the partial files are removed."""
 
 
 def fold_name(text: object) -> str:

@@ -9,13 +9,15 @@ left behind.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import re
+import resource
 import tempfile
 from pathlib import Path
 from typing import Iterable
 
-__all__ = ["atomic_path", "clean_partials"]
+__all__ = ["atomic_path", "clean_partials", "space_problem", "room_errno_text"]
 
 
 def atomic_path(path: str | Path) -> contextlib.AbstractContextManager[Path]:
@@ -76,3 +78,37 @@ def clean_partials(destinations: Iterable[str | Path],
                         f.unlink()
                         removed.append(f)
     return removed
+
+
+_LOW_SPACE = 64 * 1024  # bytes free below which a failed write is put down to a full disk
+
+
+def space_problem(path: str | Path, free_below: int = _LOW_SPACE) -> str | None:
+    """Why a write under ``path`` (a file or a folder of them) failed for want of room, in
+    words — the file system has under ``free_below`` bytes free, or a file there reached the
+    process's file-size limit (``ulimit -f``, RLIMIT_FSIZE: larger writes fail with EFBIG) — or
+    None if neither holds.  A codec that ignores a failed write (libpng through OpenImageIO)
+    leaves a file cut at exactly the limit: ``free_below=1`` checks a write that reported
+    success."""
+    path = Path(path)
+    folder = path if path.is_dir() else path.parent
+    with contextlib.suppress(OSError):
+        st = os.statvfs(folder)
+        if st.f_bavail * st.f_frsize < free_below:
+            return "the disk is full (no space left on the device)"
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    if limit == resource.RLIM_INFINITY:
+        return None
+    files = [path] if path.is_file() else [Path(d, f) for d, _, fs in os.walk(path) for f in fs]
+    for f in files:
+        with contextlib.suppress(OSError):
+            if f.stat().st_size >= limit:
+                return f"a file reached the file-size limit ({limit} bytes, ulimit -f)"
+    return None
+
+
+def room_errno_text(code: int | None) -> str | None:
+    """A write's ``errno`` as :func:`space_problem` words, or None if it is not about room."""
+    return {errno.ENOSPC: "the disk is full (no space left on the device)",
+            errno.EDQUOT: "the disk quota is used up",
+            errno.EFBIG: "a file reached the file-size limit (ulimit -f)"}.get(code or 0)

@@ -29,11 +29,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..colour.encoding import srgb_decode, srgb_encode
-from ..errors import InputError
+from ..errors import InputError, OutputError, ShowroomError
 
 # Three concerns of their own (codec errors, ICC profiles, atomic outputs) live in their modules;
 # their names stay importable from here.
-from .atomic import atomic_path
+from .atomic import atomic_path, space_problem
 from .codec_errors import codec_reason, drain_oiio_error, oiio_message, oiio_module, quiet_codecs
 from .icc import icc_profile_check, refuse_foreign_profile  # noqa: F401  (re-exported)
 
@@ -457,11 +457,27 @@ def write_planes(path: str | Path, data: np.ndarray, names: Sequence[str], depth
         out = oiio.ImageOutput.create(str(tmp))
         if out is None:
             raise InputError(f"cannot write ({drain_oiio_error()})", path)
+        written = False
         try:
             if not out.open(str(tmp), spec) or not out.write_image(data):
-                raise InputError(f"cannot write ({drain_oiio_error(out)})", path)
+                raise _write_error(drain_oiio_error(out), tmp, path)
+            written = True
         finally:
-            out.close()
+            closed = out.close()  # the codec flushes here: a full disk can fail only now
+        if written and not closed:
+            raise _write_error(drain_oiio_error(out), tmp, path)
+        room = space_problem(tmp, free_below=1)  # a codec may drop a failed write silently
+        if room is not None:
+            raise OutputError(f"cannot write: {room}", path)
+
+
+def _write_error(message: str, tmp: Path, path: Path) -> ShowroomError:
+    """A failed image write as one error: for want of room (:func:`space_problem`) an
+    :class:`OutputError`, else the codec's message."""
+    room = space_problem(tmp)
+    if room is not None:
+        return OutputError(f"cannot write: {room}", path)
+    return InputError(f"cannot write ({message})", path)
 
 
 def _as_unit(values: np.ndarray, depth: str) -> np.ndarray:
