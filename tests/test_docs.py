@@ -45,3 +45,15 @@ def test_module_map_is_current():
 
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "module_map.py"), "--check"])
     assert r.returncode == 0, "docs/modules.md is stale: run python scripts/module_map.py"
+
+
+def test_cli_reference_is_current():
+    """docs/cli.md is every command's help as the parser prints it: regenerate it with
+    ``python scripts/cli_reference.py`` after changing an option."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "cli_reference.py"), "--check"])
+    assert r.returncode == 0, "docs/cli.md is stale: run python scripts/cli_reference.py"
+    text = (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")
+    assert "--mitsuba-variant" in text and "usage: showroom product" in text
