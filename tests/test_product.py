@@ -469,9 +469,9 @@ def test_render_writes_the_part_mask_and_one_render_per_illuminant(llvm, tmp_pat
 
 
 def test_automatic_regions_hold_the_shoes_knit(cache, tmp_path):
-    """``--regions auto`` on the Beach atlas: the largest region of the segmentation holds the
-    knit (the texels where Beach and Midnight differ as knit does, independent of it) and leaves
-    part of the atlas out."""
+    """``--regions auto`` on the Beach atlas: the automatic region (docs/regions.md) holds the
+    knit (the texels where Beach and Midnight differ as knit does, independent of it), leaves
+    part of the atlas out and names the candidate it took."""
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     from showroom.app.cmd_demo import shoe_knit_mask
     from showroom.pipeline.load import load_product
@@ -481,4 +481,4 @@ def test_automatic_regions_hold_the_shoes_knit(cache, tmp_path):
     knit = read_mask(shoe_knit_mask(shoe.parent, tmp_path / "knit.png"))
     assert (setup.region & knit).sum() / knit.sum() > 0.95
     assert setup.region.mean() < 0.9
-    assert "automatic" in setup.region_source
+    assert setup.region_source.startswith("auto: region ")

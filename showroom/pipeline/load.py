@@ -50,6 +50,8 @@ class ProductSetup:
     # colour a viewer sees is factor × texture, and that is what is recoloured
     factor: tuple = (1.0, 1.0, 1.0)
     photo: bool = False
+    # the part's readable name (docs/regions.md §Parts: node, mesh, material and texture names)
+    label: str = ""
 
 
 # --- the product and its part --------------------------------------------------------------------
@@ -64,24 +66,34 @@ def part_names(scene, group_objects) -> dict[str, list[str]]:
     return out
 
 
-def choose_part(scene, group_objects, part: str | None, label: str) -> tuple[str, list[str]]:
+def choose_part(scene, group_objects, part: str | None, label: str,
+                readable: dict[str, str] | None = None) -> tuple[str, list[str]]:
+    """The part's material and objects: by ``part`` (a material or object name, or its readable
+    name in ``readable``, material → name), else the only textured part."""
     parts = part_names(scene, group_objects)
+    readable = readable or {}
     textured = [m for m in parts if scene.materials[m].base_colour is not None]
+
+    def named(m: str) -> str:
+        r = readable.get(m)
+        return f"{r} ({short_name(m)})" if r and r != short_name(m) else short_name(m)
+
     if part is None:
         if len(textured) == 1:
             return textured[0], parts[textured[0]]
         if not textured:
             raise InputError("has no textured part to dress; give --part and --photo", label)
         raise InputError(f"has {len(textured)} textured parts; choose one with --part: "
-                         f"{', '.join(short_name(m) for m in textured)}", label)
-    for m, objs in parts.items():  # a material, by its full or short name
-        if part in (m, short_name(m)):
+                         f"{', '.join(named(m) for m in textured)}", label)
+    for m, objs in parts.items():  # a material, by its full, short or readable name
+        if part in (m, short_name(m)) or part.strip() == readable.get(m):
             return m, objs
     for m, objs in parts.items():  # an object (mesh) name
         for o in objs:
             if part in (o, short_name(o)):
                 return m, [x for x in objs]
-    choices = sorted({short_name(m) for m in parts} | {short_name(o) for v in parts.values() for o in v})
+    choices = sorted({named(m) for m in parts}
+                     | {short_name(o) for v in parts.values() for o in v})
     raise InputError(f"has no part {part!r}; parts: {', '.join(choices)}", label)
 
 
@@ -112,10 +124,12 @@ def uv_metres(scene, objects) -> float:
 
 def load_product(product, assets: Path, *, part: str | None = None, photo=None,
                  tile_size: float | None = None, mask=None, regions: str | None = None,
-                 variant: str | None = None, aspect: float = 4 / 3) -> ProductSetup:
+                 region: int | None = None, variant: str | None = None,
+                 aspect: float = 4 / 3) -> ProductSetup:
     """Resolve ``product`` (a path or a generated product's name) into a :class:`ProductSetup`.
     ``photo`` replaces the part's texture, tiled every ``tile_size`` metres (default: once over
-    the texture's own placement); ``mask`` (a file or a bool array) or ``regions="auto"`` sets
+    the texture's own placement); ``mask`` (a file or a bool array), ``regions="auto"`` or
+    ``region`` (a candidate's number as ``showroom regions`` prints it, docs/regions.md) sets
     the recoloured region in texture space; ``variant`` starts from a KHR_materials_variants
     variant of a glTF product."""
     assets = Path(assets)
@@ -161,8 +175,29 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
         raise InputError(f"unknown product {text!r}; give a .glb, .gltf or .toml file, or one "
                          f"of: {', '.join(GENERATED_PRODUCTS)}")
     label = str(path) if kind != "generated" else text
+    readable: dict[str, str] = {}
+    if kind == "gltf":
+        from ..io.gltf.product import gltf_material_labels
+        from ..region.combine import gltf_part_labels
+
+        names_of = gltf_part_labels(gltf)
+        readable = {m: names_of[i] for m, i in gltf_material_labels(gltf, name).items()
+                    if i in names_of}
+    picked = None
+    if region is not None:
+        if sum(x is not None for x in (mask, regions)):
+            raise InputError("give one of --region, --region-mask and --regions")
+        if kind != "gltf" or photo is not None:
+            raise InputError(f"--region {region}: the numbered regions of `showroom regions` "
+                             "are those of a glTF product's own textures; give --region-mask "
+                             "or --regions auto", label)
+        from ..region.combine import numbered_region
+
+        picked = numbered_region(gltf, int(region), variant=variant)
+        if part is None:
+            part = _part_of_image(gltf, name, picked[0].image, picked[0].material)
     if photo is None:
-        part_name, objs = choose_part(scene, group_objects, part, label)
+        part_name, objs = choose_part(scene, group_objects, part, label, readable)
         texture = scene.materials[part_name].base_colour
         if texture is None:
             raise InputError(f"part {short_name(part_name)!r} has no base-colour texture; give "
@@ -179,9 +214,11 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
             pick = textured if len(textured) == 1 else fabric if len(fabric) == 1 else []
             if not pick:
                 raise InputError(f"has {len(parts)} parts; choose one with --part: "
-                                 f"{', '.join(short_name(m) for m in parts)}", label)
+                                 f"{', '.join(readable.get(m) or short_name(m) for m in parts)}",
+                                 label)
             part = short_name(pick[0])
-        part_name, objs = (choose_part(scene, group_objects, part, label) if part is not None
+        part_name, objs = (choose_part(scene, group_objects, part, label, readable)
+                           if part is not None
                            or len(parts) > 1 else next(iter(parts.items())))
         read_image(photo)  # refuse an unreadable photograph before any work
         old = scene.materials[part_name].base_colour
@@ -200,10 +237,23 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
     uv_metres(scene, objs)  # every part object must carry texture coordinates
     setup = ProductSetup(scene=scene, name=name, source=label, kind=kind, part=part_name,
                          objects=list(objs), texture=texture, gltf=gltf, variants=variants,
-                         info=info, photo=photo is not None)
+                         info=info, photo=photo is not None,
+                         label=readable.get(part_name) or short_name(part_name))
     if photo is None:
         setup.factor = base_factor(setup)
-    if regions == "auto" and mask is None and kind == "gltf" and photo is None:
+    if picked is not None:
+        from ..io.gltf.product import gltf_material_labels
+        from ..io.gltf.read import load_gltf
+
+        cand, why = picked
+        index = gltf_material_labels(gltf, name).get(part_name, -1)
+        ref = load_gltf(gltf).materials[index].base_colour_texture if index >= 0 else None
+        if ref is None or ref.image != cand.image:
+            raise InputError(f"--region {region} ({cand.label}) lies in another texture than "
+                             f"part {short_name(part_name)!r}'s; leave out --part or choose "
+                             "another region", label)
+        setup.region, setup.region_source = cand.mask, why
+    elif regions == "auto" and mask is None and kind == "gltf" and photo is None:
         # the combined region of the product's own cues (docs/regions.md)
         from ..io.gltf.product import gltf_material_labels
         from ..region.combine import auto_texture_region
@@ -213,6 +263,20 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
     else:
         setup.region, setup.region_source = choose_region(texture, mask, regions)
     return setup
+
+
+def _part_of_image(gltf: Path, group: str, image: int, material: str) -> str | None:
+    """The scene material (``group/name``) of a glTF material named ``material`` whose
+    base-colour texture is image ``image``: the part a numbered region lies in."""
+    from ..io.gltf.product import gltf_material_labels
+    from ..io.gltf.read import load_gltf
+
+    mats = load_gltf(gltf).materials
+    for label, i in gltf_material_labels(gltf, group).items():
+        ref = mats[i].base_colour_texture if i >= 0 else None
+        if ref is not None and ref.image == image and mats[i].name == material:
+            return label
+    return None
 
 
 def base_factor(setup: ProductSetup) -> tuple:
@@ -257,7 +321,7 @@ def choose_region(texture, mask, regions):
     """The recoloured region of the texture: a mask (file or array), the largest region of an
     automatic segmentation, or the whole texture (None)."""
     if mask is not None and regions is not None:
-        raise InputError("give --mask or --regions, not both")
+        raise InputError("give --region-mask or --regions, not both")
     if mask is None and regions is None:
         return None, "whole texture"
     img = read_image(texture.path, grey=True)
@@ -280,7 +344,8 @@ def choose_region(texture, mask, regions):
                              else mask)
         return m, label
     if regions != "auto":
-        raise InputError(f"--regions {regions!r}: only 'auto' is supported here (or give --mask)")
+        raise InputError(f"--regions {regions!r}: only 'auto' is supported here (or give "
+                         "--region-mask)")
 
     # V_S: the photograph's white (an sRGB picture's light is neutral in linear sRGB)
     masks, _ = segment_regions(img.linear_rgb(), np.ones(3) / math.sqrt(3))

@@ -40,8 +40,9 @@ class ProductOptions:
         The part to dress (a glTF material or mesh name); default the only textured part.
     photo : path, optional
         A fabric photograph that replaces the part's texture, tiled every ``tile_size`` metres.
-    mask, regions
-        The recoloured region in texture space: a mask file or bool array, or ``"auto"``.
+    mask, regions, region
+        The recoloured region in texture space: a mask file or bool array, ``"auto"``, or the
+        number of a candidate as ``showroom regions`` prints it (docs/regions.md).
     size : (width, height)
         Render size in pixels, each side 8–4096.
     spp : int
@@ -72,6 +73,7 @@ class ProductOptions:
     tile_size: float | None = None
     mask: str | Path | np.ndarray | None = None
     regions: str | None = None
+    region: int | None = None
     size: tuple[int, int] = DEFAULT_SIZE
     spp: int = DEFAULT_SPP
     method: str | None = None
@@ -90,6 +92,11 @@ class ProductOptions:
             raise InputError(f"--spp {self.spp}: must be at least 1")
         object.__setattr__(self, "spp", int(self.spp))
         object.__setattr__(self, "seed", int(self.seed))
+        if self.region is not None:
+            if isinstance(self.region, bool) or int(self.region) < 1:
+                raise InputError(f"--region {self.region}: a region number from 1 (see "
+                                 "`showroom regions`)")
+            object.__setattr__(self, "region", int(self.region))
 
     def replace(self, **changes: Any) -> ProductOptions:
         """A copy with some fields changed (checked again)."""

@@ -60,6 +60,7 @@ from ..validate.crossval_product import (
     relight_render,
 )
 from .colourways import metamer_mismatch, recolour_textures, scene_for, texture_mean_Y
+from .intent import intent_checks
 from .load import ProductSetup, cache_root, load_product, parse_colourways, slug
 from .options import MAX_RENDERS, ProductOptions
 from .output import RESULTS_FILE, finish_output, prepare_output
@@ -148,7 +149,7 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
     w, h = options.size
     setup = load_product(product, assets, part=options.part, photo=options.photo,
                          tile_size=options.tile_size, mask=options.mask, regions=options.regions,
-                         variant=options.variant, aspect=w / h)
+                         region=options.region, variant=options.variant, aspect=w / h)
     if want_variants:
         if not setup.variants:
             raise InputError("has no KHR_materials_variants variants to cross-validate; give "
@@ -163,6 +164,7 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
         try:
             grid = render_grid(setup, textures, ills, options, tmp, bar)
             routes = crossval_grid(setup, textures, grid, method, tmp)
+            intent_checks(setup, textures, grid, routes, ills, tmp)  # docs/regions.md §Checks
             glb = _write_glb(setup, textures, tmp / "product.glb")
             bar.step("product.glb")
         finally:
@@ -334,7 +336,8 @@ def results_of(setup: ProductSetup, textures: dict, grid: GridRenders, routes: l
                          f"clipped in the PNG ({e['physical']} keeps the colours)")
     return {
         "product": {"source": setup.source, "kind": setup.kind, "name": setup.name,
-                    "part": short_name(setup.part), "objects": setup.objects,
+                    "part": setup.label or short_name(setup.part),
+                    "part_material": short_name(setup.part), "objects": setup.objects,
                     "texture": str(setup.texture.path), "region": setup.region_source,
                     "variants": list(setup.variants), **setup.info},
         "settings": {"size": list(options.size), "spp": grid.spp_used,

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from ..io.atomic import atomic_path
 from ..render.preview.colour import product_error_text
+from .intent import intent_lines
 
 __all__ = ["write_product_report", "ROUTE_TEXT"]
 
@@ -103,7 +104,9 @@ def write_product_report(folder: Path, results: dict) -> Path:
         info = results["colourways"][cw]
         head = (f"<td><b>{html.escape(cw)}</b><br><small>{html.escape(info['target'])}</small>"
                 f"<br>{_img(info['texture'], 'texture', 120) if info['texture'] else ''}"
-                f"<br><small>{_colourway_text(info)}</small></td>")
+                f"<br><small>{_colourway_text(info)}</small>"
+                + "".join(f"<br><small>{html.escape(x)}</small>"
+                          for x in intent_lines(info.get("intent"))) + "</td>")
         cells = []
         for ill in ills:
             r = renders.get((cw, ill), {})

@@ -35,12 +35,17 @@ from ..io.gltf.read import load_gltf
 from ..io.images import read_image
 from . import charts as ch
 from .parts import PartInfo, common_name_prefix, material_says, part_label
-from .texture_cues import (FabricEvidence, box_downsample, colour_clusters, fabric_evidence,
-                           material_values)
+from .texture_cues import (
+    FabricEvidence,
+    box_downsample,
+    colour_clusters,
+    fabric_evidence,
+    material_values,
+)
 from .variants import variant_difference, varying_parts
 
 __all__ = ["Candidate", "Atlas", "ProductRegions", "find_regions", "texture_candidates",
-           "auto_texture_region", "merge_close_colours", "DEFAULT_SIZE", "CHROMATIC",
+           "auto_texture_region", "numbered_region", "gltf_part_labels", "merge_close_colours", "DEFAULT_SIZE", "CHROMATIC",
            "HUE_FAMILY_DEG"]
 
 # Cues are computed on the texture box-averaged to at most this many texels a side.
@@ -535,7 +540,50 @@ def auto_texture_region(path, material: int, *, variant: str | None = None,
     mask = None if ref is None else regions.auto_mask(ref.image)
     if ref is None or mask is None or not mask.any():
         raise InputError("--regions auto found no fabric region in this part's texture ("
-                         f"{regions.reason}); see `showroom regions` and give --mask", path)
+                         f"{regions.reason}); see `showroom regions` and give --region N or "
+                         "--region-mask", path)
     taken = [c for c in regions.candidates if c.number in regions.auto and c.image == ref.image]
     names = "; ".join(f"region {c.number} ({c.label})" for c in taken)
     return mask, f"auto: {names}, because {regions.reason}"
+
+
+def gltf_part_labels(path) -> dict[int, str]:
+    """Every glTF material a part is drawn in (by default or in a variant) → the part's
+    readable name (:func:`~showroom.region.parts.part_label`: node, mesh, material and the
+    texture it uses, ``Shoe · diffuseBeach.jpg``); -1 for parts without a material."""
+    asset = load_gltf(path)
+    doc = read_gltf(path).json
+    nodes, meshes = doc.get("nodes") or [], doc.get("meshes") or []
+    prefix = common_name_prefix([nodes[p.node].get("name") for p in asset.parts
+                                 if p.node < len(nodes)])
+    out: dict[int, str] = {}
+    for p in asset.parts:
+        node = nodes[p.node] if p.node < len(nodes) else {}
+        mesh = meshes[p.mesh] if p.mesh < len(meshes) else {}
+        for m in (p.material, *p.variant_materials.values()):
+            key = -1 if m is None else int(m)
+            if key in out:
+                continue
+            gm = asset.materials[key] if key >= 0 else None
+            ref = gm.base_colour_texture if gm is not None else None
+            image = _image_name(doc, ref.image) if ref is not None else None
+            out[key] = part_label(PartInfo(node.get("name"), mesh.get("name"),
+                                           gm.name if gm is not None else None, image), prefix)
+    return out
+
+
+def numbered_region(path, number: int, *, variant: str | None = None,
+                    size: int = DEFAULT_SIZE) -> tuple[Candidate, str]:
+    """Candidate ``number`` as :func:`find_regions` numbers it (what ``showroom regions``
+    prints, for the same ``variant``) and the reason in words: what the product flow's
+    ``--region N`` recolours.  A candidate without a texture mask (a whole part without a
+    texture) is an :class:`~showroom.errors.InputError`: there is no texel to recolour."""
+    regions = find_regions(path, variant=variant, size=size)
+    c = regions.candidate(number)
+    if c.mask is None or c.image is None:
+        raise InputError(f"--region {number} ({c.label}) is a part without a texture: nothing "
+                         "to recolour in texture space; give --photo and --part", path)
+    verdict = "fabric" if c.fabric else "not fabric"
+    auto = "the automatic choice too" if number in regions.auto else "not the automatic choice"
+    return c, f"region {number} ({c.label}), chosen with --region {number} ({auto}): " \
+              f"{verdict}, {c.why}"

@@ -35,6 +35,8 @@ from ...errors import InputError
 from ...io.bundled import scenes_dir
 from ...model.spectrum import Spectrum
 from ...io.meshes import load_mesh
+from ...pipeline.studio import STAGE_FLOOR
+from ...region.parts import PartInfo, common_name_prefix, part_label
 
 __all__ = [
     "catalogue_files",
@@ -184,6 +186,21 @@ def gltf_product_scene(path: Path, group: str, cache_dir: Path, title: str = "")
                  description=f"{path.name} on a grey floor under a key light and ambient")
 
 
+def part_name(scene, name: str, names) -> str:
+    """An object's readable name (docs/regions.md §Parts): its own, its material's and its
+    texture file's (``Shoe · diffuseMidnight.jpg``), the common prefix of the product's object
+    ``names`` and exporters' ids (``phong1SG``) left out."""
+    def short(n: str) -> str:
+        return n.split("/", 1)[-1] if "/" in n else n
+
+    mat = scene.material_of(scene.object(name))
+    tex = mat.base_colour.path if mat.base_colour is not None else None
+    return part_label(PartInfo(short(name), None, re.sub(r"#\d+$", "", short(mat.name)),
+                               Path(str(tex)).name if tex is not None else None),
+                      common_name_prefix([short(n) for n in names
+                                          if short(n) != STAGE_FLOOR]))
+
+
 def scene_parts(scene) -> list[Part]:
     """The recolourable parts: each object in a fabric, with all of them together first where
     there are several; else each plastic object; else every object."""
@@ -193,7 +210,7 @@ def scene_parts(scene) -> list[Part]:
         names = [n for n, k in kinds.items() if kind is None or k == kind]
         if names:
             break
-    parts = [Part(n, n.split("/", 1)[-1] if "/" in n else n, (n,)) for n in names]
+    parts = [Part(n, part_name(scene, n, kinds), (n,)) for n in names]
     if len(names) > 1 and kind == "fabric":
         parts.insert(0, Part(ALL_FABRICS, "all fabrics", tuple(names)))
     return parts
