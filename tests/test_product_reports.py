@@ -9,6 +9,7 @@ the project's colour code.
 
 from __future__ import annotations
 
+import html
 import json
 import re
 from pathlib import Path
@@ -145,6 +146,12 @@ def test_every_figure_is_the_files(run):
             assert f"{e['png_clipped']} px outside sRGB, clipped in the PNG" in page
     s = res["settings"]
     assert s["spp"] == s["spp_requested"] == 3 and "3 samples per pixel" in page
+    # what writing the GLB clipped is said where the rest is
+    assert isinstance(res["glb"]["notes"], list)
+    for n in res["glb"]["notes"]:
+        assert f"product.glb: {n}" in res["notes"]
+    for n in res["notes"]:
+        assert html.escape(n) in page
 
 
 def test_the_sample_count_is_mitsubas():

@@ -67,8 +67,9 @@ def gltf_material_labels(path, group: str) -> dict[str, int]:
 
 
 def _product_document(setup):
-    """``(Glb, index of the part's material, the variant the part starts in)``: a glTF product's
-    own document, or a scene's product objects (the studio floor left out) written as glTF."""
+    """``(Glb, index of the part's material, the variant the part starts in, notes)``: a glTF
+    product's own document, or a scene's product objects (the studio floor left out) written as
+    glTF (``notes``: what that writing changed, e.g. a dye outside sRGB clipped)."""
     scene = setup.scene
     if setup.kind == "gltf":
         glb = glb_from_file(Path(setup.gltf))
@@ -78,7 +79,7 @@ def _product_document(setup):
         if part_index is None or part_index < 0:
             raise InputError(f"part {setup.part!r} has no glTF material to recolour", setup.gltf)
         start_variant = next((o.variant for o in scene.objects if o.name in setup.objects), None)
-        return glb, part_index, start_variant
+        return glb, part_index, start_variant, []
     floor = [o.name for o in scene.objects if o.name.endswith("studio-floor")]
     product = scene.without(*floor) if floor else scene
     notes: list[str] = []
@@ -86,7 +87,7 @@ def _product_document(setup):
     names = [m.get("name") for m in glb.doc["materials"]]
     if setup.part not in names:
         raise InputError(f"part {setup.part!r} is not in the exported document")
-    return glb, names.index(setup.part), None
+    return glb, names.index(setup.part), None, notes
 
 
 def _colourway_material(source: dict, info0: dict, texture: int, cw: str, uv_transform,
@@ -136,7 +137,7 @@ def write_product_glb(setup, textures: dict, path: Path, sheen_targets=None) -> 
     per entry of ``textures`` (colourway → PNG file) to ``path``; returns a report.
     ``sheen_targets`` (colourway → the target's XYZ under D65): a part with sheen gets its
     sheen colour in the target's hue, as the renders had it."""
-    glb, part_index, start_variant = _product_document(setup)
+    glb, part_index, start_variant, notes = _product_document(setup)
     doc = glb.doc
     root = doc.setdefault("extensions", {}).setdefault(VARIANTS_EXT, {"variants": []})
     variants = root.setdefault("variants", [])
@@ -172,4 +173,4 @@ def write_product_glb(setup, textures: dict, path: Path, sheen_targets=None) -> 
     with atomic_path(path) as t:
         Path(t).write_bytes(data)
     return {"file": path.name, "bytes": len(data),
-            "variants": [v["name"] for v in variants], "colourways": made}
+            "variants": [v["name"] for v in variants], "colourways": made, "notes": notes}
