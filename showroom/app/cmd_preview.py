@@ -18,7 +18,7 @@ from ..render.preview import (
     write_preview_png,
 )
 from ..render.preview.colour import PREVIEW_NOTE
-from .common import check_output, parse_size
+from .common import check_output, parse_size, print_json
 
 log = logging.getLogger("showroom")
 
@@ -101,8 +101,6 @@ def run(args) -> int:
     for note in info["notes"]:
         log.info("%s", note)
     if args.json:
-        from .common import print_json
-
         print_json(info)
     else:
         w, h = info["size"]
