@@ -242,3 +242,6 @@ def test_crossval_export_and_batch_outputs_follow_their_schemas(run, cache, tmp_
     for entry in manifest["outputs"]:
         for f in entry["outputs"].values():
             assert (tmp_path / "b" / f["path"]).stat().st_size == f["bytes"]
+    sheet = (tmp_path / "b" / "index.html").read_text(encoding="utf-8")
+    links = re.findall(r"(?:href|src)=['\"]([^'\"#]+)['\"]", sheet)
+    assert links and all((tmp_path / "b" / s).is_file() for s in links), links
