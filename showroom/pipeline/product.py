@@ -63,7 +63,7 @@ from .colourways import metamer_mismatch, recolour_textures, scene_for, texture_
 from .intent import intent_checks
 from .load import ProductSetup, cache_root, load_product, parse_colourways, slug
 from .options import MAX_RENDERS, ProductOptions
-from .output import RESULTS_FILE, finish_output, prepare_output
+from .output import RESULTS_FILE, abandon_output, finish_output, prepare_output
 from .report import write_product_report
 from .studio import short_name
 
@@ -174,8 +174,8 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
         write_json(tmp / RESULTS_FILE, results)
         write_product_report(tmp, results)
         finish_output(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+    except BaseException as exc:
+        abandon_output(tmp, out, exc)  # a write without room: one OutputError naming out
         raise
     return results
 
@@ -330,6 +330,7 @@ def results_of(setup: ProductSetup, textures: dict, grid: GridRenders, routes: l
         notes.append(f"no preview: {grid.preview_note}")
     for cw, info in textures.items():
         notes.extend(f"colourway {cw}: {n}" for n in info.get("notes", []))
+    notes.extend(f"{glb['file']}: {n}" for n in glb.get("notes", []))  # what writing it clipped
     for e in grid.entries:
         if e.get("png_clipped"):
             notes.append(f"{e['png']}: {e['png_clipped']} pixel(s) outside the sRGB gamut, "
