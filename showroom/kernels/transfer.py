@@ -180,11 +180,21 @@ def gather(rows, key, t, allowed, offsets, out):
 
 @exact_serial
 def brightest(px, P, WA, G):
-    # V_BR: the R_B pixel with the largest α (region 0 of P, WA, G).
+    # V_BR: the R_B pixel with the largest α (region 0 of P, WA, G).  Only α is needed, so the
+    # fallback takes nnls's α alone: through nnls the loop measured 4× slower (2.3 against
+    # 9.4 ms on 200 000 random pixels).
     best = -1.0
     where = -1
     for n in range(px.shape[0]):
-        al, _ = nnls(px[n, 0], px[n, 1], px[n, 2], P, WA, G, 0)
+        r = px[n, 0]
+        g = px[n, 1]
+        b = px[n, 2]
+        al = P[0, 0, 0] * r + P[0, 0, 1] * g + P[0, 0, 2] * b
+        be = P[0, 1, 0] * r + P[0, 1, 1] * g + P[0, 1, 2] * b
+        if al < 0.0 or be < 0.0:
+            p = max(WA[0, 0, 0] * r + WA[0, 1, 0] * g + WA[0, 2, 0] * b, 0.0)
+            q = max(WA[0, 0, 1] * r + WA[0, 1, 1] * g + WA[0, 2, 1] * b, 0.0)
+            al = p / G[0, 0, 0] if p * p * G[0, 1, 1] >= q * q * G[0, 0, 0] else 0.0
         if al > best:
             best = al
             where = n
@@ -192,15 +202,14 @@ def brightest(px, P, WA, G):
 
 
 @exact_jit
-def synth(rows, mask, use_mask, nnls_P, nnls_WA, nnls_G, targets, out, amap, bmap, keep_maps):
-    # One region: out = clip(α·V_B2' + β·V_S' [+ residual], 0, 1) inside it, the input outside.
-    # targets rows: V_B2', V_S', V_B, V_S and, in targets[4, 0], 1 for the residual method.
-    # α, β by nnls (a branch there is twice as fast as the branch-free select: most pixels need
-    # no fallback).
+def synth(rows, mask, use_mask, P, WA, G, vb2, vs2, vb1, vs1, residual, out, amap, bmap,
+          keep_maps):
+    # One region: out = clip(α·V_B2' + β·V_S' [+ residual], 0, 1) inside it, the input outside
+    # (vb2 = V_B2', vs2 = V_S', vb1 = V_B, vs1 = V_S).  α, β by nnls (a branch there is twice as
+    # fast as the branch-free select: most pixels need no fallback).  The colours stay separate
+    # arguments: read from one (5, 3) array the loop ran slower.
     h = rows.shape[0]
     w = rows.shape[1] // 3
-    vb2, vs2, vb1, vs1 = targets[0], targets[1], targets[2], targets[3]
-    residual = targets[4, 0] != 0.0
     clipped = np.zeros(h, dtype=np.int64)
     for i in nb.prange(h):
         row = rows[i]
@@ -213,7 +222,7 @@ def synth(rows, mask, use_mask, nnls_P, nnls_WA, nnls_G, targets, out, amap, bma
             r = np.float64(row[3 * j])
             g = np.float64(row[3 * j + 1])
             b = np.float64(row[3 * j + 2])
-            al, be = nnls(r, g, b, nnls_P, nnls_WA, nnls_G, 0)
+            al, be = nnls(r, g, b, P, WA, G, 0)
             if keep_maps:
                 amap[i, j] = al
                 bmap[i, j] = be
@@ -254,14 +263,13 @@ def ab_regions(rows, labels, use_labels, P, WA, G, amap, bmap):
 
 
 @exact_jit
-def synth_regions(rows, labels, use_labels, P, WA, G, targets, out):
-    # out = α·V_B2'_k + β·V_S' [+ residual] in region k, unclipped; the input outside.  targets
-    # (K, 5, 3): per region V_B2'_k, V_S', V_B_k, V_S and, in [k, 4, 0], 1 for the residual
-    # method.  Returns per region the pixels outside [0, 1].
+def synth_regions(rows, labels, use_labels, P, WA, G, vb2, vs2, vb1, vs1, residual, out):
+    # out = α·V_B2'_k + β·V_S' [+ residual] in region k, unclipped; the input outside (vb2 and
+    # vb1 (K, 3): V_B2'_k and V_B_k; vs2 = V_S', vs1 = V_S).  Returns per region the pixels
+    # outside [0, 1].
     h = rows.shape[0]
     w = rows.shape[1] // 3
     nreg = P.shape[0]
-    residual = targets[0, 4, 0] != 0.0
     outside = np.zeros((h, nreg), dtype=np.int64)
     for i in nb.prange(h):
         row = rows[i]
@@ -277,14 +285,13 @@ def synth_regions(rows, labels, use_labels, P, WA, G, targets, out):
                 orow[3 * j + 2] = b
                 continue
             al, be = nnls(r, g, b, P, WA, G, k)
-            t = targets[k]
-            x0 = al * t[0, 0] + be * t[1, 0]
-            x1 = al * t[0, 1] + be * t[1, 1]
-            x2 = al * t[0, 2] + be * t[1, 2]
+            x0 = al * vb2[k, 0] + be * vs2[0]
+            x1 = al * vb2[k, 1] + be * vs2[1]
+            x2 = al * vb2[k, 2] + be * vs2[2]
             if residual:
-                x0 += r - al * t[2, 0] - be * t[3, 0]
-                x1 += g - al * t[2, 1] - be * t[3, 1]
-                x2 += b - al * t[2, 2] - be * t[3, 2]
+                x0 += r - al * vb1[k, 0] - be * vs1[0]
+                x1 += g - al * vb1[k, 1] - be * vs1[1]
+                x2 += b - al * vb1[k, 2] - be * vs1[2]
             if min(x0, min(x1, x2)) < 0.0 or max(x0, max(x1, x2)) > 1.0:
                 outside[i, k] += 1
             orow[3 * j] = x0

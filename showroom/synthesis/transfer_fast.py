@@ -59,14 +59,6 @@ def _angle_keys(rows, shape, mask, s, clip: float, dark: float, dtype):
     return key, (m, use_mask), counts
 
 
-def _synthesis_targets(vb2, s_new, vb1, s, residual: bool) -> np.ndarray:
-    """``(5, 3)``: the rows ``V_B2'``, ``V_S'``, ``V_B``, ``V_S`` and ``(1, 0, 0)`` for the
-    ``residual`` method (``0`` for ``dichromatic``), as the synthesis kernels read them."""
-    return np.stack([np.asarray(vb2, np.float64), np.asarray(s_new, np.float64),
-                     np.asarray(vb1, np.float64), np.asarray(s, np.float64),
-                     np.array([1.0 if residual else 0.0, 0.0, 0.0])])
-
-
 def transfer_fast(linear: ArrayLike, illuminant: IlluminantColour | ArrayLike,
                   target_body: ArrayLike, illuminant_new: ArrayLike | None = None,
                   fraction: float = DEFAULT_FRACTION, mask: ArrayLike | None = None,
@@ -114,8 +106,7 @@ def transfer_fast(linear: ArrayLike, illuminant: IlluminantColour | ArrayLike,
     out = np.empty_like(rows)
     amap = np.zeros((h, w) if keep_maps else (1, 1))
     bmap = np.zeros_like(amap)
-    clipped = kernels.synth(rows, m, use_mask, P, WA, G,
-                            _synthesis_targets(vb2, s_new, vb, s, method == "residual"),
+    clipped = kernels.synth(rows, m, use_mask, P, WA, G, vb2, s_new, vb, s, method == "residual",
                             out, amap, bmap, keep_maps)
     info = {"V_B": vb, "eta": eta, "V_BR": rb[j].astype(np.float64),
             "alpha_R": alpha_R, "R_B_pixels": len(rb), "usable_pixels": int(n_usable),
@@ -247,10 +238,8 @@ def synthesise_transfer_fast(linear: ArrayLike, sep: Separation,
     P, WA, G = _nnls_matrices(vb1, s, weights)
     labels, use = _labels([r.mask for r in sep.regions], v.shape[:2])
     out = np.empty(rows.shape)
-    residual = method == "residual"
-    bad = kernels.synth_regions(rows, labels, use, P, WA, G,
-                                np.stack([_synthesis_targets(b2, s_new, b1, s, residual)
-                                          for b2, b1 in zip(vb2, vb1)]), out)
+    bad = kernels.synth_regions(rows, labels, use, P, WA, G, np.array(vb2), s_new, vb1, s,
+                                method == "residual", out)
     report_rows = [{"V_B2_scaled": [float(x) for x in b2], "V_BR_body_target":
                     [float(x) for x in t], "out_of_range_pixels": int(n)}
                    for b2, t, n in zip(vb2, targets, bad)]
