@@ -17,16 +17,19 @@ from ..colour.encoding import srgb_encode
 from ..colour.spaces import XYZ_to_linear_srgb
 from ..colour.spectral import reflectance_to_XYZ
 from ..errors import InputError
+from ..io.gltf.product import gltf_material_labels
+from ..io.gltf.read import load_gltf
 from ..io.images import Image, read_image
 from ..io.meshes import load_mesh, mesh_has_uv
 from ..io.scene_toml import load_scene
 from ..io.targets import parse_target
 from ..model.materials import Texture
+from ..region.combine import auto_texture_region, gltf_part_labels, numbered_region
 from ..synthesis.segmentation import segment_regions
 from .studio import short_name, studio_stage
 
 __all__ = ["ProductSetup", "load_product", "parse_colourways", "shown_texture",
-           "load_render_source"]
+           "load_render_source", "product_region", "readable_parts"]
 
 
 @dataclass
@@ -138,7 +141,6 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
     gltf, variants, info, kind = None, (), {}, ""
     suffix = path.suffix.lower()
     if suffix in (".glb", ".gltf"):
-        from ..io.gltf.read import load_gltf
         from ..io.gltf.to_model import gltf_import
 
         if not path.is_file():
@@ -175,27 +177,17 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
         raise InputError(f"unknown product {text!r}; give a .glb, .gltf or .toml file, or one "
                          f"of: {', '.join(GENERATED_PRODUCTS)}")
     label = str(path) if kind != "generated" else text
-    readable: dict[str, str] = {}
-    if kind == "gltf":
-        from ..io.gltf.product import gltf_material_labels
-        from ..region.combine import gltf_part_labels
-
-        names_of = gltf_part_labels(gltf)
-        readable = {m: names_of[i] for m, i in gltf_material_labels(gltf, name).items()
-                    if i in names_of}
+    readable = readable_parts(gltf, name) if gltf is not None else {}
     picked = None
     if region is not None:
-        if sum(x is not None for x in (mask, regions)):
+        if mask is not None or regions is not None:
             raise InputError("give one of --region, --region-mask and --regions")
-        if kind != "gltf" or photo is not None:
+        if gltf is None or photo is not None:
             raise InputError(f"--region {region}: the numbered regions of `showroom regions` "
                              "are those of a glTF product's own textures; give --region-mask "
                              "or --regions auto", label)
-        from ..region.combine import numbered_region
-
         picked = numbered_region(gltf, int(region), variant=variant)
-        if part is None:
-            part = _part_of_image(gltf, name, picked[0].image, picked[0].material)
+        part = part or _part_of_image(gltf, name, picked[0].image, picked[0].material)
     if photo is None:
         part_name, objs = choose_part(scene, group_objects, part, label, readable)
         texture = scene.materials[part_name].base_colour
@@ -241,36 +233,41 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
                          label=readable.get(part_name) or short_name(part_name))
     if photo is None:
         setup.factor = base_factor(setup)
-    if picked is not None:
-        from ..io.gltf.product import gltf_material_labels
-        from ..io.gltf.read import load_gltf
-
-        cand, why = picked
-        index = gltf_material_labels(gltf, name).get(part_name, -1)
-        ref = load_gltf(gltf).materials[index].base_colour_texture if index >= 0 else None
-        if ref is None or ref.image != cand.image:
-            raise InputError(f"--region {region} ({cand.label}) lies in another texture than "
-                             f"part {short_name(part_name)!r}'s; leave out --part or choose "
-                             "another region", label)
-        setup.region, setup.region_source = cand.mask, why
-    elif regions == "auto" and mask is None and kind == "gltf" and photo is None:
-        # the combined region of the product's own cues (docs/regions.md)
-        from ..io.gltf.product import gltf_material_labels
-        from ..region.combine import auto_texture_region
-
-        index = gltf_material_labels(gltf, name).get(part_name, -1)
-        setup.region, setup.region_source = auto_texture_region(gltf, index, variant=variant)
-    else:
-        setup.region, setup.region_source = choose_region(texture, mask, regions)
+    setup.region, setup.region_source = product_region(setup, mask, regions, picked, variant)
     return setup
+
+
+def product_region(setup: ProductSetup, mask, regions: str | None, picked, variant: str | None):
+    """``(region, source)`` of a loaded product: the numbered candidate ``picked``
+    (``(Candidate, reason)`` of :func:`~showroom.region.combine.numbered_region`), the
+    combined region of a glTF product's own cues (``regions="auto"``, docs/regions.md), or
+    :func:`choose_region`'s (a mask, a segmentation, the whole texture)."""
+    own = setup.kind == "gltf" and not setup.photo and mask is None
+    index = gltf_material_labels(setup.gltf, setup.name).get(setup.part, -1) if own else -1
+    if picked is not None:
+        cand, why = picked
+        ref = load_gltf(setup.gltf).materials[index].base_colour_texture if index >= 0 else None
+        if ref is None or ref.image != cand.image:
+            raise InputError(f"--region {cand.number} ({cand.label}) lies in another texture "
+                             f"than part {setup.label!r}'s; leave out --part or choose another "
+                             "region", setup.source)
+        return cand.mask, why
+    if regions == "auto" and own:
+        return auto_texture_region(setup.gltf, index, variant=variant)
+    return choose_region(setup.texture, mask, regions)
+
+
+def readable_parts(gltf: Path, group: str) -> dict[str, str]:
+    """Scene material (``group/name``) → the readable name of the glTF part drawn in it
+    (docs/regions.md §Parts)."""
+    names_of = gltf_part_labels(gltf)
+    return {m: names_of[i] for m, i in gltf_material_labels(gltf, group).items()
+            if i in names_of}
 
 
 def _part_of_image(gltf: Path, group: str, image: int, material: str) -> str | None:
     """The scene material (``group/name``) of a glTF material named ``material`` whose
     base-colour texture is image ``image``: the part a numbered region lies in."""
-    from ..io.gltf.product import gltf_material_labels
-    from ..io.gltf.read import load_gltf
-
     mats = load_gltf(gltf).materials
     for label, i in gltf_material_labels(gltf, group).items():
         ref = mats[i].base_colour_texture if i >= 0 else None
@@ -283,9 +280,6 @@ def base_factor(setup: ProductSetup) -> tuple:
     """The linear RGB that multiplies the part's texture: a glTF material's baseColorFactor, a
     scene material's dye as linear sRGB under D65 (1 for a white dye)."""
     if setup.kind == "gltf":
-        from ..io.gltf.product import gltf_material_labels
-        from ..io.gltf.read import load_gltf
-
         i = gltf_material_labels(setup.gltf, setup.name).get(setup.part, -1)
         if i >= 0:
             return tuple(float(v) for v in load_gltf(setup.gltf).materials[i].
@@ -392,7 +386,6 @@ def load_render_source(path, *, colourway: str | None = None, size=None, assets=
     KHR_materials_variants variant).  Returns ``(scene, product objects)``."""
     p = Path(path)
     if p.suffix.lower() in (".glb", ".gltf"):
-        from ..io.gltf.read import load_gltf
         from ..io.gltf.to_model import gltf_import
         from .studio import studio_stage
 
