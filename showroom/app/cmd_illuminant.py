@@ -16,6 +16,7 @@ from ..io.spectrum_syntax import whatif_source
 from ..synthesis.illuminant import (
     TRANSFORM_METHODS,
     evaluate_transform,
+    image_transform,
     load_transform,
     other_training_set,
     save_transform,
@@ -57,7 +58,10 @@ def register(sub) -> None:
                    help="srgb (linear sRGB, fixed white balance: the image pipeline; default), "
                    "xyz (CIE 1964 10°), xyz2 (CIE 1931 2°) or a camera: 'Nikon 5100 (NPL)', "
                    "'Sigma SDMerill (NPL)'")
-    f.add_argument("--method", default="3x3", help="3x3 | root-polynomial | cat (default 3x3)")
+    f.add_argument("--method", default="3x3",
+                   help="3x3 | root-polynomial | cat | whatif (a 3x3 fitted to the reflectance "
+                   "prior's predictions, refitted by 'apply' to each image's own colours; "
+                   "docs/whatif.md) (default 3x3)")
     f.add_argument("--degree", type=int, default=2,
                    help="root-polynomial degree, 2 or 3 (default 2)")
     f.add_argument("--cat", default="CAT02", help="chromatic adaptation transform for --method cat "
@@ -165,6 +169,13 @@ def run_apply(args) -> int:
             f"{'linear sRGB' if image.encoding == 'linear' else 'sRGB'} (CIE 1931 2°): fit one "
             "with --device srgb (or xyz2)", args.transform)
     notes = []
+    if t.method == "whatif":  # fitted to this image's own colours (docs/whatif.md §Images)
+        own = image.linear_rgb() if t.device == "srgb" else image.xyz()
+        try:
+            t = image_transform(own, t.source, t.target, t.device)
+        except InputError as exc:
+            raise exc.with_path(args.image) from None
+        notes.append(t.notes[0])
     if t.device == "srgb":  # linear sRGB with a fixed white balance; XYZ through the matrix
         linear = np.asarray(t.apply(image.linear_rgb()), dtype=np.float64)
         if image.encoding == "xyz":

@@ -10,7 +10,11 @@ Methods (:data:`TRANSFORM_METHODS`):
   exposure invariant (every term is homogeneous of degree 1), so the fit does not depend on the
   level of the light;
 * ``cat``: a von Kries chromatic adaptation (CAT02, Bradford, …) between the two illuminants'
-  whites: not fitted, a model of the surfaces' shift that needs no training colours.
+  whites: not fitted, a model of the surfaces' shift that needs no training colours;
+* ``whatif``: a 3×3 fitted to what the reflectance prior of :mod:`showroom.colour.whatif`
+  predicts for the image's own colours (:func:`image_transform`, docs/whatif.md §Images): the
+  prior is not scale-invariant, so it is asked once per colour at the colour's unshaded level and
+  the per-pixel map stays linear (shading scales through, noise is not amplified).
 
 A known reflectance needs no transform: :func:`.spectral.reilluminate_reflectance` gives its
 responses under both illuminants exactly; :func:`.spectral.recover_reflectance` guesses one from a
@@ -31,8 +35,10 @@ import numpy as np
 from ..characterisation.camera import ROOT_POLYNOMIAL_TERMS, root_polynomial_expansion
 from ..colour.difference import delta_E
 from ..colour.science import colour_science
+from ..colour.whatif import predict_colour
 from ..errors import InputError, fold_name, validate_choice
 from ..io.atomic import atomic_path
+from .clustering import kmeans_features
 from .spectral import (
     TRAINING_SETS,
     get_device,
@@ -49,6 +55,7 @@ __all__ = [
     "cat_name",
     "fit_transform",
     "cat_transform",
+    "image_transform",
     "transform_for",
     "evaluate_transform",
     "evaluate_prediction",
@@ -61,12 +68,15 @@ TRANSFORM_METHODS = {
     "3x3": "T_L by least squares, equation (6.12)",
     "root-polynomial": "root-polynomial regression (Finlayson, Mackiewicz & Hurlbert 2015)",
     "cat": "von Kries chromatic adaptation between the illuminants' whites (CIE 160:2004, CAT02)",
+    "whatif": "3x3 fitted to the reflectance prior's predictions of the image's own colours "
+              "(docs/whatif.md)",
 }
 _METHOD_ALIASES = {
     "3x3": "3x3", "matrix": "3x3", "linear": "3x3", "tl": "3x3", "6.12": "3x3",
     "root-polynomial": "root-polynomial", "rootpolynomial": "root-polynomial",
     "rp": "root-polynomial", "finlayson2015": "root-polynomial",
     "cat": "cat", "chromatic-adaptation": "cat", "vonkries": "cat", "von-kries": "cat",
+    "whatif": "whatif", "what-if": "whatif", "prior": "whatif", "image": "whatif",
 }
 _FORMAT = "showroom illuminant transform"
 _CHUNK = 1 << 20  # pixels per block when expanding root-polynomial terms (bounded memory)
@@ -263,6 +273,9 @@ def fit_transform(v, v2, method: str = "3x3", degree: int = 2, *, source="D65", 
     if method == "cat":
         raise InputError("a chromatic adaptation is not fitted from pairs; use cat_transform "
                          "(or transform_for with method='cat')")
+    if method == "whatif":
+        raise InputError("the what-if transform is fitted to an image's colours, not to pairs; "
+                         "use image_transform (or transform_for with method='whatif')")
     v, v2 = _check_pairs(v, v2)
     degree = int(degree) if method == "root-polynomial" else 1
     if degree not in ROOT_POLYNOMIAL_TERMS:
@@ -311,15 +324,161 @@ def cat_transform(source="D65", target="A", device="srgb",
                                device=dev.name, training="", cat=cat)
 
 
+# --- the what-if transform (docs/whatif.md §Images) --------------------------------------------
+
+# The image's colours: k-means centres of its pixels' chromaticities, at most this many.
+WHATIF_CLUSTERS = 8
+# A colour's unshaded level: this percentile of its pixels' luminance (the bright end), at most
+# WHATIF_MAX_LEVEL of the white (a reflectance's luminance factor is below 1; brighter pixels are
+# highlights or interreflection).
+WHATIF_LEVEL_PERCENTILE = 90.0
+WHATIF_MAX_LEVEL = 0.9
+# Pixels darker than this fraction of the white carry no usable chromaticity.
+WHATIF_MIN_LEVEL = 0.005
+# The training set's share of the fit's weight: it keeps the 3×3 determined where an image has
+# fewer than three distinct colours, and pulls little where it has more.
+WHATIF_TRAINING_SHARE = 0.1
+
+
+def _observer_of(dev) -> str:
+    if dev.kind not in ("xyz", "rgb"):
+        raise InputError(f"the what-if transform works on CIE XYZ or linear sRGB, not the camera "
+                         f"{dev.name}: fit it with device xyz, xyz2 or srgb")
+    return "10" if dev.name == "xyz" else "2"
+
+
+def _to_xyz(v: np.ndarray, dev) -> np.ndarray:
+    return v if dev.matrix is None else v @ np.linalg.inv(dev.matrix).T
+
+
+def _from_xyz(xyz: np.ndarray, dev) -> np.ndarray:
+    return xyz if dev.matrix is None else xyz @ dev.matrix.T
+
+
+def _image_colours(image, mask, dev, white_Y: float, clusters: int):
+    """``(colours (K, 3) in XYZ at their unshaded level, white Y = 1; pixel counts (K,))``."""
+    v = np.asarray(image, dtype=np.float64)
+    if v.ndim < 2 or v.shape[-1] != 3:
+        raise InputError(f"an image for the what-if transform is (..., 3) values, not shape "
+                         f"{v.shape}")
+    if mask is not None:
+        m = np.asarray(mask, dtype=bool)
+        if m.shape != v.shape[:-1]:
+            raise InputError(f"mask of shape {m.shape} does not match the image's "
+                             f"{v.shape[:-1]}")
+        v = v[m]
+    if not white_Y > 0:
+        raise InputError(f"white_Y must be positive, not {white_Y}")
+    xyz = _to_xyz(v.reshape(-1, 3), dev) / float(white_Y)
+    y = xyz[:, 1]
+    ok = np.all(np.isfinite(xyz), axis=1) & (y > WHATIF_MIN_LEVEL) & np.all(xyz > -1e-6, axis=1)
+    xyz, y = xyz[ok], y[ok]
+    if len(xyz) == 0:
+        raise InputError("the image (or its masked region) has no lit pixels to fit the "
+                         "what-if transform to")
+    unit = xyz / y[:, None]  # the colour at Y = 1: its chromaticity, free of shading
+    s = unit.sum(axis=1, keepdims=True)
+    chroma = unit[:, :2] / s  # CIE x, y
+    fit = chroma[:: max(len(chroma) // 20000, 1)]  # as kmeans_features samples them
+    k = max(1, min(int(clusters), len(np.unique(np.round(fit, 9), axis=0))))
+    labels, _, _ = kmeans_features(chroma, k)
+    colours, counts = [], []
+    for j in range(k):
+        sel = labels == j
+        if not sel.any():
+            continue
+        level = min(float(np.percentile(y[sel], WHATIF_LEVEL_PERCENTILE)), WHATIF_MAX_LEVEL)
+        colours.append(unit[sel].mean(axis=0) * level)
+        counts.append(int(sel.sum()))
+    return np.array(colours), np.array(counts, dtype=np.float64)
+
+
+def _fit_to_prior(colours, counts, source, target, dev, training, training_share, label,
+                  notes) -> IlluminantTransform:
+    """A 3×3 from ``colours`` (XYZ, white Y = 1) to the prior's predictions of them, weighted by
+    ``counts``, with the training set's true pairs at ``training_share`` of the weight."""
+    src_name, src_sd = resolve_illuminant(source)
+    tgt_name, tgt_sd = resolve_illuminant(target)
+    obs = _observer_of(dev)
+    named = colour_science().SDS_ILLUMINANTS  # by name where it is one: its operator is cached
+    pred = predict_colour(colours, src_name if src_name in named else src_sd,
+                          tgt_name if tgt_name in named else tgt_sd, obs, radius=False).xyz
+    x, x2 = _from_xyz(colours, dev), _from_xyz(pred, dev)
+    v, v2 = training_pairs(training, source, target, dev.name)
+    v, v2 = _check_pairs(v, v2)
+
+    def unit_rows(a, b, weight):  # each pair at unit luminance, then weighted (√w per row)
+        yl = np.maximum(_to_xyz(a, dev)[:, 1], 1e-9)[:, None]
+        w = np.sqrt(weight)[:, None]
+        return w * a / yl, w * b / yl
+
+    share = float(training_share) if len(colours) >= 3 else max(float(training_share), 0.25)
+    a1, b1 = unit_rows(x, x2, (1.0 - share) * counts / counts.sum())
+    a2, b2 = unit_rows(v, v2, np.full(len(v), share / len(v)))
+    m = np.linalg.lstsq(np.vstack([a1, a2]), np.vstack([b1, b2]), rcond=None)[0].T
+    t = IlluminantTransform(method="whatif", matrix=m, source=src_name, target=tgt_name,
+                            device=dev.name, training=label, notes=tuple(notes))
+    return replace(t, errors={"in_sample": evaluate_transform(t, v, v2),
+                              "to_prior": evaluate_transform(t, x, x2)})
+
+
+def image_transform(image, source="D65", target="A", device="srgb", *, mask=None,
+                    white_Y: float = 1.0, clusters: int = WHATIF_CLUSTERS,
+                    training: str = "colorchecker",
+                    training_share: float = WHATIF_TRAINING_SHARE) -> IlluminantTransform:
+    """The what-if transform of an image: a 3×3 ``T_L`` fitted to the reflectance prior's
+    predictions of the image's own colours (docs/whatif.md §Images).
+
+    :func:`showroom.colour.whatif.predict_colour` predicts a colour under ``target`` from a
+    prior over reflectances, which is not scale-invariant: a shaded pixel would read as a darker
+    fabric.  So the image's colours are found first and each is predicted once, at its unshaded
+    level: the pixels (of ``mask``, where given) are clustered by CIE chromaticity (k-means,
+    at most ``clusters``), and each cluster's colour is its mean chromaticity at the
+    :data:`WHATIF_LEVEL_PERCENTILE` percentile of its luminance (the bright end, relative to
+    ``white_Y``, the luminance of the image's white; at most :data:`WHATIF_MAX_LEVEL`).  A 3×3
+    is then fitted by least squares from those colours to their predictions, each weighted by its
+    pixel count, with the ``training`` set's true pairs at ``training_share`` of the weight
+    (a quarter where the image has fewer than three colours) so the fit stays determined.  The
+    result is applied per pixel like any ``T_L`` (6.12): linear, so shading scales through and
+    noise is not amplified.
+
+    ``image`` is ``(..., 3)`` responses of ``device`` (``srgb``: linear sRGB, ``xyz``: CIE XYZ
+    1964 10°, ``xyz2``: 1931 2°) under ``source``; cameras are refused.  ``errors`` holds
+    ``in_sample`` (on the training pairs) and ``to_prior`` (the fit's distance from the
+    predictions it was fitted to).
+    """
+    dev = get_device(device)
+    _observer_of(dev)
+    colours, counts = _image_colours(image, mask, dev, white_Y, clusters)
+    notes = (f"fitted to {len(colours)} colour(s) of the image (k-means on chromaticity, each "
+             f"at the {WHATIF_LEVEL_PERCENTILE:g}th percentile of its luminance) as the "
+             "reflectance prior predicts them (docs/whatif.md)",)
+    return _fit_to_prior(colours, counts, source, target, dev, training, training_share,
+                         f"image + {training}", notes)
+
+
 def transform_for(source="D65", target="A", device="srgb", method="3x3", training="colorchecker",
-                  degree: int = 2, cat: str = "CAT02") -> IlluminantTransform:
+                  degree: int = 2, cat: str = "CAT02", *, image=None) -> IlluminantTransform:
     """``T_L`` for a pair of illuminants, from a training set (or CSV of pairs) or a CAT.
 
     The convenience behind ``showroom transfer --to A`` when no reflectance is known: the default
     is the chapter's 3×3 on the 24 ColorChecker patches for the linear-sRGB device.  In-sample
     errors are measured on the training colours (for ``cat``, on the training set as a test).
+    ``whatif`` is :func:`image_transform` of ``image`` (the other methods ignore it; a mask or
+    an image white other than Y = 1 go to :func:`image_transform` itself); with no image, of the
+    training colours themselves (each one colour, at its own level).
     """
     method = validate_method(method)
+    if method == "whatif":
+        if image is not None:
+            return image_transform(image, source, target, device, training=training)
+        dev = get_device(device)
+        _observer_of(dev)
+        v = _check_pairs(*training_pairs(training, source, target, dev.name))[0]
+        note = (f"fitted to the {len(v)} {training} colours as the reflectance prior predicts "
+                "them (docs/whatif.md); fit it to an image with image_transform",)
+        return _fit_to_prior(_to_xyz(v, dev), np.ones(len(v)), source, target, dev, training,
+                             WHATIF_TRAINING_SHARE, str(training), note)
     src_name, tgt_name = resolve_illuminant(source)[0], resolve_illuminant(target)[0]
     v, v2 = training_pairs(training, source, target, device)
     label = str(training)

@@ -43,7 +43,8 @@ from ..colour.encoding import srgb_decode, srgb_encode
 from ..colour.spaces import Lab_to_XYZ, XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ
 from ..colour.whatif import predict_colour, reflectance_operator
 from ..errors import InputError
-from ..synthesis.illuminant import transform_for
+from ..synthesis.illuminant import image_transform, transform_for
+from ..synthesis.illuminant import validate_method as validate_transform_method
 from ..texture.mapping import map_pixels, validate_method
 
 __all__ = ["ROUTES", "region_delta_e", "noise_floor", "recolour_render", "relight_render",
@@ -155,16 +156,22 @@ def recolour_render(original_xyz, mask, target_xyz, texture_mean_Y: float, white
 _TRANSFORMS: dict = {}
 
 
-def relight_render(xyz_d65, illuminant: str, method: str = "3x3"):
+def relight_render(xyz_d65, illuminant: str, method: str = "3x3", white_Y: float = 1.0):
     """The chapter's illuminant transform (6.12), D65 → ``illuminant``, trained on the 24
     ColorChecker patches in CIE XYZ (2°), applied to every pixel of a D65 render.  Returns
-    ``(xyz, description)``."""
+    ``(xyz, description)``.  ``method="whatif"`` fits the 3×3 to the reflectance prior's
+    predictions of this render's own colours instead (:func:`~showroom.synthesis.illuminant.
+    image_transform`, docs/whatif.md §Images), ``white_Y`` the luminance of the render's white."""
+    xyz = np.asarray(xyz_d65, dtype=np.float64)
+    if validate_transform_method(method) == "whatif":
+        t = image_transform(xyz, "D65", illuminant, "xyz2", white_Y=white_Y)
+        return np.asarray(t.apply(xyz)), t.describe()
     key = (illuminant, method)
     if key not in _TRANSFORMS:
         _TRANSFORMS[key] = transform_for("D65", illuminant, device="xyz2", method=method,
                                          training="colorchecker")
     t = _TRANSFORMS[key]
-    return np.asarray(t.apply(np.asarray(xyz_d65, dtype=np.float64))), t.describe()
+    return np.asarray(t.apply(xyz)), t.describe()
 
 
 def region_whatif(xyz_d65, xyz_target, mask, light_d65, light_target, target,

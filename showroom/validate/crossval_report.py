@@ -180,7 +180,8 @@ def _whatif(report, folder: Path, s: dict, imgs: dict) -> None:
             report.figures([(_map(folder, f"maps/whatif/{c}_{tgt}_{m}_dE00.png", im["maps"][m],
                                   im["cup"], _VMAX["whatif"], f"ΔE00 {m}, D65→{tgt}"),
                              f"ΔE00 {m}: mean {res['methods'][m]['cup']:.2f} on the cup")
-                            for m in ("3x3", "root-polynomial", "cat", "spectral")])
+                            for m in ("3x3", "root-polynomial", "cat", "whatif", "spectral")
+                            if m in res["methods"]])
 
 
 def _fabric(report, folder: Path, s: dict, imgs: dict) -> None:

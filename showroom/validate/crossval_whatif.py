@@ -45,6 +45,8 @@ WHATIF_METHODS = {
     "3x3": "T_L by least squares on the 24 ColorChecker patches, equation (6.12)",
     "root-polynomial": "root-polynomial degree 2 (Finlayson et al. 2015), ColorChecker",
     "cat": "CAT02 von Kries adaptation between the illuminants' whites",
+    "whatif": "3x3 fitted to the reflectance prior's predictions of the image's own colours "
+              "(docs/whatif.md)",
     "spectral": "known reflectance: α·V_B(T) + β·V_S(T) exactly, the model residual by T_L",
     "spectral-model": "known reflectance: α·V_B(T) + β·V_S(T), residual dropped",
 }
@@ -135,8 +137,8 @@ def whatif_experiment(scene, settings, renderer, cache):
                                spp=settings.spp, size=settings.size)
             truth = bin_pixels(to_device(xyz, light_tgt), b)
             preds = {"none": src}
-            for method in ("3x3", "root-polynomial", "cat"):
-                t = transform_for(source, tgt, "srgb", method, training=TRAINING)
+            for method in ("3x3", "root-polynomial", "cat", "whatif"):
+                t = transform_for(source, tgt, "srgb", method, training=TRAINING, image=src)
                 preds[method] = t.apply(src)
             t_L = transform_for(source, tgt, "srgb", "3x3", training=TRAINING)
             preds["spectral"], preds["spectral-model"], share, info = _spectral(
