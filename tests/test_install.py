@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import site
 import subprocess
 import sys
@@ -26,9 +27,21 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def wheel_env(tmp_path_factory):
     work = tmp_path_factory.mktemp("wheel")
+    # Built from a copy of the files git knows (tracked, or new and not ignored): a build/ folder
+    # left in the checkout by an earlier build would otherwise ship modules since deleted.
+    src = work / "src"
+    listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=ROOT,
+                            capture_output=True)
+    if listed.returncode != 0:
+        pytest.skip("not a git checkout: the files to build from are not known")
+    listed = listed.stdout.decode().split("\0")
+    for name in filter(None, listed):
+        if (ROOT / name).is_file():
+            (src / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, src / name)
     build = subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-         "-w", str(work / "dist"), str(ROOT)], capture_output=True, text=True)
+         "-w", str(work / "dist"), str(src)], capture_output=True, text=True)
     assert build.returncode == 0, build.stderr[-2000:]
     wheel = next((work / "dist").glob("showroom-*.whl"))
     env_dir = work / "venv"
@@ -57,6 +70,12 @@ def test_wheel_imports_the_installed_copy(wheel_env):
                           "import showroom, pathlib; print(pathlib.Path(showroom.__file__))"],
                          cwd=work, capture_output=True, text=True, check=True).stdout.strip()
     assert str(env_dir) in out and str(ROOT) not in out
+    # the wheel holds the package's modules and nothing else (no module since deleted)
+    installed = {p.relative_to(Path(out).parent.parent).as_posix()
+                 for p in Path(out).parent.rglob("*.py")}
+    source = {p.relative_to(ROOT).as_posix() for p in (ROOT / "showroom").rglob("*.py")
+              if "__pycache__" not in p.parts}
+    assert installed == source
 
 
 def test_demo_runs_from_a_wheel_outside_the_checkout(wheel_env):
