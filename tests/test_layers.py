@@ -161,12 +161,10 @@ def test_the_check_sees_an_upward_import(tmp_path):
     assert RANK["app"] > RANK["texture"]
 
 
-@pytest.mark.parametrize("module", ["showroom.io.jsonio", "showroom.app.common"])
-def test_json_helpers_are_one_function(module):
-    """The command-line layer re-exports the I/O layer's JSON helpers rather than copying them."""
-    import importlib
-
-    from showroom.io import jsonio
-
-    m = importlib.import_module(module)
-    assert m.to_jsonable is jsonio.to_jsonable and m.write_json is jsonio.write_json
+@pytest.mark.parametrize("name", ["to_jsonable", "write_json"])
+def test_json_helpers_are_one_function(name):
+    """The JSON helpers have one owner, the I/O layer: no other module defines its own copy."""
+    owners = sorted(str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py")
+                    if any(isinstance(n, ast.FunctionDef) and n.name == name
+                           for n in ast.walk(ast.parse(p.read_text(encoding="utf-8")))))
+    assert owners == ["io/jsonio.py"]
