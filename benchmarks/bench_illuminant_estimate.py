@@ -61,13 +61,8 @@ def cups(size: int, spp: int) -> dict:
         separate_image,
         synthesise_transfer,
     )
-    from showroom.validate.crossval import (
-        CrossvalSettings,
-        Renderer,
-        device_Lab,
-        scene_light,
-        to_device,
-    )
+    from showroom.validate.crossval import CrossvalSettings, Renderer
+    from showroom.validate.scene_white import device_Lab, scene_light, to_device
     from showroom.io.bundled import scenes_dir
     from showroom.validate.crossval_cups import CUP_OBJECT, cup_regions
 
