@@ -269,7 +269,7 @@ def test_the_page_says_which_views_are_colorimetric(server, browser):
     legend = page.inner_text("#views-legend")
     assert "Colorimetric" in legend and "physical render" in legend
     assert "For looking" in legend and "WebGL" in legend
-    assert "not colorimetric" in page.inner_text("#viewer-figure figcaption")
+    assert "ΔE00 of the physical render" in page.inner_text("#viewer-figure figcaption")
     # The preview's measured error is stated, from the project's own measurement.
     assert f"mean ΔE00 {MEASURED_ERROR['exact']['mean_dE00']}" in page.inner_text(
         "#preview-error")

@@ -32,7 +32,8 @@ if TYPE_CHECKING:
     from ..model.materials import Material
     from ..model.scene import Scene
 
-__all__ = ["FRAME_AZIMUTHS", "STAGE_FLOOR", "short_name", "frame_camera", "studio_stage",
+__all__ = ["FRAME_AZIMUTHS", "STAGE_FLOOR", "STAGE_FLOOR_DYE", "short_name", "frame_camera",
+           "studio_lights", "studio_stage",
            "studio_scene"]
 
 
@@ -111,6 +112,23 @@ def frame_camera(vertices: ArrayLike, direction: ArrayLike = (0.0, 0.35, 1.0), f
     return best[1]
 
 
+def studio_lights(centre: ArrayLike, radius: float) -> list[Light]:
+    """The stage's lights around a product at ``centre`` of bounding radius ``radius``: a soft
+    D65 key light high above and a dim D65 ambient (the same in every stage, in proportion)."""
+    centre = np.asarray(centre, dtype=np.float64)
+    d65 = illuminant_spectrum("D65")
+    # High above (about 60° up from the camera), out of frame in the usual views (an area light
+    # is black from behind); a (3 r)² rectangle 7 r away subtends ~0.18 sr, so intensity 6 puts
+    # a white facing it near Y = 1 on the reflectance-factor scale (showroom.model).
+    key_at = centre + radius * np.array([-0.6, 7.0, 0.6])
+    return [Light("key", "area", d65, 6.0, "D65", tuple(key_at), tuple(centre),
+                  (3 * radius, 3 * radius)),
+            Light("ambient", "constant", d65, 0.12, "D65")]
+
+
+STAGE_FLOOR_DYE = ("colorchecker", "neutral 6.5")  # the stage floor: a grey card to the horizon
+
+
 def studio_stage(objects: Iterable[Object], materials: Mapping[str, Material], name: str,
                  assets: Path, *, aspect: float = 1.0) -> Scene:
     """``objects`` (with their ``materials``) on a grey floor (ColorChecker neutral 6.5) under a
@@ -121,20 +139,12 @@ def studio_stage(objects: Iterable[Object], materials: Mapping[str, Material], n
     lo, hi = verts.min(axis=0), verts.max(axis=0)
     centre, radius = (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2
     floor = f"{name}/studio-floor"
-    materials[floor] = Material(floor, "diffuse", named_reflectance("colorchecker",
-                                                                    "neutral 6.5"))
+    materials[floor] = Material(floor, "diffuse", named_reflectance(*STAGE_FLOOR_DYE))
     size = 60 * radius  # to the horizon: the frame's top looks ~4° below it, from ~2 r up
     objects.append(Object(floor, GeneratedMesh("floor", {"width": size, "depth": size}), floor,
                           Transform(translate=(float(centre[0]), float(lo[1]),
                                                float(centre[2])))))
-    d65 = illuminant_spectrum("D65")
-    # High above (about 60° up from the camera), out of frame in the usual views (an area light
-    # is black from behind); a (3 r)² rectangle 7 r away subtends ~0.18 sr, so intensity 6 puts
-    # a white facing it near Y = 1 on the reflectance-factor scale (showroom.model).
-    key_at = centre + radius * np.array([-0.6, 7.0, 0.6])
-    lights = [Light("key", "area", d65, 6.0, "D65", tuple(key_at), tuple(centre),
-                    (3 * radius, 3 * radius)),
-              Light("ambient", "constant", d65, 0.12, "D65")]
+    lights = studio_lights(centre, radius)
     camera = frame_camera(verts, aspect=aspect)
     return Scene(objects=tuple(objects), materials=materials, lights=tuple(lights),
                  camera=camera, render=Render(), name=name, path=None, assets=Path(assets))

@@ -28,8 +28,8 @@ there by hand, listed like ``../shared/data``'s), ``jobs`` and ``cache``.
 
 This module is the factory and its lifespan; the routes are registered by their groups
 (:mod:`.routes_catalogue`, :mod:`.routes_jobs`, :mod:`.routes_dress`, :mod:`.routes_room`,
-:mod:`.routes_uploads`), the request bodies are :mod:`.api_models`, what the groups share
-:mod:`.api_common`, the upload size limit :mod:`.body_limit`.
+:mod:`.routes_uploads`, :mod:`.routes_studio`), the request bodies are :mod:`.api_models`,
+what the groups share :mod:`.api_common`, the upload size limit :mod:`.body_limit`.
 """
 
 from __future__ import annotations
@@ -45,7 +45,8 @@ from fastapi.staticfiles import StaticFiles
 
 from ...render.preview import configure_environment
 from ...version import __version__
-from . import routes_catalogue, routes_dress, routes_jobs, routes_room, routes_uploads
+from . import (routes_catalogue, routes_dress, routes_jobs, routes_room, routes_studio,
+               routes_uploads)
 from . import uploads as upload_checks
 from .api_common import STATIC_DIR, NotFound, ServerContext, error, json_safe
 from .body_limit import BodyLimit
@@ -136,5 +137,6 @@ def create_app(data_dir, options: ServerOptions | None = None, *, job_task=None)
     routes_jobs.register_status(app)
     routes_uploads.register(app, ctx)
     routes_catalogue.register_export(app, ctx)
+    routes_studio.register(app)
     return app
 

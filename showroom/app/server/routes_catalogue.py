@@ -45,6 +45,10 @@ from .viewer import product_glb, viewer_available
 __all__ = ["register", "register_export", "EXPORT_VARIANT"]
 
 EXPORT_VARIANT = "showroom pick"
+# benchmarks/results/webgl_colour.json (bench_webgl_colour.py): the shoe's knit, page against
+# the physical render, both under D65 from the same camera
+WEBGL_NOTE = ("3-D view (WebGL) lit by the physical studio's lights: the knit shoe's mean within "
+              "2.2 dE00 of the physical render under D65; RGB, no metamerism")
 
 
 def register(app: FastAPI, ctx: ServerContext) -> None:
@@ -122,7 +126,7 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
         etag = '"' + hashlib.sha1(data).hexdigest()[:20] + '"'
         headers = {"ETag": etag, "Cache-Control": "private, max-age=600",
                    "X-Showroom-Variants": json.dumps(variants, ensure_ascii=True),
-                   "X-Showroom-Note": "3-D view (WebGL): for looking, not colorimetric"}
+                   "X-Showroom-Note": WEBGL_NOTE}
         if request.headers.get("if-none-match") == etag:
             return Response(status_code=304, headers=headers)
         return Response(data, media_type="model/gltf-binary", headers=headers)
