@@ -33,8 +33,7 @@ if TYPE_CHECKING:
     from ..model.scene import Scene
 
 __all__ = ["FRAME_AZIMUTHS", "STAGE_FLOOR", "STAGE_FLOOR_DYE", "short_name", "frame_camera",
-           "studio_lights", "studio_stage",
-           "studio_scene"]
+           "studio_lights", "studio_stage", "studio_scene"]
 
 
 def _world_vertices(obj) -> np.ndarray:

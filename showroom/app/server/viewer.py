@@ -6,9 +6,11 @@ fixed version) into ``node_modules/`` and served by the showroom itself under ``
 nothing is fetched from a CDN, so the page works offline once set up.  Its Draco and Basis
 decoders (only for compressed models) come from three.js's package in the same folder.
 
-What the viewer shows is for looking: an RGB rasteriser with an image-based light, like the
-pyrender preview, not a colorimetric render.  The physical render (spectral, Mitsuba) is the
-colorimetric view; its measured error is stated beside it.
+The viewer is an RGB rasteriser with an image-based light: the page lights it by the physical
+studio's own emitters (``/api/studio-environment.hdr``, :mod:`showroom.pipeline.environment`),
+the stage white at display white, with linear tone mapping, so that under D65 it shows what the
+physical render shows (measured by benchmarks/bench_webgl_colour.py; it cannot show metamerism).
+The physical render (spectral, Mitsuba) stays the colorimetric view.
 
 :func:`product_glb` gives a product as one self-contained GLB whose KHR_materials_variants
 variants are the product's own (a glTF's variants; a scene's colourways, as each object's
