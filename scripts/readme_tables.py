@@ -79,6 +79,28 @@ def _whatif_row(key: str, label: str, light: str) -> Callable[[dict], str]:
     return row
 
 
+# The what-if relight table (README, after the what-if table): held-out sets and the crossval cups.
+_RELIGHT_LIGHTS = ("A", "FL11")
+
+
+def _relight_row(key: str, label: str, light: str) -> Callable[[dict], str]:
+    def row(f: dict) -> str:
+        s = f["sets"][key]
+        r = s[light]
+        cells = [f"{label} ({s['n']})", light, f"{r['one colour']['3x3']:.2f}",
+                 f"{r['one colour']['whatif']:.2f}", f"{r['chart']['whatif']:.2f}"]
+        return "| " + " | ".join(cells) + " |"
+    return row
+
+
+def _cup_row(cup: str, light: str) -> Callable[[dict], str]:
+    def row(f: dict) -> str:
+        m = f["cups"]["colourways"][cup][light]
+        return (f"| {cup} cup render | {light} | {m['3x3']['cup']:.2f} | "
+                f"{m['whatif']['cup']:.2f} | |")
+    return row
+
+
 FIGURES: tuple[Figure, ...] = (
     Figure("T_L 3×3 D65→A in sample", "illuminant", _illuminant("A", "3x3", "in_sample_mean"),
            2, "| {} / "),
@@ -121,6 +143,16 @@ FIGURES: tuple[Figure, ...] = (
            text=_whatif_row(key, label, light))
     for key, label in _WHATIF_SETS
     for light in _WHATIF_LIGHTS
+) + tuple(
+    Figure(f"what-if relight {label} {light}", "whatif_relight", None, 0, "{}",
+           text=_relight_row(key, label, light))
+    for key, label in _WHATIF_SETS
+    for light in _RELIGHT_LIGHTS
+) + tuple(
+    Figure(f"what-if relight {cup} cup {light}", "whatif_relight", None, 0, "{}",
+           text=_cup_row(cup, light))
+    for cup in ("red", "yellow")
+    for light in _RELIGHT_LIGHTS
 )
 
 
