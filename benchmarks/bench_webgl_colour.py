@@ -262,6 +262,17 @@ def side_by_side(phys_xyz, webgl_png: Path, out: Path) -> None:
     write_image(out, pic.astype(np.float32), bit_depth="uint8", encoding="srgb")
 
 
+def stack_pictures(paths, out: Path) -> None:
+    """The side-by-side pictures one above the other (the README's figure)."""
+    from showroom.io.images import read_image, write_image
+
+    rows = [read_image(p).rgb[..., :3].astype(np.float64) / 255 for p in paths]
+    w = min(r.shape[1] for r in rows)
+    gap = np.ones((4, w, 3))
+    pic = np.concatenate([x for r in rows for x in (r[:, :w], gap)][:-1], axis=0)
+    write_image(out, pic.astype(np.float32), bit_depth="uint8", encoding="srgb")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--size", default="320x240")
@@ -270,6 +281,8 @@ def main(argv=None) -> int:
     ap.add_argument("--env", default="{}", help="model-viewer attributes as JSON "
                     "(null removes one), e.g. '{\"tone-mapping\": \"linear\"}'")
     ap.add_argument("--out", default=None, help="folder for the pictures (default a temporary)")
+    ap.add_argument("--picture", default=None, help="also write the side-by-side pictures "
+                    "(physical left, page right; one row a colour) to this PNG")
     args = ap.parse_args(argv)
     shoe = shared("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     if shoe is None:
@@ -349,6 +362,8 @@ def main(argv=None) -> int:
     runs = {r["view"]: r for r in previous.get("runs", [])} if isinstance(previous, dict) else {}
     runs[args.view] = figures
     write_results("webgl_colour", {"runs": list(runs.values())})
+    if args.picture:
+        stack_pictures([folder / f"side_{n}.png" for n in COLOURS], Path(args.picture))
     print(f"pictures: {folder}")
     return 0
 
