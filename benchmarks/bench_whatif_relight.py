@@ -23,8 +23,16 @@ pixels, ``--cups-spp`` samples): the red and yellow cups rendered under D65 and 
 FL11 by every route, mean ΔE00 against the target render over the cup and over its body pixels,
 beside the noise floor (two seeds of the D65 render).
 
+And the product flow's relight route (``--product``): ``showroom product cushion`` in two
+colourways (navy ``lab:25,2,-25``, sage ``lab:62,-12,10``) under D65, A and FL11 at
+``--product-size`` and ``--product-spp``; each D65 render re-lit by
+:func:`~showroom.validate.crossval_product.relight_render` with ``3x3`` and with ``whatif`` (the
+render's white from its scene), mean ΔE00 per pixel over the measured region against the
+physical render, as the run's own relight route measures it.  Those renders' reflectances are
+smooth spectra the renderer recovers from the colourways' colours, not measured dyes.
+
 Run: .venv/bin/python benchmarks/bench_whatif_relight.py [--quick] [--no-spectra] [--no-cups]
-[--json FILE]
+[--product] [--json FILE]
 """
 
 from __future__ import annotations
@@ -102,6 +110,57 @@ def cups(size: int, spp: int) -> dict:
     return out
 
 
+PRODUCT_COLOURWAYS = {"navy": "lab:25,2,-25", "sage": "lab:62,-12,10"}
+
+
+def product(size: str, spp: int) -> dict:
+    """The product flow's relight route, 3×3 and ``whatif``, on a tiny cushion run."""
+    import io
+    import json
+    import tempfile
+    from contextlib import redirect_stdout
+    from pathlib import Path
+
+    from showroom.app.cli import main as cli
+    from showroom.io.images import read_image, read_mask
+    from showroom.io.spectrum_syntax import scene_under
+    from showroom.pipeline.load import cache_root, load_product
+    from showroom.validate.crossval_product import region_delta_e, relight_render
+    from showroom.validate.scene_white import scene_light
+
+    w, h = (int(v) for v in size.split("x"))
+    out_dir = Path(tempfile.mkdtemp(prefix="whatif-relight-")) / "cushion"
+    args = ["product", "cushion", "-o", str(out_dir), "--illuminant", "D65,A,FL11",
+            "--size", size, "--spp", str(spp)]
+    for name, text in PRODUCT_COLOURWAYS.items():
+        args += ["-c", f"{name}={text}"]
+    with redirect_stdout(io.StringIO()):
+        if cli(args) != 0:
+            raise SystemExit("the product run failed")
+    res = json.loads((out_dir / "results.json").read_text())
+    mask = read_mask(out_dir / res["frame"]["measured_mask"])
+    scene = load_product("cushion", cache_root(), aspect=w / h).scene
+    l65 = scene_light(scene_under(scene, "D65"))
+    out: dict = {"size": size, "spp": spp, "pixels": int(mask.sum()), "colourways": {}}
+    for cw in PRODUCT_COLOURWAYS:
+        src = np.asarray(read_image(out_dir / f"{cw}_D65.exr").rgb, np.float64)
+        out["colourways"][cw] = {}
+        for ill in ("A", "FL11"):
+            light = scene_light(scene_under(scene, ill))
+            ref = np.asarray(read_image(out_dir / f"{cw}_{ill}.exr").rgb, np.float64)
+            row = {}
+            for method in ("3x3", "whatif"):
+                pred, _ = relight_render(src, ill, method, white_Y=l65.white_Y)
+                stats, _ = region_delta_e(ref, pred, mask, light.white_Y, light.white_xy)
+                row[method] = {"dE00_mean": stats["dE00_mean"],
+                               "dE00_of_means": stats["dE00_of_means"]}
+            floor = [r for r in res["crossval"] if r["route"] == "relight"
+                     and r["colourway"] == cw and r["illuminant"] == ill]
+            row["noise_floor"] = floor[0].get("noise_floor") if floor else None
+            out["colourways"][cw][ill] = row
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="every 8th spectrum of the large sets")
@@ -110,6 +169,9 @@ def main(argv=None) -> int:
     ap.add_argument("--no-cups", action="store_true", help="skip the crossval cups")
     ap.add_argument("--cups-size", type=int, default=48)
     ap.add_argument("--cups-spp", type=int, default=64)
+    ap.add_argument("--product", action="store_true", help="also the product relight route")
+    ap.add_argument("--product-size", default="64x48")
+    ap.add_argument("--product-spp", type=int, default=32)
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     results: dict = {"shading": [float(SHADING[0]), float(SHADING[-1]), len(SHADING)],
@@ -123,6 +185,15 @@ def main(argv=None) -> int:
             for tgt, methods in entry.items():
                 print(f"  {c:6s} {tgt:5s} " + "  ".join(
                     f"{m} {r['cup']:.2f}/{r['body']:.2f}" for m, r in methods.items()))
+    if args.product:
+        results["product"] = product(args.product_size, args.product_spp)
+        print(f"product relight route (cushion {args.product_size}, {args.product_spp} spp, "
+              f"{results['product']['pixels']} region pixels), mean ΔE00 per pixel / of the means")
+        for cw, entry in results["product"]["colourways"].items():
+            for ill, row in entry.items():
+                print(f"  {cw:5s} {ill:5s} " + "  ".join(
+                    f"{m} {row[m]['dE00_mean']:.2f}/{row[m]['dE00_of_means']:.2f}"
+                    for m in ("3x3", "whatif")) + f"  noise floor {row['noise_floor']}")
     for name, (wl, R) in ({} if args.no_spectra else heldout_sets(args.quick)).items():
         rng = np.random.default_rng(SEED)
         rows = {light: measure(wl, R, light, rng) for light in LIGHTS}

@@ -101,6 +101,14 @@ def _cup_row(cup: str, light: str) -> Callable[[dict], str]:
     return row
 
 
+def _product_row(cw: str, light: str) -> Callable[[dict], str]:
+    def row(f: dict) -> str:
+        m = f["product"]["colourways"][cw][light]
+        return (f"| {cw} cushion render (product) | {light} | {m['3x3']['dE00_mean']:.2f} | "
+                f"{m['whatif']['dE00_mean']:.2f} | |")
+    return row
+
+
 FIGURES: tuple[Figure, ...] = (
     Figure("T_L 3×3 D65→A in sample", "illuminant", _illuminant("A", "3x3", "in_sample_mean"),
            2, "| {} / "),
@@ -152,6 +160,11 @@ FIGURES: tuple[Figure, ...] = (
     Figure(f"what-if relight {cup} cup {light}", "whatif_relight", None, 0, "{}",
            text=_cup_row(cup, light))
     for cup in ("red", "yellow")
+    for light in _RELIGHT_LIGHTS
+) + tuple(
+    Figure(f"what-if relight {cw} cushion {light}", "whatif_relight", None, 0, "{}",
+           text=_product_row(cw, light))
+    for cw in ("navy", "sage")
     for light in _RELIGHT_LIGHTS
 )
 
