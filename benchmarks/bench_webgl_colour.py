@@ -1,5 +1,6 @@
-"""The page's WebGL 3-D view against the physical render: CIELAB means of the knit and the white
-sole of the shoe, from the same camera, the same colourway and the same light (D65).
+"""The page's WebGL 3-D view against the physical render: CIELAB means of the fabric (the shoe's
+knit, the sheen chair's velvet) and the shoe's white sole, from the same camera, the same
+colourway and the same light (D65); ``--product shoe|chair``.
 
 The page (``showroom serve``'s own index.html, model-viewer) is opened in headless Chromium (the
 Debian package, as tests/test_server_browser.py launches it) with the 3-D view sized and aimed as
@@ -46,8 +47,19 @@ CHROMIUM_ARGS = ["--headless=new", "--no-sandbox", "--use-angle=swiftshader",
                  "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update",
                  "--disable-sync"]
-PRODUCT_ID = "gltf-materialsvariantsshoe"
-COLOURS = {"beach": None, "sage": "lab:62,-12,10"}  # the shoe's own Beach, and sage on it
+# Each product: its file in ../shared/data, its catalogue id on the page, the variant on show,
+# the part, the region (``auto``: the product's own; None: the whole part) and the colours (None:
+# the variant itself).  The shoe's own Beach, and sage on it; the chair's own Mango velvet.
+PRODUCTS = {
+    "shoe": {"data": ("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf"),
+             "id": "gltf-materialsvariantsshoe", "variant": "beach", "part": None,
+             "regions": "auto", "colours": {"beach": None, "sage": "lab:62,-12,10"}},
+    "chair": {"data": ("sheen-chair", "SheenChair.glb"), "id": "gltf-sheenchair",
+              "variant": "Mango Velvet", "part": "fabric Mystere Mango Velvet", "regions": None,
+              "id_prefix": "fabric ", "colours": {"mango": None}},
+}
+PRODUCT_ID = PRODUCTS["shoe"]["id"]
+COLOURS = PRODUCTS["shoe"]["colours"]
 SOLE_Y = 0.6  # texels outside the knit region brighter than this (linear Y): the white sole
 
 
@@ -78,7 +90,8 @@ def start_server(data: Path, gltf_dir: Path):
 # --- the physical side ---------------------------------------------------------------------------
 
 
-def physical(setup, sole: np.ndarray, colour: str | None, size, spp: int, folder: Path) -> dict:
+def physical(setup, sole: np.ndarray | None, colour: str | None, size, spp: int,
+             folder: Path) -> dict:
     """The product flow's physical render of the colourway under D65 (the setup's own texture
     for None) and the region means there."""
     from showroom.io.spectrum_syntax import scene_under
@@ -101,8 +114,11 @@ def physical(setup, sole: np.ndarray, colour: str | None, size, spp: int, folder
     seconds = time.perf_counter() - t
     hits = primary_hits(scene, size, k=3)
     uv = setup.texture.uv_transform
-    masks = {"knit": region_coverage(hits, setup.objects, setup.region, uv) >= 1 - 1e-9,
-             "sole": region_coverage(hits, setup.objects, sole, uv) >= 1 - 1e-9,
+    part = coverage(hits, setup.objects) if setup.region is None else \
+        region_coverage(hits, setup.objects, setup.region, uv)
+    masks = {"fabric": part >= 1 - 1e-9,
+             "sole": (region_coverage(hits, setup.objects, sole, uv) if sole is not None
+                      else np.zeros_like(part)) >= 1 - 1e-9,
              "floor": coverage(hits, [o.name for o in scene.objects
                                       if o.name.endswith("studio-floor")]) >= 1 - 1e-9}
     white = scene_light(scene)
@@ -113,28 +129,37 @@ def physical(setup, sole: np.ndarray, colour: str | None, size, spp: int, folder
 # --- the page side -------------------------------------------------------------------------------
 
 
-def id_glb(gltf: Path, region: np.ndarray, sole: np.ndarray) -> bytes:
-    """The shoe with every material black, its atlas's knit region emissive red and the sole
-    emissive green: where each lies in the page's view."""
+def id_glb(gltf: Path, region: np.ndarray | None, sole: np.ndarray | None,
+           part_material: str | None = None) -> bytes:
+    """The product with every material black, the region of its atlas emissive red and the sole
+    emissive green (the shoe), or the part's materials (``part_material``: a name its fabric
+    materials start with) red: where each lies in the page's view."""
     from showroom.io.gltf.container import declare_extensions, glb_from_file
     from showroom.io.images import write_image
 
     glb = glb_from_file(gltf)
-    label = np.zeros((*region.shape, 3), np.float32)
-    label[region, 0] = 1.0
-    label[sole, 1] = 1.0
-    with tempfile.TemporaryDirectory() as d:
-        f = Path(d) / "id.png"
-        write_image(f, label, bit_depth="uint8", encoding="srgb")
-        image = glb.add_image(f.read_bytes(), "image/png", "id")
-    tex = glb.add_texture(image, None, "id")
+    tex = None
+    if region is not None:
+        label = np.zeros((*region.shape, 3), np.float32)
+        label[region, 0] = 1.0
+        if sole is not None:
+            label[sole, 1] = 1.0
+        with tempfile.TemporaryDirectory() as d:
+            f = Path(d) / "id.png"
+            write_image(f, label, bit_depth="uint8", encoding="srgb")
+            image = glb.add_image(f.read_bytes(), "image/png", "id")
+        tex = glb.add_texture(image, None, "id")
     for m in glb.doc["materials"]:
         m["pbrMetallicRoughness"] = {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0.0,
                                      "roughnessFactor": 1.0}
-        m.pop("normalTexture", None)
-        m.pop("occlusionTexture", None)
-        m["emissiveTexture"] = {"index": tex}
-        m["emissiveFactor"] = [1.0, 1.0, 1.0]
+        for key in ("normalTexture", "occlusionTexture", "emissiveTexture", "extensions"):
+            m.pop(key, None)
+        if tex is not None:
+            m["emissiveTexture"] = {"index": tex}
+            m["emissiveFactor"] = [1.0, 1.0, 1.0]
+        else:
+            ours = part_material is not None and m.get("name", "").startswith(part_material)
+            m["emissiveFactor"] = [1.0, 0.0, 0.0] if ours else [0.0, 0.0, 0.0]
     declare_extensions(glb.doc)
     return glb.to_bytes()
 
@@ -177,21 +202,24 @@ LOAD_ID = """async (url) => {
 
 
 def page_views(browser, server: str, colour: str | None, size, camera, idbytes: bytes,
-               env: dict, folder: Path, tag: str) -> dict:
+               env: dict, folder: Path, tag: str, product: dict = PRODUCTS["shoe"]) -> dict:
+    from urllib.parse import quote
+
     from showroom.io.images import read_image
 
     page = browser.new_page(viewport={"width": 1400, "height": 1000})
     page.route("**/bench-id.glb", lambda route: route.fulfill(
         status=200, body=idbytes, headers={"content-type": "model/gltf-binary"}))
-    hash_ = f"product={PRODUCT_ID}&colour=" + ("variant:beach" if colour is None
-                                               else f"{colour}&base=beach")
+    variant = quote(product["variant"])
+    hash_ = f"product={product['id']}&colour=" + (f"variant:{variant}" if colour is None
+                                                  else f"{colour}&base={variant}")
     t = time.perf_counter()
     page.goto(f"{server}/#{hash_}")
     page.wait_for_selector("body[data-ready=true]", timeout=120_000)
     page.wait_for_function("window.showroomViewer.ready", timeout=300_000)
     if colour is None:
-        page.wait_for_function("document.getElementById('viewer').variantName === 'beach'",
-                               timeout=60_000)
+        page.wait_for_function("(v) => document.getElementById('viewer').variantName === v",
+                               arg=product["variant"], timeout=60_000)
     load_s = time.perf_counter() - t
     state = page.evaluate(AIM, [orbit(camera), size[0], size[1], env])
     shot = folder / f"webgl_{tag}.png"
@@ -203,7 +231,7 @@ def page_views(browser, server: str, colour: str | None, size, camera, idbytes: 
     rgb = read_image(shot).rgb[..., :3].astype(np.int32)
     lab = read_image(ids).rgb[..., :3].astype(np.int32)
     r, g, b = lab[..., 0], lab[..., 1], lab[..., 2]
-    masks = {"knit": (r - b > 100) & (g - b < 40), "sole": (g - b > 100) & (r - b < 40)}
+    masks = {"fabric": (r - b > 100) & (g - b < 40), "sole": (g - b > 100) & (r - b < 40)}
     return {"rgb": rgb, "masks": {k: _erode(m) for k, m in masks.items()}, "state": state,
             "load_s": load_s, "shot": shot}
 
@@ -277,6 +305,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--size", default="320x240")
     ap.add_argument("--spp", type=int, default=16)
+    ap.add_argument("--product", default="shoe", choices=sorted(PRODUCTS))
     ap.add_argument("--view", default="page", help="a label for this configuration")
     ap.add_argument("--env", default="{}", help="model-viewer attributes as JSON "
                     "(null removes one), e.g. '{\"tone-mapping\": \"linear\"}'")
@@ -284,9 +313,10 @@ def main(argv=None) -> int:
     ap.add_argument("--picture", default=None, help="also write the side-by-side pictures "
                     "(physical left, page right; one row a colour) to this PNG")
     args = ap.parse_args(argv)
-    shoe = shared("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
+    product = PRODUCTS[args.product]
+    shoe = shared(*product["data"])
     if shoe is None:
-        print("skip: ../shared/data/materials-variants-shoe is not here")
+        print(f"skip: ../shared/data/{'/'.join(product['data'])} is not here")
         return 0
     if not CHROMIUM.is_file():
         print("skip: no Chromium at /usr/bin/chromium")
@@ -305,13 +335,16 @@ def main(argv=None) -> int:
     folder = Path(args.out or tempfile.mkdtemp(prefix="bench-webgl-"))
     folder.mkdir(parents=True, exist_ok=True)
     cache = folder / "cache"
-    setup = load_product(shoe, cache, variant="beach", regions="auto", aspect=w / h)
-    lin = np.asarray(shown_texture(setup).linear_rgb(), np.float64)
-    sole = ~setup.region & (lin @ np.array([0.2126, 0.7152, 0.0722]) > SOLE_Y)
-    idbytes = id_glb(shoe, setup.region, sole)
+    setup = load_product(shoe, cache, variant=product["variant"], part=product["part"],
+                         regions=product["regions"], aspect=w / h)
+    sole = None
+    if setup.region is not None:
+        lin = np.asarray(shown_texture(setup).linear_rgb(), np.float64)
+        sole = ~setup.region & (lin @ np.array([0.2126, 0.7152, 0.0722]) > SOLE_Y)
+    idbytes = id_glb(shoe, setup.region, sole, product.get("id_prefix"))
     env = json.loads(args.env)
-    srv, server = start_server(folder / "server", shoe.parent.parent)
-    figures = {"product": "materials-variants-shoe", "illuminant": "D65", "view": args.view,
+    srv, server = start_server(folder / "server", shared(product["data"][0]))
+    figures = {"product": product["data"][0], "illuminant": "D65", "view": args.view,
                "size": [w, h], "spp": args.spp, "page_attributes": env,
                "white": "L* 100: the stage white (a white diffuser at the camera target facing "
                         "the key light) in the render, display white on the page",
@@ -319,15 +352,15 @@ def main(argv=None) -> int:
     try:
         with sync_api.sync_playwright() as p:
             browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-            for name, colour in COLOURS.items():
+            for name, colour in product["colours"].items():
                 phys = physical(setup, sole, colour, (w, h), args.spp, folder / name)
                 web = page_views(browser, server, colour, (w, h), phys["camera"], idbytes, env,
-                                 folder, name)
-                rec: dict = {"colour": colour or "the shoe's own Beach colourway",
+                                 folder, name, product)
+                rec: dict = {"colour": colour or f"its own {product['variant']} colourway",
                              "physical_seconds": round(phys["seconds"], 1),
                              "page_load_seconds": round(web["load_s"], 1),
                              "page_state": web["state"]}
-                for region in ("knit", "sole"):
+                for region in ("fabric", "sole"):
                     pm, wm = phys["masks"][region], web["masks"][region]
                     if not pm.any() or not wm.any():
                         rec[region] = {"note": f"no whole pixel (physical {int(pm.sum())}, "
@@ -343,15 +376,15 @@ def main(argv=None) -> int:
 
                     t = parse_target(colour).Lab
                     rec["target"] = describe(t)
-                    if "webgl" in rec["knit"]:
-                        rec["knit"]["webgl_vs_target_dE00"] = de00(
-                            [rec["knit"]["webgl"][k] for k in "Lab"], t)
+                    if "webgl" in rec["fabric"]:
+                        rec["fabric"]["webgl_vs_target_dE00"] = de00(
+                            [rec["fabric"]["webgl"][k] for k in "Lab"], t)
                 if phys["masks"]["floor"].any():
                     rec["floor_physical"] = describe(lab_of_xyz(
                         phys["xyz"][phys["masks"]["floor"]].mean(axis=0)))
                 side_by_side(phys["xyz"], web["shot"], folder / f"side_{name}.png")
                 figures["colours"][name] = rec
-                print(name, json.dumps({k: rec[k] for k in ("knit", "sole")}))
+                print(name, json.dumps({k: rec[k] for k in ("fabric", "sole")}))
             browser.close()
     finally:
         srv.should_exit = True
@@ -359,11 +392,13 @@ def main(argv=None) -> int:
     path = ROOT / "benchmarks" / "results" / "webgl_colour.json"
     if path.is_file():
         previous = json.loads(path.read_text()).get("figures", {})
-    runs = {r["view"]: r for r in previous.get("runs", [])} if isinstance(previous, dict) else {}
-    runs[args.view] = figures
+    runs = {(r["product"], r["view"]): r for r in previous.get("runs", [])} \
+        if isinstance(previous, dict) else {}
+    runs[(figures["product"], args.view)] = figures
     write_results("webgl_colour", {"runs": list(runs.values())})
     if args.picture:
-        stack_pictures([folder / f"side_{n}.png" for n in COLOURS], Path(args.picture))
+        stack_pictures([folder / f"side_{n}.png" for n in product["colours"]],
+                       Path(args.picture))
     print(f"pictures: {folder}")
     return 0
 

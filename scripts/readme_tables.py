@@ -56,6 +56,16 @@ def _speed(image: str, method: str) -> Callable[[dict], float]:
 _SPEED_ROWS = (("uint8", "8-bit"), ("uint16", "16-bit"), ("half", "half, linear"))
 
 
+def _webgl(product: str, view: str, colour: str, part: str = "fabric",
+           key: str = "mean_dE00") -> Callable[[dict], float]:
+    def value(f: dict) -> float:
+        rec = _row(f["runs"], product=product, view=view)["colours"][colour][part]
+        if key in ("webgl_L", "physical_L"):  # a side's L*
+            return rec[key.split("_")[0]]["L"]
+        return rec[key]
+    return value
+
+
 def _stress(formula: str) -> Callable[[dict], float]:
     return lambda f: _row(f["rows"], dataset="combined", formula=formula)["STRESS"]
 
@@ -110,6 +120,22 @@ def _product_row(cw: str, light: str) -> Callable[[dict], str]:
 
 
 FIGURES: tuple[Figure, ...] = (
+    Figure("WebGL shoe Beach knit", "webgl_colour",
+           _webgl("materials-variants-shoe", "page", "beach"), 2, "knit is within {} ΔE00"),
+    Figure("WebGL shoe Beach knit, neutral light", "webgl_colour",
+           _webgl("materials-variants-shoe", "before", "beach"), 2, "Mitsuba's ({} under"),
+    Figure("WebGL shoe sage", "webgl_colour",
+           _webgl("materials-variants-shoe", "page", "sage"), 2, "sage {}, the sheen"),
+    Figure("WebGL chair velvet", "webgl_colour", _webgl("sheen-chair", "page", "mango"), 2,
+           "velvet\n  {} ("),
+    Figure("WebGL chair velvet, neutral light", "webgl_colour",
+           _webgl("sheen-chair", "before", "mango"), 2, "({} before)"),
+    Figure("WebGL shoe sole L*", "webgl_colour",
+           _webgl("materials-variants-shoe", "page", "beach", "sole", "webgl_L"), 2,
+           "sole L* {} against"),
+    Figure("physical shoe sole L*", "webgl_colour",
+           _webgl("materials-variants-shoe", "page", "beach", "sole", "physical_L"), 2,
+           "against {} ("),
     Figure("T_L 3×3 D65→A in sample", "illuminant", _illuminant("A", "3x3", "in_sample_mean"),
            2, "| {} / "),
     Figure("T_L 3×3 D65→A out of sample", "illuminant",

@@ -67,6 +67,7 @@ def flow_texture(shoe, cache, tmp_path_factory):
     return (out / res["colourways"]["sage"]["texture"]).read_bytes()
 
 
+@pytest.mark.slow
 def test_page_product_flow_and_api_give_the_same_texture(shoe, cache, flow_texture, tmp_path):
     from fastapi.testclient import TestClient
 

@@ -51,6 +51,7 @@ def llvm():
         pytest.skip(f"llvm_ad_spectral not available: {exc}")
 
 
+@pytest.mark.slow
 def test_the_pages_knit_matches_the_physical_render(bench, llvm, tmp_path):
     from playwright import sync_api
 
@@ -79,8 +80,8 @@ def test_the_pages_knit_matches_the_physical_render(bench, llvm, tmp_path):
                 browser.close()
     finally:
         srv.should_exit = True
-    knit_p = bench.lab_of_xyz(phys["xyz"][phys["masks"]["knit"]].mean(axis=0))
-    knit_w = bench.lab_of_codes(web["rgb"], web["masks"]["knit"])
+    knit_p = bench.lab_of_xyz(phys["xyz"][phys["masks"]["fabric"]].mean(axis=0))
+    knit_w = bench.lab_of_codes(web["rgb"], web["masks"]["fabric"])
     sole_p = bench.lab_of_xyz(phys["xyz"][phys["masks"]["sole"]].mean(axis=0))
     sole_w = bench.lab_of_codes(web["rgb"], web["masks"]["sole"])
     assert bench.de00(knit_p, knit_w) <= KNIT_DE00, (knit_p, knit_w)
