@@ -1,5 +1,6 @@
-"""One texture per colour: the web page's 3-D view, ``showroom product``, the Python API and the
-2-D mapping give the same texture for the same product, region, colour and method.
+"""One texture per colour: the web page's 3-D view and GLB download, ``showroom product``, the
+Python API and the 2-D mapping give the same texture for the same product, region, colour and
+method.
 
 On the knit shoe of ../shared/data (skipped where absent), in its Beach colourway, its region the
 product's own (``--regions auto``), the colour sage (CIELAB 62, −12, 10) by the default method.
@@ -85,6 +86,12 @@ def test_page_product_flow_and_api_give_the_same_texture(shoe, cache, flow_textu
         assert r.status_code == 200, r.text
         assert "showroom pick" in json.loads(r.headers["X-Showroom-Variants"])
         page = _pick_texture_of(r.content, "showroom pick")
+        # the page's GLB download of the pick: the same texture
+        r = client.get("/api/export.glb", params={"product": PRODUCT_ID, "colour": SAGE,
+                                                  "part": details["default_part"],
+                                                  "base": "beach"})
+        assert r.status_code == 200, r.text
+        assert _pick_texture_of(r.content, "showroom pick") == page
         bad = client.get(f"/api/products/{PRODUCT_ID}/model.glb",
                          params={"colour": SAGE, "base": "nope"})
         assert bad.status_code == 422 and "beach" in bad.text

@@ -39,6 +39,7 @@ from .choices import (
     illuminant_menu,
     resolve_illuminant,
 )
+from .pick_view import pick_applies, pick_glb
 from .preview_service import Busy, PreviewRequest
 from .viewer import product_glb, viewer_available
 
@@ -196,7 +197,8 @@ def register_export(app: FastAPI, ctx: ServerContext) -> None:
     @app.get("/api/export.glb", responses={200: {"content": {"model/gltf-binary": {}}}})
     async def export_glb(request: Request, product: str = Query(..., max_length=100),
                          colour: str = Query(..., max_length=200),
-                         part: str | None = Query(None, max_length=200)):
+                         part: str | None = Query(None, max_length=200),
+                         base: str | None = Query(None, max_length=200)):
         if not _glb_export_available():
             return error(501, "GLB export is not available in this installation")
         prod, prt, choice, _ = await run_in_threadpool(ctx.resolve, catalogue(request),
@@ -205,12 +207,15 @@ def register_export(app: FastAPI, ctx: ServerContext) -> None:
         if choice.kind != "dye":
             raise invalid(("query", "colour"), "export takes a picked colour (a dye, Lab or "
                           "hex), not the product's own variants", colour)
+        if base is not None and base not in prod.variants:
+            raise invalid(("query", "base"), f"the product has no variant {base!r}; variants: "
+                          f"{', '.join(prod.variants) or '(none)'}", base)
         cache = request.app.state.exports
-        key = (prod.id, prt.id, choice.key)
+        key = (prod.id, prt.id, choice.key, base)
         if key not in cache:
             try:
                 cache[key] = await run_in_threadpool(_export, catalogue(request), prod, prt,
-                                                     choice)
+                                                     choice, base)
             except InputError as exc:
                 raise invalid(("query", "product"), f"cannot export it: {exc}") from None
             while len(cache) > 8:
@@ -235,10 +240,14 @@ def _preview_error() -> dict:
             "products_text": product_error_text()}
 
 
-def _export(cat: Catalogue, product, part, choice) -> bytes:
+def _export(cat: Catalogue, product, part, choice, base: str | None = None) -> bytes:
     """The product's GLB with the picked colour on ``part`` as the variant
-    :data:`EXPORT_VARIANT` (:func:`~showroom.io.gltf.export.build_colourways_glb`): the dye
-    as CIELAB under D65, CIE 1964 10° (the textile default of ``lab:``)."""
+    :data:`EXPORT_VARIANT`: on a glTF product's textured part the 3-D view's own texture over
+    the variant ``base`` (:func:`~.pick_view.pick_glb`), else
+    :func:`~showroom.io.gltf.export.build_colourways_glb` with the dye as CIELAB under D65,
+    CIE 1964 10° (the textile default of ``lab:``)."""
+    if product.kind == "gltf" and pick_applies(cat.scene(product.id), part):
+        return pick_glb(cat, product, choice, part, EXPORT_VARIANT, base)[0]
     lab = reflectance_to_Lab(choice.dye.to_sd(), "D65", 10)
     target = "lab:" + ",".join(f"{v:.3f}" for v in lab)
     # Keys: a glTF part by its name in the file (after the product's group), a scene object.

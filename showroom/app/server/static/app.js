@@ -309,6 +309,7 @@ function updateGlbLink() {
   if (!a.hidden) {
     const p = new URLSearchParams({product: state.product, colour: state.colour});
     if (state.part) p.set("part", state.part);
+    if (state.base) p.set("base", state.base);
     a.href = `/api/export.glb?${p}`;
   }
 }
