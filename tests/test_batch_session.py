@@ -89,9 +89,9 @@ def test_batch_jobs_share_one_load_per_structure_and_equal_renders_alone(one_thr
         assert np.array_equal(got.xyz, alone.xyz), job.id
         # the noise estimate's second seed, rendered in the same loaded scene, as if alone
         other = _alone(job.scene.with_seed(job.scene.render.seed + 1))
-        from showroom.app.batch_worker import crossval_delta_e
+        from showroom.validate.crossval_product import frame_delta_e
 
-        want = crossval_delta_e(alone.xyz, other.xyz, job.white_xy, 1 / np.sqrt(2))
+        want = frame_delta_e(alone.xyz, other.xyz, job.white_xy, 1 / np.sqrt(2))
         assert got.crossval["dE00_mean"] == want["dE00_mean"] and want["dE00_mean"] > 0
     # default, teal: one structure (1 load, 3 updates); all-red: another (1 load, 1 update);
     # each noise render an update of its job's own scene.
@@ -117,16 +117,16 @@ def test_a_failed_job_drops_the_loaded_scene(one_thread, tmp_path, monkeypatch):
     """A render that stops half-way (here a NaN film, a user error) leaves nothing of its scene
     behind: the next job loads afresh and renders as alone."""
     from showroom.app import batch_worker
-    from showroom.render.mitsuba import render as mitsuba_render
+    from showroom.render.mitsuba import backend as mitsuba_backend
 
     jobs = _catalogue(tmp_path, f'"default", {TEAL}').jobs
     assert batch_worker.render_job(jobs[0], 1).load == "loaded"
-    real = mitsuba_render.render_xyz
-    monkeypatch.setattr(mitsuba_render, "render_xyz",
+    real = mitsuba_backend.render_xyz  # the name the Mitsuba back-end calls
+    monkeypatch.setattr(mitsuba_backend, "render_xyz",
                         lambda *a, **k: real(*a, **k) * np.float32("nan"))
     bad = batch_worker.render_job(jobs[1], 1)
     assert bad.xyz is None and "NaN" in bad.error
-    monkeypatch.setattr(mitsuba_render, "render_xyz", real)
+    monkeypatch.setattr(mitsuba_backend, "render_xyz", real)
     again = batch_worker.render_job(jobs[2], 1)
     assert again.load == "loaded" and np.array_equal(again.xyz, _alone(jobs[2].scene).xyz)
 

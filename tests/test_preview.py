@@ -413,7 +413,7 @@ def test_cli_interactive_without_display_is_one_line_status_2(monkeypatch, capsy
 
 
 @pytest.mark.parametrize("extra, message", [
-    (["--size", "48"], "WIDTHxHEIGHT"),
+    (["--size", "48x"], "WIDTHxHEIGHT"),  # one number is a square; "48x" is neither
     (["--colourway", "purple"], "unknown colourway 'purple'"),
     (["--illuminant", "XYZ99"], "unknown illuminant 'XYZ99'"),
     (["--colour", "linear"], "choose one of: exact, gamma, raw"),

@@ -11,7 +11,8 @@ async function loadParts() {
   const d = await api(`/api/products/${encodeURIComponent($("dress-product").value)}`);
   const sel = $("dress-part");
   sel.textContent = "";
-  for (const p of d.parts) if (!p.id.startsWith("*")) option(sel, p.label, p.label);
+  // the value is the object's own name (what the product flow's --part takes); the label is readable
+  for (const p of d.parts) if (!p.id.startsWith("*")) option(sel, p.id.split("/").pop(), p.label);
   option(sel, "", "automatic (the product's only textured part)");
 }
 
