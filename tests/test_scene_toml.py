@@ -390,3 +390,19 @@ def test_a_scene_needs_objects_lights_camera(tmp_path):
     text = BASE.split("[[lights]]")[0] + BASE.split('illuminant = "D65"\n')[1]
     path, message = failure(tmp_path, text)
     assert message.startswith(f"{path}: missing required field 'lights'")
+
+
+def test_bundled_scenes_generate_their_assets_in_the_user_cache(tmp_path, monkeypatch):
+    """A bundled scene's weave maps go to $XDG_CACHE_HOME/showroom/assets, never into the
+    package's own folder (read-only in many installs)."""
+    from showroom.io.bundled import bundled_scene
+    from showroom.io.scene_toml import load_scene
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    package = Path(__file__).resolve().parents[1] / "showroom"
+    before = {p for p in package.rglob("*") if "__pycache__" not in p.parts}
+    scene = load_scene(bundled_scene("swatch-board"))
+    textures = [m.alpha.path for m in scene.materials.values() if m.alpha is not None]
+    assert textures and all(Path(t).is_relative_to(tmp_path / "showroom" / "assets")
+                            for t in textures)
+    assert {p for p in package.rglob("*") if "__pycache__" not in p.parts} == before

@@ -1,4 +1,5 @@
-"""The files that ship inside the package: the bundled scenes, read through importlib.resources.
+"""The files that ship inside the package (the bundled scenes, read through importlib.resources)
+and the user's cache, where what is generated from them goes.
 
 A wheel installs them beside the code (``showroom/scenes/*.toml``, declared as package data in
 pyproject.toml), so nothing here depends on a checkout's layout: ``showroom demo`` and the
@@ -7,12 +8,30 @@ cross-validation find their scenes the same way from a clone, an editable instal
 
 from __future__ import annotations
 
+import os
 from importlib import resources
 from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["scenes_dir", "bundled_scene"]
+__all__ = ["scenes_dir", "bundled_scene", "user_cache_dir", "CACHE_FOLDER"]
+
+# The [assets] folder of a scene file that means the user's cache (the bundled scenes use it: an
+# installed package's own folder may not be writable, and is no place for generated files).
+CACHE_FOLDER = "@cache"
+
+
+def user_cache_dir() -> Path:
+    """Where generated assets are cached: ``$XDG_CACHE_HOME/showroom/assets`` (the XDG Base
+    Directory specification), ``~/.cache/showroom/assets`` by default.
+
+    Examples
+    --------
+    >>> user_cache_dir().parts[-2:]
+    ('showroom', 'assets')
+    """
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "showroom" / "assets"
 
 
 def scenes_dir() -> Path:

@@ -23,6 +23,7 @@ from ..assets.weave_surface import ALPHA_PNG_SCALE
 from ..assets.weaves import generate_assets
 from ..colour.spectra import normalise_emitter
 from ..errors import InputError
+from .bundled import CACHE_FOLDER, user_cache_dir
 from ..model.geometry import GeneratedMesh, MeshFile, Object, Transform
 from ..model.lights import LIGHT_KINDS, Camera, Light, Render
 from ..model.materials import BRDF_MODELS, MATERIAL_KINDS, Material, Sheen, Texture, uv_affine
@@ -416,9 +417,13 @@ def _assets(ctx, table, assets_dir) -> tuple[Path, int, int]:
     """``(folder, size, seed)`` of the generated assets: the ``[assets]`` table, the folder
     overridden by ``assets_dir``."""
     check_keys(ctx, table, ("assets",), ("folder", "size", "seed"))
-    folder = table.get("folder", DEFAULT_ASSETS)
-    folder = Path(assets_dir) if assets_dir is not None else Path(
-        os.path.abspath(ctx.base / field_str(ctx, folder, ("assets", "folder"))))
+    folder = field_str(ctx, table.get("folder", DEFAULT_ASSETS), ("assets", "folder"))
+    if assets_dir is not None:
+        folder = Path(assets_dir)
+    elif folder == CACHE_FOLDER:
+        folder = user_cache_dir()
+    else:
+        folder = Path(os.path.abspath(ctx.base / folder))
     size = field_int(ctx, table.get("size", DEFAULT_ASSET_SIZE), ("assets", "size"))
     if not 8 <= size <= 8192:
         raise ctx.error(("assets", "size"), f"must lie in 8-8192 pixels, got {size}")

@@ -6,7 +6,6 @@ and ``preview`` take (:func:`load_render_source`)."""
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from ..colour.spectral import reflectance_to_XYZ
 from ..errors import InputError
 from ..io.gltf.product import gltf_material_labels
 from ..io.gltf.read import load_gltf
+from ..io.bundled import user_cache_dir
 from ..io.images import Image, read_image
 from ..io.meshes import load_mesh, mesh_has_uv
 from ..io.scene_toml import load_scene
@@ -376,8 +376,8 @@ def parse_colourways(items) -> dict:
 
 
 def cache_root() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "showroom" / "assets"
+    """Where a product run caches its generated and imported assets (the user's cache)."""
+    return user_cache_dir()
 
 
 def load_render_source(path, *, colourway: str | None = None, size=None, assets=None):
