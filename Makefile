@@ -23,7 +23,7 @@ lint: $(STAMP)
 	$(PY) -m ruff check showroom tests benchmarks scripts
 	$(PY) -m mypy
 
-# Each benchmark writes benchmarks/results/NAME.json; the README's figures are then checked.
+# Each benchmark writes benchmarks/results/NAME.json; the figures of the README and docs/guide.md are then checked.
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
 	$(PY) scripts/readme_tables.py

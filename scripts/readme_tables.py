@@ -1,4 +1,4 @@
-"""Check the README's benchmark figures against benchmarks/results/*.json.
+"""Check the figures the README and docs/guide.md quote against benchmarks/results/*.json.
 
 Every benchmark writes its figures, with the machine, the date and the commit, to
 ``benchmarks/results/NAME.json`` (``benchmarks/common.py: write_results``).  This script knows
@@ -23,6 +23,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
+# Where the figures stand: the README (the short version) and the guide (the full reference).
+DOCUMENTS = (ROOT / "README.md", ROOT / "docs" / "guide.md")
+
+
+def documents() -> str:
+    """The text the figures are looked for in: the README and the guide, one after the other."""
+    return "\n".join(p.read_text(encoding="utf-8") for p in DOCUMENTS)
 
 
 def _row(rows: list[dict], **match: str) -> dict:
@@ -226,10 +233,10 @@ def check(readme: str, figures: tuple[Figure, ...] = FIGURES) -> list[tuple[Figu
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--readme", default=str(ROOT / "README.md"))
+    ap.add_argument("--readme", help="one file to check instead of the README and the guide")
     ap.add_argument("--list", action="store_true", help="list every figure, not only mismatches")
     args = ap.parse_args(argv)
-    readme = Path(args.readme).read_text(encoding="utf-8")
+    readme = Path(args.readme).read_text(encoding="utf-8") if args.readme else documents()
     rows = check(readme)
     bad = [r for r in rows if r[2] == "MISMATCH"]
     for fig, text, status in rows:
@@ -237,11 +244,11 @@ def main(argv: list[str] | None = None) -> int:
             record = _load(fig.results) or {}
             print(f"{status:18s} {fig.name}: measured {text or '-'} "
                   f"(benchmarks/results/{fig.results}.json, commit {record.get('commit', '-')}); "
-                  f"README should read {fig.context.format(text)!r}" if text else
+                  f"the docs should read {fig.context.format(text)!r}" if text else
                   f"{status:18s} {fig.name} (run benchmarks/bench_{fig.results}.py)")
     measured = sum(r[2] != "not measured here" for r in rows)
     print(f"{len(rows) - len(bad) - (len(rows) - measured)} of {measured} measured figures match "
-          f"the README; {len(rows) - measured} not measured here")
+          f"the README and the guide; {len(rows) - measured} not measured here")
     return 1 if bad else 0
 
 

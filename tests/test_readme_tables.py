@@ -1,4 +1,5 @@
-"""The README's benchmark figures are the ones in benchmarks/results (scripts/readme_tables.py)."""
+"""The figures the README and docs/guide.md quote are the ones in benchmarks/results
+(scripts/readme_tables.py)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ spec.loader.exec_module(readme_tables)
 
 
 def test_readme_figures_match_the_results_files():
-    rows = readme_tables.check((ROOT / "README.md").read_text(encoding="utf-8"))
+    rows = readme_tables.check(readme_tables.documents())
     bad = [f"{fig.name}: measured {text}, README should read {fig.context.format(text)!r}"
            for fig, text, status in rows if status == "MISMATCH"]
     assert bad == []
@@ -22,7 +23,7 @@ def test_readme_figures_match_the_results_files():
 
 
 def test_a_changed_figure_is_caught():
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    readme = readme_tables.documents()
     rows = readme_tables.check(readme)
     fig, text, status = next(r for r in rows if r[2] == "ok")
     wrong = readme.replace(fig.context.format(text), fig.context.format("9" * len(text)))
