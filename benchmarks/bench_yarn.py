@@ -170,7 +170,7 @@ def noise_vs_spp(fabric, lighting, size, spp_list, model):
     rows = []
     for spp in spp_list:
         t = time.perf_counter()
-        st = yarns.render_stack(fabric, lighting, size, spp, model=model)
+        st = yarns.render_stack(yarns.Swatch(fabric, lighting, size, spp, model=model))
         wall = time.perf_counter() - t
         h = [srgb_encode(np.clip(XYZ_to_linear_srgb(st.xyz(sd, half=k)), 0, 1)) for k in (0, 1)]
         floor = compare_images(*h)["dE00"]["mean"] / math.sqrt(2)
@@ -204,8 +204,8 @@ def tune(reals, size, spp):
     out = {}
     for name, model in variants.items():
         t = time.perf_counter()
-        stacks = {(f, "scanner"): yarns.render_stack(f, "scanner", size, spp, model=model,
-                                                     half=5.0 if f == "jersey" else 3.0)
+        stacks = {(f, "scanner"): yarns.render_stack(yarns.Swatch(
+                      f, "scanner", size, spp, model=model, half=5.0 if f == "jersey" else 3.0))
                   for f in sorted(set(pairs.values()))}
         rows = statistics_rows(stacks, {k: v for k, v in reals.items() if k in pairs})
         out[name] = {"model": model.to_dict(), "seconds": time.perf_counter() - t,
@@ -242,7 +242,7 @@ def main(argv=None):
         for lighting in yarns.LIGHTINGS:
             half = 5.0 if fabric == "jersey" else 3.0
             t = time.perf_counter()
-            st = yarns.render_stack(fabric, lighting, size, spp, half=half)
+            st = yarns.render_stack(yarns.Swatch(fabric, lighting, size, spp, half=half))
             wall = time.perf_counter() - t
             stacks[(fabric, lighting)] = st
             t = time.perf_counter()
@@ -262,7 +262,7 @@ def main(argv=None):
     # The baseline: one ordinary spectral render of one dye, same size and samples.
     sd = reflectance_spectrum(cy.YARN_DYES["madder"])
     t = time.perf_counter()
-    yarns.render_direct("twill", "scanner", sd, size=size, spp=spp)
+    yarns.render_direct(yarns.Swatch("twill", "scanner", size=size, spp=spp), sd)
     direct = time.perf_counter() - t
     tw = cost["twill/scanner"]["stack_render_seconds"]
     n_dyes = len(cy.YARN_DYES)

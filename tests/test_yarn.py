@@ -155,7 +155,7 @@ def llvm(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def stack(llvm):
-    return yarns.render_stack("twill", "showroom", 20, 8, model=TINY, cache=llvm)
+    return yarns.render_stack(yarns.Swatch("twill", "showroom", 20, 8, model=TINY), cache=llvm)
 
 
 @pytest.mark.slow
@@ -163,14 +163,14 @@ def test_stack_interpolates_an_off_node_albedo_exactly(stack, llvm):
     # Same seed and spp as the stack's first half: the same paths, so a uniform albedo between
     # the nodes must come out as the Lagrange interpolation of the nodes' renders.
     r = 0.37
-    direct = yarns.render_direct("twill", "showroom", r, illuminant={"type": "uniform",
-                                                                      "value": 1.0},
-                                 size=20, spp=4, model=TINY, render_seed=0, cache=llvm)[..., 1]
+    direct = yarns.render_direct(yarns.Swatch("twill", "showroom", size=20, spp=4, model=TINY),
+                                 r, illuminant={"type": "uniform", "value": 1.0},
+                                 render_seed=0, cache=llvm)[..., 1]
     interp = np.einsum("k,khw->hw", yarns.lagrange_basis(stack.nodes, r), stack.halves[0])
     assert direct.mean() > 0.05
     np.testing.assert_allclose(interp, direct, rtol=1e-5, atol=1e-6)  # float32 sums; seeds: ~1
     # And the cache gives the same stack back without rendering.
-    again = yarns.render_stack("twill", "showroom", 20, 8, model=TINY, cache=llvm)
+    again = yarns.render_stack(yarns.Swatch("twill", "showroom", 20, 8, model=TINY), cache=llvm)
     np.testing.assert_array_equal(again.halves, stack.halves)
 
 
@@ -182,11 +182,11 @@ def test_stack_matches_a_direct_spectral_render_of_a_dye(llvm):
     from showroom.validate.compare import compare_images
 
     model = yarns.YarnModel(depth=2, fibres=3, plies=2)
-    st = yarns.render_stack("plain", "scanner", 16, 32, model=model, cache=llvm)
+    st = yarns.render_stack(yarns.Swatch("plain", "scanner", 16, 32, model=model), cache=llvm)
     sd = reflectance_spectrum(cy.YARN_DYES["madder"])
     via_stack = st.xyz(sd, "D65")
-    direct = yarns.render_direct("plain", "scanner", sd, "D65", size=16, spp=32, model=model,
-                                 render_seed=5, cache=llvm)
+    direct = yarns.render_direct(yarns.Swatch("plain", "scanner", size=16, spp=32, model=model),
+                                 sd, "D65", render_seed=5, cache=llvm)
     enc = [srgb_encode(np.clip(XYZ_to_linear_srgb(x), 0, 1)) for x in (via_stack, direct)]
     # Mean colours agree to well within a textile tolerance …
     lab = [XYZ_to_Lab(x.reshape(-1, 3).mean(0)) for x in (via_stack, direct)]

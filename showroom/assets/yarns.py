@@ -60,6 +60,7 @@ __all__ = [
     "LIGHTINGS",
     "YarnModel",
     "DEFAULT_MODEL",
+    "Swatch",
     "UNTUNED_MODEL",
     "yarn_centrelines",
     "fabric_fibres",
@@ -152,6 +153,20 @@ ALBEDO_CLASSES = 3
 POINTS_PER_PITCH = 16
 # Bumped whenever the generated geometry changes, so that cached curves and stacks are redone.
 GEOMETRY_VERSION = 2
+
+
+@dataclass(frozen=True)
+class Swatch:
+    """One rendered swatch: ``fabric`` (of :data:`FABRICS`) under ``lighting`` (of
+    :data:`LIGHTINGS`), a ``size`` × ``size`` picture at ``spp`` samples per pixel, of the yarn
+    ``model``, covering ``[−half, half]²`` pitches, its fibres placed by ``seed``."""
+    fabric: str
+    lighting: str
+    size: int = 64
+    spp: int = 64
+    model: YarnModel = DEFAULT_MODEL
+    half: float = 3.0
+    seed: int = 0
 
 
 # --- geometry -----------------------------------------------------------------------------------
@@ -380,12 +395,13 @@ def _scale_spectrum(spec: dict, k: float) -> dict:
     return {**spec, "values": ", ".join(f"{v:.8g}" for v in values)}
 
 
-def swatch_dict(fabric: str, lighting: str, size: int, spp: int, *, reflectance=None,
-                illuminant=None, model: YarnModel = DEFAULT_MODEL, half: float = 3.0,
-                seed: int = 0, cache: Path | None = None) -> dict:
+def swatch_dict(swatch: Swatch, *, reflectance=None, illuminant=None,
+                cache: Path | None = None) -> dict:
     """A Mitsuba scene dict of the swatch: ``reflectance`` a Mitsuba spectrum dict of the dye
     (default uniform 1), ``illuminant`` the lights' spectrum as a dict at luminance weight 1
     (default uniform 1).  Russian roulette is off so that paths do not depend on the albedo."""
+    fabric, lighting, size, spp = swatch.fabric, swatch.lighting, swatch.size, swatch.spp
+    model, half, seed = swatch.model, swatch.half, swatch.seed
     if lighting not in LIGHTINGS:
         raise InputError(f"unknown lighting {lighting!r}; choose one of: {', '.join(LIGHTINGS)}")
     cache = default_cache_dir() if cache is None else Path(cache)
@@ -497,16 +513,15 @@ class BounceStack:
         return coeffs / coeffs.sum()
 
 
-def _stack_key(fabric, lighting, size, spp, model, half, seed, variant) -> str:
-    text = json.dumps({"fabric": fabric, "lighting": lighting, "size": size, "spp": spp,
-                       "model": model.to_dict(), "half": half, "seed": seed, "variant": variant,
-                       "version": GEOMETRY_VERSION}, sort_keys=True)
+def _stack_key(swatch: Swatch, variant) -> str:
+    text = json.dumps({"fabric": swatch.fabric, "lighting": swatch.lighting,
+                       "size": int(swatch.size), "spp": int(swatch.spp),
+                       "model": swatch.model.to_dict(), "half": swatch.half, "seed": swatch.seed,
+                       "variant": variant, "version": GEOMETRY_VERSION}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def render_stack(fabric: str, lighting: str, size: int = 64, spp: int = 64, *,
-                 model: YarnModel = DEFAULT_MODEL, half: float = 3.0, seed: int = 0,
-                 variant: str | None = None, cache: Path | None = None,
+def render_stack(swatch: Swatch, *, variant: str | None = None, cache: Path | None = None,
                  use_cache: bool = True, on_render=None) -> BounceStack:
     """Render (or load from the cache) the bounce stack of a swatch: ``depth + 1`` renders at
     Chebyshev albedos, each in two halves of ``spp // 2`` samples with seeds ``2·seed`` and
@@ -515,12 +530,14 @@ def render_stack(fabric: str, lighting: str, size: int = 64, spp: int = 64, *,
     import time
 
 
+    fabric, lighting, size, spp = swatch.fabric, swatch.lighting, swatch.size, swatch.spp
+    model, half, seed = swatch.model, swatch.half, swatch.seed
     if int(spp) < 2:
         raise InputError("the bounce stack needs at least 2 samples per pixel (two halves)")
     variant = select_variant(variant)
     cache = default_cache_dir() if cache is None else Path(cache)
     nodes = chebyshev_nodes(model.depth + 1)
-    key = _stack_key(fabric, lighting, int(size), int(spp), model, half, seed, variant)
+    key = _stack_key(swatch, variant)
     path = cache / f"stack-{fabric}-{lighting}-{size}-{key}.npz"
     if use_cache and path.exists():
         with np.load(path) as z:
@@ -528,9 +545,8 @@ def render_stack(fabric: str, lighting: str, size: int = 64, spp: int = 64, *,
     halves = np.zeros((2, len(nodes), int(size), int(size)))
     seconds = 0.0
     for k, r in enumerate(nodes):
-        d = swatch_dict(fabric, lighting, size, spp // 2,
-                        reflectance={"type": "uniform", "value": float(r)}, model=model,
-                        half=half, seed=seed, cache=cache)
+        d = swatch_dict(replace(swatch, spp=spp // 2),
+                        reflectance={"type": "uniform", "value": float(r)}, cache=cache)
         scene = load_scene(d, variant)
         for h in range(2):
             t0 = time.perf_counter()
@@ -552,10 +568,8 @@ def render_stack(fabric: str, lighting: str, size: int = 64, spp: int = 64, *,
     return stack
 
 
-def render_direct(fabric: str, lighting: str, reflectance, illuminant="D65", size: int = 32,
-                  spp: int = 64, *, model: YarnModel = DEFAULT_MODEL, half: float = 3.0,
-                  seed: int = 0, render_seed: int = 0, variant: str | None = None,
-                  cache: Path | None = None) -> np.ndarray:
+def render_direct(swatch: Swatch, reflectance, illuminant="D65", *, render_seed: int = 0,
+                  variant: str | None = None, cache: Path | None = None) -> np.ndarray:
     """One ordinary spectral render of the swatch in a dye (the check of the stack): XYZ
     ``(H, W, 3)``, a white diffuser facing up at Y = 1."""
     select_variant(variant)
@@ -564,6 +578,5 @@ def render_direct(fabric: str, lighting: str, reflectance, illuminant="D65", siz
     else:
         refl = reflectance_dict(reflectance.wavelengths, reflectance.values)
     ill = illuminant_dict(illuminant, 1.0) if isinstance(illuminant, str) else illuminant
-    d = swatch_dict(fabric, lighting, size, spp, reflectance=refl, illuminant=ill, model=model,
-                    half=half, seed=seed, cache=cache)
-    return render_xyz(d, spp, seed=render_seed, progress=False, variant=variant)
+    d = swatch_dict(swatch, reflectance=refl, illuminant=ill, cache=cache)
+    return render_xyz(d, swatch.spp, seed=render_seed, progress=False, variant=variant)

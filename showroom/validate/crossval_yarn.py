@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from ..assets.yarns import DEFAULT_MODEL, render_stack
+from ..assets.yarns import DEFAULT_MODEL, Swatch, render_stack
 from ..colour.encoding import srgb_decode, srgb_encode
 from ..colour.spaces import XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ
 from ..io.spectrum_syntax import reflectance_spectrum
@@ -169,9 +169,9 @@ def yarn_experiment(settings, renderer=None, cache=None):
     for fabric in settings.yarn_fabrics:
         for lighting in settings.yarn_lightings:
             half = 5.0 if fabric == "jersey" else 3.0
-            stack = render_stack(fabric, lighting, n, spp, model=model, half=half,
-                                 seed=settings.seed, variant=settings.variant, cache=cache,
-                                 on_render=tick)
+            stack = render_stack(Swatch(fabric, lighting, n, spp, model=model, half=half,
+                                        seed=settings.seed),
+                                 variant=settings.variant, cache=cache, on_render=tick)
             key = f"{fabric}/{lighting}"
             x_lin = yarn_images(stack, src)[0]
             x_enc, x_clip = _encoded(x_lin)
