@@ -22,7 +22,7 @@ import colour
 import numpy as np
 from common import write_results
 
-from showroom.characterisation.display import characterise_display
+from showroom.characterisation.display import HoldOut, characterise_display
 
 GAIN = np.array([1.08, 1.05, 1.12])
 GAMMA = np.array([2.35, 2.20, 2.50])
@@ -111,7 +111,7 @@ def main() -> int:
         x_add = simulate(d_add, k)
         for model in ("gog", "lut"):
             for name, (dd, xx) in (("additive", (d_add, x_add)), ("load", (d, x))):
-                p = characterise_display(dd, xx, model, holdout_data=(d_test, truth))
+                p = characterise_display(dd, xx, model, holdout=HoldOut(data=(d_test, truth)))
                 h = p.errors["held_out"]
                 row[f"{model}_{name}_max"], row[f"{model}_{name}_mean"] = h["max"], h["mean"]
                 if name == "load":

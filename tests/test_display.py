@@ -21,6 +21,7 @@ from showroom.characterisation.display_profile import (
     save_display_profile,
 )
 from showroom.characterisation.display import (
+    HoldOut,
     characterise_display,
     evaluate_display,
     fit_display,
@@ -112,7 +113,7 @@ def test_gog_recovers_the_parameters_under_measurement_noise():
     # Noise 0.1 % + 0.005 cd/m²; over 20 seeds the estimates' standard deviation is ≤ 0.0053 in
     # gain and ≤ 0.020 in γ (measured here): the tolerances are about three of those.
     d = protocol()
-    profile = characterise_display(d, simulate(d), "gog", holdout=0.25, seed=0)
+    profile = characterise_display(d, simulate(d), "gog", holdout=HoldOut(0.25, seed=0))
     for c, curve in enumerate(profile.curves):
         assert curve.gain == pytest.approx(GAIN[c], abs=0.02)
         assert curve.offset == pytest.approx(OFFSET[c], abs=0.02)
@@ -157,8 +158,8 @@ def test_errors_are_ciede2000_relative_to_the_display_white():
 def test_lut_follows_an_s_shaped_curve_where_gog_cannot():
     d = protocol(steps=18)
     xyz = simulate(d, scalars=lcd_scalars)
-    gog = characterise_display(d, xyz, "gog", holdout=0.25, seed=3)
-    lut = characterise_display(d, xyz, "lut", holdout=0.25, seed=3)
+    gog = characterise_display(d, xyz, "gog", holdout=HoldOut(0.25, seed=3))
+    lut = characterise_display(d, xyz, "lut", holdout=HoldOut(0.25, seed=3))
     # Held-out ramp levels and mixtures: the LUT is at the noise floor, the power law far off.
     assert lut.errors["held_out"]["mean"] < 0.5
     assert gog.errors["held_out"]["mean"] > 2.0
@@ -442,7 +443,7 @@ def test_loaded_crt_random_patches_beat_plain_least_squares_gog(loaded, model):
     d, xyz, d_test, xyz_test = loaded
     plain = _plain_gog_max_dE00(d, xyz, d_test, xyz_test)
     assert plain > 0.4  # the additivity failure shows on random patches
-    profile = characterise_display(d, xyz, model, holdout_data=(d_test, xyz_test))
+    profile = characterise_display(d, xyz, model, holdout=HoldOut(data=(d_test, xyz_test)))
     held = profile.errors["held_out"]
     assert held["patches"] == 300 and held["mixtures"]["patches"] > 250
     assert held["max"] < 0.5 * plain
@@ -456,8 +457,8 @@ def test_loaded_crt_noise_free_is_recovered_exactly():
     d = loaded_protocol()
     rng = np.random.default_rng(4)
     d_test = rng.integers(0, 256, (100, 3)).astype(float)
-    profile = characterise_display(d, simulate_loaded(d, 0, 0), "gog",
-                                   holdout_data=(d_test, simulate_loaded(d_test, 0, 0)))
+    profile = characterise_display(d, simulate_loaded(d, 0, 0), "gog", holdout=HoldOut(
+        data=(d_test, simulate_loaded(d_test, 0, 0))))
     np.testing.assert_allclose(profile.loading, LOAD_K * BEAM_SHARE, atol=1e-6)
     got = np.array([[c.gain, c.gamma] for c in profile.curves])
     np.testing.assert_allclose(got, np.stack([GAIN, GAMMA], axis=1), atol=1e-6)
@@ -470,8 +471,8 @@ def test_loaded_crt_without_a_grey_ramp_is_additive_and_says_so(loaded):
     white = np.array([[255.0, 255, 255]])
     d2 = np.vstack([d[single], white])
     x2 = np.vstack([xyz[single], simulate_loaded(white, seed=3)])
-    additive = characterise_display(d2, x2, "gog", holdout_data=(d_test, xyz_test))
-    with_greys = characterise_display(d, xyz, "gog", holdout_data=(d_test, xyz_test))
+    additive = characterise_display(d2, x2, "gog", holdout=HoldOut(data=(d_test, xyz_test)))
+    with_greys = characterise_display(d, xyz, "gog", holdout=HoldOut(data=(d_test, xyz_test)))
     assert np.all(additive.loading == 0)
     assert any("darker than the sum of its primaries" in n and "grey ramp" in n
                for n in additive.notes)

@@ -23,6 +23,7 @@ from ..characterisation.chart import (
     sample_image,
 )
 from ..characterisation.display import (
+    HoldOut,
     characterise_display,
     classify_patches,
     read_display_measurements,
@@ -127,10 +128,11 @@ def run_display(args) -> int:
         h = read_display_measurements(args.holdout_file, args.bit_depth)
         held = (h.drive, h.xyz)
     try:
+        holdout = HoldOut(fraction=args.holdout, seed=args.seed, data=held,
+                          path=args.holdout_file)
         profile = characterise_display(meas.drive, meas.xyz, model, args.bit_depth,
-                                       holdout=args.holdout, holdout_data=held, seed=args.seed,
-                                       source=Path(args.measurements).name,
-                                       path=args.measurements, holdout_path=args.holdout_file)
+                                       holdout=holdout, source=Path(args.measurements).name,
+                                       path=args.measurements)
     except InputError as exc:
         raise exc.with_path(args.measurements)
     from dataclasses import replace

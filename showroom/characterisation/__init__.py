@@ -21,7 +21,7 @@ from .display_profile import (
     load_display_profile,
     save_display_profile,
 )
-from .display import characterise_display, fit_display, read_display_measurements
+from .display import HoldOut, characterise_display, fit_display, read_display_measurements
 
 __all__ = [
     "CAMERA_METHODS",
@@ -36,6 +36,7 @@ __all__ = [
     "sample_chart",
     "DISPLAY_MODELS",
     "DisplayProfile",
+    "HoldOut",
     "characterise_display",
     "fit_display",
     "load_display_profile",

@@ -84,6 +84,7 @@ __all__ = [
     "GREY_RAMP_LEVELS",
     "fit_display",
     "evaluate_display",
+    "HoldOut",
     "characterise_display",
 ]
 
@@ -284,13 +285,25 @@ def _lab_residual_fn(x_fit, white):
     return res
 
 
-def _fit_in_lab(model, d_fit, x_fit, white, top, matrix, black, curves, ramp_data, fit_load):
+@dataclass(frozen=True)
+class _Primaries:
+    """The linear part of the additive model (CIE 122-1996): full drive ``top``, the primaries'
+    ``matrix`` (columns: each channel's XYZ above black), ``black`` and the ``white`` errors are
+    judged against."""
+    top: int
+    matrix: np.ndarray
+    black: np.ndarray
+    white: np.ndarray
+
+
+def _fit_in_lab(model, d_fit, x_fit, primaries: _Primaries, curves, ramp_data, fit_load):
     """Refine the curves (GOG) and fit the load ``a`` (where ``fit_load``) by least squares on
     CIELAB differences of the training patches; returns ``(curves, a)``."""
     from scipy.optimize import least_squares
 
-    res_lab = _lab_residual_fn(x_fit, white)
-    xs = d_fit / top
+    matrix, black = primaries.matrix, primaries.black
+    res_lab = _lab_residual_fn(x_fit, primaries.white)
+    xs = d_fit / primaries.top
 
     def luts(a):
         out = []
@@ -362,29 +375,9 @@ def fit_display(drive: ArrayLike, xyz: ArrayLike, model: str = "gog",
         raise InputError("the full-drive patches do not give three independent primaries with "
                          "positive luminance above black", path)
     scalars = (x - black) @ np.linalg.inv(matrix).T
-    curves, fit_notes, crosstalk = [], [], 0.0
-    for c, ch in enumerate(CHANNELS):
-        ramp = sets.intermediate(c)
-        if ramp.size:
-            others = [k for k in range(3) if k != c]
-            crosstalk = max(crosstalk, float(np.abs(scalars[np.ix_(ramp, others)]).max()))
-        levels, means, _ = _ramp_levels(d[ramp, c], scalars[ramp, c])
-        _check_monotonic(np.concatenate([[0.0], levels, [top]]),
-                         np.concatenate([[0.0], means, [1.0]]), ch, path)
-        fit_rows = ramp[use[ramp]]
-        n_levels = np.unique(d[fit_rows, c]).size
-        if n_levels < MIN_RAMP_LEVELS:
-            held = "" if train is None else " after the hold-out"
-            raise InputError(f"too few patches: channel {ch} has {n_levels} ramp level(s) between "
-                             f"black and full drive{held}; at least {MIN_RAMP_LEVELS} are needed",
-                             path)
-        if model == "gog":
-            xs = np.concatenate([[0.0], d[fit_rows, c] / top, [1.0]])
-            curves.append(_fit_gog_channel(xs, np.concatenate([[0.0], scalars[fit_rows, c],
-                                                               [1.0]]), ch, path))
-        else:
-            lv, mn, cnt = _ramp_levels(d[fit_rows, c], scalars[fit_rows, c])
-            curves.append(_lut_channel(lv / top, mn, cnt))
+    curves, crosstalk = _channel_curves(model, d, scalars, sets, use, top,
+                                        held=train is not None, path=path)
+    fit_notes = []
     if crosstalk > 0.02:
         fit_notes.append(f"single-channel ramps drive the other channels' scalars up to "
                          f"{crosstalk:.3f}: the primaries' chromaticity is not constant, which "
@@ -397,33 +390,69 @@ def fit_display(drive: ArrayLike, xyz: ArrayLike, model: str = "gog",
     # The white the fit judges errors against: the measured one where a white patch exists.
     white_rows = np.flatnonzero(np.all(np.abs(d - top) < 1e-9, axis=1))
     white = x[white_rows].mean(axis=0) if white_rows.size else matrix.sum(axis=1) + black
+    primaries = _Primaries(top, matrix, black, white)
     ramp_data = []
     for c in range(3):
         fit_rows = sets.intermediate(c)[use[sets.intermediate(c)]]
         lv, mn, cnt = _ramp_levels(d[fit_rows, c], scalars[fit_rows, c])
         ramp_data.append((lv / top, mn, cnt))
-    curves, loading = _fit_in_lab(model, d[train_rows], x[train_rows], white, top, matrix, black,
-                                  curves, ramp_data, fit_load)
-    if fit_load:
-        fit_notes.append(
-            f"additivity failure modelled from the grey ramp ({greys.size} patches): the channels "
-            f"load each other (a = {np.round(loading, 4).tolist()}); the measured white is "
-            f"{100 * (1 - (white[1] - black[1]) / matrix[1].sum()):.2f} % darker than the sum "
-            "of its primaries")
-    elif white_rows.size:
-        gap = 1.0 - (white[1] - black[1]) / matrix[1].sum()
-        if abs(gap) > ADDITIVITY_NOTE:
-            fit_notes.append(
-                f"the white patch is {100 * abs(gap):.2f} % {'darker' if gap > 0 else 'brighter'}"
-                " than the sum of its primaries: the channels are not additive; measure a grey "
-                "ramp (R = G = B, at least "
-                f"{GREY_RAMP_LEVELS} levels) so that the fit can model the interaction")
+    curves, loading = _fit_in_lab(model, d[train_rows], x[train_rows], primaries, curves,
+                                  ramp_data, fit_load)
+    fit_notes += _additivity_notes(primaries, loading, greys.size if fit_load else None,
+                                   measured_white=bool(white_rows.size))
     profile = DisplayProfile(model=model, bit_depth=n, matrix=matrix, black=black,
                              curves=tuple(curves), source=source, notes=tuple(fit_notes),
                              loading=loading)
     errors = {"training": evaluate_display(profile, d[train_rows], x[train_rows]),
               "ramp_crosstalk": crosstalk}
     return replace(profile, errors=errors)
+
+
+def _channel_curves(model, d, scalars, sets: PatchSets, use, top, *, held: bool, path):
+    """Each channel's first curve from its single-channel ramp (the training rows ``use``) and
+    the largest scalar a ramp drives in the other channels (the crosstalk)."""
+    curves, crosstalk = [], 0.0
+    for c, ch in enumerate(CHANNELS):
+        ramp = sets.intermediate(c)
+        if ramp.size:
+            others = [k for k in range(3) if k != c]
+            crosstalk = max(crosstalk, float(np.abs(scalars[np.ix_(ramp, others)]).max()))
+        levels, means, _ = _ramp_levels(d[ramp, c], scalars[ramp, c])
+        _check_monotonic(np.concatenate([[0.0], levels, [top]]),
+                         np.concatenate([[0.0], means, [1.0]]), ch, path)
+        fit_rows = ramp[use[ramp]]
+        n_levels = np.unique(d[fit_rows, c]).size
+        if n_levels < MIN_RAMP_LEVELS:
+            after = " after the hold-out" if held else ""
+            raise InputError(f"too few patches: channel {ch} has {n_levels} ramp level(s) between "
+                             f"black and full drive{after}; at least {MIN_RAMP_LEVELS} are needed",
+                             path)
+        if model == "gog":
+            xs = np.concatenate([[0.0], d[fit_rows, c] / top, [1.0]])
+            curves.append(_fit_gog_channel(xs, np.concatenate([[0.0], scalars[fit_rows, c],
+                                                               [1.0]]), ch, path))
+        else:
+            lv, mn, cnt = _ramp_levels(d[fit_rows, c], scalars[fit_rows, c])
+            curves.append(_lut_channel(lv / top, mn, cnt))
+    return curves, crosstalk
+
+
+def _additivity_notes(primaries: _Primaries, loading, greys: int | None, *,
+                      measured_white: bool) -> list[str]:
+    """What the fit says about additivity: the load fitted from ``greys`` grey-ramp patches
+    (``None``: no load fitted), else how far a measured white is from the primaries' sum."""
+    white, black, matrix = primaries.white, primaries.black, primaries.matrix
+    gap = 1.0 - (white[1] - black[1]) / matrix[1].sum()
+    if greys is not None:
+        return [f"additivity failure modelled from the grey ramp ({greys} patches): the channels "
+                f"load each other (a = {np.round(loading, 4).tolist()}); the measured white is "
+                f"{100 * gap:.2f} % darker than the sum of its primaries"]
+    if measured_white and abs(gap) > ADDITIVITY_NOTE:
+        return [f"the white patch is {100 * abs(gap):.2f} % {'darker' if gap > 0 else 'brighter'}"
+                " than the sum of its primaries: the channels are not additive; measure a grey "
+                "ramp (R = G = B, at least "
+                f"{GREY_RAMP_LEVELS} levels) so that the fit can model the interaction"]
+    return []
 
 
 def evaluate_display(profile: DisplayProfile, drive: ArrayLike, xyz: ArrayLike) -> dict:
@@ -458,22 +487,30 @@ def _holdout_mask(d, sets: PatchSets, fraction: float, seed: int):
     return train, capped
 
 
-def characterise_display(drive: ArrayLike, xyz: ArrayLike, model: str = "gog",
-                         bit_depth: int | None = None, *, holdout: float = 0.25,
-                         holdout_data: tuple[ArrayLike, ArrayLike] | None = None, seed: int = 0,
-                         source: str = "", path: str | Path | None = None,
-                         holdout_path: str | Path | None = None) -> DisplayProfile:
-    """Fit a display model and measure its errors on patches held out of the fit.
+@dataclass(frozen=True)
+class HoldOut:
+    """Which patches :func:`characterise_display` keeps out of the fit to measure it: every
+    mixture and ``fraction`` (0 ≤ f < 1) of each channel's ramp levels, chosen at random with
+    ``seed``; or, with ``data`` (a pair of drive and XYZ arrays, e.g. a second measurement file,
+    read from ``path``), that whole set, the first file then being fitted entirely."""
+    fraction: float = 0.25
+    seed: int = 0
+    data: tuple[ArrayLike, ArrayLike] | None = None
+    path: str | Path | None = None
 
-    Held out: every mixture patch (never fitted) and ``holdout`` (a fraction, 0 ≤ f < 1) of each
-    channel's ramp levels chosen at random with ``seed``; or, with ``holdout_data`` (a pair of
-    drive and XYZ arrays, e.g. a second measurement file), that whole set, the first file then
-    being fitted entirely.  ``errors["held_out"]`` holds the ΔE00 statistics, split into
+
+def characterise_display(drive: ArrayLike, xyz: ArrayLike, model: str = "gog",
+                         bit_depth: int | None = None, *, holdout: HoldOut = HoldOut(),
+                         source: str = "", path: str | Path | None = None) -> DisplayProfile:
+    """Fit a display model and measure its errors on patches held out of the fit (``holdout``,
+    a :class:`HoldOut`).  ``errors["held_out"]`` holds the ΔE00 statistics, split into
     ``ramps`` and ``mixtures``.
     """
+    holdout_data, holdout_path, seed = holdout.data, holdout.path, holdout.seed
+    fraction = holdout.fraction
     d, x = _check_arrays(drive, xyz, path)
-    if not (0.0 <= float(holdout) < 1.0):
-        raise InputError(f"--holdout must be a fraction in [0, 1), not {holdout}")
+    if not (0.0 <= float(fraction) < 1.0):
+        raise InputError(f"--holdout must be a fraction in [0, 1), not {fraction}")
     n = infer_bit_depth(d, bit_depth, path)
     sets = classify_patches(d, n)
     notes = []
@@ -492,7 +529,7 @@ def characterise_display(drive: ArrayLike, xyz: ArrayLike, model: str = "gog",
         held = (hd, hx)
         how = "a separate measurement file"
     else:
-        train, capped = _holdout_mask(d, sets, float(holdout), seed)
+        train, capped = _holdout_mask(d, sets, float(fraction), seed)
         if capped:
             notes.append(f"hold-out reduced for channel(s) {', '.join(capped)} to keep "
                          f"{MIN_RAMP_LEVELS} ramp levels in the fit")
@@ -501,7 +538,7 @@ def characterise_display(drive: ArrayLike, xyz: ArrayLike, model: str = "gog",
         groups = {"ramps": (d[out_ramps], x[out_ramps]),
                   "mixtures": (d[sets.mixtures], x[sets.mixtures])}
         held = (d[~train], x[~train])
-        how = (f"{100 * float(holdout):g} % of the ramp levels (seed {seed}) and all mixtures")
+        how = (f"{100 * float(fraction):g} % of the ramp levels (seed {seed}) and all mixtures")
     held_out = evaluate_display(profile, *held)
     held_out["selection"] = how
     for key, (gd, gx) in groups.items():
