@@ -19,7 +19,7 @@ from showroom.perception.experiment_answers import (
     validate_submission,
 )
 from showroom.perception.experiment_analysis import analyse_experiment
-from showroom.perception.experiment import generate_experiment, load_design
+from showroom.perception.experiment import ExperimentOptions, generate_experiment, load_design
 
 # ISO 105-A02 §2.4: step ΔE*ab and its tolerance (the standard's table, written out here).
 A02_TOLERANCE = {0.0: 0.2, 0.8: 0.2, 1.7: 0.3, 2.5: 0.35, 3.4: 0.4, 4.8: 0.5, 6.8: 0.6,
@@ -30,9 +30,9 @@ A02_TOLERANCE = {0.0: 0.2, 0.8: 0.2, 1.7: 0.3, 2.5: 0.35, 3.4: 0.4, 4.8: 0.5, 6.
 def small(tmp_path_factory):
     """Two centres × flat and two weaves × ΔL* ±5, 40-pixel patches."""
     folder = tmp_path_factory.mktemp("exp") / "small"
-    design = generate_experiment(folder, centres=["grey", "red"],
-                                 textures=["flat", "plain@0.5", "twill@1.5"], repeats=2, seed=5,
-                                 size=40, observers=["A1"], blank_ms=0)
+    design = generate_experiment(folder, ExperimentOptions(
+        centres=["grey", "red"], textures=["flat", "plain@0.5", "twill@1.5"], repeats=2, seed=5,
+        size=40, observers=["A1"], blank_ms=0))
     return folder, design
 
 
@@ -40,7 +40,8 @@ def small(tmp_path_factory):
 def full(tmp_path_factory):
     """All five centres and the default textures at 48 pixels (for the simulated observers)."""
     folder = tmp_path_factory.mktemp("exp") / "full"
-    return folder, generate_experiment(folder, repeats=2, seed=3, size=48, blank_ms=0)
+    return folder, generate_experiment(folder, ExperimentOptions(repeats=2, seed=3, size=48,
+                                                             blank_ms=0))
 
 
 def _displayed_Lab(path):
@@ -135,8 +136,8 @@ def test_texture_strength_rises_with_the_weave_strength(small):
 def test_light_centre_strength_is_lowered_to_stay_in_gamut(tmp_path):
     from showroom.colour.spaces import Lab_to_linear_srgb
 
-    design = generate_experiment(tmp_path / "y", centres=["yellow"], textures=["flat",
-                                 "twill@1"], size=32, blank_ms=0)
+    design = generate_experiment(tmp_path / "y", ExperimentOptions(
+        centres=["yellow"], textures=["flat", "twill@1"], size=32, blank_ms=0))
     s = design["textures"]["twill"]["strength_by_centre"]["yellow"]
     assert 0 < s < 1
     assert any("yellow × twill: strength lowered" in n for n in design["notes"])
@@ -152,16 +153,17 @@ def test_generation_refuses_bad_input(tmp_path):
     busy.mkdir()
     (busy / "keep.txt").write_text("answers")
     with pytest.raises(InputError, match="not empty"):
-        generate_experiment(busy, size=32)
+        generate_experiment(busy, ExperimentOptions(size=32))
     assert sorted(p.name for p in busy.iterdir()) == ["keep.txt"]
     with pytest.raises(InputError, match="exactly one 'flat'"):
-        generate_experiment(tmp_path / "a", textures=["twill"], size=32)
+        generate_experiment(tmp_path / "a", ExperimentOptions(textures=["twill"], size=32))
     with pytest.raises(InputError, match="unknown weave"):
-        generate_experiment(tmp_path / "b", textures=["flat", "tweed"], size=32)
+        generate_experiment(tmp_path / "b", ExperimentOptions(textures=["flat", "tweed"],
+                                                                  size=32))
     with pytest.raises(InputError, match="unknown colour centre"):
-        generate_experiment(tmp_path / "c", centres=["mauve"], size=32)
+        generate_experiment(tmp_path / "c", ExperimentOptions(centres=["mauve"], size=32))
     with pytest.raises(InputError, match="outside 0-100"):
-        generate_experiment(tmp_path / "d", centres=["pale=98,0,0"], size=32)
+        generate_experiment(tmp_path / "d", ExperimentOptions(centres=["pale=98,0,0"], size=32))
     assert not any(p.name != "busy" for p in tmp_path.iterdir())
 
 

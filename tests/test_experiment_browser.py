@@ -38,11 +38,12 @@ def browser():
 @pytest.fixture
 def served(tmp_path):
     from showroom.app.cmd_experiment import make_server
-    from showroom.perception.experiment import generate_experiment
+    from showroom.perception.experiment import ExperimentOptions, generate_experiment
 
     expdir = tmp_path / "exp"
-    design = generate_experiment(expdir, centres=["grey", "red"], textures=["flat", "twill@1"],
-                                 repeats=2, seed=11, size=48, blank_ms=0)
+    design = generate_experiment(expdir, ExperimentOptions(
+        centres=["grey", "red"], textures=["flat", "twill@1"], repeats=2, seed=11, size=48,
+        blank_ms=0))
     server = make_server(expdir, "127.0.0.1", 0)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()

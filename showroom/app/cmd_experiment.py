@@ -13,7 +13,12 @@ import logging
 from pathlib import Path
 
 from ..errors import InputError
-from ..perception.experiment import DEFAULT_TEXTURES, generate_experiment, load_design
+from ..perception.experiment import (
+    DEFAULT_TEXTURES,
+    ExperimentOptions,
+    generate_experiment,
+    load_design,
+)
 from ..perception.experiment_analysis import analyse_experiment, write_experiment_plots
 from ..perception.experiment_answers import load_all_answers
 from .common import print_json, progress, square_size
@@ -91,11 +96,13 @@ def run_generate(args) -> int:
     if args.centres:
         # NAME=L/a/b on the command line (commas separate centres)
         centres = [c.replace("/", ",") for c in _split(args.centres)]
+    options = ExperimentOptions(
+        centres=centres, textures=_split(args.textures), steps=steps, repeats=args.repeats,
+        seed=args.seed, size=args.size, yarn_px=args.yarn_px, grade_step=args.grade_step,
+        observers=_split(args.observers), blank_ms=args.blank_ms)
     design = generate_experiment(
-        args.output, display=profile, display_source=Path(args.display).name if args.display
-        else "", centres=centres, textures=_split(args.textures), steps=steps,
-        repeats=args.repeats, seed=args.seed, size=args.size, yarn_px=args.yarn_px,
-        grade_step=args.grade_step, observers=_split(args.observers), blank_ms=args.blank_ms,
+        args.output, options, display=profile,
+        display_source=Path(args.display).name if args.display else "",
         progress=lambda jobs: progress(jobs, desc="stimuli"),
     )
     for note in design["notes"]:

@@ -83,6 +83,7 @@ __all__ = [
     "parse_texture",
     "parse_centres",
     "allowed_grades",
+    "ExperimentOptions",
     "generate_experiment",
     "load_design",
 ]
@@ -292,84 +293,60 @@ def _design_id(design: dict) -> str:
     return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
+@dataclass(frozen=True)
+class ExperimentOptions:
+    """What an experiment shows and how: ``centres`` a dict name → CIELAB or names
+    (:func:`parse_centres`; ``None``: all built-in centres); ``textures`` texture specs or their
+    text (:func:`parse_texture`); ``steps`` the ``|ΔL*|`` of the pairs (each gives a lighter and
+    a darker sample); ``repeats`` sittings per observer; ``seed`` of the weaves and the trial
+    orders; ``size`` the patch side in pixels; ``yarn_px`` the weave's yarn pitch in pixels;
+    ``grade_step`` between the grades offered; ``observers`` ids whose trial orders are written
+    into the design (any other id gets its order from the seed when it starts); ``blank_ms``
+    the blank screen between trials."""
+    centres: Iterable[str] | dict | None = None
+    textures: Sequence[str | TextureSpec] = DEFAULT_TEXTURES
+    steps: Sequence[float] = DEFAULT_STEPS
+    repeats: int = 2
+    seed: int = 0
+    size: int = 160
+    yarn_px: float = 10.0
+    grade_step: float = 0.5
+    observers: Iterable[str] = ()
+    blank_ms: int = 500
+
+
 def generate_experiment(
     folder: str | Path,
+    options: ExperimentOptions = ExperimentOptions(),
     *,
     display: Any = None,
     display_source: str = "",
-    centres: Iterable[str] | None = None,
-    textures: Sequence[str] = DEFAULT_TEXTURES,
-    steps: Sequence[float] = DEFAULT_STEPS,
-    repeats: int = 2,
-    seed: int = 0,
-    size: int = 160,
-    yarn_px: float = 10.0,
-    grade_step: float = 0.5,
-    observers: Iterable[str] = (),
-    blank_ms: int = 500,
     progress: Callable[..., Any] | None = None,
 ) -> dict:
     """Write an experiment into ``folder`` (new or empty) and return its design.
 
     ``folder`` receives ``design.json``, ``images/`` (8-bit PNG drive values: ``std_*`` standards,
     ``smp_*`` samples, ``grey_*`` grey-scale pairs), the page (``index.html``, ``app.js``,
-    ``style.css``) and an empty ``answers/``.  ``display`` is a
-    :class:`~showroom.characterisation.display.DisplayProfile` (``None``: sRGB, with a note);
-    ``centres`` a dict name → CIELAB or names (:func:`parse_centres`); ``textures`` texture
-    specs or their text (:func:`parse_texture`); ``steps`` the ``|ΔL*|`` of the pairs (each gives
-    a lighter and a darker sample); ``observers`` ids whose trial orders are written into the
-    design (any other id gets its order from the seed when it starts).  Everything is built in a
-    temporary folder beside ``folder`` and renamed into place at the end.
+    ``style.css``) and an empty ``answers/``.  ``options`` (:class:`ExperimentOptions`) says what
+    it shows; ``display`` is a :class:`~showroom.characterisation.display.DisplayProfile`
+    (``None``: sRGB, with a note).  Everything is built in a temporary folder beside ``folder``
+    and renamed into place at the end.
     """
     folder = Path(folder)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
         raise InputError("the experiment folder exists and is not empty; choose a new one "
                          "(answers already collected are never overwritten)", folder)
-    if int(repeats) != repeats or not 1 <= repeats <= 10:
-        raise InputError(f"repeats must be a whole number 1-10, not {repeats!r}")
-    if int(size) != size or not 16 <= size <= 2048:
-        raise InputError(f"the patch size must be 16-2048 pixels, not {size!r}")
-    if int(blank_ms) != blank_ms or not 0 <= blank_ms <= 10000:
-        raise InputError(f"the blank interval must be 0-10000 ms, not {blank_ms!r}")
-    grades = allowed_grades(grade_step)
-    centre_labs = centres if isinstance(centres, dict) else parse_centres(centres)
-    specs = [t if isinstance(t, TextureSpec) else parse_texture(t) for t in textures]
-    ids = [t.id for t in specs]
-    if len(set(ids)) != len(ids):
-        raise InputError(f"textures {', '.join(ids)}: an id is used twice; name them ID=PATTERN")
-    if sum(t.flat for t in specs) != 1:
-        raise InputError("the textures must include exactly one 'flat' (the solid reference "
-                         "pair that K_W (6.8) divides by)")
-    try:
-        step_values = sorted({float(s) for s in steps}, reverse=True)
-    except (TypeError, ValueError):
-        raise InputError("the ΔL* steps must be numbers") from None
-    if not step_values or not all(math.isfinite(s) and 0 < s <= 20 for s in step_values):
-        raise InputError("each ΔL* step must be a number in (0, 20]")
-    for name in observers:
-        validate_observer(name)
+    grades, centre_labs, specs, step_values = _checked(options)
+    observers = list(options.observers)
     screen = SRGBScreen() if display is None else ProfileScreen(display, display_source)
-    builtin = [c for c, v in centre_labs.items()
-               if tuple(v) == COLOUR_CENTRES_LAB.get(c)]
-    notes = []
-    if builtin:
-        notes.append(f"colour centres {', '.join(builtin)}: {COLOUR_CENTRES_SOURCE}")
-    if len(builtin) < len(centre_labs):
-        notes.append("colour centres " + ", ".join(c for c in centre_labs if c not in builtin)
-                     + ": CIELAB given by the user")
-    if display is None:
-        notes.append(screen.describe()["note"])
-    notes.append("drive values reach the screen unchanged only without browser colour "
-                 "management: run Chromium with --force-color-profile=srgb (or the OS with no "
-                 "display profile) during the experiment")
-
-
+    notes = _screen_notes(centre_labs, screen, sRGB=display is None)
+    size, seed = options.size, options.seed
     weaves = {}
     for k, t in enumerate(specs):
         if not t.flat:  # standard and sample are two pieces of the same cloth: two seeds
             weaves[t.id] = tuple(
-                weave_maps(t.pattern, (size, size), yarn_px=yarn_px, seed=seed + 1000 * k + j)
-                .alpha for j in (0, 1))
+                weave_maps(t.pattern, (size, size), yarn_px=options.yarn_px,
+                           seed=seed + 1000 * k + j).alpha for j in (0, 1))
 
     parent = folder.parent
     parent.mkdir(parents=True, exist_ok=True)
@@ -377,21 +354,20 @@ def generate_experiment(
     try:
         (stage / "images").mkdir()
         (stage / "answers").mkdir()
-        design = _build(stage, screen, centre_labs, specs, weaves, step_values, grades, size,
-                        progress)
+        design = _build(stage, screen, centre_labs, specs, weaves, step_values, size, progress)
         design.update({
             "format": EXPERIMENT_FORMAT,
             "version": 1,
             "generator": f"showroom {__version__} (showroom.perception.experiment)",
             "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "seed": int(seed),
-            "repeats": int(repeats),
-            "grade_step": float(grade_step),
+            "repeats": int(options.repeats),
+            "grade_step": float(options.grade_step),
             "grades": grades,
             "grade_labels": [_grade_label(g) for g in grades],
-            "blank_ms": int(blank_ms),
+            "blank_ms": int(options.blank_ms),
             "patch_px": int(size),
-            "yarn_px": float(yarn_px),
+            "yarn_px": float(options.yarn_px),
             "screen": screen.describe(),
             "notes": notes + design.pop("_notes"),
         })
@@ -403,23 +379,77 @@ def generate_experiment(
             "seed": int(seed),
             "orders": {name: trial_order(design, name) for name in observers},
         }
-        from ..io.jsonio import write_json
-
-        write_json(stage / "design.json", design)
-        for name in WEB_FILES:
-            shutil.copyfile(_WEB_DIR / name, stage / name)
-        if folder.exists():
-            folder.rmdir()  # empty, checked above
-        os.replace(stage, folder)
+        _write_folder(stage, design, folder)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
     return design
 
 
-def _build(stage: Path, screen, centre_labs, specs, weaves, steps, grades, size, progress) -> dict:
+def _checked(options: ExperimentOptions):
+    """The options checked: ``(grades, centre CIELAB by name, texture specs, ΔL* steps largest
+    first)``; bad values raise :class:`InputError`."""
+    repeats, size, blank_ms = options.repeats, options.size, options.blank_ms
+    if int(repeats) != repeats or not 1 <= repeats <= 10:
+        raise InputError(f"repeats must be a whole number 1-10, not {repeats!r}")
+    if int(size) != size or not 16 <= size <= 2048:
+        raise InputError(f"the patch size must be 16-2048 pixels, not {size!r}")
+    if int(blank_ms) != blank_ms or not 0 <= blank_ms <= 10000:
+        raise InputError(f"the blank interval must be 0-10000 ms, not {blank_ms!r}")
+    grades = allowed_grades(options.grade_step)
+    centres = options.centres
+    centre_labs = centres if isinstance(centres, dict) else parse_centres(centres)
+    specs = [t if isinstance(t, TextureSpec) else parse_texture(t) for t in options.textures]
+    ids = [t.id for t in specs]
+    if len(set(ids)) != len(ids):
+        raise InputError(f"textures {', '.join(ids)}: an id is used twice; name them ID=PATTERN")
+    if sum(t.flat for t in specs) != 1:
+        raise InputError("the textures must include exactly one 'flat' (the solid reference "
+                         "pair that K_W (6.8) divides by)")
+    try:
+        step_values = sorted({float(s) for s in options.steps}, reverse=True)
+    except (TypeError, ValueError):
+        raise InputError("the ΔL* steps must be numbers") from None
+    if not step_values or not all(math.isfinite(s) and 0 < s <= 20 for s in step_values):
+        raise InputError("each ΔL* step must be a number in (0, 20]")
+    for name in options.observers:
+        validate_observer(name)
+    return grades, centre_labs, specs, step_values
 
+
+def _screen_notes(centre_labs, screen, *, sRGB: bool) -> list[str]:
+    """Where the centres come from and what the screen needs during the experiment."""
+    builtin = [c for c, v in centre_labs.items()
+               if tuple(v) == COLOUR_CENTRES_LAB.get(c)]
     notes = []
+    if builtin:
+        notes.append(f"colour centres {', '.join(builtin)}: {COLOUR_CENTRES_SOURCE}")
+    if len(builtin) < len(centre_labs):
+        notes.append("colour centres " + ", ".join(c for c in centre_labs if c not in builtin)
+                     + ": CIELAB given by the user")
+    if sRGB:
+        notes.append(screen.describe()["note"])
+    notes.append("drive values reach the screen unchanged only without browser colour "
+                 "management: run Chromium with --force-color-profile=srgb (or the OS with no "
+                 "display profile) during the experiment")
+    return notes
+
+
+def _write_folder(stage: Path, design: dict, folder: Path) -> None:
+    """The design and the page into the staged folder, then the stage renamed to ``folder``."""
+    from ..io.jsonio import write_json
+
+    write_json(stage / "design.json", design)
+    for name in WEB_FILES:
+        shutil.copyfile(_WEB_DIR / name, stage / name)
+    if folder.exists():
+        folder.rmdir()  # empty, checked above
+    os.replace(stage, folder)
+
+
+def _build(stage: Path, screen, centre_labs, specs, weaves, steps, size, progress) -> dict:
+    """The stimuli written into ``stage/images`` and the design's records of them."""
+    notes: list[str] = []
 
     def write(name: str, codes: np.ndarray) -> str:
         write_image(stage / "images" / name, codes, bit_depth="uint8", encoding="srgb")
@@ -431,62 +461,86 @@ def _build(stage: Path, screen, centre_labs, specs, weaves, steps, grades, size,
     pairs = []
     jobs = [(c, t) for c in centre_labs for t in specs]
     for centre, t in (jobs if progress is None else progress(jobs)):
-        lab0 = np.asarray(centre_labs[centre], dtype=np.float64)
-        samples = [(d, lab0 + np.array([d, 0.0, 0.0])) for s in steps for d in (s, -s)]
-        for d, lab in samples:
-            if not 0 <= lab[0] <= 100:
-                raise InputError(f"centre {centre}: L* {lab[0]:g} of the ΔL* {d:+g} sample lies "
-                                 "outside 0-100")
-        if t.flat:
-            alphas = (np.ones((size, size)), np.ones((size, size)))
-            strength = 0.0
-        else:
-            strength = _fitting_strength(screen, [lab0] + [lab for _, lab in samples],
-                                         weaves[t.id], t.strength)
-            if strength < t.strength:
-                notes.append(f"{centre} × {t.id}: strength lowered from {t.strength:g} to "
-                             f"{strength:.3f} to keep the lightest pixels in the screen's gamut")
-            alphas = tuple(_alpha_at_strength(a, strength) for a in weaves[t.id])
-        codes, clipped, shown0 = _patch(screen, lab0, alphas[0])
-        standard = {"Lab": lab0.tolist(), "image": write(f"std_{centre}_{t.id}.png", codes),
-                    "displayed_Lab": shown0.tolist(), "clipped_pixels": clipped,
-                    "W_Y": _W_Y(codes)}
-        entry = textures[t.id]
-        entry["strength_by_centre"][centre] = strength
-        entry["W_Y_by_centre"][centre] = standard["W_Y"]
-        for d, lab in samples:
-            # A uniform sample is placed against the standard as displayed (8-bit codes would
-            # otherwise put the pair's difference up to ±0.3 off); a textured patch's mean is
-            # already within ~0.002 of its target, its pixels' rounding averaging out.
-            target = shown0 + (lab - lab0) if t.flat else lab
-            codes, clipped_s, shown = _patch(screen, target, alphas[1])
-            tag = _step_tag(d)
-            sample = {"Lab": lab.tolist(),
-                      "image": write(f"smp_{centre}_{t.id}_{tag}.png", codes),
-                      "displayed_Lab": shown.tolist(), "clipped_pixels": clipped_s,
-                      "W_Y": _W_Y(codes)}
-            if clipped or clipped_s:
-                notes.append(f"{centre} × {t.id} ΔL* {d:+g}: {clipped + clipped_s} pixel(s) "
-                             "outside the screen's gamut, clipped")
-            pairs.append({
-                "id": f"{centre}-{t.id}-{tag}",
-                "centre": centre,
-                "texture": t.id,
-                "delta_L": float(d),
-                "W_Y": standard["W_Y"],
-                "standard": standard,
-                "sample": sample,
-                "delta_E": _delta_E(lab0, lab),
-                "delta_E_displayed": _delta_E(shown0, shown),
-            })
+        cloth = (np.ones((size, size)), np.ones((size, size))) if t.flat else weaves[t.id]
+        pairs += _centre_pairs(screen, centre, np.asarray(centre_labs[centre], dtype=np.float64),
+                               t, cloth, steps, write, textures[t.id], notes)
     for entry in textures.values():
         entry["W_Y"] = float(np.mean(list(entry["W_Y_by_centre"].values())))
+    bg_codes, _, bg_shown = _patch(screen, np.asarray(BACKGROUND_LAB), np.ones((1, 1)))
+    return {
+        "centres": {c: {"Lab": list(v)} for c, v in centre_labs.items()},
+        "centres_source": COLOUR_CENTRES_SOURCE,
+        "Lab_reference": "CIELAB relative to the screen's white",
+        "textures": textures,
+        "steps": steps,
+        "pairs": pairs,
+        "grey_scale": _grey_scale(screen, size, write),
+        "background": {"Lab": list(BACKGROUND_LAB), "drive": bg_codes[0, 0].tolist(),
+                       "displayed_Lab": bg_shown.tolist()},
+        "_notes": notes,
+    }
 
+
+def _centre_pairs(screen, centre, lab0, t, cloth, steps, write, entry, notes) -> list:
+    """The standard of one centre in one texture and its samples ``±step`` in L*, written
+    (``cloth`` the two pieces' weave α maps, ones for the flat texture); the texture's ``entry``
+    gets the strength and W_Y used, ``notes`` what was lowered or clipped."""
+    samples = [(d, lab0 + np.array([d, 0.0, 0.0])) for s in steps for d in (s, -s)]
+    for d, lab in samples:
+        if not 0 <= lab[0] <= 100:
+            raise InputError(f"centre {centre}: L* {lab[0]:g} of the ΔL* {d:+g} sample lies "
+                             "outside 0-100")
+    if t.flat:
+        alphas = cloth
+        strength = 0.0
+    else:
+        strength = _fitting_strength(screen, [lab0] + [lab for _, lab in samples],
+                                     cloth, t.strength)
+        if strength < t.strength:
+            notes.append(f"{centre} × {t.id}: strength lowered from {t.strength:g} to "
+                         f"{strength:.3f} to keep the lightest pixels in the screen's gamut")
+        alphas = tuple(_alpha_at_strength(a, strength) for a in cloth)
+    codes, clipped, shown0 = _patch(screen, lab0, alphas[0])
+    standard = {"Lab": lab0.tolist(), "image": write(f"std_{centre}_{t.id}.png", codes),
+                "displayed_Lab": shown0.tolist(), "clipped_pixels": clipped,
+                "W_Y": _W_Y(codes)}
+    entry["strength_by_centre"][centre] = strength
+    entry["W_Y_by_centre"][centre] = standard["W_Y"]
+    pairs = []
+    for d, lab in samples:
+        # A uniform sample is placed against the standard as displayed (8-bit codes would
+        # otherwise put the pair's difference up to ±0.3 off); a textured patch's mean is
+        # already within ~0.002 of its target, its pixels' rounding averaging out.
+        target = shown0 + (lab - lab0) if t.flat else lab
+        codes, clipped_s, shown = _patch(screen, target, alphas[1])
+        tag = _step_tag(d)
+        sample = {"Lab": lab.tolist(),
+                  "image": write(f"smp_{centre}_{t.id}_{tag}.png", codes),
+                  "displayed_Lab": shown.tolist(), "clipped_pixels": clipped_s,
+                  "W_Y": _W_Y(codes)}
+        if clipped or clipped_s:
+            notes.append(f"{centre} × {t.id} ΔL* {d:+g}: {clipped + clipped_s} pixel(s) "
+                         "outside the screen's gamut, clipped")
+        pairs.append({
+            "id": f"{centre}-{t.id}-{tag}",
+            "centre": centre,
+            "texture": t.id,
+            "delta_L": float(d),
+            "W_Y": standard["W_Y"],
+            "standard": standard,
+            "sample": sample,
+            "delta_E": _delta_E(lab0, lab),
+            "delta_E_displayed": _delta_E(shown0, shown),
+        })
+    return pairs
+
+
+def _grey_scale(screen, size, write) -> dict:
+    """The ISO 105-A02 grey-scale pairs, written, and their record."""
     grey = []
     chip = max(8, size // 3)
     # L* of the reference chip, Y/Y_n = 0.12 (CIE 15:2004 eq. 8.1; above the 0.008856 knee).
     l_ref = 116.0 * GREY_SCALE_REFERENCE_Y ** (1.0 / 3.0) - 16.0
-
     for step in ISO_105_A02_STEPS:
         ref = np.array([l_ref, 0.0, 0.0])
         ca, _, shown_a = _patch(screen, ref, np.ones((chip, chip)))
@@ -504,23 +558,11 @@ def _build(stage: Path, screen, centre_labs, specs, weaves, steps, grades, size,
             "delta_E_displayed": float(_delta_E(shown_a, shown_b)["CIE 1976"]),
             "image": write(f"grey_{step.label}.png", np.concatenate([ca, cb], axis=1)),
         })
-    bg_codes, _, bg_shown = _patch(screen, np.asarray(BACKGROUND_LAB), np.ones((1, 1)))
-    return {
-        "centres": {c: {"Lab": list(v)} for c, v in centre_labs.items()},
-        "centres_source": COLOUR_CENTRES_SOURCE,
-        "Lab_reference": "CIELAB relative to the screen's white",
-        "textures": textures,
-        "steps": steps,
-        "pairs": pairs,
-        "grey_scale": {"source": ISO_105_A02_SOURCE,
-                       "reference_Y": GREY_SCALE_REFERENCE_Y,
-                       "reference_L": l_ref,
-                       "chip_px": chip,
-                       "pairs": grey},
-        "background": {"Lab": list(BACKGROUND_LAB), "drive": bg_codes[0, 0].tolist(),
-                       "displayed_Lab": bg_shown.tolist()},
-        "_notes": notes,
-    }
+    return {"source": ISO_105_A02_SOURCE,
+            "reference_Y": GREY_SCALE_REFERENCE_Y,
+            "reference_L": l_ref,
+            "chip_px": chip,
+            "pairs": grey}
 
 
 def load_design(folder: str | Path) -> dict:
