@@ -245,3 +245,21 @@ def test_crossval_export_and_batch_outputs_follow_their_schemas(run, cache, tmp_
     sheet = (tmp_path / "b" / "index.html").read_text(encoding="utf-8")
     links = re.findall(r"(?:href|src)=['\"]([^'\"#]+)['\"]", sheet)
     assert links and all((tmp_path / "b" / s).is_file() for s in links), links
+
+
+def test_the_profile_adds_up(run):
+    """results.json's profile: every stage timed, the render stage's parts within it, Mitsuba's
+    sampling within the parts, and the stages within the whole run."""
+    out, results, _, _ = run
+    p = results["profile"]
+    stages = p["stages"]
+    assert set(stages) >= {"load", "recolour", "render", "crossval", "export", "report"}
+    render = stages["render"]
+    parts = {k: v for k, v in render.items() if k != "total"}
+    assert set(parts) == {"masks", "mitsuba_scene", "mitsuba_compile", "mitsuba_sampling",
+                          "preview", "writing"}
+    assert all(v >= 0 for v in parts.values())
+    assert sum(parts.values()) == pytest.approx(render["total"], abs=0.01)
+    assert 0 < p["mitsuba_sampling_s"] == parts["mitsuba_sampling"]
+    flat = sum(v["total"] if isinstance(v, dict) else v for v in stages.values())
+    assert flat <= p["total_s"] + 0.01 and p["total_s"] == results["seconds"]

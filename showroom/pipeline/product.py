@@ -27,6 +27,7 @@ The folder is built beside its destination and renamed into place at the end
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import shutil
@@ -34,6 +35,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Iterator, Mapping
 from typing import Any, Callable
 
 import numpy as np
@@ -114,6 +116,35 @@ class _Progress:
         self.bar.close()
 
 
+class _StageClock:
+    """Wall seconds of each stage of a run, and the profile ``results.json`` keeps of them."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    @contextlib.contextmanager
+    def __call__(self, stage: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - t0
+
+    def profile(self, grid: Mapping[str, float], total: float) -> dict:
+        """``stages``: each stage's seconds, the render stage split into its parts (masks, Mitsuba
+        scene building and loading, compilation, sampling, previews, and the rest: writing the
+        images and noise floors); ``mitsuba_sampling_s`` and ``share_sampling`` (of the whole
+        run), what a run costs beyond its samples."""
+        stages = {k: round(v, 3) for k, v in self.seconds.items()}
+        render = self.seconds.get("render", 0.0)
+        parts = {k: round(v, 3) for k, v in grid.items()}
+        parts["writing"] = round(max(render - sum(grid.values()), 0.0), 3)
+        stages["render"] = {"total": round(render, 3), **parts}
+        sampling = float(grid.get("mitsuba_sampling", 0.0))
+        return {"stages": stages, "total_s": total, "mitsuba_sampling_s": round(sampling, 3),
+                "share_sampling": round(sampling / total, 3) if total > 0 else None}
+
+
 def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
                 progress: bool | Callable | None = None) -> dict:
     """Run the whole flow (module docstring) and return the content of ``results.json``.
@@ -147,9 +178,12 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
             raise InputError("the output folder would overwrite an input; choose another -o", out)
     assets = Path(options.assets) if options.assets is not None else cache_root()
     w, h = options.size
-    setup = load_product(product, assets, part=options.part, photo=options.photo,
-                         tile_size=options.tile_size, mask=options.mask, regions=options.regions,
-                         region=options.region, variant=options.variant, aspect=w / h)
+    clock = _StageClock()
+    with clock("load"):  # the product, its part and its region
+        setup = load_product(product, assets, part=options.part, photo=options.photo,
+                             tile_size=options.tile_size, mask=options.mask,
+                             regions=options.regions, region=options.region,
+                             variant=options.variant, aspect=w / h)
     if want_variants:
         if not setup.variants:
             raise InputError("has no KHR_materials_variants variants to cross-validate; give "
@@ -158,21 +192,27 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
         cws = {v: None for v in setup.variants}
     tmp = prepare_output(out, RESULTS_FILE)
     try:
-        textures = recolour_textures(setup, cws, method, tmp / "textures")
+        with clock("recolour"):
+            textures = recolour_textures(setup, cws, method, tmp / "textures")
         n_phys = 0 if options.preview_only else len(cws) * len(ills) + 1
         bar = _Progress(1 + n_phys + len(cws) * len(ills) + 1, progress)
         try:
-            grid = render_grid(setup, textures, ills, options, tmp, bar)
-            routes = crossval_grid(setup, textures, grid, method, tmp)
-            intent_checks(setup, textures, grid, routes, ills, tmp)  # docs/regions.md §Checks
-            glb = _write_glb(setup, textures, tmp / "product.glb")
+            with clock("render"):
+                grid = render_grid(setup, textures, ills, options, tmp, bar)
+            with clock("crossval"):
+                routes = crossval_grid(setup, textures, grid, method, tmp)
+                intent_checks(setup, textures, grid, routes, ills, tmp)  # docs/regions.md §Checks
+            with clock("export"):
+                glb = _write_glb(setup, textures, tmp / "product.glb")
             bar.step("product.glb")
         finally:
             bar.close()
         results = results_of(setup, textures, grid, routes, glb, options, ills, method)
+        with clock("report"):
+            write_product_report(tmp, results)
         results["seconds"] = round(time.perf_counter() - t_start, 2)
+        results["profile"] = clock.profile(grid.timings, results["seconds"])
         write_json(tmp / RESULTS_FILE, results)
-        write_product_report(tmp, results)
         finish_output(tmp, out)
     except BaseException as exc:
         abandon_output(tmp, out, exc)  # a write without room: one OutputError naming out
@@ -195,6 +235,19 @@ class GridRenders:
     renderer: str | None = None
     preview_note: str | None = None
     spp_used: int | None = None
+    # seconds spent inside the grid, by kind: Mitsuba's scene building and loading, its Dr.Jit
+    # compilation, its sampling, and the previews (the rest is writing images, noise floors)
+    timings: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
+        ("masks", "mitsuba_scene", "mitsuba_compile", "mitsuba_sampling", "preview"), 0.0))
+
+    def add_physical(self, result: Any) -> None:
+        """Account a physical render's own timings (RenderResult.timings)."""
+        t = result.timings
+        compile_s = float(t.get("compile", 0.0))
+        self.timings["mitsuba_compile"] += compile_s
+        self.timings["mitsuba_sampling"] += float(t["render"]) - compile_s
+        self.timings["mitsuba_scene"] += sum(float(t.get(k, 0.0)) for k in
+                                             ("setup", "build", "load", "convert"))
 
 
 def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: ProductOptions,
@@ -206,6 +259,7 @@ def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: P
     try:
         base = setup.scene.with_render(width=size[0], height=size[1], spp=spp, seed=seed)
         setup.scene = base
+        t_masks = time.perf_counter()
         hits = primary_hits(base, size, k=3, variant=variant)
         part_cov = coverage(hits, setup.objects)
         region_cov = part_cov if setup.region is None else region_coverage(
@@ -220,6 +274,7 @@ def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: P
         mask = region_cov >= 1.0 - 1e-9
         write_mask(folder / "measured_mask.png", mask)  # the pixels every statistic is over
         grid = GridRenders(mask=mask, product_share=product_share, measurable=bool(mask.any()))
+        grid.timings["masks"] = time.perf_counter() - t_masks
         if not grid.measurable:
             setup.notes.append("the recoloured region covers no whole pixel at this size: the "
                                "renders are made but no route is measured; render larger "
@@ -227,6 +282,7 @@ def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: P
         if not options.preview_only:
             original = scene_under(scene_for(setup, None, "original"), "D65")
             r = render_scene(original, progress=False, variant=variant, session=session)
+            grid.add_physical(r)
             grid.original_d65 = np.asarray(r.xyz, np.float64)
             _write_render(folder, "original_D65", grid.original_d65,
                           scene_light(original).white_xy)
@@ -247,6 +303,7 @@ def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: P
                     # the second seed renders the same loaded scene (the noise floor)
                     r1 = render_scene(scene, progress=False, variant=variant,
                                       more_seeds=(seed + 1,), session=session)
+                    grid.add_physical(r1)
                     bar.step(f"{cw} {ill} (two seeds)")
                     xyz = np.asarray(r1.xyz, np.float64)
                     grid.physical[(cw, ill)] = xyz
@@ -255,7 +312,9 @@ def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: P
                         xyz, np.asarray(r1.extra["more_xyz"][0], np.float64), mask,
                         light.white_Y, light.white_xy)
                 if preview_ok:
+                    t_p = time.perf_counter()
                     p = render_scene(scene, backend="pyrender", progress=False)
+                    grid.timings["preview"] += time.perf_counter() - t_p
                     grid.previews[(cw, ill)] = np.asarray(p.xyz, np.float64)
                     entry["preview"] = f"{stem}_preview.png"
                     _write_png(folder / entry["preview"], grid.previews[(cw, ill)],
