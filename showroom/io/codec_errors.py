@@ -5,6 +5,11 @@ OpenImageIO keeps a pending error per handle and one global one (read, and so cl
 them into one.  Codec libraries (libpng, libjpeg) print their own complaints on the process's
 stderr: :func:`quiet_codecs` captures them while a file is read, and :func:`codec_reason` turns
 them into the reason the one-line error gives.
+
+:func:`open_image` opens a file for reading and refuses, from its header alone and before any
+pixel is decoded, an image of more than :func:`max_pixels` pixels (``SHOWROOM_MAX_PIXELS``,
+default 100 million: a decompression bomb of a few kilobytes cannot claim gigabytes), and a file
+name OpenImageIO cannot be given (one that is not valid UTF-8).
 """
 
 from __future__ import annotations
@@ -17,7 +22,15 @@ import tempfile
 import threading
 from typing import Iterator
 
-__all__ = ["oiio_module", "drain_oiio_error", "codec_reason", "oiio_message", "quiet_codecs"]
+from ..errors import InputError
+
+__all__ = ["oiio_module", "drain_oiio_error", "codec_reason", "oiio_message", "quiet_codecs",
+           "open_image", "oiio_name", "max_pixels", "shown_name", "MAX_PIXELS_ENV", "DEFAULT_MAX_PIXELS"]
+
+# The most pixels (width x height x depth) an image file may claim before it is decoded: 100
+# million, 400 MB as 8-bit RGBA and 1.6 GB as float RGBA (docs/guide.md §Limits).
+MAX_PIXELS_ENV = "SHOWROOM_MAX_PIXELS"
+DEFAULT_MAX_PIXELS = 100_000_000
 
 
 def oiio_module():
@@ -25,6 +38,68 @@ def oiio_module():
     import OpenImageIO as oiio
 
     return oiio
+
+
+def max_pixels() -> int:
+    """The pixel-count limit: ``SHOWROOM_MAX_PIXELS`` when set (a positive whole number, ``1e9``
+    and ``200_000_000`` spellings accepted), else :data:`DEFAULT_MAX_PIXELS`."""
+    raw = os.environ.get(MAX_PIXELS_ENV, "").strip()
+    if not raw:
+        return DEFAULT_MAX_PIXELS
+    try:
+        value = float(raw.replace("_", ""))
+    except ValueError:
+        value = 0.0
+    if not (value >= 1 and value == int(value)):
+        raise InputError(f"{MAX_PIXELS_ENV}={raw!r} is not a positive whole number of pixels")
+    return int(value)
+
+
+def shown_name(path: object) -> str:
+    """A file name as it can be printed: bytes that are not UTF-8 as ``\\xe9`` escapes."""
+    return os.fsencode(os.fspath(path)).decode("utf-8", errors="backslashreplace")
+
+
+def oiio_name(path: object, *, label: str | None = None) -> str:
+    """``path`` as the text OpenImageIO takes (it accepts UTF-8 names only); an
+    :class:`InputError` naming the file (or ``label``) where the name is not valid UTF-8."""
+    name = os.fspath(path)
+    name = os.fsdecode(name) if isinstance(name, bytes) else name
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        message = ("the file name is not valid UTF-8, which the image library cannot open or "
+                   "write; rename the file")
+        raise (InputError(f"{label}: {message}") if label
+               else InputError(message, shown_name(path))) from None
+    return name
+
+
+def open_image(path: object, config=None, *, label: str | None = None):
+    """``OpenImageIO.ImageInput.open`` of ``path`` (with ``config`` when given) whose header has
+    been checked: ``None`` where OpenImageIO cannot open it (its error pending, as after
+    ``ImageInput.open``); an :class:`InputError` naming the file (or ``label``, for an image that
+    has no file of its own) for a name that is not valid UTF-8 or an image of more pixels than
+    :func:`max_pixels`, refused before any pixel is decoded so memory stays bounded."""
+    def refuse(message: str) -> InputError:
+        return InputError(f"{label}: {message}") if label else InputError(message, shown_name(path))
+
+    name = oiio_name(path, label=label)
+    oiio = oiio_module()
+    inp = oiio.ImageInput.open(name) if config is None else oiio.ImageInput.open(name, config)
+    if inp is None:
+        return None
+    spec = inp.spec()
+    pixels = max(spec.width, 0) * max(spec.height, 0) * max(spec.depth, 1)
+    limit = max_pixels()
+    if pixels > limit:
+        inp.close()
+        drain_oiio_error()
+        size = f"{spec.width}x{spec.height}" + (f"x{spec.depth}" if spec.depth > 1 else "")
+        raise refuse(f"header claims a {size} image ({pixels:,} pixels), over the limit of "
+                     f"{limit:,} ({MAX_PIXELS_ENV}); not decoded: probably a corrupt or malicious "
+                     "header, or set the limit higher")
+    return inp
 
 
 def drain_oiio_error(obj=None) -> str:

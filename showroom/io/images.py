@@ -34,7 +34,8 @@ from ..errors import InputError, OutputError, ShowroomError
 # Three concerns of their own (codec errors, ICC profiles, atomic outputs) live in their modules;
 # their names stay importable from here.
 from .atomic import atomic_path, space_problem
-from .codec_errors import codec_reason, drain_oiio_error, oiio_message, oiio_module, quiet_codecs
+from .codec_errors import (codec_reason, drain_oiio_error, oiio_message, oiio_module, oiio_name,
+                           open_image, quiet_codecs, shown_name)
 from .icc import icc_profile_check, refuse_foreign_profile  # noqa: F401  (re-exported)
 
 __all__ = [
@@ -46,6 +47,7 @@ __all__ = [
     "ENCODINGS",
     "IMAGE_EXTENSIONS",
     "read_job_key",
+    "read_image_size",
 ]
 
 # Colour encodings an image can carry: sRGB-encoded, linear sRGB (Rec. 709 primaries), CIE XYZ.
@@ -234,18 +236,18 @@ def read_image(path: str | Path, *, grey: bool = False) -> Image:
     channels (a glTF texture may be grey); otherwise it is refused."""
     path = Path(path)
     if not path.exists():
-        raise InputError("no such file", path)
+        raise InputError("no such file", shown_name(path))
     if path.is_dir():
-        raise InputError("is a folder, not an image", path)
+        raise InputError("is a folder, not an image", shown_name(path))
     if path.stat().st_size == 0:
-        raise InputError("empty file", path)
+        raise InputError("empty file", shown_name(path))
     oiio = oiio_module()
     # Keep alpha as stored: by default OpenImageIO premultiplies PNG and TIFF colour by alpha.
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)
     size = path.stat().st_size
     with quiet_codecs() as said:
-        inp = oiio.ImageInput.open(str(path), config)
+        inp = open_image(path, config)
         msg = oiio_message(_drain_oiio_error_text(), size) if inp is None else ""
     if inp is None:
         reason = msg or codec_reason(said) or "unknown format"
@@ -405,15 +407,36 @@ def write_image(
     return clipped
 
 
+def read_image_size(path: str | Path) -> tuple[int, int]:
+    """``(width, height)`` from an image file's header, no pixel decoded; an :class:`InputError`
+    naming the file where it cannot be opened (or claims over the pixel limit of
+    :func:`~showroom.io.codec_errors.max_pixels`)."""
+    path = Path(path)
+    with quiet_codecs() as said:
+        inp = open_image(path)
+        msg = oiio_message(_drain_oiio_error_text(), path.stat().st_size) if inp is None else ""
+    if inp is None:
+        raise InputError(f"cannot read image ({msg or codec_reason(said) or 'unknown format'})",
+                         shown_name(path))
+    try:
+        spec = inp.spec()
+        return int(spec.width), int(spec.height)
+    finally:
+        inp.close()
+        drain_oiio_error()
+
+
 def read_job_key(path: str | Path) -> str | None:
     """The ``job`` key :func:`write_image` recorded in a file, or ``None`` (no file, no key, or
     not readable: a file that cannot be read is not a finished output)."""
     path = Path(path)
     if not path.is_file():
         return None
-    oiio = oiio_module()
     with quiet_codecs():
-        inp = oiio.ImageInput.open(str(path))
+        try:
+            inp = open_image(path)
+        except InputError:  # a name OpenImageIO cannot take, or a header over the pixel limit
+            inp = None
         if inp is None:
             drain_oiio_error()
             return None
@@ -438,6 +461,7 @@ def write_planes(path: str | Path, data: np.ndarray, names: Sequence[str], depth
     single-channel height maps).  Alpha, where a channel is named ``A``, is written unassociated.
     """
     path = Path(path)
+    oiio_name(path)  # a name OpenImageIO cannot take is refused before anything is written
     oiio = oiio_module()
     data = np.ascontiguousarray(data if data.ndim == 3 else data[..., None])
     h, w, n = data.shape
@@ -506,12 +530,11 @@ def read_mask(path: str | Path, shape: tuple[int, int] | None = None) -> np.ndar
     """
     path = Path(path)
     if not path.exists():
-        raise InputError("no such mask file", path)
+        raise InputError("no such mask file", shown_name(path))
     if path.is_dir():
-        raise InputError("is a folder, not a mask image", path)
-    oiio = oiio_module()
+        raise InputError("is a folder, not a mask image", shown_name(path))
     with quiet_codecs() as said:
-        inp = oiio.ImageInput.open(str(path))
+        inp = open_image(path)
         msg = oiio_message(_drain_oiio_error_text(), path.stat().st_size) if inp is None else ""
     if inp is None:
         raise InputError(f"cannot read mask ({msg or codec_reason(said) or 'unknown format'})",

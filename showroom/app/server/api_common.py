@@ -34,12 +34,16 @@ def invalid(loc: tuple, msg: str, value=None) -> RequestValidationError:
 
 
 def json_safe(value):
-    """``value`` with every non-finite float as its text (JSON has no NaN or Infinity: a
-    validation error echoing one must still be answered, not fail as a 500)."""
+    """``value`` with every non-finite float as its text (JSON has no NaN or Infinity) and every
+    text that UTF-8 cannot hold (a lone surrogate: JSON's ``"\\ud800"`` reads as one) with
+    ``\\ud800`` escapes: a validation error echoing either must still be answered, not fail as
+    a 500."""
     if isinstance(value, float) and not math.isfinite(value):
         return repr(value)
+    if isinstance(value, str):
+        return value.encode("utf-8", "backslashreplace").decode("utf-8")
     if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
+        return {json_safe(k): json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [json_safe(v) for v in value]
     return value

@@ -223,10 +223,10 @@ def _texture_luminance(path: Path, encoding: str) -> np.ndarray:
 
     from ...colour.encoding import srgb_decode
 
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        from ...io.codec_errors import oiio_message  # OpenImageIO's several lines as one
+    from ...io.codec_errors import oiio_message, open_image  # OpenImageIO's lines as one
 
+    inp = open_image(path)
+    if inp is None:
         msg = oiio_message(oiio.geterror()) or "unknown format"
         raise InputError(f"cannot read texture ({msg})",
                          path)

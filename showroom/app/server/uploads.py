@@ -17,8 +17,9 @@ client's file name.  No text from the client becomes part of a path.
   ``data:`` ones: a model may not make the server read other files); and it must load through
   :func:`~showroom.io.gltf.read.load_gltf` with at least one triangle mesh; its JSON may nest at
   most :data:`MAX_JSON_DEPTH` levels.
-* A photograph must be PNG, JPEG or TIFF by its signature and decode in full, 8–8192 pixels a
-  side; a region mask the same, PNG only (:func:`store_image`).
+* A photograph must be PNG, JPEG or TIFF by its signature, 8–8192 pixels a side by its header
+  (checked before any pixel is decoded) and decode in full; a region mask the same, PNG only
+  (:func:`store_image`).
 """
 
 from __future__ import annotations
@@ -236,8 +237,9 @@ def _image_kind(data: bytes, allowed: tuple[str, ...]) -> str:
 def store_image(data: bytes, filename: str | None, folder: Path, *, what: str = "photo",
                 allowed=(".png", ".jpg", ".tif"), limit: int = PHOTO_LIMIT) -> dict:
     """Check an uploaded image (a fabric photograph: PNG, JPEG or TIFF; a region mask: PNG)
-    by its content — its signature, then a full decode (:func:`~showroom.io.images.
-    read_image`), at most :data:`MAX_PHOTO_SIDE` pixels a side — and store it as
+    by its content — its signature, its header's sides (at most :data:`MAX_PHOTO_SIDE` pixels,
+    checked before any pixel is decoded), then a full decode (:func:`~showroom.io.images.
+    read_image`) — and store it as
     ``<uuid><suffix>``; returns ``{"id": "<what>:<hex>", "width", "height", ...}``."""
     if len(data) > limit:
         raise InputError(f"the {what} is {len(data)} bytes; at most {limit} are accepted")
@@ -247,16 +249,19 @@ def store_image(data: bytes, filename: str | None, folder: Path, *, what: str = 
     folder = Path(folder)
     hexid, tmp = _stage(folder, suffix, data)
     try:
-        from ...io.images import read_image
+        from ...io.images import read_image, read_image_size
 
-        try:
-            img = read_image(tmp)
+        try:  # the sides from the header first: a small file may claim gigapixels
+            w, h = read_image_size(tmp)
         except InputError as exc:
             raise InputError(f"the {what} does not decode: {exc.message}") from None
-        h, w = img.rgb.shape[:2]
         if min(h, w) < 8 or max(h, w) > MAX_PHOTO_SIDE:
             raise InputError(f"the {what} is {w} × {h} pixels; each side must lie in 8-"
                              f"{MAX_PHOTO_SIDE}")
+        try:
+            read_image(tmp)
+        except InputError as exc:
+            raise InputError(f"the {what} does not decode: {exc.message}") from None
         display = clean_name(filename, what)
         meta = {"name": display, "uploaded": time.time(), "width": int(w), "height": int(h),
                 "suffix": suffix}

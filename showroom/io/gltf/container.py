@@ -28,7 +28,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ...errors import InputError
-from ..codec_errors import drain_oiio_error, oiio_module
+from ..codec_errors import drain_oiio_error, oiio_module, open_image
 from ..images import Image, write_image
 from .references import check_references
 
@@ -352,7 +352,7 @@ def decode_file(path: Path, what: str) -> tuple[np.ndarray, np.ndarray | None]:
     oiio = oiio_module()
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)  # alpha as stored, not premultiplied
-    inp = oiio.ImageInput.open(str(path), config)
+    inp = open_image(path, config, label=what)
     if inp is None:
         raise InputError(f"{what}: cannot decode the image ({drain_oiio_error()})")
     try:

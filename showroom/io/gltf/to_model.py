@@ -21,6 +21,7 @@ from ...model.materials import Material, Sheen, Texture
 from ...model.spectrum import Spectrum
 from ...synthesis.reflectance import recover_reflectance
 from ..atomic import atomic_path
+from ..codec_errors import drain_oiio_error, open_image
 from .read import GltfAsset, GltfMaterial, GltfTexture, load_gltf
 
 __all__ = ["default_cache_dir", "gltf_import", "gltf_objects", "gltf_materials"]
@@ -54,7 +55,28 @@ def _image_path(asset: GltfAsset, image: int, cache_dir: Path) -> Path:
         folder.mkdir(parents=True, exist_ok=True)
         with atomic_path(out) as tmp:
             Path(tmp).write_bytes(data)
+        _check_embedded(out, asset, image)
     return out
+
+
+def _check_embedded(out: Path, asset: GltfAsset, image: int) -> None:
+    """An embedded image just written to the cache opens as an image of at most the pixel limit
+    (its header read, no pixel decoded); otherwise it is removed again and the error names the
+    glTF, not the cache file."""
+    try:
+        inp = open_image(out)
+        reason = "" if inp is not None else (drain_oiio_error() or "unknown format")
+    except InputError as exc:
+        inp, reason = None, exc.message
+    if inp is not None:
+        inp.close()
+        return
+    out.unlink(missing_ok=True)
+    try:
+        out.parent.rmdir()  # the folder, when this image was its only file
+    except OSError:
+        pass
+    raise InputError(f"image {image} (embedded) is not a readable image: {reason}", asset.path)
 
 
 def _texture(asset, ref: GltfTexture | None, cache_dir: Path, encoding: str,

@@ -22,7 +22,7 @@ import numpy as np
 
 from ...colour.encoding import srgb_decode
 from ...errors import InputError
-from ...io.codec_errors import oiio_message
+from ...io.codec_errors import oiio_message, open_image
 from .dye import dye_texture_dict
 from .gltf import GLTF_PLUGIN
 from .sheen import SHEEN_PLUGIN, sheen_spectrum
@@ -127,7 +127,7 @@ class TextureReader:
 def _read_pixels(path: str, mtime_ns: int, size: int, encoding: str) -> np.ndarray:
     import OpenImageIO as oiio
 
-    inp = oiio.ImageInput.open(path)
+    inp = open_image(path)
     if inp is None:
         msg = oiio_message(oiio.geterror()) or "unknown format"
         raise InputError(f"cannot read texture ({msg})",

@@ -13,7 +13,7 @@ import numpy as np
 
 from ...colour.encoding import srgb_decode, srgb_encode
 from ...errors import InputError
-from ...io.codec_errors import oiio_message
+from ...io.codec_errors import oiio_message, open_image
 from ...io.meshes import load_mesh, mesh_has_uv
 from ..mitsuba.sheen import albedo_lookup, sheen_spectrum
 from .colour import albedo_rgb, apply_texel_lut, texel_lut
@@ -25,7 +25,7 @@ def read_texture(tex) -> np.ndarray:
     import OpenImageIO as oiio
 
     path = Path(tex.path)
-    inp = oiio.ImageInput.open(str(path))
+    inp = open_image(path)
     if inp is None:
         msg = oiio_message(oiio.geterror()) or "unknown format"
         raise InputError(f"cannot read texture ({msg})",
