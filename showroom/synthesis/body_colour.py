@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ..shading import angle_to, separate
@@ -24,6 +25,7 @@ __all__ = [
     "DEFAULT_FRACTION",
     "MIN_BODY_ANGLE",
     "BodyColour",
+    "BodySelection",
     "usable_pixels",
     "select_body_pixels",
     "line_from_moments",
@@ -42,6 +44,21 @@ DEFAULT_FRACTION = 0.10  # the chapter's 10 % of pixels with the largest angle t
 MIN_BODY_ANGLE = 2.0
 MIN_BODY_PIXELS = 3  # a line through the origin needs a few points to be a fit
 SCATTER_SAMPLES = 5000  # R_B pixels kept for the plot of Fig. 6.12
+
+
+@dataclass(frozen=True)
+class BodySelection:
+    """Which pixels a separation fits the body colour to (§6.5.2): the ``fraction`` of usable
+    pixels with the largest angle to V_S; usable means below ``clip_level`` (``None``: the
+    encoding's clip level) and above ``dark_level``; ``weights`` of the channels in the
+    non-negative fit of α and β (``None``: equal); a fitted V_B within ``min_angle`` degrees
+    of V_S is refused as the light's own colour."""
+
+    fraction: float = DEFAULT_FRACTION
+    clip_level: float | None = None
+    dark_level: float = DARK_LEVEL
+    weights: ArrayLike | None = None
+    min_angle: float = MIN_BODY_ANGLE
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from .body_colour import (
     DEFAULT_FRACTION,
     MIN_BODY_ANGLE,
     BodyColour,
+    BodySelection,
     body_chromaticity,
     body_colour_from,
     line_from_moments,
@@ -60,19 +61,20 @@ def _angle_keys(rows, shape, mask, s, clip: float, dark: float, dtype):
 
 
 def transfer_fast(linear: ArrayLike, illuminant: IlluminantColour | ArrayLike,
-                  target_body: ArrayLike, illuminant_new: ArrayLike | None = None,
-                  fraction: float = DEFAULT_FRACTION, mask: ArrayLike | None = None,
-                  clip_level: float | None = None, dark_level: float = DARK_LEVEL,
-                  weights: ArrayLike | None = None, min_angle: float = MIN_BODY_ANGLE,
+                  target_body: ArrayLike, illuminant_new: ArrayLike | None = None, *,
+                  mask: ArrayLike | None = None, body: BodySelection = BodySelection(),
                   method: str = DEFAULT_SYNTHESIS,
                   keep_maps: bool = False) -> tuple[np.ndarray, dict]:
     """Separation and synthesis of one region of an ``(H, W, 3)`` float image in fused passes.
 
     The same steps as :func:`separate_image` then :func:`synthesise_transfer` with a single region,
-    clipped to [0, 1] inside the region (the input elsewhere).  Returns ``(out, info)``: ``out``
-    in the input's float dtype, ``info`` with ``V_B``, ``eta``, ``V_BR``, ``alpha_R``, ``R_B``
-    pixels, clipped pixels and, with ``keep_maps``, the ``alpha`` and ``beta`` maps.
+    clipped to [0, 1] inside the region (the input elsewhere); ``body`` chooses the pixels the
+    body colour is fitted to.  Returns ``(out, info)``: ``out`` in the input's float dtype,
+    ``info`` with ``V_B``, ``eta``, ``V_BR``, ``alpha_R``, ``R_B`` pixels, clipped pixels and,
+    with ``keep_maps``, the ``alpha`` and ``beta`` maps.
     """
+    fraction, clip_level, dark_level = body.fraction, body.clip_level, body.dark_level
+    weights, min_angle = body.weights, body.min_angle
     method = validate_synthesis(method)
     v = np.asarray(linear)
     if v.ndim != 3 or v.shape[-1] != 3 or v.dtype not in (np.float32, np.float64):
