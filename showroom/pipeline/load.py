@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -135,10 +136,61 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
     ``region`` (a candidate's number as ``showroom regions`` prints it, docs/regions.md) sets
     the recoloured region in texture space; ``variant`` starts from a KHR_materials_variants
     variant of a glTF product."""
-    assets = Path(assets)
+    opened = _open_product(product, Path(assets), variant, aspect)
+    scene, name, gltf, label = opened.scene, opened.name, opened.gltf, opened.label
+    info = opened.info
+    readable = readable_parts(gltf, name) if gltf is not None else {}
+    picked = None
+    if region is not None:
+        if mask is not None or regions is not None:
+            raise InputError("give one of --region, --region-mask and --regions")
+        if gltf is None or photo is not None:
+            raise InputError(f"--region {region}: the numbered regions of `showroom regions` "
+                             "are those of a glTF product's own textures; give --region-mask "
+                             "or --regions auto", label)
+        picked = numbered_region(gltf, int(region), variant=variant)
+        part = part or _part_of_image(gltf, name, picked[0].image, picked[0].material)
+    if photo is None:
+        part_name, objs = choose_part(scene, opened.group_objects, part, label, readable)
+        texture = scene.materials[part_name].base_colour
+        if texture is None:
+            raise InputError(f"part {short_name(part_name)!r} has no base-colour texture; give "
+                             "--photo", label)
+    else:
+        photo = Path(photo)
+        part_name, objs, texture = _photo_part(opened, part, photo, tile_size, readable)
+        info["photo"] = str(photo)
+        info["tile_size_m"] = tile_size
+    uv_metres(scene, objs)  # every part object must carry texture coordinates
+    setup = ProductSetup(scene=scene, name=name, source=label, kind=opened.kind, part=part_name,
+                         objects=list(objs), texture=texture, gltf=gltf,
+                         variants=opened.variants, info=info, photo=photo is not None,
+                         label=readable.get(part_name) or short_name(part_name))
+    if photo is None:
+        setup.factor = base_factor(setup)
+    setup.region, setup.region_source = product_region(setup, mask, regions, picked, variant)
+    return setup
+
+
+@dataclass
+class _OpenedProduct:
+    """A product's scene before a part is chosen: ``kind`` ``gltf``, ``scene`` or
+    ``generated``; ``label`` how messages name it; ``group_objects`` its objects."""
+    scene: Any
+    name: str
+    label: str
+    kind: str
+    group_objects: list
+    gltf: Path | None = None
+    variants: tuple = ()
+    info: dict = field(default_factory=dict)
+
+
+def _open_product(product, assets: Path, variant: str | None, aspect: float) -> _OpenedProduct:
+    """The scene of a glTF/GLB file (staged in the studio), a scene file or a generated
+    product's name."""
     text = str(product)
     path = Path(text)
-    gltf, variants, info, kind = None, (), {}, ""
     suffix = path.suffix.lower()
     if suffix in (".glb", ".gltf"):
         from ..io.gltf.to_model import gltf_import
@@ -153,88 +205,57 @@ def load_product(product, assets: Path, *, part: str | None = None, photo=None,
                              f"{', '.join(variants) or '(none)'}", path)
         objects, materials = gltf_import(path, variant, group=name, cache_dir=assets / "gltf")
         scene = studio_stage(objects, materials, name, assets, aspect=aspect)
-        group_objects = [o.name for o in objects]
-        gltf, kind = path, "gltf"
-    elif suffix == ".toml":
-        from ..io.scene_toml import load_scene
-
+        return _OpenedProduct(scene, name, str(path), "gltf", [o.name for o in objects],
+                              gltf=path, variants=variants)
+    if suffix == ".toml":
         scene = load_scene(path)
-        name = slug(scene.name or path.stem)
-        group_objects = scene.object_names()
-        kind = "scene"
         if variant is not None:
             raise InputError("--variant is for glTF products; a scene file has colourways", path)
-    elif text in GENERATED_PRODUCTS:
-        name = text
+        return _OpenedProduct(scene, slug(scene.name or path.stem), str(path), "scene",
+                              scene.object_names())
+    if text in GENERATED_PRODUCTS:
         objects, materials, info = generated_product(text, assets / "products")
-        scene = studio_stage(objects, materials, name, assets, aspect=aspect)
-        group_objects = [o.name for o in objects]
-        kind = "generated"
-    elif path.exists() or suffix:
+        scene = studio_stage(objects, materials, text, assets, aspect=aspect)
+        return _OpenedProduct(scene, text, text, "generated", [o.name for o in objects],
+                              info=info)
+    if path.exists() or suffix:
         raise InputError(f"unsupported product {suffix or '(no suffix)'}; give a .glb, .gltf "
                          f"or .toml file, or one of: {', '.join(GENERATED_PRODUCTS)}", path)
-    else:
-        raise InputError(f"unknown product {text!r}; give a .glb, .gltf or .toml file, or one "
-                         f"of: {', '.join(GENERATED_PRODUCTS)}")
-    label = str(path) if kind != "generated" else text
-    readable = readable_parts(gltf, name) if gltf is not None else {}
-    picked = None
-    if region is not None:
-        if mask is not None or regions is not None:
-            raise InputError("give one of --region, --region-mask and --regions")
-        if gltf is None or photo is not None:
-            raise InputError(f"--region {region}: the numbered regions of `showroom regions` "
-                             "are those of a glTF product's own textures; give --region-mask "
-                             "or --regions auto", label)
-        picked = numbered_region(gltf, int(region), variant=variant)
-        part = part or _part_of_image(gltf, name, picked[0].image, picked[0].material)
-    if photo is None:
-        part_name, objs = choose_part(scene, group_objects, part, label, readable)
-        texture = scene.materials[part_name].base_colour
-        if texture is None:
-            raise InputError(f"part {short_name(part_name)!r} has no base-colour texture; give "
-                             "--photo", label)
-    else:
-        from ..io.images import read_image
+    raise InputError(f"unknown product {text!r}; give a .glb, .gltf or .toml file, or one "
+                     f"of: {', '.join(GENERATED_PRODUCTS)}")
 
-        photo = Path(photo)
-        parts = part_names(scene, group_objects)
-        if part is None and len(parts) > 1:
-            # the photo goes on the one textured part, else the one fabric (sheen) part
-            textured = [m for m in parts if scene.materials[m].base_colour is not None]
-            fabric = [m for m in parts if scene.materials[m].kind == "fabric"]
-            pick = textured if len(textured) == 1 else fabric if len(fabric) == 1 else []
-            if not pick:
-                raise InputError(f"has {len(parts)} parts; choose one with --part: "
-                                 f"{', '.join(readable.get(m) or short_name(m) for m in parts)}",
-                                 label)
-            part = short_name(pick[0])
-        part_name, objs = (choose_part(scene, group_objects, part, label, readable)
-                           if part is not None
-                           or len(parts) > 1 else next(iter(parts.items())))
-        read_image(photo)  # refuse an unreadable photograph before any work
-        old = scene.materials[part_name].base_colour
-        if tile_size is not None:
-            if not (tile_size > 0 and math.isfinite(tile_size)):
-                raise InputError(f"--tile-size {tile_size}: must be a positive length in metres")
-            repeats = uv_metres(scene, objs) / float(tile_size)
-            from ..model.materials import uv_affine
 
-            placement = uv_affine((repeats, repeats))
-        else:
-            placement = old.uv_transform if old is not None else (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
-        texture = Texture(photo, encoding="srgb", uv_transform=placement)
-        info["photo"] = str(photo)
-        info["tile_size_m"] = tile_size
-    uv_metres(scene, objs)  # every part object must carry texture coordinates
-    setup = ProductSetup(scene=scene, name=name, source=label, kind=kind, part=part_name,
-                         objects=list(objs), texture=texture, gltf=gltf, variants=variants,
-                         info=info, photo=photo is not None,
-                         label=readable.get(part_name) or short_name(part_name))
-    if photo is None:
-        setup.factor = base_factor(setup)
-    setup.region, setup.region_source = product_region(setup, mask, regions, picked, variant)
-    return setup
+def _photo_part(opened: _OpenedProduct, part: str | None, photo: Path, tile_size, readable):
+    """``(part, its objects, texture)`` of a photograph put on a part: the named ``part``, else
+    the one textured part, else the one fabric part; tiled every ``tile_size`` metres or
+    placed as the part's own texture was."""
+    scene, group_objects, label = opened.scene, opened.group_objects, opened.label
+    parts = part_names(scene, group_objects)
+    if part is None and len(parts) > 1:
+        # the photo goes on the one textured part, else the one fabric (sheen) part
+        textured = [m for m in parts if scene.materials[m].base_colour is not None]
+        fabric = [m for m in parts if scene.materials[m].kind == "fabric"]
+        pick = textured if len(textured) == 1 else fabric if len(fabric) == 1 else []
+        if not pick:
+            raise InputError(f"has {len(parts)} parts; choose one with --part: "
+                             f"{', '.join(readable.get(m) or short_name(m) for m in parts)}",
+                             label)
+        part = short_name(pick[0])
+    part_name, objs = (choose_part(scene, group_objects, part, label, readable)
+                       if part is not None
+                       or len(parts) > 1 else next(iter(parts.items())))
+    read_image(photo)  # refuse an unreadable photograph before any work
+    old = scene.materials[part_name].base_colour
+    if tile_size is not None:
+        if not (tile_size > 0 and math.isfinite(tile_size)):
+            raise InputError(f"--tile-size {tile_size}: must be a positive length in metres")
+        repeats = uv_metres(scene, objs) / float(tile_size)
+        from ..model.materials import uv_affine
+
+        placement = uv_affine((repeats, repeats))
+    else:
+        placement = old.uv_transform if old is not None else (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+    return part_name, objs, Texture(photo, encoding="srgb", uv_transform=placement)
 
 
 def product_region(setup: ProductSetup, mask, regions: str | None, picked, variant: str | None):
