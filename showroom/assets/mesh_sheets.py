@@ -114,6 +114,18 @@ def curtain(
     return _sheet(x, y, z, uv, "curtain")
 
 
+def _hanging_profile(e_max: float, psi0: float, hang: float):
+    """The hanging cloth's radius and height gained, ``(e, Δr, Δy)``, as functions of the length
+    ``e`` beyond contact (up to ``e_max``): it leaves at angle ``psi0`` and turns towards the
+    vertical, ψ(e) = π/2 − (π/2 − ψ₀)·exp(−e/hang), integrated by the trapezoidal rule."""
+    e = np.linspace(0.0, max(e_max, 1e-6), 4097)
+    psi = 0.5 * np.pi - (0.5 * np.pi - psi0) * np.exp(-e / hang)
+    de = np.diff(e)
+    dr = np.concatenate([[0.0], np.cumsum(0.5 * (np.cos(psi[1:]) + np.cos(psi[:-1])) * de)])
+    dy = np.concatenate([[0.0], np.cumsum(0.5 * (np.sin(psi[1:]) + np.sin(psi[:-1])) * de)])
+    return e, dr, dy
+
+
 def drape(
     size: float = 1.6,
     radius: float = 0.4,
@@ -158,13 +170,7 @@ def drape(
         centre_y = top - radius
         d_contact = radius * th
         r_contact, y_contact, psi0 = radius * math.sin(th), centre_y + radius * math.cos(th), th
-    # radius and height of the hanging profile as functions of the length e beyond contact
-    e_max = float(d.max() - d_contact) + 1e-9
-    e = np.linspace(0.0, max(e_max, 1e-6), 4097)
-    psi = 0.5 * np.pi - (0.5 * np.pi - psi0) * np.exp(-e / hang)
-    de = np.diff(e)
-    dr = np.concatenate([[0.0], np.cumsum(0.5 * (np.cos(psi[1:]) + np.cos(psi[:-1])) * de)])
-    dy = np.concatenate([[0.0], np.cumsum(0.5 * (np.sin(psi[1:]) + np.sin(psi[:-1])) * de)])
+    e, dr, dy = _hanging_profile(float(d.max() - d_contact) + 1e-9, psi0, hang)
     inside = d <= d_contact
     r = np.empty_like(d)
     y = np.empty_like(d)
