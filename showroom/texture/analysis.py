@@ -288,28 +288,8 @@ def analyse_texture(
     if outside:
         notes.append(f"{outside} pixel(s) lie outside [0, 255]; histograms and NGTDM clip them")
 
-    mean = {n: float(v[:, k].mean()) for k, n in enumerate(CHANNELS)}
-    mean["Y"] = float(y.mean())
-    dy = y - mean["Y"]
-    dv = v - v.mean(axis=0)
-    var_y = float(np.dot(dy, dy)) / dy.size
-    var_v = np.einsum("ij,ij->j", dv, dv) / dy.size
-    cov = dv.T @ dy / dy.size
-    std = {n: math.sqrt(var_v[k]) for k, n in enumerate(CHANNELS)}
-    std["Y"] = math.sqrt(var_y)
+    mean, std, correlation, slope, dy = _moments(v, y, notes)
     constant = std["Y"] < CONSTANT_SIGMA_CODES
-    correlation, slope = {}, {}
-    for k, n in enumerate(CHANNELS):
-        ok = not constant and std[n] >= CONSTANT_SIGMA_CODES
-        correlation[n] = float(cov[k] / math.sqrt(var_v[k] * var_y)) if ok else math.nan
-        slope[n] = float(cov[k] / var_y) if not constant else math.nan
-    if constant:
-        notes.append("the region is constant (σ_Y = 0): W_Y = 0, correlations undefined")
-    else:
-        flat = [n for n in CHANNELS if math.isnan(correlation[n])]
-        if flat:
-            notes.append(f"channel(s) {', '.join(flat)} are constant: "
-                         "their correlation is undefined")
 
     bin_width = (CODE_MAX + 1) / bins
     edges = -0.5 + bin_width * np.arange(bins + 1)
@@ -340,6 +320,34 @@ def analyse_texture(
         notes=notes,
         density=density,
     )
+
+
+def _moments(v, y, notes):
+    """``(mean, std, correlation, slope, Y − mean Y)`` of the codes ``v`` ``(N, 3)`` and their
+    luminance ``y``, by channel name; a constant region or channel gets NaN and a note."""
+    mean = {n: float(v[:, k].mean()) for k, n in enumerate(CHANNELS)}
+    mean["Y"] = float(y.mean())
+    dy = y - mean["Y"]
+    dv = v - v.mean(axis=0)
+    var_y = float(np.dot(dy, dy)) / dy.size
+    var_v = np.einsum("ij,ij->j", dv, dv) / dy.size
+    cov = dv.T @ dy / dy.size
+    std = {n: math.sqrt(var_v[k]) for k, n in enumerate(CHANNELS)}
+    std["Y"] = math.sqrt(var_y)
+    constant = std["Y"] < CONSTANT_SIGMA_CODES
+    correlation, slope = {}, {}
+    for k, n in enumerate(CHANNELS):
+        ok = not constant and std[n] >= CONSTANT_SIGMA_CODES
+        correlation[n] = float(cov[k] / math.sqrt(var_v[k] * var_y)) if ok else math.nan
+        slope[n] = float(cov[k] / var_y) if not constant else math.nan
+    if constant:
+        notes.append("the region is constant (σ_Y = 0): W_Y = 0, correlations undefined")
+    else:
+        flat = [n for n in CHANNELS if math.isnan(correlation[n])]
+        if flat:
+            notes.append(f"channel(s) {', '.join(flat)} are constant: "
+                         "their correlation is undefined")
+    return mean, std, correlation, slope, dy
 
 
 def _ngtdm_of(a, mask, levels, d, neighbourhood, notes) -> dict | None:
