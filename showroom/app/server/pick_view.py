@@ -3,7 +3,8 @@
 The page's picked colour is made as ``showroom product`` makes a colourway: the product loaded
 as the product flow loads it (:func:`~showroom.pipeline.load.load_product`) in the colourway on
 show (``base``, one of its KHR_materials_variants variants; None: the file's default), its region
-the product's own (``--regions auto``, docs/regions.md), the texture
+the product's own (``--regions auto``, docs/regions.md) or the numbered candidate the user pointed
+at (``region``, as ``--region N``: :mod:`.region_pick`), the texture
 :func:`~showroom.pipeline.texture.colourway_texture` and the GLB variant
 :func:`~showroom.pipeline.texture.colourway_glb` (docs/architecture.md §Rendering: one texture
 per colour).  A loaded product is kept (loading it and finding its region takes seconds).
@@ -48,17 +49,20 @@ def pick_applies(scene: Any, part: Any) -> bool:
     return scene.materials[next(iter(materials))].base_colour is not None
 
 
-def pick_setup(product: Any, part: Any, base: str | None, cache_dir: Path) -> Any:
+def pick_setup(product: Any, part: Any, base: str | None, cache_dir: Path,
+               region: int | None = None) -> Any:
     """The product flow's :class:`~showroom.pipeline.load.ProductSetup` of a glTF catalogue
-    product's ``part`` in the variant ``base``, with the product's region; kept."""
+    product's ``part`` in the variant ``base``, with the product's region (``region``: the
+    candidate of that number, as ``--region N``); kept."""
     path = Path(product.path)
     st = path.stat()
-    key = (str(path.resolve()), st.st_mtime_ns, part_key(part), base)
+    key = (str(path.resolve()), st.st_mtime_ns, part_key(part), base, region)
     with _LOCK:
         if key in _SETUPS:
             _SETUPS.move_to_end(key)
             return _SETUPS[key]
-    setup = load_product(path, Path(cache_dir), part=part_key(part), regions=PICK_REGIONS,
+    setup = load_product(path, Path(cache_dir), part=part_key(part),
+                         regions=PICK_REGIONS if region is None else None, region=region,
                          variant=base)
     with _LOCK:
         _SETUPS[key] = setup
@@ -81,17 +85,19 @@ def pick_target(choice: Any) -> Any:
 
 
 def pick_texture(catalogue: Any, product: Any, choice: Any, part: Any,
-                 base: str | None = None, method: str | None = None) -> Any:
+                 base: str | None = None, method: str | None = None,
+                 region: int | None = None) -> Any:
     """The picked colour's texture (:class:`~showroom.pipeline.texture.ColourwayTexture`)."""
-    setup = pick_setup(product, part, base, catalogue.cache_dir / "product")
+    setup = pick_setup(product, part, base, catalogue.cache_dir / "product", region)
     return setup_texture(setup, pick_target(choice), method)
 
 
 def pick_glb(catalogue: Any, product: Any, choice: Any, part: Any, variant_name: str,
-             base: str | None = None, method: str | None = None) -> tuple[bytes, list[str]]:
+             base: str | None = None, method: str | None = None,
+             region: int | None = None) -> tuple[bytes, list[str]]:
     """``(GLB bytes, variant names)``: the product with the picked colour as the variant
-    ``variant_name`` over the colourway ``base``."""
-    setup = pick_setup(product, part, base, catalogue.cache_dir / "product")
+    ``variant_name`` over the colourway ``base``, in candidate ``region`` (None: auto)."""
+    setup = pick_setup(product, part, base, catalogue.cache_dir / "product", region)
     target = pick_target(choice)
     return colourway_glb(setup, {variant_name: setup_texture(setup, target, method)},
                          {variant_name: target})

@@ -93,10 +93,12 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
                             product_id: str = PathParam(pattern=PRODUCT_ID, max_length=100),
                             colour: str = Query("original", max_length=200),
                             part: str | None = Query(None, max_length=200),
-                            base: str | None = Query(None, max_length=200)):
+                            base: str | None = Query(None, max_length=200),
+                            region: int | None = Query(None, ge=1, le=10000)):
         """The product as GLB for the 3-D view: its own variants, and a picked colour on a
-        part as the variant ``showroom pick`` over the variant ``base`` on show
-        (:func:`~.viewer.product_glb`)."""
+        part as the variant ``showroom pick`` over the variant ``base`` on show, in the
+        product's region or in the numbered candidate ``region`` the user pointed at
+        (:func:`~.viewer.product_glb`, :mod:`.region_pick`)."""
         cat = catalogue(request)
         try:
             shown = cat.get(product_id)
@@ -108,15 +110,15 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
         prod, prt, choice, _ = await run_in_threadpool(ctx.resolve, cat, "query", product_id,
                                                        colour, part, [])
         choice = await with_dye(request, "query", choice)
-        key = (prod.id, prt.id if choice.kind == "dye" else None,
-               choice.key if choice.kind == "dye" else None,
-               base if choice.kind == "dye" else None)
+        dyed = choice.kind == "dye"
+        key = (prod.id, prt.id if dyed else None, choice.key if dyed else None,
+               base if dyed else None, region if dyed else None)
         cache = request.app.state.models
         if key not in cache:
             try:
                 cache[key] = await run_in_threadpool(product_glb, cat, prod,
-                                                     choice if choice.kind == "dye" else None,
-                                                     prt, base)
+                                                     choice if dyed else None, prt, base,
+                                                     region if dyed else None)
             except InputError as exc:
                 raise invalid(("query", "product"), f"cannot show it in 3-D: {exc}") from None
             while len(cache) > 12:
@@ -198,7 +200,8 @@ def register_export(app: FastAPI, ctx: ServerContext) -> None:
     async def export_glb(request: Request, product: str = Query(..., max_length=100),
                          colour: str = Query(..., max_length=200),
                          part: str | None = Query(None, max_length=200),
-                         base: str | None = Query(None, max_length=200)):
+                         base: str | None = Query(None, max_length=200),
+                         region: int | None = Query(None, ge=1, le=10000)):
         if not _glb_export_available():
             return error(501, "GLB export is not available in this installation")
         prod, prt, choice, _ = await run_in_threadpool(ctx.resolve, catalogue(request),
@@ -211,11 +214,11 @@ def register_export(app: FastAPI, ctx: ServerContext) -> None:
             raise invalid(("query", "base"), f"the product has no variant {base!r}; variants: "
                           f"{', '.join(prod.variants) or '(none)'}", base)
         cache = request.app.state.exports
-        key = (prod.id, prt.id, choice.key, base)
+        key = (prod.id, prt.id, choice.key, base, region)
         if key not in cache:
             try:
                 cache[key] = await run_in_threadpool(_export, catalogue(request), prod, prt,
-                                                     choice, base)
+                                                     choice, base, region)
             except InputError as exc:
                 raise invalid(("query", "product"), f"cannot export it: {exc}") from None
             while len(cache) > 8:
@@ -240,14 +243,16 @@ def _preview_error() -> dict:
             "products_text": product_error_text()}
 
 
-def _export(cat: Catalogue, product, part, choice, base: str | None = None) -> bytes:
+def _export(cat: Catalogue, product, part, choice, base: str | None = None,
+            region: int | None = None) -> bytes:
     """The product's GLB with the picked colour on ``part`` as the variant
     :data:`EXPORT_VARIANT`: on a glTF product's textured part the 3-D view's own texture over
-    the variant ``base`` (:func:`~.pick_view.pick_glb`), else
+    the variant ``base`` in the product's region or candidate ``region``
+    (:func:`~.pick_view.pick_glb`), else
     :func:`~showroom.io.gltf.export.build_colourways_glb` with the dye as CIELAB under D65,
     CIE 1964 10° (the textile default of ``lab:``)."""
     if product.kind == "gltf" and pick_applies(cat.scene(product.id), part):
-        return pick_glb(cat, product, choice, part, EXPORT_VARIANT, base)[0]
+        return pick_glb(cat, product, choice, part, EXPORT_VARIANT, base, region=region)[0]
     lab = reflectance_to_Lab(choice.dye.to_sd(), "D65", 10)
     target = "lab:" + ",".join(f"{v:.3f}" for v in lab)
     # Keys: a glTF part by its name in the file (after the product's group), a scene object.

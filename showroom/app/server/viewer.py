@@ -95,17 +95,18 @@ def _plain_glb(product, scene) -> bytes:
     return glb.to_bytes()
 
 
-def product_glb(catalogue, product, choice=None, part=None,
-                base: str | None = None) -> tuple[bytes, list[str]]:
+def product_glb(catalogue, product, choice=None, part=None, base: str | None = None,
+                region: int | None = None) -> tuple[bytes, list[str]]:
     """``(GLB bytes, variant names)`` of ``product`` for the viewer (module docstring):
     ``choice`` a :class:`~.choices.ColourChoice` with its dye, put on ``part`` as
     :data:`PICK_VARIANT`; None (or not a dye) for the product's own variants only.  On a glTF
     product the pick starts from the variant ``base`` on show (None: the file's default) and is
-    the product flow's texture in the product's region (:mod:`.pick_view`)."""
+    the product flow's texture in the product's region, or in the numbered candidate ``region``
+    the user pointed at (:mod:`.pick_view`)."""
     scene = catalogue.scene(product.id)
     if choice is not None and choice.kind == "dye" and part is not None \
             and product.kind == "gltf" and pick_applies(scene, part):
-        return pick_glb(catalogue, product, choice, part, PICK_VARIANT, base)
+        return pick_glb(catalogue, product, choice, part, PICK_VARIANT, base, region=region)
     colourways = _scene_colourways(scene) if product.kind == "scene" else []
     if choice is not None and choice.kind == "dye" and part is not None:
         target = _lab_text(choice.dye)

@@ -5,8 +5,9 @@
 
 // $, api, option and MAX_LIGHTS: common.js.
 // base: the product's own variant on show, which a picked colour starts from (null: the file's).
-const state = {product: null, part: null, colour: "original", base: null, light: "D65", lights: ["A"],
-               job: null, details: null, health: null};
+// region: the numbered candidate region the user pointed at (null: the product's automatic one).
+const state = {product: null, part: null, colour: "original", base: null, region: null, light: "D65",
+               lights: ["A"], job: null, details: null, health: null};
 // Time from a pick to its preview on screen (ms), for benchmarks/bench_server.py.
 window.showroomTimings = [];
 window.showroomPreviewCount = 0;
@@ -18,6 +19,7 @@ function readHash() {
   for (const k of ["product", "part", "colour", "base", "light", "job"]) {
     if (p.has(k)) state[k] = p.get(k);
   }
+  if (p.has("region") && /^\d+$/.test(p.get("region"))) state.region = Number(p.get("region"));
   // "lights": the other lights of a physical render, comma separated ("light2": one, as before).
   if (p.has("lights")) state.lights = p.get("lights").split(",").filter(Boolean);
   else if (p.has("light2")) state.lights = [p.get("light2")];
@@ -25,7 +27,7 @@ function readHash() {
 
 function writeHash() {
   const p = new URLSearchParams();
-  for (const k of ["product", "part", "colour", "base", "light", "job"]) {
+  for (const k of ["product", "part", "colour", "base", "region", "light", "job"]) {
     if (state[k]) p.set(k, state[k]);
   }
   p.set("lights", state.lights.join(","));
@@ -85,6 +87,7 @@ async function selectProduct(id, userPick) {
   }
   if (userPick && state.colour.startsWith("variant:")) state.colour = "original";
   if (userPick || (state.base && !details.variants.includes(state.base))) state.base = null;
+  if (userPick) setRegion(null);
   showColourKey();
   loadViewer();
   requestPreview();
@@ -117,9 +120,13 @@ function showColourKey() {
 }
 
 function pickColour(key) {
+  const base = state.base;
   state.colour = key;
   if (key === "original") state.base = null;
   else if (key.startsWith("variant:")) state.base = key.slice(8);
+  // Regions are numbered in the variant on show: another variant, another numbering.
+  if (state.base !== base) setRegion(null);
+  clearHighlight();
   showColourKey();
   updateViewer();
   requestPreview();
@@ -310,6 +317,7 @@ function updateGlbLink() {
     const p = new URLSearchParams({product: state.product, colour: state.colour});
     if (state.part) p.set("part", state.part);
     if (state.base) p.set("base", state.base);
+    if (state.region) p.set("region", state.region);
     a.href = `/api/export.glb?${p}`;
   }
 }
@@ -355,6 +363,8 @@ function setupViewer() {
   viewerOk = true;
   mv.addEventListener("load", async () => {
     const sv = window.showroomViewer;
+    highlight = null;  // a new model: its textures are the server's own
+    window.showroomRegion.highlighted = false;
     sv.variants = mv.availableVariants || [];
     const want = viewerWant;
     if (want !== undefined && (mv.variantName || null) !== want &&
@@ -371,6 +381,7 @@ function setupViewer() {
     mv.dataset.variant = mv.variantName || "";
     $("viewer-status").textContent = "";
   });
+  setupPointing(mv);
   mv.addEventListener("error", (e) => {
     window.showroomViewer.error = String((e.detail && e.detail.type) || "error");
     $("viewer-status").textContent = "the 3-D view could not load this product";
@@ -392,6 +403,7 @@ function modelUrl() {
   const p = new URLSearchParams({colour: state.colour});
   if (state.part) p.set("part", state.part);
   if (state.base) p.set("base", state.base);
+  if (state.region) p.set("region", state.region);
   return `${base}?${p}`;
 }
 
@@ -443,6 +455,89 @@ function updateViewer() {
   // A new colour: its recoloured textures come from the server (a little later, so that a
   // colour being dragged does not load a model per step).
   viewerTimer = setTimeout(() => setViewerSrc(modelUrl(), want), 250);
+}
+
+// --- picking by pointing ---------------------------------------------------------------------
+// A click on the product asks the server which numbered candidate region (docs/regions.md) lies
+// under the texture coordinate there (model-viewer's positionAndNormalFromPoint gives the hit's
+// glTF uv), shows that region highlighted on the part's texture, and from then on a picked colour
+// dyes that region only (region= of model.glb and export.glb); then the colour is applied.
+
+window.showroomRegion = {picks: 0, answer: null, highlighted: false, error: null};
+let highlight = null;  // {texture: the original ModelViewerTexture holder, original: its texture}
+let pointDown = null;
+const APPLY_AFTER_MS = 900;  // the highlight shows this long before a picked colour is applied
+
+function setRegion(n) {
+  state.region = n;
+  $("region-clear").hidden = n === null;
+  if (n === null) $("region-info").textContent = "Click the product to choose the region a picked colour dyes (default: the product's own fabric region).";
+}
+
+function clearHighlight() {
+  if (!highlight) return;
+  try { highlight.info.setTexture(highlight.original); } catch (e) { /* the model was replaced */ }
+  highlight = null;
+  window.showroomRegion.highlighted = false;
+}
+
+function setupPointing(mv) {
+  mv.addEventListener("pointerdown", (ev) => { pointDown = [ev.clientX, ev.clientY]; });
+  mv.addEventListener("click", (ev) => {
+    // A drag turns the product; only a click (no movement) points at it.
+    if (pointDown && Math.hypot(ev.clientX - pointDown[0], ev.clientY - pointDown[1]) > 4) return;
+    pointAt(ev.clientX, ev.clientY).catch((e) => {
+      window.showroomRegion.error = e.message;
+      $("region-info").textContent = `could not find the region there: ${e.message}`;
+    });
+  });
+  $("region-clear").addEventListener("click", () => {
+    setRegion(null);
+    clearHighlight();
+    writeHash();
+    updateGlbLink();
+    if (dyePicked()) { viewerSrc = null; setViewerSrc(modelUrl(), wantedVariant()); }
+  });
+}
+
+async function pointAt(x, y) {
+  const mv = $("viewer");
+  if (!state.details || state.details.kind !== "gltf") {
+    $("region-info").textContent = "pointing at regions works on glTF products' textures";
+    return;
+  }
+  const hit = mv.positionAndNormalFromPoint(x, y);
+  if (!hit) return;  // the background
+  if (!hit.uv) { $("region-info").textContent = "no texture under the pointer"; return; }
+  const material = mv.materialFromPoint(x, y);
+  const p = new URLSearchParams({u: hit.uv.u, v: hit.uv.v});
+  if (state.part) p.set("part", state.part);
+  if (state.base) p.set("base", state.base);
+  $("region-info").textContent = "finding the region under the pointer…";
+  const r = await api(`/api/products/${encodeURIComponent(state.product)}/region?${p}`);
+  window.showroomRegion.answer = r;
+  window.showroomRegion.picks += 1;
+  if (r.number === null) { $("region-info").textContent = r.reason; return; }
+  const share = r.share === null ? "" : `, ${(100 * r.share).toFixed(1)} % of the texture`;
+  $("region-info").textContent = `Region ${r.number}: ${r.label} — ${r.fabric ? "fabric" : "not fabric"}${share}: ` +
+    `${r.why}${r.auto ? " (the automatic choice)" : ""}. A picked colour dyes this region only.`;
+  clearHighlight();
+  const info = material && material.pbrMetallicRoughness.baseColorTexture;
+  if (info && r.highlight) {
+    const tex = await mv.createTexture(r.highlight);
+    highlight = {info, original: info.texture};
+    info.setTexture(tex);
+    await nextFrame();
+    window.showroomRegion.highlighted = true;
+  }
+  setRegion(r.number);
+  writeHash();
+  updateGlbLink();
+  if (dyePicked()) {
+    // The highlight first, then the colour on that region only.
+    clearTimeout(viewerTimer);
+    viewerTimer = setTimeout(() => { setViewerSrc(modelUrl(), wantedVariant()); }, APPLY_AFTER_MS);
+  }
 }
 
 // --- physical render jobs -------------------------------------------------------------------
@@ -646,6 +741,7 @@ function setupUploads() {
 
 async function start() {
   readHash();
+  $("region-clear").hidden = state.region === null;
   setupTabs();
   setupUploads();
   $("part").addEventListener("change", () => { state.part = $("part").value; updateViewer(); requestPreview(); });

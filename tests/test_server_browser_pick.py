@@ -1,0 +1,147 @@
+"""Picking by pointing in headless Chromium: a click on the knit shoe's knit (../shared/data,
+skipped where absent) selects the knit region, highlights it in the 3-D view, and then the picked
+colour is applied to that region only (``region=`` of the model request).
+
+The browser, its flags and the loopback server are those of tests/test_server_browser.py.  The
+point is chosen from the files alone: the viewer's own hit test gives each screen point's texture
+coordinate, and the point clicked is one whose texel lies well inside the knit, where the shoe's
+three colourway textures differ by more than 20 codes in some channel.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from PIL import Image
+from scipy.ndimage import binary_erosion
+
+from conftest import shared_file
+from test_server_browser import CHROMIUM, CHROMIUM_ARGS, free_port
+
+PRODUCT_ID = "gltf-materialsvariantsshoe"
+
+# Screen points of the viewer (client pixels) and the glTF texture coordinate under each.
+HITS = """() => {
+  const mv = document.getElementById("viewer");
+  const r = mv.getBoundingClientRect();
+  const out = [];
+  for (let j = 1; j < 24; j++) for (let i = 1; i < 32; i++) {
+    const x = r.left + (r.width * i) / 32, y = r.top + (r.height * j) / 24;
+    const h = mv.positionAndNormalFromPoint(x, y);
+    if (h && h.uv) out.push([x, y, h.uv.u, h.uv.v]);
+  }
+  return out;
+}"""
+
+# The share of the viewer's drawn pixels in the highlight's yellow.
+YELLOW = """async () => {
+  const mv = document.getElementById("viewer");
+  const img = new Image();
+  await new Promise((r, e) => { img.onload = r; img.onerror = e; img.src = mv.toDataURL("image/png"); });
+  const c = document.createElement("canvas");
+  c.width = img.naturalWidth; c.height = img.naturalHeight;
+  const g = c.getContext("2d");
+  g.drawImage(img, 0, 0);
+  const d = g.getImageData(0, 0, c.width, c.height).data;
+  let n = 0, yellow = 0;
+  for (let i = 0; i < d.length; i += 4) {
+    if (d[i + 3] < 255) continue;
+    n += 1;
+    if (d[i] > 120 && d[i + 1] > 90 && d[i + 2] < 0.6 * d[i + 1]) yellow += 1;
+  }
+  return yellow / Math.max(n, 1);
+}"""
+
+
+@pytest.fixture(scope="module")
+def shoe():
+    return shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
+
+
+@pytest.fixture(scope="module")
+def knit(shoe):
+    folder = shoe.parent
+    tex = [np.asarray(Image.open(folder / f"diffuse{n}.jpg").convert("RGB"), np.int16)
+           for n in ("Midnight", "Beach", "Street")]
+    diff = np.zeros(tex[0].shape[:2], np.int16)
+    for i in range(3):
+        for j in range(i + 1, 3):
+            diff = np.maximum(diff, np.abs(tex[i] - tex[j]).max(-1))
+    return binary_erosion(diff > 20, np.ones((9, 9), bool))
+
+
+@pytest.fixture(scope="module")
+def server(shoe, tmp_path_factory):
+    import uvicorn
+
+    from showroom.app.server import create_app
+    from showroom.app.server.options import ServerOptions
+
+    from showroom.app.server.viewer import viewer_available
+
+    ok, why = viewer_available()
+    if not ok:
+        pytest.skip(why)
+    app = create_app(tmp_path_factory.mktemp("showroom-pick"), ServerOptions(
+        scenes_dir=None, gltf_dirs=(shoe.parent.parent,), max_running=1, max_queued=2))
+    port = free_port()
+    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=srv.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 30
+    while not srv.started and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert srv.started, "the server did not start"
+    yield f"http://127.0.0.1:{port}"
+    srv.should_exit = True
+    thread.join(20)
+
+
+@pytest.mark.slow
+def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, knit, tmp_path):
+    from playwright import sync_api
+
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1400, "height": 1000})
+        errors, models = [], []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("request", lambda r: models.append(r.url) if "model.glb" in r.url else None)
+        page.goto(f"{server}/#product={PRODUCT_ID}&colour=variant:beach&base=beach")
+        page.wait_for_selector("body[data-ready=true]", timeout=60_000)
+        page.wait_for_function("window.showroomViewer.ready", timeout=240_000)
+        page.locator("#viewer").scroll_into_view_if_needed()
+        page.wait_for_timeout(500)
+        before = page.evaluate(YELLOW)
+        hits = page.evaluate(HITS)
+        h, w = knit.shape
+        on_knit = [(x, y) for x, y, u, v in hits
+                   if knit[int((v % 1) * h) % h, int((u % 1) * w) % w]]
+        assert on_knit, f"no point of the view on the knit ({len(hits)} points on the shoe)"
+        x, y = on_knit[len(on_knit) // 2]
+        page.mouse.click(x, y)
+        page.wait_for_function("window.showroomRegion.highlighted", timeout=120_000)
+        answer = page.evaluate("window.showroomRegion.answer")
+        assert answer["fabric"] is True and answer["auto"] is True, answer
+        page.wait_for_timeout(300)
+        page.screenshot(path=str(tmp_path / "highlight.png"), full_page=True)
+        page.locator("#viewer").screenshot(path=str(tmp_path / "highlight-viewer.png"))
+        after = page.evaluate(YELLOW)
+        assert after > before + 0.05, (before, after)
+        assert f"Region {answer['number']}" in page.inner_text("#region-info")
+        assert f"region={answer['number']}" in page.evaluate("location.hash")
+
+        # a colour picked now dyes that region: the model comes with region=N
+        n_loads = page.evaluate("window.showroomViewer.loads")
+        page.click("button[data-tab=dyes]")
+        page.click("button.dye[aria-label='blue']")
+        page.wait_for_function(f"window.showroomViewer.loads > {n_loads} && "
+                               "window.showroomViewer.ready", timeout=300_000)
+        assert any(f"region={answer['number']}" in u and "colour=" in u for u in models), models
+        page.locator("#viewer").screenshot(path=str(tmp_path / "dyed-viewer.png"))
+        assert page.evaluate(YELLOW) < before + 0.02  # the highlight is gone with the colour
+        assert not errors, errors
+        browser.close()
