@@ -250,8 +250,13 @@ def recolour(image: Image | PathLike, target: str | ColourTarget, method: str | 
     """
     from .texture.engine import recolour_image
 
+    from .errors import ShowroomError
+
     img = _image(image)
-    return recolour_image(img, _target(target), method, _mask(mask, img.rgb.shape), **params)
+    try:
+        return recolour_image(img, _target(target), method, _mask(mask, img.rgb.shape), **params)
+    except ShowroomError as exc:  # "the image is constant": say which image, as the CLI does
+        raise exc.with_path(img.path) if img.path else exc
 
 
 def colourway_texture(source: PathLike, target: str | ColourTarget, *, part: str | None = None,

@@ -16,6 +16,7 @@ UTF-8 is ``os.fsencode`` bytes.
 | non-UTF-8 file name: analyse, compare, mask  | exit 2, one line, the name with \\xe9, no trace |
 | non-UTF-8 output name                        | refused before any work                        |
 | glTF image data: URI of garbage              | error names the glTF; nothing left in the cache|
+| showroom.recolour of a constant image file   | the error names the file                       |
 """
 
 from __future__ import annotations
@@ -269,3 +270,15 @@ def test_a_gltf_image_that_does_not_open_names_the_gltf(case, tmp_path):
     seen = str(info.value)
     assert seen.startswith(str(f)) and expected in seen, seen
     assert not cache.exists() or not any(cache.rglob("*")), list(cache.rglob("*"))
+
+
+# --- errors about an image's content name the image -----------------------------------------------
+
+def test_the_api_names_a_constant_image(tmp_path):
+    import showroom
+
+    flat = tmp_path / "flat.png"
+    write_image(flat, np.full((16, 16, 3), 0.4))
+    with pytest.raises(InputError) as info:
+        showroom.recolour(flat, "lab:50,0,0")
+    assert str(info.value).startswith(f"{flat}: the image is constant"), info.value
