@@ -64,6 +64,42 @@ def _colourway_text(info: dict) -> str:
     return "; ".join(html.escape(x) for x in parts)
 
 
+def _cell(cw: str, ill: str, r: dict, routes: dict) -> str:
+    """One colourway under one light: the physical render and the preview, the noise floor and
+    each route's colour difference from the physics."""
+    parts = [_img(r.get("png"), f"{cw} {ill} physical"),
+             _img(r.get("preview"), f"{cw} {ill} preview", 110)]
+    lines = ([] if r.get("noise_floor") is None else
+             [f"noise floor {_f(r.get('noise_floor'))} ΔE00 per pixel"])
+    if r.get("png_clipped"):
+        lines.append(f"{r['png_clipped']} px outside sRGB, clipped in the PNG")
+    for route in ("preview", "recolour", "relight"):
+        x = routes.get((cw, ill, route))
+        if x is None:
+            continue
+        mark = "" if "within_tolerance" not in x else (
+            " <span class=ok>✓</span>" if x["within_tolerance"] else
+            " <span class=bad>✗</span>")
+        why = (f" <span title='{html.escape(x['why'])}'>(why?)</span>"
+               if x.get("why") else "")
+        of_means = (f"; of the means {_f(x['dE00_of_means'])}"
+                    if x.get("dE00_of_means") is not None else "")
+        lines.append(f"<a href='{html.escape(x['map'])}'>{route}</a> ΔE00 per pixel "
+                     f"<span class=n>{_f(x['dE00_mean'])}</span> (p95 "
+                     f"{_f(x['dE00_p95'])}{of_means}){mark}{why}")
+        mm = x.get("metamer_mismatch") or {}
+        if mm.get("reach_from_smooth_dE00") is not None:
+            lines.append(f"&nbsp;metamers reach {mm['reach_from_smooth_dE00']:.0f}; "
+                         f"3×3 {'inside' if mm['relight_inside'] else 'outside'}")
+        wi = x.get("whatif")
+        if wi:  # the what-if of the region's mean colour (docs/whatif.md)
+            lines.append(f"&nbsp;what-if: under {html.escape(ill)}: likely within "
+                         f"±{wi['radius_dE00']:.1f} ΔE00 (measured: "
+                         f"{wi['dE00_to_physical']:.1f})")
+    return ("<td>" + "<br>".join(parts) + "<br><small>" + "<br>".join(lines)
+            + "</small></td>")
+
+
 def write_product_report(folder: Path, results: dict) -> Path:
     """Write ``folder/index.html`` for ``results`` (the content of results.json)."""
     folder = Path(folder)
@@ -107,40 +143,7 @@ def write_product_report(folder: Path, results: dict) -> Path:
                 f"<br><small>{_colourway_text(info)}</small>"
                 + "".join(f"<br><small>{html.escape(x)}</small>"
                           for x in intent_lines(info.get("intent"))) + "</td>")
-        cells = []
-        for ill in ills:
-            r = renders.get((cw, ill), {})
-            parts = [_img(r.get("png"), f"{cw} {ill} physical"),
-                     _img(r.get("preview"), f"{cw} {ill} preview", 110)]
-            lines = ([] if r.get("noise_floor") is None else
-                     [f"noise floor {_f(r.get('noise_floor'))} ΔE00 per pixel"])
-            if r.get("png_clipped"):
-                lines.append(f"{r['png_clipped']} px outside sRGB, clipped in the PNG")
-            for route in ("preview", "recolour", "relight"):
-                x = routes.get((cw, ill, route))
-                if x is None:
-                    continue
-                mark = "" if "within_tolerance" not in x else (
-                    " <span class=ok>✓</span>" if x["within_tolerance"] else
-                    " <span class=bad>✗</span>")
-                why = (f" <span title='{html.escape(x['why'])}'>(why?)</span>"
-                       if x.get("why") else "")
-                of_means = (f"; of the means {_f(x['dE00_of_means'])}"
-                            if x.get("dE00_of_means") is not None else "")
-                lines.append(f"<a href='{html.escape(x['map'])}'>{route}</a> ΔE00 per pixel "
-                             f"<span class=n>{_f(x['dE00_mean'])}</span> (p95 "
-                             f"{_f(x['dE00_p95'])}{of_means}){mark}{why}")
-                mm = x.get("metamer_mismatch") or {}
-                if mm.get("reach_from_smooth_dE00") is not None:
-                    lines.append(f"&nbsp;metamers reach {mm['reach_from_smooth_dE00']:.0f}; "
-                                 f"3×3 {'inside' if mm['relight_inside'] else 'outside'}")
-                wi = x.get("whatif")
-                if wi:  # the what-if of the region's mean colour (docs/whatif.md)
-                    lines.append(f"&nbsp;what-if: under {html.escape(ill)}: likely within "
-                                 f"±{wi['radius_dE00']:.1f} ΔE00 (measured: "
-                                 f"{wi['dE00_to_physical']:.1f})")
-            cells.append("<td>" + "<br>".join(parts) + "<br><small>" + "<br>".join(lines)
-                         + "</small></td>")
+        cells = [_cell(cw, ill, renders.get((cw, ill), {}), routes) for ill in ills]
         out.append("<tr>" + head + "".join(cells) + "</tr>")
     out.append("</table>")
     whys = [x for x in results["crossval"] if x.get("why")]
