@@ -136,10 +136,18 @@ def analyse_experiment(design: dict, answers: dict[str, list[dict]],
     kw_rows.sort(key=lambda r: (list(design["centres"]).index(r["centre"]),
                                 -r["abs_delta_L"], r["W_Y"]))
 
+    slopes = _slopes(kw_rows, list(design["centres"]))
+    observers, accuracy, repeatability = _observer_agreement(per_obs, info, notes)
+    return ExperimentAnalysis(poly.to_dict(), observers, pair_rows, kw_rows, slopes, accuracy,
+                              repeatability, notes)
+
+
+def _slopes(kw_rows: list[dict], centres: list[str]) -> dict:
+    """Table 6.2: least-squares lines of K_W and of ΔV_t,W against W_Y, pooled and by centre."""
     slopes = {"method": "least-squares line against W_Y (6.5), every texture including the flat "
                         "one; 'anchored': K_W through (0, 1) (6.8)",
               "K_W": {}, "delta_V_tw": {}}
-    scopes = ["pooled"] + list(design["centres"])
+    scopes = ["pooled"] + centres
     for scope in scopes:
         rows = [r for r in kw_rows if r["K_W"] is not None and scope in ("pooled", r["centre"])]
         fit = _line([r["W_Y"] for r in rows], [r["K_W"] for r in rows])
@@ -158,6 +166,12 @@ def analyse_experiment(design: dict, answers: dict[str, list[dict]],
             if fit is not None:
                 slopes["delta_V_tw"].setdefault(f"{mag:g}", {})[scope] = fit
 
+    return slopes
+
+
+def _observer_agreement(per_obs: dict, info: dict, notes: list[str]):
+    """``(observers, accuracy, repeatability)``: PF/3 of each observer against the panel and
+    between their own sittings."""
     # Observer accuracy: PF/3 of each observer's ΔV (mean of repeats) against the panel's mean.
     observers = sorted(per_obs)
     obs_mean = {o: {pid: float(np.mean(list(reps.values()))) for pid, reps in per_obs[o].items()}
@@ -186,8 +200,7 @@ def analyse_experiment(design: dict, answers: dict[str, list[dict]],
                     results.append({"sittings": [a, b], **res})
         repeatability[o] = ({"PF3": float(np.mean([r["PF3"] for r in results])),
                              "between": results} if results else None)
-    return ExperimentAnalysis(poly.to_dict(), observers, pair_rows, kw_rows, slopes, accuracy,
-                              repeatability, notes)
+    return observers, accuracy, repeatability
 
 
 # --- plots (Figs 6.9, 6.10) ---------------------------------------------------------------------
