@@ -13,7 +13,7 @@ UTF-8 is ``os.fsencode`` bytes.
 | SHOWROOM_MAX_PIXELS=abc                      | one line naming the variable                   |
 | upload: a 9000 x 9000 photo / mask header    | 422 "9000 × 9000 pixels" before any decode     |
 | lone surrogate in /api/jobs, dress, room     | 422 naming the field, never 500                |
-| non-UTF-8 file name: analyse, compare, mask  | exit 2, one line, the name with \\xe9, no trace |
+| non-UTF-8 name: analyse, compare, mask, regions | exit 2, one line, the name with \\xe9, no trace |
 | non-UTF-8 output name                        | refused before any work                        |
 | glTF image data: URI of garbage              | error names the glTF; nothing left in the cache|
 | showroom.recolour of a constant image file   | the error names the file                       |
@@ -192,6 +192,7 @@ NAME_CASES = {  # command line (IN: the non-UTF-8 input, OK: a good image, OUT: 
     "compare": ["compare", "IN", "OK"],
     "analyse --mask": ["analyse", "OK", "--mask", "IN"],
     "recolour -o": ["recolour", "OK", "--target", "lab:50,0,0", "-o", "OUT"],
+    "regions": ["regions", "GLB", "-o", "DIR"],  # was a traceback from matplotlib's title
 }
 
 
@@ -204,10 +205,15 @@ def test_a_file_name_that_is_not_utf8_gives_one_line(case, tmp_path, capsys):
     ok = textured(tmp_path / "ok.png")
     bad.write_bytes(ok.read_bytes())
     out = _bytes_name(tmp_path, b"out\xe9.png")
-    argv = [{"IN": str(bad), "OK": str(ok), "OUT": str(out)}.get(a, a) for a in NAME_CASES[case]]
+    glb = _bytes_name(tmp_path, b"p\xe9.glb")
+    glb.write_bytes((ROOT / "showroom" / "scenes" / "README.md").read_bytes())
+    names = {"IN": str(bad), "OK": str(ok), "OUT": str(out), "GLB": str(glb),
+             "DIR": str(tmp_path / "regions")}
+    argv = [names.get(a, a) for a in NAME_CASES[case]]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    shown = "out\\xe9.png" if "OUT" in NAME_CASES[case] else "caf\\xe9.png"
+    shown = next(s for k, s in (("OUT", "out\\xe9.png"), ("GLB", "p\\xe9.glb"),
+                                ("IN", "caf\\xe9.png")) if k in NAME_CASES[case])
     assert len(err) == 1 and shown in err[0] and "not valid UTF-8" in err[0], err
     assert not out.exists()
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import sys
 from collections.abc import Iterable, Sequence
 
@@ -97,6 +98,16 @@ def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentPars
     return parser
 
 
+def _is_utf8(text: str) -> bool:
+    """Whether an argument is text UTF-8 can hold (bytes of another encoding arrive in
+    ``sys.argv`` as lone surrogates, PEP 383)."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     # Only the command asked for is imported (``showroom --help`` imports none).
@@ -108,6 +119,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="showroom: %(message)s",
         stream=sys.stderr,
     )
+    bad = next((a for a in argv if not _is_utf8(a)), None)
+    if bad is not None:  # OpenImageIO, Mitsuba and the reports take UTF-8 text only
+        shown = os.fsencode(bad).decode("utf-8", errors="backslashreplace")
+        print(f"showroom {args.command}: error: {shown}: not valid UTF-8 (a file name in another "
+              "encoding?), which the image and model libraries cannot open; rename the file",
+              file=sys.stderr)
+        return 2
     try:
         return int(args.run(args) or 0)
     except ShowroomError as exc:
@@ -117,8 +135,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("showroom: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `showroom ... | head`: the reader left; say nothing more
-        import os
-
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 141
