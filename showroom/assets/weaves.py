@@ -134,6 +134,45 @@ def _grey3(a: np.ndarray) -> np.ndarray:
     return np.repeat(a[..., None], 3, axis=-1)
 
 
+def _dyes(colourways: dict[str, str]) -> dict:
+    """Each colourway's target and its linear sRGB dye, clipped into [0, 1]; names checked."""
+    for cw in colourways:
+        if not cw or not all(ch.isalnum() or ch in "-_" for ch in cw):
+            raise InputError(f"colourway name {cw!r}: use letters, digits, '-' and '_'")
+    dyes = {}
+    for cw, text in colourways.items():
+        target = parse_target(text)
+        dyes[cw] = (target, np.clip(target.linear_srgb(), 0.0, 1.0))
+    return dyes
+
+
+def _map_notes(kappa: float) -> dict[str, str]:
+    """What each file of a weave holds (the manifest's ``maps``)."""
+    return {
+        "height": "16-bit grey (3 equal channels): height in [0, 1], 1 = highest crest",
+        "normal": "8-bit tangent-space normal, n*0.5+0.5, +X right, +Y up, +Z out (glTF)",
+        "alpha": f"16-bit grey: dichromatic body coefficient alpha / {ALPHA_PNG_SCALE} "
+                 "(alpha multiplies the dye's linear colour; mean(alpha) = 1)",
+        "beta": "16-bit grey: sheen coefficient beta in [0, 1]",
+        "swatch": f"8-bit sRGB: alpha x dye, interreflection {kappa}, mean kept, no sheen",
+    }
+
+
+def _weave_record(maps: WeaveMaps, files: dict) -> dict:
+    """The manifest's entry of one weave."""
+    return {
+        "pattern": maps.pattern,
+        "matrix": maps.matrix.tolist(),
+        "repeats": list(maps.repeats),
+        "yarn_pitch_px": [round(p, 6) for p in maps.pitch],
+        "normal_strength_px": round(maps.normal_strength, 6),
+        "alpha_mean": round(float(maps.alpha.mean()), 6),
+        "alpha_max": round(float(maps.alpha.max()), 6),
+        "params": maps.params,
+        "files": files,
+    }
+
+
 def generate_assets(
     folder,
     size: int = 512,
@@ -165,13 +204,7 @@ def generate_assets(
     stems = [pattern_stem(p) for p in names]  # validates every weave before anything is written
     if len(set(stems)) != len(stems):
         raise InputError(f"weaves {', '.join(names)}: the same weave is named twice")
-    for cw in colourways:
-        if not cw or not all(ch.isalnum() or ch in "-_" for ch in cw):
-            raise InputError(f"colourway name {cw!r}: use letters, digits, '-' and '_'")
-    dyes = {}
-    for cw, text in colourways.items():
-        target = parse_target(text)
-        dyes[cw] = (target, np.clip(target.linear_srgb(), 0.0, 1.0))
+    dyes = _dyes(colourways)
     manifest = {
         "generator": "showroom.assets.weaves",
         "version": __version__,
@@ -179,14 +212,7 @@ def generate_assets(
         "size": [int(size), int(size)],
         "yarn_px": float(yarn_px),
         "alpha_png_scale": ALPHA_PNG_SCALE,
-        "maps": {
-            "height": "16-bit grey (3 equal channels): height in [0, 1], 1 = highest crest",
-            "normal": "8-bit tangent-space normal, n*0.5+0.5, +X right, +Y up, +Z out (glTF)",
-            "alpha": f"16-bit grey: dichromatic body coefficient alpha / {ALPHA_PNG_SCALE} "
-                     "(alpha multiplies the dye's linear colour; mean(alpha) = 1)",
-            "beta": "16-bit grey: sheen coefficient beta in [0, 1]",
-            "swatch": f"8-bit sRGB: alpha x dye, interreflection {kappa}, mean kept, no sheen",
-        },
+        "maps": _map_notes(kappa),
         "colourways": {cw: t.describe() for cw, (t, _) in dyes.items()},
         "weaves": {},
         "files": [],
@@ -214,17 +240,7 @@ def generate_assets(
                 swatches[cw] = f"{stem}_{cw}.png"
                 stage(swatches[cw], render_swatch(maps, dye, interreflection=kappa), "uint8",
                       "srgb")
-            manifest["weaves"][stem] = {
-                "pattern": maps.pattern,
-                "matrix": maps.matrix.tolist(),
-                "repeats": list(maps.repeats),
-                "yarn_pitch_px": [round(p, 6) for p in maps.pitch],
-                "normal_strength_px": round(maps.normal_strength, 6),
-                "alpha_mean": round(float(maps.alpha.mean()), 6),
-                "alpha_max": round(float(maps.alpha.max()), 6),
-                "params": maps.params,
-                "files": {**files, "swatches": swatches},
-            }
+            manifest["weaves"][stem] = _weave_record(maps, {**files, "swatches": swatches})
         for tmp, final in staged:
             os.replace(tmp, final)
         written = [final for _, final in staged]
