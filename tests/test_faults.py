@@ -16,6 +16,7 @@ UTF-8 is ``os.fsencode`` bytes.
 | non-UTF-8 name: analyse, compare, mask, regions | exit 2, one line, the name with \\xe9, no trace |
 | non-UTF-8 output name                        | refused before any work                        |
 | glTF image data: URI of garbage              | error names the glTF; nothing left in the cache|
+| the same, for the product's regions          | the error names the glTF, not a temporary file |
 | showroom.recolour of a constant image file   | the error names the file                       |
 """
 
@@ -276,6 +277,20 @@ def test_a_gltf_image_that_does_not_open_names_the_gltf(case, tmp_path):
     seen = str(info.value)
     assert seen.startswith(str(f)) and expected in seen, seen
     assert not cache.exists() or not any(cache.rglob("*")), list(cache.rglob("*"))
+
+
+@pytest.mark.parametrize("case", sorted(GLTF_CASES))
+def test_the_regions_of_a_gltf_whose_image_does_not_open_name_the_gltf(case, tmp_path):
+    from showroom.region.combine import find_regions
+
+    data, expected = GLTF_CASES[case]
+    f = tmp_path / "shirt.gltf"
+    f.write_text(json.dumps(textured_gltf("data:image/png;base64,"
+                                          + base64.b64encode(data).decode())))
+    with pytest.raises(InputError) as info:
+        find_regions(f)
+    seen = str(info.value)
+    assert seen.startswith(f"{f}: image 0 (embedded)"), seen
 
 
 # --- errors about an image's content name the image -----------------------------------------------

@@ -132,7 +132,7 @@ class ProductRegions:
 
 def _read_image(asset, index: int) -> np.ndarray:
     """An image of the glTF as sRGB-encoded float RGB (an embedded one through a temporary
-    file, which the reader needs)."""
+    file, which the reader needs; its errors name the glTF, not that file)."""
     if not 0 <= index < len(asset.images):
         raise InputError(f"image {index} does not exist", asset.path)
     mime, data = asset.images[index]
@@ -144,7 +144,10 @@ def _read_image(asset, index: int) -> np.ndarray:
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / f"image{index}{suffix}"
         p.write_bytes(data)
-        return read_image(p, grey=True).encoded_rgb()
+        try:
+            return read_image(p, grey=True).encoded_rgb()
+        except InputError as exc:
+            raise InputError(f"image {index} (embedded): {exc.message}", asset.path) from None
 
 
 def _image_name(doc: dict, index: int) -> str:
