@@ -13,6 +13,7 @@ from __future__ import annotations
 import io
 import json
 import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -118,6 +119,46 @@ def test_a_point_on_the_knit_is_the_knit_and_on_the_sole_is_not_fabric(client, t
     bad = client.get(f"/api/products/{PRODUCT_ID}/region.png",
                      params={"region": 999, "base": "beach"})
     assert bad.status_code == 422 and "no region 999" in bad.text
+
+
+def _candidate(number, kind, mask, share, fabric=True):
+    from showroom.region.combine import Candidate
+
+    return Candidate(number=number, label=f"part · {kind}", kind=kind, parts=("part",),
+                     material="m", image=0, mask=mask, share=share, lab=(50.0, 0.0, 0.0),
+                     fabric=fabric, why="test")
+
+
+def test_the_texel_under_a_point_and_the_candidate_it_answers():
+    from showroom.app.server.region_pick import region_answer, region_at, texel_of
+    from showroom.region.combine import ProductRegions
+
+    # glTF texture coordinates: origin at the image's top left, u across, v down, repeated
+    assert texel_of(0.0, 0.0, (4, 8)) == (0, 0)
+    assert texel_of(0.99, 0.99, (4, 8)) == (7, 3)
+    assert texel_of(1.26, -0.26, (4, 8)) == (2, 2)  # 0.26 * 8 = 2.08; 0.74 * 4 = 2.96
+    whole = np.ones((4, 8), bool)
+    left = np.zeros((4, 8), bool)
+    left[:, :4] = True
+    corner = np.zeros((4, 8), bool)
+    corner[:2, :2] = True
+    padding = np.zeros((4, 8), bool)
+    cands = (_candidate(1, "part", whole, 1.0), _candidate(2, "texture", left, 0.5),
+             _candidate(3, "texture", corner, 0.125, fabric=False))
+    regions = ProductRegions(path=Path("p.glb"), candidates=cands, auto=(2,), reason="test")
+    # the automatic choice first, then the smallest texture region, then the whole part
+    assert region_at(regions, 0, 0, 0).number == 2
+    assert region_at(regions, 0, 6, 0).number == 1
+    assert region_at(regions, 1, 0, 0) is None  # another image
+    no_auto = ProductRegions(path=Path("p.glb"), candidates=cands, auto=(), reason="")
+    assert region_at(no_auto, 0, 0, 0).number == 3
+    assert region_at(no_auto, 0, 3, 3).number == 2
+    answer = region_answer(no_auto, region_at(no_auto, 0, 0, 0), (0, 0), 0)
+    assert answer["fabric"] is False and answer["auto"] is False and "not fabric" in \
+        answer["reason"]
+    empty = ProductRegions(path=Path("p.glb"), candidates=(_candidate(1, "texture", padding,
+                                                                      0.0),), auto=(), reason="")
+    assert region_answer(empty, region_at(empty, 0, 0, 0), (0, 0), 0)["number"] is None
 
 
 def _pick_texture(glb: bytes, variant: str) -> np.ndarray:

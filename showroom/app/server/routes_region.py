@@ -9,7 +9,7 @@ from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
 from ...errors import InputError
-from .api_common import ServerContext, catalogue, error, invalid
+from .api_common import ServerContext, catalogue, check, error, invalid
 from .api_models import PRODUCT_ID
 from .region_pick import highlight_png, part_image, product_regions, region_answer, region_at, \
     texel_of
@@ -40,7 +40,7 @@ def _part_material(request: Request, product_id: str, part_id: str | None) -> st
         part = cat.part(product_id, part_id)
     except InputError as exc:
         raise invalid(("query", "part"), exc.message, part_id) from None
-    scene = cat.scene(product_id)
+    scene = check(("path", "product_id"), cat.scene, product_id)
     names = {scene.material_of(scene.object(o)).name for o in part.objects}
     return next(iter(names)) if len(names) == 1 else None
 
