@@ -165,59 +165,7 @@ def run(args) -> int:
             note=True,
         )
         for weave in progress(weaves, desc="demo"):
-            src_path = assets / f"{weave}_{SOURCE_COLOURWAY}.png"
-            source = read_image(src_path)
-            enc = source.encoded_rgb()
-            entry = {"analysis": None, "recolour": {}, "self_reproduction": {}}
-            ana = analyse_texture(enc)
-            plot_dir = work / "plots" / weave
-            plots = write_texture_plots(ana, plot_dir)
-            entry["analysis"] = ana.to_dict()
-            figs = [(src_path, f"{weave}, {SOURCE_COLOURWAY} (source)")]
-            rows = []
-            for colourway in targets:
-                truth_path = assets / f"{weave}_{colourway}.png"
-                truth = read_image(truth_path).encoded_rgb()
-                target = parse_target(COLOURWAYS[colourway])
-                row = [colourway]
-                entry["recolour"][colourway] = {}
-                for name in MAPPING_METHODS:
-                    result, rep = recolour_image(source, target, name)
-                    mapped = result.encoded_rgb()
-                    if name == DEFAULT_METHOD:
-                        stats, dE = compare_with_map(truth, mapped, scielab={})
-                        img_path = work / "images" / f"{weave}_{SOURCE_COLOURWAY}_to_{colourway}.png"
-                        write_image(img_path, result)
-                        map_path = work / "maps" / f"{weave}_{colourway}_dE00.png"
-                        write_delta_e_map(map_path, dE, vmax=5.0,
-                                          title=f"ΔE00, {name} vs generated {colourway}")
-                        figs += [(truth_path, f"{colourway}: generated"),
-                                 (img_path, f"{colourway}: recoloured ({name})"),
-                                 (map_path, f"{colourway}: ΔE00 map")]
-                    else:
-                        stats = compare_images(truth, mapped)
-                    entry["recolour"][colourway][name] = {
-                        "dE76": stats["dE76"], "dE00": stats["dE00"],
-                        "scielab_dE00": stats.get("scielab", {}).get("dE00"),
-                        "clipped_pixels": rep["clipped_pixels"],
-                    }
-                    row.append(stats["dE76"]["mean"])
-                rows.append(row)
-            for name in MAPPING_METHODS:
-                result, _ = recolour_image(source, parse_target("mean"), name)
-                entry["self_reproduction"][name] = compare_images(enc, result.encoded_rgb())["dE76"]
-            results["weaves"][weave] = entry
-            s = ana.to_dict()
-            report.heading(f"{weave}")
-            report.figures(figs)
-            report.heading("Cross-colourway prediction, mean ΔE*ab against the generated swatch", 3)
-            report.table(["target colourway", *MAPPING_METHODS], rows, best_col_min=False)
-            report.heading("Self-reproduction (target = own mean), mean ΔE*ab", 3)
-            report.table(list(MAPPING_METHODS),
-                         [[entry["self_reproduction"][n]["mean"] for n in MAPPING_METHODS]])
-            report.heading("Texture analysis of the source", 3)
-            report.paragraph(_analysis_line(s))
-            report.figures([(p, p.stem) for p in plots], wide=True)
+            results["weaves"][weave] = _demo_weave(work, assets, weave, targets, report)
         write_json(work / "results.json", results)
         report.paragraph(f"Made in {time.perf_counter() - t0:.1f} s.", note=True)
         report.write()
@@ -230,6 +178,65 @@ def run(args) -> int:
     print(f"demo report: {out / 'index.html'} ({len(results['weaves'])} weaves, "
           f"{time.perf_counter() - t0:.1f} s)")
     return 0
+
+
+def _demo_weave(work: Path, assets: Path, weave: str, targets: list[str], report) -> dict:
+    """One generated weave: its source swatch recoloured to every other colourway by every
+    method and compared with the generated swatch, its self-reproduction and texture analysis,
+    added to ``report``; returns the weave's results."""
+    src_path = assets / f"{weave}_{SOURCE_COLOURWAY}.png"
+    source = read_image(src_path)
+    enc = source.encoded_rgb()
+    entry = {"analysis": None, "recolour": {}, "self_reproduction": {}}
+    ana = analyse_texture(enc)
+    plot_dir = work / "plots" / weave
+    plots = write_texture_plots(ana, plot_dir)
+    entry["analysis"] = ana.to_dict()
+    figs = [(src_path, f"{weave}, {SOURCE_COLOURWAY} (source)")]
+    rows = []
+    for colourway in targets:
+        truth_path = assets / f"{weave}_{colourway}.png"
+        truth = read_image(truth_path).encoded_rgb()
+        target = parse_target(COLOURWAYS[colourway])
+        row = [colourway]
+        entry["recolour"][colourway] = {}
+        for name in MAPPING_METHODS:
+            result, rep = recolour_image(source, target, name)
+            mapped = result.encoded_rgb()
+            if name == DEFAULT_METHOD:
+                stats, dE = compare_with_map(truth, mapped, scielab={})
+                img_path = work / "images" / f"{weave}_{SOURCE_COLOURWAY}_to_{colourway}.png"
+                write_image(img_path, result)
+                map_path = work / "maps" / f"{weave}_{colourway}_dE00.png"
+                write_delta_e_map(map_path, dE, vmax=5.0,
+                                  title=f"ΔE00, {name} vs generated {colourway}")
+                figs += [(truth_path, f"{colourway}: generated"),
+                         (img_path, f"{colourway}: recoloured ({name})"),
+                         (map_path, f"{colourway}: ΔE00 map")]
+            else:
+                stats = compare_images(truth, mapped)
+            entry["recolour"][colourway][name] = {
+                "dE76": stats["dE76"], "dE00": stats["dE00"],
+                "scielab_dE00": stats.get("scielab", {}).get("dE00"),
+                "clipped_pixels": rep["clipped_pixels"],
+            }
+            row.append(stats["dE76"]["mean"])
+        rows.append(row)
+    for name in MAPPING_METHODS:
+        result, _ = recolour_image(source, parse_target("mean"), name)
+        entry["self_reproduction"][name] = compare_images(enc, result.encoded_rgb())["dE76"]
+    s = ana.to_dict()
+    report.heading(f"{weave}")
+    report.figures(figs)
+    report.heading("Cross-colourway prediction, mean ΔE*ab against the generated swatch", 3)
+    report.table(["target colourway", *MAPPING_METHODS], rows, best_col_min=False)
+    report.heading("Self-reproduction (target = own mean), mean ΔE*ab", 3)
+    report.table(list(MAPPING_METHODS),
+                 [[entry["self_reproduction"][n]["mean"] for n in MAPPING_METHODS]])
+    report.heading("Texture analysis of the source", 3)
+    report.paragraph(_analysis_line(s))
+    report.figures([(p, p.stem) for p in plots], wide=True)
+    return entry
 
 
 def _analysis_line(s: dict) -> str:
