@@ -233,16 +233,7 @@ def run(args) -> int:
         if not Path(src).is_file():
             raise InputError("no such file" if not Path(src).exists() else
                              "is a folder, not an image", src)
-    staged_name = {dst: dst.with_name(f".{dst.stem}.partial{dst.suffix}") for _, _, dst in jobs}
-    digests: dict = {}
-    keys = {dst: _job_key(args, src, t, dst, digests) for src, t, dst in jobs}
-    # Resume: an output (or an output staged by an interrupted run) that holds this job is kept.
-    done = {dst for dst in keys if read_job_key(dst) == keys[dst]}
-    ready = {dst for dst in keys if dst not in done
-             and read_job_key(staged_name[dst]) == keys[dst]}
-    keep = {staged_name[d] for d in ready}
-    for f in clean_partials([d for _, _, d in jobs], keep=keep):
-        log.info("removed %s, left by an interrupted run", f)
+    staged_name, keys, done, ready = _resume(args, jobs)
     accuracy = measured_accuracy(method.name)
     reports = []
     images: dict = {}
@@ -272,15 +263,8 @@ def run(args) -> int:
             if image.encoding == "xyz":  # back to the renderer's XYZ
                 result = image.with_linear(result.linear_rgb())
             report["error"] = error_figures(result, image, mask, target.colour)
-            if display is not None:  # soft proof: linear sRGB → XYZ → the display's drive values
-                drive, outside = encode_for_display(result.linear_rgb(), display,
-                                                    dtype=result.rgb.dtype)
-                result = result.with_rgb(drive, encoding="srgb")
-                note = DISPLAY_NOTE.format(path=args.display, model=display.model)
-                report["display"] = {"profile": str(args.display), "model": display.model,
-                                     "out_of_gamut_pixels": outside, "note": note}
-                report["notes"] = list(report["notes"]) + [note] + (
-                    [f"{outside} pixel(s) outside the display's gamut, clipped"] if outside else [])
+            if display is not None:
+                result = _soft_proof(result, report, display, args.display)
             tmp = staged_name[dst]
             stack.callback(lambda t=tmp: t.unlink(missing_ok=True))
             report["clipped_on_write"] = write_image(tmp, result, bit_depth=args.bit_depth,
@@ -312,6 +296,40 @@ def run(args) -> int:
         print_json(reports[0] if len(reports) == 1 else
                    {"images": reports, "measured_accuracy": accuracy})
         return 0
+    _print_reports(reports)
+    print(accuracy_line(method.name, accuracy))
+    return 0
+
+
+def _resume(args, jobs):
+    """``(staged name, job key, done, ready)`` of each output: an output (or an output staged by
+    an interrupted run) that holds this job is kept; other partial files are removed."""
+    staged_name = {dst: dst.with_name(f".{dst.stem}.partial{dst.suffix}") for _, _, dst in jobs}
+    digests: dict = {}
+    keys = {dst: _job_key(args, src, t, dst, digests) for src, t, dst in jobs}
+    done = {dst for dst in keys if read_job_key(dst) == keys[dst]}
+    ready = {dst for dst in keys if dst not in done
+             and read_job_key(staged_name[dst]) == keys[dst]}
+    keep = {staged_name[d] for d in ready}
+    for f in clean_partials([d for _, _, d in jobs], keep=keep):
+        log.info("removed %s, left by an interrupted run", f)
+    return staged_name, keys, done, ready
+
+
+def _soft_proof(result, report: dict, display, profile_path):
+    """The result as the display's drive values (linear sRGB → XYZ → the display profile's
+    inverse), the proof noted in ``report``."""
+    drive, outside = encode_for_display(result.linear_rgb(), display, dtype=result.rgb.dtype)
+    note = DISPLAY_NOTE.format(path=profile_path, model=display.model)
+    report["display"] = {"profile": str(profile_path), "model": display.model,
+                         "out_of_gamut_pixels": outside, "note": note}
+    report["notes"] = list(report["notes"]) + [note] + (
+        [f"{outside} pixel(s) outside the display's gamut, clipped"] if outside else [])
+    return result.with_rgb(drive, encoding="srgb")
+
+
+def _print_reports(reports: list[dict]) -> None:
+    """One line per output: its error against the target, or why it was not recomputed."""
     for r in reports:
         if r["status"] != "written":
             print(f"{r['input']} -> {r['output']}: {r['status']} (the file records this job), "
@@ -321,5 +339,3 @@ def run(args) -> int:
         print(f"{r['input']} -> {r['output']}: {r['method']}, mean ΔE00 {e['mean_dE00']:.2f} "
               f"vs the target {r['target'].get('target', '')}, "
               f"{r['clipped_pixels']} of {r['region_pixels']} pixels clipped; {r['colour']}")
-    print(accuracy_line(method.name, accuracy))
-    return 0
