@@ -207,25 +207,9 @@ def run(args) -> int:
         _, sep2, targets, more = _targets_from_image(args, sep, ill.rgb, clip, dark)
         report["target"] = {"input": str(args.body_from), **sep2.to_dict()}
     notes += more
-    # The illuminant: V_S' and, after synthesis, a transform of the whole image.
-    vs_new, transform, route = None, None, None
-    if args.illuminant is not None:
-        transform = _illuminant_module().load_transform(args.illuminant)
-        route = f"transform {args.illuminant} applied to the synthesised linear image (6.12)"
-    elif args.to is not None:
-        mod = _illuminant_module()
-        spectral = colour_targets is not None and all(t.spectrum is not None
-                                                      for t in colour_targets)
-        transform = mod.transform_for(args.from_, args.to, device="srgb")
-        if spectral:
-            targets, vs_new = _spectral_bodies(colour_targets, ill.rgb, args.from_, args.to, sep)
-            route = (f"spectral: the body reflectance re-illuminated {args.from_} → {args.to}; "
-                     f"V_S' from a perfect white; pixels outside the regions by the "
-                     f"{args.from_} → {args.to} transform")
-        else:
-            route = (f"transform {args.from_} → {args.to} (transform_for, 3×3 on the "
-                     "ColorChecker) applied to the synthesised image; give --body spectrum:FILE "
-                     "for the exact spectral route")
+    targets, vs_new, transform, route = _illuminant_route(args, colour_targets, targets, ill,
+                                                          sep)
+    if args.illuminant is None and args.to is not None:
         notes.append(f"illuminant route: {route}")
     result, synth = synthesise_transfer(linear, sep, targets, vs_new, args.method)
     inside = np.zeros(image.shape, dtype=bool)
@@ -241,16 +225,8 @@ def run(args) -> int:
     rgb, over = _to_stored(image, result, inside)
     clipped = int(np.count_nonzero(over & regions))  # pixels of the regions, each counted once
     clipped_outside = int(np.count_nonzero(over & ~regions))  # by the illuminant transform
-    if display is not None:  # soft proof: every pixel, linear sRGB → XYZ → the display's drive
-        if not np.all(np.isfinite(result)):
-            raise InputError("the synthesis produced non-finite values; check the transform")
-        stored = image.rgb.dtype if image.rgb.dtype.kind == "u" else np.float32
-        rgb, outside = encode_for_display(result, display, dtype=stored)
-        notes.append(DISPLAY_NOTE.format(path=args.display, model=display.model))
-        if outside:
-            notes.append(f"{outside} pixel(s) outside the display's gamut, clipped")
-        report["display"] = {"profile": str(args.display), "model": display.model,
-                             "out_of_gamut_pixels": outside}
+    if display is not None:
+        rgb = _soft_proof(result, image, display, args.display, notes, report)
     report.update(synthesis=synth, illuminant_route=route, clipped_pixels=clipped,
                   clipped_outside_regions=clipped_outside,
                   region_pixels=int(np.count_nonzero(regions)), notes=notes)
@@ -276,6 +252,44 @@ def run(args) -> int:
               f"{len(sep.regions)} region(s), {clipped} of them clipped{outside}; "
               f"V_S {ill.method}; {image.colour_note()}")
     return 0
+
+
+def _illuminant_route(args, colour_targets, targets, ill, sep):
+    """The illuminant change: ``(targets, V_S', transform, route)``, V_S' (spectral route only)
+    and a transform of the whole image after synthesis (6.12), or ``None``s for no change."""
+    if args.illuminant is not None:
+        transform = _illuminant_module().load_transform(args.illuminant)
+        return (targets, None, transform,
+                f"transform {args.illuminant} applied to the synthesised linear image (6.12)")
+    if args.to is None:
+        return targets, None, None, None
+    spectral = colour_targets is not None and all(t.spectrum is not None for t in colour_targets)
+    transform = _illuminant_module().transform_for(args.from_, args.to, device="srgb")
+    if spectral:
+        targets, vs_new = _spectral_bodies(colour_targets, ill.rgb, args.from_, args.to, sep)
+        return (targets, vs_new, transform,
+                f"spectral: the body reflectance re-illuminated {args.from_} → {args.to}; "
+                f"V_S' from a perfect white; pixels outside the regions by the "
+                f"{args.from_} → {args.to} transform")
+    return (targets, None, transform,
+            f"transform {args.from_} → {args.to} (transform_for, 3×3 on the "
+            "ColorChecker) applied to the synthesised image; give --body spectrum:FILE "
+            "for the exact spectral route")
+
+
+def _soft_proof(result, image, display, profile_path, notes: list, report: dict):
+    """Every pixel as the display's drive values (linear sRGB → XYZ → the profile's inverse),
+    noted in ``notes`` and ``report``."""
+    if not np.all(np.isfinite(result)):
+        raise InputError("the synthesis produced non-finite values; check the transform")
+    stored = image.rgb.dtype if image.rgb.dtype.kind == "u" else np.float32
+    rgb, outside = encode_for_display(result, display, dtype=stored)
+    notes.append(DISPLAY_NOTE.format(path=profile_path, model=display.model))
+    if outside:
+        notes.append(f"{outside} pixel(s) outside the display's gamut, clipped")
+    report["display"] = {"profile": str(profile_path), "model": display.model,
+                         "out_of_gamut_pixels": outside}
+    return rgb
 
 
 def _stored_depth(image) -> str:
