@@ -33,6 +33,7 @@ import numpy as np
 
 from ...errors import InputError
 from ...io.bundled import scenes_dir
+from ...io.codec_errors import oiio_message, open_image
 from ...model.spectrum import Spectrum
 from ...io.meshes import load_mesh
 from ...pipeline.studio import STAGE_FLOOR
@@ -222,8 +223,6 @@ def _texture_luminance(path: Path, encoding: str) -> np.ndarray:
     import OpenImageIO as oiio
 
     from ...colour.encoding import srgb_decode
-
-    from ...io.codec_errors import oiio_message, open_image  # OpenImageIO's lines as one
 
     inp = open_image(path)
     if inp is None:
