@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 from showroom.assets import meshes as M
+from showroom.assets.mesh_cup import CupShape
+from showroom.assets.mesh_sheets import DrapeShape
 from showroom.errors import InputError
 
 import trimesh
@@ -70,7 +72,7 @@ def test_closed_meshes_are_watertight_and_outward(built, name):
 
 
 def test_cup_with_handle_is_two_closed_shells():
-    m = merged(M.cup(handle=True))
+    m = merged(M.cup(CupShape(handle=True)))
     assert m.is_watertight and m.body_count == 2
     assert all(s.volume > 0 for s in m.split(only_watertight=False))
 
@@ -80,8 +82,8 @@ def test_cup_volume_matches_two_frusta():
     # the cavity of the same taper from the base thickness b up, the wall t thick measured
     # normal to the wall (horizontal thickness t/cos(taper)).  V_frustum = πh/3 (r0² + r0 r1 + r1²).
     H, R1, R0, t, b = 0.09, 0.04, 0.028, 0.0025, 0.004
-    m = M.cup(height=H, radius_top=R1, radius_bottom=R0, wall=t, base=b, lip=0.0,
-              fillet=0.0004, segments=256)
+    m = M.cup(CupShape(height=H, radius_top=R1, radius_bottom=R0, wall=t, base=b, lip=0.0,
+                       fillet=0.0004, segments=256))
     th = t / math.cos(math.atan2(R1 - R0, H))
     frustum = lambda h, r0, r1: math.pi * h / 3 * (r0 * r0 + r0 * r1 + r1 * r1)
     r_base = R0 + (R1 - R0) * b / H - th  # the cavity's radius at the top of the base
@@ -147,7 +149,8 @@ def test_curtain_folds_and_keeps_cloth_length():
 @pytest.mark.parametrize("support", ["disc", "sphere"])
 def test_drape_rests_on_its_support_and_hangs(support):
     top, radius = 0.7, 0.3
-    m = M.drape(size=1.2, radius=radius, support=support, top=top, floor_height=0.0)
+    m = M.drape(DrapeShape(size=1.2, radius=radius, support=support, top=top,
+                           floor_height=0.0))
     v = m.vertices
     centre = np.argmin(np.hypot(v[:, 0], v[:, 2]))
     np.testing.assert_allclose(v[centre], [0, top, 0], atol=1e-9)

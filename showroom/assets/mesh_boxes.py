@@ -6,6 +6,8 @@ every name.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import math
 
 import numpy as np
@@ -21,7 +23,7 @@ from .mesh_build import (
     uv_length_for,
 )
 
-__all__ = ["rounded_box", "cushion", "sofa"]
+__all__ = ["rounded_box", "cushion", "SofaShape", "sofa"]
 
 
 def _axis_samples(half: float, radius: float, per_metre: float, round_steps: int) -> np.ndarray:
@@ -128,24 +130,35 @@ def cushion(
     return finish_mesh(v, f, t, closed=True, name="cushion")
 
 
-def sofa(
-    width: float = 2.0,
-    depth: float = 0.9,
-    height: float = 0.85,
-    seat_height: float = 0.42,
-    arm_width: float = 0.2,
-    arm_height: float = 0.62,
-    back_depth: float = 0.22,
-    seat_cushions: int = 2,
-    radius: float = 0.04,
-    per_metre: float = 20.0,
-    round_steps: int = 4,
-    uv_length: float | None = None,
-):
+@dataclass(frozen=True)
+class SofaShape:
+    """The shape of :func:`sofa`: metres, ``per_metre`` and ``round_steps`` the tessellation,
+    ``uv_length`` as every generator's."""
+
+    width: float = 2.0
+    depth: float = 0.9
+    height: float = 0.85
+    seat_height: float = 0.42
+    arm_width: float = 0.2
+    arm_height: float = 0.62
+    back_depth: float = 0.22
+    seat_cushions: int = 2
+    radius: float = 0.04
+    per_metre: float = 20.0
+    round_steps: int = 4
+    uv_length: float | None = None
+
+
+def sofa(shape: SofaShape = SofaShape()):
     """A sofa of rounded boxes: a base, a back, two arms and ``seat_cushions`` puffed seat
     cushions, standing on y = 0, centred in x, the seat facing +Z.  Separate closed shells that
     touch and overlap (as upholstery parts do) but share no faces; 27k triangles at the
     defaults."""
+    (width, depth, height, seat_height, arm_width, arm_height, back_depth, seat_cushions,
+     radius, per_metre, round_steps, uv_length) = (
+        shape.width, shape.depth, shape.height, shape.seat_height, shape.arm_width,
+        shape.arm_height, shape.back_depth, shape.seat_cushions, shape.radius,
+        shape.per_metre, shape.round_steps, shape.uv_length)
     require_positive("sofa", width=width, depth=depth, height=height, seat_height=seat_height,
               arm_width=arm_width, arm_height=arm_height, back_depth=back_depth,
               per_metre=per_metre)

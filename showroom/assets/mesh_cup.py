@@ -6,6 +6,8 @@ every name.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import math
 
 import numpy as np
@@ -18,7 +20,7 @@ from .mesh_build import (
     require_positive,
 )
 
-__all__ = ["cup"]
+__all__ = ["CupShape", "cup"]
 
 
 def _fillet_polyline(points, radii, line_step: float, arc_step_deg: float) -> np.ndarray:
@@ -150,20 +152,26 @@ def _cap_agreeing(wall: np.ndarray, cap: np.ndarray) -> np.ndarray:
     return cap
 
 
-def cup(
-    height: float = 0.09,
-    radius_top: float = 0.04,
-    radius_bottom: float = 0.028,
-    wall: float = 0.0025,
-    base: float = 0.004,
-    lip: float = 0.0015,
-    fillet: float = 0.004,
-    segments: int = 64,
-    handle: bool = False,
-    handle_height: float = 0.05,
-    handle_reach: float = 0.022,
-    handle_thickness: float = 0.007,
-):
+@dataclass(frozen=True)
+class CupShape:
+    """The shape of :func:`cup`: metres, ``segments`` around the axis, the handle's size where
+    ``handle``."""
+
+    height: float = 0.09
+    radius_top: float = 0.04
+    radius_bottom: float = 0.028
+    wall: float = 0.0025
+    base: float = 0.004
+    lip: float = 0.0015
+    fillet: float = 0.004
+    segments: int = 64
+    handle: bool = False
+    handle_height: float = 0.05
+    handle_reach: float = 0.022
+    handle_thickness: float = 0.007
+
+
+def cup(shape: CupShape = CupShape()):
     """A plastic tumbler (the chapter's cups): a tapered, hollow surface of revolution.
 
     The lathe profile runs from the centre of the underside out to the bottom edge (rounded by
@@ -172,6 +180,11 @@ def cup(
     y = 0 with its axis along +Y.  ``handle`` adds a C-shaped closed tube whose ends are buried in
     the wall (a second shell).  About ``270 × segments`` triangles (17k at 64).
     """
+    (height, radius_top, radius_bottom, wall, base, lip, fillet, segments, handle,
+     handle_height, handle_reach, handle_thickness) = (
+        shape.height, shape.radius_top, shape.radius_bottom, shape.wall, shape.base,
+        shape.lip, shape.fillet, shape.segments, shape.handle, shape.handle_height,
+        shape.handle_reach, shape.handle_thickness)
     require_positive("cup", height=height, radius_top=radius_top, radius_bottom=radius_bottom,
               wall=wall, base=base, fillet=fillet)
     require_count("cup", segments=segments)

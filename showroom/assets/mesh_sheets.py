@@ -6,6 +6,8 @@ every name.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import math
 
 import numpy as np
@@ -19,7 +21,7 @@ from .mesh_build import (
     uv_length_for,
 )
 
-__all__ = ["patch", "wall", "floor", "curtain", "drape"]
+__all__ = ["patch", "wall", "floor", "curtain", "DrapeShape", "drape"]
 
 
 def _sheet(x, y, z, uv, name: str):
@@ -126,18 +128,24 @@ def _hanging_profile(e_max: float, psi0: float, hang: float):
     return e, dr, dy
 
 
-def drape(
-    size: float = 1.6,
-    radius: float = 0.4,
-    support: str = "disc",
-    top: float = 0.72,
-    contact: float = 55.0,
-    hang: float = 0.08,
-    folds: int = 9,
-    floor_height: float | None = 0.0,
-    resolution: int = 96,
-    uv_length: float | None = None,
-):
+@dataclass(frozen=True)
+class DrapeShape:
+    """The shape of :func:`drape`: metres and degrees, ``resolution`` grid cells a side,
+    ``uv_length`` as every generator's."""
+
+    size: float = 1.6
+    radius: float = 0.4
+    support: str = "disc"
+    top: float = 0.72
+    contact: float = 55.0
+    hang: float = 0.08
+    folds: int = 9
+    floor_height: float | None = 0.0
+    resolution: int = 96
+    uv_length: float | None = None
+
+
+def drape(shape: DrapeShape = DrapeShape()):
     """A square cloth ``size × size`` draped over a round table (``support = "disc"``: flat top of
     ``radius`` at height ``top``) or over a ball (``"sphere"``: its top at ``top``, the cloth in
     contact up to ``contact`` degrees from the pole), centred on the Y axis, its top side up.
@@ -151,6 +159,9 @@ def drape(
     ``floor_height`` (None: no floor) spreads out on the floor.  ``uv`` is the flat cloth's own
     coordinates over ``uv_length`` (default ``size``: [0, 1]²).
     """
+    (size, radius, support, top, contact, hang, folds, floor_height, resolution, uv_length) = (
+        shape.size, shape.radius, shape.support, shape.top, shape.contact, shape.hang,
+        shape.folds, shape.floor_height, shape.resolution, shape.uv_length)
     require_positive("drape", size=size, radius=radius, top=top, hang=hang)
     require_count("drape", folds=folds, resolution=resolution)
     if support not in ("disc", "sphere"):

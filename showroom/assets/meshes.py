@@ -26,6 +26,7 @@ re-exports every name.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 from pathlib import Path
 from typing import Callable
@@ -34,11 +35,12 @@ import numpy as np
 
 from ..errors import InputError, validate_choice
 from ..io.atomic import atomic_path
-from .mesh_boxes import cushion, rounded_box, sofa
-from .mesh_cup import cup
-from .mesh_sheets import curtain, drape, floor, patch, wall
+from .mesh_boxes import SofaShape, cushion, rounded_box, sofa
+from .mesh_cup import CupShape, cup
+from .mesh_sheets import DrapeShape, curtain, drape, floor, patch, wall
 
-__all__ = ["MESH_GENERATORS", "generate_mesh", "generator_parameters", "write_mesh"]
+__all__ = ["MESH_GENERATORS", "MESH_SHAPES", "generate_mesh", "generator_parameters",
+           "write_mesh"]
 
 
 # --- registry ------------------------------------------------------------------------------------
@@ -56,21 +58,31 @@ MESH_GENERATORS: dict[str, Callable] = {
 }
 
 
+# Generators of many dimensions take them as one typed shape (a frozen dataclass); a scene file
+# gives its fields by name, as it gives the other generators' keyword arguments.
+MESH_SHAPES: dict[str, type] = {"cup": CupShape, "sofa": SofaShape, "drape": DrapeShape}
+
+
 def generator_parameters(name: str) -> dict[str, object]:
-    """The parameters of a generator with their defaults."""
-    fn = _generator(name)
-    return {k: p.default for k, p in inspect.signature(fn).parameters.items()}
+    """The parameters of a generator (the fields of its shape, where it takes one) with their
+    defaults."""
+    key = _canonical(name)
+    shape = MESH_SHAPES.get(key)
+    if shape is not None:
+        return {f.name: f.default for f in dataclasses.fields(shape)}
+    return {k: p.default for k, p in inspect.signature(MESH_GENERATORS[key]).parameters.items()}
 
 
-def _generator(name: str) -> Callable:
-    return MESH_GENERATORS[validate_choice(name, MESH_GENERATORS, "mesh generator", fold=str)]
+def _canonical(name: str) -> str:
+    return validate_choice(name, MESH_GENERATORS, "mesh generator", fold=str)
 
 
 def generate_mesh(name: str, **params):
     """Dispatch to a generator of :data:`MESH_GENERATORS` by name; an unknown name or parameter
     raises :class:`InputError` listing the choices."""
-    fn = _generator(name)
-    allowed = generator_parameters(name)
+    key = _canonical(name)
+    fn = MESH_GENERATORS[key]
+    allowed = generator_parameters(key)
     unknown = [k for k in params if k not in allowed]
     if unknown:
         raise InputError(
@@ -87,7 +99,8 @@ def generate_mesh(name: str, **params):
             params[k] = int(v)
         if isinstance(default, float) and isinstance(v, int) and not isinstance(v, bool):
             params[k] = float(v)
-    return fn(**params)
+    shape = MESH_SHAPES.get(key)
+    return fn(shape(**params)) if shape is not None else fn(**params)
 
 
 # --- files ---------------------------------------------------------------------------------------
