@@ -42,6 +42,27 @@ def _error(status: int, message: str, field: str | None = None):
     return JSONResponse({"error": message, "field": field}, status_code=status)
 
 
+async def _json_body(request: Request):
+    """``(payload, None)`` of a JSON request body of 1 to MAX_BODY bytes, or ``(None, the
+    error response)``."""
+    ctype = (request.headers.get("content-type") or "").split(";")[0].strip().lower()
+    if ctype != "application/json":
+        return None, _error(HTTPStatus.UNSUPPORTED_MEDIA_TYPE, "send the answers as "
+                            "application/json", "Content-Type")
+    try:
+        length = int(request.headers.get("content-length") or "")
+    except ValueError:
+        return None, _error(HTTPStatus.LENGTH_REQUIRED, "a Content-Length is needed",
+                            "Content-Length")
+    if not 0 < length <= MAX_BODY:
+        return None, _error(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
+                            f"the body must be 1-{MAX_BODY} bytes", "Content-Length")
+    try:
+        return json.loads((await request.body()).decode("utf-8")), None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        return None, _error(HTTPStatus.BAD_REQUEST, f"not valid JSON ({exc})", "body")
+
+
 def create_experiment_app(expdir):
     """The FastAPI app of the experiment in ``expdir``: its page, ``design.json``, ``images/``,
     ``GET /api/session?observer=ID`` and ``POST /api/answers`` (module docstring)."""
@@ -89,22 +110,9 @@ def create_experiment_app(expdir):
 
     @app.post("/api/answers")
     async def answers(request: Request):
-        ctype = (request.headers.get("content-type") or "").split(";")[0].strip().lower()
-        if ctype != "application/json":
-            return _error(HTTPStatus.UNSUPPORTED_MEDIA_TYPE, "send the answers as "
-                          "application/json", "Content-Type")
-        try:
-            length = int(request.headers.get("content-length") or "")
-        except ValueError:
-            return _error(HTTPStatus.LENGTH_REQUIRED, "a Content-Length is needed",
-                          "Content-Length")
-        if not 0 < length <= MAX_BODY:
-            return _error(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
-                          f"the body must be 1-{MAX_BODY} bytes", "Content-Length")
-        try:
-            payload = json.loads((await request.body()).decode("utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            return _error(HTTPStatus.BAD_REQUEST, f"not valid JSON ({exc})", "body")
+        payload, refusal = await _json_body(request)
+        if refusal is not None:
+            return refusal
         try:
             observer, records = validate_submission(design, payload)
             with lock:
