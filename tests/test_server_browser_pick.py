@@ -56,13 +56,33 @@ YELLOW = """async () => {
 }"""
 
 
+# The viewer's drawn colour at a client point (the mean of a 5×5 patch of its canvas).
+PIXEL_AT = """async ([x, y]) => {
+  const mv = document.getElementById("viewer");
+  const r = mv.getBoundingClientRect();
+  const img = new Image();
+  await new Promise((ok, e) => { img.onload = ok; img.onerror = e; img.src = mv.toDataURL("image/png"); });
+  const c = document.createElement("canvas");
+  c.width = img.naturalWidth; c.height = img.naturalHeight;
+  const g = c.getContext("2d");
+  g.drawImage(img, 0, 0);
+  const px = Math.round(((x - r.left) * c.width) / r.width), py = Math.round(((y - r.top) * c.height) / r.height);
+  const d = g.getImageData(px - 2, py - 2, 5, 5).data;
+  const s = [0, 0, 0];
+  for (let i = 0; i < d.length; i += 4) for (let k = 0; k < 3; k++) s[k] += d[i + k] / 25;
+  return s;
+}"""
+
+
 @pytest.fixture(scope="module")
 def shoe():
     return shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
 
 
 @pytest.fixture(scope="module")
-def knit(shoe):
+def truth(shoe):
+    """The knit (the colourways differ by more than 20 codes) and the light sole (they agree
+    within 4 codes), each well inside (9×9 neighbourhoods)."""
     folder = shoe.parent
     tex = [np.asarray(Image.open(folder / f"diffuse{n}.jpg").convert("RGB"), np.int16)
            for n in ("Midnight", "Beach", "Street")]
@@ -70,7 +90,14 @@ def knit(shoe):
     for i in range(3):
         for j in range(i + 1, 3):
             diff = np.maximum(diff, np.abs(tex[i] - tex[j]).max(-1))
-    return binary_erosion(diff > 20, np.ones((9, 9), bool))
+    sole = (diff <= 4) & (tex[1].min(-1) > 215)
+    return {name: binary_erosion(m, np.ones((9, 9), bool))
+            for name, m in (("knit", diff > 20), ("sole", sole))}
+
+
+def _points_on(mask: np.ndarray, hits) -> list:
+    h, w = mask.shape
+    return [(x, y) for x, y, u, v in hits if mask[int((v % 1) * h) % h, int((u % 1) * w) % w]]
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +128,7 @@ def server(shoe, tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, knit, tmp_path):
+def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, truth, tmp_path):
     from playwright import sync_api
 
     with sync_api.sync_playwright() as p:
@@ -117,9 +144,7 @@ def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, knit, tmp_p
         page.wait_for_timeout(500)
         before = page.evaluate(YELLOW)
         hits = page.evaluate(HITS)
-        h, w = knit.shape
-        on_knit = [(x, y) for x, y, u, v in hits
-                   if knit[int((v % 1) * h) % h, int((u % 1) * w) % w]]
+        on_knit = _points_on(truth["knit"], hits)
         assert on_knit, f"no point of the view on the knit ({len(hits)} points on the shoe)"
         x, y = on_knit[len(on_knit) // 2]
         page.mouse.click(x, y)
@@ -143,5 +168,29 @@ def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, knit, tmp_p
         assert any(f"region={answer['number']}" in u and "colour=" in u for u in models), models
         page.locator("#viewer").screenshot(path=str(tmp_path / "dyed-viewer.png"))
         assert page.evaluate(YELLOW) < before + 0.02  # the highlight is gone with the colour
+
+        # a click on the white sole: not fabric; the colour already picked moves to it
+        page.wait_for_timeout(300)
+        on_sole = _points_on(truth["sole"], page.evaluate(HITS))
+        assert on_sole, "no point of the view on the sole"
+        sx, sy = on_sole[len(on_sole) // 2]
+        white = page.evaluate(PIXEL_AT, [sx, sy])
+        n_loads = page.evaluate("window.showroomViewer.loads")
+        page.mouse.click(sx, sy)
+        page.wait_for_function("window.showroomRegion.picks >= 2 && "
+                               "window.showroomRegion.highlighted", timeout=120_000)
+        sole = page.evaluate("window.showroomRegion.answer")
+        assert sole["fabric"] is False and sole["number"] != answer["number"], sole
+        assert "not fabric" in page.inner_text("#region-info")
+        page.locator("#viewer").screenshot(path=str(tmp_path / "sole-highlight.png"))
+        page.wait_for_function(f"window.showroomViewer.loads > {n_loads} && "
+                               "window.showroomViewer.ready", timeout=300_000)
+        assert any(f"region={sole['number']}" in u for u in models), models
+        page.wait_for_timeout(300)
+        page.locator("#viewer").screenshot(path=str(tmp_path / "sole-dyed.png"))
+        dyed = page.evaluate(PIXEL_AT, [sx, sy])
+        # the shaded white sole (neutral, light) turned blue
+        assert min(white) > 100 and max(white) - min(white) < 12, white
+        assert dyed[2] > dyed[0] + 30 and dyed[2] > dyed[1] + 20, (white, dyed)
         assert not errors, errors
         browser.close()
