@@ -55,8 +55,9 @@ def register_backend(name: str, fn: Renderer) -> None:
 
 
 def backend_names() -> list[str]:
-    """Registered back-ends and those a module will register on import."""
-    return list(dict.fromkeys([*RENDER_BACKENDS, *BACKEND_MODULES]))
+    """The back-ends a module registers on import, in their declared order, then any other
+    registered one (the order does not depend on which was imported first)."""
+    return list(dict.fromkeys([*BACKEND_MODULES, *RENDER_BACKENDS]))
 
 
 def validate_backend(name: str) -> Renderer:
