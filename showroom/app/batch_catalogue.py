@@ -427,6 +427,127 @@ def _colourway(ctx, scene, value, where, variants: tuple, base_dir: Path):
     return name, scene, definition, gltf
 
 
+def _output_settings(ctx: FieldContext, out_t) -> OutputSettings:
+    """The ``[output]`` table: exposure, chromatic adaptation and thumbnail size, checked."""
+    check_keys(ctx, out_t, ("output",), ("exposure", "adapt", "thumbnail"))
+    output = OutputSettings(
+        exposure=field_number(ctx, out_t.get("exposure", 1.0), ("output", "exposure"), 0.0),
+        adapt=out_t.get("adapt", False), thumbnail=field_int(ctx, out_t.get("thumbnail", 160),
+                                                        ("output", "thumbnail")))
+    if not isinstance(output.adapt, bool):
+        raise ctx.error(("output", "adapt"), "expected true or false")
+    if output.exposure <= 0 or not 16 <= output.thumbnail <= 4096:
+        raise ctx.error(("output",), "exposure must be above 0 and thumbnail 16-4096 pixels")
+    return output
+
+
+def _views(ctx: FieldContext, views_t) -> dict[str, View]:
+    """The ``[views.NAME]`` tables, after the scene's own camera (:data:`DEFAULT_VIEW`)."""
+    if not isinstance(views_t, dict):
+        raise ctx.error(("views",), "expected [views.NAME] tables")
+    views = {DEFAULT_VIEW: View(DEFAULT_VIEW)}
+    for name, t in views_t.items():
+        if name == DEFAULT_VIEW:
+            raise ctx.error(("views", name), f"{DEFAULT_VIEW!r} is the scene's own camera; "
+                            "name this view otherwise")
+        views[name] = _view(ctx, name, t)
+    return views
+
+
+def _product_scene(ctx: FieldContext, p: dict, where: tuple, render_all: dict, assets: Path):
+    """``(source file, scene with its render settings, glTF variants, back-end)`` of one
+    ``[[products]]`` table: a scene file, or a glTF file staged in the studio framed for the
+    size it is rendered at."""
+    variants: tuple = ()
+    if "scene" in p:
+        source = ctx.file(where + ("scene",), p["scene"], "scene file")
+        with ctx.at(where + ("scene",)):
+            scene = load_scene(source)
+    settings = {**render_all, **_render_settings(ctx, p.get("render", {}),
+                                                 where + ("render",))}
+    if "scene" not in p:
+        from ..model.lights import Render
+
+        source = ctx.file(where + ("gltf",), p["gltf"], "glTF file")
+        default = Render()
+        aspect = (settings.get("width", default.width)
+                  / settings.get("height", default.height))
+        with ctx.at(where + ("gltf",)):  # framed for the size it is rendered at
+            scene, variants = studio_scene(source, p["name"], assets, aspect=aspect)
+    backend = settings.pop("backend", "mitsuba")
+    with ctx.at(where + ("render",)):
+        scene = scene.with_render(**settings)
+    return source, scene, variants, backend
+
+
+@dataclass(frozen=True)
+class _Wide:
+    """What every job of a catalogue shares: the catalogue's folder ``base``, the output
+    settings, the cross-validation method, the views and the illuminants' spectra and whites."""
+    base: Path
+    output: OutputSettings
+    crossval: str
+    views: dict
+    spectra: dict
+    whites: dict
+
+
+@dataclass(frozen=True)
+class _ProductPlan:
+    """One ``[[products]]`` table resolved: its scene and what it is rendered in."""
+    name: str
+    where: tuple
+    source: Path
+    scene: object
+    variants: tuple
+    backend: str
+    views: list
+    illuminants: list
+    colourways: list
+
+
+def _product_jobs(ctx: FieldContext, plan: _ProductPlan, wide: _Wide,
+                  stems: dict[str, str]) -> list[Job]:
+    """The jobs of one product: each colourway × view × illuminant (``stems``: the file stems
+    given so far, to refuse two jobs writing the same files)."""
+    pname, where, source, scene, variants = (plan.name, plan.where, plan.source, plan.scene,
+                                             plan.variants)
+    backend, vnames, ills, cws = plan.backend, plan.views, plan.illuminants, plan.colourways
+    base, output, crossval, views = wide.base, wide.output, wide.crossval, wide.views
+    spectra, whites = wide.spectra, wide.whites
+    jobs: list[Job] = []
+    seen_cw: set[str] = set()
+    for k, cw_value in enumerate(cws):
+        cw_where = where + ("colourways",)
+        cw_name, cw_scene, definition, gltf = _colourway(ctx, scene, cw_value, cw_where,
+                                                         variants, base)
+        if cw_name in seen_cw:
+            raise ctx.error(cw_where, f"colourway {cw_name!r} is listed twice")
+        seen_cw.add(cw_name)
+        for vname in vnames:
+            with ctx.at(("views", vname)):
+                v_scene = apply_view(cw_scene, views[vname])
+            for ill in ills:
+                j_scene = scene_under(v_scene, spectra[ill])
+                job_settings = {"backend": backend, "renderer": renderer_version(backend),
+                                "output": _Canon(base)(output), "crossval": crossval}
+                digest, inputs = _hashes(j_scene, base, job_settings)
+                inputs["colourway"] = _sha(definition)  # for the manifest: not in digest
+                inputs["source"] = {"path": os.path.relpath(source, base),
+                                    "sha256": file_sha256(source)}
+                stem = "/".join(["renders", slug(pname), slug(cw_name), slug(vname),
+                                 slug(ill)])
+                jid = f"{pname}/{cw_name}/{vname}/{ill}"
+                if stem in stems:
+                    raise ctx.error(where, f"{jid!r} and {stems[stem]!r} would write the "
+                                    f"same files ({stem}); rename one")
+                stems[stem] = jid
+                jobs.append(Job(jid, pname, cw_name, vname, ill, stem, j_scene, backend,
+                                output, crossval, digest, inputs, gltf, whites[ill],
+                                tuple((k, d["dye"]) for k, d in definition["dyes"].items())))
+    return jobs
+
+
 def load_catalogue(path: str | Path) -> Catalogue:
     """Read, validate and expand a catalogue file (format: ``catalogues/README.md``).
 
@@ -448,25 +569,8 @@ def load_catalogue(path: str | Path) -> Catalogue:
     assets = Path(os.path.abspath(base / field_str(ctx, info.get("assets", "assets/generated"),
                                               ("catalogue", "assets"))))
     render_all = _render_settings(ctx, data.get("render", {}), ("render",))
-    out_t = data.get("output", {})
-    check_keys(ctx, out_t, ("output",), ("exposure", "adapt", "thumbnail"))
-    output = OutputSettings(
-        exposure=field_number(ctx, out_t.get("exposure", 1.0), ("output", "exposure"), 0.0),
-        adapt=out_t.get("adapt", False), thumbnail=field_int(ctx, out_t.get("thumbnail", 160),
-                                                        ("output", "thumbnail")))
-    if not isinstance(output.adapt, bool):
-        raise ctx.error(("output", "adapt"), "expected true or false")
-    if output.exposure <= 0 or not 16 <= output.thumbnail <= 4096:
-        raise ctx.error(("output",), "exposure must be above 0 and thumbnail 16-4096 pixels")
-    views_t = data.get("views", {})
-    if not isinstance(views_t, dict):
-        raise ctx.error(("views",), "expected [views.NAME] tables")
-    views = {DEFAULT_VIEW: View(DEFAULT_VIEW)}
-    for name, t in views_t.items():
-        if name == DEFAULT_VIEW:
-            raise ctx.error(("views", name), f"{DEFAULT_VIEW!r} is the scene's own camera; "
-                            "name this view otherwise")
-        views[name] = _view(ctx, name, t)
+    output = _output_settings(ctx, data.get("output", {}))
+    views = _views(ctx, data.get("views", {}))
     default_views = _names(ctx, info.get("views", [DEFAULT_VIEW]), ("catalogue", "views"),
                            "view")
     spectra: dict[str, object] = {}
@@ -500,25 +604,7 @@ def load_catalogue(path: str | Path) -> Catalogue:
         if ("scene" in p) == ("gltf" in p):
             raise ctx.error(where, "give scene (a scene file) or gltf (a glTF/GLB file), "
                             "one of them")
-        variants: tuple = ()
-        if "scene" in p:
-            source = ctx.file(where + ("scene",), p["scene"], "scene file")
-            with ctx.at(where + ("scene",)):
-                scene = load_scene(source)
-        settings = {**render_all, **_render_settings(ctx, p.get("render", {}),
-                                                     where + ("render",))}
-        if "scene" not in p:
-            from ..model.lights import Render
-
-            source = ctx.file(where + ("gltf",), p["gltf"], "glTF file")
-            default = Render()
-            aspect = (settings.get("width", default.width)
-                      / settings.get("height", default.height))
-            with ctx.at(where + ("gltf",)):  # framed for the size it is rendered at
-                scene, variants = studio_scene(source, pname, assets, aspect=aspect)
-        backend = settings.pop("backend", "mitsuba")
-        with ctx.at(where + ("render",)):
-            scene = scene.with_render(**settings)
+        source, scene, variants, backend = _product_scene(ctx, p, where, render_all, assets)
         default_cws = list(scene.colourways) or (list(variants) or [DEFAULT_COLOURWAY])
         cws = p.get("colourways", default_cws)
         if not isinstance(cws, list) or not cws:
@@ -535,35 +621,9 @@ def load_catalogue(path: str | Path) -> Catalogue:
                 raise ctx.error(where + ("views",), f"unknown view {v!r}; defined: "
                                 f"{', '.join(views)}")
         columns.extend(n for n in ills if n not in columns)
-        seen_cw: set[str] = set()
-        for k, cw_value in enumerate(cws):
-            cw_where = where + ("colourways",)
-            cw_name, cw_scene, definition, gltf = _colourway(ctx, scene, cw_value, cw_where,
-                                                             variants, base)
-            if cw_name in seen_cw:
-                raise ctx.error(cw_where, f"colourway {cw_name!r} is listed twice")
-            seen_cw.add(cw_name)
-            for vname in vnames:
-                with ctx.at(("views", vname)):
-                    v_scene = apply_view(cw_scene, views[vname])
-                for ill in ills:
-                    j_scene = scene_under(v_scene, spectra[ill])
-                    job_settings = {"backend": backend, "renderer": renderer_version(backend),
-                                    "output": _Canon(base)(output), "crossval": crossval}
-                    digest, inputs = _hashes(j_scene, base, job_settings)
-                    inputs["colourway"] = _sha(definition)  # for the manifest: not in digest
-                    inputs["source"] = {"path": os.path.relpath(source, base),
-                                        "sha256": file_sha256(source)}
-                    stem = "/".join(["renders", slug(pname), slug(cw_name), slug(vname),
-                                     slug(ill)])
-                    jid = f"{pname}/{cw_name}/{vname}/{ill}"
-                    if stem in stems:
-                        raise ctx.error(where, f"{jid!r} and {stems[stem]!r} would write the "
-                                        f"same files ({stem}); rename one")
-                    stems[stem] = jid
-                    jobs.append(Job(jid, pname, cw_name, vname, ill, stem, j_scene, backend,
-                                    output, crossval, digest, inputs, gltf, whites[ill],
-                                    tuple((k, d["dye"]) for k, d in definition["dyes"].items())))
+        wide = _Wide(base, output, crossval, views, spectra, whites)
+        plan = _ProductPlan(pname, where, source, scene, variants, backend, vnames, ills, cws)
+        jobs += _product_jobs(ctx, plan, wide, stems)
     return Catalogue(name=str(info.get("name", path.stem)),
                      description=str(info.get("description", "")), path=path, jobs=tuple(jobs),
                      products=tuple(names), illuminants=tuple(columns), crossval=crossval)
