@@ -210,57 +210,71 @@ def run_render_job(job_dir: str, payload: dict) -> dict:
     if n >= 2:
         region = "the recoloured part" if mask is not None else \
             f"the whole frame (no part mask: {why})"
-        tolerance = float(payload.get("tolerance", 1.0))
-        dye = payload.get("dye_spectrum")
-        pairs = []
-        matrix = [[0.0] * n for _ in range(n)]
-        for a in range(n):
-            for b in range(a + 1, n):
-                dE = colour_inconstancy_map(renders[a], whites[a], renders[b], whites[b],
-                                            exposure)
-                headline = mean_colour_inconstancy(renders[a], whites[a], renders[b],
-                                                   whites[b], mask, exposure)
-                stats = summarise(dE, mask, tolerance, headline)
-                stats["region"] = region
-                stats["lights"] = [a + 1, b + 1]
-                stats["keys"] = [lights[a].key, lights[b].key]
-                if dye is not None:
-                    stats["dye_alone_dE00"] = round(dye_inconstancy(dye, lights[a].spectrum,
-                                                                    lights[b].spectrum), 4)
-                first = a == 0 and b == 1
-                name = "delta-e" if first else f"delta-e-{a + 1}-{b + 1}"
-                inside = dE[mask] if mask is not None else dE.ravel()
-                vmax = max(2.0 * stats["tolerance"], float(np.percentile(inside, 99.0)))
-                write_delta_e_map(folder / f"{name}.png", dE, mask, vmax=vmax,
-                                  title=f"ΔE00 {lights[a].key} vs {lights[b].key} (adapted)")
-                files[f"{name}.png"] = (f"ΔE00 map between {lights[a].key} and "
-                                        f"{lights[b].key} after adaptation (heat map)")
-                if first:
-                    write_delta_e_map(folder / "delta-e.exr", dE, mask)
-                    files["delta-e.exr"] = "ΔE00 values (float EXR, with the part mask)"
-                stats["map"] = f"{name}.png"
-                matrix[a][b] = matrix[b][a] = stats["mean_colour_dE00"]
-                pairs.append(stats)
-                progress(0.91 + 0.06 * len(pairs) / (n * (n - 1) // 2), "comparing")
-        first = dict(pairs[0])
-        first["note"] = MEASURE_NOTE
-        if dye is not None and dye.estimated:
-            first["dye_note"] = ("the dye's spectrum was recovered from a colour (Jakob "
-                                 "2019): one plausible reflectance among its metamers, so "
-                                 "its change under another light is an estimate")
-        report["inconstancy"] = first
-        worst = max(pairs, key=lambda p: p["mean_colour_dE00"])
-        report["pairs"] = {"tolerance": tolerance, "matrix_dE00": matrix,
-                           "pairs": pairs, "worst": worst["keys"],
-                           "worst_dE00": worst["mean_colour_dE00"],
-                           "warning": any(p["warning"] for p in pairs),
-                           "note": MEASURE_NOTE}
+        report.update(_compare_lights(folder, list(zip(renders, whites, lights)), mask, region,
+                                      exposure, payload, files, progress))
     files["report.json"] = "this report"
     report["files"] = files
     report["timings_s"] = {"total": round(time.perf_counter() - t0, 3)}
     progress(0.98, "writing the report")
     write_json(folder / "report.json", report)
     return report
+
+
+def _compare_lights(folder: Path, shots: list, mask, region: str, exposure: float,
+                    payload: dict, files: dict, progress) -> dict:
+    """Colour inconstancy between every pair of lights (``shots``: ``(XYZ render, white,
+    light)`` each): per-pair statistics over ``region``, the ΔE00 maps written (and listed in
+    ``files``); returns the report's ``inconstancy`` (the first pair) and ``pairs``."""
+    renders = [x for x, _, _ in shots]
+    whites = [wh for _, wh, _ in shots]
+    lights = [ill for _, _, ill in shots]
+    n = len(shots)
+    tolerance = float(payload.get("tolerance", 1.0))
+    dye = payload.get("dye_spectrum")
+    pairs = []
+    matrix = [[0.0] * n for _ in range(n)]
+    for a in range(n):
+        for b in range(a + 1, n):
+            dE = colour_inconstancy_map(renders[a], whites[a], renders[b], whites[b],
+                                        exposure)
+            headline = mean_colour_inconstancy(renders[a], whites[a], renders[b],
+                                               whites[b], mask, exposure)
+            stats = summarise(dE, mask, tolerance, headline)
+            stats["region"] = region
+            stats["lights"] = [a + 1, b + 1]
+            stats["keys"] = [lights[a].key, lights[b].key]
+            if dye is not None:
+                stats["dye_alone_dE00"] = round(dye_inconstancy(dye, lights[a].spectrum,
+                                                                lights[b].spectrum), 4)
+            first = a == 0 and b == 1
+            name = "delta-e" if first else f"delta-e-{a + 1}-{b + 1}"
+            inside = dE[mask] if mask is not None else dE.ravel()
+            vmax = max(2.0 * stats["tolerance"], float(np.percentile(inside, 99.0)))
+            write_delta_e_map(folder / f"{name}.png", dE, mask, vmax=vmax,
+                              title=f"ΔE00 {lights[a].key} vs {lights[b].key} (adapted)")
+            files[f"{name}.png"] = (f"ΔE00 map between {lights[a].key} and "
+                                    f"{lights[b].key} after adaptation (heat map)")
+            if first:
+                write_delta_e_map(folder / "delta-e.exr", dE, mask)
+                files["delta-e.exr"] = "ΔE00 values (float EXR, with the part mask)"
+            stats["map"] = f"{name}.png"
+            matrix[a][b] = matrix[b][a] = stats["mean_colour_dE00"]
+            pairs.append(stats)
+            progress(0.91 + 0.06 * len(pairs) / (n * (n - 1) // 2), "comparing")
+    first = dict(pairs[0])
+    first["note"] = MEASURE_NOTE
+    if dye is not None and dye.estimated:
+        first["dye_note"] = ("the dye's spectrum was recovered from a colour (Jakob "
+                             "2019): one plausible reflectance among its metamers, so "
+                             "its change under another light is an estimate")
+    out = {"inconstancy": first}
+    worst = max(pairs, key=lambda p: p["mean_colour_dE00"])
+    out["pairs"] = {"tolerance": tolerance, "matrix_dE00": matrix,
+                       "pairs": pairs, "worst": worst["keys"],
+                       "worst_dE00": worst["mean_colour_dE00"],
+                       "warning": any(p["warning"] for p in pairs),
+                       "note": MEASURE_NOTE}
+    return out
 
 
 def run_dress_job(job_dir: str, payload: dict) -> dict:
