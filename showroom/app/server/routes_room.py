@@ -19,6 +19,23 @@ from .routes_jobs import check_lights_and_samples, queue_job
 __all__ = ["register"]
 
 
+def _room_listing(cat) -> dict:
+    """The rooms (scene products) and the glTF products with their parts (a product whose
+    parts cannot be listed is left out)."""
+    items = cat.products()
+    out_rooms = [p.to_json() for p in items if p.kind == "scene"]
+    out_products = []
+    for p in items:
+        if p.kind != "gltf":
+            continue
+        try:
+            parts = [q.to_json() for q in cat.parts(p.id)]
+        except InputError:
+            continue
+        out_products.append({**p.to_json(), "parts": parts})
+    return {"rooms": out_rooms, "products": out_products, "max_products": MAX_ROOM_PRODUCTS}
+
+
 def register(app: FastAPI, ctx: ServerContext) -> None:
     """The room page, its listing and its job on ``app``."""
     @app.get("/room", include_in_schema=False)
@@ -28,24 +45,7 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
     @app.get("/api/rooms")
     async def rooms(request: Request):
         """Rooms (scene products) and the products that can be placed in them (glTF)."""
-        cat = catalogue(request)
-
-        def listing():
-            items = cat.products()
-            out_rooms = [p.to_json() for p in items if p.kind == "scene"]
-            out_products = []
-            for p in items:
-                if p.kind != "gltf":
-                    continue
-                try:
-                    parts = [q.to_json() for q in cat.parts(p.id)]
-                except InputError:
-                    continue
-                out_products.append({**p.to_json(), "parts": parts})
-            return {"rooms": out_rooms, "products": out_products,
-                    "max_products": MAX_ROOM_PRODUCTS}
-
-        return await run_in_threadpool(listing)
+        return await run_in_threadpool(_room_listing, catalogue(request))
 
     @app.post("/api/room/jobs", status_code=202)
     async def submit_room_job(request: Request, body: RoomRequest):
