@@ -330,13 +330,15 @@ def main(argv=None) -> int:
     from playwright import sync_api
 
     from showroom.pipeline.load import load_product, shown_texture
+    from showroom.pipeline.options import ProductOptions
 
     w, h = (int(v) for v in args.size.lower().split("x"))
     folder = Path(args.out or tempfile.mkdtemp(prefix="bench-webgl-"))
     folder.mkdir(parents=True, exist_ok=True)
     cache = folder / "cache"
-    setup = load_product(shoe, cache, variant=product["variant"], part=product["part"],
-                         regions=product["regions"], aspect=w / h)
+    setup = load_product(shoe, cache, ProductOptions(variant=product["variant"],
+                                                     part=product["part"],
+                                                     regions=product["regions"]), aspect=w / h)
     sole = None
     if setup.region is not None:
         lin = np.asarray(shown_texture(setup).linear_rgb(), np.float64)

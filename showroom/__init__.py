@@ -292,12 +292,15 @@ def colourway_texture(source: PathLike, target: str | ColourTarget, *, part: str
         ``png`` (the encoded bytes), ``image``, ``report`` and ``region``.
     """
     from .pipeline.load import cache_root, load_product
+    from .pipeline.options import ProductOptions
     from .pipeline.texture import setup_texture
 
     if not _is_path(source):
         raise TypeError(f"source must be a path or a product name, not {type(source).__name__}")
-    setup = load_product(source, Path(cache) if cache is not None else cache_root(), part=part,
-                         variant=variant, regions=regions, mask=mask)
+    setup = load_product(source, Path(cache) if cache is not None else cache_root(),
+                         ProductOptions(part=part, variant=variant, regions=regions,
+                                        mask=Path(mask) if isinstance(mask, os.PathLike)
+                                        else mask))
     return setup_texture(setup, _target(target), method)
 
 

@@ -101,8 +101,10 @@ def test_page_product_flow_and_api_give_the_same_texture(shoe, cache, flow_textu
 
     # the 2-D mapping on its own (showroom.recolour) gives the same pixels from the same input
     from showroom.pipeline.load import load_product, shown_texture
+    from showroom.pipeline.options import ProductOptions
 
-    setup = load_product(shoe, cache, variant="beach", mask=api.region)  # the same region
+    # the same region
+    setup = load_product(shoe, cache, ProductOptions(variant="beach", mask=api.region))
     image, _ = showroom.recolour(shown_texture(setup), SAGE, mask=setup.region)
     decoded = read_image(_write(tmp_path / "p.png", page))
     assert np.array_equal(decoded.rgb, image.rgb)

@@ -286,19 +286,20 @@ def test_glb_variants_carry_exactly_the_rendered_textures(llvm, cache, tmp_path)
     byte, its mean within 0.1 ΔE00 of it, and texels outside the mask unchanged."""
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     from showroom.pipeline.load import load_product
+    from showroom.pipeline.options import ProductOptions
     from showroom.pipeline.colourways import recolour_textures
     from showroom.io.images import read_image, write_image
     from showroom.io.gltf.read import load_gltf
     from showroom.io.gltf.product import write_product_glb
 
-    setup = load_product(shoe, cache, variant="beach", aspect=1.0)
+    setup = load_product(shoe, cache, ProductOptions(variant="beach"), aspect=1.0)
     src = read_image(setup.texture.path)
     mask = np.zeros(src.shape, bool)
     mask[: src.shape[0] // 2] = True
     mpath = tmp_path / "mask.png"
     write_image(mpath, np.repeat(mask[..., None].astype(float), 3, -1), bit_depth="uint8",
                 encoding="srgb")
-    setup = load_product(shoe, cache, variant="beach", aspect=1.0, mask=mpath)
+    setup = load_product(shoe, cache, ProductOptions(variant="beach", mask=mpath), aspect=1.0)
     from showroom.pipeline.load import parse_colourways
 
     tex = recolour_textures(setup, parse_colourways(["navy=lab:25,2,-25"]), "interreflection",
@@ -415,13 +416,14 @@ def test_velvet_chair_recolours_what_a_viewer_sees(cache, tmp_path):
 
     from showroom.pipeline.colourways import scene_for, recolour_textures
     from showroom.pipeline.load import load_product, parse_colourways
+    from showroom.pipeline.options import ProductOptions
     from showroom.colour.spaces import XYZ_to_linear_srgb
 
     doc = pygltflib.GLTF2().load(str(chair))
     fabric = next(m for m in doc.materials if m.name == "fabric Mystere Mango Velvet")
     factor = fabric.pbrMetallicRoughness.baseColorFactor[:3]
     sheen = fabric.extensions["KHR_materials_sheen"]["sheenColorFactor"]
-    setup = load_product(chair, cache, part="SheenChair_fabric", aspect=1.0)
+    setup = load_product(chair, cache, ProductOptions(part="SheenChair_fabric"), aspect=1.0)
     assert setup.factor == pytest.approx(tuple(factor))
     tex = recolour_textures(setup, parse_colourways(["teal=lab:45,-20,-10"]), "interreflection",
                              tmp_path)
@@ -475,9 +477,11 @@ def test_automatic_regions_hold_the_shoes_knit(cache, tmp_path):
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     from showroom.app.cmd_demo import shoe_knit_mask
     from showroom.pipeline.load import load_product
+    from showroom.pipeline.options import ProductOptions
     from showroom.io.images import read_mask
 
-    setup = load_product(shoe, cache, variant="beach", regions="auto", aspect=1.0)
+    setup = load_product(shoe, cache, ProductOptions(variant="beach", regions="auto"),
+                         aspect=1.0)
     knit = read_mask(shoe_knit_mask(shoe.parent, tmp_path / "knit.png"))
     assert (setup.region & knit).sum() / knit.sum() > 0.95
     assert setup.region.mean() < 0.9

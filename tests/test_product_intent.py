@@ -86,8 +86,9 @@ def _target_lab_2deg(lab):
 def test_region_number_takes_the_candidate_showroom_regions_prints(cache):
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     from showroom.pipeline.load import load_product
+    from showroom.pipeline.options import ProductOptions
 
-    setup = load_product(shoe, cache, variant="beach", region=2, aspect=1.0)
+    setup = load_product(shoe, cache, ProductOptions(variant="beach", region=2), aspect=1.0)
     knit, white = _shoe_truth(shoe.parent)
     iou = (setup.region & knit).sum() / (setup.region | knit).sum()
     assert iou >= 0.85, iou
@@ -96,7 +97,8 @@ def test_region_number_takes_the_candidate_showroom_regions_prints(cache):
     assert "--region 2" in setup.region_source
     assert setup.label == "Shoe · diffuseBeach.jpg"
     # the readable name picks the part too
-    again = load_product(shoe, cache, variant="beach", part="Shoe · diffuseBeach.jpg")
+    again = load_product(shoe, cache, ProductOptions(variant="beach",
+                                                    part="Shoe · diffuseBeach.jpg"))
     assert again.part == setup.part
 
 

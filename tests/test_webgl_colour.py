@@ -56,10 +56,11 @@ def test_the_pages_knit_matches_the_physical_render(bench, llvm, tmp_path):
     from playwright import sync_api
 
     from showroom.pipeline.load import load_product, shown_texture
+    from showroom.pipeline.options import ProductOptions
 
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     w, h = 96, 72
-    setup = load_product(shoe, tmp_path / "cache", variant="beach", regions="auto",
+    setup = load_product(shoe, tmp_path / "cache", ProductOptions(variant="beach", regions="auto"),
                          aspect=w / h)
     lin = np.asarray(shown_texture(setup).linear_rgb(), np.float64)
     sole = ~setup.region & (lin @ np.array([0.2126, 0.7152, 0.0722]) > bench.SOLE_Y)

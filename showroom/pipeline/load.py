@@ -27,6 +27,7 @@ from ..io.targets import parse_target
 from ..model.materials import Texture
 from ..region.combine import auto_texture_region, gltf_part_labels, numbered_region
 from ..synthesis.segmentation import segment_regions
+from .options import ProductOptions
 from .studio import short_name, studio_stage
 
 __all__ = ["ProductSetup", "load_product", "parse_colourways", "shown_texture",
@@ -126,16 +127,18 @@ def uv_metres(scene, objects) -> float:
     return math.sqrt(area3 / area2)
 
 
-def load_product(product, assets: Path, *, part: str | None = None, photo=None,
-                 tile_size: float | None = None, mask=None, regions: str | None = None,
-                 region: int | None = None, variant: str | None = None,
+def load_product(product, assets: Path, options: ProductOptions = ProductOptions(), *,
                  aspect: float = 4 / 3) -> ProductSetup:
-    """Resolve ``product`` (a path or a generated product's name) into a :class:`ProductSetup`.
-    ``photo`` replaces the part's texture, tiled every ``tile_size`` metres (default: once over
-    the texture's own placement); ``mask`` (a file or a bool array), ``regions="auto"`` or
-    ``region`` (a candidate's number as ``showroom regions`` prints it, docs/regions.md) sets
-    the recoloured region in texture space; ``variant`` starts from a KHR_materials_variants
-    variant of a glTF product."""
+    """Resolve ``product`` (a path or a generated product's name) into a :class:`ProductSetup`,
+    staged for pictures of width/height ``aspect``.  Of ``options`` the load reads ``part``;
+    ``photo``, which replaces the part's texture, tiled every ``tile_size`` metres (default: once
+    over the texture's own placement); ``mask`` (a file or a bool array), ``regions="auto"`` or
+    ``region`` (a candidate's number as ``showroom regions`` prints it, docs/regions.md), which
+    set the recoloured region in texture space; and ``variant``, the KHR_materials_variants
+    variant of a glTF product to start from."""
+    part, photo, tile_size = options.part, options.photo, options.tile_size
+    mask, regions, region, variant = (options.mask, options.regions, options.region,
+                                      options.variant)
     opened = _open_product(product, Path(assets), variant, aspect)
     scene, name, gltf, label = opened.scene, opened.name, opened.gltf, opened.label
     info = opened.info

@@ -180,10 +180,7 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
     w, h = options.size
     clock = _StageClock()
     with clock("load"):  # the product, its part and its region
-        setup = load_product(product, assets, part=options.part, photo=options.photo,
-                             tile_size=options.tile_size, mask=options.mask,
-                             regions=options.regions, region=options.region,
-                             variant=options.variant, aspect=w / h)
+        setup = load_product(product, assets, options, aspect=w / h)
     if want_variants:
         if not setup.variants:
             raise InputError("has no KHR_materials_variants variants to cross-validate; give "

@@ -21,6 +21,7 @@ from ...colour.spectral import reflectance_to_Lab
 from ...errors import InputError
 from ...io.targets import parse_target
 from ...pipeline.load import load_product
+from ...pipeline.options import ProductOptions
 from ...pipeline.texture import colourway_glb, setup_texture
 
 __all__ = ["PICK_REGIONS", "pick_applies", "pick_setup", "pick_target", "pick_texture", "pick_glb"]
@@ -61,9 +62,9 @@ def pick_setup(product: Any, part: Any, base: str | None, cache_dir: Path,
         if key in _SETUPS:
             _SETUPS.move_to_end(key)
             return _SETUPS[key]
-    setup = load_product(path, Path(cache_dir), part=part_key(part),
-                         regions=PICK_REGIONS if region is None else None, region=region,
-                         variant=base)
+    setup = load_product(path, Path(cache_dir), ProductOptions(
+        part=part_key(part), regions=PICK_REGIONS if region is None else None, region=region,
+        variant=base))
     with _LOCK:
         _SETUPS[key] = setup
         while len(_SETUPS) > _MAX_SETUPS:
