@@ -6,6 +6,15 @@ bench_mapping_quality.py), navy ``lab:25,2,-25`` and sage ``lab:62,-12,10``, und
 FL11, at 256² and 64 spp by default.  Prints the wall time of the whole command and every
 route's mean ΔE00 over the knit mask with its noise floor; writes
 benchmarks/results/product.json.  Without ../shared/data the generated cushion is used.
+
+``--profile`` runs the shoe, the sheen chair and the generated cushion (the glTF products where
+../shared/data has them) with one colourway (twice: the first pays the process's one-time costs) and with two, and prints, per
+stage (load, recolour,
+masks, Mitsuba scene build, compilation, sampling, previews, writing, cross-validation, export,
+report), wall seconds and share, from the profile each run records in results.json; the
+baseline is Mitsuba's own sampling time in the same runs.  The second colourway's cost is the
+difference between the two runs.  Its ``figures`` (product, total_s, mitsuba_sampling_s,
+second_colourway_s, second_colourway_sampling_s) go into the results file beside the routes.
 """
 
 from __future__ import annotations
@@ -27,12 +36,82 @@ def knit_mask(folder: Path, out: Path) -> Path:
     return shoe_knit_mask(folder, out)
 
 
+PROFILE_PRODUCTS = (("shoe", ("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf"),
+                     {"variant": "beach", "regions": "auto"}),
+                    ("chair", ("sheen-chair", "SheenChair.glb"), {"regions": "auto", "part": "SheenChair_fabric"}),
+                    ("cushion", None, {}))
+COLOURWAYS = {"navy": "lab:25,2,-25", "sage": "lab:62,-12,10"}
+
+
+def _flat(stages: dict) -> dict[str, float]:
+    """The profile's stages with the render stage's parts in place of its total."""
+    out: dict[str, float] = {}
+    for k, v in stages.items():
+        if isinstance(v, dict):
+            out.update({f"render.{p}": x for p, x in v.items() if p != "total"})
+        else:
+            out[k] = v
+    return out
+
+
+def profile(w: int, h: int, spp: int, work: Path) -> list[dict]:
+    """One and two colourways of each product; the stage table of the two-colourway run."""
+    from showroom.pipeline.options import ProductOptions
+    from showroom.pipeline.product import run_product
+
+    figures = []
+    for name, data, kw in PROFILE_PRODUCTS:
+        if data is None:
+            product = "cushion"
+        else:
+            product = shared(*data)
+            if product is None:
+                print(f"{name}: not in ../shared/data, skipped")
+                continue
+        runs = {}
+        # one colourway twice (the first pays the process's one-time costs: imports, Dr.Jit's
+        # compilation, the preview's GL context, the product's region), then two colourways
+        for key, n in (("warm-up", 1), (1, 1), (2, 2)):
+            cws = dict(list(COLOURWAYS.items())[:n])
+            res = run_product(product, work / f"{name}-{key}", ProductOptions(
+                colourways=cws, illuminants=["D65", "A", "FL11"], size=(w, h), spp=spp, **kw),
+                progress=False)
+            runs[key] = res["profile"]
+        first = runs["warm-up"]["total_s"]
+        p = runs[2]
+        total, sampling = p["total_s"], p["mitsuba_sampling_s"]
+        print(f"\n{name}: {w}x{h}, {spp} spp, 2 colourways x 3 lights: {total:.1f} s, of which "
+              f"Mitsuba sampling {sampling:.1f} s ({100 * p['share_sampling']:.0f} %); "
+              f"total / sampling {total / sampling:.1f}x")
+        for stage, sec in _flat(p["stages"]).items():
+            print(f"  {stage:24s} {sec:8.2f} s {100 * sec / total:5.1f} %")
+        second = total - runs[1]["total_s"]
+        second_sampling = sampling - runs[1]["mitsuba_sampling_s"]
+        print(f"  second colourway: {second:.1f} s, of which sampling {second_sampling:.1f} s")
+        print(f"  the first run in the process: {first:.1f} s (one colourway)")
+        figures.append({"product": name, "size": [w, h], "spp": spp, "total_s": total,
+                        "first_run_s": first,
+                        "mitsuba_sampling_s": sampling,
+                        "total_over_sampling": round(total / sampling, 2),
+                        "second_colourway_s": round(second, 2),
+                        "second_colourway_sampling_s": round(second_sampling, 2),
+                        "stages": p["stages"]})
+    return figures
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", default="256x256")
     ap.add_argument("--spp", type=int, default=64)
     ap.add_argument("--out", help="keep the product folder here")
+    ap.add_argument("--profile", action="store_true",
+                    help="the per-stage profile of the shoe, chair and cushion (figures)")
     args = ap.parse_args(argv)
+    if args.profile:
+        w, h = (int(v) for v in args.size.split("x"))
+        figures = profile(w, h, args.spp, Path(tempfile.mkdtemp(prefix="bench-product-")))
+        write_results("product_profile", {"figures": figures})
+        return 0
     from showroom.pipeline.product import run_product
     from showroom.pipeline.options import ProductOptions
 
