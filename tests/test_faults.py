@@ -113,7 +113,6 @@ UPLOAD_CASES = {"photo": ("/api/uploads/photo", "photo"), "mask": ("/api/uploads
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):
-    pytest.importorskip("fastapi")
     from fastapi.testclient import TestClient
 
     from showroom.app.server import create_app
