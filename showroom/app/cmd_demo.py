@@ -85,9 +85,9 @@ def _products(work: Path, args, report, wanted) -> dict:
     jobs = [("cushion", "cushion", {})] if "cushion" in wanted else []
     shoe = SHARED_DATA / "materials-variants-shoe" / "glTF"
     if "shoe" in wanted and (shoe / "MaterialsVariantsShoe.gltf").is_file():
-        mask = shoe_knit_mask(shoe, work / "shoe-knit-mask.png")
+        # the region the product's own cues give (docs/regions.md), as a user would run it
         jobs.append(("shoe", shoe / "MaterialsVariantsShoe.gltf",
-                     {"variant": "beach", "mask": mask}))
+                     {"variant": "beach", "regions": "auto"}))
     out = {}
     report.heading("3-D products: colourways × illuminants, every picture with its error")
     report.paragraph(
