@@ -146,9 +146,10 @@ def _render(scene, illuminant, payload, plan, progress, span, label):
     return (total / samples).astype(np.float32), samples, result
 
 
-def run_render_job(job_dir: str, payload: dict) -> dict:
+def run_render_job(job_dir: str, payload: dict, render=None) -> dict:
     """Render the job in ``job_dir`` (module docstring); returns the report (also written to
-    ``report.json``).
+    ``report.json``).  ``render``: what renders one light (default equal passes, ``_render``'s
+    arguments and result; the room's progressive passes, :mod:`.progressive`).
 
     ``payload``: ``scene`` (the product with the visitor's colour applied), ``illuminants`` (one
     to six :class:`~.choices.Illuminant`), ``objects`` (the recoloured part's objects),
@@ -168,8 +169,8 @@ def run_render_job(job_dir: str, payload: dict) -> dict:
     renders, samples, meta = [], 0, None
     for i, ill in enumerate(lights):
         span = (0.05 + 0.85 * i / n, 0.05 + 0.85 * (i + 1) / n)
-        xyz, samples, result = _render(scene, ill, payload, plan, progress, span,
-                                       f"render {i + 1} of {n} ({ill.key})")
+        xyz, samples, result = (render or _render)(scene, ill, payload, plan, progress, span,
+                                                   f"render {i + 1} of {n} ({ill.key})")
         renders.append(xyz)
         meta = result
     progress(0.91, "comparing")
