@@ -6,6 +6,15 @@ encodes it as PNG.  ``showroom product`` (:func:`~showroom.pipeline.colourways.
 recolour_textures`), the web page's 3-D view (the server's ``model.glb`` of a picked colour) and
 the Python API (``showroom.colourway_texture``) all call it, so the same product, region, colour
 and method give the same bytes in every view (docs/architecture.md §Rendering).
+
+Under another light than D65 a WebGL viewer (RGB, lit by the studio's white) shows a material's
+colour under that light only if its base colour carries it: :func:`adapted_linear` is the colour
+a texel (linear sRGB, its colour under D65) has under a light, as the observer adapted to that
+light sees it — each texel upsampled to the smooth spectrum the physical render gives it
+(:func:`~showroom.render.preview.colour.texel_lut`, as the product flow's preview does), times
+the light, then CAT02 from the light's white to D65 (CIE 159:2004; as the physical renders'
+pictures are shown).  :func:`glb_under` applies it to every base colour (texture and factor) and
+sheen colour of a GLB, so switching the light switches textures.
 """
 
 from __future__ import annotations
@@ -17,15 +26,21 @@ from typing import Any
 
 import numpy as np
 
-from ..colour.spaces import linear_srgb_to_XYZ
+from ..colour.encoding import srgb_decode, srgb_encode
+from ..colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
+from ..io.gltf.container import Glb, decode_image, declare_extensions, encode_png, glb_from_file
 from ..io.gltf.product import write_product_glb
 from ..io.images import Image, write_image
+from ..render.preview.colour import apply_texel_lut, illuminant_rgb, spectrum_XYZ_1nm, texel_lut
 from ..texture.engine import recolour_image
 from ..texture.mapping import validate_method
 from .load import shown_texture
 
 __all__ = ["ColourwayTexture", "colourway_texture", "setup_texture", "colourway_glb",
-           "target_XYZ_D65"]
+           "target_XYZ_D65", "REFERENCE_LIGHT", "adapted_linear", "glb_under"]
+
+# The light a glTF's base colours mean (its linear sRGB, IEC 61966-2-1) and the studio's own.
+REFERENCE_LIGHT = "D65"
 
 
 @dataclass(frozen=True)
@@ -87,3 +102,82 @@ def colourway_glb(setup: Any, textures: dict, targets: dict) -> tuple[bytes, lis
         report = write_product_glb(setup, files, out, sheen_targets={
             name: target_XYZ_D65(t) for name, t in targets.items()})
         return out.read_bytes(), list(report["variants"])
+
+
+def adapted_linear(linear: Any, spectrum: Any) -> np.ndarray:
+    """Linear sRGB ``(..., 3)`` texels in [0, 1] (their colour under D65) → the linear sRGB
+    they show under ``spectrum`` (a :class:`~showroom.model.spectrum.Spectrum`, white Y = 1)
+    as an observer adapted to it sees it (module docstring); unclipped (out of the sRGB gamut
+    a channel leaves [0, 1]).  Without Mitsuba (no spectral upsampling) each texel is
+    multiplied by the light's RGB instead (a von Kries guess in sRGB)."""
+    lin = np.asarray(linear, dtype=np.float64)
+    white = illuminant_rgb(spectrum)
+    lut = texel_lut(None, spectrum, white=white)
+    under = (apply_texel_lut(lut, lin).astype(np.float64) if lut is not None
+             else np.clip(lin, 0.0, 1.0)) * white  # unadapted, white Y = 1
+    white_XYZ = spectrum_XYZ_1nm(None, spectrum)
+    white_xy = white_XYZ[:2] / white_XYZ.sum()
+    flat = linear_srgb_to_XYZ(under.reshape(-1, 3))
+    return XYZ_to_linear_srgb(flat, white_xy).reshape(lin.shape)
+
+
+def _adapted_colour(values: Any, spectrum: Any) -> list[float]:
+    """A colour factor adapted (:func:`adapted_linear`), clipped to [0, 1] as glTF requires."""
+    rgb = np.clip(adapted_linear(np.asarray(values, np.float64)[:3], spectrum), 0.0, 1.0)
+    return [round(float(v), 6) for v in rgb]
+
+
+class _AdaptedTextures:
+    """New images of a GLB's colour textures under a light, one per (texture, factor)."""
+
+    def __init__(self, glb: Glb, spectrum: Any):
+        self.glb, self.spectrum = glb, spectrum
+        self.made: dict[tuple, int] = {}
+
+    def texture(self, index: int, factor: Any) -> int:
+        """The index of texture ``index`` × ``factor`` (linear RGB) adapted, as a new texture
+        with the same sampler (alpha kept)."""
+        key = (index, tuple(float(v) for v in factor[:3]))
+        if key not in self.made:
+            doc = self.glb.doc
+            tex = doc["textures"][index]
+            mime, data = self.glb.image_bytes(tex["source"])
+            codes, alpha = decode_image(data, mime, f"image {tex['source']}")
+            lin = srgb_decode(codes) * np.asarray(key[1])
+            new = adapted_linear(lin, self.spectrum)
+            png, _ = encode_png(np.clip(srgb_encode(np.clip(new, 0.0, 1.0)), 0.0, 1.0), alpha)
+            image = self.glb.add_image(png, "image/png", f"{tex.get('name') or index} adapted")
+            self.made[key] = self.glb.add_texture(image, tex.get("sampler"))
+        return self.made[key]
+
+
+def glb_under(data: bytes, spectrum: Any) -> bytes:
+    """A GLB's base colours (``baseColorFactor`` × ``baseColorTexture``) and sheen colours
+    (KHR_materials_sheen) as they show under ``spectrum`` to an observer adapted to it
+    (:func:`adapted_linear`; module docstring), every material of every variant; a texture's
+    factor is baked into its adapted copy (the upsampling is not linear in the factor)."""
+    with tempfile.TemporaryDirectory(prefix="showroom-glb-") as folder:
+        f = Path(folder) / "in.glb"
+        f.write_bytes(data)
+        glb = glb_from_file(f)
+    made = _AdaptedTextures(glb, spectrum)
+    for m in glb.doc.get("materials", []):
+        pbr = m.setdefault("pbrMetallicRoughness", {})
+        factor = list(pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0]))
+        info = pbr.get("baseColorTexture")
+        if info is None:
+            pbr["baseColorFactor"] = _adapted_colour(factor, spectrum) + factor[3:]
+        else:
+            info["index"] = made.texture(info["index"], factor)
+            pbr["baseColorFactor"] = [1.0, 1.0, 1.0, float(factor[3]) if len(factor) > 3 else 1.0]
+        sheen = m.get("extensions", {}).get("KHR_materials_sheen")
+        if sheen is not None:
+            colour = list(sheen.get("sheenColorFactor", [0.0, 0.0, 0.0]))
+            tex = sheen.get("sheenColorTexture")
+            if tex is None:
+                sheen["sheenColorFactor"] = _adapted_colour(colour, spectrum)
+            else:
+                tex["index"] = made.texture(tex["index"], colour)
+                sheen["sheenColorFactor"] = [1.0, 1.0, 1.0]
+    declare_extensions(glb.doc)
+    return glb.to_bytes()

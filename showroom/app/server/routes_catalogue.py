@@ -1,6 +1,7 @@
-"""The showroom's catalogue routes: the page, health, products and their parts, the dye library
-and lights, the pyrender preview, the product as GLB for the 3-D view, and the GLB export of a
-picked colour (:func:`register`, then :func:`register_export`)."""
+"""The showroom's catalogue routes: the page, health, products and their parts (with the measured
+fidelity of their views), the dye library and lights, the pyrender preview, the product as GLB
+for the 3-D view under a light, and the GLB export of a picked colour (:func:`register`, then
+:func:`register_export`)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from starlette.concurrency import run_in_threadpool
 from ...colour.spectral import reflectance_to_Lab
 from ...errors import InputError, ShowroomError
 from ...io.gltf.export import build_colourways_glb
+from ...pipeline.texture import REFERENCE_LIGHT
 from ...render.preview.colour import MEASURED_ERROR, MEASURED_PRODUCT_ERROR, product_error_text
 from ...version import __version__
 from .api_common import (
@@ -39,6 +41,7 @@ from .choices import (
     illuminant_menu,
     resolve_illuminant,
 )
+from .fidelity import product_fidelity, webgl_note
 from .pick_view import pick_applies, pick_glb
 from .preview_service import Busy, PreviewRequest
 from .viewer import product_glb, viewer_available
@@ -46,14 +49,20 @@ from .viewer import product_glb, viewer_available
 __all__ = ["register", "register_export", "EXPORT_VARIANT"]
 
 EXPORT_VARIANT = "showroom pick"
-# benchmarks/results/webgl_colour.json (bench_webgl_colour.py): the shoe's knit, page against
-# the physical render, both under D65 from the same camera
-WEBGL_NOTE = ("3-D view (WebGL) lit by the physical studio's lights: the knit shoe's mean within "
-              "2.2 dE00 of the physical render under D65; RGB, no metamerism")
 
 
 def register(app: FastAPI, ctx: ServerContext) -> None:
-    """The page, health, the catalogue's lists and the preview, on ``app``."""
+    """The page, health, the catalogue's lists, the 3-D view's model and the preview, on
+    ``app``, one route group each."""
+    _register_page(app, ctx)
+    _register_products(app)
+    _register_model(app, ctx)
+    _register_library(app, ctx)
+    _register_preview(app, ctx)
+
+
+def _register_page(app: FastAPI, ctx: ServerContext) -> None:
+    """The page itself and ``/api/health``."""
     @app.get("/", include_in_schema=False)
     async def index():
         return FileResponse(STATIC_DIR / "index.html", headers={"Cache-Control": "no-cache"})
@@ -73,6 +82,10 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
                            "job_samples": MAX_JOB_SAMPLES, "job_lights": MAX_JOB_LIGHTS},
                 "preview_error": _preview_error()}
 
+
+def _register_products(app: FastAPI) -> None:
+    """The product list and one product's details, with the measured fidelity of its 3-D view
+    and preview against the physical render (:func:`~.fidelity.product_fidelity`)."""
     @app.get("/api/products")
     async def products(request: Request):
         items = await run_in_threadpool(catalogue(request).products)
@@ -83,10 +96,14 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
                                                                     max_length=100)):
         cat = catalogue(request)
         try:
-            return await run_in_threadpool(cat.details, product_id)
+            details = await run_in_threadpool(cat.details, product_id)
         except InputError as exc:
             return error(404, exc.message)
+        return {**details, "fidelity": product_fidelity(cat.get(product_id))}
 
+
+def _register_model(app: FastAPI, ctx: ServerContext) -> None:
+    """``GET /api/products/{id}/model.glb``: the product for the 3-D view."""
     @app.get("/api/products/{product_id}/model.glb",
              responses={200: {"content": {"model/gltf-binary": {}}}})
     async def product_model(request: Request,
@@ -94,11 +111,14 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
                             colour: str = Query("original", max_length=200),
                             part: str | None = Query(None, max_length=200),
                             base: str | None = Query(None, max_length=200),
-                            region: int | None = Query(None, ge=1, le=10000)):
+                            region: int | None = Query(None, ge=1, le=10000),
+                            illuminant: str = Query(REFERENCE_LIGHT, max_length=100)):
         """The product as GLB for the 3-D view: its own variants, and a picked colour on a
         part as the variant ``showroom pick`` over the variant ``base`` on show, in the
         product's region or in the numbered candidate ``region`` the user pointed at
-        (:func:`~.viewer.product_glb`, :mod:`.region_pick`)."""
+        (:func:`~.viewer.product_glb`, :mod:`.region_pick`); every base colour as it shows
+        under ``illuminant`` to an observer adapted to it
+        (:func:`~showroom.pipeline.texture.glb_under`)."""
         cat = catalogue(request)
         try:
             shown = cat.get(product_id)
@@ -107,33 +127,41 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
         if base is not None and base not in shown.variants:
             raise invalid(("query", "base"), f"the product has no variant {base!r}; variants: "
                           f"{', '.join(shown.variants) or '(none)'}", base)
-        prod, prt, choice, _ = await run_in_threadpool(ctx.resolve, cat, "query", product_id,
-                                                       colour, part, [])
+        prod, prt, choice, lights = await run_in_threadpool(
+            ctx.resolve, cat, "query", product_id, colour, part, [illuminant])
         choice = await with_dye(request, "query", choice)
-        dyed = choice.kind == "dye"
-        key = (prod.id, prt.id if dyed else None, choice.key if dyed else None,
-               base if dyed else None, region if dyed else None)
-        cache = request.app.state.models
-        if key not in cache:
-            try:
-                cache[key] = await run_in_threadpool(product_glb, cat, prod,
-                                                     choice if dyed else None, prt, base,
-                                                     region if dyed else None)
-            except InputError as exc:
-                raise invalid(("query", "product"), f"cannot show it in 3-D: {exc}") from None
-            while len(cache) > 12:
-                cache.popitem(last=False)
-        else:
-            cache.move_to_end(key)
-        data, variants = cache[key]
+        data, variants = await _model(request, cat, prod, prt, choice, base, region, lights[0])
         etag = '"' + hashlib.sha1(data).hexdigest()[:20] + '"'
         headers = {"ETag": etag, "Cache-Control": "private, max-age=600",
                    "X-Showroom-Variants": json.dumps(variants, ensure_ascii=True),
-                   "X-Showroom-Note": WEBGL_NOTE}
+                   "X-Showroom-Illuminant": lights[0].key,
+                   "X-Showroom-Note": webgl_note(prod, lights[0].key)}
         if request.headers.get("if-none-match") == etag:
             return Response(status_code=304, headers=headers)
         return Response(data, media_type="model/gltf-binary", headers=headers)
 
+
+async def _model(request: Request, cat: Catalogue, prod, prt, choice, base, region, light):
+    """The 3-D view's ``(GLB bytes, variants)``, kept (the last 12) by what makes them."""
+    dyed = choice.kind == "dye"
+    key = (prod.id, prt.id if dyed else None, choice.key if dyed else None,
+           base if dyed else None, region if dyed else None, light.key)
+    cache = request.app.state.models
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    try:
+        cache[key] = await run_in_threadpool(product_glb, cat, prod, choice if dyed else None,
+                                             prt, base, region if dyed else None, light)
+    except InputError as exc:
+        raise invalid(("query", "product"), f"cannot show it in 3-D: {exc}") from None
+    while len(cache) > 12:
+        cache.popitem(last=False)
+    return cache[key]
+
+
+def _register_library(app: FastAPI, ctx: ServerContext) -> None:
+    """The dye library, the lights and the light switcher's what-if."""
     @app.get("/api/dyes")
     async def dyes():
         return {"library": "ColorChecker (Ohta), colour-science", "observer_Lab": "D65, 10°",
@@ -157,8 +185,9 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
         light = check(("query", "illuminant"), resolve_illuminant, illuminant, ctx.dirs["spd"])
         return await run_in_threadpool(colour_whatif, choice, light)
 
-    # -- preview
 
+def _register_preview(app: FastAPI, ctx: ServerContext) -> None:
+    """``GET /api/preview.png``: the pyrender preview (:mod:`.preview_service`)."""
     @app.get("/api/preview.png", responses={200: {"content": {"image/png": {}}}})
     async def preview(request: Request,
                       product: str = Query(..., max_length=100),

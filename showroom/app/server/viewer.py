@@ -9,8 +9,11 @@ decoders (only for compressed models) come from three.js's package in the same f
 The viewer is an RGB rasteriser with an image-based light: the page lights it by the physical
 studio's own emitters (``/api/studio-environment.hdr``, :mod:`showroom.pipeline.environment`),
 the stage white at display white, with linear tone mapping, so that under D65 it shows what the
-physical render shows (measured by benchmarks/bench_webgl_colour.py; it cannot show metamerism).
-The physical render (spectral, Mitsuba) stays the colorimetric view.
+physical render shows (measured by benchmarks/bench_web_fidelity.py; it cannot show metamerism).
+Under another light the GLB's base colours are the ones the materials show under it, as the
+observer adapted to it sees them (:func:`~showroom.pipeline.texture.glb_under`): the studio
+stays white on the page and the textures change.  The physical render (spectral, Mitsuba) stays
+the colorimetric view.
 
 :func:`product_glb` gives a product as one self-contained GLB whose KHR_materials_variants
 variants are the product's own (a glTF's variants; a scene's colourways, as each object's
@@ -28,6 +31,7 @@ from ...colour.spectral import reflectance_to_Lab
 from ...io.gltf.container import declare_extensions, fix_position_bounds, glb_from_file
 from ...io.gltf.export import build_colourways_glb
 from ...io.gltf.write import glb_from_scene
+from ...pipeline.texture import REFERENCE_LIGHT, glb_under
 from .pick_view import pick_applies, pick_glb
 
 __all__ = ["NODE_MODULES", "VENDOR", "PICK_VARIANT", "vendor_dirs", "viewer_available",
@@ -96,7 +100,18 @@ def _plain_glb(product, scene) -> bytes:
 
 
 def product_glb(catalogue, product, choice=None, part=None, base: str | None = None,
-                region: int | None = None) -> tuple[bytes, list[str]]:
+                region: int | None = None, light=None) -> tuple[bytes, list[str]]:
+    """``(GLB bytes, variant names)`` of ``product`` for the viewer under ``light`` (an
+    :class:`~.choices.Illuminant`; None or D65: the colours as they are), every base colour
+    adapted to it (:func:`~showroom.pipeline.texture.glb_under`)."""
+    data, variants = _product_glb(catalogue, product, choice, part, base, region)
+    if light is not None and light.key != REFERENCE_LIGHT:
+        data = glb_under(data, light.spectrum)
+    return data, variants
+
+
+def _product_glb(catalogue, product, choice=None, part=None, base: str | None = None,
+                 region: int | None = None) -> tuple[bytes, list[str]]:
     """``(GLB bytes, variant names)`` of ``product`` for the viewer (module docstring):
     ``choice`` a :class:`~.choices.ColourChoice` with its dye, put on ``part`` as
     :data:`PICK_VARIANT`; None (or not a dye) for the product's own variants only.  On a glTF
