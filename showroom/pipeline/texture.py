@@ -31,6 +31,7 @@ from ..colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
 from ..io.gltf.container import Glb, decode_image, declare_extensions, encode_png, glb_from_file
 from ..io.gltf.product import write_product_glb
 from ..io.images import Image, write_image
+from ..io.png import fast_png
 from ..render.preview.colour import apply_texel_lut, illuminant_rgb, spectrum_XYZ_1nm, texel_lut
 from ..texture.engine import recolour_image
 from ..texture.mapping import validate_method
@@ -69,12 +70,22 @@ def colourway_texture(texture: Image, region: np.ndarray | None, target: Any,
     name = validate_method(method).name
     mask = None if region is None else np.asarray(region, dtype=bool)
     new, report = recolour_image(texture, target, name, mask)
-    depth = "uint16" if texture.rgb.dtype != np.uint8 else "uint8"
+    depth = np.uint16 if texture.rgb.dtype != np.uint8 else np.uint8
+    return ColourwayTexture(_texture_png(new, depth), new, report, mask)
+
+
+def _texture_png(image: Image, depth) -> bytes:
+    """PNG bytes of a recoloured texture in ``depth`` (uint8 or uint16): stored codes by the
+    fast writer (:func:`~showroom.io.png.fast_png`, a visitor waits for them), anything else
+    (float data, several extra channels) by :func:`~showroom.io.images.write_image`."""
+    extra = image.extra
+    if image.rgb.dtype == depth and image.encoding == "srgb" and (
+            extra is None or (extra.shape[-1] == 1 and extra.dtype == depth)):
+        return fast_png(image.rgb if extra is None else np.concatenate([image.rgb, extra], -1))
     with tempfile.TemporaryDirectory(prefix="showroom-texture-") as folder:
         f = Path(folder) / "texture.png"
-        write_image(f, new, bit_depth=depth, encoding="srgb")
-        png = f.read_bytes()
-    return ColourwayTexture(png, new, report, mask)
+        write_image(f, image, bit_depth=np.dtype(depth).name, encoding="srgb")
+        return f.read_bytes()
 
 
 def setup_texture(setup: Any, target: Any, method: str | None) -> ColourwayTexture:
