@@ -25,9 +25,11 @@ other light and the ΔE00 radius that holds it with 95 % probability, judged aga
 render's region mean.  The prior is over reflectances, so it is used on the region's mean (a
 shaded reflectance factor), not per pixel.
 
-The Monte-Carlo noise floor is a second render with another seed: ``ΔE00(seed 1, seed 2)/√2``
-estimates one render's error against the noise-free image (the two errors are independent and
-equal in size).  CIELAB is formed relative to the scene's white as the light reaches the product
+The Monte-Carlo noise floor is the render's own: its samples are taken in two halves with their
+own seeds (``n_a`` and ``n_b`` samples, the picture their sample-weighted mean), and
+``ΔE00(half a, half b)·√(n_a·n_b)/(n_a + n_b)`` estimates the picture's error against the
+noise-free image (:func:`noise_floor_of_halves`; for equal halves ΔE00/2); two full renders at
+two seeds give ``ΔE00(seed 1, seed 2)/√2`` (:func:`noise_floor`).  CIELAB is formed relative to the scene's white as the light reaches the product
 (:func:`showroom.validate.scene_white.scene_light`), with the light's own chromaticity (no
 adaptation: both images are under the same light).
 """
@@ -47,8 +49,8 @@ from ..synthesis.illuminant import image_transform, transform_for
 from ..synthesis.illuminant import validate_method as validate_transform_method
 from ..texture.mapping import map_pixels, validate_method
 
-__all__ = ["ROUTES", "region_delta_e", "noise_floor", "recolour_render", "relight_render",
-           "lab_of", "region_whatif", "explain"]
+__all__ = ["ROUTES", "region_delta_e", "noise_floor", "noise_floor_of_halves", "recolour_render",
+           "relight_render", "lab_of", "region_whatif", "explain"]
 
 ROUTES = ("preview", "recolour", "relight")
 
@@ -126,6 +128,23 @@ def frame_delta_e(reference, sample, white_xy, scale: float = 1.0, region=None) 
 def noise_floor(render_a, render_b, mask, white_Y: float, white_xy) -> float | None:
     """One render's Monte-Carlo error, mean ΔE00: two seeds' difference over √2."""
     stats, _ = region_delta_e(render_a, render_b, mask, white_Y, white_xy, 1 / math.sqrt(2))
+    return stats["dE00_mean"]
+
+
+def noise_floor_of_halves(half_a, half_b, n_a: int, n_b: int, mask, white_Y: float,
+                          white_xy) -> float | None:
+    """The Monte-Carlo error of a picture made of two independent halves of ``n_a`` and ``n_b``
+    samples (its pixels their sample-weighted mean), mean ΔE00 over ``mask``.
+
+    With a per-sample variance σ², a half's error has variance σ²/n, their difference
+    σ²(1/n_a + 1/n_b) and the picture's σ²/(n_a + n_b); so the picture's error is the halves'
+    difference times √(n_a·n_b)/(n_a + n_b) (½ for equal halves), in ΔE00 to first order, as
+    :func:`noise_floor`'s √2 is."""
+    n_a, n_b = int(n_a), int(n_b)
+    if n_a < 1 or n_b < 1:
+        raise ValueError("both halves need samples!")
+    stats, _ = region_delta_e(half_a, half_b, mask, white_Y, white_xy,
+                              math.sqrt(n_a * n_b) / (n_a + n_b))
     return stats["dE00_mean"]
 
 

@@ -27,7 +27,7 @@ log = logging.getLogger("showroom.render")
 
 def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_cache=None,
                    alpha_clamp: str = "wavelength", observer: str | int = 2,
-                   more_seeds=(), session=None) -> RenderResult:
+                   more_seeds=(), session=None, halves: bool = False) -> RenderResult:
     """Render ``scene`` spectrally with Mitsuba 3 → :class:`RenderResult` (CIE XYZ); called
     through :func:`showroom.render.backends.render_scene` (``backend="mitsuba"``).
 
@@ -36,7 +36,10 @@ def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_c
     warning; the reason is kept in ``fallback``).  ``mesh_cache``, ``alpha_clamp`` and
     ``observer``: :func:`~showroom.render.mitsuba.scene.translate_scene`.  ``more_seeds``:
     further renders of the same loaded scene with these seeds (a Monte-Carlo noise estimate
-    without translating and loading the scene again), in ``extra["more_xyz"]``.  ``session``: a
+    without translating and loading the scene again), in ``extra["more_xyz"]``.  ``halves``: the
+    picture's samples taken in two halves with their own seeds (:func:`~showroom.render.mitsuba.
+    render.render_xyz`), kept in ``extra["halves"]`` (two XYZ images) and ``extra["half_spp"]``
+    (their sample counts): the render's own noise at the cost of its samples alone.  ``session``: a
     :class:`~showroom.render.mitsuba.session.MitsubaSession` that keeps the loaded scene between
     calls and changes only what differs (a colourway's texture, a light's spectrum), so a grid of
     renders loads and compiles once; ``timings["load"]`` is then the update, and
@@ -64,12 +67,17 @@ def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_c
         prep = session.prepare(tr.scene_dict, chosen)
         loaded, sensor, how, upsample_s = prep.scene, prep.sensor, prep.how, prep.upsample_s
     t3 = time.perf_counter()
+    parts: list | None = [] if halves else None
     with _quiet_mitsuba(), jit_timer() as jit:  # passes are re-stratified: Mitsuba warns
         xyz, *more = [np.ascontiguousarray(render_xyz(loaded, spp_used, seed=int(s),
                                                       progress=options.progress and k == 0,
-                                                      sensor=sensor), dtype=np.float32)
+                                                      sensor=sensor,
+                                                      halves=parts if k == 0 else None),
+                                           dtype=np.float32)
                       for k, s in enumerate((settings.seed, *more_seeds))]
     t4 = time.perf_counter()
+    if parts:
+        spp_used = sum(n for _, n in parts)  # what the two halves took
     bad = int(np.count_nonzero(~np.isfinite(xyz).all(axis=-1)))
     if bad:
         raise InputError(f"scene {scene.name!r}: the render has {bad} NaN or infinite pixel(s)")
@@ -88,7 +96,9 @@ def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_c
         extra={"meshes": len(tr.meshes), "textures": tr.textures, "load": how,
                **({"upsample_s": upsample_s} if upsample_s is not None else {}),
                **({"more_xyz": more, "more_seeds": [int(s) for s in more_seeds]}
-                  if more else {})},
+                  if more else {}),
+               **({"halves": [a for a, _ in parts], "half_spp": [n for _, n in parts]}
+                  if parts else {})},
     )
 
 

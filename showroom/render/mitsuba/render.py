@@ -61,6 +61,7 @@ __all__ = [
     "load_scene",
     "load_dict_fresh",
     "render_xyz",
+    "half_counts",
     "xyz_to_outputs",
 ]
 
@@ -245,6 +246,7 @@ def render_xyz(
     variant: str | None = None,
     pass_samples: int = _PASS_SAMPLES,
     sensor=None,
+    halves: list | None = None,
 ) -> np.ndarray:
     """Render ``scene`` (a dict, or a scene from :func:`load_scene`) → ``(H, W, 3)`` float32 XYZ
     on the reflectance-factor scale (module docstring).
@@ -253,6 +255,12 @@ def render_xyz(
     image is large; ``progress`` shows a tqdm bar on stderr for more than one pass; ``sensor`` a
     sensor loaded apart from the scene (:class:`~showroom.render.mitsuba.session.MitsubaSession`:
     one scene, a film per light), else the scene's first.
+
+    ``halves``: a list that receives the picture's two halves, ``(xyz, samples)`` each: the
+    samples are taken in two groups of passes with their own seeds (:func:`half_counts`), the
+    picture is their sample-weighted mean, and the halves' difference is the render's own
+    Monte-Carlo noise (:func:`showroom.validate.crossval_product.noise_floor_of_halves`) at no
+    cost beyond the picture's samples.
     """
     spp = int(spp)
     if spp < 1:
@@ -266,7 +274,16 @@ def render_xyz(
     per_pass = max(1, min(spp, int(pass_samples) // max(1, w * h)))
     # Near-equal passes (at most two sizes, so the JIT compiles at most two kernels).
     n_pass = -(-spp // per_pass)
-    counts = [spp // n_pass + (1 if k < spp % n_pass else 0) for k in range(n_pass)]
+    if halves is not None:
+        if spp < 2:
+            raise InputError("a render in two halves needs at least 2 samples per pixel")
+        groups = half_counts(spp, per_pass)
+        counts = [*groups[0], *groups[1]]
+    else:
+        counts = [spp // n_pass + (1 if k < spp % n_pass else 0) for k in range(n_pass)]
+    half_at = len(groups[0]) if halves is not None else None
+    half = np.zeros((h, w, 3), dtype=np.float64)
+    half_done = 0
     bar = None
     if progress and len(counts) > 1:
         from tqdm import tqdm
@@ -277,6 +294,8 @@ def render_xyz(
     t0 = time.perf_counter()
     try:
         for k, n in enumerate(counts):
+            if k == half_at:  # the first group of passes done: the first half
+                half, half_done = total.copy(), done
             n = _sampler_count(sensor, n)
             img = mi.render(scene, sensor=sensor, spp=n,
                             seed=_pass_seed(seed, k) if len(counts) > 1 else seed)
@@ -289,7 +308,37 @@ def render_xyz(
             bar.close()
     log.info("rendered %dx%d at %d spp (%s) in %.2f s", w, h, done, kind,
              time.perf_counter() - t0)
+    if halves is not None:
+        rest = done - half_done
+        halves[:] = [((half * (float(scale) / half_done)).astype(np.float32), half_done),
+                     (((total - half) * (float(scale) / rest)).astype(np.float32), rest)]
     return (total * (float(scale) / done)).astype(np.float32)
+
+
+def _exact(n: int) -> bool:
+    """Whether the multijitter sampler takes ``n`` samples as asked (``n`` = r × c strata,
+    r = ⌊√n⌋: :func:`~showroom.render.mitsuba.scene.multijitter_count`)."""
+    return n % math.isqrt(n) == 0
+
+
+def half_counts(spp: int, per_pass: int | None = None) -> tuple[list[int], list[int]]:
+    """The passes of a render in two halves (:func:`render_xyz`'s ``halves``): two groups of
+    sample counts that add up to ``spp``, as near equal as lets the multijitter sampler take
+    each count as asked (16 → 8 + 8, 64 → 16 + 48, 36 → 16 + 20), each group split into passes
+    of at most ``per_pass`` samples."""
+    spp = int(spp)
+    first = spp // 2
+    for a in range(spp // 2, max(spp // 4, 1) - 1, -1):
+        if _exact(a) and _exact(spp - a):
+            first = a
+            break
+    per = max(1, int(per_pass or spp))
+
+    def split(n: int) -> list[int]:
+        k = -(-n // per)
+        return [n // k + (1 if i < n % k else 0) for i in range(k)]
+
+    return split(first), split(spp - first)
 
 
 def _sampler_count(sensor, n: int) -> int:
