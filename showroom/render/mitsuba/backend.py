@@ -27,7 +27,8 @@ log = logging.getLogger("showroom.render")
 
 def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_cache=None,
                    alpha_clamp: str = "wavelength", observer: str | int = 2,
-                   more_seeds=(), session=None, halves: bool = False) -> RenderResult:
+                   more_seeds=(), session=None, halves: bool = False,
+                   crop=None) -> RenderResult:
     """Render ``scene`` spectrally with Mitsuba 3 → :class:`RenderResult` (CIE XYZ); called
     through :func:`showroom.render.backends.render_scene` (``backend="mitsuba"``).
 
@@ -39,7 +40,10 @@ def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_c
     without translating and loading the scene again), in ``extra["more_xyz"]``.  ``halves``: the
     picture's samples taken in two halves with their own seeds (:func:`~showroom.render.mitsuba.
     render.render_xyz`), kept in ``extra["halves"]`` (two XYZ images) and ``extra["half_spp"]``
-    (their sample counts): the render's own noise at the cost of its samples alone.  ``session``: a
+    (their sample counts): the render's own noise at the cost of its samples alone.  ``crop``:
+    ``(x, y, width, height)``, only that window of the film is rendered (Mitsuba's film crop: its
+    pixels as in the whole frame, the others not sampled), the XYZ ``(height, width, 3)``.
+    ``session``: a
     :class:`~showroom.render.mitsuba.session.MitsubaSession` that keeps the loaded scene between
     calls and changes only what differs (a colourway's texture, a light's spectrum), so a grid of
     renders loads and compiles once; ``timings["load"]`` is then the update, and
@@ -59,6 +63,8 @@ def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_c
     t1 = time.perf_counter()
     tr = translate_scene(scene, spp=spp_used, mesh_cache=mesh_cache, observer=observer,
                          alpha_clamp=alpha_clamp)
+    if crop is not None:
+        _crop_film(tr.scene_dict["camera"]["film"], crop, settings.width, settings.height)
     t2 = time.perf_counter()
     if session is None:
         loaded, sensor, how, upsample_s = load_mitsuba_scene(tr.scene_dict, chosen), None, \
@@ -100,6 +106,14 @@ def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_c
                **({"halves": [a for a, _ in parts], "half_spp": [n for _, n in parts]}
                   if parts else {})},
     )
+
+
+def _crop_film(film: dict, crop, width: int, height: int) -> None:
+    """Set the film's crop window ``(x, y, width, height)``, refused outside the frame."""
+    x, y, w, h = (int(v) for v in crop)
+    if x < 0 or y < 0 or w < 1 or h < 1 or x + w > width or y + h > height:
+        raise InputError(f"crop window {x},{y} {w}x{h} lies outside the {width}x{height} film")
+    film.update(crop_offset_x=x, crop_offset_y=y, crop_width=w, crop_height=h)
 
 
 def _variant(requested: str | None) -> tuple[str, str]:
