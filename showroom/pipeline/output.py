@@ -11,6 +11,10 @@ output of the same kind is refused rather than replaced.
   (the old folder first moved to ``.OUT.PID.old``, removed after).  Under the lock, the next run
   removes what a killed one left and, where the kill fell between the two renames (no ``OUT``,
   an ``.old`` with its marker), puts the previous output back first.
+* **Resume**: a run's finished renders are kept in ``.OUT.PID.cells`` (:func:`cells_path`,
+  :mod:`showroom.pipeline.resume`).  The next run takes the newest store a killed (or
+  interrupted) run left over to its own name and reuses what it needs; a finished or failed run
+  removes its store (an interrupted one keeps it for the rerun).
 * **Disk full**: :func:`abandon_output` turns a write that failed for want of room (no space
   left, or the file-size limit of ``ulimit -f``) into one :class:`~showroom.errors.OutputError`
   naming ``OUT``, after removing the partial folder.
@@ -27,7 +31,8 @@ from pathlib import Path
 from ..errors import InputError, OutputError
 from ..io.atomic import room_errno_text, space_problem
 
-__all__ = ["RESULTS_FILE", "prepare_output", "finish_output", "abandon_output", "lock_path"]
+__all__ = ["RESULTS_FILE", "prepare_output", "finish_output", "abandon_output", "lock_path",
+           "cells_path"]
 
 RESULTS_FILE = "results.json"
 
@@ -38,6 +43,18 @@ def lock_path(out: Path) -> Path:
     """The lock file of an output folder: ``.OUT.lock`` beside it."""
     out = Path(out)
     return out.with_name(f".{out.name}.lock")
+
+
+def _cells_of(tmp: Path) -> Path:
+    return tmp.with_name(tmp.name.removesuffix(".partial") + ".cells")
+
+
+def cells_path(folder: Path) -> Path | None:
+    """The cell store of a run (``.OUT.PID.cells`` beside its staging folder ``.OUT.PID.partial``,
+    :mod:`showroom.pipeline.resume`), or None where ``folder`` is not a staging folder this
+    process holds the lock of."""
+    folder = Path(folder)
+    return _cells_of(folder) if folder in _HELD else None
 
 
 def _lock(out: Path) -> int:
@@ -71,17 +88,22 @@ def _unlock(out: Path, fd: int) -> None:
     os.close(fd)
 
 
-def _recover(out: Path, marker: str) -> None:
+def _recover(out: Path, marker: str) -> Path | None:
     """Under the lock: what killed runs left beside ``out`` — the previous output put back where
-    a kill fell between :func:`finish_output`'s two renames, then every staging folder removed."""
-    pattern = re.compile(re.escape(f".{out.name}.") + r"\d+\.(partial|old)")
+    a kill fell between :func:`finish_output`'s two renames, then every staging folder removed
+    but the newest cell store, which is returned (for the run to resume from)."""
+    pattern = re.compile(re.escape(f".{out.name}.") + r"\d+\.(partial|old|cells)")
     left = [p for p in out.parent.iterdir() if pattern.fullmatch(p.name) and p.is_dir()]
     if not out.exists():
         old = [p for p in left if p.name.endswith(".old") and (p / marker).is_file()]
         if old:
             os.replace(max(old, key=lambda p: p.stat().st_mtime), out)
+    stores = [p for p in left if p.name.endswith(".cells")]
+    keep = max(stores, key=lambda p: p.stat().st_mtime) if stores else None
     for p in left:
-        shutil.rmtree(p, ignore_errors=True)
+        if p != keep and p.exists():
+            shutil.rmtree(p, ignore_errors=True)
+    return keep
 
 
 def prepare_output(out: Path, marker: str = RESULTS_FILE) -> Path:
@@ -106,12 +128,14 @@ def prepare_output(out: Path, marker: str = RESULTS_FILE) -> Path:
             _unlock(out, _HELD.pop(staged, held))
     fd = _lock(out)
     try:
-        _recover(out, marker)
+        store = _recover(out, marker)
         if out.is_dir() and any(out.iterdir()) and not (out / marker).is_file():
             raise InputError(f"folder exists and is not a product output (no {marker}); "
                              "choose another -o", out)
         tmp = out.with_name(f".{out.name}.{os.getpid()}.partial")
         tmp.mkdir()
+        if store is not None:  # a killed run's finished renders: this run's to resume from
+            os.replace(store, _cells_of(tmp))
     except BaseException:
         _unlock(out, fd)
         raise
@@ -130,6 +154,7 @@ def finish_output(tmp: Path, out: Path) -> None:
         os.replace(tmp, out)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
+        shutil.rmtree(_cells_of(tmp), ignore_errors=True)  # done: nothing to resume
     finally:
         fd = _HELD.pop(tmp, None)
         if fd is not None:
@@ -140,13 +165,16 @@ def abandon_output(tmp: Path, out: Path, exc: BaseException) -> None:
     """After a failed run: remove ``tmp`` and release the lock.  Where the failure was a write
     without room (disk full, or a file reaching the ``ulimit -f`` limit), raise one
     :class:`OutputError` that names ``out`` instead of the internal file; otherwise return, and
-    the caller re-raises ``exc``."""
+    the caller re-raises ``exc``.  The run's cell store is removed too, except after an
+    interruption (``KeyboardInterrupt``: Ctrl-C), where the rerun resumes from it."""
     room = space_problem(tmp) if tmp.exists() else None
     if room is None and isinstance(exc, OSError):
         room = room_errno_text(exc.errno)
     if room is None and isinstance(exc, OutputError):
         room = exc.message.removeprefix("cannot write: ")
     shutil.rmtree(tmp, ignore_errors=True)
+    if not isinstance(exc, KeyboardInterrupt) or room is not None:
+        shutil.rmtree(_cells_of(tmp), ignore_errors=True)
     fd = _HELD.pop(tmp, None)
     if fd is not None:
         _unlock(out, fd)
