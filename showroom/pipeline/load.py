@@ -6,6 +6,8 @@ and ``preview`` take (:func:`load_render_source`)."""
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +29,7 @@ from ..io.targets import parse_target
 from ..model.materials import Texture
 from ..region.combine import auto_texture_region, gltf_part_labels, numbered_region
 from ..synthesis.segmentation import segment_regions
+from .disk_cache import cached, gltf_files
 from .options import ProductOptions
 from .studio import short_name, studio_stage
 
@@ -151,7 +154,9 @@ def load_product(product, assets: Path, options: ProductOptions = ProductOptions
             raise InputError(f"--region {region}: the numbered regions of `showroom regions` "
                              "are those of a glTF product's own textures; give --region-mask "
                              "or --regions auto", label)
-        picked = numbered_region(gltf, int(region), variant=variant)
+        picked = cached("numbered-region", _REGIONS, gltf_files(gltf),
+                        {"number": int(region), "variant": variant},
+                        lambda: numbered_region(gltf, int(region), variant=variant))
         part = part or _part_of_image(gltf, name, picked[0].image, picked[0].material)
     if photo is None:
         part_name, objs = choose_part(scene, opened.group_objects, part, label, readable)
@@ -276,9 +281,15 @@ def product_region(setup: ProductSetup, mask, regions: str | None, picked, varia
                              f"than part {setup.label!r}'s; leave out --part or choose another "
                              "region", setup.source)
         return cand.mask, why
-    if regions == "auto" and own:
-        return auto_texture_region(setup.gltf, index, variant=variant)
+    if regions == "auto" and own:  # 15-25 s on two cores: kept on disk by content
+        gltf = setup.gltf
+        return cached("auto-region", _REGIONS, gltf_files(gltf),
+                      {"material": index, "variant": variant},
+                      lambda: auto_texture_region(gltf, index, variant=variant))
     return choose_region(setup.texture, mask, regions)
+
+
+_REGIONS = "showroom.region.combine"  # what the cached region steps run
 
 
 def readable_parts(gltf: Path, group: str) -> dict[str, str]:
@@ -319,14 +330,35 @@ def base_factor(setup: ProductSetup) -> tuple:
 
 def shown_texture(setup: ProductSetup):
     """The part's texture as a viewer shows it: factor × texture (an
-    :class:`~showroom.io.images.Image`; the file itself where the factor is 1)."""
-    img = read_image(setup.texture.path, grey=True)
+    :class:`~showroom.io.images.Image`; the file itself where the factor is 1).  The last few
+    are kept while their file stays the same (its size and modification time): every colour a
+    visitor picks starts from it.  Its arrays are read-only."""
+    path = Path(setup.texture.path)
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns, tuple(float(v) for v in setup.factor))
+    with _SHOWN_LOCK:
+        hit = _SHOWN.get(key)
+        if hit is not None:
+            _SHOWN.move_to_end(key)
+            return hit
+    img = read_image(path, grey=True)
     f = np.asarray(setup.factor, dtype=np.float64)
-    if np.allclose(f, 1.0):
-        return img
-    shown = np.clip(np.asarray(img.linear_rgb(), np.float64) * f, 0.0, 1.0)
-    codes = np.rint(srgb_encode(shown) * 65535).astype(np.uint16)
-    return Image(codes, "srgb", False)
+    if not np.allclose(f, 1.0):
+        shown = np.clip(np.asarray(img.linear_rgb(), np.float64) * f, 0.0, 1.0)
+        img = Image(np.rint(srgb_encode(shown) * 65535).astype(np.uint16), "srgb", False)
+    for a in (img.rgb, img.extra):
+        if isinstance(a, np.ndarray):
+            a.setflags(write=False)
+    with _SHOWN_LOCK:
+        _SHOWN[key] = img
+        while len(_SHOWN) > _SHOWN_KEPT:
+            _SHOWN.popitem(last=False)
+    return img
+
+
+_SHOWN: OrderedDict = OrderedDict()
+_SHOWN_LOCK = threading.Lock()
+_SHOWN_KEPT = 4  # decoded textures (a 2048² 16-bit one: 25 MB)
 
 
 def slug(text: str) -> str:

@@ -6,7 +6,8 @@ Routes (JSON unless said otherwise; every client value is checked, and an invali
 * ``GET /`` the page (``static/index.html``, plain JavaScript, no build step), ``GET /room`` the
   room view, ``GET /dress`` dressing a product with a photo; ``/vendor/…`` the 3-D viewer's
   scripts from the installed ``node_modules`` (:mod:`.viewer`);
-* ``GET /api/health``; ``GET /api/products``; ``GET /api/products/{id}`` (parts, variants);
+* ``GET /api/health`` (``warmup``: ``warming`` or ``ready``, :mod:`.warmup`);
+  ``GET /api/products``; ``GET /api/products/{id}`` (parts, variants);
   ``GET /api/products/{id}/model.glb?colour=&part=`` the product as GLB for the 3-D view;
   ``GET /api/dyes`` (the dye library with spectra); ``GET /api/illuminants``;
 * ``GET /api/preview.png?product=&colour=&illuminant=&part=&width=&height=`` a pyrender preview
@@ -56,6 +57,7 @@ from .jobs import JobQueue
 from .options import ServerOptions
 from .preview_service import PreviewService
 from .viewer import NODE_MODULES, vendor_dirs
+from .warmup import Warmup
 
 # The factory, and the names this module has always offered (now defined beside it).
 __all__ = ["create_app"]
@@ -94,9 +96,14 @@ def create_app(data_dir, options: ServerOptions | None = None, *, job_task=None)
         app.state.exports = OrderedDict()
         app.state.models = OrderedDict()
         app.state.dyes = DyeRecovery(o.recovery_workers)
+        # products loaded, regions found and kernels run before the first colour (:mod:`.warmup`)
+        app.state.warmup = Warmup(catalogue, app.state.dyes)
+        if o.warm_up:
+            app.state.warmup.start()
         try:
             yield
         finally:
+            app.state.warmup.close()
             # Every worker ends here (not merely asked to): multiprocessing's resource tracker,
             # which they share, then ends with this process.
             app.state.jobs.close()

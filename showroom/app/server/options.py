@@ -28,6 +28,9 @@ class ServerOptions:
         Bounds of the render job queue (:class:`~.jobs.JobQueue`).
     warm_workers : bool
         Start the job workers at start-up, before the first request.
+    warm_up : bool
+        Load the glTF products, find their regions and run the recolour once in the background
+        from start-up (:mod:`.warmup`; ``showroom serve`` sets it).
     cancel_grace_s : float
         Seconds a cancelled job's process gets before it is killed.
     mp_context : str
@@ -48,6 +51,7 @@ class ServerOptions:
     max_running: int = 2
     max_queued: int = 8
     warm_workers: bool = True
+    warm_up: bool = False
     cancel_grace_s: float = 5.0
     mp_context: str = "spawn"
     spd_limit: int = SPD_LIMIT

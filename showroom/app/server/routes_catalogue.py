@@ -80,7 +80,8 @@ def _register_page(app: FastAPI, ctx: ServerContext) -> None:
                            "script": "/vendor/model-viewer/model-viewer.min.js"},
                 "limits": {"spd_bytes": ctx.spd_limit, "glb_bytes": ctx.glb_limit,
                            "job_samples": MAX_JOB_SAMPLES, "job_lights": MAX_JOB_LIGHTS},
-                "preview_error": _preview_error()}
+                "preview_error": _preview_error(),
+                "warmup": request.app.state.warmup.status()}
 
 
 def _register_products(app: FastAPI) -> None:

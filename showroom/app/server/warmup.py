@@ -1,0 +1,205 @@
+"""The showroom made ready before its first visitor: :class:`Warmup`.
+
+A colour picked on a glTF product is made by the product flow's own stage (:mod:`.pick_view`):
+the product loaded, its fabric region found (15–25 s on a 2-core machine the first time), the
+recolour kernels loaded from numba's on-disk cache, the texture decoded.  Left to the first
+request, a visitor waited 20–28 s for the first colour.  ``showroom serve`` starts a
+:class:`Warmup` with the application (``ServerOptions.warm_up``): in a thread of its own it
+
+1. starts the colour-recovery workers (:class:`~.choices.DyeRecovery`: spawned processes whose
+   first recovery imports the colour science),
+2. loads every glTF product of the catalogue as the pick loads it (:func:`~.pick_view.
+   pick_setup`: kept in memory for the route) in the file's own colourway, and makes one colour
+   on the first of them (the kernels, the PNG writer and the GLB writer run once),
+3. finds the region of every other colourway of each product, which the on-disk cache of
+   :mod:`showroom.pipeline.disk_cache` keeps (keyed by the files' content), so a later pick in
+   that colourway loads it in a fraction of a second.
+
+Its progress is logged (``showroom.server.warmup``, shown by ``serve`` without ``--verbose``) and
+is :meth:`Warmup.status`, which ``GET /api/health`` reports as ``warmup``: ``warming`` with the
+steps done and the one under way, then ``ready``.  A request that arrives meanwhile is answered
+as before; one that needs a region being found waits for that one search
+(:func:`~showroom.pipeline.disk_cache.cached` runs each step once at a time).  A product that
+fails to load is noted in the status and skipped.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from ...errors import ShowroomError
+from ...pipeline.load import load_product
+from ...pipeline.options import ProductOptions
+from .choices import canonical_colour
+from .pick_view import PICK_REGIONS, part_key, pick_applies, pick_glb, pick_setup
+
+__all__ = ["Warmup", "WARM_COLOURS"]
+
+log = logging.getLogger("showroom.server.warmup")
+
+# Colours made once while warming (a mid grey and a mid blue in CIELAB), one per recovery worker
+# too: what they make is thrown away.
+WARM_COLOURS = ("lab:50,0,0", "lab:50,0,-30", "lab:50,20,0", "lab:50,-20,0")
+
+
+@dataclass(frozen=True)
+class _Step:
+    """One unit of warming: ``what`` in words; ``product`` and ``base`` (its colourway; None:
+    the file's own) for a product's load; ``keep`` whether the route's own store keeps it."""
+    what: str
+    product: Any = None
+    part: Any = None
+    base: str | None = None
+    keep: bool = True
+
+
+class Warmup:
+    """Warms ``catalogue`` (a :class:`~.catalogue.Catalogue`) and ``dyes`` (a
+    :class:`~.choices.DyeRecovery`, or None) in a daemon thread from :meth:`start` (module
+    docstring)."""
+
+    def __init__(self, catalogue: Any, dyes: Any = None) -> None:
+        self.catalogue = catalogue
+        self.dyes = dyes
+        self._lock = threading.Lock()
+        self._ready = threading.Event()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._state: dict[str, Any] = {"state": "off", "done": 0, "total": 0, "step": "",
+                                       "seconds": 0.0, "failed": []}
+        self._t0 = time.monotonic()
+
+    # -- the status ------------------------------------------------------------------------
+
+    def status(self) -> dict:
+        """``{"state", "done", "total", "step", "seconds", "failed": [text, ...]}``: ``state``
+        ``off`` (not started), ``warming`` or ``ready``; ``seconds`` since the start, or what
+        warming took."""
+        with self._lock:
+            out = dict(self._state, failed=list(self._state["failed"]))
+        if out["state"] == "warming":
+            out["seconds"] = round(time.monotonic() - self._t0, 2)
+        return out
+
+    def _set(self, **values: Any) -> None:
+        with self._lock:
+            self._state.update(values)
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Whether warming has ended (waiting up to ``timeout`` seconds)."""
+        return self._ready.wait(timeout)
+
+    # -- running ---------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Start warming in a daemon thread (once)."""
+        if self._thread is not None:
+            return
+        _show_progress()
+        self._t0 = time.monotonic()
+        self._set(state="warming", step="starting")
+        self._thread = threading.Thread(target=self._run, name="showroom-warmup", daemon=True)
+        self._thread.start()
+
+    def close(self, timeout: float = 1.0) -> None:
+        """Stop after the step under way (a region search is not interrupted: the thread is a
+        daemon and ends with the process)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+
+    def _run(self) -> None:
+        try:
+            self._start_recovery()
+            steps = self._plan()
+            self._set(total=len(steps))
+            made = False
+            for i, step in enumerate(steps):
+                if self._stop.is_set():
+                    break
+                self._set(step=step.what)
+                t = time.monotonic()
+                try:
+                    self._load(step)
+                    if not made and step.keep:
+                        self._colour(step)
+                        made = True
+                except ShowroomError as exc:
+                    self._failed(f"{step.what}: {exc}")
+                except Exception as exc:  # noqa: BLE001 - a product that fails is noted
+                    self._failed(f"{step.what}: {type(exc).__name__}: {exc}")
+                self._set(done=i + 1)
+                log.info("showroom: warm-up %d/%d %s (%.1f s)", i + 1, len(steps), step.what,
+                         time.monotonic() - t)
+        finally:
+            seconds = round(time.monotonic() - self._t0, 2)
+            self._set(state="ready", step="", seconds=seconds)
+            self._ready.set()
+            log.info("showroom: ready for visitors (warm-up %.1f s)", seconds)
+
+    def _failed(self, text: str) -> None:
+        log.warning("showroom: warm-up: %s", text)
+        with self._lock:
+            self._state["failed"].append(text)
+
+    def _start_recovery(self) -> None:
+        """One recovery per worker: each spawned process imports what recovering needs."""
+        if self.dyes is None:
+            return
+        for key in WARM_COLOURS[:max(1, int(getattr(self.dyes, "workers", 1)))]:
+            try:
+                self.dyes.submit(key)
+            except Exception as exc:  # noqa: BLE001 - a pool that will not start: noted
+                self._failed(f"colour recovery: {type(exc).__name__}: {exc}")
+                return
+
+    def _plan(self) -> list[_Step]:
+        """Every glTF product whose first part the pick dresses: its own colourway first (all
+        products), then each of its variants."""
+        cat = self.catalogue
+        first, later = [], []
+        for product in cat.products():
+            if product.kind != "gltf":
+                continue
+            try:
+                scene = cat.scene(product.id)
+                part = cat.part(product.id, None)
+            except Exception as exc:  # noqa: BLE001 - a product that does not load is noted
+                self._failed(f"{product.id}: {type(exc).__name__}: {exc}")
+                continue
+            if not pick_applies(scene, part):
+                continue
+            first.append(_Step(f"{product.id}: region", product, part, None, True))
+            later += [_Step(f"{product.id} ({v}): region", product, part, v, False)
+                      for v in product.variants]
+        return first + later
+
+    def _load(self, step: _Step) -> None:
+        cat = self.catalogue
+        cache = cat.cache_dir / "product"
+        if step.keep:  # in the route's own store
+            pick_setup(step.product, step.part, step.base, cache)
+        else:  # on disk only: the route's store keeps a few, the visitor's
+            load_product(step.product.path, cache, ProductOptions(
+                part=part_key(step.part), regions=PICK_REGIONS, variant=step.base))
+
+    def _colour(self, step: _Step) -> None:
+        choice = canonical_colour(WARM_COLOURS[0], step.product.variants)
+        pick_glb(self.catalogue, step.product, choice, step.part, "warm-up", step.base)
+
+
+def _show_progress() -> None:
+    """Warm-up progress on standard error where nothing above shows INFO (``serve`` logs
+    warnings only unless ``--verbose``)."""
+    if log.isEnabledFor(logging.INFO) or log.handlers:
+        return
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    log.propagate = False

@@ -1,0 +1,180 @@
+"""Slow, pure steps of the product flow kept on disk: :func:`cached`.
+
+Finding a glTF product's fabric region (:func:`~showroom.region.combine.auto_texture_region`,
+docs/regions.md) takes 15–25 s on a 2-core machine; the web page's first colour on a product
+waits for it, and so does every ``showroom product`` run.  Its result depends only on the files
+the product is made of, on the step's parameters and on the code that computes it, so it is kept
+under the user's cache (``$XDG_CACHE_HOME/showroom/steps``, beside the generated assets of
+:func:`~showroom.io.bundled.user_cache_dir`) under a key made of
+
+* the SHA-256 of every file the product reads (a GLB; a ``.gltf`` and the buffers and images its
+  URIs name),
+* the step's name and parameters,
+* the SHA-256 of the source of the module that computes it and of every ``showroom`` module
+  that one imports (:func:`code_files`), so a changed algorithm never reads an older result.
+
+A file that changes gets a new key, so nothing stale is read; an entry that does not load (cut
+short, written by another Python) is computed again; where the cache cannot be written the step
+is simply computed each time.  Entries are written atomically (a temporary file renamed into
+place), so concurrent servers and runs share the folder safely; within a process a key is
+computed by one caller while the others wait for its result (a page's first request and the
+server's warm-up, :mod:`showroom.app.server.warmup`).
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import json
+import os
+import pickle
+import tempfile
+import threading
+from pathlib import Path
+from typing import Any, Callable, Iterable
+from urllib.parse import unquote
+
+from ..io.bundled import user_cache_dir
+
+__all__ = ["cached", "cache_dir", "file_digest", "gltf_files", "code_digest", "code_files"]
+
+_FORMAT = 1  # of the entries themselves
+_LOCK = threading.Lock()
+_DIGESTS: dict[tuple, str] = {}
+_CODE: dict[str, str] = {}
+_BUSY: dict[str, threading.Lock] = {}
+
+
+def cache_dir() -> Path:
+    """The folder of the cached steps: ``$XDG_CACHE_HOME/showroom/steps``."""
+    return user_cache_dir().with_name("steps")
+
+
+def file_digest(path: Path) -> str:
+    """SHA-256 of a file's bytes (remembered while its size and modification time stay)."""
+    st = os.stat(path)
+    key = (str(Path(path).resolve()), st.st_size, st.st_mtime_ns)
+    with _LOCK:
+        hit = _DIGESTS.get(key)
+    if hit is None:
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+        hit = h.hexdigest()
+        with _LOCK:
+            _DIGESTS[key] = hit
+    return hit
+
+
+def gltf_files(path: Path) -> list[Path]:
+    """The files a glTF product is made of: a GLB itself; a ``.gltf`` and the buffers and
+    images its URIs name (glTF 2.0 §3.6: relative, percent-encoded; ``data:`` URIs are in the
+    file already)."""
+    path = Path(path)
+    if path.suffix.lower() != ".gltf":
+        return [path]
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return [path]  # the step itself says what is wrong with it
+    out = [path]
+    for item in [*(doc.get("buffers") or []), *(doc.get("images") or [])]:
+        uri = item.get("uri") if isinstance(item, dict) else None
+        if isinstance(uri, str) and not uri.startswith("data:"):
+            f = path.parent / unquote(uri)
+            if f.is_file():
+                out.append(f)
+    return out
+
+
+def code_files(module: str) -> list[Path]:
+    """The source files of ``module`` (a ``showroom`` module's dotted name) and of every
+    ``showroom`` module it imports, at the top or inside a function, found by reading their
+    import statements (no module is imported; the package's own ``__init__``, the public API
+    that imports everything, is not followed)."""
+    root = Path(__file__).resolve().parents[1]
+    seen: dict[str, Path] = {}
+    todo = [module]
+    while todo:
+        name = todo.pop()
+        if name in seen or not (name == "showroom" or name.startswith("showroom.")):
+            continue
+        rel = root.joinpath(*name.split(".")[1:])
+        f = next((c for c in (rel.parent / f"{rel.name}.py", rel / "__init__.py")
+                  if c.is_file()), None)
+        if f is None:
+            continue
+        seen[name] = f
+        package = name if f.name == "__init__.py" else name.rpartition(".")[0]
+        if name == "showroom":
+            continue  # the public API imports everything; no step runs through it
+        for node in ast.walk(ast.parse(f.read_bytes())):
+            if isinstance(node, ast.Import):
+                todo += [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1] if node.level else []
+                target = ".".join([*base, *([node.module] if node.module else [])])
+                todo += [target, *(f"{target}.{a.name}" for a in node.names)]
+    return [seen[k] for k in sorted(seen)]
+
+
+def code_digest(module: str) -> str:
+    """SHA-256 of the source of ``module`` and of what it imports (:func:`code_files`), with
+    the version; once per process and module."""
+    with _LOCK:
+        if module in _CODE:
+            return _CODE[module]
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for f in [*code_files(module), root / "version.py"]:
+        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+    with _LOCK:
+        _CODE[module] = h.hexdigest()
+    return _CODE[module]
+
+
+def _key(step: str, module: str, files: Iterable[Path], params: dict) -> str:
+    text = json.dumps({"step": step, "format": _FORMAT, "code": code_digest(module),
+                       "files": [file_digest(f) for f in files], "params": params},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def cached(step: str, module: str, files: Iterable[Path], params: dict,
+           compute: Callable[[], Any]) -> Any:
+    """``compute()``, or what it returned before for the same ``step``, the same content of
+    ``files``, the same ``params`` (JSON-able) and the same source of ``module``, the module
+    whose function ``compute`` calls, and of what it imports (module docstring)."""
+    key = _key(step, module, files, params)
+    entry = cache_dir() / step / f"{key}.pickle"
+    with _LOCK:
+        busy = _BUSY.setdefault(key, threading.Lock())
+    with busy:  # one computation of a key at a time in this process: the others read it
+        try:
+            return _read(entry)
+        except FileNotFoundError:
+            pass
+        except Exception:  # noqa: BLE001 - a damaged or foreign entry is computed again
+            pass
+        value = compute()
+        _write(entry, value)
+        return value
+
+
+def _read(entry: Path) -> Any:
+    return pickle.loads(entry.read_bytes())
+
+
+def _write(entry: Path, value: Any) -> None:
+    tmp = None
+    try:
+        entry.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=entry.parent, prefix=".", suffix=".part")
+        with os.fdopen(fd, "wb") as f:
+            pickle.dump(value, f, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, entry)
+    except OSError:  # a read-only or full cache: the step runs each time
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
