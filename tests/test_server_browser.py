@@ -341,7 +341,7 @@ def test_the_room_page_renders_the_room_with_its_products(server, browser, tmp_p
     page = browser.new_page(viewport={"width": 1400, "height": 1000})
     page.goto(server + "/room")
     page.wait_for_selector("body[data-ready=true]", timeout=60_000)
-    assert page.input_value("#room") == "scene-living-room"
+    assert page.input_value("#room") == "scene-room"  # the fitted interior
     page.select_option("#room-size", "96x72")
     page.select_option("#room-spp", "8")
     for cb in page.locator("#room-lights input").all():  # one light: D65

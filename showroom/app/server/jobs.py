@@ -15,6 +15,11 @@ Each job has a folder named by its id (a UUID, never a client's text) holding th
 read back from there when the server starts again, so a page reloaded after a restart still
 finds its result.  Cancelling a running job creates ``cancel`` in its folder (the worker stops
 at its next pass); one that does not stop within ``cancel_grace_s`` has its process killed.
+
+A *fresh* job (the photo-dress job) runs in a worker process no other job has used, ended after
+it; with ``warm``, its successor is started and warmed at once, so the next fresh job does not
+wait for the renderer to import.  A running or finished job's status carries its progressive
+picture (``physical``, :mod:`.progressive`) where it has one.
 """
 
 from __future__ import annotations
@@ -35,7 +40,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .processes import executor_processes, stop_executor
-from .worker import JobCancelled, describe_error, run_render_job, warm_up
+from .progressive import read_physical, warm_worker
+from .worker import JobCancelled, describe_error, run_render_job
 
 __all__ = ["JOB_STATES", "Job", "JobQueue", "QueueFull", "Unavailable"]
 
@@ -97,6 +103,10 @@ class Job:
                      stage=info.get("stage", "starting a worker"))
         else:
             d.update(progress=1.0 if self.state == "done" else None, stage=self.state)
+        if self.state in ("running", "done"):
+            physical = read_physical(self.folder)  # the progressive picture, where it has one
+            if physical is not None:
+                d["physical"] = physical
         return d
 
     def _save(self) -> None:
@@ -120,6 +130,7 @@ class _Slot:
         self.job: Job | None = None
         self.crashes = 0
         self.rest_until = 0.0
+        self.used = False  # a job has run in its executor (a fresh job needs one unused)
 
     def usable(self) -> bool:
         return time.monotonic() >= self.rest_until
@@ -180,7 +191,7 @@ class _Slot:
                     self.executor.shutdown(wait=False, cancel_futures=True)
                 except Exception:  # noqa: BLE001 - a broken executor may complain; dropped
                     pass
-        self.executor, self.processes = None, []
+        self.executor, self.processes, self.used = None, [], False
 
 
 class JobQueue:
@@ -204,18 +215,25 @@ class JobQueue:
         self._jobs: dict[str, Job] = {}
         self._lock = threading.RLock()
         self._closing = False
+        self._warm = bool(warm)
         if restore:
             self._restore()
         if warm:
             for slot in self._slots:
-                try:
-                    slot.ensure().submit(warm_up).add_done_callback(self._warmed)
-                    slot.remember_processes()
-                except Exception:  # noqa: BLE001 - a worker that cannot start fails its job later
-                    log.warning("render worker %d not started", slot.index, exc_info=True)
+                self._start_worker(slot)
 
-    @staticmethod
-    def _warmed(fut) -> None:
+    def _start_worker(self, slot: _Slot) -> None:
+        """Start ``slot``'s worker and warm it (:func:`~.progressive.warm_worker`) before any
+        job asks for it."""
+        try:
+            slot.ensure().submit(warm_worker).add_done_callback(self._warmed)
+            slot.remember_processes()
+        except Exception:  # noqa: BLE001 - a worker that cannot start fails its job later
+            log.warning("render worker %d not started", slot.index, exc_info=True)
+
+    def _warmed(self, fut) -> None:
+        if self._closing:  # a worker ended by the shutdown did not fail
+            return
         if not fut.cancelled() and fut.exception() is not None:
             log.warning("render worker warm-up failed: %s", describe_error(fut.exception()))
 
@@ -336,8 +354,9 @@ class JobQueue:
                 log.info("render worker %d died while idle; starting a new one", slot.index)
                 slot.reset(grace_s=0.5)
             job = self._queue.popleft()
-            if job.fresh:
+            if job.fresh and slot.used:  # a warmed worker no job has used is fresh
                 slot.reset(grace_s=0.5)
+            slot.used = True
             job.state, job.started, job.slot = "running", time.time(), slot.index
             slot.job = job
             job._save()
@@ -365,7 +384,10 @@ class JobQueue:
             if job.fresh and slot.executor is not None and not isinstance(
                     None if fut.cancelled() else fut.exception(), BrokenProcessPool):
                 executor, slot.executor, slot.processes = slot.executor, None, []
+                slot.used = False
                 threading.Thread(target=self._retire, args=(executor,), daemon=True).start()
+                if self._warm and not self._closing:  # the next fresh job finds one warm
+                    self._start_worker(slot)
             if job.state in FINISHED:  # already settled (shutdown)
                 self._dispatch()
                 return

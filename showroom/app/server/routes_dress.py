@@ -1,6 +1,8 @@
 """The showroom's photo-dress routes: the ``/dress`` page, ``POST /api/dress/jobs`` (a product
 dressed with an uploaded fabric photograph, the ``showroom product`` flow in a worker of its
-own) and ``GET /api/jobs/{id}/product/{path}`` (its contact sheet and pictures)."""
+own, its physical picture shown at once and refined: :mod:`.progressive`),
+``GET /api/jobs/{id}/physical/{name}`` (a dress or room job's progressive pictures) and
+``GET /api/jobs/{id}/product/{path}`` (its contact sheet and pictures)."""
 
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ from .api_common import STATIC_DIR, NotFound, ServerContext, catalogue, check, i
 from .api_models import JOB_ID, MAX_JOB_SAMPLES, DressRequest
 from .choices import canonical_colour, resolve_illuminant
 from .routes_jobs import check_lights_and_samples, find_job, queue_job
-from .worker import run_dress_job
+from .progressive import run_progressive_dress_job
 
 __all__ = ["register"]
 
@@ -71,7 +73,19 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
         # Its own worker process: the product flow loads both renderers, textures and caches
         # of its own, kept from no other job.
         return await queue_job(request, {**body.model_dump(), "kind": "dress"}, payload,
-                               task=run_dress_job, fresh=True)
+                               task=run_progressive_dress_job, fresh=True)
+
+    @app.get("/api/jobs/{job_id}/physical/{name}")
+    async def physical_picture(request: Request, job_id: str = PathParam(pattern=JOB_ID),
+                               name: str = PathParam(pattern=r"pass-[0-9]{3}\.png")):
+        """One of a dress or room job's progressive pictures (its status's ``physical.image``
+        names the latest), while it runs and after."""
+        job = find_job(request, job_id)
+        path = job.folder / "physical" / name
+        if not path.is_file():
+            raise NotFound(f"job {job_id} has no picture {name}")
+        return FileResponse(path, media_type="image/png",
+                            headers={"Cache-Control": "private, max-age=600"})
 
     @app.get("/api/jobs/{job_id}/product/{name:path}")
     async def dress_file(request: Request, job_id: str = PathParam(pattern=JOB_ID),

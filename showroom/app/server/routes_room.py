@@ -1,6 +1,6 @@
 """The showroom's room routes: the ``/room`` page, ``GET /api/rooms`` (rooms and the products
 that can be placed in them) and ``POST /api/room/jobs`` (a room with products placed in it,
-composed by :mod:`.room`)."""
+composed by :mod:`.room`, rendered progressively by :mod:`.progressive`)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from .api_common import STATIC_DIR, ServerContext, catalogue, invalid, with_dye
 from .api_models import RoomRequest
 from .catalogue import apply_choice
 from .room import MAX_ROOM_PRODUCTS, compose_room
+from .progressive import run_progressive_room_job
 from .routes_jobs import check_lights_and_samples, queue_job
 
 __all__ = ["register"]
@@ -95,9 +96,11 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
                 ps, _ = apply_choice(cat.scene(prod.id), prod, choice, prt, cat.alpha_dir)
                 placed.append((prod, ps))
             try:
-                scene, names, placements = compose_room(scene, placed, ctx.dirs["cache"])
+                scene, names, placements = compose_room(scene, placed, ctx.dirs["cache"],
+                                                        aspect=body.width / body.height)
             except InputError as exc:
                 raise invalid(("body", "items"), exc.message) from None
+            titles = [p["title"] for p in placements]
             request_info = {**body.model_dump(), "room_title": room.title,
                             "placements": placements,
                             "items": [{**it.model_dump(), "colour_choice": c.describe()}
@@ -106,6 +109,11 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
                     "width": body.width, "height": body.height, "spp": body.spp,
                     "seed": body.seed, "tolerance": body.tolerance,
                     "mesh_cache": str(ctx.dirs["cache"] / "meshes"), "dye_spectrum": None,
-                    "expose_on_part": bool(names), "request": request_info}
+                    "expose_on_part": bool(names), "request": request_info,
+                    # each placed product's objects: the regions of the picture's noise floor
+                    "groups": {p["title"] if titles.count(p["title"]) == 1 else p["product"]:
+                               p["objects"] for p in placements}}
 
-        return await queue_job(request, {**body.model_dump(), "kind": "room"}, payload)
+        # Shown at once and refined pass by pass (.progressive).
+        return await queue_job(request, {**body.model_dump(), "kind": "room"}, payload,
+                               task=run_progressive_room_job)

@@ -1,6 +1,7 @@
 // Dress a product with your own photo: plain JavaScript, no build step. Upload the photo
 // (/api/uploads/photo), optionally a painted region (/api/uploads/mask), then one job
-// (/api/dress/jobs) running the project's product flow; follow it and show its measured errors.
+// (/api/dress/jobs) running the project's product flow; follow it and show its measured errors,
+// its physical picture at once and refined (physical.js).
 "use strict";
 
 // $, api, option and MAX_LIGHTS: common.js.
@@ -145,6 +146,7 @@ async function dress() {
     window.showroomDress.t0 = performance.now();
     const job = await api("/api/dress/jobs", {method: "POST", headers: {"content-type": "application/json"},
                                               body: JSON.stringify(body)});
+    if (!body.preview_only) followPhysical(job.id, "dress", 250);
     follow(job.id);
   } catch (e) {
     $("dress-error").textContent = e.message;

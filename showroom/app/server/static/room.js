@@ -1,5 +1,6 @@
 // The room view: plain JavaScript, no build step. Lists rooms and products (/api/rooms), sends
-// one render job (/api/room/jobs), follows it (/api/jobs/{id}) and shows every light's picture.
+// one render job (/api/room/jobs), follows it (/api/jobs/{id}) and shows every light's picture,
+// the first one at once and refined (physical.js).
 "use strict";
 
 // $, api, option and MAX_LIGHTS: common.js.
@@ -81,7 +82,7 @@ async function start() {
   for (const r of rooms.rooms) option($("room"), r.id, r.title);
   const params = new URLSearchParams(location.hash.slice(1));
   if (params.get("room")) $("room").value = params.get("room");
-  else if (rooms.rooms.some((r) => r.id === "scene-living-room")) $("room").value = "scene-living-room";
+  else if (rooms.rooms.some((r) => r.id === "scene-room")) $("room").value = "scene-room";
   $("room").addEventListener("change", fillRoomColours);
   fillRoomColours();
   // By default: the chair and the velvet sofa where the catalogue has them.
@@ -112,6 +113,7 @@ async function render() {
   try {
     const job = await api("/api/room/jobs", {method: "POST", headers: {"content-type": "application/json"},
                                              body: JSON.stringify(body)});
+    followPhysical(job.id, "room", 250);
     follow(job.id);
   } catch (e) {
     $("room-error").textContent = e.message;

@@ -1,0 +1,59 @@
+// The progressive physical picture of a dress or room job: plain JavaScript, no build step.
+// Loaded after common.js by dress.html and room.html. The job's status (/api/jobs/{id}) names
+// its latest picture (physical.image, served at /api/jobs/{id}/physical/pass-NNN.png) with its
+// samples and measured noise floor; each new one is decoded off screen and swapped into
+// `#${prefix}-physical` until the picture is final.
+"use strict";
+
+// The page's own stamps, for the tests and the benchmark: ms from the request to each picture.
+window.showroomPhysical = {t0: null, firstMs: null, finalMs: null, shown: []};
+
+function physicalCaption(p) {
+  let text = `${p.label}: ${p.spp} samples a pixel (${p.passes} pass${p.passes === 1 ? "" : "es"})`;
+  if (p.floor_dE00 != null) {
+    text += ` · noise floor ${p.floor_dE00.toFixed(2)} ΔE00 of the region means` +
+      ` (per pixel ${p.pixel_floor_dE00.toFixed(2)})`;
+  }
+  return text + (p.final ? ` · final (${p.stop})` : " · refining…");
+}
+
+async function followPhysical(id, prefix, every) {
+  const fig = $(`${prefix}-physical`);
+  const img = fig.querySelector("img");
+  const stamps = window.showroomPhysical;
+  stamps.t0 = performance.now();
+  stamps.firstMs = stamps.finalMs = null;
+  stamps.shown = [];
+  fig.hidden = true;
+  let shown = null;
+  const tick = async () => {
+    let job;
+    try {
+      job = await api(`/api/jobs/${id}`);
+    } catch (e) {
+      return;  // the job's own follower reports errors
+    }
+    const p = job.physical;
+    if (p && p.image !== shown) {
+      shown = p.image;
+      const next = new Image();
+      next.src = `/api/jobs/${id}/${p.image}`;
+      try { await next.decode(); } catch (e) { /* the next tick tries the next picture */ }
+      img.src = next.src;
+      fig.querySelector("figcaption").textContent = physicalCaption(p);
+      fig.querySelector(".physical-note").textContent = `How: ${p.method}. Noise floor: ${p.estimator}.`;
+      fig.hidden = false;
+      const ms = performance.now() - stamps.t0;
+      if (stamps.firstMs == null) stamps.firstMs = ms;
+      stamps.shown.push({image: p.image, spp: p.spp, ms, floor: p.floor_dE00});
+      if (p.final) {
+        stamps.finalMs = ms;
+        fig.dataset.final = "true";
+      }
+    }
+    if (p && p.final) return;
+    if (job.state === "queued" || job.state === "running") setTimeout(tick, every);
+  };
+  delete fig.dataset.final;
+  tick();
+}
