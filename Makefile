@@ -18,7 +18,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q -ra
 
-# The same checks tests/test_habits.py makes inside `make test`: ruff (lint) and mypy (public API).
+# The same checks tests/test_habits.py makes inside `make test`: ruff (lint) and mypy (the package).
 lint: $(STAMP)
 	$(PY) -m ruff check showroom tests benchmarks scripts
 	$(PY) -m mypy

@@ -1,4 +1,4 @@
-"""The tree stays lint-clean and the public API type-checks (configuration in pyproject.toml).
+"""The tree stays lint-clean and the package type-checks (configuration in pyproject.toml).
 
 ruff and mypy are test dependencies (the ``test`` extra), so these run wherever the suite runs;
 ``make lint`` runs the same two commands by hand.
@@ -30,6 +30,6 @@ def test_ruff_sees_a_planted_finding(tmp_path):
     assert out.returncode == 1 and "F401" in out.stdout
 
 
-def test_public_api_type_checks():
+def test_package_type_checks():
     out = _run("mypy", "--cache-dir", str(ROOT / ".mypy_cache"))
     assert out.returncode == 0, out.stdout + out.stderr

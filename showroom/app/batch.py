@@ -59,7 +59,7 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -97,7 +97,7 @@ _CSV_COLUMNS = ("id", "product", "colourway", "view", "illuminant", "status", "g
 
 
 @contextlib.contextmanager
-def _locked(out: Path, write: bool = True):
+def _locked(out: Path, write: bool = True) -> Iterator[Path]:
     """The folder for this batch alone: refused if another batch holds it; temporaries of an
     interrupted run (hidden files) are removed.  ``write=False`` only checks (a dry run)."""
     out = Path(out)
@@ -176,6 +176,8 @@ def _write_outputs(job, outcome: RenderOutcome, out: Path) -> dict:
     stem.parent.mkdir(parents=True, exist_ok=True)
     white = job.white_xy if job.output.adapt else None
     targets = {"exr": stem.with_suffix(".exr"), "png": stem.with_suffix(".png")}
+    if outcome.xyz is None:
+        raise ValueError(f"job {job.id}: a failed outcome has no pixels to write")
     thumb = _thumbnail(outcome.xyz, job.output.thumbnail)
     if thumb is not None:
         targets["thumbnail"] = stem.with_name(stem.name + ".thumb.png")
@@ -184,7 +186,7 @@ def _write_outputs(job, outcome: RenderOutcome, out: Path) -> dict:
         tmp = {}
         for key, dst in targets.items():
             t = dst.with_name(f".{dst.name}.{os.getpid()}.partial{dst.suffix}")
-            stack.callback(lambda t=t: t.unlink(missing_ok=True))
+            stack.callback(t.unlink, missing_ok=True)
             tmp[key] = t
         report = xyz_to_outputs(outcome.xyz, tmp["exr"], tmp["png"], illuminant_xy=white,
                                 exposure=job.output.exposure)
@@ -334,22 +336,23 @@ def write_contact_sheet(out: Path, catalogue: Any, records: list[dict],
         parts.append(f"<tr><td>{html.escape(product)}<br>{html.escape(cw)}"
                      f"<br><span class=\"cap\">{html.escape(view)}</span></td>")
         for c in cols:
-            r = cells.get(c)
-            if r is None:
+            cell = cells.get(c)
+            if cell is None:
                 parts.append("<td></td>")
-            elif r.get("status") == "failed":
+            elif cell.get("status") == "failed":
                 parts.append(f"<td class=\"failed\">failed<br><span class=\"cap\">"
-                             f"{html.escape(str(r.get('error', '')))}</span></td>")
+                             f"{html.escape(str(cell.get('error', '')))}</span></td>")
             else:
-                o = r["outputs"]
+                o = cell["outputs"]
                 img = o.get("thumbnail", o["png"])["path"]
-                job = jobs.get(r["id"])
-                cap = (_crossval_caption(r.get("crossval") or {})
+                job = jobs.get(cell["id"])
+                cap = (_crossval_caption(cell.get("crossval") or {})
                        + (_whatif_caption(job, catalogue.path.parent, memo) if job else "")
-                       + f"{r.get('render_s', 0):.2f} s")
+                       + f"{cell.get('render_s', 0):.2f} s")
                 parts.append(f"<td><a href=\"{html.escape(o['png']['path'])}\"><img src=\""
-                             f"{html.escape(img)}\" loading=\"lazy\" alt=\"{html.escape(r['id'])}"
-                             f"\"></a><br><span class=\"cap\">{html.escape(cap)}</span></td>")
+                             f"{html.escape(img)}\" loading=\"lazy\" "
+                             f"alt=\"{html.escape(cell['id'])}\"></a><br>"
+                             f"<span class=\"cap\">{html.escape(cap)}</span></td>")
         parts.append("</tr>")
     parts.append("</table>")
     report.parts.append("".join(parts))
@@ -395,7 +398,8 @@ def run_batch(catalogue: Any, out: str | Path, executor: Any = None, *,
     t0 = time.perf_counter()
     with _locked(Path(out), write=not dry_run) as out:
         records: dict[str, dict] = {}
-        todo, reasons = [], {}
+        todo: list[Any] = []
+        reasons: dict[str, int] = {}
         for job in catalogue.jobs:
             rec, reason = check_cached(job, out)
             if rec is not None:

@@ -252,7 +252,7 @@ def _hashes(scene, base: Path, job_settings: dict) -> tuple[str, dict]:
         "render": canon(scene.render),
         "settings": job_settings,
     }
-    inputs = {k: _sha(v) for k, v in parts.items()}
+    inputs: dict[str, Any] = {k: _sha(v) for k, v in parts.items()}
     inputs["files"] = dict(sorted(canon.files.items()))
     return _sha(inputs), inputs
 
@@ -298,7 +298,8 @@ def apply_view(scene: Any, view: View) -> Any:
                              "elevation has no direction")
         offset = _rotate(offset, side / n, view.elevation)
     offset = offset * view.distance
-    settings = {"position": tuple(target + offset), "target": tuple(target), "up": tuple(up)}
+    settings: dict[str, Any] = {"position": tuple(target + offset), "target": tuple(target),
+                                "up": tuple(up)}
     if view.fov is not None:
         settings["fov"] = view.fov
     if view.fov_axis is not None:
@@ -394,7 +395,7 @@ def _colourway(ctx, scene, value, where, variants: tuple, base_dir: Path):
             raise ctx.error(where, f"unknown colourway {value!r}; {what}: {', '.join(choices)}")
     check_keys(ctx, value, where, _COLOURWAY_KEYS, ("name",))
     name = field_str(ctx, value["name"], where + ("name",))
-    definition = {"base": None, "variants": {}, "materials": {}, "dyes": {}}
+    definition: dict[str, Any] = {"base": None, "variants": {}, "materials": {}, "dyes": {}}
     with ctx.at(where):
         if "base" in value:
             base = field_str(ctx, value["base"], where + ("base",))

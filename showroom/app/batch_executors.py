@@ -12,10 +12,13 @@ import hashlib
 import logging
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from .batch_worker import watch_parent
+
+if TYPE_CHECKING:
+    from concurrent.futures import ProcessPoolExecutor
 
 __all__ = ["WorkerLost", "LocalPool", "DaskExecutor", "open_executor"]
 
@@ -54,12 +57,13 @@ class LocalPool:
         self.threads = int(threads)
         if self.workers < 1 or self.threads < 1:
             raise InputError("workers and threads must be at least 1")
-        self._pool = self._marks = None
+        self._pool: ProcessPoolExecutor | None = None
+        self._marks: str | None = None
 
     def describe(self) -> str:
         return f"process pool, {self.workers} worker(s) × {self.threads} thread(s)"
 
-    def _ensure(self):
+    def _ensure(self) -> ProcessPoolExecutor:
         if self._pool is None:
             import multiprocessing
             import tempfile
@@ -85,7 +89,9 @@ class LocalPool:
         def mark(job):
             return hashlib.sha1(job.stem.encode()).hexdigest()
 
-        pending, suspects, reruns = list(jobs), [], {}
+        pending: list[Any] = list(jobs)
+        suspects: list[Any] = []
+        reruns: dict[str, int] = {}
         while pending or suspects:
             if suspects:  # alone in the pool: a death now is this job's own
                 job = suspects.pop(0)
@@ -105,18 +111,20 @@ class LocalPool:
                 yield job, outcome
                 continue
             self._ensure()
-            for name in os.listdir(self._marks):  # marks of earlier runs: nothing runs now
-                os.unlink(os.path.join(self._marks, name))
+            marks = self._marks
+            assert marks is not None  # made with the pool
+            for name in os.listdir(marks):  # marks of earlier runs: nothing runs now
+                os.unlink(os.path.join(marks, name))
             futures = {self._submit(fn, job): job for job in pending}
             done: set[str] = set()
             try:
                 for fut in as_completed(futures):
                     job = futures[fut]
-                    exc = fut.exception()
-                    if isinstance(exc, BrokenProcessPool):
-                        raise exc
+                    error = fut.exception()
+                    if isinstance(error, BrokenProcessPool):
+                        raise error
                     done.add(job.stem)
-                    yield job, (exc if exc is not None else fut.result())
+                    yield job, (error if error is not None else fut.result())
                 pending = []
             except BrokenProcessPool:
                 started = self._started()
@@ -208,7 +216,9 @@ class DaskExecutor:
 
         from distributed import as_completed
 
-        run, by_key, futures = uuid.uuid4().hex[:8], {}, []
+        run = uuid.uuid4().hex[:8]
+        by_key: dict[str, Any] = {}
+        futures: list[Any] = []
         for job in jobs:
             fut = self.client.submit(fn, job, self.threads, pure=False,
                                      key=f"showroom-{run}-{len(futures)}-{job.digest[:16]}")

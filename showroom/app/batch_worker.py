@@ -140,6 +140,7 @@ def render_job(job: Job, threads: int = 1, session: bool = True) -> RenderOutcom
             raise
         return RenderOutcome(None, {}, worker=worker, error=str(exc),
                              worker_s=time.perf_counter() - t0)
+    load = result.extra.get("load") if "session" in options else None  # "loaded" or "updated"
     return RenderOutcome(result.xyz, dict(result.timings), result.variant, result.spp,
                          tuple(result.notes), crossval, worker, time.perf_counter() - t0,
-                         load=result.extra.get("load") if "session" in options else None)
+                         load=None if load is None else str(load))

@@ -197,7 +197,7 @@ def run_apply(args) -> int:
     except InputError as exc:
         raise exc.with_path(args.patches)
     keep = _other_columns(table, src + dst)
-    header = [table.fields[j] for j in keep] + list(src) + list(dst)
+    header = [(table.fields or ())[j] for j in keep] + list(src) + list(dst)
     if flag is not None:
         header.append("out_of_gamut")
     rows = []

@@ -23,6 +23,7 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from ..assets.weaves import COLOURWAYS, generate_assets
 from ..colour.spaces import srgb_to_Lab
@@ -82,7 +83,9 @@ def shoe_knit_mask(folder: Path, out: Path) -> Path:
 def _products(work: Path, args, report, wanted) -> dict:
 
     size = parse_size(args.product_size)
-    jobs = [("cushion", "cushion", {})] if "cushion" in wanted else []
+    assert size is not None  # the option has a default
+    jobs: list[tuple[str, str | Path, dict[str, Any]]] = (
+        [("cushion", "cushion", {})] if "cushion" in wanted else [])
     shoe = SHARED_DATA / "materials-variants-shoe" / "glTF"
     if "shoe" in wanted and (shoe / "MaterialsVariantsShoe.gltf").is_file():
         # the region the product's own cues give (docs/regions.md), as a user would run it
@@ -187,7 +190,7 @@ def _demo_weave(work: Path, assets: Path, weave: str, targets: list[str], report
     src_path = assets / f"{weave}_{SOURCE_COLOURWAY}.png"
     source = read_image(src_path)
     enc = source.encoded_rgb()
-    entry = {"analysis": None, "recolour": {}, "self_reproduction": {}}
+    entry: dict[str, Any] = {"analysis": None, "recolour": {}, "self_reproduction": {}}
     ana = analyse_texture(enc)
     plot_dir = work / "plots" / weave
     plots = write_texture_plots(ana, plot_dir)

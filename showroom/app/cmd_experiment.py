@@ -176,9 +176,9 @@ def run_analyse(args) -> int:
         (f"ΔV_t,W (|ΔL*| {m})", f) for m, f in result.slopes["delta_V_tw"].items()]
     for what, fits in fit_sets:
         for scope, f in fits.items():
-            r = "-" if f["r"] is None else f"{f['r']:.3f}"
+            r_text = "-" if f["r"] is None else f"{f['r']:.3f}"
             print(f"slope of {what} against W_Y, {scope}: {10 * f['slope']:+.4f} per 10 units "
-                  f"(intercept {f['intercept']:.3f}, r {r})")
+                  f"(intercept {f['intercept']:.3f}, r {r_text})")
 
     def pf(res) -> str:
         return "-" if res is None else f"{res['PF3']:.1f}"

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import Any
 
 from ..errors import InputError
 from ..io.gltf.colourways import load_colourways
@@ -56,7 +57,7 @@ def run(args) -> int:
     result = build_colourways_glb(args.source, colourways, method=args.method, mask=args.mask,
                                   assets_dir=args.assets)
     result.write(out, [args.source, args.colourways])
-    report = dict(result.report, output=str(out))
+    report: dict[str, Any] = {**result.report, "output": str(out)}
     for note in report["notes"]:
         log.warning("%s", note)
     if args.json:

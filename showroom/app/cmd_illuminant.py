@@ -185,6 +185,7 @@ def run_apply(args) -> int:
     else:
         observer = "CIE 1964 10°" if t.device == "xyz" else "CIE 1931 2°"
         xyz = np.asarray(t.apply(image.xyz()), dtype=np.float64)
+        linear = xyz @ _xyz_to_srgb().T
         if image.encoding == "xyz":
             values = xyz
             notes.append(f"the transform is for XYZ of the {observer} observer; the image's XYZ "
@@ -192,9 +193,6 @@ def run_apply(args) -> int:
         else:
             notes.append(f"{image.encoding} image taken to XYZ through the IEC 61966-2-1 matrix "
                          f"for a transform fitted on XYZ ({observer}) and back")
-            values = None
-        linear = xyz @ _xyz_to_srgb().T
-        if values is None:
             values = image.encode_linear(linear)
     outside = int(np.count_nonzero(((linear < 0) | (linear > 1)).any(axis=-1)))
     depth = args.bit_depth or _stored_depth(image)

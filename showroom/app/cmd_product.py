@@ -72,6 +72,7 @@ def register(sub) -> None:
 def run(args) -> int:
 
     size = parse_size(args.size)
+    assert size is not None  # the option has a default
     if args.seed < 0:
         raise InputError(f"--seed {args.seed}: must not be negative")
     options = ProductOptions(

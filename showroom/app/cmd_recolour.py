@@ -177,6 +177,12 @@ def _job_key(args, src, target: _Target, dst: Path, digests: dict) -> str:
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:32]
 
 
+def _remove_if_empty(folder: Path) -> None:
+    """Remove ``folder`` if it is an empty directory (one made for outputs, on failure)."""
+    if folder.is_dir() and not any(folder.iterdir()):
+        folder.rmdir()
+
+
 def error_figures(result, source, mask, target) -> dict:
     """The mean colour of the result's region against the target, CIEDE2000 by colour-science.
 
@@ -242,7 +248,7 @@ def run(args) -> int:
     new_folders = {d.parent for _, _, d in jobs if not d.parent.exists()}
     with contextlib.ExitStack() as stack:
         for folder in sorted(new_folders, reverse=True):  # made for outputs: gone on failure
-            stack.callback(lambda f=folder: f.is_dir() and not any(f.iterdir()) and f.rmdir())
+            stack.callback(_remove_if_empty, folder)
         staged = [(staged_name[d], d) for d in sorted(ready)]  # renamed when all have succeeded
         todo = [j for j in jobs if j[2] not in done and j[2] not in ready]
         for src, target, dst in progress(todo, desc="recolour"):
@@ -266,7 +272,7 @@ def run(args) -> int:
             if display is not None:
                 result = _soft_proof(result, report, display, args.display)
             tmp = staged_name[dst]
-            stack.callback(lambda t=tmp: t.unlink(missing_ok=True))
+            stack.callback(tmp.unlink, missing_ok=True)
             report["clipped_on_write"] = write_image(tmp, result, bit_depth=args.bit_depth,
                                                      job=keys[dst])
             staged.append((tmp, dst))

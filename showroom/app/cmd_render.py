@@ -10,6 +10,7 @@ import re
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from ..colour.cie import OBSERVER_2
 from ..errors import InputError
@@ -113,7 +114,7 @@ def write_outputs(xyz, stem: Path, *, exposure: float = 1.0, illuminant_xy=None)
         tmp = {}
         for key, dst in (("exr", exr), ("png", png)):
             t = dst.with_name(f".{dst.stem}.{os.getpid()}.partial{dst.suffix}")
-            stack.callback(lambda t=t: t.unlink(missing_ok=True))
+            stack.callback(t.unlink, missing_ok=True)
             tmp[key] = t
         report = xyz_to_outputs(xyz, tmp["exr"], tmp["png"], exposure=exposure,
                                 illuminant_xy=illuminant_xy)
@@ -134,20 +135,21 @@ def run(args) -> int:
     t_scene = time.perf_counter()
 
     scene, product_objects = load_render_source(args.scene, colourway=args.colourway, size=size)
-    illuminants = [None]
+    illuminants: list[str | None] = [None]
     if args.illuminant is not None:
         given = ",".join(args.illuminant)
-        illuminants = [x.strip() for x in given.split(",") if x.strip()]
-        if not illuminants:
+        named = [x.strip() for x in given.split(",") if x.strip()]
+        if not named:
             raise InputError(f"--illuminant {given!r}: no illuminant named")
-        if len(set(illuminants)) != len(illuminants):
+        if len(set(named)) != len(named):
             raise InputError(f"--illuminant {given!r}: an illuminant is given twice")
-        for ill in illuminants:  # options are checked before any render starts
-            scene_under(scene, ill)
+        for name in named:  # options are checked before any render starts
+            scene_under(scene, name)
+        illuminants = list(named)
     t_scene = time.perf_counter() - t_scene
     stem = output_stem(args.output, scene)
     stems = {ill: stem if len(illuminants) == 1 else stem.with_name(
-        f"{stem.name}_{re.sub(r'[^A-Za-z0-9._-]+', '-', ill)}") for ill in illuminants}
+        f"{stem.name}_{re.sub(r'[^A-Za-z0-9._-]+', '-', ill or '')}") for ill in illuminants}
     mask_objects = None
     if args.part_mask is not None:
         mask_objects = _mask_objects(scene, product_objects, args.part_mask)
@@ -184,7 +186,7 @@ def run(args) -> int:
     if args.json:
         out = [{**r.to_dict(), "illuminant": ill, "outputs": f, "adapted": w is not None}
                for ill, r, f, w in reports]
-        body = out[0] if len(out) == 1 else {"renders": out}
+        body: dict[str, Any] = out[0] if len(out) == 1 else {"renders": out}
         if mask_file is not None:
             body["part_mask"] = mask_file
         print_json(body)

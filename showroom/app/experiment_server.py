@@ -26,6 +26,7 @@ from ..perception.experiment_answers import (
     read_answers,
     save_answers,
     trial_order,
+    validate_observer,
     validate_submission,
 )
 
@@ -98,9 +99,10 @@ def create_experiment_app(expdir):
     @app.get("/api/session")
     def session(observer: str | None = None):
         try:
-            trials = trial_order(design, observer)
+            observer_id = validate_observer(observer)
+            trials = trial_order(design, observer_id)
             with lock:
-                answers = read_answers(folder, observer)
+                answers = read_answers(folder, observer_id)
         except SubmissionError as exc:
             return _error(HTTPStatus.BAD_REQUEST, exc.reason, exc.field)
         except InputError as exc:

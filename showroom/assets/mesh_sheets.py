@@ -175,7 +175,7 @@ def drape(shape: DrapeShape = DrapeShape()):
     phi = np.arctan2(-cy, cx)  # azimuth in the x–z plane (z = −cy)
     if support == "disc":
         d_contact, r_contact, y_contact, psi0 = radius, radius, top, 0.0
-        centre_y = None
+        centre_y = float("nan")  # no sphere: unused
     else:
         th = math.radians(contact)
         centre_y = top - radius

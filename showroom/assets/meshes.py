@@ -149,7 +149,7 @@ def write_mesh(mesh, path: str | Path, uv_origin: str = "bottom-left") -> Path:
             header = (
                 "ply\nformat binary_little_endian 1.0\ncomment showroom.assets.meshes\n"
                 f"element vertex {len(v)}\n"
-                + "".join(f"property float {k}\n" for k in vert.dtype.names)
+                + "".join(f"property float {k}\n" for k in vert.dtype.names or ())
                 + f"element face {len(f)}\nproperty list uchar int vertex_indices\nend_header\n"
             )
             with open(tmp, "wb") as fh:

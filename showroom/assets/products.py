@@ -28,7 +28,7 @@ from ..validate.scene_white import scene_light, to_device
 __all__ = ["GENERATED_PRODUCTS", "generated_product", "fabric_photo"]
 
 # name → (mesh generator, its parameters, the part's name, two-sided)
-GENERATED_PRODUCTS = {
+GENERATED_PRODUCTS: dict[str, tuple[str, dict[str, object], str, bool]] = {
     "cushion": ("cushion", {"width": 0.45, "height": 0.45, "thickness": 0.16,
                             "per_metre": 50.0, "uv_length": 1.0}, "cover", False),
     "drape": ("drape", {"size": 1.2, "radius": 0.3, "support": "sphere", "top": 0.9,
@@ -82,5 +82,6 @@ def generated_product(name: str, folder: Path):
     # The dye is white (1): the photograph carries the colour, as a glTF base-colour map does.
     materials = {mat_name: Material(mat_name, "fabric", Spectrum.constant(1.0, name="white"),
                                     base_colour=tex, two_sided=two_sided)}
-    objects = [Object(mat_name, GeneratedMesh(generator, params), mat_name, group=name)]
+    mesh = GeneratedMesh(generator, tuple(params.items()))
+    objects = [Object(mat_name, mesh, mat_name, group=name)]
     return objects, materials, info

@@ -135,7 +135,7 @@ class _Surface:
 
 def weave_maps(
     pattern: str,
-    size=(512, 512),
+    size: float | tuple[int, int] = (512, 512),
     yarn_px: float = 12.0,
     seed: int = 0,
     *,
@@ -162,7 +162,8 @@ def weave_maps(
     normal_strength : float, optional
         Relief of the full height range in pixels for the normal map (default half the spacing).
     """
-    h, w = (size, size) if np.isscalar(size) else (int(size[0]), int(size[1]))
+    h, w = ((size, size) if isinstance(size, (int, float, np.integer, np.floating))
+            else (int(size[0]), int(size[1])))
     if h < 8 or w < 8:
         raise InputError(f"size {w}x{h}: a weave map needs at least 8x8 pixels")
     if not (yarn_px > 0 and 0.3 <= look.yarn_width <= 1.0 and look.undulation >= 0):

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -98,7 +98,7 @@ def render_swatch(
     else:
         weft = maps.layer.reshape(-1) == 2
         parts = [(checked(dye_linear_rgb), ~weft), (checked(weft_dye_linear_rgb), weft)]
-    out = np.empty((alpha.size, 3))
+    out: np.ndarray = np.empty((alpha.size, 3))
     for d, sel in parts:
         a = alpha[sel]
         if interreflection > 0 and relative_luminance(d) > 0 and a.size:
@@ -205,7 +205,7 @@ def generate_assets(
     if len(set(stems)) != len(stems):
         raise InputError(f"weaves {', '.join(names)}: the same weave is named twice")
     dyes = _dyes(colourways)
-    manifest = {
+    manifest: dict[str, Any] = {
         "generator": "showroom.assets.weaves",
         "version": __version__,
         "seed": int(seed),

@@ -196,8 +196,10 @@ def classify_patches(drive: ArrayLike, bit_depth: int) -> PatchSets:
     on = d > 0
     black = np.flatnonzero(~on.any(axis=1))
     single = on.sum(axis=1) == 1
-    ramps = tuple(np.flatnonzero(single & on[:, c]) for c in range(3))
-    full = tuple(r[np.abs(d[r, c] - top) < 1e-9] for c, r in enumerate(ramps))
+    r, g, b = (np.flatnonzero(single & on[:, c]) for c in range(3))
+    ramps = (r, g, b)
+    full_r, full_g, full_b = (x[np.abs(d[x, c] - top) < 1e-9] for c, x in enumerate(ramps))
+    full = (full_r, full_g, full_b)
     mixtures = np.flatnonzero(on.sum(axis=1) > 1)
     grey = mixtures[np.ptp(d[mixtures], axis=1) == 0] if mixtures.size else mixtures
     below = np.unique(d[grey, 0][d[grey, 0] < top - 1e-9])
@@ -411,12 +413,13 @@ def fit_display(drive: ArrayLike, xyz: ArrayLike, model: str = "gog",
 def _channel_curves(model, d, scalars, sets: PatchSets, use, top, *, held: bool, path):
     """Each channel's first curve from its single-channel ramp (the training rows ``use``) and
     the largest scalar a ramp drives in the other channels (the crosstalk)."""
-    curves, crosstalk = [], 0.0
+    curves: list[GOGCurve | LUTCurve] = []
+    crosstalk = 0.0
     for c, ch in enumerate(CHANNELS):
         ramp = sets.intermediate(c)
         if ramp.size:
             others = [k for k in range(3) if k != c]
-            crosstalk = max(crosstalk, float(np.abs(scalars[np.ix_(ramp, others)]).max()))
+            crosstalk = max(crosstalk, float(np.abs(scalars[np.ix_(ramp, np.array(others))]).max()))
         levels, means, _ = _ramp_levels(d[ramp, c], scalars[ramp, c])
         _check_monotonic(np.concatenate([[0.0], levels, [top]]),
                          np.concatenate([[0.0], means, [1.0]]), ch, path)

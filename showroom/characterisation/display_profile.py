@@ -231,7 +231,7 @@ class DisplayProfile:
     def drive_of_scalars(self, scalars) -> tuple[np.ndarray, np.ndarray]:
         """Scalars → drive values (float, 0 … 2^N − 1) and the out-of-gamut flag ``(...)``."""
         s = np.asarray(scalars, dtype=np.float64)
-        out = ((s < -GAMUT_TOLERANCE) | (s > 1 + GAMUT_TOLERANCE)).any(axis=-1)
+        out = np.asarray(((s < -GAMUT_TOLERANCE) | (s > 1 + GAMUT_TOLERANCE)).any(axis=-1))
         s = np.clip(s, 0.0, 1.0)
         x = np.stack([self.curves[c].inverse(s[..., c]) for c in range(3)], axis=-1)
         return x * self.max_drive, out
@@ -328,11 +328,13 @@ class DisplayProfile:
             if not (np.all(np.isfinite(m)) and np.all(np.isfinite(black))):
                 raise InputError("matrix or black contain NaN or infinite values")
             p = data["parameters"]
+            curves: tuple[GOGCurve | LUTCurve, ...]
             if model == "gog":
-                curves = tuple(GOGCurve(float(p["gain"][c]), float(p["offset"][c]),
-                                        float(p["gamma"][c])) for c in range(3))
-                if not all(c.gain > 0 and c.gamma > 0 for c in curves):
+                gog = tuple(GOGCurve(float(p["gain"][c]), float(p["offset"][c]),
+                                     float(p["gamma"][c])) for c in range(3))
+                if not all(c.gain > 0 and c.gamma > 0 for c in gog):
                     raise InputError("GOG gain and gamma must be positive")
+                curves = gog
             else:
                 top = 2**n - 1
                 curves = tuple(LUTCurve(np.array(p[ch]["drive"], dtype=np.float64) / top,

@@ -86,6 +86,6 @@ def fast_png(codes: np.ndarray) -> bytes:
                                                    0))]
     out += [_chunk(b"sRGB", b"\x03"), _chunk(b"gAMA", _GAMA), _chunk(b"cHRM", _CHRM),
             _chunk(b"tEXt", b"showroom:encoding\x00srgb")]
-    out.append(_chunk(b"IDAT", _deflate(memoryview(filtered).cast("B"))))
+    out.append(_chunk(b"IDAT", _deflate(filtered.data.cast("B"))))
     out.append(_chunk(b"IEND", b""))
     return b"".join(out)

@@ -99,16 +99,17 @@ def _read_cgats(path: Path, text: str) -> Table:
 
     i0, i1, d0, d1 = (find(t) for t in ("BEGIN_DATA_FORMAT", "END_DATA_FORMAT", "BEGIN_DATA",
                                        "END_DATA"))
-    keywords = {}
+    keywords: dict[str, str] = {}
     for ln in lines[:i0]:
-        parts = ln.strip().split(None, 1)
-        if len(parts) == 2 and not parts[0].startswith("#"):
-            keywords[parts[0].upper()] = parts[1].strip().strip('"')
+        kv = ln.strip().split(None, 1)
+        if len(kv) == 2 and not kv[0].startswith("#"):
+            keywords[kv[0].upper()] = kv[1].strip().strip('"')
     fields = tuple(" ".join(lines[i0 + 1 : i1]).split())
     if not fields:
         raise InputError("CGATS file names no fields between BEGIN_DATA_FORMAT and "
                          "END_DATA_FORMAT", path)
-    rows, numbers = [], []
+    rows: list[tuple[str, ...]] = []
+    numbers: list[int] = []
     for k, ln in enumerate(lines[d0 + 1 : d1]):
         if not ln.strip() or ln.lstrip().startswith("#"):
             continue
@@ -128,7 +129,9 @@ def _read_csv(path: Path, text: str) -> Table:
         dialect = csv.Sniffer().sniff(sample, delimiters=",;\t") if sample.strip() else csv.excel
     except csv.Error:
         dialect = csv.excel
-    fields, rows, numbers = None, [], []
+    fields: tuple[str, ...] | None = None
+    rows: list[tuple[str, ...]] = []
+    numbers: list[int] = []
     for i, row in enumerate(csv.reader(io.StringIO(text), dialect)):
         cells = tuple(c.strip() for c in row)
         if not any(cells) or cells[0].startswith("#"):

@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import re
 import tomllib
+from typing import Any
 from pathlib import Path
 
 from ..assets.meshes import generator_parameters
@@ -249,7 +250,8 @@ def _objects(ctx, i: int, table, assets) -> tuple[list[Object], dict[str, Materi
         with ctx.at(mw + ("generator",)):
             allowed = generator_parameters(gen)
         check_keys(ctx, mesh, mw, ("generator", *allowed))
-        spec = GeneratedMesh(gen, {k: v for k, v in mesh.items() if k != "generator"})
+        spec: GeneratedMesh | MeshFile = GeneratedMesh(
+            gen, tuple((k, v) for k, v in mesh.items() if k != "generator"))
         with ctx.at(mw):
             generated_mesh(spec)  # builds it once: bad values are reported here, with the line
     else:
@@ -396,8 +398,8 @@ def _read(path: Path) -> tuple[str, dict]:
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
-        line = path.read_bytes()[: exc.start].count(b"\n") + 1
-        raise SceneError("not UTF-8 text (a TOML scene file is)", path, line) from None
+        raise SceneError("not UTF-8 text (a TOML scene file is)", path,
+                         path.read_bytes()[: exc.start].count(b"\n") + 1) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -407,9 +409,9 @@ def _read(path: Path) -> tuple[str, dict]:
             line, col = int(m.group(1)), int(m.group(2))
             msg = msg[: m.start()].rstrip()
             raise SceneError(f"malformed TOML: {msg} (column {col})", path, line) from None
-        line = text.count("\n") + 1 if "end of document" in msg else None
+        end_line = text.count("\n") + 1 if "end of document" in msg else None
         msg = re.sub(r"\s*\(at end of document\)$", "", msg)
-        raise SceneError(f"malformed TOML: {msg}", path, line) from None
+        raise SceneError(f"malformed TOML: {msg}", path, end_line) from None
     return text, data
 
 
@@ -557,7 +559,7 @@ def _texture_dict(t: Texture, base) -> dict:
 
 
 def _material_dict(m: Material, base, values: bool) -> dict:
-    d = {"kind": m.kind, "dye": _spectrum_dict(m.dye, values)}
+    d: dict[str, Any] = {"kind": m.kind, "dye": _spectrum_dict(m.dye, values)}
     for role in ("base_colour", "alpha", "normal", "metallic_roughness", "occlusion"):
         if getattr(m, role) is not None:
             d[role] = _texture_dict(getattr(m, role), base)
@@ -580,7 +582,7 @@ def _transform_dict(t: Transform) -> dict:
 def _light_dict(light: Light, values: bool) -> dict:
     s = light.spectrum
     named = s.source == f"illuminant:{s.name}"
-    d = {"name": light.name, "kind": light.kind,
+    d: dict[str, Any] = {"name": light.name, "kind": light.kind,
          "illuminant": s.name if named else _spectrum_dict(s, True if values else False),
          "intensity": light.intensity}
 
@@ -600,7 +602,7 @@ def scene_to_dict(scene: Scene, spectra: bool = True, relative_to=None,
     """
     values = spectra or loadable
     gltf_materials = {m for o in scene.objects if o.group for m in o.variants.values()}
-    out = {
+    out: dict[str, Any] = {
         "scene": {"name": scene.name, "description": scene.description},
         "render": {k: v for k, v in vars(scene.render).items() if v is not None},
         "camera": {"position": list(scene.camera.position), "target": list(scene.camera.target),
@@ -626,7 +628,8 @@ def scene_to_dict(scene: Scene, spectra: bool = True, relative_to=None,
             continue
         done.add(o.group)
         parts = [p for p in scene.objects if p.group == o.group]
-        d = {"name": o.group, "mesh": _rel(o.mesh.path, relative_to)}
+        assert isinstance(o.mesh, MeshFile)  # a glTF group's parts share its file
+        d: dict[str, Any] = {"name": o.group, "mesh": _rel(o.mesh.path, relative_to)}
         if o.variant is not None:
             d["variant"] = o.variant
         over = {p.name[len(o.group) + 1:]: p.material for p in parts

@@ -142,7 +142,7 @@ def whatif_source(text: str, source: object = "D65", observer: str | int = "10",
         raise InputError(f"{raw!r}: give a colour (lab:, lch:, #rrggbb, srgb:) or a dye")
     if raw.startswith("#") or (sep and scheme.lower() in ("lab", "lch", "srgb", "srgb255")):
         target = parse_target(raw)
-        if target.srgb_given is not None:
+        if target.srgb_given is not None or target.Lab is None:
             return np.asarray(target.XYZ(), dtype=np.float64), None
         white = A1.sum(axis=1)
         return np.asarray(Lab_to_XYZ(target.Lab, white[:2] / white.sum())), None

@@ -34,7 +34,7 @@ def _look_frame(forward: np.ndarray, up) -> tuple[np.ndarray, np.ndarray, np.nda
     for candidate in (up, (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)):
         u = np.asarray(candidate, dtype=np.float64)
         r = np.cross(u, f)
-        if np.linalg.norm(r) > 1e-6 * max(np.linalg.norm(u), 1e-12):
+        if np.linalg.norm(r) > 1e-6 * max(float(np.linalg.norm(u)), 1e-12):
             break
     r = r / np.linalg.norm(r)
     return r, np.cross(f, r), f
@@ -90,16 +90,23 @@ class Light:
             values["direction"] = tuple(_unit(vector(self.direction, 3, "direction"), "direction"))
         set_fields(self, **values)
 
+    def _placement(self) -> tuple[tuple[float, float, float], tuple[float, float, float],
+                                  tuple[float, float]]:
+        """An area light's position, target and size (each checked in ``__post_init__``)."""
+        if self.kind != "area" or self.position is None or self.target is None \
+                or self.size is None:
+            raise InputError(f"light {self.name!r} is {self.kind}, not an area light")
+        return self.position, self.target, self.size
+
     def to_world(self) -> np.ndarray:
         """``(4, 4)`` for an area light: maps the square [−1, 1]² in z = 0 with normal +Z
         (Mitsuba's ``rectangle``) onto the light, its normal towards the target."""
-        if self.kind != "area":
-            raise InputError(f"light {self.name!r} is {self.kind}, not an area light")
-        p = np.asarray(self.position)
-        left, u, f = _look_frame(np.asarray(self.target) - p, self.up)
+        position, target, size = self._placement()
+        p = np.asarray(position)
+        left, u, f = _look_frame(np.asarray(target) - p, self.up)
         m = np.eye(4)
-        m[:3, 0] = left * (0.5 * self.size[0])
-        m[:3, 1] = u * (0.5 * self.size[1])
+        m[:3, 0] = left * (0.5 * size[0])
+        m[:3, 1] = u * (0.5 * size[1])
         m[:3, 2] = f
         m[:3, 3] = p
         return m
@@ -109,7 +116,9 @@ class Light:
         """The emitting side's normal (area lights)."""
         if self.kind != "area":
             return None
-        return tuple(_unit(np.subtract(self.target, self.position), "normal"))
+        position, target, _ = self._placement()
+        x, y, z = _unit(np.subtract(target, position), "normal")
+        return x, y, z
 
     @property
     def area(self) -> float:

@@ -117,7 +117,8 @@ class Sheen:
     def tint(self) -> tuple[float, float, float]:
         """The colour divided by its strength (white where the colour is black)."""
         s = self.strength
-        return tuple(x / s for x in self.colour) if s > 0 else (1.0, 1.0, 1.0)
+        r, g, b = self.colour
+        return (r / s, g / s, b / s) if s > 0 else (1.0, 1.0, 1.0)
 
 
 @dataclass(frozen=True)

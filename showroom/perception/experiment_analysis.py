@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable
+from typing import Any, Iterable
 
 import numpy as np
 
@@ -95,8 +95,8 @@ def analyse_experiment(design: dict, answers: dict[str, list[dict]],
     per_obs: dict[str, dict[str, dict[int, float]]] = {}
     for obs, records in answers.items():
         per_obs[obs] = {}
-        dv = grade_to_delta_V([r["grade"] for r in records], poly)
-        for r, v in zip(records, dv):
+        visual = grade_to_delta_V([r["grade"] for r in records], poly)
+        for r, v in zip(records, visual):
             by_pair[r["pair"]].append(r["grade"])
             per_obs[obs].setdefault(r["pair"], {})[r["repeat"]] = float(v)
 
@@ -144,9 +144,10 @@ def analyse_experiment(design: dict, answers: dict[str, list[dict]],
 
 def _slopes(kw_rows: list[dict], centres: list[str]) -> dict:
     """Table 6.2: least-squares lines of K_W and of ΔV_t,W against W_Y, pooled and by centre."""
-    slopes = {"method": "least-squares line against W_Y (6.5), every texture including the flat "
-                        "one; 'anchored': K_W through (0, 1) (6.8)",
-              "K_W": {}, "delta_V_tw": {}}
+    slopes: dict[str, Any] = {
+        "method": "least-squares line against W_Y (6.5), every texture including the flat one; "
+                  "'anchored': K_W through (0, 1) (6.8)",
+        "K_W": {}, "delta_V_tw": {}}
     scopes = ["pooled"] + centres
     for scope in scopes:
         rows = [r for r in kw_rows if r["K_W"] is not None and scope in ("pooled", r["centre"])]

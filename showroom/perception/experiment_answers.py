@@ -16,6 +16,7 @@ import math
 import re
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -52,7 +53,7 @@ def trial_order(design: dict, observer: str) -> list[dict]:
     key = int.from_bytes(hashlib.sha256(observer.encode()).digest()[:8], "big")
     rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(design["seed"]), key])))
     ids = [p["id"] for p in design["pairs"]]
-    trials = []
+    trials: list[dict[str, Any]] = []
     for repeat in range(1, int(design["repeats"]) + 1):
         order = rng.permutation(len(ids))
         sides = rng.integers(0, 2, len(ids))
@@ -132,7 +133,7 @@ def validate_submission(design: dict, payload: object) -> tuple[str, list[dict]]
     return observer, records
 
 
-def _is_int(v) -> bool:
+def _is_int(v: object) -> TypeGuard[int]:
     return isinstance(v, int) and not isinstance(v, bool)
 
 

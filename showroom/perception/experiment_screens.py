@@ -89,4 +89,4 @@ class ProfileScreen:
 
 def in_gamut(scalars) -> np.ndarray:
     s = np.asarray(scalars)
-    return ((s >= -_GAMUT_TOLERANCE) & (s <= 1 + _GAMUT_TOLERANCE)).all(axis=-1)
+    return np.asarray(((s >= -_GAMUT_TOLERANCE) & (s <= 1 + _GAMUT_TOLERANCE)).all(axis=-1))

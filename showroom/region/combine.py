@@ -31,7 +31,7 @@ from ..colour.encoding import srgb_decode, srgb_encode
 from ..colour.spaces import linear_srgb_to_Lab, srgb_to_Lab
 from ..errors import InputError
 from ..io.gltf.container import read_gltf
-from ..io.gltf.read import load_gltf
+from ..io.gltf.read import GltfMaterial, load_gltf
 from ..io.images import read_image
 from . import charts as ch
 from .parts import PartInfo, common_name_prefix, material_says, part_label
@@ -159,8 +159,8 @@ def _image_name(doc: dict, index: int) -> str:
 
 
 def _lab_of_linear(rgb) -> tuple[float, float, float]:
-    v = linear_srgb_to_Lab(np.clip(np.asarray(rgb, np.float64)[:3], 0, 1))
-    return tuple(float(x) for x in v)
+    L, a, b = (float(x) for x in linear_srgb_to_Lab(np.clip(np.asarray(rgb, np.float64)[:3], 0, 1)))
+    return L, a, b
 
 
 def _shown(encoded: np.ndarray, factor) -> np.ndarray:
@@ -233,7 +233,7 @@ def texture_candidates(texture: np.ndarray, charts: np.ndarray,
         else:
             groups.append({"cluster": c, "material": mv, "atoms": [a]})
     total = int(used.sum())
-    out = []
+    out: list[dict] = []
     for g in groups:
         member = np.zeros(len(ids), bool)
         member[g["atoms"]] = True
@@ -308,7 +308,7 @@ class _Group:
     """One glTF material and the parts drawn in it, with what its names say."""
 
     index: int
-    material: object  # GltfMaterial or None
+    material: GltfMaterial | None
     parts: list
     name: str
     label: str
@@ -406,7 +406,7 @@ class _Builder:
         self.atlases[ref.image] = Atlas(ref.image, g.image_name or "", tex, labels, shape)
         mats = None
         gm = g.material
-        if gm.metallic_roughness_texture is not None:
+        if gm is not None and gm.metallic_roughness_texture is not None:
             orm = _read_image(asset, gm.metallic_roughness_texture.image)
             if orm.shape[:2] == shape:
                 mats = material_values(box_downsample(orm, step)[: labels.shape[0],

@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -195,8 +196,10 @@ class IlluminantTransform:
         if isinstance(data, (str, bytes)):
             try:
                 data = json.loads(data)
-            except ValueError as exc:
+            except json.JSONDecodeError as exc:
                 raise InputError(f"not JSON ({exc.msg} at line {exc.lineno})", path) from None
+            except ValueError as exc:  # bytes that are not UTF-8
+                raise InputError(f"not JSON ({exc})", path) from None
         if not isinstance(data, dict) or data.get("format") != _FORMAT:
             raise InputError(f"not a {_FORMAT} (no \"format\": \"{_FORMAT}\")", path)
         try:
@@ -515,7 +518,7 @@ def evaluate_prediction(pred, v2, device="xyz", target="A") -> dict:
     """
     colour = colour_science()
     pred, v2 = _check_pairs(pred, v2)
-    out = {"n": int(len(pred)), "rms": float(np.sqrt(np.mean((pred - v2) ** 2)))}
+    out: dict[str, Any] = {"n": int(len(pred)), "rms": float(np.sqrt(np.mean((pred - v2) ** 2)))}
     try:
         xyz_p, white = responses_to_XYZ(pred, device, target)
         xyz_r, _ = responses_to_XYZ(v2, device, target)

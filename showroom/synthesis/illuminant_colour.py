@@ -511,13 +511,13 @@ def _light_on_locus(locus, b, h, n, reach: float, margin: float, notes: list) ->
         ang = float(np.degrees(np.arctan2(v @ h, v @ b)))
         roots.append((v, T, crossing, ang, str(kinds[i])))
     if not roots:
-        i = int(np.argmin(np.abs(f)))
-        T = float(kelvin[i])
-        miss = float(np.degrees(np.arcsin(min(abs(f[i]), 1.0))))
+        nearest = int(np.argmin(np.abs(f)))
+        T = float(kelvin[nearest])
+        miss = float(np.degrees(np.arcsin(min(abs(f[nearest]), 1.0))))
         notes.append(f"the dichromatic line misses the locus (by {miss:.1f}° at its nearest, "
                      f"{T:.0f} K): that nearest light is used; the light may not be a daylight "
                      "or incandescent one")
-        return L[i]
+        return L[nearest]
     beyond = [r for r in roots if r[3] >= reach - margin]
     v, T, crossing, ang, kind = min(beyond or roots, key=lambda r: abs(r[3] - reach))
     if not beyond:

@@ -29,6 +29,7 @@ import functools
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -38,6 +39,9 @@ from ..colour.spaces import srgb_matrices
 from ..errors import InputError
 from ..io.spectra import read_spectrum
 from .upsampling import upsample_XYZ
+
+if TYPE_CHECKING:  # colour-science is imported when first used (~0.5 s)
+    from colour import MultiSpectralDistributions
 
 __all__ = [
     "DEVICE_ALIASES",
@@ -98,7 +102,7 @@ class Device:
     name: str
     kind: str
     observer: str | None
-    sensitivities: object  # colour.MultiSpectralDistributions
+    sensitivities: MultiSpectralDistributions
     matrix: np.ndarray | None = None
 
     @property

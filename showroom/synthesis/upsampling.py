@@ -33,9 +33,14 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
 from ..colour.science import colour_science
+
+if TYPE_CHECKING:  # colour-science is imported when first used (~0.5 s)
+    from colour import SpectralShape
 
 __all__ = [
     "TABLE_SIZE",
@@ -80,7 +85,7 @@ class _Weights:
     wv: np.ndarray        # (W,) the wavelength grid mapped to [0, 1]
     M: np.ndarray         # (W, 3) R -> XYZ with the illuminant's white at Y = 1
     white: np.ndarray     # (3,) the illuminant's XYZ, Y = 1
-    shape: object         # colour.SpectralShape
+    shape: SpectralShape
 
 
 def _weights(cmfs, illuminant) -> _Weights:
@@ -230,7 +235,7 @@ def _coarse(w: _Weights, step: float = 5.0) -> _Weights:
     return _Weights(np.linspace(0, 1, len(grid)), M, M.sum(axis=0), shape)
 
 
-def _generate(w: _Weights, colourspace, size: int) -> np.ndarray:
+def _generate(w: _Weights, colourspace, size: int) -> tuple[np.ndarray, np.ndarray]:
     """Coefficients ``(3, size, size, size, 3)`` in LUT3D_Jakob2019's layout (dimensional), each
     lightness slice solved from its neighbour's solution, outward from a third of the way up as
     colour-science's ``generate`` does."""
@@ -291,15 +296,14 @@ def spectral_table(cmfs, illuminant, size: int = TABLE_SIZE,
             return _TABLES[key]
         space = colour.RGB_COLOURSPACES[colourspace]
         path = cache_dir() / f"jakob2019-{key}.coeff"
-        lut = LUT3D_Jakob2019()
+        lut: LUT3D_Jakob2019 | None = None
         if path.is_file():
             try:
-                lut.read(path)
+                lut = LUT3D_Jakob2019().read(path)
             except (OSError, ValueError):
                 lut = None
                 log.info("spectral table %s is unreadable; building it again", path)
-        else:
-            lut = None
+        cached: Path | None = path
         if lut is None or lut.size != size:
             t0 = time.perf_counter()
             coeffs, scale = _generate(w, space, size)
@@ -315,10 +319,10 @@ def spectral_table(cmfs, illuminant, size: int = TABLE_SIZE,
                 lut = LUT3D_Jakob2019().read(path)  # the float32 table every later run reads
             except OSError as exc:
                 log.info("spectral table not cached (%s); kept in memory", exc)
-                path = None
+                cached = None
             log.info("built the Jakob 2019 spectral table (%d³ cells) in %.1f s%s", size,
-                     time.perf_counter() - t0, f", cached at {path}" if path else "")
-        table = SpectralTable(lut, w, space, path)
+                     time.perf_counter() - t0, f", cached at {cached}" if cached else "")
+        table = SpectralTable(lut, w, space, cached)
         _TABLES[key] = table
         return table
 

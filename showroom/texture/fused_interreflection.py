@@ -211,7 +211,7 @@ def deep_statistics(src, mask):
     return n, mean_lv, ends.astype(np.intp)
 
 
-def _synthesis_of(P, q, body):
+def _synthesis_of(P, q, body) -> tuple[np.ndarray, np.ndarray]:
     """``(W, b)`` of ``log U_n = Σ_k W_nk·log V_k + b_n`` for body colour ``S'``."""
     ls = np.log(np.maximum(body, np.finfo(np.float64).tiny))  # as interreflection_synthesise
     return P[0][None, :] + ls[:, None] * P[1][None, :], q[0] + ls * q[1]

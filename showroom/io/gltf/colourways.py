@@ -68,9 +68,10 @@ def _sheen_value(value, where: str, allow_files: bool, base_dir) -> tuple[float,
             rgb = []
         if len(rgb) != 3 or not all(0.0 <= v <= 1.0 for v in rgb):  # also rejects NaN
             raise InputError(f"{where}: expected [r, g, b] linear values in 0-1")
-        return tuple(rgb)
+        return rgb[0], rgb[1], rgb[2]
     target = _colour_value(value, where, allow_files, base_dir)
-    return tuple(float(v) for v in np.clip(target.linear_srgb(), 0.0, 1.0))
+    r, g, b = (float(v) for v in np.clip(target.linear_srgb(), 0.0, 1.0))
+    return r, g, b
 
 
 def _material_colour(value, where: str, allow_files: bool, base_dir) -> MaterialColour:

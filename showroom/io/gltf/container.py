@@ -97,7 +97,7 @@ class Glb:
         return len(self.doc["images"]) - 1
 
     def add_texture(self, image: int, sampler: int | None = None, name: str | None = None) -> int:
-        tex = {"source": image}
+        tex: dict[str, int | str] = {"source": image}
         if sampler is not None:
             tex["sampler"] = sampler
         if name:

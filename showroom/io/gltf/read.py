@@ -15,7 +15,7 @@ import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping, cast
 
 import numpy as np
 
@@ -178,7 +178,7 @@ def _accessor(gltf, index: int, buffers: list[bytes], path: Path) -> np.ndarray:
         rows = np.lib.stride_tricks.as_strided(raw, shape=(acc.count, item), strides=(stride, 1))
         arr = np.ascontiguousarray(rows).view(dtype).reshape(acc.count, n)
     if acc.normalized:  # glTF 2.0 §3.11: normalised integers to [0, 1] or [−1, 1]
-        info = np.iinfo(dtype)
+        info = np.iinfo(arr.dtype)  # the accessor's integer type
         arr = arr.astype(np.float64) / info.max
         if info.min < 0:
             arr = np.maximum(arr, -1.0)
@@ -256,9 +256,9 @@ def _texture_ref(gltf, info) -> GltfTexture | None:
     return GltfTexture(
         image=int(tex.source),
         texcoord=int(texcoord or 0),
-        offset=tuple(float(v) for v in ext.get("offset", (0.0, 0.0))),
+        offset=cast(tuple[float, float], tuple(float(v) for v in ext.get("offset", (0.0, 0.0)))),
         rotation=float(ext.get("rotation", 0.0)),
-        scale=tuple(float(v) for v in ext.get("scale", (1.0, 1.0))),
+        scale=cast(tuple[float, float], tuple(float(v) for v in ext.get("scale", (1.0, 1.0)))),
     )
 
 
@@ -274,7 +274,7 @@ def _material(gltf, i: int) -> GltfMaterial:
     pbr = m.pbrMetallicRoughness
     ext = m.extensions or {}
     sheen = ext.get("KHR_materials_sheen")
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     if pbr is not None:
         if pbr.baseColorFactor is not None:
             kwargs["base_colour_factor"] = tuple(float(v) for v in pbr.baseColorFactor)

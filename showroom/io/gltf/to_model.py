@@ -104,8 +104,9 @@ def _dye(m: GltfMaterial) -> Spectrum:
 
 def _to_material(asset: GltfAsset, m: GltfMaterial, name: str, cache_dir: Path) -> Material:
     sheen = None
-    if m.has_sheen:
-        sheen = Sheen(colour=tuple(min(max(c, 0.0), 1.0) for c in m.sheen_colour),
+    if m.sheen_colour is not None:  # m.has_sheen
+        r, g, b = (min(max(c, 0.0), 1.0) for c in m.sheen_colour)
+        sheen = Sheen(colour=(r, g, b),
                       roughness=min(max(m.sheen_roughness, 0.0), 1.0),
                       texture=_texture(asset, m.sheen_colour_texture, cache_dir, "srgb"),
                       roughness_texture=_texture(asset, m.sheen_roughness_texture, cache_dir,

@@ -90,7 +90,9 @@ class _SceneImages:
     """Scene texture files embedded once each, by (path, how)."""
 
     def __init__(self, glb: Glb):
-        self.glb, self.cache, self.sampler = glb, {}, None
+        self.glb = glb
+        self.cache: dict[tuple, int] = {}
+        self.sampler: int | None = None
 
     def _sampler(self) -> int:  # linear filtering, mip-mapped, repeat (glTF 2.0 §3.8.4)
         if self.sampler is None:
@@ -135,6 +137,7 @@ def _scene_base_colour(material, images: _SceneImages, notes: list[str]):
         raise InputError(f"material {material.name!r}: its α map and base-colour texture "
                          "differ in size; glTF has one base-colour texture")
     values = b if a is None else (a[..., None] * (b if b is not None else np.ones(3)))
+    assert values is not None  # α or base is given (above)
     # glTF factors lie in 0-1: the texture carries values / s, the factor dye × s (s ≥ 1 where
     # the dye allows) so that factor × texture = dye × α × base without loss below s.
     s = max(min(float(values.max()), 1.0 / max(float(dye.max()), 1e-6)), 1e-6)
@@ -154,9 +157,9 @@ def _scene_base_colour(material, images: _SceneImages, notes: list[str]):
 
 def _scene_material(material, images: _SceneImages, notes: list[str]) -> dict:
     factor, info = _scene_base_colour(material, images, notes)
-    pbr = {"baseColorFactor": [*(float(v) for v in factor), 1.0],
-           "metallicFactor": float(material.metallic)}
-    ext = {}
+    pbr: dict[str, object] = {"baseColorFactor": [*(float(v) for v in factor), 1.0],
+                              "metallicFactor": float(material.metallic)}
+    ext: dict[str, object] = {}
     if material.kind == "plastic":
         pbr["roughnessFactor"] = math.sqrt(material.roughness)  # GGX α = r² (Appendix B)
         if abs(material.ior - _GLTF_IOR) > 1e-9:
@@ -167,7 +170,7 @@ def _scene_material(material, images: _SceneImages, notes: list[str]) -> dict:
         ext["KHR_materials_specular"] = {"specularFactor": 0.0}
     if info is not None:
         pbr["baseColorTexture"] = info
-    out = {"name": material.name, "pbrMetallicRoughness": pbr}
+    out: dict[str, object] = {"name": material.name, "pbrMetallicRoughness": pbr}
     if material.normal is not None:
         n = material.normal
         if n.path.suffix.lower() not in SUFFIX_MIME:
@@ -177,8 +180,8 @@ def _scene_material(material, images: _SceneImages, notes: list[str]) -> dict:
         out["normalTexture"] = _texture_info(idx, n.uv_transform, scale=float(n.factor))
     if material.sheen is not None:
         sh = material.sheen
-        entry = {"sheenColorFactor": [float(v) for v in sh.colour],
-                 "sheenRoughnessFactor": float(sh.roughness)}
+        entry: dict[str, object] = {"sheenColorFactor": [float(v) for v in sh.colour],
+                                    "sheenRoughnessFactor": float(sh.roughness)}
         if sh.texture is not None:
             t = sh.texture
 
@@ -216,13 +219,16 @@ def glb_from_scene(scene, notes: list[str]) -> tuple[Glb, dict]:
     glb = Glb({"asset": {"version": "2.0",
                           "generator": f"showroom {__version__} (showroom.io.gltf.export)"}})
     images = _SceneImages(glb)
-    materials, mat_index = [], {}
+    materials: list[dict] = []
+    mat_index: dict[str, int] = {}
     for name, m in scene.used_materials().items():
         mat_index[name] = len(materials)
         materials.append(_scene_material(m, images, notes))
     glb.doc["materials"] = materials
     accessors: dict = {}
-    meshes, nodes, parts = [], [], {}
+    meshes: list[dict] = []
+    nodes: list[dict] = []
+    parts: dict = {}
     for obj in scene.objects:
         if obj.mesh not in accessors:
             arrays = _mesh_arrays(load_mesh(obj.mesh))
