@@ -154,8 +154,8 @@ def run_render_job(job_dir: str, payload: dict, render=None) -> dict:
     ``payload``: ``scene`` (the product with the visitor's colour applied), ``illuminants`` (one
     to six :class:`~.choices.Illuminant`), ``objects`` (the recoloured part's objects),
     ``width``, ``height``, ``spp``, ``seed``, ``tolerance``, ``request`` (the public parameters,
-    copied into the report) and optionally ``mesh_cache`` and ``dye_spectrum`` (the picked
-    dye, for the dye-alone measure).
+    copied into the report) and optionally ``mesh_cache``, ``dye_spectrum`` (the picked
+    dye, for the dye-alone measure) and ``exposure`` (the display images' own).
     """
     t0 = time.perf_counter()
     folder = Path(job_dir)
@@ -187,6 +187,8 @@ def run_render_job(job_dir: str, payload: dict, render=None) -> dict:
     exposed = exposed[np.isfinite(exposed)]
     top = float(np.percentile(exposed, 99.5)) if exposed.size else 1.0
     exposure = float(np.clip(1.0 / top, 0.05, 50.0)) if top > 0 else 1.0
+    if payload.get("exposure"):  # the caller's (a room: its white at the products to white)
+        exposure = float(payload["exposure"])
     files: dict[str, str] = {}
     whites = [light_white_XYZ(ill.spectrum) for ill in lights]
     import colour
