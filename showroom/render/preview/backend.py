@@ -17,7 +17,34 @@ from .colour import PREVIEW_NOTE, illuminant_rgb, reference_light, srgb8_to_line
 from .env import import_pyrender
 from .scene import DEFAULT_COLOUR_MODE, Preview
 
-__all__ = ["render_pyrender"]
+__all__ = ["render_pyrender", "headroom_exposure", "frame_xyz"]
+
+
+def headroom_exposure(scene) -> float:
+    """The exposure a preview of ``scene`` is rendered at: 1 / the largest channel of its
+    reference light's white (at most 1), so that the 8-bit frame does not clip a warm light's
+    whites (A's white reaches linear red ≈ 1.8 unadapted); :func:`frame_xyz` scales it back."""
+    if not scene.lights:
+        return 1.0
+    ref = reference_light(scene)
+    return 1.0 / max(1.0, float(np.max(illuminant_rgb(ref.spectrum))))
+
+
+def frame_xyz(preview: Preview, rfilter: str = "gaussian") -> np.ndarray:
+    """A new frame of ``preview`` as CIE XYZ ``(H, W, 3)`` float32 on the render's scale: the
+    8-bit sRGB frame decoded (IEC 61966-2-1), divided by the preview's exposure, and filtered by
+    ``rfilter`` (:func:`render_pyrender`)."""
+    if rfilter not in ("gaussian", "box"):
+        raise InputError(f"reconstruction filter {rfilter!r}; choose gaussian or box")
+    linear = srgb8_to_linear(preview.render()) / preview.exposure
+    if rfilter == "gaussian":
+        # Mitsuba's default reconstruction filter (a Gaussian of σ = 0.5 px), as the physical
+        # render's pixels have it: silhouettes and texture edges then compare like for like.
+        from scipy.ndimage import gaussian_filter
+
+        linear = np.stack([gaussian_filter(linear[..., c], 0.5, mode="nearest", truncate=4.0)
+                           for c in range(3)], -1)
+    return linear_srgb_to_XYZ(linear).astype(np.float32)
 
 
 def render_pyrender(scene, common: RenderOptions = RenderOptions(), /, *,
@@ -26,9 +53,9 @@ def render_pyrender(scene, common: RenderOptions = RenderOptions(), /, *,
     :class:`~showroom.render.protocol.RenderResult` with ``colorimetric=False``; its XYZ is the
     8-bit sRGB frame decoded (IEC 61966-2-1) on the render's scale (the frame rendered with an
     exposure of 1 / the largest channel of the reference light's white, unless ``exposure`` is
-    given, so that a warm light's whites do not clip, and scaled back), filtered by
-    ``rfilter``: ``"gaussian"`` (default) Mitsuba's default pixel filter, ``"box"`` the 4×
-    multisampled frame as it is.  ``spp``, ``variant`` and
+    given, so that a warm light's whites do not clip, and scaled back: :func:`headroom_exposure`),
+    filtered by ``rfilter``: ``"gaussian"`` (default) Mitsuba's default pixel filter, ``"box"``
+    the 4× multisampled frame as it is (:func:`frame_xyz`).  ``spp``, ``variant`` and
     ``seed`` mean nothing to a rasteriser and are ignored; ``colour`` and the other keywords of
     :class:`Preview` pass through."""
     t0 = time.perf_counter()
@@ -36,32 +63,18 @@ def render_pyrender(scene, common: RenderOptions = RenderOptions(), /, *,
     scene = apply_options(scene, RenderOptions(illuminant=common.illuminant, size=common.size,
                                                colourway=common.colourway))
     import_pyrender()
+    if rfilter not in ("gaussian", "box"):
+        raise InputError(f"reconstruction filter {rfilter!r}; choose gaussian or box")
     t1 = time.perf_counter()
-    if "exposure" not in options and scene.lights:
-        # Headroom: an 8-bit frame clips at 1, and the white of a warm light (A) reaches linear
-        # red ≈ 1.8 unadapted; the frame is rendered darker by that much and scaled back.
-        ref = reference_light(scene)
-        options["exposure"] = 1.0 / max(1.0, float(np.max(illuminant_rgb(ref.spectrum))))
-    exposure = float(options.get("exposure", 1.0))
+    if "exposure" not in options:
+        options["exposure"] = headroom_exposure(scene)
     with Preview(scene, colour=colour, **options) as p:
         t2 = time.perf_counter()
-        image = p.render()
+        xyz = frame_xyz(p, rfilter)
         t3 = time.perf_counter()
         info = p.info()
-    linear = srgb8_to_linear(image) / exposure
-    if rfilter == "gaussian":
-        # Mitsuba's default reconstruction filter (a Gaussian of σ = 0.5 px), as the physical
-        # render's pixels have it: silhouettes and texture edges then compare like for like.
-        from scipy.ndimage import gaussian_filter
-
-        linear = np.stack([gaussian_filter(linear[..., c], 0.5, mode="nearest", truncate=4.0)
-                           for c in range(3)], -1)
-    elif rfilter != "box":
-        raise InputError(f"reconstruction filter {rfilter!r}; choose gaussian or box")
-    xyz = linear_srgb_to_XYZ(linear).astype(np.float32)
-    t4 = time.perf_counter()
-    timings = {"setup": t1 - t0, "build": t2 - t1, "render": t3 - t2, "convert": t4 - t3,
-               "total": t4 - t0}
+    timings = {"setup": t1 - t0, "build": t2 - t1, "render": t3 - t2, "convert": 0.0,
+               "total": t3 - t0}
     return RenderResult(
         xyz=xyz, backend="pyrender", variant=colour, spp=1, width=p.width, height=p.height,
         seed=0, timings=timings,

@@ -5,7 +5,10 @@ is a part of :class:`~showroom.render.preview.scene.Preview`."""
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import replace
 from pathlib import Path
 
@@ -20,27 +23,84 @@ from .colour import albedo_rgb, apply_texel_lut, texel_lut
 from .shader import DEFAULT_UNIFORMS, uv4
 
 
-def read_texture(tex) -> np.ndarray:
-    """A texture's values ``(H, W, C)`` float64 in linear light (grey maps have C = 1)."""
+# The pixels of textures read in this process, as the file holds them (8- or 16-bit integers, or
+# floats), by (path, size, modification time): a texture that several materials, lights and
+# previews use is read and decompressed once.  16 of the shoe's 2048² RGB maps are 200 MB.
+_PIXELS: OrderedDict = OrderedDict()
+_PIXELS_KEPT = 16
+_PIXELS_LOCK = threading.Lock()
+
+
+@functools.lru_cache(maxsize=4)
+def _to_float(fmt: str) -> np.ndarray:
+    """OpenImageIO's own conversion of every value of the integer type ``fmt`` to float (what
+    reading the file as float gives), float64: a table, so an integer texture is converted
+    exactly as before by indexing."""
     import OpenImageIO as oiio
 
-    path = Path(tex.path)
+    n = 256 if fmt == "uint8" else 65536
+    codes = np.arange(n, dtype=np.uint8 if n == 256 else np.uint16).reshape(1, n, 1)
+    buf = oiio.ImageBuf(oiio.ImageSpec(n, 1, 1, fmt))
+    buf.set_pixels(oiio.ROI(0, n, 0, 1, 0, 1, 0, 1), codes)
+    return np.asarray(buf.get_pixels("float"), dtype=np.float64).reshape(n)
+
+
+def _pixels(path: Path) -> np.ndarray:
+    """The texture's first three channels ``(H, W, C)`` as stored (uint8, uint16 or float32),
+    read once per file content (:data:`_PIXELS`); read-only."""
+    import OpenImageIO as oiio
+
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    with _PIXELS_LOCK:
+        if key in _PIXELS:
+            _PIXELS.move_to_end(key)
+            return _PIXELS[key]
     inp = open_image(path)
     if inp is None:
         msg = oiio_message(oiio.geterror()) or "unknown format"
-        raise InputError(f"cannot read texture ({msg})",
-                         path)
+        raise InputError(f"cannot read texture ({msg})", path)
     try:
-        data = inp.read_image(0, 0, 0, min(inp.spec().nchannels, 3), "float")
+        spec = inp.spec()
+        fmt = str(spec.format)
+        fmt = fmt if fmt in ("uint8", "uint16") and spec.get_int_attribute(
+            "oiio:BitsPerSample", 0) in (0, 8, 16) else "float"
+        data = inp.read_image(0, 0, 0, min(spec.nchannels, 3), fmt)
     finally:
         inp.close()
     if data is None:
         raise InputError("damaged or truncated texture (no pixels)", path)
-    v = np.asarray(data, dtype=np.float64)
+    v = np.asarray(data)
     v = v[..., None] if v.ndim == 2 else v
-    if not np.all(np.isfinite(v)):
+    if v.dtype.kind == "f" and not np.all(np.isfinite(v)):
         raise InputError("texture contains NaN or infinite values", path)
-    return srgb_decode(v) if tex.encoding == "srgb" else v
+    v.flags.writeable = False
+    with _PIXELS_LOCK:
+        _PIXELS[key] = v
+        while len(_PIXELS) > _PIXELS_KEPT:
+            _PIXELS.popitem(last=False)
+    return v
+
+
+@functools.lru_cache(maxsize=4)
+def _decode_table(fmt: str) -> np.ndarray:
+    """The sRGB decoding (IEC 61966-2-1) of every value of ``fmt`` as float, float64."""
+    return srgb_decode(_to_float(fmt))
+
+
+def read_texture(tex) -> np.ndarray:
+    """A texture's values ``(H, W, C)`` float64 in linear light (grey maps have C = 1): the
+    file's values as float (OpenImageIO's conversion), sRGB-decoded where the texture is
+    encoded.  An integer file goes through a table of its every value (the same numbers, in a
+    tenth of the time), and its pixels are read once per process (:func:`_pixels`)."""
+    path = Path(tex.path)
+    v = _pixels(path)
+    if v.dtype.kind == "f":
+        v = np.asarray(v, dtype=np.float64)
+        return srgb_decode(v) if tex.encoding == "srgb" else v
+    fmt = "uint8" if v.dtype == np.uint8 else "uint16"
+    table = _decode_table(fmt) if tex.encoding == "srgb" else _to_float(fmt)
+    return table[v]
 
 
 _TEXEL_SAMPLE = 1 << 14  # texels a large texture's table mapping is fitted on

@@ -95,13 +95,18 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         Exact mode: trace each vertex's visibility of the area light, the sky and the ground
         once, at build (:mod:`~showroom.render.preview.visibility`: soft shadows and ambient
         occlusion at vertex resolution).
+    traced : dict, optional
+        The per-vertex visibility another preview of the same geometry and light positions
+        traced (its :attr:`traced`): taken as it is instead of tracing again (a product's
+        colourways and illuminants share it).
 
     Thread-safe: one lock serialises frames and changes (an OpenGL context is current in one
     thread at a time).
     """
 
     def __init__(self, scene, width: int | None = None, height: int | None = None,
-                 settings: PreviewSettings | None = None, **changes: Any):
+                 settings: PreviewSettings | None = None, *, traced: dict | None = None,
+                 **changes: Any):
         try:
             s = replace(settings or PreviewSettings(), **changes)
         except TypeError as exc:  # an unknown keyword: a programming error
@@ -141,6 +146,7 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         self._materials: dict[str, MaterialState] = {}
         self._nodes: dict[str, object] = {}
         self._texture_means: dict[str, np.ndarray] = {}
+        self.traced = traced  # the per-vertex visibility (visibility.py), traced at build
         self._build()
 
     # -- building
@@ -161,7 +167,13 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
             bg = bg ** (1 / GAMMA)
         self._ambient = ambient
         self._pscene = pr.Scene(ambient_light=ambient, bg_color=np.append(bg, 1.0))
-        traced = self._bake_visibility() if self.visibility else {}
+        if not self.visibility:
+            self.traced = {}
+        elif self.traced is None:
+            self.traced = self._bake_visibility()
+        elif self.traced:
+            self.notes.append("soft shadows and ambient occlusion traced per vertex")
+        traced = self.traced
         for obj in self.scene.objects:
             state = self._material_state(obj.material)
             mesh = self._mesh(obj, state, traced.get(obj.name))

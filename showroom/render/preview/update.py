@@ -312,7 +312,7 @@ class _Layers:
 class PreviewUpdates:
     """The frames and colour changes of :class:`~showroom.render.preview.scene.Preview`
     (module docstring): :meth:`render`, :meth:`linear`, :meth:`recolour`, :meth:`set_dye`,
-    :meth:`set_albedo`."""
+    :meth:`set_albedo`, :meth:`dress`."""
 
     # -- the renderer and frames
 
@@ -447,6 +447,26 @@ class PreviewUpdates:
                 _kernels()["add_layers"](flat, idx, layers.values, dw)
                 encode_pixels(flat, idx, _IDENTITY, self._last.reshape(-1, 3))
             return self._last.copy()
+
+    def dress(self, scene, objects) -> None:
+        """Give ``objects`` (names) the materials they have in ``scene``, a scene of the same
+        geometry and lights (another colourway of the product: its texture, dye and sheen):
+        each new material is built as at construction (its textures read, mapped under the
+        reference light and uploaded when next drawn) and set on the objects' primitives;
+        nothing else is rebuilt (meshes, traced visibility, lights, the other materials, the
+        OpenGL context).  The next :meth:`render` shows it."""
+        with self._lock:
+            self.scene = scene
+            for name in objects:
+                if name not in self._nodes:
+                    raise InputError(f"no object {name!r}; objects: {', '.join(self._nodes)}")
+                state = self._material_state(scene.object(name).material)
+                for prim in self._nodes[name].mesh.primitives:
+                    prim.material = state.pr_material
+            self._ground_light()  # a new material takes the ground's bounce as the others have
+            self._last = None
+            self._linear = None
+            self.last_changed = None
 
     def prepare_recolour(self, material: str) -> bool:
         """Render the current frame and ``material``'s layers now (where its changes can be
