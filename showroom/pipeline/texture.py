@@ -38,7 +38,8 @@ from ..texture.mapping import validate_method
 from .load import shown_texture
 
 __all__ = ["ColourwayTexture", "colourway_texture", "setup_texture", "colourway_glb",
-           "target_XYZ_D65", "REFERENCE_LIGHT", "adapted_linear", "glb_under"]
+           "target_XYZ_D65", "REFERENCE_LIGHT", "adapted_linear", "adapt_materials",
+           "physical_shading", "glb_under", "view_glb"]
 
 # The light a glTF's base colours mean (its linear sRGB, IEC 61966-2-1) and the studio's own.
 REFERENCE_LIGHT = "D65"
@@ -162,15 +163,19 @@ class _AdaptedTextures:
         return self.made[key]
 
 
-def glb_under(data: bytes, spectrum: Any) -> bytes:
-    """A GLB's base colours (``baseColorFactor`` × ``baseColorTexture``) and sheen colours
-    (KHR_materials_sheen) as they show under ``spectrum`` to an observer adapted to it
-    (:func:`adapted_linear`; module docstring), every material of every variant; a texture's
-    factor is baked into its adapted copy (the upsampling is not linear in the factor)."""
+def _parse_glb(data: bytes) -> Glb:
     with tempfile.TemporaryDirectory(prefix="showroom-glb-") as folder:
         f = Path(folder) / "in.glb"
         f.write_bytes(data)
-        glb = glb_from_file(f)
+        return glb_from_file(f)
+
+
+def adapt_materials(glb: Glb, spectrum: Any) -> None:
+    """Every material's base colour (``baseColorFactor`` × ``baseColorTexture``) and sheen
+    colour (KHR_materials_sheen) of ``glb``, in place, as they show under ``spectrum`` to an
+    observer adapted to it (:func:`adapted_linear`; module docstring), the materials of every
+    variant; a texture's factor is baked into its adapted copy (the upsampling is not linear in
+    the factor)."""
     made = _AdaptedTextures(glb, spectrum)
     for m in glb.doc.get("materials", []):
         pbr = m.setdefault("pbrMetallicRoughness", {})
@@ -190,5 +195,51 @@ def glb_under(data: bytes, spectrum: Any) -> bytes:
             else:
                 tex["index"] = made.texture(tex["index"], colour)
                 sheen["sheenColorFactor"] = [1.0, 1.0, 1.0]
+
+
+def physical_shading(doc: dict) -> None:
+    """A glTF document, in place, lit and shaded as the physical render lights and shades it:
+    only the studio's emitters light the product (the file's own KHR_lights_punctual lights,
+    which the physical render does not read and a WebGL viewer adds to its environment, are
+    taken out: the sofa's key light made the page 12 L* lighter), and a cloth (a material
+    with KHR_materials_sheen) is a diffuse base under its sheen with no specular lobe
+    (render/mitsuba/scene.py does not read KHR_materials_specular; a WebGL viewer would add
+    its default 4 % dielectric reflection), so its KHR_materials_specular is
+    ``specularFactor`` 0, as io/gltf/write.py writes cloth."""
+    for node in doc.get("nodes", []):
+        ext = node.get("extensions", {})
+        ext.pop("KHR_lights_punctual", None)
+        if not ext:
+            node.pop("extensions", None)
+    top = doc.get("extensions", {})
+    top.pop("KHR_lights_punctual", None)
+    if "extensions" in doc and not top:
+        doc.pop("extensions")
+    for key in ("extensionsUsed", "extensionsRequired"):
+        if key in doc:
+            doc[key] = [e for e in doc[key] if e != "KHR_lights_punctual"]
+    for m in doc.get("materials", []):
+        ext = m.get("extensions", {})
+        if "KHR_materials_sheen" in ext:
+            ext["KHR_materials_specular"] = {"specularFactor": 0.0}
+
+
+def glb_under(data: bytes, spectrum: Any) -> bytes:
+    """A GLB with every base and sheen colour adapted to ``spectrum``
+    (:func:`adapt_materials`)."""
+    glb = _parse_glb(data)
+    adapt_materials(glb, spectrum)
+    declare_extensions(glb.doc)
+    return glb.to_bytes()
+
+
+def view_glb(data: bytes, spectrum: Any = None) -> bytes:
+    """A GLB as the page's WebGL view shows it: shaded as the physical render shades it
+    (:func:`physical_shading`) and, for a light other than D65 (``spectrum``; None: D65), its
+    colours adapted to that light (:func:`adapt_materials`)."""
+    glb = _parse_glb(data)
+    physical_shading(glb.doc)
+    if spectrum is not None:
+        adapt_materials(glb, spectrum)
     declare_extensions(glb.doc)
     return glb.to_bytes()

@@ -8,23 +8,35 @@ at (``region``, as ``--region N``: :mod:`.region_pick`), the texture
 :func:`~showroom.pipeline.texture.colourway_texture` and the GLB variant
 :func:`~showroom.pipeline.texture.colourway_glb` (docs/architecture.md §Rendering: one texture
 per colour).  A loaded product is kept (loading it and finding its region takes seconds).
+
+:func:`flow_scene` is the same for the pictures the server renders (the pyrender preview, the
+physical jobs): a glTF product on the product flow's studio stage
+(:func:`~showroom.pipeline.studio.studio_stage`, as ``showroom product`` renders it) in the
+variant on show, a picked colour on a textured part as that texture
+(:func:`~showroom.pipeline.colourways.scene_for`), on a part whose colour is a factor only (the
+sofa's velvet) as the picked dye itself.
 """
 
 from __future__ import annotations
 
+import hashlib
 import threading
 from collections import OrderedDict
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ...colour.spectral import reflectance_to_Lab
 from ...errors import InputError
 from ...io.targets import parse_target
+from ...pipeline.colourways import scene_for
 from ...pipeline.load import load_product
 from ...pipeline.options import ProductOptions
-from ...pipeline.texture import colourway_glb, setup_texture
+from ...pipeline.studio import studio_scene
+from ...pipeline.texture import colourway_glb, setup_texture, target_XYZ_D65
 
-__all__ = ["PICK_REGIONS", "pick_applies", "pick_setup", "pick_target", "pick_texture", "pick_glb"]
+__all__ = ["PICK_REGIONS", "pick_applies", "pick_setup", "pick_target", "pick_texture", "pick_glb",
+           "FlowScene", "flow_scene"]
 
 PICK_REGIONS = "auto"  # the product's own region, as `showroom product --regions auto`
 _SETUPS: OrderedDict = OrderedDict()
@@ -102,3 +114,46 @@ def pick_glb(catalogue: Any, product: Any, choice: Any, part: Any, variant_name:
     target = pick_target(choice)
     return colourway_glb(setup, {variant_name: setup_texture(setup, target, method)},
                          {variant_name: target})
+
+
+@dataclass(frozen=True)
+class FlowScene:
+    """A product as the visitor picked it, staged as the product flow stages it: the scene, the
+    scene's objects of the picked part (named as in this scene), and the materials a dye was
+    put on as a factor (for an image-space recolour; empty where the part took a texture)."""
+    scene: Any
+    objects: tuple[str, ...]
+    dyed: tuple[str, ...] = ()
+
+
+def flow_scene(catalogue: Any, product: Any, choice: Any, part: Any, base: str | None = None,
+               recolour: Any = None, aspect: float = 4 / 3) -> FlowScene | None:
+    """A glTF catalogue product as the visitor picked it (module docstring) on the product
+    flow's stage; None for a scene product (its own scene file is its stage).  ``choice`` a
+    :class:`~.choices.ColourChoice` (its dye recovered), ``base`` the variant a picked colour
+    goes over (None: the file's default); ``recolour`` ``(scene, objects, dye) → (scene,
+    materials)`` puts a dye on a part without a texture (the catalogue's own
+    :func:`~.catalogue.recolour`); ``aspect`` the pictures' width / height (the stage's
+    camera frames the product for it; a picked texture's stage is the kept setup's, 4:3)."""
+    if product.kind != "gltf":
+        return None
+    path = Path(product.path)
+    if choice.kind == "dye" and pick_applies(catalogue.scene(product.id), part):
+        setup = pick_setup(product, part, base, catalogue.cache_dir / "product")
+        target = pick_target(choice)
+        made = setup_texture(setup, target, None)
+        folder = catalogue.cache_dir / "product" / "textures"
+        folder.mkdir(parents=True, exist_ok=True)
+        tex = made.write(folder / f"{hashlib.sha1(made.png).hexdigest()[:20]}.png")
+        scene = scene_for(setup, tex, "pick", None, {"target_XYZ_D65": target_XYZ_D65(target)})
+        return FlowScene(scene, tuple(setup.objects))
+    name = product.group
+    scene, _ = studio_scene(path, name, catalogue.cache_dir / "product", aspect=aspect)
+    variant = choice.variant if choice.kind == "variant" else base
+    if variant is not None:
+        scene = scene.with_gltf_variant(name, variant)
+    objects = tuple(part.objects) if part is not None else ()
+    if choice.kind == "dye" and recolour is not None:
+        scene, dyed = recolour(scene, list(objects), choice.dye)
+        return FlowScene(scene, objects, tuple(dyed))
+    return FlowScene(scene, objects)

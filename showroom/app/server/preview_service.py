@@ -32,6 +32,7 @@ import threading
 import zlib
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -40,8 +41,9 @@ from ...io.spectrum_syntax import scene_under
 from ...render.preview import Preview, preview_available
 from ...render.preview.colour import PREVIEW_NOTE, srgb8_to_linear
 from ...render.preview.update import encode_pixels
-from .catalogue import PICKED_PREFIX, apply_choice
+from .catalogue import PICKED_PREFIX, apply_choice, recolour
 from .metamerism import light_white_XYZ
+from .pick_view import flow_scene, pick_applies
 
 __all__ = ["PreviewRequest", "PreviewService", "Busy", "encode_png", "adapt_to_d65", "unadapted",
            "adaptation_headroom", "display_frame", "display_matrix"]
@@ -145,21 +147,23 @@ def adaptation_headroom(spectrum) -> float:
 @dataclass(frozen=True)
 class PreviewRequest:
     """What to preview: a :class:`~.catalogue.Product`, a :class:`~.catalogue.Part`, a
-    :class:`~.choices.ColourChoice`, an :class:`~.choices.Illuminant` and a frame size."""
-    product: object
-    part: object
-    colour: object
-    illuminant: object
+    :class:`~.choices.ColourChoice`, an :class:`~.choices.Illuminant`, a frame size and, for a
+    picked colour on a glTF product, the variant ``base`` it goes over (None: the default)."""
+    product: Any
+    part: Any
+    colour: Any
+    illuminant: Any
     width: int
     height: int
     adapt: bool = True
+    base: str | None = None
 
     @property
     def structure(self) -> tuple:
-        c = self.colour
-        return (self.product.id, c.variant if c.kind == "variant" else None,
-                self.part.id if c.kind == "dye" else None, self.illuminant.key,
-                self.width, self.height)
+        c = self.colour  # the variant on show: the product's, or the one a dye goes over
+        variant = c.variant if c.kind == "variant" else self.base if c.kind == "dye" else None
+        return (self.product.id, variant, self.part.id if c.kind == "dye" else None,
+                self.illuminant.key, self.width, self.height)
 
     @property
     def key(self) -> tuple:
@@ -293,17 +297,28 @@ class PreviewService:
             entry.preview.close()
 
     def _entry(self, request: PreviewRequest) -> _Entry:
-
-        skey = request.structure
+        """The kept preview of the request's structure, or a new one: a glTF product on the
+        product flow's stage, a picked colour on a textured part as the product flow's own
+        texture (:func:`~.pick_view.flow_scene`: one preview per colour, since the texture is
+        the colour), on a part without one as the dye (recoloured in image space)."""
+        cat = self.catalogue
+        textured = request.colour.kind == "dye" and request.product.kind == "gltf" and \
+            pick_applies(cat.scene(request.product.id), request.part)
+        skey = (*request.structure, request.colour.key) if textured else request.structure
         entry = self._previews.get(skey)
         if entry is not None:
             self._previews.move_to_end(skey)
             return entry
-        source = self.catalogue.scene(request.product.id)
-        scene, picked = apply_choice(source, request.product, request.colour, request.part,
-                                     self.catalogue.alpha_dir)
-        sheens = {name: source.materials[name[len(PICKED_PREFIX):]].sheen for name in picked
-                  if name[len(PICKED_PREFIX):] in source.materials}
+        flow = flow_scene(cat, request.product, request.colour, request.part, request.base,
+                          lambda sc, objs, dye: recolour(sc, objs, dye, cat.alpha_dir),
+                          request.width / request.height)
+        if flow is None:  # a scene product: its own scene file is its stage
+            scene, picked = apply_choice(cat.scene(request.product.id), request.product,
+                                         request.colour, request.part, cat.alpha_dir)
+        else:
+            scene, picked = flow.scene, list(flow.dyed)
+        sheens = {name: scene.materials[name[len(PICKED_PREFIX):]].sheen for name in picked
+                  if name[len(PICKED_PREFIX):] in scene.materials}
         scene = scene_under(scene, request.illuminant.spectrum).with_size(request.width,
                                                                              request.height)
         # Both views come from one frame rendered with headroom (adaptation_headroom).

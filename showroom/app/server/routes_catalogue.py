@@ -197,12 +197,18 @@ def _register_preview(app: FastAPI, ctx: ServerContext) -> None:
                       part: str | None = Query(None, max_length=200),
                       width: int = Query(320, ge=32, le=1024),
                       height: int = Query(240, ge=32, le=1024),
-                      adapt: bool = Query(True)):
-
+                      adapt: bool = Query(True),
+                      base: str | None = Query(None, max_length=200)):
+        """The product as picked, under the light, on the product flow's stage; a picked
+        colour on a glTF product's textured part is the product flow's texture over the
+        variant ``base`` (:mod:`.preview_service`)."""
         prod, prt, choice, lights = await run_in_threadpool(
             ctx.resolve, catalogue(request), "query", product, colour, part, [illuminant])
+        if base is not None and base not in prod.variants:
+            raise invalid(("query", "base"), f"the product has no variant {base!r}; variants: "
+                          f"{', '.join(prod.variants) or '(none)'}", base)
         choice = await with_dye(request, "query", choice)
-        req = PreviewRequest(prod, prt, choice, lights[0], width, height, adapt)
+        req = PreviewRequest(prod, prt, choice, lights[0], width, height, adapt, base)
         service = request.app.state.previews
         try:
             fut = service.submit(req)

@@ -31,7 +31,7 @@ from ...colour.spectral import reflectance_to_Lab
 from ...io.gltf.container import declare_extensions, fix_position_bounds, glb_from_file
 from ...io.gltf.export import build_colourways_glb
 from ...io.gltf.write import glb_from_scene
-from ...pipeline.texture import REFERENCE_LIGHT, glb_under
+from ...pipeline.texture import REFERENCE_LIGHT, view_glb
 from .pick_view import pick_applies, pick_glb
 
 __all__ = ["NODE_MODULES", "VENDOR", "PICK_VARIANT", "vendor_dirs", "viewer_available",
@@ -102,12 +102,12 @@ def _plain_glb(product, scene) -> bytes:
 def product_glb(catalogue, product, choice=None, part=None, base: str | None = None,
                 region: int | None = None, light=None) -> tuple[bytes, list[str]]:
     """``(GLB bytes, variant names)`` of ``product`` for the viewer under ``light`` (an
-    :class:`~.choices.Illuminant`; None or D65: the colours as they are), every base colour
-    adapted to it (:func:`~showroom.pipeline.texture.glb_under`)."""
+    :class:`~.choices.Illuminant`; None or D65: the colours as they are), shaded as the
+    physical render shades it and every base colour adapted to the light
+    (:func:`~showroom.pipeline.texture.view_glb`)."""
     data, variants = _product_glb(catalogue, product, choice, part, base, region)
-    if light is not None and light.key != REFERENCE_LIGHT:
-        data = glb_under(data, light.spectrum)
-    return data, variants
+    adapt = light is not None and light.key != REFERENCE_LIGHT
+    return view_glb(data, light.spectrum if adapt else None), variants
 
 
 def _product_glb(catalogue, product, choice=None, part=None, base: str | None = None,
