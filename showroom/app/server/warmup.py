@@ -10,7 +10,9 @@ request, a visitor waited 20–28 s for the first colour.  ``showroom serve`` st
    first recovery imports the colour science),
 2. loads every glTF product of the catalogue as the pick loads it (:func:`~.pick_view.
    pick_setup`: kept in memory for the route) in the file's own colourway, and makes one colour
-   on the first of them (the kernels, the PNG writer and the GLB writer run once),
+   on the first of them (the kernels, the PNG writer and the GLB writer run once); a product
+   whose part has no texture (its colour is its material's factor, as the velvet sofa's) is
+   loaded and one GLB of it made (:func:`~.viewer.product_glb`),
 3. finds the region of every other colourway of each product, which the on-disk cache of
    :mod:`showroom.pipeline.disk_cache` keeps (keyed by the files' content), so a later pick in
    that colourway loads it in a fraction of a second.
@@ -35,8 +37,9 @@ from typing import Any
 from ...errors import ShowroomError
 from ...pipeline.load import load_product
 from ...pipeline.options import ProductOptions
-from .choices import canonical_colour
+from .choices import canonical_colour, parse_colour
 from .pick_view import PICK_REGIONS, part_key, pick_applies, pick_glb, pick_setup
+from .viewer import product_glb
 
 __all__ = ["Warmup", "WARM_COLOURS"]
 
@@ -49,13 +52,15 @@ WARM_COLOURS = ("lab:50,0,0", "lab:50,0,-30", "lab:50,20,0", "lab:50,-20,0")
 
 @dataclass(frozen=True)
 class _Step:
-    """One unit of warming: ``what`` in words; ``product`` and ``base`` (its colourway; None:
-    the file's own) for a product's load; ``keep`` whether the route's own store keeps it."""
+    """One unit of warming: ``what`` in words; ``product``, its ``part`` and ``base`` (its
+    colourway; None: the file's own); ``mode`` ``pick`` (loaded into the pick's own store),
+    ``disk`` (its region found for the on-disk cache only) or ``plain`` (a product the pick
+    does not dress, its colour a material's factor: one GLB made)."""
     what: str
     product: Any = None
     part: Any = None
     base: str | None = None
-    keep: bool = True
+    mode: str = "pick"
 
 
 class Warmup:
@@ -126,7 +131,7 @@ class Warmup:
                 t = time.monotonic()
                 try:
                     self._load(step)
-                    if not made and step.keep:
+                    if not made and step.mode == "pick":
                         self._colour(step)
                         made = True
                 except ShowroomError as exc:
@@ -159,8 +164,8 @@ class Warmup:
                 return
 
     def _plan(self) -> list[_Step]:
-        """Every glTF product whose first part the pick dresses: its own colourway first (all
-        products), then each of its variants."""
+        """Every glTF product: its own colourway first (all products), then each variant of
+        those whose first part the pick dresses."""
         cat = self.catalogue
         first, later = [], []
         for product in cat.products():
@@ -173,20 +178,24 @@ class Warmup:
                 self._failed(f"{product.id}: {type(exc).__name__}: {exc}")
                 continue
             if not pick_applies(scene, part):
+                first.append(_Step(f"{product.id}: a colour", product, part, None, "plain"))
                 continue
-            first.append(_Step(f"{product.id}: region", product, part, None, True))
-            later += [_Step(f"{product.id} ({v}): region", product, part, v, False)
+            first.append(_Step(f"{product.id}: region", product, part, None, "pick"))
+            later += [_Step(f"{product.id} ({v}): region", product, part, v, "disk")
                       for v in product.variants]
         return first + later
 
     def _load(self, step: _Step) -> None:
         cat = self.catalogue
         cache = cat.cache_dir / "product"
-        if step.keep:  # in the route's own store
+        if step.mode == "pick":  # in the route's own store
             pick_setup(step.product, step.part, step.base, cache)
-        else:  # on disk only: the route's store keeps a few, the visitor's
+        elif step.mode == "disk":  # on disk only: the route's store keeps a few, the visitor's
             load_product(step.product.path, cache, ProductOptions(
                 part=part_key(step.part), regions=PICK_REGIONS, variant=step.base))
+        else:  # the GLB writer of a factor colour, and a recovered dye's colour science
+            product_glb(cat, step.product, parse_colour(WARM_COLOURS[0], step.product.variants),
+                        step.part)
 
     def _colour(self, step: _Step) -> None:
         choice = canonical_colour(WARM_COLOURS[0], step.product.variants)

@@ -1,0 +1,310 @@
+"""The web exhibition's waits (docs/server.md): a new colour on the 3-D product, cold and warm,
+and the physical picture on demand, for the knit shoe and the velvet sofa of ../shared/data
+(each skipped when absent).
+
+a. **A new colour on the 3-D view** (``GET /api/products/{id}/model.glb?colour=…``, what the
+   page fetches when a visitor picks a colour): a real ``showroom serve`` process on a free
+   loopback port, serving the product's folder alone (``--gltf DIR``), a fresh data directory.
+   Timed from the moment the process is asked to start:
+
+   * ``listening_s``: ``GET /api/health`` first answers;
+   * ``details_s``: the product's listing and details (``GET /api/products``, ``GET
+     /api/products/{id}``: what the page asks before the 3-D view);
+   * ``first_colour_cold_s``: the first new colour asked the moment the server answers, from
+     that request to the GLB received (the visitor who arrives first; the server's warm-up,
+     :mod:`showroom.app.server.warmup`, may still be under way), and ``first_colour_from_start_s``
+     the same from the process start;
+   * ``ready_s``: the health endpoint's ``warmup`` says ``ready``;
+   * ``first_colour_ready_s``: the first new colour after that;
+   * ``colour_warm_s``: the median of :data:`WARM_COLOURS` further new colours (never asked
+     before: no answer is cached), ``colour_warm_max_s`` their slowest.
+
+   Two starts per product: *cache empty* (``$XDG_CACHE_HOME`` a new folder: no region found
+   before, the first start after installing; the numba kernels' own cache is in the
+   package's ``__pycache__``) and *cache kept* (the same folder again: every later start).
+   ``first_colour_cold_s`` of the record is the cache-kept start's; the cache-empty figures
+   carry the ``empty_`` prefix.  Baselines in the same process: ``health_s`` (the median round
+   trip of ``GET /api/health``, the server's HTTP floor), ``glb_read_s`` (reading the received
+   GLB's bytes back from a file) and ``texture_copy_s`` (a numpy copy of the product's base-colour
+   texture, decoded): ``warm_over_health`` and ``warm_over_texture_copy`` are the ratios.
+b. **The physical picture on demand**: ``physical_first_s``, ``physical_final_s`` and
+   ``physical_floor_dE00`` from :func:`web_physical.measure_physical` (the page's dress job at its
+   96 × 72, time to its first and final physical picture and the final one's noise floor).
+
+The machine these numbers come from is shared with other work unless said otherwise: times are
+upper bounds, the ratios travel better.
+
+Run: .venv/bin/python benchmarks/bench_web.py [--products shoe,sofa] [--no-physical]
+[--no-empty] [--json FILE]; writes benchmarks/results/web.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from common import shared, write_results  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+HOST = "127.0.0.1"
+# name → (folder of ../shared/data, the product's folder under it, its base-colour texture)
+PRODUCTS = {
+    "shoe": ("materials-variants-shoe", "glTF", "diffuseBeach.jpg"),
+    "sofa": ("glam-velvet-sofa", "", None),
+}
+FIRST_COLOUR = "lab:45,25,-30"
+READY_COLOUR = "lab:60,-20,15"
+# further new colours (CIELAB inside sRGB), none asked before in a run
+WARM_COLOURS = ("lab:35,10,-35", "lab:70,5,40", "lab:50,-30,-5", "lab:40,45,20",
+                "lab:65,-10,-25", "lab:55,15,5", "lab:30,-5,10")
+START_TIMEOUT_S = 120.0
+READY_TIMEOUT_S = 900.0
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind((HOST, 0))
+        return s.getsockname()[1]
+
+
+class Server:
+    """``showroom serve`` in a process of its own, its log in a file."""
+
+    def __init__(self, gltf_dir: Path, data: Path, cache_home: Path, log: Path) -> None:
+        self.port = free_port()
+        self.url = f"http://{HOST}:{self.port}"
+        env = dict(os.environ, XDG_CACHE_HOME=str(cache_home))
+        self.log = log
+        self.t0 = time.perf_counter()
+        self._log = log.open("w")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "showroom", "serve", "--host", HOST, "--port", str(self.port),
+             "--data", str(data), "--gltf", str(gltf_dir)],
+            cwd=str(ROOT), env=env, stdout=self._log, stderr=subprocess.STDOUT)
+
+    def since_start(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def wait_listening(self, client) -> float:
+        import httpx
+
+        while self.since_start() < START_TIMEOUT_S:
+            if self.proc.poll() is not None:
+                raise SystemExit(f"the server exited with status {self.proc.returncode}; "
+                                 f"its log: {self.log.read_text()[-2000:]}")
+            try:
+                if client.get(self.url + "/api/health", timeout=2.0).status_code == 200:
+                    return self.since_start()
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.05)
+        raise SystemExit(f"the server did not answer within {START_TIMEOUT_S:.0f} s")
+
+    def wait_ready(self, client) -> dict:
+        while self.since_start() < READY_TIMEOUT_S:
+            warm = client.get(self.url + "/api/health", timeout=30.0).json().get("warmup", {})
+            if warm.get("state") in ("ready", "off"):
+                return warm
+            time.sleep(0.2)
+        raise SystemExit(f"the warm-up did not end within {READY_TIMEOUT_S:.0f} s")
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(20)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._log.close()
+
+
+def _colour(client, url: str, pid: str, part: str, colour: str) -> tuple[float, bytes]:
+    t = time.perf_counter()
+    r = client.get(f"{url}/api/products/{pid}/model.glb",
+                   params={"colour": colour, "part": part}, timeout=600.0)
+    took = time.perf_counter() - t
+    if r.status_code != 200:
+        raise SystemExit(f"model.glb {colour}: {r.status_code} {r.text[:300]}")
+    if "showroom pick" not in json.loads(r.headers.get("X-Showroom-Variants", "[]")):
+        raise SystemExit(f"model.glb {colour}: the picked colour is not in the GLB")
+    return took, r.content
+
+
+def _product(client, url: str) -> tuple[str, str]:
+    items = [p for p in client.get(url + "/api/products", timeout=600.0).json()["products"]
+             if p["kind"] == "gltf"]
+    if len(items) != 1:
+        raise SystemExit(f"expected one glTF product, the server lists {len(items)}")
+    pid = items[0]["id"]
+    return pid, client.get(f"{url}/api/products/{pid}", timeout=600.0).json()["default_part"]
+
+
+def one_start(gltf_dir: Path, cache_home: Path, work: Path, label: str) -> dict:
+    """One server start (module docstring, a): its times and the last GLB received."""
+    import httpx
+
+    server = Server(gltf_dir, work / f"data-{label}", cache_home, work / f"serve-{label}.log")
+    try:
+        with httpx.Client() as client:
+            listening = server.wait_listening(client)
+            t = time.perf_counter()
+            pid, part = _product(client, server.url)
+            details = time.perf_counter() - t
+            cold, _ = _colour(client, server.url, pid, part, FIRST_COLOUR)
+            cold_from_start = server.since_start()
+            warm = server.wait_ready(client)
+            ready = server.since_start()
+            first_ready, _ = _colour(client, server.url, pid, part, READY_COLOUR)
+            warm_times, glb = [], b""
+            for c in WARM_COLOURS:
+                took, glb = _colour(client, server.url, pid, part, c)
+                warm_times.append(took)
+            health = []
+            for _ in range(10):
+                t = time.perf_counter()
+                client.get(server.url + "/api/health", timeout=30.0)
+                health.append(time.perf_counter() - t)
+    finally:
+        server.stop()
+    log = [line for line in server.log.read_text(errors="replace").splitlines()
+           if line.startswith("showroom: warm-up") or "ready for visitors" in line]
+    return {"product_id": pid, "listening_s": listening, "details_s": details,
+            "first_colour_cold_s": cold,
+            "first_colour_from_start_s": cold_from_start, "ready_s": ready,
+            "warmup_s": warm.get("seconds"), "warmup_steps": warm.get("total"),
+            "warmup_failed": warm.get("failed"), "first_colour_ready_s": first_ready,
+            "colour_warm_s": statistics.median(warm_times), "colour_warm_max_s": max(warm_times),
+            "colour_warm_all_s": warm_times, "health_s": statistics.median(health),
+            "glb_bytes": len(glb), "warmup_log": log, "_glb": glb}
+
+
+def baselines(glb: bytes, texture: Path | None, work: Path) -> dict:
+    """The same process's floors: reading the GLB's bytes from a file, copying the decoded
+    texture (numpy)."""
+    f = work / "received.glb"
+    f.write_bytes(glb)
+    out = {"glb_read_s": min(_timed(f.read_bytes) for _ in range(5))}
+    if texture is not None:
+        from showroom.io.images import read_image
+
+        rgb = np.asarray(read_image(texture).rgb)
+        out["texture_copy_s"] = min(_timed(rgb.copy) for _ in range(5))
+        out["texture_pixels"] = int(rgb.shape[0] * rgb.shape[1])
+    return out
+
+
+def _timed(fn) -> float:
+    t = time.perf_counter()
+    fn()
+    return time.perf_counter() - t
+
+
+def measure_colour(name: str, empty: bool) -> dict | None:
+    folder, sub, texture = PRODUCTS[name]
+    src = shared(folder)
+    if src is None:
+        print(f"{name}: skipped (../shared/data/{folder} is absent)")
+        return None
+    gltf_dir = src / sub if sub else src
+    record: dict = {"product": name}
+    with tempfile.TemporaryDirectory(prefix="showroom-bench-web-") as tmp:
+        work = Path(tmp)
+        cache_home = work / "xdg"
+        if empty:
+            first = one_start(gltf_dir, cache_home, work, "empty")
+            first.pop("_glb")
+            record.update({f"empty_{k}": v for k, v in first.items()
+                           if k not in ("product_id", "warmup_failed", "warmup_log")})
+        else:  # the cache as this machine's user has it
+            cache_home = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+        kept = one_start(gltf_dir, cache_home, work, "kept")
+        glb = kept.pop("_glb")
+        record.update(kept)
+        record.update(baselines(glb, gltf_dir / texture if texture else None, work))
+    record["warm_over_health"] = record["colour_warm_s"] / record["health_s"]
+    if "texture_copy_s" in record:
+        record["warm_over_texture_copy"] = record["colour_warm_s"] / record["texture_copy_s"]
+    return record
+
+
+def measure_physical_of(name: str) -> dict:
+    """The physical figures of :mod:`web_physical` (module docstring, b)."""
+    from web_physical import measure_physical
+
+    folder, sub, _ = PRODUCTS[name]
+    src = shared(folder)
+    phys = measure_physical(src / sub if sub else src)
+    return {k: phys[k] for k in phys if k.startswith("physical_") or k in
+            ("final_over_first", "job_done_s", "stop")}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--products", default=",".join(PRODUCTS),
+                    help=f"which of {', '.join(PRODUCTS)} (default all)")
+    ap.add_argument("--no-empty", action="store_true",
+                    help="skip the start with an empty cache (uses this user's cache)")
+    ap.add_argument("--no-physical", action="store_true", help="skip the physical picture")
+    ap.add_argument("--json", help="also write the figures alone to this file")
+    args = ap.parse_args(argv)
+    figures = []
+    for name in [p.strip() for p in args.products.split(",") if p.strip()]:
+        if name not in PRODUCTS:
+            raise SystemExit(f"--products: unknown {name!r}; choose from {', '.join(PRODUCTS)}")
+        rec = measure_colour(name, empty=not args.no_empty)
+        if rec is None:
+            continue
+        if not args.no_physical:
+            rec.update(measure_physical_of(name))
+        figures.append(rec)
+        _print(rec)
+    if not figures:
+        print("no product measured")
+        return 0
+    write_results("web", figures, args.json)
+    return 0
+
+
+def _print(r: dict) -> None:
+    def s(key: str) -> str:
+        v = r.get(key)
+        return "-" if v is None else f"{v:.3f} s" if isinstance(v, float) else str(v)
+
+    print(f"{r['product']} ({r['product_id']}): listening {s('listening_s')}, details "
+          f"{s('details_s')}, first colour "
+          f"cold {s('first_colour_cold_s')} from the request ({s('first_colour_from_start_s')} "
+          f"from start), ready {s('ready_s')}, first colour after ready "
+          f"{s('first_colour_ready_s')}, warm {s('colour_warm_s')} median (max "
+          f"{s('colour_warm_max_s')}); GLB {r['glb_bytes'] / 1e6:.1f} MB")
+    if "empty_first_colour_cold_s" in r:
+        print(f"  cache empty: first colour cold {s('empty_first_colour_cold_s')} from the "
+              f"request ({s('empty_first_colour_from_start_s')} from start), ready "
+              f"{s('empty_ready_s')} ({r.get('empty_warmup_steps')} warm-up steps), warm "
+              f"{s('empty_colour_warm_s')}")
+    print(f"  baselines: health {s('health_s')}, GLB read {s('glb_read_s')}, texture copy "
+          f"{s('texture_copy_s')}; warm colour = {r['warm_over_health']:.0f}x health"
+          + (f", {r['warm_over_texture_copy']:.0f}x texture copy"
+             if "warm_over_texture_copy" in r else ""))
+    for line in r.get("warmup_log", []):
+        print("  " + line)
+    if "physical_first_s" in r:
+        print(f"  physical picture: first {s('physical_first_s')}, final "
+              f"{s('physical_final_s')}, floor {r.get('physical_floor_dE00')} dE00")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
