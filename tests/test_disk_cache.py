@@ -123,3 +123,18 @@ def test_the_code_of_the_region_step():
     assert {"region/combine.py", "region/charts.py", "region/variants.py",
             "texture/ngtdm.py", "synthesis/clustering.py"} <= names
     assert not any(n.startswith(("app/", "render/")) for n in names)
+
+
+def test_a_step_keeps_its_most_recent_entries(tmp_path, cache_home, monkeypatch):
+    monkeypatch.setattr(disk_cache, "KEEP", 3)
+    f = tmp_path / "a.glb"
+    f.write_bytes(b"x")
+    for n in range(5):
+        disk_cache.cached("t", MODULE, [f], {"n": n}, lambda: n)
+        time.sleep(0.01)
+    folder = cache_home / "showroom" / "steps" / "t"
+    assert len(list(folder.glob("*.pickle"))) == 3
+    compute, calls = _counting(4)
+    disk_cache.cached("t", MODULE, [f], {"n": 4}, compute)  # the newest is kept
+    disk_cache.cached("t", MODULE, [f], {"n": 0}, compute)  # the oldest is gone
+    assert len(calls) == 1

@@ -18,7 +18,8 @@ short, written by another Python) is computed again; where the cache cannot be w
 is simply computed each time.  Entries are written atomically (a temporary file renamed into
 place), so concurrent servers and runs share the folder safely; within a process a key is
 computed by one caller while the others wait for its result (a page's first request and the
-server's warm-up, :mod:`showroom.app.server.warmup`).
+server's warm-up, :mod:`showroom.app.server.warmup`).  Each step keeps its :data:`KEEP` most
+recently used entries.
 """
 
 from __future__ import annotations
@@ -30,15 +31,18 @@ import os
 import pickle
 import tempfile
 import threading
+import time
+import zlib
 from pathlib import Path
 from typing import Any, Callable, Iterable
 from urllib.parse import unquote
 
 from ..io.bundled import user_cache_dir
 
-__all__ = ["cached", "cache_dir", "file_digest", "gltf_files", "code_digest", "code_files"]
+__all__ = ["cached", "cache_dir", "file_digest", "gltf_files", "code_digest", "code_files", "KEEP"]
 
-_FORMAT = 1  # of the entries themselves
+_FORMAT = 2  # of the entries themselves: a zlib-compressed pickle
+KEEP = 64  # entries kept per step (the most recently used)
 _LOCK = threading.Lock()
 _DIGESTS: dict[tuple, str] = {}
 _CODE: dict[str, str] = {}
@@ -164,7 +168,9 @@ def cached(step: str, module: str, files: Iterable[Path], params: dict,
 
 
 def _read(entry: Path) -> Any:
-    return pickle.loads(entry.read_bytes())
+    value = pickle.loads(zlib.decompress(entry.read_bytes()))
+    os.utime(entry)  # recently used: kept longest (:func:`_prune`)
+    return value
 
 
 def _write(entry: Path, value: Any) -> None:
@@ -172,9 +178,29 @@ def _write(entry: Path, value: Any) -> None:
     try:
         entry.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=entry.parent, prefix=".", suffix=".part")
-        with os.fdopen(fd, "wb") as f:
-            pickle.dump(value, f, protocol=pickle.HIGHEST_PROTOCOL)
+        with os.fdopen(fd, "wb") as f:  # a region mask packs well: 4 MB -> ~0.1 MB
+            f.write(zlib.compress(pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL), 1))
         os.replace(tmp, entry)
+        _prune(entry.parent)
     except OSError:  # a read-only or full cache: the step runs each time
         if tmp is not None:
             Path(tmp).unlink(missing_ok=True)
+
+
+def _prune(folder: Path) -> None:
+    """The :data:`KEEP` most recently used entries of a step's folder kept, the others and any
+    temporary file older than an hour (a process killed while writing) removed."""
+    now = time.time()
+    entries = []
+    for f in folder.iterdir():
+        try:
+            st = f.stat()
+        except OSError:
+            continue
+        if f.suffix == ".part":
+            if now - st.st_mtime > 3600:
+                f.unlink(missing_ok=True)
+        else:
+            entries.append((st.st_mtime, f))
+    for _, f in sorted(entries, reverse=True)[KEEP:]:
+        f.unlink(missing_ok=True)
