@@ -53,6 +53,7 @@ __all__ = [
     "SRGB8_TO_LINEAR",
     "srgb8_to_linear",
     "texel_lut",
+    "texel_xyz_lut",
     "apply_texel_lut",
     "PREVIEW_NOTE",
     "MEASURED_ERROR",
@@ -163,6 +164,19 @@ def texel_lut(dye, illuminant, observer=PREVIEW_OBSERVER, white=None):
     safe = np.where(dye_albedo > 1e-4, dye_albedo, 1.0)
     out = np.where(dye_albedo > 1e-4, albedo / safe, 0.0)
     return np.maximum(out, 0.0).reshape(_LUT_NODES, _LUT_NODES, _LUT_NODES, 3)
+
+
+def texel_xyz_lut(dye, illuminant, observer=PREVIEW_OBSERVER):
+    """``(17, 17, 17, 3)``: for linear sRGB texels on a grid over [0, 1]³, the XYZ (white
+    ``Y = 1``) of ``dye(λ)·S(λ; texel)`` under ``illuminant``, ``S`` the smooth spectrum Mitsuba
+    upsamples a texel to (as :func:`texel_lut`, without dividing by the dye's own albedo: no
+    channel is lost where the dye reflects almost nothing).  None without Mitsuba."""
+    spectra = _texel_spectra()
+    if spectra is None:
+        return None
+    ill = np.asarray(illuminant(_GRID), dtype=np.float64)
+    d = np.asarray(dye(_GRID), dtype=np.float64) if dye is not None else np.ones_like(_GRID)
+    return XYZ_1nm(spectra * d, ill, observer).reshape(_LUT_NODES, _LUT_NODES, _LUT_NODES, 3)
 
 
 def apply_texel_lut(lut, texels) -> np.ndarray:
