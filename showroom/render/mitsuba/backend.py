@@ -40,10 +40,8 @@ def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_c
     without translating and loading the scene again), in ``extra["more_xyz"]``.  ``halves``: the
     picture's samples taken in two halves with their own seeds (:func:`~showroom.render.mitsuba.
     render.render_xyz`), kept in ``extra["halves"]`` (two XYZ images) and ``extra["half_spp"]``
-    (their sample counts): the render's own noise at the cost of its samples alone.  ``crop``:
-    ``(x, y, width, height)``, only that window of the film is rendered (Mitsuba's film crop: its
-    pixels as in the whole frame, the others not sampled), the XYZ ``(height, width, 3)``.
-    ``session``: a
+    (their sample counts): the render's own noise at the cost of its samples alone.  ``crop``
+    ``(x, y, w, h)``: only that film window (its pixels as in the whole frame).  ``session``: a
     :class:`~showroom.render.mitsuba.session.MitsubaSession` that keeps the loaded scene between
     calls and changes only what differs (a colourway's texture, a light's spectrum), so a grid of
     renders loads and compiles once; ``timings["load"]`` is then the update, and
@@ -63,8 +61,7 @@ def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_c
     t1 = time.perf_counter()
     tr = translate_scene(scene, spp=spp_used, mesh_cache=mesh_cache, observer=observer,
                          alpha_clamp=alpha_clamp)
-    if crop is not None:
-        _crop_film(tr.scene_dict["camera"]["film"], crop, settings.width, settings.height)
+    _crop_film(tr.scene_dict["camera"]["film"], crop, settings.width, settings.height)
     t2 = time.perf_counter()
     if session is None:
         loaded, sensor, how, upsample_s = load_mitsuba_scene(tr.scene_dict, chosen), None, \
@@ -109,7 +106,10 @@ def render_mitsuba(scene, options: RenderOptions = RenderOptions(), /, *, mesh_c
 
 
 def _crop_film(film: dict, crop, width: int, height: int) -> None:
-    """Set the film's crop window ``(x, y, width, height)``, refused outside the frame."""
+    """Set the film's crop window ``(x, y, width, height)`` (None: the whole frame), refused
+    outside the frame: Mitsuba samples only the window's pixels, the XYZ is ``(h, w, 3)``."""
+    if crop is None:
+        return
     x, y, w, h = (int(v) for v in crop)
     if x < 0 or y < 0 or w < 1 or h < 1 or x + w > width or y + h > height:
         raise InputError(f"crop window {x},{y} {w}x{h} lies outside the {width}x{height} film")
