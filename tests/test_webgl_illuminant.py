@@ -16,17 +16,29 @@ import pytest
 from conftest import shared_file
 
 
-def _colour_science_adapted(rgb, illuminant: str = "A") -> np.ndarray:
+def _jakob(rgb):
+    import colour
+
+    cs = colour.RGB_COLOURSPACES["sRGB"]
+    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
+    xyz = colour.RGB_to_XYZ(rgb, cs, apply_cctf_decoding=False)
+    return colour.XYZ_to_sd(xyz, method="Jakob 2019", cmfs=cmfs,
+                            illuminant=colour.SDS_ILLUMINANTS["D65"])
+
+
+def _colour_science_adapted(rgb, illuminant: str = "A", factor=None) -> np.ndarray:
     """A texel's colour under ``illuminant`` as seen adapted to it, in linear sRGB: upsampled by
-    colour-science's own Jakob 2019, integrated at 1 nm with the CIE 1931 2° observer, CAT02 to
+    colour-science's own Jakob 2019 (times the factor's spectrum, upsampled the same way: the
+    physical render's dye × texel), integrated at 1 nm with the CIE 1931 2° observer, CAT02 to
     D65."""
     import colour
 
     cs = colour.RGB_COLOURSPACES["sRGB"]
     cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
-    d65 = colour.SDS_ILLUMINANTS["D65"]
-    xyz = colour.RGB_to_XYZ(rgb, cs, apply_cctf_decoding=False)
-    sd = colour.XYZ_to_sd(xyz, method="Jakob 2019", cmfs=cmfs, illuminant=d65)
+    sd = _jakob(rgb)
+    if factor is not None:
+        f = _jakob(factor).copy().align(sd.shape)
+        sd = sd.copy() * f
     ill = colour.SDS_ILLUMINANTS[illuminant]
     under = colour.sd_to_XYZ(sd, cmfs, ill, method="Integration") / 100
     white = colour.sd_to_XYZ(colour.sd_ones(), cmfs, ill, method="Integration") / 100
@@ -108,8 +120,8 @@ def test_glb_under_A_bakes_the_factor_into_an_adapted_texture(spectral):
     doc, tex = _doc_and_texture(glb_under(src, spectral("A")))
     pbr = doc["materials"][0]["pbrMetallicRoughness"]
     assert pbr["baseColorFactor"] == [1.0, 1.0, 1.0, 1.0]
-    lin = colour.models.eotf_sRGB(np.array([200, 120, 90]) / 255) * [0.8, 0.5, 0.5]
-    want = np.clip(_colour_science_adapted(lin), 0, 1)
+    lin = colour.models.eotf_sRGB(np.array([200, 120, 90]) / 255)
+    want = np.clip(_colour_science_adapted(lin, factor=np.array([0.8, 0.5, 0.5])), 0, 1)
     got = colour.models.eotf_sRGB(tex[0, 0] / 255)  # compared in linear light, as above
     assert np.allclose(got, want, atol=0.012), (got, want)
     plain = doc["materials"][1]

@@ -32,13 +32,20 @@ from ..io.gltf.container import Glb, decode_image, declare_extensions, encode_pn
 from ..io.gltf.product import write_product_glb
 from ..io.images import Image, write_image
 from ..io.png import fast_png
-from ..render.preview.colour import apply_texel_lut, illuminant_rgb, spectrum_XYZ_1nm, texel_lut
+from ..render.mitsuba.sheen import sheen_spectrum
+from ..render.preview.colour import (
+    albedo_rgb,
+    apply_texel_lut,
+    illuminant_rgb,
+    spectrum_XYZ_1nm,
+    texel_xyz_lut,
+)
 from ..texture.engine import recolour_image
 from ..texture.mapping import validate_method
 from .load import shown_texture
 
 __all__ = ["ColourwayTexture", "colourway_texture", "setup_texture", "colourway_glb",
-           "target_XYZ_D65", "REFERENCE_LIGHT", "adapted_linear", "adapt_materials",
+           "target_XYZ_D65", "REFERENCE_LIGHT", "adapted_linear", "factor_spectrum", "adapt_materials",
            "physical_shading", "glb_under", "view_glb"]
 
 # The light a glTF's base colours mean (its linear sRGB, IEC 61966-2-1) and the studio's own.
@@ -116,26 +123,38 @@ def colourway_glb(setup: Any, textures: dict, targets: dict) -> tuple[bytes, lis
         return out.read_bytes(), list(report["variants"])
 
 
-def adapted_linear(linear: Any, spectrum: Any) -> np.ndarray:
+def adapted_linear(linear: Any, spectrum: Any, dye: Any = None) -> np.ndarray:
     """Linear sRGB ``(..., 3)`` texels in [0, 1] (their colour under D65) → the linear sRGB
     they show under ``spectrum`` (a :class:`~showroom.model.spectrum.Spectrum`, white Y = 1)
     as an observer adapted to it sees it (module docstring); unclipped (out of the sRGB gamut
-    a channel leaves [0, 1]).  Without Mitsuba (no spectral upsampling) each texel is
-    multiplied by the light's RGB instead (a von Kries guess in sRGB)."""
+    a channel leaves [0, 1]).  ``dye``: a reflectance the texels multiply, as the physical
+    render multiplies a glTF material's factor (recovered to a spectrum,
+    :func:`factor_spectrum`) and its texture's upsampled texels.  Without Mitsuba (no
+    spectral upsampling) each texel is multiplied by the light's RGB instead (a von Kries
+    guess in sRGB)."""
     lin = np.asarray(linear, dtype=np.float64)
-    white = illuminant_rgb(spectrum)
-    lut = texel_lut(None, spectrum, white=white)
-    under = (apply_texel_lut(lut, lin).astype(np.float64) if lut is not None
-             else np.clip(lin, 0.0, 1.0)) * white  # unadapted, white Y = 1
+    lut = texel_xyz_lut(dye, spectrum)
+    if lut is not None:
+        under = apply_texel_lut(lut, lin).astype(np.float64).reshape(-1, 3)
+    else:  # unadapted, white Y = 1
+        white = illuminant_rgb(spectrum)
+        own = np.ones(3) if dye is None else albedo_rgb(dye, spectrum, white=white)[0]
+        under = linear_srgb_to_XYZ((np.clip(lin, 0.0, 1.0) * own * white).reshape(-1, 3))
     white_XYZ = spectrum_XYZ_1nm(None, spectrum)
-    white_xy = white_XYZ[:2] / white_XYZ.sum()
-    flat = linear_srgb_to_XYZ(under.reshape(-1, 3))
-    return XYZ_to_linear_srgb(flat, white_xy).reshape(lin.shape)
+    return XYZ_to_linear_srgb(under, white_XYZ[:2] / white_XYZ.sum()).reshape(lin.shape)
+
+
+def factor_spectrum(factor: Any) -> Any:
+    """A glTF colour factor (linear sRGB) as the physical render takes it: constant where the
+    channels are equal, else a smooth reflectance recovered from it (Jakob & Hanika 2019,
+    D65), as io/gltf/to_model.py recovers a base colour's dye."""
+    return sheen_spectrum(tuple(float(v) for v in np.asarray(factor, np.float64)[:3]))
 
 
 def _adapted_colour(values: Any, spectrum: Any) -> list[float]:
-    """A colour factor adapted (:func:`adapted_linear`), clipped to [0, 1] as glTF requires."""
-    rgb = np.clip(adapted_linear(np.asarray(values, np.float64)[:3], spectrum), 0.0, 1.0)
+    """A colour factor adapted (:func:`adapted_linear` of white texels in its dye), clipped to
+    [0, 1] as glTF requires."""
+    rgb = np.clip(adapted_linear(np.ones(3), spectrum, factor_spectrum(values)), 0.0, 1.0)
     return [round(float(v), 6) for v in rgb]
 
 
@@ -147,16 +166,15 @@ class _AdaptedTextures:
         self.made: dict[tuple, int] = {}
 
     def texture(self, index: int, factor: Any) -> int:
-        """The index of texture ``index`` × ``factor`` (linear RGB) adapted, as a new texture
-        with the same sampler (alpha kept)."""
+        """The index of texture ``index`` × ``factor`` (linear RGB, its dye) adapted, as a new
+        texture with the same sampler (alpha kept)."""
         key = (index, tuple(float(v) for v in factor[:3]))
         if key not in self.made:
             doc = self.glb.doc
             tex = doc["textures"][index]
             mime, data = self.glb.image_bytes(tex["source"])
             codes, alpha = decode_image(data, mime, f"image {tex['source']}")
-            lin = srgb_decode(codes) * np.asarray(key[1])
-            new = adapted_linear(lin, self.spectrum)
+            new = adapted_linear(srgb_decode(codes), self.spectrum, factor_spectrum(key[1]))
             png, _ = encode_png(np.clip(srgb_encode(np.clip(new, 0.0, 1.0)), 0.0, 1.0), alpha)
             image = self.glb.add_image(png, "image/png", f"{tex.get('name') or index} adapted")
             self.made[key] = self.glb.add_texture(image, tex.get("sampler"))
