@@ -88,6 +88,30 @@ def _decode_table(fmt: str) -> np.ndarray:
     return srgb_decode(_to_float(fmt))
 
 
+# The 8-bit maps made of a texture file that no light or dye changes (normal, metallic-roughness
+# and occlusion maps), by file content, kind and factor: every preview of a product shares them.
+_MAPS: OrderedDict = OrderedDict()
+
+
+def _map_of(kind: str, tex, make) -> np.ndarray:
+    """``make(tex)`` (an 8-bit map), made once per texture file content, ``kind`` and factor;
+    read-only."""
+    path = Path(tex.path)
+    st = path.stat()
+    key = (kind, str(path.resolve()), st.st_size, st.st_mtime_ns, float(tex.factor))
+    with _PIXELS_LOCK:
+        if key in _MAPS:
+            _MAPS.move_to_end(key)
+            return _MAPS[key]
+    data = make(tex)
+    data.flags.writeable = False
+    with _PIXELS_LOCK:
+        _MAPS[key] = data
+        while len(_MAPS) > _PIXELS_KEPT:
+            _MAPS.popitem(last=False)
+    return data
+
+
 def read_texture(tex) -> np.ndarray:
     """A texture's values ``(H, W, C)`` float64 in linear light (grey maps have C = 1): the
     file's values as float (OpenImageIO's conversion), sRGB-decoded where the texture is
@@ -117,6 +141,26 @@ def map_texels(lut, texels: np.ndarray) -> np.ndarray:
     sample = flat[rng.choice(len(flat), _TEXEL_SAMPLE, replace=False)]
     m, *_ = np.linalg.lstsq(sample, apply_texel_lut(lut, sample), rcond=None)
     return np.maximum(flat @ m, 0.0).reshape(np.shape(texels))
+
+
+def _data_map(tex) -> np.ndarray:
+    """A linear data map's texels as 8-bit RGB (a grey map repeated)."""
+    v = read_texture(tex)
+    v = np.repeat(v[..., :1], 3, axis=-1) if v.shape[-1] < 3 else v[..., :3]
+    return np.rint(np.clip(v, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def _normal_map(tex) -> np.ndarray:
+    """A tangent-space normal map as 8-bit RGB, its strength (glTF normalTexture.scale: x and y
+    scaled, renormalised) baked in."""
+    v = read_texture(replace(tex, encoding="linear"))
+    if v.shape[-1] != 3:
+        raise InputError("a normal map needs three channels", tex.path)
+    n = v * 2.0 - 1.0
+    if tex.factor != 1.0:
+        n[..., :2] *= tex.factor
+        n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
+    return np.rint(np.clip((n + 1.0) * 0.5, 0, 1) * 255.0).astype(np.uint8)
 
 
 def _resample(image: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
@@ -221,27 +265,27 @@ class PreviewMaterials:
             self.notes.append(f"material {m.name!r}: the normal map takes the base texture's "
                               "placement (pyrender has one set of texture coordinates)")
         shape = max((l[2].shape[:2] for l in layers), key=lambda s: s[0] * s[1])
-        linear = np.ones(shape + (3,))
+        linear = None
         for _, _, values in layers:
-            linear = linear * _resample(values, shape)
+            v = np.broadcast_to(_resample(values, shape), shape + (3,))
+            linear = np.array(v, np.float64) if linear is None else linear * v
         scale = float(linear.max())
         if not scale > 0:
             scale = 1.0
         self._texture_means[m.name] = linear.reshape(-1, 3).mean(axis=0)
-        v = linear / scale
+        v = np.divide(linear, scale, out=linear)  # in place: the same numbers, no copies
         if self.colour != "exact":  # pyrender's shader decodes base-colour textures as sRGB
             v = srgb_encode(v)
-        data = np.rint(np.clip(v, 0.0, 1.0) * 255.0).astype(np.uint8)
+        np.clip(v, 0.0, 1.0, out=v)
+        v *= 255.0
+        data = np.rint(v, out=v).astype(np.uint8)
         return pr.Texture(source=data, source_channels="RGB"), scale, uv
 
     def _data_texture(self, tex):
         """A linear data map (metallic-roughness, occlusion) as an 8-bit pyrender texture."""
         if tex is None:
             return None
-        v = read_texture(tex)
-        v = np.repeat(v[..., :1], 3, axis=-1) if v.shape[-1] < 3 else v[..., :3]
-        data = np.rint(np.clip(v, 0.0, 1.0) * 255.0).astype(np.uint8)
-        return self._pr.Texture(source=data, source_channels="RGB")
+        return self._pr.Texture(source=_map_of("data", tex, _data_map), source_channels="RGB")
 
     def _uniforms(self, m, uv_base) -> dict:
         """The exact mode's per-material uniforms: texture placements, occlusion, sheen."""
@@ -292,15 +336,8 @@ class PreviewMaterials:
     def _normal_texture(self, m):
         if m.normal is None:
             return None
-        v = read_texture(replace(m.normal, encoding="linear"))
-        if v.shape[-1] != 3:
-            raise InputError("a normal map needs three channels", m.normal.path)
-        n = v * 2.0 - 1.0
-        if m.normal.factor != 1.0:  # glTF normalTexture.scale: x and y scaled, renormalised
-            n[..., :2] *= m.normal.factor
-            n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
-        data = np.rint(np.clip((n + 1.0) * 0.5, 0, 1) * 255.0).astype(np.uint8)
-        return self._pr.Texture(source=data, source_channels="RGB")
+        return self._pr.Texture(source=_map_of("normal", m.normal, _normal_map),
+                                source_channels="RGB")
 
     def _mesh(self, obj, state: MaterialState, colour0=None):
         pr = self._pr
