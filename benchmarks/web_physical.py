@@ -23,6 +23,7 @@ figures; ``benchmarks/bench_web.py`` imports :func:`measure_physical` for
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 import time
@@ -76,7 +77,9 @@ def measure_physical(product_dir_or_id, size=(96, 72), *, job: str = "dress", sp
     that has been up a while); ``keep`` a folder to copy the first and final pictures into.
     Returns ``{"product", "job", "size", "physical_first_s", "physical_final_s",
     "physical_floor_dE00", "physical_pixel_floor_dE00", "physical_spp", "physical_passes",
-    "stop", "final_over_first", "job_done_s"}``."""
+    "stop", "final_over_first", "job_done_s", "worker_first_s", "stages_s", "pictures"}``
+    (``worker_first_s`` and ``stages_s`` the worker's own: seconds from its start to the first
+    picture, and the work before it; ``pictures`` each picture the page was shown, when)."""
     from fastapi.testclient import TestClient
 
     from showroom.app.server import create_app
@@ -115,6 +118,7 @@ def measure_physical(product_dir_or_id, size=(96, 72), *, job: str = "dress", sp
             first = final = done = None
             info: dict = {}
             seen: list = []
+            pictures: list = []
             while time.perf_counter() - t0 < timeout_s:
                 st = client.get(f"/api/jobs/{job_id}").json()
                 now = time.perf_counter() - t0
@@ -124,6 +128,9 @@ def measure_physical(product_dir_or_id, size=(96, 72), *, job: str = "dress", sp
                         first = now
                     if phys["image"] not in seen:
                         seen.append(phys["image"])
+                        pictures.append({"image": phys["image"], "seen_s": round(now, 2),
+                                         "passes": phys["passes"], "spp": phys["spp"],
+                                         "floor_dE00": phys["floor_dE00"]})
                     if phys["final"] and final is None:
                         final, info = now, phys
                 if st["state"] in ("done", "failed", "cancelled"):
@@ -145,7 +152,8 @@ def measure_physical(product_dir_or_id, size=(96, 72), *, job: str = "dress", sp
             "physical_floor_dE00": info.get("floor_dE00"),
             "physical_pixel_floor_dE00": info.get("pixel_floor_dE00"),
             "physical_spp": info.get("spp"), "physical_passes": info.get("passes"),
-            "stop": info.get("stop"),
+            "stop": info.get("stop"), "worker_first_s": info.get("first_s"),
+            "stages_s": info.get("stages_s"), "pictures": pictures,
             "final_over_first": None if not (first and final) else round(final / first, 2),
             "job_done_s": None if done is None else round(done, 2)}
 
@@ -156,20 +164,26 @@ def main(argv=None) -> int:
     ap.add_argument("--job", choices=("dress", "room"), default="dress")
     ap.add_argument("--spp", type=int, default=8)
     ap.add_argument("--keep", help="a folder for the pictures the page was shown")
+    ap.add_argument("--product", choices=(*PRODUCTS, "all"), default="all")
     args = ap.parse_args(argv)
     w, h = (int(v) for v in args.size.lower().split("x"))
     for name, folder in PRODUCTS.items():
+        if args.product not in ("all", name):
+            continue
         src = shared(folder)
         if src is None:
             print(f"{name}: skipped (../shared/data/{folder} is absent)")
             continue
         keep = None if args.keep is None else Path(args.keep) / name
         f = measure_physical(src, (w, h), job=args.job, spp=args.spp, keep=keep)
+        if keep is not None:
+            (keep / "figures.json").write_text(json.dumps(f, indent=1))
         print(f"{name} ({f['job']}, {w} × {h}): first picture {f['physical_first_s']} s, final "
               f"{f['physical_final_s']} s ({f['physical_passes']} passes, {f['physical_spp']} "
               f"spp, {f['stop']}; {f['final_over_first']}× the first), floor "
               f"{f['physical_floor_dE00']} ΔE00 of region means (per pixel "
-              f"{f['physical_pixel_floor_dE00']}); job done {f['job_done_s']} s")
+              f"{f['physical_pixel_floor_dE00']}); job done {f['job_done_s']} s; in the worker: "
+              f"first picture {f['worker_first_s']} s after its start, {f['stages_s']}")
     return 0
 
 

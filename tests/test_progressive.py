@@ -247,3 +247,52 @@ def test_the_fitted_interior_renders_the_product_in_view(llvm, tmp_path):
     assert 0.1 < cov.mean() < 0.8
     cols = np.flatnonzero(cov.max(0) > 0)
     assert cols.min() > 0 and cols.max() < 31  # not cut at the frame's sides
+
+
+# --- the room job through the server ---------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_the_room_job_shows_its_picture_while_it_refines(tmp_path):
+    import time
+
+    from fastapi.testclient import TestClient
+
+    from showroom.app.server import create_app
+    from showroom.app.server.options import ServerOptions
+
+    chair = shared_file("sheen-chair")
+    app = create_app(tmp_path / "data", ServerOptions(gltf_dirs=(chair,), max_running=1,
+                                                      warm_workers=True, recovery_workers=0))
+    with TestClient(app) as client:
+        rooms = client.get("/api/rooms").json()["rooms"]
+        assert "scene-room" in {r["id"] for r in rooms}
+        r = client.post("/api/room/jobs", json={
+            "room": "scene-room", "items": [{"product": "gltf-sheenchair"}],
+            "illuminants": ["D65", "A"], "width": 32, "height": 24, "spp": 4})
+        assert r.status_code == 202, r.text
+        job_id = r.json()["id"]
+        seen = []
+        deadline = time.monotonic() + 600
+        while time.monotonic() < deadline:
+            st = client.get(f"/api/jobs/{job_id}").json()
+            p = st.get("physical")
+            if p and (not seen or seen[-1]["image"] != p["image"]):
+                seen.append(p)
+            if st["state"] not in ("queued", "running"):
+                break
+            time.sleep(0.05)
+        assert st["state"] == "done", st
+        assert seen and seen[-1]["final"], seen
+        assert [p["passes"] for p in seen] == sorted(p["passes"] for p in seen)
+        picture = client.get(f"/api/jobs/{job_id}/{seen[-1]['image']}")
+        assert picture.status_code == 200 and picture.content[:4] == b"\x89PNG"
+        assert client.get(f"/api/jobs/{job_id}/physical/pass-999.png").status_code == 404
+        assert client.get(f"/api/jobs/{job_id}/physical/..%2Fstate.json").status_code in (404, 422)
+        res = st["result"]
+        # Both lights rendered with the first light's passes; the floor over the chair.
+        assert res["render"]["passes"] == seen[-1]["passes"]
+        assert res["render"]["spp"] == seen[-1]["spp"]
+        assert set(res["physical"]["regions"]) == {"SheenChair"}
+        assert res["request"]["placements"][0]["objects"]
+        assert res["display"]["exposure"] > 0

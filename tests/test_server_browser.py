@@ -329,6 +329,20 @@ def test_dress_the_chair_with_a_photo_end_to_end(server, browser, tmp_path):
     }""")
     assert (stats["w"], stats["h"]) == (48, 36)
     assert stats["greener"] > 0.05, stats
+    # The physical picture came first, refined pass by pass, before the contact sheet.
+    physical = page.evaluate("""async () => {
+      const img = document.querySelector("#dress-physical img");
+      await img.decode();
+      return {stamps: window.showroomPhysical, w: img.naturalWidth,
+              final: document.getElementById("dress-physical").dataset.final || null,
+              caption: document.querySelector("#dress-physical figcaption").textContent,
+              dressedMs: window.showroomDress.firstPreviewMs};
+    }""")
+    assert physical["w"] == 48 and physical["final"] == "true", physical
+    shown = physical["stamps"]["shown"]
+    assert len(shown) >= 2 and shown[-1]["spp"] > shown[0]["spp"], shown
+    assert physical["stamps"]["finalMs"] < physical["dressedMs"], physical
+    assert "ΔE00" in physical["caption"] and "no denoiser" in page.inner_text("#dress-physical")
     assert page.locator("#dress-errors tbody tr").count() >= 1
     assert "preview" in page.inner_text("#dress-errors")
     assert page.get_attribute("#contact-sheet", "href").endswith("/product/index.html")

@@ -128,6 +128,7 @@ class ProgressivePicture:
     t0: float = field(default_factory=time.perf_counter)  # the job's start
     history: list = field(default_factory=list)
     first_s: float | None = None
+    stages: dict = field(default_factory=dict)  # seconds of the work before the first picture
 
     def __post_init__(self) -> None:
         (self.folder / _FOLDER).mkdir(parents=True, exist_ok=True)
@@ -154,6 +155,7 @@ class ProgressivePicture:
                   "floor_dE00": None if floor is None else floor["floor_dE00"],
                   "pixel_floor_dE00": None if floor is None else floor["pixel_floor_dE00"],
                   "regions": None if floor is None else floor["regions"],
+                  "stages_s": {k: round(v, 3) for k, v in self.stages.items()},
                   "history": self.history}
         tmp = self.folder / f".{PHYSICAL_FILE}.{os.getpid()}.tmp"
         tmp.write_text(json.dumps(record))
@@ -187,11 +189,14 @@ def refine(scene, passes: Passes, *, regions_of, picture_of, rule: Refine, progr
         if k == 0:  # the first picture at once, then what the floor is measured over
             first = acc.mean()
             picture = picture_of(first, light.white_xy)
-            if picture is not None:
-                picture.show(acc, None, final=False)
             t_regions = time.perf_counter()
+            if picture is not None:
+                picture.stages["first_pass"] = float(result.timings.get("total", 0.0))
+                picture.stages["first_pass_compile"] = float(result.timings.get("compile", 0.0))
+                picture.show(acc, None, final=False)
             regions = regions_of(first)
-            log.info("regions of the floor: %.2f s", time.perf_counter() - t_regions)
+            if picture is not None:
+                picture.stages["regions"] = time.perf_counter() - t_regions
             t_first = time.perf_counter()
             continue
         halves = acc.halves()
@@ -228,12 +233,16 @@ def _dress_picture(folder: Path, payload: dict, progress, t0: float) -> dict:
                              spp=int(payload["spp"]), seed=int(payload.get("seed", 0)),
                              assets=payload.get("assets"))
     progress(0.01, "physical picture: loading the product")
+    stages = {"worker_start": time.perf_counter() - t0}
     setup = load_product(payload["product"], Path(payload["assets"]), options, aspect=w / h)
+    stages["load"] = time.perf_counter() - t0 - stages["worker_start"]
     ills = checked_illuminants(payload["illuminants"])
     name, colour = next(iter(payload["colourways"].items()))
     progress(0.03, f"physical picture: recolouring {name}")
+    t_recolour = time.perf_counter()
     textures = recolour_textures(setup, parse_colourways({name: colour}),
                                  validate_method(None).name, folder / _FOLDER / "textures")
+    stages["recolour"] = time.perf_counter() - t_recolour
     info = textures[name]
     scene = scene_under(scene_for(setup, info.get("_path"), name, info.get("_variant"), info),
                         ills[0]).with_render(width=w, height=h, seed=int(payload.get("seed", 0)))
@@ -248,7 +257,8 @@ def _dress_picture(folder: Path, payload: dict, progress, t0: float) -> dict:
         return out
 
     def picture_of(_first, white_xy):
-        return ProgressivePicture(folder, f"{name} under {ills[0]}", tuple(white_xy), t0=t0)
+        return ProgressivePicture(folder, f"{name} under {ills[0]}", tuple(white_xy), t0=t0,
+                                  stages=stages)
 
     rule = Refine(min_spp=max(int(payload["spp"]), 16), budget_s=float(
         payload.get("budget_s", 30.0)))
@@ -281,6 +291,20 @@ def run_progressive_dress_job(job_dir: str, payload: dict) -> dict:
 # --- the room job ---------------------------------------------------------------------------------
 
 
+def _exposure(first, state: dict, regions_of) -> float:
+    """The display exposure of :func:`~.worker.run_render_job` without one given: the 99.5th
+    percentile of Y over the placed products to white."""
+    if "regions" not in state:
+        state["regions"] = regions_of(first)
+    mask = np.zeros(first.shape[:2], bool)
+    for m in state["regions"].values():
+        mask |= m
+    y = first[..., 1][mask] if mask.any() else first[..., 1].ravel()
+    y = y[np.isfinite(y)]
+    top = float(np.percentile(y, 99.5)) if y.size else 1.0
+    return float(np.clip(1.0 / top, 0.05, 50.0)) if top > 0 else 1.0
+
+
 def run_progressive_room_job(job_dir: str, payload: dict) -> dict:
     """The room job: :func:`~.worker.run_render_job` with each light's render made
     progressively; the first light's pictures are shown as they come, every further light gets
@@ -304,15 +328,7 @@ def run_progressive_room_job(job_dir: str, payload: dict) -> dict:
                 return out or {"frame": np.ones((h, w), bool)}
 
             def picture_of(first, _white):
-                if "regions" not in state:
-                    state["regions"] = regions_of(first)
-                mask = np.zeros((h, w), bool)
-                for m in state["regions"].values():
-                    mask |= m
-                y = first[..., 1][mask] if mask.any() else first[..., 1].ravel()
-                y = y[np.isfinite(y)]
-                top = float(np.percentile(y, 99.5)) if y.size else 1.0
-                exposure = float(np.clip(1.0 / top, 0.05, 50.0)) if top > 0 else 1.0
+                exposure = payload_.get("exposure") or _exposure(first, state, regions_of)
                 xyz = light_white_XYZ(illuminant.spectrum)
                 white = (float(xyz[0] / xyz.sum()), float(xyz[1] / xyz.sum()))
                 return ProgressivePicture(folder, f"the room under {illuminant.label}", white,

@@ -36,7 +36,7 @@ __all__ = ["Slot", "ROOM_SLOTS", "MAX_ROOM_PRODUCTS", "INTERIOR", "room_slots", 
 
 MAX_ROOM_PRODUCTS = 3
 # The scene name of the fitted interior (showroom/scenes/room.toml).
-INTERIOR = "room"
+INTERIOR = "fitted room"
 # The fitted interior's camera: a vertical field of view, seen from this far to the right and
 # above the products' centre (degrees), the bounding sphere filling this share of the smaller
 # field of view; the room at least this large (metres) and this far beyond the products and the

@@ -10,6 +10,8 @@ from fastapi.responses import FileResponse
 from starlette.concurrency import run_in_threadpool
 
 from ...errors import InputError
+from ...io.spectrum_syntax import scene_under
+from ...validate.scene_white import scene_light
 from .api_common import STATIC_DIR, ServerContext, catalogue, invalid, with_dye
 from .api_models import RoomRequest
 from .catalogue import apply_choice
@@ -105,7 +107,11 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
                             "placements": placements,
                             "items": [{**it.model_dump(), "colour_choice": c.describe()}
                                       for it, (_, _, c) in zip(body.items, chosen)]}
+            # The display's exposure: a white diffuser at the camera's target (the products)
+            # shows as white, whatever the products' own lightness.
+            white_Y = scene_light(scene_under(scene, lights[0].spectrum)).white_Y
             return {"scene": scene, "illuminants": lights, "objects": tuple(names),
+                    "exposure": 1.0 / white_Y if white_Y > 0 else None,
                     "width": body.width, "height": body.height, "spp": body.spp,
                     "seed": body.seed, "tolerance": body.tolerance,
                     "mesh_cache": str(ctx.dirs["cache"] / "meshes"), "dye_spectrum": None,
