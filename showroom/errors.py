@@ -9,7 +9,8 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Iterable, Mapping
 
-__all__ = ["ShowroomError", "InputError", "OutputError", "fold_name", "validate_choice"]
+__all__ = ["ShowroomError", "InputError", "OutputError", "printable", "fold_name",
+           "validate_choice"]
 
 
 class ShowroomError(ValueError):
@@ -21,7 +22,7 @@ class ShowroomError(ValueError):
         self.message = message
 
     def __str__(self) -> str:
-        return f"{self.path}: {self.message}" if self.path else self.message
+        return printable(f"{self.path}: {self.message}" if self.path else self.message)
 
     def with_path(self, path: object) -> "ShowroomError":
         """The same error attributed to ``path`` unless it already names one."""
@@ -37,6 +38,16 @@ class InputError(ShowroomError):
 class OutputError(ShowroomError):
     """An output that could not be written (no space left, a file-size limit): one line naming
     the output, after the partial files are removed."""
+
+
+def printable(text: str) -> str:
+    """``text`` with what UTF-8 cannot hold escaped: the bytes of a file name in another encoding
+    (PEP 383's surrogateescape, U+DC80–U+DCFF) as ``\\xNN``, any other lone surrogate as
+    ``\\uNNNN``; so an error naming such a file prints as one line instead of failing to."""
+    if not any("\ud800" <= c <= "\udfff" for c in text):
+        return text
+    return "".join(f"\\x{ord(c) - 0xDC00:02x}" if "\udc80" <= c <= "\udcff" else
+                   f"\\u{ord(c):04x}" if "\ud800" <= c <= "\udfff" else c for c in text)
 
 
 def fold_name(text: object) -> str:

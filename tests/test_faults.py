@@ -13,7 +13,7 @@ UTF-8 is ``os.fsencode`` bytes.
 | SHOWROOM_MAX_PIXELS=abc                      | one line naming the variable                   |
 | upload: a 9000 x 9000 photo / mask header    | 422 "9000 × 9000 pixels" before any decode     |
 | lone surrogate in /api/jobs, dress, room     | 422 naming the field, never 500                |
-| non-UTF-8 name: analyse, compare, mask, regions | exit 2, one line, the name with \\xe9, no trace |
+| non-UTF-8 name: analyse, compare, mask, regions, recolour, separate, transfer, illuminant apply, export, product (GLB, --photo) | exit 2, one line, the name with \\xe9, no trace; nothing written |
 | non-UTF-8 output name                        | refused before any work                        |
 | glTF image data: URI of garbage              | error names the glTF; nothing left in the cache|
 | the same, for the product's regions          | the error names the glTF, not a temporary file |
@@ -193,6 +193,13 @@ NAME_CASES = {  # command line (IN: the non-UTF-8 input, OK: a good image, OUT: 
     "analyse --mask": ["analyse", "OK", "--mask", "IN"],
     "recolour -o": ["recolour", "OK", "--target", "lab:50,0,0", "-o", "OUT"],
     "regions": ["regions", "GLB", "-o", "DIR"],  # was a traceback from matplotlib's title
+    "recolour": ["recolour", "IN", "--target", "lab:50,0,0", "-o", "GOOD_OUT"],
+    "separate": ["separate", "IN"],
+    "transfer": ["transfer", "IN", "--body", "lab:50,0,0", "-o", "GOOD_OUT"],
+    "illuminant apply": ["illuminant", "apply", "JSON", "IN", "-o", "GOOD_OUT"],
+    "export": ["export", "GLB", "--colourways", "TOML", "-o", "DIR"],
+    "product": ["product", "GLB", "-o", "DIR", "-c", "navy=lab:25,2,-25"],
+    "product --photo": ["product", "cushion", "--photo", "IN", "-o", "DIR", "-c", "a=lab:50,0,0"],
 }
 
 
@@ -207,15 +214,19 @@ def test_a_file_name_that_is_not_utf8_gives_one_line(case, tmp_path, capsys):
     out = _bytes_name(tmp_path, b"out\xe9.png")
     glb = _bytes_name(tmp_path, b"p\xe9.glb")
     glb.write_bytes((ROOT / "showroom" / "scenes" / "README.md").read_bytes())
+    (tmp_path / "t.json").write_text("{}")
+    (tmp_path / "c.toml").write_text('[[colourways]]\nname = "a"\n')
     names = {"IN": str(bad), "OK": str(ok), "OUT": str(out), "GLB": str(glb),
-             "DIR": str(tmp_path / "regions")}
+             "DIR": str(tmp_path / "regions"), "GOOD_OUT": str(tmp_path / "good.png"),
+             "JSON": str(tmp_path / "t.json"), "TOML": str(tmp_path / "c.toml")}
     argv = [names.get(a, a) for a in NAME_CASES[case]]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     shown = next(s for k, s in (("OUT", "out\\xe9.png"), ("GLB", "p\\xe9.glb"),
                                 ("IN", "caf\\xe9.png")) if k in NAME_CASES[case])
     assert len(err) == 1 and shown in err[0] and "not valid UTF-8" in err[0], err
-    assert not out.exists()
+    assert not out.exists() and not (tmp_path / "good.png").exists()
+    assert not (tmp_path / "regions").exists()
 
 
 @pytest.mark.skipif(sys.platform == "darwin", reason="macOS file names are UTF-8 by force")

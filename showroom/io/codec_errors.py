@@ -22,7 +22,7 @@ import tempfile
 import threading
 from typing import Iterator
 
-from ..errors import InputError
+from ..errors import InputError, printable
 
 __all__ = ["oiio_module", "drain_oiio_error", "codec_reason", "oiio_message", "quiet_codecs",
            "open_image", "oiio_name", "max_pixels", "shown_name", "MAX_PIXELS_ENV", "DEFAULT_MAX_PIXELS"]
@@ -56,8 +56,9 @@ def max_pixels() -> int:
 
 
 def shown_name(path: object) -> str:
-    """A file name as it can be printed: bytes that are not UTF-8 as ``\\xe9`` escapes."""
-    return os.fsencode(os.fspath(path)).decode("utf-8", errors="backslashreplace")
+    """A file name as it can be printed: bytes that are not UTF-8 as ``\\xe9`` escapes
+    (:func:`showroom.errors.printable`)."""
+    return printable(os.fsdecode(os.fspath(path)))
 
 
 def oiio_name(path: object, *, label: str | None = None) -> str:
