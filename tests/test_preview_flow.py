@@ -35,7 +35,7 @@ def test_the_previews_picked_texture_is_the_product_flows(tmp_path):
     prod = cat.get("gltf-materialsvariantsshoe")
     part = cat.part(prod.id, None)
     flow = flow_scene(cat, prod, parse_colour(SAGE, prod.variants), part, "beach")
-    assert flow is not None and flow.dyed == ()
+    assert flow.dyed == ()
     textured = {flow.scene.material_of(flow.scene.object(o)).base_colour.path
                 for o in flow.objects}
     assert len(textured) == 1
@@ -49,7 +49,6 @@ def test_the_previews_picked_texture_is_the_product_flows(tmp_path):
 
 @pytest.mark.slow
 def test_a_factor_only_velvet_takes_the_dye(tmp_path):
-    from showroom.app.server.catalogue import recolour
     from showroom.app.server.choices import parse_colour
     from showroom.app.server.pick_view import flow_scene
 
@@ -58,9 +57,8 @@ def test_a_factor_only_velvet_takes_the_dye(tmp_path):
     prod = cat.get("gltf-glamvelvetsofa")
     part = cat.part(prod.id, None)
     choice = parse_colour("colorchecker:dark skin", prod.variants)
-    flow = flow_scene(cat, prod, choice, part, None,
-                      lambda sc, objs, dye: recolour(sc, objs, dye, cat.alpha_dir))
-    assert flow is not None and flow.dyed
+    flow = flow_scene(cat, prod, choice, part)
+    assert flow.dyed
     for name in flow.dyed:
         assert flow.scene.materials[name].dye is choice.dye
 

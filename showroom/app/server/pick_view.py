@@ -14,7 +14,7 @@ physical jobs): a glTF product on the product flow's studio stage
 (:func:`~showroom.pipeline.studio.studio_stage`, as ``showroom product`` renders it) in the
 variant on show, a picked colour on a textured part as that texture
 (:func:`~showroom.pipeline.colourways.scene_for`), on a part whose colour is a factor only (the
-sofa's velvet) as the picked dye itself.
+sofa's velvet) as the picked dye itself; a scene product in its own scene.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from ...pipeline.load import load_product
 from ...pipeline.options import ProductOptions
 from ...pipeline.studio import studio_scene
 from ...pipeline.texture import colourway_glb, setup_texture, target_XYZ_D65
+from .catalogue import apply_choice, recolour
 
 __all__ = ["PICK_REGIONS", "pick_applies", "pick_setup", "pick_target", "pick_texture", "pick_glb",
            "FlowScene", "flow_scene"]
@@ -127,16 +128,17 @@ class FlowScene:
 
 
 def flow_scene(catalogue: Any, product: Any, choice: Any, part: Any, base: str | None = None,
-               recolour: Any = None, aspect: float = 4 / 3) -> FlowScene | None:
-    """A glTF catalogue product as the visitor picked it (module docstring) on the product
-    flow's stage; None for a scene product (its own scene file is its stage).  ``choice`` a
-    :class:`~.choices.ColourChoice` (its dye recovered), ``base`` the variant a picked colour
-    goes over (None: the file's default); ``recolour`` ``(scene, objects, dye) → (scene,
-    materials)`` puts a dye on a part without a texture (the catalogue's own
-    :func:`~.catalogue.recolour`); ``aspect`` the pictures' width / height (the stage's
-    camera frames the product for it; a picked texture's stage is the kept setup's, 4:3)."""
+               aspect: float = 4 / 3) -> FlowScene:
+    """A catalogue product as the visitor picked it (module docstring): a glTF product on the
+    product flow's stage, a scene product in its own scene (its file is its stage,
+    :func:`~.catalogue.apply_choice`).  ``choice`` a :class:`~.choices.ColourChoice` (its dye
+    recovered), ``base`` the variant a picked colour goes over (None: the file's default),
+    ``aspect`` the pictures' width / height (the stage's camera frames the product for it; a
+    picked texture's stage is the kept setup's, 4:3)."""
     if product.kind != "gltf":
-        return None
+        scene, dyed = apply_choice(catalogue.scene(product.id), product, choice, part,
+                                   catalogue.alpha_dir)
+        return FlowScene(scene, tuple(part.objects) if part is not None else (), tuple(dyed))
     path = Path(product.path)
     if choice.kind == "dye" and pick_applies(catalogue.scene(product.id), part):
         setup = pick_setup(product, part, base, catalogue.cache_dir / "product")
@@ -153,7 +155,7 @@ def flow_scene(catalogue: Any, product: Any, choice: Any, part: Any, base: str |
     if variant is not None:
         scene = scene.with_gltf_variant(name, variant)
     objects = tuple(part.objects) if part is not None else ()
-    if choice.kind == "dye" and recolour is not None:
-        scene, dyed = recolour(scene, list(objects), choice.dye)
+    if choice.kind == "dye":  # a part without a texture of its own: the dye is its colour
+        scene, dyed = recolour(scene, list(objects), choice.dye, catalogue.alpha_dir)
         return FlowScene(scene, objects, tuple(dyed))
     return FlowScene(scene, objects)

@@ -41,7 +41,7 @@ from ...io.spectrum_syntax import scene_under
 from ...render.preview import Preview, preview_available
 from ...render.preview.colour import PREVIEW_NOTE, srgb8_to_linear
 from ...render.preview.update import encode_pixels
-from .catalogue import PICKED_PREFIX, apply_choice, recolour
+from .catalogue import PICKED_PREFIX
 from .metamerism import light_white_XYZ
 from .pick_view import flow_scene, pick_applies
 
@@ -310,13 +310,8 @@ class PreviewService:
             self._previews.move_to_end(skey)
             return entry
         flow = flow_scene(cat, request.product, request.colour, request.part, request.base,
-                          lambda sc, objs, dye: recolour(sc, objs, dye, cat.alpha_dir),
                           request.width / request.height)
-        if flow is None:  # a scene product: its own scene file is its stage
-            scene, picked = apply_choice(cat.scene(request.product.id), request.product,
-                                         request.colour, request.part, cat.alpha_dir)
-        else:
-            scene, picked = flow.scene, list(flow.dyed)
+        scene, picked = flow.scene, list(flow.dyed)
         sheens = {name: scene.materials[name[len(PICKED_PREFIX):]].sheen for name in picked
                   if name[len(PICKED_PREFIX):] in scene.materials}
         scene = scene_under(scene, request.illuminant.spectrum).with_size(request.width,
