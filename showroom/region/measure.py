@@ -87,14 +87,20 @@ def region_change(original: np.ndarray, recoloured: np.ndarray, mask: np.ndarray
     if a.shape != b.shape or a.shape[:2] != m.shape:
         raise ValueError(f"original {a.shape}, recoloured {b.shape} and mask {m.shape} differ")
     sel = np.ones(m.shape, bool) if used is None else np.asarray(used, bool)
-    lab_a = srgb_to_Lab(a[sel])
-    de = np.asarray(delta_E(lab_a, srgb_to_Lab(b[sel]), "CIE 2000"), np.float64)
+    a_sel, b_sel = a[sel], b[sel]
+    # ΔE00 where the texels differ: an unchanged texel's is exactly 0 (the same CIELAB), and a
+    # recolouring leaves most of an atlas as it was
+    differ = np.any(a_sel != b_sel, axis=-1)
+    de = np.zeros(len(a_sel))
+    if differ.any():
+        de[differ] = np.asarray(delta_E(srgb_to_Lab(a_sel[differ]), srgb_to_Lab(b_sel[differ]),
+                                        "CIE 2000"), np.float64)
     inside = m[sel]
     out_de = de[~inside]
     changed_out = int(np.count_nonzero(out_de > CHANGED_DE00))
     n_out = max(int(out_de.size), 1)
-    region_lab = lab_a[inside]
-    region_lab = region_lab[:: max(1, len(region_lab) // _CLUSTER_SAMPLES)]
+    region_rgb = a_sel[inside]
+    region_lab = srgb_to_Lab(region_rgb[:: max(1, len(region_rgb) // _CLUSTER_SAMPLES)])
     k = 0
     if region_lab.size:
         labels, centres, _ = colour_clusters(region_lab)
