@@ -1,7 +1,8 @@
 """The server's warm-up (showroom.app.server.warmup): ``GET /api/health`` says ``warming``, then
-``ready``; by then every colourway of a glTF product has its region found once, the pick's own
-store holds the product in its file's colourway, and the first colour a visitor picks finds no
-region again, nor does a server started afterwards (the on-disk cache).  On the knit shoe of
+``ready``; by then every colourway of a glTF product has its region found once (and its candidate
+regions, which pointing picks from), the pick's own store holds the product in its file's
+colourway, and the first colour a visitor picks finds no region again, nor does a server started
+afterwards (the on-disk cache).  On the knit shoe of
 ../shared/data (skipped where absent); the region search itself is replaced by a counting
 stand-in (its own tests are tests/test_region_*.py), so only the warming is under test."""
 
@@ -34,6 +35,12 @@ def searches(monkeypatch, tmp_path):
         mask[: h // 2] = True
         return mask, "test: the top half"
     monkeypatch.setattr(load, "auto_texture_region", search)
+    from showroom.app.server import region_pick
+
+    def candidates(path, *, variant=None):
+        calls.append(f"candidates {variant}")
+        return {"stand-in for": "ProductRegions"}
+    monkeypatch.setattr(region_pick, "find_regions", candidates)
     return calls
 
 
@@ -69,9 +76,10 @@ def test_warm_up_finds_every_region_before_the_first_colour(tmp_path, searches):
         states = _until_ready(client)
         assert states[0]["state"] in ("warming", "ready")
         done = states[-1]
-        assert done["failed"] == [] and done["done"] == done["total"] == 4  # own + 3 variants
-        assert sorted(searches, key=str) == sorted([None, "beach", "midnight", "street"],
-                                                   key=str)
+        # its own colourway, its 3 variants, the candidates pointing picks from
+        assert done["failed"] == [] and done["done"] == done["total"] == 5
+        assert sorted(searches, key=str) == sorted([None, "beach", "midnight", "street",
+                                                    "candidates None"], key=str)
         assert any(k[3] is None for k in pick_view._SETUPS)  # the route's own store
         part = client.get(f"/api/products/{PRODUCT}").json()["default_part"]
         for base in (None, "street"):
@@ -79,7 +87,7 @@ def test_warm_up_finds_every_region_before_the_first_colour(tmp_path, searches):
                            params={"colour": "lab:40,20,-20", "part": part,
                                    **({"base": base} if base else {})})
             assert r.status_code == 200, r.text
-        assert len(searches) == 4  # the colours found no region again
+        assert len(searches) == 5  # the colours found no region again
     # a server started afterwards reads the regions from disk
     pick_view._SETUPS.clear()
     with TestClient(_app(tmp_path, False)) as client:
@@ -87,4 +95,4 @@ def test_warm_up_finds_every_region_before_the_first_colour(tmp_path, searches):
         r = client.get(f"/api/products/{PRODUCT}/model.glb",
                        params={"colour": "lab:40,20,-20", "part": part, "base": "midnight"})
         assert r.status_code == 200, r.text
-    assert len(searches) == 4
+    assert len(searches) == 5

@@ -27,6 +27,7 @@ from ...errors import InputError
 from ...io.gltf.container import encode_png
 from ...io.gltf.product import gltf_material_labels
 from ...io.gltf.read import load_gltf
+from ...pipeline.disk_cache import cached, gltf_files
 from ...region.combine import Candidate, ProductRegions, find_regions
 
 __all__ = ["HIGHLIGHT", "product_regions", "part_image", "texel_of", "region_at",
@@ -54,14 +55,17 @@ def _key(path: Path, base: str | None) -> tuple:
 
 def product_regions(path: Path | str, base: str | None = None) -> ProductRegions:
     """The candidate regions of the glTF product ``path`` in the variant ``base`` (None: the
-    file's default); kept per file and variant."""
+    file's default); kept per file and variant, and on disk by the files' content
+    (:mod:`showroom.pipeline.disk_cache`)."""
     path = Path(path)
     key = _key(path, base)
     with _LOCK:
         if key in _REGIONS:
             _REGIONS.move_to_end(key)
             return _REGIONS[key]
-    regions = find_regions(path, variant=base)
+    # 15-25 s on two cores: kept on disk by content as well (the server's warm-up fills it)
+    regions = cached("find-regions", "showroom.region.combine", gltf_files(path),
+                     {"variant": base}, lambda: find_regions(path, variant=base))
     with _LOCK:
         _REGIONS[key] = regions
         while len(_REGIONS) > _MAX_REGIONS:

@@ -15,7 +15,9 @@ request, a visitor waited 20–28 s for the first colour.  ``showroom serve`` st
    loaded and one GLB of it made (:func:`~.viewer.product_glb`),
 3. finds the region of every other colourway of each product, which the on-disk cache of
    :mod:`showroom.pipeline.disk_cache` keeps (keyed by the files' content), so a later pick in
-   that colourway loads it in a fraction of a second.
+   that colourway loads it in a fraction of a second,
+4. lists each product's candidate regions, which pointing at the product picks from
+   (:func:`~.region_pick.product_regions`, on disk too).
 
 Its progress is logged (``showroom.server.warmup``, shown by ``serve`` without ``--verbose``) and
 is :meth:`Warmup.status`, which ``GET /api/health`` reports as ``warmup``: ``warming`` with the
@@ -39,6 +41,7 @@ from ...pipeline.load import load_product
 from ...pipeline.options import ProductOptions
 from .choices import canonical_colour, parse_colour
 from .pick_view import PICK_REGIONS, part_key, pick_applies, pick_glb, pick_setup
+from .region_pick import product_regions
 from .viewer import product_glb
 
 __all__ = ["Warmup", "WARM_COLOURS"]
@@ -54,8 +57,9 @@ WARM_COLOURS = ("lab:50,0,0", "lab:50,0,-30", "lab:50,20,0", "lab:50,-20,0")
 class _Step:
     """One unit of warming: ``what`` in words; ``product``, its ``part`` and ``base`` (its
     colourway; None: the file's own); ``mode`` ``pick`` (loaded into the pick's own store),
-    ``disk`` (its region found for the on-disk cache only) or ``plain`` (a product the pick
-    does not dress, its colour a material's factor: one GLB made)."""
+    ``disk`` (its region found for the on-disk cache only), ``point`` (its candidate regions,
+    which pointing at the product picks from, :mod:`.region_pick`) or ``plain`` (a product the
+    pick does not dress, its colour a material's factor: one GLB made)."""
     what: str
     product: Any = None
     part: Any = None
@@ -165,9 +169,9 @@ class Warmup:
 
     def _plan(self) -> list[_Step]:
         """Every glTF product: its own colourway first (all products), then each variant of
-        those whose first part the pick dresses."""
+        those whose first part the pick dresses, then their candidate regions."""
         cat = self.catalogue
-        first, later = [], []
+        first, later, last = [], [], []
         for product in cat.products():
             if product.kind != "gltf":
                 continue
@@ -183,7 +187,9 @@ class Warmup:
             first.append(_Step(f"{product.id}: region", product, part, None, "pick"))
             later += [_Step(f"{product.id} ({v}): region", product, part, v, "disk")
                       for v in product.variants]
-        return first + later
+            last.append(_Step(f"{product.id}: candidate regions", product, part, None,
+                              "point"))
+        return first + later + last
 
     def _load(self, step: _Step) -> None:
         cat = self.catalogue
@@ -193,6 +199,8 @@ class Warmup:
         elif step.mode == "disk":  # on disk only: the route's store keeps a few, the visitor's
             load_product(step.product.path, cache, ProductOptions(
                 part=part_key(step.part), regions=PICK_REGIONS, variant=step.base))
+        elif step.mode == "point":  # what pointing at the product picks from (hover)
+            product_regions(step.product.path, step.base)
         else:  # the GLB writer of a factor colour, and a recovered dye's colour science
             product_glb(cat, step.product, parse_colour(WARM_COLOURS[0], step.product.variants),
                         step.part)
