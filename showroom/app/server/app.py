@@ -28,8 +28,8 @@ The data directory holds ``uploads/spd``, ``products`` (uploaded GLBs), ``gltf``
 there by hand, listed like ``../shared/data``'s), ``jobs`` and ``cache``.
 
 This module is the factory and its lifespan; the routes are registered by their groups
-(:mod:`.routes_catalogue`, :mod:`.routes_region`, :mod:`.routes_jobs`, :mod:`.routes_dress`,
-:mod:`.routes_room`, :mod:`.routes_uploads`, :mod:`.routes_studio`), the request bodies are
+(:mod:`.routes_catalogue`, :mod:`.routes_region`, :mod:`.routes_gallery`, :mod:`.routes_jobs`,
+:mod:`.routes_dress`, :mod:`.routes_room`, :mod:`.routes_uploads`, :mod:`.routes_studio`), the request bodies are
 :mod:`.api_models`, what the groups share :mod:`.api_common`, the upload size limit :mod:`.body_limit`.
 """
 
@@ -46,8 +46,8 @@ from fastapi.staticfiles import StaticFiles
 
 from ...render.preview import configure_environment
 from ...version import __version__
-from . import (routes_catalogue, routes_dress, routes_jobs, routes_region, routes_room,
-               routes_studio, routes_uploads)
+from . import (routes_catalogue, routes_dress, routes_gallery, routes_jobs, routes_region,
+               routes_room, routes_studio, routes_uploads)
 from . import uploads as upload_checks
 from .api_common import STATIC_DIR, NotFound, ServerContext, error, json_safe
 from .body_limit import BodyLimit
@@ -139,6 +139,7 @@ def create_app(data_dir, options: ServerOptions | None = None, *, job_task=None)
     # Registered in this order (the API's listing, /api/openapi.json, keeps it).
     routes_catalogue.register(app, ctx)
     routes_region.register(app, ctx)
+    routes_gallery.register(app, ctx)
     routes_jobs.register(app, ctx)
     routes_dress.register(app, ctx)
     routes_room.register(app, ctx)
