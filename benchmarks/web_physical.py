@@ -66,7 +66,7 @@ def _product(client, product: str | Path) -> tuple[str, str]:
 
 
 def measure_physical(product_dir_or_id, size=(96, 72), *, job: str = "dress", spp: int = 8,
-                     colourways=None, illuminants=("D65",), settle_s: float = 8.0,
+                     colourways=None, illuminants=("D65",), settle_s: float = 20.0,
                      timeout_s: float = 400.0, keep: str | Path | None = None) -> dict:
     """Time the page's physical picture for one product (module docstring).
 

@@ -35,14 +35,24 @@ from pathlib import Path
 
 import numpy as np
 
+from ...colour.science import colour_science
+from ...io.bundled import bundled_scene
+from ...io.images import Image
 from ...io.jsonio import write_json
+from ...io.meshes import load_mesh
+from ...io.scene_toml import load_scene
 from ...io.spectrum_syntax import scene_under
+from ...io.targets import parse_target
 from ...pipeline.colourways import recolour_textures, scene_for
 from ...pipeline.load import load_product, parse_colourways
 from ...pipeline.options import ProductOptions
 from ...pipeline.product import checked_illuminants
+from ...pipeline.texture import colourway_texture
 from ...render.mitsuba.masks import coverage, primary_hits, region_coverage
+from ...model.geometry import GeneratedMesh
+from ...render.mitsuba.backend import render_mitsuba
 from ...render.mitsuba.progressive import PassAccumulator, Passes, pass_spp
+from ...render.protocol import RenderOptions
 from ...render.mitsuba.render import xyz_to_outputs
 from ...texture.mapping import validate_method
 from ...validate.pass_floor import split_half_floor
@@ -82,9 +92,21 @@ def read_physical(folder: Path) -> dict | None:
 
 
 def warm_worker() -> int:
-    """Start a render worker ready for any job: the renderer imported and its variant picked
-    (:func:`~.worker.warm_up`); importing this module has loaded the product flow."""
-    return warm_up()
+    """Start a render worker ready for any job before one comes: the renderer imported and its
+    variant picked (:func:`~.worker.warm_up`; importing this module has loaded the product
+    flow), colour-science and the mesh library imported (8 s and 3 s of a dress job's first
+    picture otherwise, measured on the loaded 2-core machine), one tiny render made (Dr.Jit's
+    back-end and the project's plugins set up) and one tiny texture recoloured."""
+    pid = warm_up()
+    colour_science()
+    load_mesh(GeneratedMesh("floor", {"width": 1.0, "depth": 1.0}))
+    scene = load_scene(bundled_scene("cups")).with_render(width=8, height=8, spp=1)
+    render_mitsuba(scene, RenderOptions(progress=False))
+    # The 2-D mapping's kernels loaded (2.5 s of the first recolouring otherwise).
+    texels = np.full((8, 8, 3), 128, np.uint8)
+    texels[::2] = 90
+    colourway_texture(Image(texels), None, parse_target("#6f8f72"), validate_method(None).name)
+    return pid
 
 
 _FOLDER = "physical"
