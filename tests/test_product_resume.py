@@ -1,0 +1,228 @@
+"""A product run killed part-way resumes: the rerun into the same ``-o`` reuses the renders the
+killed run finished and renders only the rest, and what it writes is what a clean run writes
+(docs/outputs.md §Resume; showroom.pipeline.resume).
+
+The end-to-end case runs the generated cushion three times at 16×12 px, 3 spp (a run killed with
+SIGKILL once two renders are finished, a clean run, the rerun).  The other cases need no
+renderer: the key, the cell store's round trip and its life beside the output.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from showroom.app.cli import main
+from showroom.model.materials import Texture
+from showroom.pipeline import output, resume
+from showroom.render.protocol import RenderResult
+
+ROOT = Path(__file__).resolve().parents[1]
+ARGS = ["product", "cushion", "-c", "navy=lab:25,2,-25", "-c", "sage=lch:58,20,140",
+        "-c", "rust=lab:45,35,40", "--illuminant", "D65,A", "--size", "16x12", "--spp", "3"]
+RENDERS = 1 + 3 * 2  # the original under D65 and each colourway x light, physically (at least)
+
+
+def _finished(store: Path) -> int:
+    return sum(1 for p in store.glob("*/cell.json")) if store.is_dir() else 0
+
+
+@pytest.fixture(scope="module")
+def runs(llvm, tmp_path_factory):
+    """A run killed after two renders, a clean run and the rerun: ``(clean, resumed, killed
+    cells, printed by the rerun, renders the rerun made)``."""
+    base = tmp_path_factory.mktemp("resume")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("XDG_CACHE_HOME", str(base / "cache"))
+    try:
+        out = base / "out"
+        env = {**os.environ, "XDG_CACHE_HOME": str(base / "cache")}
+        log = (base / "killed.log").open("wb")
+        proc = subprocess.Popen([sys.executable, "-m", "showroom", *ARGS[:2], "-o", str(out),
+                                 *ARGS[2:]], env=env, stdout=log, stderr=log)
+        store = base / f".out.{proc.pid}.cells"
+        while _finished(store) < 2 and proc.poll() is None:
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        log.close()
+        assert proc.returncode == -signal.SIGKILL, (base / "killed.log").read_text()
+        killed = _finished(store)
+        assert not out.exists() and (base / f".out.{proc.pid}.partial").is_dir()
+        # the clean run after the killed one, whose generated fabric photo (the asset cache) it
+        # shares: a first run reports how the photo was made, a later one only its file
+        clean = base / "clean"
+        assert main([*ARGS[:2], "-o", str(clean), *ARGS[2:]]) == 0
+
+        made = []
+        real = resume.render_scene
+
+        def counted(scene, **options):
+            made.append(options.get("backend", "mitsuba"))
+            return real(scene, **options)
+
+        mp.setattr(resume, "render_scene", counted)
+        import io
+        from contextlib import redirect_stdout
+
+        buf = io.StringIO()
+        with redirect_stdout(buf):
+            assert main([*ARGS[:2], "-o", str(out), *ARGS[2:]]) == 0
+        yield clean, out, killed, buf.getvalue(), len(made)
+    finally:
+        mp.undo()
+
+
+def test_the_rerun_reuses_what_the_killed_run_finished(runs):
+    clean, out, killed, printed, made = runs
+    assert 2 <= killed < RENDERS
+    said = re.search(r"resumed: (\d+) of (\d+) renders from the interrupted run", printed)
+    assert said, printed
+    reused, total = map(int, said.groups())
+    assert total >= RENDERS and reused >= killed and made == total - reused
+    res = json.loads((out / "results.json").read_text())
+    assert said.group(0) in " ".join(res["notes"])
+    assert said.group(0) in (out / "index.html").read_text(encoding="utf-8")
+    # nothing left beside the output: the killed run's staging folder and the store are gone
+    assert sorted(p.name for p in out.parent.iterdir() if p.name.startswith(".out")) == []
+
+
+def _close(a, b, where: str) -> None:
+    """The same JSON, numbers within the renders' float noise (same seeds, other threads)."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), where
+        for k in a:
+            _close(a[k], b[k], f"{where}/{k}")
+    elif isinstance(a, list):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            _close(x, y, f"{where}/{i}")
+    elif isinstance(a, float) and isinstance(b, float):
+        assert a == pytest.approx(b, rel=1e-5, abs=1e-6), where
+    else:
+        assert a == b, where
+
+
+def test_the_resumed_output_is_a_clean_runs(runs):
+    from showroom.io.images import read_image
+
+    clean, out, *_ = runs
+    files = sorted(p.relative_to(clean).as_posix() for p in clean.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
+    for name in files:
+        a, b = clean / name, out / name
+        if name.endswith(".exr"):  # its header holds the time it was written
+            x = np.asarray(read_image(a).rgb, np.float64)
+            y = np.asarray(read_image(b).rgb, np.float64)
+            assert np.abs(x - y).max() <= 1e-5 * max(1.0, np.abs(x).max()), name
+        elif name.endswith(".png"):
+            x, y = (np.asarray(read_image(p).float_rgb()) for p in (a, b))
+            assert np.abs(x - y).max() <= 1.0 / 255 + 1e-9, name  # one code at most
+        elif name.endswith(".glb"):
+            assert a.read_bytes() == b.read_bytes(), name
+    ra, rb = (json.loads((p / "results.json").read_text()) for p in (clean, out))
+    for r in (ra, rb):
+        del r["seconds"], r["profile"]
+    rb["notes"] = [n for n in rb["notes"] if not n.startswith("resumed: ")]
+    _close(ra, rb, "results.json")
+
+
+# --- no renderer: the key, the cells, the store beside the output --------------------------------
+
+def test_the_key_follows_what_the_render_depends_on(tmp_path):
+    from showroom.io.scene_toml import load_scene
+
+    scene = load_scene(ROOT / "showroom" / "scenes" / "cups.toml")
+    again = load_scene(ROOT / "showroom" / "scenes" / "cups.toml")
+    key = resume.render_key(scene, {"variant": "llvm_ad_spectral"})
+    assert key == resume.render_key(again, {"variant": "llvm_ad_spectral"})
+    assert re.fullmatch(r"[0-9a-f]{64}", key)
+    for other, options in ((scene.with_render(spp=scene.render.spp + 1), {}),
+                           (scene.with_render(seed=scene.render.seed + 1), {}),
+                           (scene, {"variant": "scalar_spectral"}),
+                           (scene, {"halves": True})):
+        assert resume.render_key(other, {"variant": "llvm_ad_spectral", **options}) != key
+    # a file the scene names counts by its bytes, not its name
+    f, g = tmp_path / "a.png", tmp_path / "b.png"
+    f.write_bytes(b"one")
+    g.write_bytes(b"one")
+    assert resume.render_key(Texture(path=f), {}) == resume.render_key(Texture(path=g), {})
+    f.write_bytes(b"two")
+    os.utime(f, ns=(1, 1))  # a new mtime: the digest is not taken from a stale cache entry
+    assert resume.render_key(Texture(path=f), {}) != resume.render_key(Texture(path=g), {})
+
+
+def _result(seed: int) -> RenderResult:
+    rng = np.random.default_rng(seed)
+    return RenderResult(
+        xyz=rng.random((4, 5, 3), dtype=np.float32), backend="mitsuba", variant="v", spp=4,
+        width=5, height=4, seed=seed, timings={"render": 1.5}, notes=("a note",),
+        extra={"halves": [rng.random((4, 5, 3)), rng.random((4, 5, 3))], "half_spp": [2, 2],
+               "load": "loaded"})
+
+
+def test_a_kept_render_comes_back_exactly(tmp_path, monkeypatch):
+    made = []
+
+    def fake(scene, **options):
+        made.append(options)
+        return _result(len(made))
+
+    monkeypatch.setattr(resume, "render_scene", fake)
+    out = tmp_path / "out"
+    tmp = output.prepare_output(out)
+    try:
+        cells = resume.RenderCells(tmp)
+        assert cells.store == tmp.with_name(f".out.{os.getpid()}.cells")
+        first = cells.render(Texture(path=tmp_path / "x"), variant="v", session=object())
+        second = resume.RenderCells(tmp).render(Texture(path=tmp_path / "x"), variant="v",
+                                                progress=False)  # session/progress: not keyed
+        assert len(made) == 1
+        assert second.xyz.dtype == first.xyz.dtype and np.array_equal(second.xyz, first.xyz)
+        for a, b in zip(first.extra["halves"], second.extra["halves"]):
+            assert a.dtype == b.dtype and np.array_equal(a, b)
+        assert second.extra["half_spp"] == [2, 2] and second.notes == ("a note",)
+        assert second.timings["render"] == 0.0  # nothing sampled by this run
+        # a damaged cell is rendered again
+        (next(cells.store.glob("*/cell.json"))).write_text("{", encoding="utf-8")
+        resume.RenderCells(tmp).render(Texture(path=tmp_path / "x"), variant="v")
+        assert len(made) == 2
+    finally:
+        output.finish_output(tmp, out)
+    assert not tmp.with_name(f".out.{os.getpid()}.cells").exists()  # finished: store removed
+
+
+def test_a_folder_that_is_not_a_staging_folder_keeps_nothing(tmp_path, monkeypatch):
+    monkeypatch.setattr(resume, "render_scene", lambda scene, **o: _result(1))
+    cells = resume.RenderCells(tmp_path)
+    assert cells.store is None
+    cells.render(Texture(path=tmp_path / "x"))
+    assert list(tmp_path.iterdir()) == [] and cells.summary() is None
+
+
+def test_the_store_outlives_a_kill_and_an_interruption_only(tmp_path):
+    out = tmp_path / "out"
+    killed = tmp_path / ".out.999999.cells" / "k"  # what a killed process left
+    killed.mkdir(parents=True)
+    (killed / "cell.json").write_text("{}")
+    (tmp_path / ".out.999999.partial").mkdir()
+    tmp = output.prepare_output(out)
+    mine = output.cells_path(tmp)
+    assert mine is not None and (mine / "k" / "cell.json").is_file()  # taken over
+    assert not (tmp_path / ".out.999999.partial").exists()
+    assert "other inputs" in str(resume.RenderCells(tmp).summary())
+    output.abandon_output(tmp, out, KeyboardInterrupt())
+    assert (mine / "k").is_dir()  # Ctrl-C: kept for the rerun
+    tmp = output.prepare_output(out)
+    assert (output.cells_path(tmp) / "k").is_dir()  # type: ignore[operator]
+    output.abandon_output(tmp, out, ValueError("a failure"))
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".out.")]
