@@ -296,3 +296,19 @@ def test_the_room_job_shows_its_picture_while_it_refines(tmp_path):
         assert set(res["physical"]["regions"]) == {"SheenChair"}
         assert res["request"]["placements"][0]["objects"]
         assert res["display"]["exposure"] > 0
+
+
+def test_camera_clear_refuses_a_camera_outside_or_behind_a_wall(tmp_path):
+    from dataclasses import replace
+
+    from showroom.app.server.room import camera_clear, room_quads
+
+    scene, names, _ = _interior([("sheen-chair", "gltf-sheenchair")], tmp_path)
+    assert camera_clear(scene, [scene.camera.target]) == (True, "")
+    front = room_quads(scene)["front-wall"][:, 2].max()
+    outside = replace(scene, camera=replace(scene.camera, position=(0.0, 1.0, front + 0.5)))
+    ok, why = camera_clear(outside, [scene.camera.target])
+    assert not ok and "outside the room" in why
+    # A point beyond the back wall (z < 0) is hidden by it.
+    ok, why = camera_clear(scene, [(0.0, 1.0, -0.5)])
+    assert not ok and "back-wall" in why
