@@ -85,3 +85,29 @@ def test_the_webgl_model_is_lit_and_shaded_as_the_physical_render():
     velvet, plastic = doc["materials"]
     assert velvet["extensions"]["KHR_materials_specular"] == {"specularFactor": 0.0}
     assert "extensions" not in plastic
+
+
+def test_a_products_fidelity_comes_from_the_results_file(tmp_path):
+    from types import SimpleNamespace
+
+    from showroom.app.server.fidelity import product_fidelity, webgl_note
+
+    results = tmp_path / "web_fidelity.json"
+    results.write_text(json.dumps({"figures": [
+        {"product": "sheen-chair", "file": "SheenChair.glb", "illuminant": "A",
+         "view": "webgl", "region_mean_dE00": 0.83, "pixel_mean_dE00": 3.73},
+        {"product": "sheen-chair", "file": "SheenChair.glb", "illuminant": "D65",
+         "view": "preview", "region_mean_dE00": 0.36},
+        {"product": "glam-velvet-sofa", "file": "GlamVelvetSofa.glb", "illuminant": "A",
+         "view": "webgl", "region_mean_dE00": 0.97}]}))
+    chair = SimpleNamespace(path=tmp_path / "x" / "SheenChair.glb")
+    fid = product_fidelity(chair, results)
+    assert fid["views"]["webgl"]["A"]["region_mean_dE00"] == 0.83
+    assert fid["views"]["webgl"]["A"]["text"] == "within 0.8 ΔE00 of the physical render"
+    assert fid["views"]["preview"] == {"D65": {"region_mean_dE00": 0.36, "pixel_mean_dE00": None,
+                                               "colour": None, "text": "within 0.4 ΔE00 of "
+                                               "the physical render"}}
+    assert "within 0.8 dE00" in webgl_note(chair, "A", results)
+    assert "not measured" in webgl_note(chair, "FL11", results)
+    assert product_fidelity(SimpleNamespace(path=tmp_path / "cup.toml"), results) is None
+    assert product_fidelity(chair, tmp_path / "absent.json") is None
