@@ -41,7 +41,7 @@ from ...io.spectrum_syntax import scene_under
 from ...render.preview import Preview, preview_available
 from ...render.preview.colour import PREVIEW_NOTE, srgb8_to_linear
 from ...render.preview.update import encode_pixels
-from .catalogue import PICKED_PREFIX
+from .catalogue import PICKED_PREFIX, sheen_for_dye
 from .metamerism import light_white_XYZ
 from .pick_view import flow_scene, pick_applies
 
@@ -194,8 +194,6 @@ class _Entry:
             shown = self.shown[adapt] = display_frame(p.linear_view(), spectrum,
                                                       self.headroom, adapt)
         elif len(changed):
-            from ...render.preview.update import encode_pixels
-
             encode_pixels(p.linear_view().reshape(-1, 3), changed,
                           display_matrix(spectrum, self.headroom, adapt), shown.reshape(-1, 3))
         for other in [k for k in self.shown if k != adapt]:  # brought up to date when asked
@@ -339,11 +337,10 @@ class PreviewService:
             preview = entry.preview
             changed = None
             if request.colour.kind == "dye":
-                from .catalogue import sheen_for_dye as sheen_for  # the dye's tint, as at build
-
                 dye, parts = request.colour.dye, []
                 for name in entry.picked:  # image space where it can be; a tinted sheen: a frame
-                    preview.recolour(name, dye, sheen=sheen_for(entry.sheens.get(name), dye))
+                    preview.recolour(name, dye,  # the dye's tint on the sheen, as at build
+                                     sheen=sheen_for_dye(entry.sheens.get(name), dye))
                     parts.append(preview.last_changed)
                 if parts and all(p is not None for p in parts):
                     changed = np.unique(np.concatenate(parts)) if len(parts) > 1 else parts[0]

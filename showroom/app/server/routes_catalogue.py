@@ -265,10 +265,8 @@ def register_export(app: FastAPI, ctx: ServerContext) -> None:
 
 
 def _glb_export_available() -> bool:
-    try:
-        from ...io.gltf import export as gltf_export  # noqa: F401
-    except ImportError:
-        return False
+    """GLB export is part of the package (:mod:`showroom.io.gltf.export`, imported above): the
+    health answer keeps the field the page reads."""
     return True
 
 
