@@ -6,8 +6,9 @@ recolour kernels loaded from numba's on-disk cache, the texture decoded.  Left t
 request, a visitor waited 20–28 s for the first colour.  ``showroom serve`` starts a
 :class:`Warmup` with the application (``ServerOptions.warm_up``): in a thread of its own it
 
-1. starts the colour-recovery workers (:class:`~.choices.DyeRecovery`: spawned processes whose
-   first recovery imports the colour science),
+1. loads the scene of every glTF product (what the page asks for first, its parts and
+   variants), then starts the colour-recovery workers (:class:`~.choices.DyeRecovery`: spawned
+   processes whose first recovery imports the colour science),
 2. loads every glTF product of the catalogue as the pick loads it (:func:`~.pick_view.
    pick_setup`: kept in memory for the route) in the file's own colourway, and makes one colour
    on the first of them (the kernels, the PNG writer and the GLB writer run once); a product
@@ -124,8 +125,8 @@ class Warmup:
 
     def _run(self) -> None:
         try:
+            steps = self._plan()  # the products' scenes first: the page asks for them first
             self._start_recovery()
-            steps = self._plan()
             self._set(total=len(steps))
             made = False
             for i, step in enumerate(steps):
