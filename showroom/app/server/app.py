@@ -70,7 +70,6 @@ def create_app(data_dir, options: ServerOptions | None = None, *, job_task=None)
     TestClient(app)``, or uvicorn).
     """
     o = ServerOptions() if options is None else options
-    scenes_dir, gltf_dirs, files = o.scenes_dir, o.gltf_dirs, o.files
     spd_limit, glb_limit = o.spd_limit, o.glb_limit
 
     data = Path(data_dir)
@@ -81,34 +80,11 @@ def create_app(data_dir, options: ServerOptions | None = None, *, job_task=None)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI):
-
-        for d in dirs.values():
-            d.mkdir(parents=True, exist_ok=True)
-        configure_environment()  # before OpenGL is imported, and inherited by the workers
-        catalogue = Catalogue(scenes_dir, [*gltf_dirs, dirs["gltf"]], dirs["products"],
-                              dirs["cache"], files=files)
-        app.state.catalogue = catalogue
-        app.state.previews = PreviewService(catalogue, max_pending=o.preview_max_pending)
-        app.state.jobs = JobQueue(dirs["jobs"], max_running=o.max_running,
-                                  max_queued=o.max_queued, task=job_task,
-                                  cancel_grace_s=o.cancel_grace_s, warm=o.warm_workers,
-                                  mp_context=o.mp_context)
-        app.state.exports = OrderedDict()
-        app.state.models = OrderedDict()
-        app.state.dyes = DyeRecovery(o.recovery_workers)
-        # products loaded, regions found and kernels run before the first colour (:mod:`.warmup`)
-        app.state.warmup = Warmup(catalogue, app.state.dyes)
-        if o.warm_up:
-            app.state.warmup.start()
+        _start_services(app, o, dirs, job_task)
         try:
             yield
         finally:
-            app.state.warmup.close()
-            # Every worker ends here (not merely asked to): multiprocessing's resource tracker,
-            # which they share, then ends with this process.
-            app.state.jobs.close()
-            app.state.previews.close()
-            app.state.dyes.close()
+            _stop_services(app)
 
     app = FastAPI(title="showroom", version=__version__, lifespan=lifespan,
                   docs_url="/api/docs", openapi_url="/api/openapi.json")
@@ -149,3 +125,35 @@ def create_app(data_dir, options: ServerOptions | None = None, *, job_task=None)
     routes_studio.register(app)
     return app
 
+
+def _start_services(app: FastAPI, o: ServerOptions, dirs: dict, job_task) -> None:
+    """The application's services on ``app.state``, started with its lifespan: the catalogue,
+    the previews, the render jobs, the colour recovery and the warm-up (:mod:`.warmup`: the
+    products loaded, their regions found and the kernels run before the first colour)."""
+    for d in dirs.values():
+        d.mkdir(parents=True, exist_ok=True)
+    configure_environment()  # before OpenGL is imported, and inherited by the workers
+    catalogue = Catalogue(o.scenes_dir, [*o.gltf_dirs, dirs["gltf"]], dirs["products"],
+                          dirs["cache"], files=o.files)
+    app.state.catalogue = catalogue
+    app.state.previews = PreviewService(catalogue, max_pending=o.preview_max_pending)
+    app.state.jobs = JobQueue(dirs["jobs"], max_running=o.max_running,
+                              max_queued=o.max_queued, task=job_task,
+                              cancel_grace_s=o.cancel_grace_s, warm=o.warm_workers,
+                              mp_context=o.mp_context)
+    app.state.exports = OrderedDict()
+    app.state.models = OrderedDict()
+    app.state.dyes = DyeRecovery(o.recovery_workers)
+    app.state.warmup = Warmup(catalogue, app.state.dyes)
+    if o.warm_up:
+        app.state.warmup.start()
+
+
+def _stop_services(app: FastAPI) -> None:
+    """Every service of :func:`_start_services` ended."""
+    app.state.warmup.close()
+    # Every worker ends here (not merely asked to): multiprocessing's resource tracker, which
+    # they share, then ends with this process.
+    app.state.jobs.close()
+    app.state.previews.close()
+    app.state.dyes.close()
