@@ -6,8 +6,10 @@
 // $, api, option and MAX_LIGHTS: common.js.
 // base: the product's own variant on show, which a picked colour starts from (null: the file's).
 // region: the numbered candidate region the user pointed at (null: the product's automatic one).
+// compare: "off", "light" (the second view under compareLight) or "colour" (compareColour).
 const state = {product: null, part: null, colour: "original", base: null, region: null, light: "D65",
-               lights: ["A"], job: null, details: null, health: null};
+               lights: ["A"], job: null, details: null, health: null, swatches: {},
+               compare: "off", compareLight: "A", compareColour: null};
 // Time from a pick to its preview on screen (ms), for benchmarks/bench_server.py.
 window.showroomTimings = [];
 window.showroomPreviewCount = 0;
@@ -16,7 +18,8 @@ window.showroomPreviewCount = 0;
 
 function readHash() {
   const p = new URLSearchParams(location.hash.slice(1));
-  for (const k of ["product", "part", "colour", "base", "light", "job"]) {
+  for (const k of ["product", "part", "colour", "base", "light", "job", "compare", "compareLight",
+                   "compareColour"]) {
     if (p.has(k)) state[k] = p.get(k);
   }
   if (p.has("region") && /^\d+$/.test(p.get("region"))) state.region = Number(p.get("region"));
@@ -29,6 +32,11 @@ function writeHash() {
   const p = new URLSearchParams();
   for (const k of ["product", "part", "colour", "base", "region", "light", "job"]) {
     if (state[k]) p.set(k, state[k]);
+  }
+  if (state.compare !== "off") {
+    p.set("compare", state.compare);
+    if (state.compare === "light") p.set("compareLight", state.compareLight);
+    else if (state.compareColour) p.set("compareColour", state.compareColour);
   }
   p.set("lights", state.lights.join(","));
   history.replaceState(null, "", "#" + p.toString());
@@ -46,7 +54,8 @@ async function loadProducts() {
     b.type = "button";
     b.className = "product";
     b.dataset.id = p.id;
-    b.innerHTML = `<strong></strong><span class="small"></span>`;
+    b.innerHTML = `<img class="thumb" alt=""><strong></strong><span class="small"></span>`;
+    b.querySelector("img").dataset.src = `/api/products/${encodeURIComponent(p.id)}/thumbnail.png`;
     b.querySelector("strong").textContent = p.title;
     b.querySelector("span").textContent = `${p.source}${p.variants.length ? " · " + p.variants.length + " variants" : ""}`;
     b.title = p.description;
@@ -57,6 +66,29 @@ async function loadProducts() {
   return products;
 }
 
+// The cards' thumbnails (small D65 previews, kept by the server), one request at a time so that
+// they queue behind the product on show; a busy server (429) is asked again a little later.
+window.showroomThumbs = 0;
+
+async function loadThumbnails() {
+  for (const img of document.querySelectorAll("#products img.thumb")) {
+    if (img.getAttribute("src")) continue;
+    for (let attempt = 0; attempt < 60; attempt += 1) {
+      // the visitor's own preview first: a thumbnail waits while one is on its way
+      while (previewBusy || previewNext) await new Promise((ok) => setTimeout(ok, 200));
+      let r;
+      try { r = await fetch(img.dataset.src); } catch (e) { break; }
+      if (r.status === 429) { await new Promise((ok) => setTimeout(ok, 1000)); continue; }
+      if (r.ok) {
+        img.src = URL.createObjectURL(await r.blob());
+        await img.decode().catch(() => {});
+        window.showroomThumbs += 1;
+      }
+      break;
+    }
+  }
+}
+
 async function selectProduct(id, userPick) {
   state.product = id;
   for (const b of document.querySelectorAll("button.product")) {
@@ -64,6 +96,7 @@ async function selectProduct(id, userPick) {
   }
   const details = await api(`/api/products/${encodeURIComponent(id)}`);
   state.details = details;
+  $("product-title").textContent = details.title;
   const sel = $("part");
   sel.textContent = "";
   for (const part of details.parts) {
@@ -77,20 +110,48 @@ async function selectProduct(id, userPick) {
   const v = $("variants");
   v.textContent = "";
   const variants = [["original", "as the file has it"], ...details.variants.map((n) => [`variant:${n}`, n])];
-  for (const [key, label] of variants) {
-    const b = document.createElement("button");
-    b.type = "button";
-    b.textContent = label;
-    b.dataset.colour = key;
-    b.addEventListener("click", () => pickColour(key));
-    v.appendChild(b);
-  }
+  for (const [key, label] of variants) v.appendChild(swatchButton(key, label, null));
+  loadSwatches(id);
   if (userPick && state.colour.startsWith("variant:")) state.colour = "original";
   if (userPick || (state.base && !details.variants.includes(state.base))) state.base = null;
   if (userPick) setRegion(null);
   showColourKey();
+  compareChoices();
   loadViewer();
+  loadCompare();
   requestPreview();
+}
+
+// A swatch: a chip in the colour (null: not yet known, a hatched chip) and its name.
+function swatchButton(key, label, hex) {
+  const b = document.createElement("button");
+  b.type = "button";
+  b.dataset.colour = key;
+  const chip = document.createElement("span");
+  chip.className = "chip";
+  if (hex) chip.style.background = hex;
+  b.append(chip, document.createTextNode(label));
+  b.addEventListener("click", () => pickColour(key));
+  return b;
+}
+
+// The colours of the product's own colourways (/api/products/{id}/swatches: the variant's fabric
+// mean for a glTF, the colourway's dye for a scene) on their swatches.
+async function loadSwatches(id) {
+  let answer;
+  try { answer = await api(`/api/products/${encodeURIComponent(id)}/swatches`); } catch (e) { return; }
+  if (state.product !== id) return;
+  for (const sw of answer.swatches) {
+    const key = `variant:${sw.variant}`;
+    state.swatches[key] = sw;
+    const b = document.querySelector(`#variants button[data-colour="${CSS.escape(key)}"]`);
+    if (b && sw.hex) {
+      b.querySelector(".chip").style.background = sw.hex;
+      b.title = `mean colour of the colourway's fabric: L*a*b* ${sw.Lab.join(", ")}`;
+    }
+  }
+  compareChoices();
+  showWhatif();
 }
 
 // --- colour ---------------------------------------------------------------------------------
@@ -114,7 +175,7 @@ function labColour() {
 
 function showColourKey() {
   $("colour-key").textContent = state.colour;
-  for (const b of document.querySelectorAll("#variants button, #dyes button")) {
+  for (const b of document.querySelectorAll("#variants button, #dyes button, #my-colours button")) {
     b.setAttribute("aria-pressed", b.dataset.colour === state.colour ? "true" : "false");
   }
 }
@@ -129,6 +190,7 @@ function pickColour(key) {
   clearHighlight();
   showColourKey();
   updateViewer();
+  updateCompare();
   requestPreview();
   showWhatif();
 }
@@ -180,6 +242,7 @@ function setupTabs() {
 
 async function loadIlluminants() {
   const {illuminants} = await api("/api/illuminants");
+  setupLightSwitch(illuminants);
   const sel = $("illuminant");
   sel.textContent = "";
   for (const ill of illuminants) {
@@ -190,6 +253,7 @@ async function loadIlluminants() {
   }
   if ([...sel.options].some((o) => o.value === state.light)) sel.value = state.light;
   state.light = sel.value;
+  showLightSwitch();
   const keys = new Set(illuminants.map((i) => i.key));
   state.lights = state.lights.filter((k) => keys.has(k) && k !== state.light).slice(0, MAX_LIGHTS - 1);
   const box = $("lights2");
@@ -228,23 +292,41 @@ function showLightChoices() {
 // The what-if beside the light (docs/whatif.md): the picked colour under that light from its
 // coordinates alone, and the ΔE00 radius that holds a real fabric of that colour with 95 %
 // probability (/api/whatif). Only the latest answer is shown.
+// A product's own colourway has no one colour; its swatch's mean colour stands in for it.
 let whatifSeq = 0;
+
+function whatifColour(colour) {
+  const sw = state.swatches[colour];
+  if (colour.startsWith("variant:") && sw && sw.Lab) return `lab:${sw.Lab.join(",")}`;
+  return colour;
+}
+
+async function whatif(colour, light) {
+  const p = new URLSearchParams({colour: whatifColour(colour), illuminant: light});
+  const w = await api(`/api/whatif?${p}`);
+  if (w.available && colour.startsWith("variant:")) w.title_extra = " (from the colourway's mean colour)";
+  return w;
+}
+
+function whatifTitle(w) {
+  return !w.available ? w.note || "" :
+    `most likely L*a*b* ${w.Lab.join(", ")} under ${w.illuminant} (${w.observer}); 95 % of real ` +
+    "fabrics of this colour fall within the radius" + (w.title_extra || "") +
+    (w.reflectance_dE00 == null ? "" : `; this dye's own spectrum lands ${w.reflectance_dE00} ΔE00 from it`);
+}
 
 async function showWhatif() {
   const el = $("whatif");
   const seq = ++whatifSeq;
-  const p = new URLSearchParams({colour: state.colour, illuminant: state.light});
   try {
-    const w = await api(`/api/whatif?${p}`);
+    const w = await whatif(state.colour, state.light);
     if (seq !== whatifSeq) return;
     el.textContent = w.available ? w.text : "";
-    el.title = !w.available ? w.note || "" :
-      `most likely L*a*b* ${w.Lab.join(", ")} under ${w.illuminant} (${w.observer}); 95 % of real ` +
-      "fabrics of this colour fall within the radius" +
-      (w.reflectance_dE00 == null ? "" : `; this dye's own spectrum lands ${w.reflectance_dE00} ΔE00 from it`);
+    el.title = whatifTitle(w);
   } catch (e) {
     if (seq === whatifSeq) { el.textContent = ""; el.title = e.message; }
   }
+  showViewLabels();
 }
 
 function jobLights() {
@@ -334,6 +416,7 @@ window.showroomViewer = {loads: 0, loadMs: [], firstFrameMs: null, switches: [],
                          ready: false, error: null};
 let viewerOk = false;
 let viewerSrc = null;
+let viewerLight = null;     // the light the model on show was asked for
 let viewerWant = null;      // the variant to show once the current src has loaded
 let viewerTimer = null;
 let viewerLoadT0 = 0;
@@ -364,7 +447,9 @@ function setupViewer() {
   mv.addEventListener("load", async () => {
     const sv = window.showroomViewer;
     highlight = null;  // a new model: its textures are the server's own
+    highlightTextures.clear();
     window.showroomRegion.highlighted = false;
+    window.showroomRegion.hovered = null;
     sv.variants = mv.availableVariants || [];
     const want = viewerWant;
     if (want !== undefined && (mv.variantName || null) !== want &&
@@ -382,29 +467,49 @@ function setupViewer() {
     $("viewer-status").textContent = "";
   });
   setupPointing(mv);
+  setupHover(mv);
   mv.addEventListener("error", (e) => {
     window.showroomViewer.error = String((e.detail && e.detail.type) || "error");
     $("viewer-status").textContent = "the 3-D view could not load this product";
   });
 }
 
+function isDye(colour) {
+  return colour !== "original" && !colour.startsWith("variant:");
+}
+
 function dyePicked() {
-  return state.colour !== "original" && !state.colour.startsWith("variant:");
+  return isDye(state.colour);
+}
+
+function variantOf(colour) {
+  if (isDye(colour)) return PICK_VARIANT;
+  return colour.startsWith("variant:") ? colour.slice(8) : null;
 }
 
 function wantedVariant() {
-  if (dyePicked()) return PICK_VARIANT;
-  return state.colour.startsWith("variant:") ? state.colour.slice(8) : null;
+  return variantOf(state.colour);
+}
+
+// The product's GLB for a colour under a light: a dye as the variant "showroom pick" over the
+// variant on show, in the region pointed at; the light as illuminant= (base-colour textures
+// adapted to that light, where the server makes them; D65, the textures' own, is left out).
+function modelUrlFor(colour, light) {
+  const base = `/api/products/${encodeURIComponent(state.product)}/model.glb`;
+  const p = new URLSearchParams();
+  if (isDye(colour)) {
+    p.set("colour", colour);
+    if (state.part) p.set("part", state.part);
+    if (state.base) p.set("base", state.base);
+    if (state.region) p.set("region", state.region);
+  }
+  if (light && light !== "D65") p.set("illuminant", light);
+  const q = p.toString();
+  return q ? `${base}?${q}` : base;
 }
 
 function modelUrl() {
-  const base = `/api/products/${encodeURIComponent(state.product)}/model.glb`;
-  if (!dyePicked()) return base;
-  const p = new URLSearchParams({colour: state.colour});
-  if (state.part) p.set("part", state.part);
-  if (state.base) p.set("base", state.base);
-  if (state.region) p.set("region", state.region);
-  return `${base}?${p}`;
+  return modelUrlFor(state.colour, state.light);
 }
 
 function setViewerSrc(url, variant) {
@@ -412,6 +517,7 @@ function setViewerSrc(url, variant) {
   viewerWant = variant;
   if (viewerSrc === url) return false;
   viewerSrc = url;
+  viewerLight = state.light;
   window.showroomViewer.ready = false;
   viewerLoadT0 = performance.now();
   $("viewer-status").textContent = "loading the 3-D model…";
@@ -443,7 +549,8 @@ function updateViewer() {
   const want = wantedVariant();
   if (!dyePicked()) {
     const sv = window.showroomViewer;
-    if (viewerSrc && sv.ready && (want === null || sv.variants.includes(want))) {
+    if (viewerSrc && sv.ready && viewerLight === state.light &&
+        (want === null || sv.variants.includes(want))) {
       viewerWant = want;
       switchVariant(want);
     } else {
@@ -463,8 +570,11 @@ function updateViewer() {
 // glTF uv), shows that region highlighted on the part's texture, and from then on a picked colour
 // dyes that region only (region= of model.glb and export.glb); then the colour is applied.
 
-window.showroomRegion = {picks: 0, answer: null, highlighted: false, error: null};
-let highlight = null;  // {texture: the original ModelViewerTexture holder, original: its texture}
+window.showroomRegion = {picks: 0, answer: null, highlighted: false, error: null, hovered: null,
+                         hover: null};
+// {info: the texture slot, original: its texture, hover: shown while pointing, not clicked}
+let highlight = null;
+const highlightTextures = new Map();  // highlight URL → texture made for the model on show
 let pointDown = null;
 const APPLY_AFTER_MS = 900;  // the highlight shows this long before a picked colour is applied
 
@@ -479,6 +589,7 @@ function clearHighlight() {
   try { highlight.info.setTexture(highlight.original); } catch (e) { /* the model was replaced */ }
   highlight = null;
   window.showroomRegion.highlighted = false;
+  window.showroomRegion.hovered = null;
 }
 
 function setupPointing(mv) {
@@ -498,6 +609,69 @@ function setupPointing(mv) {
     updateGlbLink();
     if (dyePicked()) { viewerSrc = null; setViewerSrc(modelUrl(), wantedVariant()); }
   });
+}
+
+async function highlightTexture(url) {
+  if (!highlightTextures.has(url)) highlightTextures.set(url, await $("viewer").createTexture(url));
+  return highlightTextures.get(url);
+}
+
+// The region's highlight in the texture slot (the slot's own texture kept, to restore).
+async function showHighlight(info, url, hover) {
+  const tex = await highlightTexture(url);
+  if (highlight && highlight.info !== info) clearHighlight();
+  if (!highlight) highlight = {info, original: info.texture, hover};
+  highlight.hover = hover;
+  info.setTexture(tex);
+}
+
+// Pointing without a click: the region under the pointer is highlighted and named (the same
+// answer a click gives, /api/products/{id}/region), a clicked region's highlight left alone.
+let hoverTimer = null;
+let hoverSeq = 0;
+const HOVER_AFTER_MS = 120;
+
+function setupHover(mv) {
+  mv.addEventListener("pointermove", (ev) => {
+    if (ev.buttons) return;  // turning the product
+    clearTimeout(hoverTimer);
+    const [x, y] = [ev.clientX, ev.clientY];
+    hoverTimer = setTimeout(() => hoverAt(x, y).catch(() => {}), HOVER_AFTER_MS);
+  });
+  mv.addEventListener("pointerleave", () => { clearTimeout(hoverTimer); endHover(); });
+}
+
+function endHover() {
+  hoverSeq += 1;
+  $("hover-info").textContent = "";
+  window.showroomRegion.hovered = null;
+  if (highlight && highlight.hover) clearHighlight();
+}
+
+async function hoverAt(x, y) {
+  const mv = $("viewer");
+  if (!state.details || state.details.kind !== "gltf" || !window.showroomViewer.ready) return;
+  if (highlight && !highlight.hover) return;  // a clicked region is on show
+  const hit = mv.positionAndNormalFromPoint(x, y);
+  if (!hit || !hit.uv) { endHover(); return; }
+  const material = mv.materialFromPoint(x, y);
+  const info = material && material.pbrMetallicRoughness.baseColorTexture;
+  const p = new URLSearchParams({u: hit.uv.u, v: hit.uv.v});
+  if (state.part) p.set("part", state.part);
+  if (state.base) p.set("base", state.base);
+  const seq = ++hoverSeq;
+  const r = await api(`/api/products/${encodeURIComponent(state.product)}/region?${p}`);
+  if (seq !== hoverSeq) return;
+  window.showroomRegion.hover = r;
+  if (r.number === null) { endHover(); return; }
+  $("hover-info").textContent = `Pointing at region ${r.number}: ${r.label} — ` +
+    `${r.fabric ? "fabric" : "not fabric"}${r.auto ? " (the one a colour dyes)" : ""}`;
+  if (!info || !r.highlight || window.showroomRegion.hovered === r.number) return;
+  await highlightTexture(r.highlight);
+  if (seq !== hoverSeq || (highlight && !highlight.hover)) return;
+  await showHighlight(info, r.highlight, true);
+  await nextFrame();
+  window.showroomRegion.hovered = r.number;
 }
 
 async function pointAt(x, y) {
@@ -521,12 +695,11 @@ async function pointAt(x, y) {
   const share = r.share === null ? "" : `, ${(100 * r.share).toFixed(1)} % of the texture`;
   $("region-info").textContent = `Region ${r.number}: ${r.label} — ${r.fabric ? "fabric" : "not fabric"}${share}: ` +
     `${r.why}${r.auto ? " (the automatic choice)" : ""}. A picked colour dyes this region only.`;
+  hoverSeq += 1;  // a hover answer still on its way is not shown over the click's
   clearHighlight();
   const info = material && material.pbrMetallicRoughness.baseColorTexture;
   if (info && r.highlight) {
-    const tex = await mv.createTexture(r.highlight);
-    highlight = {info, original: info.texture};
-    info.setTexture(tex);
+    await showHighlight(info, r.highlight, false);
     await nextFrame();
     window.showroomRegion.highlighted = true;
   }
@@ -538,6 +711,241 @@ async function pointAt(x, y) {
     clearTimeout(viewerTimer);
     viewerTimer = setTimeout(() => { setViewerSrc(modelUrl(), wantedVariant()); }, APPLY_AFTER_MS);
   }
+}
+
+// --- side by side: a second view, turned with the first ------------------------------------
+// Two lights (the colour on show under a second light) or two colourways (a second colour under
+// the light on show). Each view is its own GLB; a turn or zoom of one is copied to the other.
+
+window.showroomCompare = {loads: 0, ready: false, src: null, synced: 0};
+let compareSrc = null;
+let compareWant = null;
+let syncing = false;
+
+function compareColour() {
+  return state.compare === "colour" ? (state.compareColour || "original") : state.colour;
+}
+
+function compareLight() {
+  return state.compare === "light" ? state.compareLight : state.light;
+}
+
+function compareChoices() {
+  // The second colourway: the product's own and the visitor's colours.
+  const sel = $("compare-colour");
+  const keep = state.compareColour;
+  sel.textContent = "";
+  for (const b of document.querySelectorAll("#variants button, #my-colours button")) {
+    option(sel, b.dataset.colour, b.textContent);
+  }
+  const keys = [...sel.options].map((o) => o.value);
+  if (keep && keys.includes(keep)) sel.value = keep;
+  else {
+    // another than the one on show: the next of the list
+    const i = keys.indexOf(state.colour);
+    sel.value = keys[(i + 1) % Math.max(keys.length, 1)] || "";
+  }
+  state.compareColour = sel.value || null;
+}
+
+function showCompareControls() {
+  $("compare-mode").value = state.compare;
+  $("compare-light-label").hidden = state.compare !== "light";
+  $("compare-colour-label").hidden = state.compare !== "colour";
+  $("compare-figure").hidden = state.compare === "off" || !viewerOk;
+  $("views-3d").classList.toggle("two", state.compare !== "off");
+}
+
+function loadCompare() {
+  compareSrc = null;
+  updateCompare();
+}
+
+function updateCompare() {
+  showCompareControls();
+  if (!viewerOk || !state.product || state.compare === "off") return;
+  const colour = compareColour();
+  const url = modelUrlFor(colour, compareLight());
+  compareWant = variantOf(colour);
+  const mv = $("viewer-b");
+  const cs = window.showroomCompare;
+  if (compareSrc === url) {
+    if (cs.ready && (mv.variantName || null) !== compareWant) applyVariant(mv, compareWant);
+    showViewLabels();
+    return;
+  }
+  compareSrc = url;
+  cs.ready = false;
+  $("viewer-b-status").textContent = "loading…";
+  mv.src = url;
+  showViewLabels();
+}
+
+function copyCamera(from, to) {
+  // cameraOrbit, cameraTarget and field of view, as <model-viewer> states them
+  syncing = true;
+  to.cameraOrbit = from.getCameraOrbit().toString();
+  to.cameraTarget = from.getCameraTarget().toString();
+  to.fieldOfView = `${from.getFieldOfView()}deg`;
+  to.jumpCameraToGoal();
+  window.showroomCompare.synced += 1;
+  requestAnimationFrame(() => { syncing = false; });
+}
+
+function setupCompare() {
+  const a = $("viewer"), b = $("viewer-b");
+  b.addEventListener("load", async () => {
+    const cs = window.showroomCompare;
+    if ((b.variantName || null) !== compareWant &&
+        (compareWant === null || (b.availableVariants || []).includes(compareWant))) {
+      await applyVariant(b, compareWant);
+    }
+    copyCamera(a, b);
+    await nextFrame();
+    cs.loads += 1;
+    cs.ready = true;
+    cs.src = b.src;
+    b.dataset.variant = b.variantName || "";
+    $("viewer-b-status").textContent = "";
+  });
+  b.addEventListener("error", () => { $("viewer-b-status").textContent = "could not load"; });
+  for (const [from, to] of [[a, b], [b, a]]) {
+    from.addEventListener("camera-change", (ev) => {
+      if (syncing || state.compare === "off" || ev.detail.source !== "user-interaction") return;
+      copyCamera(from, to);
+    });
+  }
+  $("compare-mode").addEventListener("change", () => {
+    state.compare = $("compare-mode").value;
+    writeHash();
+    updateCompare();
+  });
+  $("compare-light").addEventListener("change", () => {
+    state.compareLight = $("compare-light").value;
+    writeHash();
+    updateCompare();
+    showWhatif();
+  });
+  $("compare-colour").addEventListener("change", () => {
+    state.compareColour = $("compare-colour").value;
+    writeHash();
+    updateCompare();
+  });
+}
+
+// Each view's label: its colourway and light, and what the light does to the colour.
+let labelSeq = 0;
+
+function colourName(colour) {
+  const b = document.querySelector(`#variants button[data-colour="${CSS.escape(colour)}"], ` +
+                                   `#my-colours button[data-colour="${CSS.escape(colour)}"]`);
+  if (b) return b.textContent;
+  if (colour.startsWith("lab:")) return `CIELAB ${colour.slice(4).split(",").join(", ")}`;
+  return colour;
+}
+
+async function showViewLabels() {
+  const seq = ++labelSeq;
+  const views = [["viewer-label", state.colour, state.light]];
+  if (state.compare !== "off") views.push(["viewer-b-label", compareColour(), compareLight()]);
+  for (const [id, colour, light] of views) {
+    let text = `${colourName(colour)} under ${light}`;
+    try {
+      const w = await whatif(colour, light);
+      if (w.available && light !== "D65") text += ` — likely within ±${w.radius_dE00.toFixed(1)} ΔE00`;
+    } catch (e) { /* the label without the what-if */ }
+    if (seq !== labelSeq) return;
+    $(id).textContent = text;
+  }
+}
+
+// --- the light switcher -----------------------------------------------------------------------
+// Four lights a fabric meets: daylight D65, incandescent A, the shop's tri-band fluorescent FL11
+// (TL84-like) and a white LED; any other from the list beside.
+
+const SWITCH_LIGHTS = {"D65": "D65 daylight", "A": "A incandescent", "FL11": "FL11 (TL84-like)",
+                       "LED-B3": "LED (LED-B3)"};
+
+function setupLightSwitch(illuminants) {
+  const box = $("light-switch");
+  box.textContent = "";
+  const byKey = Object.fromEntries(illuminants.map((i) => [i.key, i]));
+  for (const [key, label] of Object.entries(SWITCH_LIGHTS)) {
+    if (!byKey[key]) continue;
+    const b = document.createElement("button");
+    b.type = "button";
+    b.dataset.light = key;
+    b.textContent = label;
+    b.title = byKey[key].label;
+    b.addEventListener("click", () => setLight(key));
+    box.appendChild(b);
+  }
+  const sel = $("compare-light");
+  sel.textContent = "";
+  for (const ill of illuminants) option(sel, ill.key, ill.label);
+  if (byKey[state.compareLight]) sel.value = state.compareLight;
+  state.compareLight = sel.value;
+  showLightSwitch();
+}
+
+function showLightSwitch() {
+  for (const b of $("light-switch").querySelectorAll("button")) {
+    b.setAttribute("aria-pressed", b.dataset.light === state.light ? "true" : "false");
+  }
+}
+
+function setLight(key) {
+  state.light = key;
+  $("illuminant").value = key;
+  state.lights = state.lights.filter((k) => k !== state.light);
+  showLightChoices();
+  showLightSwitch();
+  updateViewer();
+  updateCompare();
+  requestPreview();
+  showWhatif();
+}
+
+// --- a visitor's own colour: typed, or from a photo of the fabric ----------------------------
+
+function addMyColour(answer, label) {
+  const box = $("my-colours");
+  let b = box.querySelector(`button[data-colour="${CSS.escape(answer.colour)}"]`);
+  if (!b) {
+    b = swatchButton(answer.colour, label, answer.hex);
+    b.title = `L*a*b* ${answer.Lab.join(", ")}`;
+    box.appendChild(b);
+  }
+  $("my-colours-title").hidden = false;
+  compareChoices();
+  pickColour(answer.colour);
+}
+
+function setupColourEntry() {
+  $("colour-form").addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    const text = $("colour-text").value.trim();
+    if (!text) return;
+    $("colour-status").textContent = "";
+    try {
+      const r = await api(`/api/colour?${new URLSearchParams({text})}`);
+      addMyColour(r, r.name || text);
+    } catch (e) {
+      $("colour-status").textContent = e.message;
+    }
+  });
+  $("fabric-photo-form").addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    const up = await upload("/api/uploads/photo", $("fabric-photo-file"), $("colour-status"));
+    if (!up) return;
+    try {
+      const r = await api(`/api/colour/photo?${new URLSearchParams({photo: up.id})}`);
+      $("colour-status").textContent = `the photo's mean colour: ${r.hex}`;
+      addMyColour(r, `photo ${up.name || ""}`.trim());
+    } catch (e) {
+      $("colour-status").textContent = e.message;
+    }
+  });
 }
 
 // --- physical render jobs -------------------------------------------------------------------
@@ -719,12 +1127,8 @@ function setupUploads() {
     ev.preventDefault();
     const r = await upload("/api/uploads/spd", $("spd-file"), $("spd-status"));
     if (r) {
-      state.light = r.id;
       await loadIlluminants();
-      $("illuminant").value = r.id;
-      state.light = r.id;
-      requestPreview();
-      showWhatif();
+      setLight(r.id);
     }
   });
   $("glb-form").addEventListener("submit", async (ev) => {
@@ -744,14 +1148,9 @@ async function start() {
   $("region-clear").hidden = state.region === null;
   setupTabs();
   setupUploads();
+  setupColourEntry();
   $("part").addEventListener("change", () => { state.part = $("part").value; updateViewer(); requestPreview(); });
-  $("illuminant").addEventListener("change", () => {
-    state.light = $("illuminant").value;
-    state.lights = state.lights.filter((k) => k !== state.light);
-    showLightChoices();
-    requestPreview();
-    showWhatif();
-  });
+  $("illuminant").addEventListener("change", () => setLight($("illuminant").value));
   $("adapt").addEventListener("change", requestPreview);
   $("render-btn").addEventListener("click", submitJob);
   $("cancel-btn").addEventListener("click", cancelJob);
@@ -765,13 +1164,18 @@ async function start() {
       `${pe.products_text || "not measured on real products"}.`;
   }
   setupViewer();
+  if (viewerOk) setupCompare();
   const [products] = await Promise.all([loadProducts(), loadDyes(), loadIlluminants()]);
-  const first = products.find((p) => p.id === state.product) || products[0];
+  // Opens on the product the hash names, else the first with colourways of its own in a glTF
+  // (a real product), else the first.
+  const first = products.find((p) => p.id === state.product) ||
+    products.find((p) => p.kind === "gltf" && p.variants.length) || products[0];
   if (first) await selectProduct(first.id, false);
   showWhatif();
   const job = state.job || localStorage.getItem("showroom.job");
   if (job) followJob(job);
   document.body.dataset.ready = "true";
+  loadThumbnails();
 }
 
 start().catch((e) => { $("preview-status").textContent = `could not start: ${e.message}`; });

@@ -1,0 +1,419 @@
+"""The web exhibition as a visitor uses it (docs/web.md), in headless Chromium against a live server:
+the page opens on a gallery of products, the knit shoe (../shared/data, skipped where absent) in
+3-D at once with its own colourways as swatches; a colour the visitor types dyes the knit and
+nothing else; pointing at the knit highlights it; a light switcher states how far the colour may
+move; two views side by side turn together.
+
+Each step takes a screenshot and checks it: the product is drawn (not blank), the knit's colour
+moves to the swatch's, the sole and the background do not change.  Which screen pixels are knit
+or sole comes from the shoe's own files, not from the page: the viewer's hit test gives each
+screen point's texture coordinate, and the knit is where the shoe's three colourway textures
+differ by more than 20 codes (as tests/test_server_browser_pick.py does).  The swatches' colours
+are checked against the same textures averaged over the knit here.
+
+Set ``SHOWROOM_WEB_SHOTS`` to a folder to keep the screenshots there (docs/images/web_*.png are
+made so); otherwise they go to pytest's temporary folder.  The viewport is small (1000 × 760) to
+keep WebGL on the software rasteriser quick.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+from scipy.ndimage import binary_erosion
+from skimage.color import deltaE_ciede2000, rgb2lab
+
+from conftest import shared_file
+from test_server_browser import CHROMIUM, CHROMIUM_ARGS, free_port
+
+ROOT = Path(__file__).resolve().parents[1]
+SHOE = "gltf-materialsvariantsshoe"
+VIEWPORT = {"width": 1000, "height": 760}
+
+# Screen points of a viewer (client pixels) with the glTF texture coordinate under each.
+HITS = """(id) => {
+  const mv = document.getElementById(id);
+  const r = mv.getBoundingClientRect();
+  const out = [];
+  for (let j = 1; j < 30; j++) for (let i = 1; i < 40; i++) {
+    const x = r.left + (r.width * i) / 40, y = r.top + (r.height * j) / 30;
+    const h = mv.positionAndNormalFromPoint(x, y);
+    out.push([x, y, h && h.uv ? h.uv.u : null, h && h.uv ? h.uv.v : null, i / 40, j / 30]);
+  }
+  return out;
+}"""
+
+# What a viewer last drew, as an (H, W, 4) RGBA array's bytes, with its client rectangle.
+CANVAS = """async (id) => {
+  const mv = document.getElementById(id);
+  const img = new Image();
+  await new Promise((ok, e) => { img.onload = ok; img.onerror = e; img.src = mv.toDataURL("image/png"); });
+  const c = document.createElement("canvas");
+  c.width = img.naturalWidth; c.height = img.naturalHeight;
+  const g = c.getContext("2d");
+  g.drawImage(img, 0, 0);
+  const d = g.getImageData(0, 0, c.width, c.height).data;
+  return {w: c.width, h: c.height, data: Array.from(d)};
+}"""
+
+# Each gallery card's thumbnail: its size and the spread of its pixels (a blank one has none).
+THUMBS = """() => [...document.querySelectorAll("#products img.thumb")].map((img) => {
+  const c = document.createElement("canvas");
+  c.width = img.naturalWidth; c.height = img.naturalHeight;
+  if (!c.width) return {id: img.closest("button").dataset.id, w: 0, sd: 0};
+  const g = c.getContext("2d");
+  g.drawImage(img, 0, 0);
+  const d = g.getImageData(0, 0, c.width, c.height).data;
+  let s = 0, q = 0, n = 0;
+  for (let i = 0; i < d.length; i += 4) { const v = d[i + 1]; s += v; q += v * v; n += 1; }
+  return {id: img.closest("button").dataset.id, w: c.width, sd: Math.sqrt(q / n - (s / n) ** 2)};
+})"""
+
+
+def _canvas(page, viewer="viewer") -> dict:
+    c = page.evaluate(CANVAS, viewer)
+    c["rgba"] = np.asarray(c.pop("data"), np.uint8).reshape(c["h"], c["w"], 4)
+    return c
+
+
+def _at(canvas: dict, points) -> np.ndarray:
+    """``(n, 3)`` colours of a viewer's canvas at points (their shares of its width and height;
+    the mean of 3 × 3 pixels)."""
+    rgba = canvas["rgba"].astype(np.float64)
+    out = []
+    for _, _, fx, fy in points:
+        px = min(max(int(round(fx * canvas["w"])), 1), canvas["w"] - 2)
+        py = min(max(int(round(fy * canvas["h"])), 1), canvas["h"] - 2)
+        out.append(rgba[py - 1:py + 2, px - 1:px + 2, :3].reshape(-1, 3).mean(0))
+    return np.asarray(out)
+
+
+def _lab(rgb8) -> np.ndarray:
+    return rgb2lab(np.asarray(rgb8, np.float64).reshape(-1, 1, 3) / 255.0).reshape(-1, 3)
+
+
+def _drawn(canvas: dict) -> tuple[float, float]:
+    """The share of the canvas drawn (opaque) and the spread of its drawn pixels."""
+    rgba = canvas["rgba"]
+    opaque = rgba[..., 3] == 255
+    return float(opaque.mean()), float(rgba[..., :3][opaque].std(0).max()) if opaque.any() else 0.0
+
+
+def _points_on(mask: np.ndarray, hits) -> list:
+    h, w = mask.shape
+    return [(x, y, fx, fy) for x, y, u, v, fx, fy in hits
+            if u is not None and mask[int((v % 1) * h) % h, int((u % 1) * w) % w]]
+
+
+def _shot(page, tmp_path: Path, name: str, selector: str | None = None) -> Path:
+    path = tmp_path / name
+    if selector:  # the element where it is (a locator's shot would scroll it under the pointer)
+        page.screenshot(path=str(path), clip=page.locator(selector).bounding_box())
+    else:
+        page.screenshot(path=str(path))
+    keep = os.environ.get("SHOWROOM_WEB_SHOTS")
+    if keep:
+        Path(keep).mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, Path(keep) / name)
+    assert path.stat().st_size > 5_000, name
+    return path
+
+
+@pytest.fixture(scope="module")
+def shoe():
+    return shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
+
+
+@pytest.fixture(scope="module")
+def textures(shoe):
+    """The shoe's three colourway textures (sRGB codes), read here with Pillow."""
+    return {n: np.asarray(Image.open(shoe.parent / f"diffuse{n}.jpg").convert("RGB"), np.float64)
+            for n in ("Midnight", "Beach", "Street")}
+
+
+@pytest.fixture(scope="module")
+def truth(textures):
+    """The knit (the colourways differ by more than 20 codes) and the light sole (they agree
+    within 4 codes), each well inside (9 × 9 neighbourhoods), in texture space."""
+    t = list(textures.values())
+    diff = np.zeros(t[0].shape[:2])
+    for i in range(3):
+        for j in range(i + 1, 3):
+            diff = np.maximum(diff, np.abs(t[i] - t[j]).max(-1))
+    sole = (diff <= 4) & (t[1].min(-1) > 215)
+    return {"knit_all": diff > 20,
+            "knit": binary_erosion(diff > 20, np.ones((9, 9), bool)),
+            "sole": binary_erosion(sole, np.ones((9, 9), bool))}
+
+
+@pytest.fixture(scope="module")
+def server(shoe, tmp_path_factory):
+    import uvicorn
+
+    from showroom.app.server import create_app
+    from showroom.app.server.options import ServerOptions
+    from showroom.app.server.viewer import viewer_available
+
+    ok, why = viewer_available()
+    if not ok:
+        pytest.skip(why)
+    app = create_app(tmp_path_factory.mktemp("showroom-web"), ServerOptions(
+        scenes_dir=ROOT / "showroom" / "scenes", gltf_dirs=(shoe.parent.parent,),
+        max_running=1, max_queued=2))
+    port = free_port()
+    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=srv.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 30
+    while not srv.started and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert srv.started, "the server did not start"
+    yield f"http://127.0.0.1:{port}"
+    srv.should_exit = True
+    thread.join(20)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright import sync_api
+
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+def _open(browser, url: str):
+    page = browser.new_page(viewport=VIEWPORT)
+    errors, models, offsite = [], [], []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("request", lambda r: models.append(r.url) if "model.glb" in r.url else None)
+    page.on("request", lambda r: offsite.append(r.url)
+            if not r.url.startswith((url.split("/#")[0].rstrip("/"), "data:", "blob:")) else None)
+    page.goto(url)
+    page.wait_for_selector("body[data-ready=true]", timeout=60_000)
+    page.wait_for_function("window.showroomViewer.ready", timeout=240_000)
+    if not url.endswith("/"):  # the stage at the top: the 3-D view and its caption in sight
+        page.evaluate("document.getElementById('stage').scrollIntoView()")
+    page.wait_for_timeout(300)
+    return page, errors, models, offsite
+
+
+def _reload_done(page, n: int, timeout=300_000) -> None:
+    page.wait_for_function(f"window.showroomViewer.loads > {n} && window.showroomViewer.ready",
+                           timeout=timeout)
+    page.wait_for_timeout(300)
+
+
+@pytest.mark.slow
+def test_the_page_opens_on_the_gallery_and_the_shoe_in_3d(server, browser, textures, truth,
+                                                          tmp_path):
+    import json
+
+    page, errors, models, offsite = _open(browser, server + "/")
+    products = json.loads(urllib.request.urlopen(server + "/api/products").read())["products"]
+    cards = page.locator("#products button.product")
+    assert cards.count() == len(products) >= 4
+    titles = page.locator("#products button.product strong").all_inner_texts()
+    assert titles == [p["title"] for p in products]
+    # it opens on a real product: the glTF with colourways of its own, drawn
+    assert page.get_attribute(f"button.product[data-id={SHOE}]", "aria-pressed") == "true"
+    assert page.inner_text("#product-title") == "MaterialsVariantsShoe"
+    share, spread = _drawn(_canvas(page))
+    assert share > 0.05 and spread > 8, (share, spread)
+    # every card gets its thumbnail, each a picture (not blank)
+    page.wait_for_function(f"window.showroomThumbs >= {len(products)}", timeout=300_000)
+    thumbs = page.evaluate(THUMBS)
+    assert all(t["w"] == 240 and t["sd"] > 4 for t in thumbs), thumbs
+    # the shoe's own colourways as swatches, each the colour of its knit (the textures' mean in
+    # linear light over the knit, computed here from the files)
+    page.wait_for_function("document.querySelectorAll('#variants button[title]').length >= 3",
+                           timeout=120_000)
+    knit = truth["knit_all"]
+    for name, tex in textures.items():
+        lin = np.where(tex / 255 <= 0.04045, tex / 255 / 12.92, ((tex / 255 + 0.055) / 1.055) ** 2.4)
+        mean = lin[knit].mean(0)
+        enc = np.where(mean <= 0.0031308, 12.92 * mean, 1.055 * mean ** (1 / 2.4) - 0.055)
+        chip = page.evaluate(f"""getComputedStyle(document.querySelector(
+            "#variants button[data-colour='variant:{name.lower()}'] .chip")).backgroundColor""")
+        rgb = [float(v) for v in chip[chip.index("(") + 1:chip.index(")")].split(",")[:3]]
+        d = float(deltaE_ciede2000(_lab(rgb), _lab(enc * 255))[0])
+        assert d < 1.5, (name, chip, enc * 255, d)
+    parts = page.locator("#part option").all_inner_texts()
+    assert parts and all("/" not in p for p in parts), parts  # readable part names
+    _shot(page, tmp_path, "web_gallery.png")
+    assert page.locator("a[href='/room']").count() and page.locator("a[href='/dress']").count()
+    assert not offsite, offsite  # everything from this server: nothing from a CDN
+    assert not errors, errors
+    page.close()
+
+
+@pytest.mark.slow
+def test_pointing_highlights_the_knit_and_a_typed_colour_dyes_it_only(server, browser, truth,
+                                                                      tmp_path):
+    page, errors, models, _ = _open(browser, f"{server}/#product={SHOE}&colour=variant:beach"
+                                             "&base=beach")
+    hits = page.evaluate(HITS, "viewer")
+    knit, sole = _points_on(truth["knit"], hits), _points_on(truth["sole"], hits)
+    # the background: points with no part of the shoe under them or their grid neighbours
+    on = {(round(fx * 40), round(fy * 30)) for _, _, u, _, fx, fy in hits if u is not None}
+    background = [(x, y, fx, fy) for x, y, u, _, fx, fy in hits if u is None and not any(
+        (round(fx * 40) + i, round(fy * 30) + j) in on for i in (-1, 0, 1) for j in (-1, 0, 1))]
+    assert len(knit) > 20 and len(sole) > 5 and len(background) > 50, \
+        (len(knit), len(sole), len(background))
+    before = _canvas(page)
+    _shot(page, tmp_path, "web_colour_before.png", "#viewer-figure")
+
+    # pointing at the knit: highlighted (towards yellow, the rest dimmed) and named
+    x, y = knit[len(knit) // 2][:2]
+    page.mouse.move(x - 3, y - 3)
+    page.mouse.move(x, y)
+    page.wait_for_function("window.showroomRegion.hovered !== null", timeout=120_000)
+    answer = page.evaluate("window.showroomRegion.hover")
+    assert answer["fabric"] is True and answer["auto"] is True, answer
+    assert "fabric" in page.inner_text("#hover-info")
+    page.wait_for_timeout(300)
+    during = _canvas(page)
+    _shot(page, tmp_path, "web_hover.png", "#viewer-figure")
+    k0, kh = _at(before, knit), _at(during, knit)
+    yellow = lambda c: (c[:, 0] + c[:, 1]) / 2 - c[:, 2]  # noqa: E731
+    assert float(np.mean(yellow(kh) - yellow(k0))) > 25, (k0.mean(0), kh.mean(0))
+    assert float(_at(during, sole).mean()) < float(_at(before, sole).mean()) - 30  # dimmed
+    # the pointer leaves: the product as it was
+    page.mouse.move(2, 2)
+    page.wait_for_function("window.showroomRegion.hovered === null", timeout=30_000)
+    page.wait_for_timeout(300)
+    assert float(np.abs(_at(_canvas(page), knit) - k0).mean()) < 3.0
+
+    # a colour typed by its name: the project's textile madder, CIELAB 40, 52, 30
+    n = page.evaluate("window.showroomViewer.loads")
+    page.fill("#colour-text", "madder")
+    page.click("#colour-form button[type=submit]")
+    page.mouse.move(2, 2)
+    _reload_done(page, n)
+    assert any("colour=lab%3A40%2C52%2C30" in u and "base=beach" in u for u in models), models
+    assert page.locator("#my-colours button[data-colour='lab:40,52,30']").count() == 1
+    after = _canvas(page)
+    _shot(page, tmp_path, "web_colour_after.png", "#viewer-figure")
+    target = np.array([40.0, 52.0, 30.0])
+    k0, k1 = _lab(_at(before, knit)), _lab(_at(after, knit))
+    # the knit went from Beach's pink-grey to the madder's red: its hue to the target's and its
+    # chroma up, each measured on the drawn pixels
+    hue = lambda lab: np.degrees(np.arctan2(lab[..., 2], lab[..., 1]))  # noqa: E731
+    chroma = lambda lab: np.hypot(lab[..., 1], lab[..., 2])  # noqa: E731
+    m0, m1 = k0.mean(0), k1.mean(0)
+    assert abs(hue(m1) - hue(target)) < 15, (m0, m1)
+    assert chroma(m1) > chroma(m0) + 20, (m0, m1)
+    d0 = float(np.mean(deltaE_ciede2000(k0, np.broadcast_to(target, k0.shape))))
+    d1 = float(np.mean(deltaE_ciede2000(k1, np.broadcast_to(target, k1.shape))))
+    assert d1 < 0.6 * d0, (m0, m1, d0, d1)
+    # nothing outside the knit changed: the white sole and the background
+    s0, s1 = _at(before, sole), _at(after, sole)
+    assert float(np.abs(s1 - s0).mean()) < 3.0, (s0.mean(0), s1.mean(0))
+    b0, b1 = _at(before, background), _at(after, background)
+    assert float(np.abs(b1 - b0).max()) < 3.0
+    print(f"knit L*a*b* {np.round(m0, 1)} -> {np.round(m1, 1)}, mean dE00 to the target "
+          f"{d0:.1f} -> {d1:.1f}; sole change {np.abs(s1 - s0).mean():.2f} codes, background "
+          f"{np.abs(b1 - b0).max():.2f}")
+    assert not errors, errors
+    page.close()
+
+
+def _orbit(page, viewer: str) -> list[float]:
+    return page.evaluate(f"""(() => {{ const o = document.getElementById("{viewer}")
+        .getCameraOrbit(); return [o.theta, o.phi, o.radius]; }})()""")
+
+
+@pytest.mark.slow
+def test_the_light_switcher_and_two_views_side_by_side(server, browser, truth, tmp_path):
+    page, errors, models, _ = _open(browser, f"{server}/#product={SHOE}&colour=lab%3A40%2C52%2C30"
+                                             "&base=beach")
+    assert [b.get_attribute("data-light") for b in page.locator("#light-switch button").all()] \
+        == ["D65", "A", "FL11", "LED-B3"]
+    assert page.get_attribute("#light-switch button[data-light=D65]", "aria-pressed") == "true"
+    # the light: A; the page says how far the colour may move, and asks for the model under A
+    n = page.evaluate("window.showroomViewer.loads")
+    page.click("#light-switch button[data-light=A]")
+    page.wait_for_function("document.getElementById('whatif').textContent"
+                           ".startsWith('under A: likely within ±')", timeout=60_000)
+    _reload_done(page, n)
+    assert "illuminant=A" in models[-1], models
+    assert page.get_attribute("#light-switch button[data-light=A]", "aria-pressed") == "true"
+    assert page.input_value("#illuminant") == "A" and "light=A" in page.url
+    assert "ΔE00" in page.inner_text("#viewer-label")
+    # two lights side by side: the second view under FL11, turned with the first
+    page.select_option("#compare-mode", "light")
+    page.select_option("#compare-light", "FL11")
+    page.wait_for_function("window.showroomCompare.ready && "
+                           "window.showroomCompare.src.includes('illuminant=FL11')",
+                           timeout=300_000)
+    assert page.is_visible("#viewer-b")
+    share, spread = _drawn(_canvas(page, "viewer-b"))
+    assert share > 0.05 and spread > 8, (share, spread)
+    box = page.locator("#viewer").bounding_box()
+    cx, cy = box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.5
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx + 60, cy + 10, steps=6)
+    page.mouse.up()
+    page.mouse.move(2, 2)  # off the view: no region highlighted in the pictures
+    page.wait_for_function("window.showroomRegion.hovered === null", timeout=30_000)
+    page.wait_for_timeout(500)
+    a, b = _orbit(page, "viewer"), _orbit(page, "viewer-b")
+    assert abs(a[0] - b[0]) < 1e-3 and abs(a[1] - b[1]) < 1e-3, (a, b)
+    assert page.evaluate("window.showroomCompare.synced") >= 1
+    labels = page.inner_text("#viewer-b-label")
+    assert "under FL11" in labels and "ΔE00" in labels, labels
+    _shot(page, tmp_path, "web_compare_lights.png", "#stage")
+    # two colourways side by side: the pick and the shoe's own Midnight, under the one light
+    page.select_option("#compare-mode", "colour")
+    page.select_option("#compare-colour", "variant:midnight")
+    page.wait_for_function("document.getElementById('viewer-b').dataset.variant === 'midnight'",
+                           timeout=300_000)
+    page.wait_for_timeout(300)
+    hits = page.evaluate(HITS, "viewer-b")
+    knit = _points_on(truth["knit"], hits)
+    assert len(knit) > 20
+    blue = _at(_canvas(page, "viewer-b"), knit).mean(0)
+    assert blue[2] > blue[0] + 20, blue  # Midnight's blue knit
+    _shot(page, tmp_path, "web_compare_colourways.png", "#stage")
+    assert not errors, errors
+    page.close()
+
+
+def _glb(server: str, query: str) -> bytes:
+    return urllib.request.urlopen(f"{server}/api/products/{SHOE}/model.glb?{query}").read()
+
+
+@pytest.mark.slow
+def test_the_3d_view_changes_with_the_light(server, browser, truth, tmp_path):
+    """Where the server adapts the base-colour textures to the light (``model.glb?illuminant=``),
+    switching the light switches the knit's drawn colour, by about what the what-if beside the
+    switch says (its radius a generous bound), and not the background."""
+    query = "colour=lab%3A40%2C52%2C30&base=beach"
+    if _glb(server, query) == _glb(server, query + "&illuminant=A"):
+        pytest.skip("model.glb takes no illuminant= here: its textures are the same under A")
+    page, errors, _, _ = _open(browser, f"{server}/#product={SHOE}&{query}")
+    hits = page.evaluate(HITS, "viewer")
+    knit = _points_on(truth["knit"], hits)
+    d65 = _lab(_at(_canvas(page), knit)).mean(0)
+    n = page.evaluate("window.showroomViewer.loads")
+    page.click("#light-switch button[data-light=A]")
+    _reload_done(page, n)
+    page.wait_for_function("document.getElementById('whatif').textContent.includes('±')",
+                           timeout=60_000)
+    radius = float(page.inner_text("#whatif").split("±")[1].split()[0])
+    under_a = _lab(_at(_canvas(page), knit)).mean(0)
+    _shot(page, tmp_path, "web_light_a.png", "#viewer-figure")
+    moved = float(deltaE_ciede2000(d65[None], under_a[None])[0])
+    assert 0.3 < moved < radius + 5.0, (d65, under_a, radius)
+    assert not errors, errors
+    page.close()
