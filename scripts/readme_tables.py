@@ -19,6 +19,7 @@ import json
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -63,14 +64,24 @@ def _speed(image: str, method: str) -> Callable[[dict], float]:
 _SPEED_ROWS = (("uint8", "8-bit"), ("uint16", "16-bit"), ("half", "half, linear"))
 
 
-def _webgl(product: str, view: str, colour: str, part: str = "fabric",
-           key: str = "mean_dE00") -> Callable[[dict], float]:
-    def value(f: dict) -> float:
-        rec = _row(f["runs"], product=product, view=view)["colours"][colour][part]
-        if key in ("webgl_L", "physical_L"):  # a side's L*
-            return rec[key.split("_")[0]]["L"]
-        return rec[key]
-    return value
+def _web(product: str, illuminant: str, view: str,
+         key: str = "region_mean_dE00") -> Callable[[Any], Any]:
+    """A record of benchmarks/results/web_fidelity.json (its figures: a list of records)."""
+    return lambda f: _row(f, product=product, illuminant=illuminant, view=view)[key]
+
+
+_WEB_ROWS = (("materials-variants-shoe", "shoe, Beach knit"),
+             ("glam-velvet-sofa", "sofa, Pale Pink velvet"),
+             ("sheen-chair", "chair, Mango velvet"))
+
+
+def _web_row(product: str, label: str) -> Callable[[Any], str]:
+    """The guide's row of one product's fabric-region mean ΔE00 per view and light."""
+    def row(f: Any) -> str:
+        cells = [f"{_web(product, ill, view)(f):.2f}" for view in ("webgl", "preview")
+                 for ill in ("D65", "A")]
+        return f"| {label} | " + " | ".join(cells) + " |"
+    return row
 
 
 def _stress(formula: str) -> Callable[[dict], float]:
@@ -127,22 +138,17 @@ def _product_row(cw: str, light: str) -> Callable[[dict], str]:
 
 
 FIGURES: tuple[Figure, ...] = (
-    Figure("WebGL shoe Beach knit", "webgl_colour",
-           _webgl("materials-variants-shoe", "page", "beach"), 2, "knit is within {} ΔE00"),
-    Figure("WebGL shoe Beach knit, neutral light", "webgl_colour",
-           _webgl("materials-variants-shoe", "before", "beach"), 2, "Mitsuba's ({} under"),
-    Figure("WebGL shoe sage", "webgl_colour",
-           _webgl("materials-variants-shoe", "page", "sage"), 2, "sage {}, the sheen"),
-    Figure("WebGL chair velvet", "webgl_colour", _webgl("sheen-chair", "page", "mango"), 2,
-           "velvet\n  {} ("),
-    Figure("WebGL chair velvet, neutral light", "webgl_colour",
-           _webgl("sheen-chair", "before", "mango"), 2, "({} before)"),
-    Figure("WebGL shoe sole L*", "webgl_colour",
-           _webgl("materials-variants-shoe", "page", "beach", "sole", "webgl_L"), 2,
-           "sole L* {} against"),
-    Figure("physical shoe sole L*", "webgl_colour",
-           _webgl("materials-variants-shoe", "page", "beach", "sole", "physical_L"), 2,
-           "against {} ("),
+    Figure("WebGL worst fabric mean", "web_fidelity",
+           lambda f: max(r["region_mean_dE00"] for r in f if r["view"] == "webgl"), 2,
+           "its fabric lies within {} ΔE00"),
+    Figure("WebGL shoe sole L*", "web_fidelity",
+           lambda f: _web("materials-variants-shoe", "D65", "webgl", "sole_L")(f)["webgl"], 2,
+           "sole is L* {} on"),
+    Figure("physical shoe sole L*", "web_fidelity",
+           lambda f: _web("materials-variants-shoe", "D65", "webgl", "sole_L")(f)["physical"], 2,
+           "against {}."),
+    *(Figure(f"web fidelity {label}", "web_fidelity", None, 2, "{}", text=_web_row(product, label))
+      for product, label in _WEB_ROWS),
     Figure("T_L 3×3 D65→A in sample", "illuminant", _illuminant("A", "3x3", "in_sample_mean"),
            2, "| {} / "),
     Figure("T_L 3×3 D65→A out of sample", "illuminant",
