@@ -39,6 +39,31 @@ def _room_listing(cat) -> dict:
     return {"rooms": out_rooms, "products": out_products, "max_products": MAX_ROOM_PRODUCTS}
 
 
+async def _placed_items(request: Request, ctx: ServerContext, cat, items) -> list:
+    """The room request's ``items`` resolved: ``(product, part, colour choice)`` each, a product
+    at most once and glTF only, else 422 naming the item's field."""
+    chosen = []
+    seen = set()
+    for i, item in enumerate(items):
+        where = ("body", "items", i)
+        if item.product in seen:
+            raise invalid((*where, "product"), "this product is in the room already",
+                          item.product)
+        seen.add(item.product)
+        try:
+            prod, prt, choice, _ = await run_in_threadpool(
+                ctx.resolve, cat, "body", item.product, item.colour, item.part, [])
+            choice = await with_dye(request, "body", choice)
+        except RequestValidationError as exc:  # the field named within its item
+            raise RequestValidationError([{**e, "loc": (*where, *tuple(e["loc"])[1:])}
+                                          for e in exc.errors()]) from None
+        if prod.kind != "gltf":
+            raise invalid((*where, "product"), "only glTF products can be placed in a room",
+                          item.product)
+        chosen.append((prod, prt, choice))
+    return chosen
+
+
 def register(app: FastAPI, ctx: ServerContext) -> None:
     """The room page, its listing and its job on ``app``."""
     @app.get("/room", include_in_schema=False)
@@ -71,25 +96,7 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
         if room_choice.kind == "dye":
             raise invalid(("body", "room_colour"), "a room takes one of its own colourways "
                           "('variant:NAME') or 'original'", body.room_colour)
-        chosen = []
-        seen = set()
-        for i, item in enumerate(body.items):
-            where = ("body", "items", i)
-            if item.product in seen:
-                raise invalid((*where, "product"), "this product is in the room already",
-                              item.product)
-            seen.add(item.product)
-            try:
-                prod, prt, choice, _ = await run_in_threadpool(
-                    ctx.resolve, cat, "body", item.product, item.colour, item.part, [])
-                choice = await with_dye(request, "body", choice)
-            except RequestValidationError as exc:  # the field named within its item
-                raise RequestValidationError([{**e, "loc": (*where, *tuple(e["loc"])[1:])}
-                                              for e in exc.errors()]) from None
-            if prod.kind != "gltf":
-                raise invalid((*where, "product"), "only glTF products can be placed in a "
-                              "room", item.product)
-            chosen.append((prod, prt, choice))
+        chosen = await _placed_items(request, ctx, cat, body.items)
 
         def payload():
             scene, _ = apply_choice(cat.scene(room.id), room, room_choice, None, cat.alpha_dir)
