@@ -24,13 +24,12 @@ Run: .venv/bin/python benchmarks/bench_batch.py [--repeat 3] [--json FILE]
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from common import write_results
+from common import load_average, write_results
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,13 +48,6 @@ name = "cups"
 scene = "{scene}"
 colourways = ["red", "green", "blue", "yellow"]
 """
-
-
-def _load() -> str:
-    try:
-        return " ".join(f"{x:.2f}" for x in os.getloadavg())
-    except OSError:  # pragma: no cover
-        return "n/a"
 
 
 def _catalogue(folder: Path, size: str, spp: int):
@@ -198,7 +190,7 @@ def main(argv=None) -> int:
     import logging
 
     logging.basicConfig(level=logging.WARNING)
-    print(f"load average at start: {_load()} (2 cores; other agents' tests may be running)")
+    print(f"load average at start: {load_average()} (2 cores; other agents' tests may be running)")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         a = b = None
@@ -206,7 +198,7 @@ def main(argv=None) -> int:
         a = (scaling(big, folder, args.repeat, args.executors.split(","))
              if "a" in args.part else {})
         if a:
-            print(f"load average after a: {_load()}")
+            print(f"load average after a: {load_average()}")
         for kind, v in a.items():
             print(f"a. {kind:>4}: {len(big.jobs)} jobs {args.size} at {args.spp} spp: 1 worker "
                   f"{v['t1_s']:.2f} s ({v['per_job_1_worker_s']:.3f} s/job), 2 workers "
@@ -235,8 +227,8 @@ def main(argv=None) -> int:
 
 
 def _finish(args, a, b) -> int:
-    print(f"load average at end: {_load()}")
-    write_results("batch", {"scaling": a, "overhead": b, "load_average_end": _load()},
+    print(f"load average at end: {load_average()}")
+    write_results("batch", {"scaling": a, "overhead": b, "load_average_end": load_average()},
                   also=args.json)
     return 0
 

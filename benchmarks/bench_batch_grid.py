@@ -35,13 +35,12 @@ from __future__ import annotations
 import argparse
 import functools
 import json
-import os
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from common import shared, write_results
+from common import load_average, shared, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 SHOE = ("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
@@ -83,13 +82,6 @@ name = "swatches"
 scene = "{path}"
 colourways = ["default"]
 """
-
-
-def _load() -> str:
-    try:
-        return " ".join(f"{x:.2f}" for x in os.getloadavg())
-    except OSError:  # pragma: no cover
-        return "n/a"
 
 
 def _catalogue(folder: Path, name: str, path: Path, size: int, spp: int) -> Path:
@@ -208,10 +200,10 @@ def main() -> int:
     from showroom.app.batch_catalogue import load_catalogue
 
     figures = {"size": args.size, "spp": args.spp, "repeat": args.repeat,
-               "pool": "1 worker x 1 Dr.Jit thread", "load_average_start": _load(),
+               "pool": "1 worker x 1 Dr.Jit thread", "load_average_start": load_average(),
                "products": {}}
     print(f"batch grids at {args.size}x{args.size}, {args.spp} spp, one worker x one thread, "
-          f"best of {args.repeat}; load {_load()}")
+          f"best of {args.repeat}; load {load_average()}")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         warm_cat = folder / "warm.toml"
@@ -274,9 +266,7 @@ def main() -> int:
             print(f"  wall / sum(sampling): reload {r['ratio_wall_to_sampling']:.2f}, session "
                   f"{s['ratio_wall_to_sampling']:.2f}; the session's jobs {entry['speedup']:.2f}x "
                   f"faster; its renders: {s['loads']}")
-    figures["load_average_end"] = _load()
-    path = write_results(args.results, figures, also=args.json)
-    print(f"\nload {_load()}; wrote {path}")
+    write_results(args.results, {**figures, "load_average_end": load_average()}, also=args.json)
     return 0
 
 

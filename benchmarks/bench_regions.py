@@ -19,48 +19,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import shutil
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
+from shoe_cases import VARIANTS, stripped_shoe, truth_mask
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "materials-variants-shoe" / "glTF"
-VARIANTS = ("Beach", "Midnight", "Street")
-
-
-def stripped_shoe(folder: Path, image: str) -> Path:
-    """A copy of the shoe with KHR_materials_variants removed and one material whose base
-    colour is ``image``: what most users' own products look like."""
-    doc = json.loads((DATA / "MaterialsVariantsShoe.gltf").read_text())
-    doc.pop("extensions", None)
-    doc["extensionsUsed"] = [e for e in doc.get("extensionsUsed", [])
-                             if e != "KHR_materials_variants"]
-    for mesh in doc["meshes"]:
-        for prim in mesh["primitives"]:
-            prim.pop("extensions", None)
-    src = next(i for i, im in enumerate(doc["images"]) if im["uri"] == image)
-    tex = next(i for i, t in enumerate(doc["textures"]) if t["source"] == src)
-    doc["materials"] = doc["materials"][:1]
-    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["index"] = tex
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "shoe.gltf").write_text(json.dumps(doc))
-    for f in ["MaterialsVariantsShoe.bin", "occlusionRougnessMetalness.jpg", "normal.jpg",
-              image]:
-        shutil.copyfile(DATA / f, folder / f)
-    return folder / "shoe.gltf"
-
-
-def truth_mask() -> np.ndarray:
-    from showroom.io.images import read_image
-
-    ims = [read_image(DATA / f"diffuse{v}.jpg").encoded_rgb() * 255 for v in VARIANTS]
-    diff = np.zeros(ims[0].shape[:2])
-    for i in range(3):
-        for j in range(i + 1, 3):
-            diff = np.maximum(diff, np.abs(ims[i] - ims[j]).max(-1))
-    return diff > 20
 
 
 def scores(mask, truth, used) -> dict:
@@ -97,14 +63,14 @@ def main(argv=None) -> int:
     from showroom.region.measure import region_change
     from showroom.texture.engine import recolour_image
 
-    truth = truth_mask()
+    truth = truth_mask(DATA)
     part = load_gltf(DATA / "MaterialsVariantsShoe.gltf").parts[0]
     used = rasterise_charts(part.uv, part.faces, truth.shape) > 0
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         cases = [("with variants (default: Midnight)", DATA / "MaterialsVariantsShoe.gltf",
                   "diffuseMidnight.jpg")]
-        cases += [(f"variants stripped ({v})", stripped_shoe(Path(tmp) / v, f"diffuse{v}.jpg"),
+        cases += [(f"variants stripped ({v})", stripped_shoe(DATA, Path(tmp) / v, f"diffuse{v}.jpg"),
                    f"diffuse{v}.jpg") for v in VARIANTS]
         for name, path, image in cases:
             mask, why = auto_texture_region(path, 0, size=args.size)

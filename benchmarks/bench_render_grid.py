@@ -23,26 +23,18 @@ Run: .venv/bin/python benchmarks/bench_render_grid.py [--size 128] [--spp 16] [-
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from common import shared, write_results
+from common import load_average, shared, write_results
 from showroom.io.spectrum_syntax import scene_under
 
 COLOURWAYS = ["navy=lab:25,2,-25", "sage=#8fa382"]
 ILLUMINANTS = ["D65", "A", "FL11"]
 PHASES = ("scene", "build", "load", "upsample", "compile", "sampling", "convert", "write")
 SHOE = ("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
-
-
-def _load() -> str:
-    try:
-        return " ".join(f"{x:.2f}" for x in os.getloadavg())
-    except OSError:  # pragma: no cover
-        return "n/a"
 
 
 def prepare(product, size: int, folder: Path):
@@ -146,9 +138,9 @@ def main() -> int:
     args = ap.parse_args()
     figures = {"size": args.size, "spp": args.spp, "seeds": args.seeds,
                "colourways": [c.split("=")[0] for c in COLOURWAYS], "illuminants": ILLUMINANTS,
-               "load_average_start": _load(), "products": {}}
+               "load_average_start": load_average(), "products": {}}
     print(f"grid 2 colourways x 3 illuminants, {args.size}x{args.size}, {args.spp} spp, "
-          f"{args.seeds} seed(s) per cell; load {_load()}")
+          f"{args.seeds} seed(s) per cell; load {load_average()}")
     from showroom.render.mitsuba.scene import register_scene_plugins
     from showroom.render.mitsuba.variants import select_variant
 
@@ -183,9 +175,7 @@ def main() -> int:
         print(f"  grid_total / sum(sampling): before {before['ratio_total_to_sampling']:.2f}, "
               f"after {after['ratio_total_to_sampling']:.2f} (goal <= 1.2); grid "
               f"{entry['speedup_grid']:.2f}x faster; session {after.get('session')}")
-    figures["load_average_end"] = _load()
-    path = write_results(args.results, figures, also=args.json)
-    print(f"\nload {_load()}; wrote {path}")
+    write_results(args.results, {**figures, "load_average_end": load_average()}, also=args.json)
     return 0
 
 

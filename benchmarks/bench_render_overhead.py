@@ -32,20 +32,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import write_results
+from common import load_average, write_results
 
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "showroom" / "scenes" / "living-room.toml"
 PHASES = ("build", "load", "render", "convert", "write")
 OVERHEAD = ("build", "load", "convert", "write")
-
-
-def _load() -> str:
-    try:
-        return " ".join(f"{x:.2f}" for x in os.getloadavg())
-    except OSError:  # pragma: no cover
-        return "n/a"
 
 
 def cli_runs(size: int, spp: int, repeat: int, folder: Path) -> dict:
@@ -147,7 +140,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="write the numbers here")
     args = ap.parse_args(argv)
     sw, sh = (int(v) for v in args.small.lower().split("x"))
-    print(f"load average at start: {_load()}")
+    print(f"load average at start: {load_average()}")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         os.environ.setdefault("SHOWROOM_MESH_CACHE", str(folder / "meshes"))
@@ -179,7 +172,7 @@ def main(argv=None) -> int:
               f"{c['llvm_over_scalar']:.1f}x; marginal LLVM rate "
               f"{c['llvm_marginal_Msamples_per_s']:.2f} Msamples/s against scalar "
               f"{c['scalar_Msamples_per_s']:.3f} -> {c['llvm_marginal_over_scalar']:.1f}x")
-    print(f"load average at end: {_load()}")
+    print(f"load average at end: {load_average()}")
     write_results("render_overhead", {"cli": a, "in_process": b, "speedup": c}, also=args.json)
     return 0
 

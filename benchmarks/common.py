@@ -25,6 +25,17 @@ def best_of(fn, repeat: int = 5) -> float:
     return best
 
 
+def load_average() -> str:
+    """The 1-, 5- and 15-minute load averages ("n/a" where the system keeps none): the machine is
+    shared with other work, so each benchmark prints and records it beside its timings."""
+    import os
+
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:  # pragma: no cover
+        return "n/a"
+
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 

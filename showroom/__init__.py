@@ -248,9 +248,8 @@ def recolour(image: Image | PathLike, target: str | ColourTarget, method: str | 
     report : dict
         Method, clipped pixels, the target's sRGB values, notes.
     """
-    from .texture.engine import recolour_image
-
     from .errors import ShowroomError
+    from .texture.engine import recolour_image
 
     img = _image(image)
     try:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import importlib
 import os
+import sys
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -19,6 +22,26 @@ def shared_file(*parts: str) -> Path:
     if not path.exists():
         pytest.skip(f"real data not present: ../shared/data/{'/'.join(parts)}")
     return path
+
+
+def benchmark_module(name: str) -> ModuleType:
+    """A module of benchmarks/, imported with that folder on the path, as when it runs."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    try:
+        return importlib.import_module(name)
+    finally:
+        sys.path.pop(0)
+
+
+@pytest.fixture(scope="module")
+def asset_cache(tmp_path_factory):
+    """A fresh cache (``XDG_CACHE_HOME``) shared by one test module's product runs: generated
+    textures and spectral tables are made once per module, never in the user's own cache."""
+    base = tmp_path_factory.mktemp("cache")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("XDG_CACHE_HOME", str(base))
+    yield base
+    mp.undo()
 
 
 @pytest.fixture

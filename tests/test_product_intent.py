@@ -22,15 +22,6 @@ from showroom.app.cli import main
 from showroom.errors import InputError
 
 
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    base = tmp_path_factory.mktemp("intent-cache")
-    mp = pytest.MonkeyPatch()
-    mp.setenv("XDG_CACHE_HOME", str(base))
-    yield base
-    mp.undo()
-
-
 def _run(args) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
     with redirect_stdout(out), redirect_stderr(err):
@@ -83,12 +74,12 @@ def _target_lab_2deg(lab):
 # --- --region N and readable names (no render) ------------------------------------------------
 
 
-def test_region_number_takes_the_candidate_showroom_regions_prints(cache):
+def test_region_number_takes_the_candidate_showroom_regions_prints(asset_cache):
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     from showroom.pipeline.load import load_product
     from showroom.pipeline.options import ProductOptions
 
-    setup = load_product(shoe, cache, ProductOptions(variant="beach", region=2), aspect=1.0)
+    setup = load_product(shoe, asset_cache, ProductOptions(variant="beach", region=2), aspect=1.0)
     knit, white = _shoe_truth(shoe.parent)
     iou = (setup.region & knit).sum() / (setup.region | knit).sum()
     assert iou >= 0.85, iou
@@ -97,19 +88,19 @@ def test_region_number_takes_the_candidate_showroom_regions_prints(cache):
     assert "--region 2" in setup.region_source
     assert setup.label == "Shoe · diffuseBeach.jpg"
     # the readable name picks the part too
-    again = load_product(shoe, cache, ProductOptions(variant="beach",
+    again = load_product(shoe, asset_cache, ProductOptions(variant="beach",
                                                     part="Shoe · diffuseBeach.jpg"))
     assert again.part == setup.part
 
 
-def test_parts_are_listed_by_readable_names(cache, tmp_path):
+def test_parts_are_listed_by_readable_names(asset_cache, tmp_path):
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
     rc, _, err = _run(["product", str(shoe), "-o", str(tmp_path / "o"), "--part", "nope",
                        "-c", "navy=lab:25,2,-25"])
     assert rc == 2 and "Shoe · diffuseMidnight.jpg" in err and len(err.strip().splitlines()) == 1
 
 
-def test_region_number_is_refused_where_it_cannot_apply(cache, tmp_path):
+def test_region_number_is_refused_where_it_cannot_apply(asset_cache, tmp_path):
     rc, _, err = _run(["product", "cushion", "-o", str(tmp_path / "o"), "--region", "1",
                        "-c", "navy=lab:25,2,-25"])
     assert rc == 2 and "--region 1" in err and len(err.strip().splitlines()) == 1
@@ -137,7 +128,7 @@ def test_web_page_names_parts_readably():
 
 
 @pytest.mark.slow
-def test_cushion_report_checks_intent(llvm, cache, tmp_path):
+def test_cushion_report_checks_intent(llvm, asset_cache, tmp_path):
     """A tiny physical run of the generated cushion, its automatic region: the texels changed
     outside the region, the region's share, and the colour the region shows under D65 against
     the target, all recounted from the written files."""
@@ -186,7 +177,7 @@ def test_cushion_report_checks_intent(llvm, cache, tmp_path):
 
 
 @pytest.mark.slow
-def test_shoe_auto_region_leaves_the_sole_white(cache, tmp_path):
+def test_shoe_auto_region_leaves_the_sole_white(asset_cache, tmp_path):
     """The shoe, ``--regions auto`` recoloured navy (previews only): the sole's texels are
     unchanged and at most 1 % of the texels outside the knit change."""
     shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")

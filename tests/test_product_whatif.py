@@ -17,16 +17,7 @@ from showroom.app.cli import main
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    base = tmp_path_factory.mktemp("whatif-cache")
-    mp = pytest.MonkeyPatch()
-    mp.setenv("XDG_CACHE_HOME", str(base))
-    yield base
-    mp.undo()
-
-
-@pytest.fixture(scope="module")
-def run(llvm, cache, tmp_path_factory):
+def run(llvm, asset_cache, tmp_path_factory):
     import io
     from contextlib import redirect_stdout
 
@@ -47,7 +38,7 @@ def _astm_white_xy(colour, name: str) -> np.ndarray:
     return np.asarray(colour.XYZ_to_xy(xyz))
 
 
-def test_the_relight_route_carries_the_whatif_of_the_region_mean(run, cache):
+def test_the_relight_route_carries_the_whatif_of_the_region_mean(run, asset_cache):
     import colour
 
     import showroom

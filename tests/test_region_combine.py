@@ -8,16 +8,14 @@ and the trims dyed with it; the white sole and the black trims are kept by every
 
 from __future__ import annotations
 
-import json
-import shutil
-
 import numpy as np
 import pytest
 
-from conftest import shared_file
+from conftest import benchmark_module, shared_file
 from showroom.region.combine import choose_in_texture, find_regions, texture_candidates
 
-SHOE_VARIANTS = ("Beach", "Midnight", "Street")
+# the shoe's truth and its variants-stripped copy, as benchmarks/bench_regions.py measures them
+shoe_cases = benchmark_module("shoe_cases")
 
 
 def _atlas(rng):
@@ -74,35 +72,12 @@ def test_the_chromatic_fabric_and_not_the_sole(rng):
 
 @pytest.fixture(scope="module")
 def shoe_truth():
-    from showroom.io.images import read_image
-
-    folder = shared_file("materials-variants-shoe", "glTF")
-    ims = [read_image(folder / f"diffuse{v}.jpg").encoded_rgb() * 255 for v in SHOE_VARIANTS]
-    diff = np.zeros(ims[0].shape[:2])
-    for i in range(3):
-        for j in range(i + 1, 3):
-            diff = np.maximum(diff, np.abs(ims[i] - ims[j]).max(-1))
-    return diff > 20
+    return shoe_cases.truth_mask(shared_file("materials-variants-shoe", "glTF"))
 
 
 def stripped_shoe(folder, image: str):
     """The shoe with KHR_materials_variants removed: one material, one texture."""
-    src = shared_file("materials-variants-shoe", "glTF")
-    doc = json.loads((src / "MaterialsVariantsShoe.gltf").read_text())
-    doc.pop("extensions", None)
-    doc["extensionsUsed"] = [e for e in doc.get("extensionsUsed", [])
-                             if e != "KHR_materials_variants"]
-    for mesh in doc["meshes"]:
-        for prim in mesh["primitives"]:
-            prim.pop("extensions", None)
-    img = next(i for i, im in enumerate(doc["images"]) if im["uri"] == image)
-    tex = next(i for i, t in enumerate(doc["textures"]) if t["source"] == img)
-    doc["materials"] = doc["materials"][:1]
-    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["index"] = tex
-    (folder / "shoe.gltf").write_text(json.dumps(doc))
-    for f in ("MaterialsVariantsShoe.bin", "occlusionRougnessMetalness.jpg", "normal.jpg", image):
-        shutil.copyfile(src / f, folder / f)
-    return folder / "shoe.gltf"
+    return shoe_cases.stripped_shoe(shared_file("materials-variants-shoe", "glTF"), folder, image)
 
 
 def _check(regions, truth):

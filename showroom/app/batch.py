@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import hashlib
 import html
 import io
 import json
@@ -67,6 +66,7 @@ from ..colour.cie import illuminant_names
 from ..colour.whatif import predict_colour
 from ..errors import InputError
 from ..io.atomic import atomic_path
+from ..io.digest import sha256_of_file
 from ..io.jsonio import write_json
 from ..io.report import Report
 from ..io.spectrum_syntax import whatif_source
@@ -130,14 +130,6 @@ def _locked(out: Path, write: bool = True) -> Iterator[Path]:
         os.close(fd)
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def check_cached(job: Any, out: Path) -> tuple[dict | None, str]:
     """``(sidecar record, "cached")`` when the job's outputs are complete and intact, else
     ``(None, reason)``: ``new`` (never rendered), ``changed`` (its inputs changed) or
@@ -155,7 +147,8 @@ def check_cached(job: Any, out: Path) -> tuple[dict | None, str]:
         return None, "changed"
     for entry in outputs.values():
         p = Path(out) / entry["path"]
-        if not p.is_file() or p.stat().st_size != entry["bytes"] or _sha256(p) != entry["sha256"]:
+        if (not p.is_file() or p.stat().st_size != entry["bytes"]
+                or sha256_of_file(p) != entry["sha256"]):
             return None, "corrupt"
     return record, "cached"
 
@@ -194,7 +187,8 @@ def _write_outputs(job, outcome: RenderOutcome, out: Path) -> dict:
             xyz_to_outputs(thumb, None, tmp["thumbnail"], illuminant_xy=white,
                            exposure=job.output.exposure)
         for key, dst in targets.items():
-            files[key] = {"path": dst.relative_to(out).as_posix(), "sha256": _sha256(tmp[key]),
+            files[key] = {"path": dst.relative_to(out).as_posix(),
+                          "sha256": sha256_of_file(tmp[key]),
                           "bytes": tmp[key].stat().st_size}
             os.replace(tmp[key], dst)
     t = outcome.timings

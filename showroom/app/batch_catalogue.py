@@ -33,6 +33,7 @@ import numpy as np
 
 from ..colour.cie import OBSERVER_2
 from ..errors import InputError, validate_choice
+from ..io.digest import file_sha256, gltf_files
 from ..io.scene_toml import load_scene
 from ..io.spectrum_syntax import illuminant_spectrum, reflectance_spectrum, scene_under
 from ..io.toml_fields import (
@@ -44,12 +45,14 @@ from ..io.toml_fields import (
     field_str,
     field_vec,
 )
+from ..model.lights import Render
 from ..pipeline.studio import studio_scene
+from ..render.backends import backend_names
 from ..version import __version__
 
 __all__ = ["CROSSVAL_METHODS", "RENDER_VERSION", "DEFAULT_VIEW", "DEFAULT_COLOURWAY",
            "OutputSettings", "View", "Job", "Catalogue", "load_catalogue", "apply_view",
-           "renderer_version", "file_sha256", "slug"]
+           "renderer_version", "slug"]
 
 # Cross-validation ΔE per output (showroom.app.batch computes them): none, a second render with
 # another seed (Monte Carlo noise), or the pyrender preview against the physical render.
@@ -147,43 +150,6 @@ def slug(name: str) -> str:
     return s or "x"
 
 
-_FILE_HASHES: dict[tuple, str] = {}
-
-
-def file_sha256(path: str | Path) -> str:
-    """SHA-256 of a file's bytes (cached per path, size and modification time)."""
-    p = Path(path)
-    st = p.stat()
-    key = (str(p), st.st_size, st.st_mtime_ns)
-    if key not in _FILE_HASHES:
-        h = hashlib.sha256()
-        with open(p, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                h.update(block)
-        _FILE_HASHES[key] = h.hexdigest()
-    return _FILE_HASHES[key]
-
-
-def _gltf_uris(path: Path) -> list[Path]:
-    """The external files a ``.gltf`` (JSON) refers to: buffers and images (not data URIs)."""
-    if path.suffix.lower() != ".gltf":
-        return []
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return []
-    out = []
-    for item in [*doc.get("buffers", []), *doc.get("images", [])]:
-        uri = item.get("uri")
-        if isinstance(uri, str) and not uri.startswith("data:"):
-            from urllib.parse import unquote
-
-            p = path.parent / unquote(uri)
-            if p.is_file():
-                out.append(p)
-    return out
-
-
 @functools.lru_cache(maxsize=8)
 def renderer_version(backend: str) -> str:
     """``showroom X; mitsuba Y; batch N``: what a change of re-renders everything."""
@@ -213,7 +179,7 @@ class _Canon:
     def file(self, p: Path) -> dict:
         digest = file_sha256(p)
         self.files[os.path.relpath(p, self.base)] = digest
-        extra = [self.file(q) for q in _gltf_uris(p)]
+        extra = [self.file(q) for q in gltf_files(p)]
         return {"file": digest, **({"refs": extra} if extra else {})}
 
     def __call__(self, v):
@@ -371,8 +337,6 @@ def _render_settings(ctx, table, where) -> dict:
             else:
                 out[key] = field_int(ctx, table[key], where + (key,))
     if "backend" in out:
-        from ..render.backends import backend_names
-
         try:
             out["backend"] = validate_choice(out["backend"], backend_names(), "render back-end")
         except InputError as exc:
@@ -467,8 +431,6 @@ def _product_scene(ctx: FieldContext, p: dict, where: tuple, render_all: dict, a
     settings = {**render_all, **_render_settings(ctx, p.get("render", {}),
                                                  where + ("render",))}
     if "scene" not in p:
-        from ..model.lights import Render
-
         source = ctx.file(where + ("gltf",), p["gltf"], "glTF file")
         default = Render()
         aspect = (settings.get("width", default.width)

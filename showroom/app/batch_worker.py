@@ -29,6 +29,7 @@ from ..errors import ShowroomError
 from ..pipeline.studio import STAGE_FLOOR
 from ..render.backends import render_scene
 from ..render.mitsuba.masks import coverage, primary_hits
+from ..render.mitsuba.session import MitsubaSession
 from ..render.mitsuba.variants import import_mitsuba
 from ..validate.crossval_product import frame_delta_e
 
@@ -62,8 +63,6 @@ def worker_session():
     first use and kept for the process's later jobs (module docstring)."""
     session = getattr(_LOCAL, "session", None)
     if session is None:
-        from ..render.mitsuba.session import MitsubaSession
-
         session = _LOCAL.session = MitsubaSession()
     return session
 

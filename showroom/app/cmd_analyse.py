@@ -15,6 +15,7 @@ from ..errors import InputError
 from ..io.images import read_image, read_mask
 from ..texture.analysis import DEFAULT_LEVELS, DEFAULT_SMOOTHING, analyse_texture
 from ..texture.ngtdm import NEIGHBOURHOODS
+from ..texture.plots import PLOT_NAMES, write_texture_plots
 from .common import check_output, print_json
 
 log = logging.getLogger("showroom")
@@ -95,8 +96,6 @@ def run(args) -> int:
         log.warning("%s: %s", args.image, image.colour_note())
     plots = []
     if args.plots is not None:
-        from ..texture.plots import PLOT_NAMES, write_texture_plots
-
         for name in PLOT_NAMES:
             check_output(Path(args.plots) / name, [args.image, args.mask])
         plots = write_texture_plots(analysis, args.plots)

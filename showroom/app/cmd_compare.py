@@ -6,6 +6,8 @@ import logging
 import math
 from pathlib import Path
 
+from ..characterisation.camera import lab_as_srgb, load_camera_model
+from ..colour.encoding import srgb_encode
 from ..errors import InputError
 from ..validate.compare import compare_images, compare_with_map, write_delta_e_map
 from .common import check_output, print_json, read_image_pair
@@ -72,8 +74,6 @@ def _encoded(image):
     """sRGB values to compare.  XYZ images (the renderer's EXRs) unclipped, so that colours
     outside the sRGB gamut keep their CIELAB (the matrix and transfer function invert exactly)."""
     if image.encoding == "xyz":
-        from ..colour.encoding import srgb_encode
-
         return srgb_encode(image.linear_rgb())
     return image.encoded_rgb()
 
@@ -97,8 +97,6 @@ def run(args) -> int:
         map_path = _check_map_path(args.map, [args.image_a, args.image_b, args.mask, args.camera])
     camera = None
     if args.camera is not None:
-        from ..characterisation.camera import load_camera_model
-
         camera = load_camera_model(args.camera)
 
 
@@ -121,8 +119,6 @@ def run(args) -> int:
     if camera is not None:
         # Camera RGB → XYZ → CIELAB (its reference white), carried as the sRGB values with that
         # CIELAB so the comparison below computes its ΔE from the camera's colours.
-        from ..characterisation.camera import lab_as_srgb
-
         a = lab_as_srgb(camera.to_Lab(image_a.linear_rgb()))
         b = lab_as_srgb(camera.to_Lab(image_b.linear_rgb()))
     else:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
+from ..characterisation.display_profile import load_display_profile
 from ..errors import InputError
 from ..perception.experiment import (
     DEFAULT_TEXTURES,
@@ -85,8 +86,6 @@ def run_generate(args) -> int:
 
     profile = None
     if args.display:
-        from ..characterisation.display_profile import load_display_profile
-
         profile = load_display_profile(args.display)
     try:
         steps = [float(s) for s in _split(args.steps)]

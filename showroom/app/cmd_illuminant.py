@@ -22,6 +22,7 @@ from ..synthesis.illuminant import (
     save_transform,
     transform_for,
 )
+from ..synthesis.metamerism import mismatch_bound
 from ..synthesis.spectral import (
     TRAINING_SETS,
     device_names,
@@ -247,8 +248,6 @@ def run_predict(args) -> int:
     pred = predict_colour(xyz1, source, target, args.observer)
     bound = None
     if args.bound:
-        from ..synthesis.metamerism import mismatch_bound
-
         bound = mismatch_bound(xyz1, pred.xyz, source, target, args.observer)
     device = "xyz2" if pred.observer.startswith("CIE 1931") else "xyz"
     t = transform_for(args.source, args.target, device, "3x3", "colorchecker")

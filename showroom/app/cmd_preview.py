@@ -15,6 +15,7 @@ from ..render.preview import (
     PreviewUnavailable,
     configure_environment,
     have_display,
+    open_viewer,
     write_preview_png,
 )
 from ..render.preview.colour import PREVIEW_NOTE
@@ -71,8 +72,6 @@ def run(args) -> int:
                                      "use -o OUT.png for a headless preview")
         configure_environment(interactive=True)
         scene = _scene(args)
-        from ..render.preview import open_viewer
-
         open_viewer(scene, colour=colour, shadows=args.shadows,
                     normal_maps=not args.no_normal_maps, samples=args.samples,
                     exposure=args.exposure)

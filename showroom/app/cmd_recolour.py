@@ -25,11 +25,13 @@ from pathlib import Path
 from ..colour.targets import TARGET_SYNTAX
 from ..errors import InputError
 from ..io.atomic import clean_partials
+from ..io.digest import sha256_of_file
 from ..io.images import IMAGE_EXTENSIONS, read_image, read_job_key, read_mask, write_image
 from ..io.targets import parse_target
 from ..texture.engine import recolour_image
 from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS, RIDGE, validate_method
 from ..texture.mapping_quality import MEASURED, SOURCE
+from ..texture.sigma import load_relation
 from ..version import __version__
 from .common import (
     DISPLAY_NOTE,
@@ -90,8 +92,6 @@ def _method_params(args) -> dict:
             raise InputError(f"--sigma {args.sigma!r}: expected one or three non-negative numbers")
         params["sigma"] = np.array(vals) / 255.0
     if args.relation is not None:
-        from ..texture.sigma import load_relation
-
         params["relation"] = load_relation(args.relation)
     if args.ridge is not None:
         if not (np.isfinite(args.ridge) and args.ridge >= 0):
@@ -157,14 +157,10 @@ def _file_digest(path, cache: dict) -> str:
         return ""
     key = str(path)
     if key not in cache:
-        h = hashlib.sha256()
         try:
-            with open(path, "rb") as fh:
-                for block in iter(lambda: fh.read(1 << 20), b""):
-                    h.update(block)
+            cache[key] = sha256_of_file(path)
         except OSError as exc:
             raise InputError(f"cannot read ({exc.strerror or exc})", path) from None
-        cache[key] = h.hexdigest()
     return cache[key]
 
 

@@ -23,6 +23,7 @@ from ..synthesis.illuminant_colour import (
     ESTIMATION_METHODS,
     linear_clip_level,
 )
+from ..synthesis.plots import OUTPUT_NAMES, write_separation_files
 from ..synthesis.segmentation import segment_regions
 from ..synthesis.transfer_fast import separate_image_fast as separate_image
 from .common import check_output, print_json
@@ -158,8 +159,6 @@ def run(args) -> int:
     for n in ill.notes:
         log.warning("%s: %s", args.image, n)
     if args.plots is not None:
-        from ..synthesis.plots import OUTPUT_NAMES, write_separation_files
-
         inputs = [args.image, args.mask, args.white_mask, *(args.regions or [])]
         for name in (*OUTPUT_NAMES, "separation.json"):
             check_output(Path(args.plots) / name, inputs)

@@ -22,6 +22,7 @@ from ..colour.targets import TARGET_SYNTAX
 from ..errors import InputError
 from ..io.images import read_image, read_mask, write_image
 from ..io.targets import parse_target
+from ..synthesis.illuminant import load_transform, transform_for
 from ..synthesis.illuminant_colour import DARK_LEVEL, from_user, linear_clip_level
 from ..synthesis.segmentation import pair_regions
 from ..synthesis.spectral import illuminant_response, reilluminate_reflectance
@@ -92,14 +93,6 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print a JSON report")
     add_display_argument(p)
     p.set_defaults(run=run)
-
-
-def _illuminant_module():
-    try:
-        from ..synthesis import illuminant
-    except ImportError as exc:  # built beside this command; absent in a partial install
-        raise InputError(f"illuminant transforms are not available here ({exc})") from None
-    return illuminant
 
 
 def _targets_from_colours(texts, sep, scene_vs):
@@ -258,13 +251,13 @@ def _illuminant_route(args, colour_targets, targets, ill, sep):
     """The illuminant change: ``(targets, V_S', transform, route)``, V_S' (spectral route only)
     and a transform of the whole image after synthesis (6.12), or ``None``s for no change."""
     if args.illuminant is not None:
-        transform = _illuminant_module().load_transform(args.illuminant)
+        transform = load_transform(args.illuminant)
         return (targets, None, transform,
                 f"transform {args.illuminant} applied to the synthesised linear image (6.12)")
     if args.to is None:
         return targets, None, None, None
     spectral = colour_targets is not None and all(t.spectrum is not None for t in colour_targets)
-    transform = _illuminant_module().transform_for(args.from_, args.to, device="srgb")
+    transform = transform_for(args.from_, args.to, device="srgb")
     if spectral:
         targets, vs_new = _spectral_bodies(colour_targets, ill.rgb, args.from_, args.to, sep)
         return (targets, vs_new, transform,

@@ -270,8 +270,6 @@ class DisplayProfile:
     def _relative_matrix(self, white_xy=None) -> np.ndarray:
         colour = colour_science()
         if white_xy is None:
-            from ..colour.spaces import linear_srgb_to_XYZ
-
             white_xy = colour.XYZ_to_xy(linear_srgb_to_XYZ(np.ones(3)))
         src = colour.xy_to_XYZ(np.asarray(white_xy, dtype=np.float64))
         dst = colour.xy_to_XYZ(self.white_xy)

@@ -3,7 +3,7 @@
 A file is written to a temporary name beside its destination and renamed onto it when complete
 (:func:`atomic_path`), so a failed or interrupted write leaves no partial output under the
 destination's name; :func:`clean_partials` removes the temporaries a killed run (``kill -9``)
-left behind.
+left behind.  :func:`staged_files` does the same for a set of files that appear together.
 """
 
 from __future__ import annotations
@@ -14,10 +14,14 @@ import os
 import re
 import resource
 import tempfile
+import uuid
 from pathlib import Path
-from typing import Iterable
+from typing import Iterable, Iterator
 
-__all__ = ["atomic_path", "clean_partials", "space_problem", "room_errno_text"]
+from ..errors import InputError
+
+__all__ = ["atomic_path", "staged_files", "StagedFiles", "clean_partials", "space_problem",
+           "room_errno_text"]
 
 
 def atomic_path(path: str | Path) -> contextlib.AbstractContextManager[Path]:
@@ -42,6 +46,47 @@ def atomic_path(path: str | Path) -> contextlib.AbstractContextManager[Path]:
             raise
 
     return _ctx()
+
+class StagedFiles:
+    """The files of one :func:`staged_files` block: :meth:`path` gives each its temporary name;
+    ``destinations`` lists their final paths in the order they were staged."""
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+        self.destinations: list[Path] = []
+        self._temporaries: list[Path] = []
+
+    def path(self, name: str) -> Path:
+        """A hidden temporary path in the folder for the file ``name`` (a fresh name rather
+        than mkstemp's, so the file gets the usual permissions, umask)."""
+        dest = self.folder / name
+        tmp = self.folder / f".{dest.stem}.{uuid.uuid4().hex}{dest.suffix}"
+        self.destinations.append(dest)
+        self._temporaries.append(tmp)
+        return tmp
+
+
+@contextlib.contextmanager
+def staged_files(folder: str | Path, what: str = "folder") -> Iterator[StagedFiles]:
+    """Files that appear together or not at all in ``folder`` (created if missing; ``what``
+    names it in the error if it is a file): each is written to its :meth:`StagedFiles.path`
+    and, once the block completes, every one is renamed onto its name (``os.replace``); if the
+    block fails, the temporaries are removed."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"the {what} is a file; give a folder", folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    files = StagedFiles(folder)
+    try:
+        yield files
+        for tmp, dest in zip(files._temporaries, files.destinations):
+            os.replace(tmp, dest)
+    except BaseException:
+        for tmp in files._temporaries:
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+        raise
+
 
 # A temporary name of atomic_path (mkstemp: eight characters of [a-z0-9_]) or a staged
 # ".NAME.partial.EXT" of a command that renames its outputs only when all are done.

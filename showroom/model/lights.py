@@ -90,7 +90,7 @@ class Light:
             values["direction"] = tuple(_unit(vector(self.direction, 3, "direction"), "direction"))
         set_fields(self, **values)
 
-    def _placement(self) -> tuple[tuple[float, float, float], tuple[float, float, float],
+    def placement(self) -> tuple[tuple[float, float, float], tuple[float, float, float],
                                   tuple[float, float]]:
         """An area light's position, target and size (each checked in ``__post_init__``)."""
         if self.kind != "area" or self.position is None or self.target is None \
@@ -101,7 +101,7 @@ class Light:
     def to_world(self) -> np.ndarray:
         """``(4, 4)`` for an area light: maps the square [−1, 1]² in z = 0 with normal +Z
         (Mitsuba's ``rectangle``) onto the light, its normal towards the target."""
-        position, target, size = self._placement()
+        position, target, size = self.placement()
         p = np.asarray(position)
         left, u, f = _look_frame(np.asarray(target) - p, self.up)
         m = np.eye(4)
@@ -116,7 +116,7 @@ class Light:
         """The emitting side's normal (area lights)."""
         if self.kind != "area":
             return None
-        position, target, _ = self._placement()
+        position, target, _ = self.placement()
         x, y, z = _unit(np.subtract(target, position), "normal")
         return x, y, z
 

@@ -62,6 +62,7 @@ from ..assets.weave_patterns import weave_matrix
 from ..colour.difference import delta_E
 from ..errors import InputError
 from ..io.images import write_image
+from ..io.jsonio import write_json
 from ..texture.analysis import analyse_texture
 
 # The answers and the analysis live in their own modules; their names stay importable here.
@@ -437,8 +438,6 @@ def _screen_notes(centre_labs, screen, *, sRGB: bool) -> list[str]:
 
 def _write_folder(stage: Path, design: dict, folder: Path) -> None:
     """The design and the page into the staged folder, then the stage renamed to ``folder``."""
-    from ..io.jsonio import write_json
-
     write_json(stage / "design.json", design)
     for name in WEB_FILES:
         shutil.copyfile(_WEB_DIR / name, stage / name)

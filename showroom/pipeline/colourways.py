@@ -124,8 +124,6 @@ def scene_for(setup: ProductSetup, texture_path: Path | None, name: str, variant
     if texture_path is not None and info is not None and mat.sheen is not None:
         new = replace(new, sheen=sheen_for(mat.sheen, info["target_XYZ_D65"]))
     elif texture_path is None and setup.photo and mat.sheen is not None:  # the photo's own hue
-        from ..colour.spaces import linear_srgb_to_XYZ
-
         lin = np.asarray(shown_texture(setup).linear_rgb(), np.float64).reshape(-1, 3)
         new = replace(new, sheen=sheen_for(mat.sheen, linear_srgb_to_XYZ(lin.mean(axis=0))))
     if info is not None and info.get("_alpha") is not None:

@@ -15,14 +15,11 @@ been written.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import uuid
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..io.atomic import staged_files
 from ..io.images import write_planes
 
 __all__ = ["OUTPUT_NAMES", "write_separation_files", "alpha_preview", "beta_preview"]
@@ -94,31 +91,12 @@ def _scatter(sep):
 
 def write_separation_files(sep, folder) -> list[Path]:
     """Write :data:`OUTPUT_NAMES` into ``folder`` (created if missing), all or nothing."""
-    folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise InputError("the plots folder is a file; give a folder", folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    staged: list[tuple[Path, Path]] = []
-
-    def tmp_for(name: str) -> Path:
-        p = Path(name)
-        tmp = folder / f".{p.stem}.{uuid.uuid4().hex}{p.suffix}"
-        staged.append((tmp, folder / name))
-        return tmp
-
-    try:
+    with staged_files(folder, "plots folder") as files:
         for name, values in (("alpha", sep.alpha_map()), ("beta", sep.beta_map())):
-            write_planes(tmp_for(f"{name}.exr"), values.astype(np.float32)[..., None], [name],
-                         "float", {"showroom:content": f"dichromatic {name} (6.10)"})
+            write_planes(files.path(f"{name}.exr"), values.astype(np.float32)[..., None],
+                         [name], "float", {"showroom:content": f"dichromatic {name} (6.10)"})
         for name, values in (("alpha", alpha_preview(sep)), ("beta", beta_preview(sep))):
-            write_planes(tmp_for(f"{name}.png"), _grey8(values), ["R", "G", "B"], "uint8",
+            write_planes(files.path(f"{name}.png"), _grey8(values), ["R", "G", "B"], "uint8",
                          {"showroom:content": f"{name} preview (Fig. 6.13)"})
-        _scatter(sep).savefig(tmp_for("body_scatter.png"), format="png")
-        for tmp, dest in staged:
-            os.replace(tmp, dest)
-    except BaseException:
-        for tmp, _ in staged:
-            with contextlib.suppress(FileNotFoundError):
-                tmp.unlink()
-        raise
-    return [dest for _, dest in staged]
+        _scatter(sep).savefig(files.path("body_scatter.png"), format="png")
+    return files.destinations

@@ -7,14 +7,11 @@ destination folder and renamed into place only when all plots have rendered.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import uuid
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..io.atomic import staged_files
 
 __all__ = ["PLOT_NAMES", "write_texture_plots"]
 
@@ -91,25 +88,11 @@ def _correlation(analysis):
 def write_texture_plots(analysis, folder) -> list[Path]:
     """Write ``histograms.png`` and ``correlation.png`` into ``folder`` (created if missing).
 
-    All-or-nothing: the plots are rendered to temporary files beside their destinations and
-    renamed into place (``os.replace``) only once every one has been written.
+    All-or-nothing (:func:`showroom.io.atomic.staged_files`): the plots are rendered to
+    temporary files beside their destinations and renamed into place only once every one has
+    been written.
     """
-    folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise InputError("the plots folder is a file; give a folder", folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    staged: list[tuple[Path, Path]] = []
-    try:
+    with staged_files(folder, "plots folder") as files:
         for name, make in zip(PLOT_NAMES, (_histograms, _correlation)):
-            # A fresh name rather than mkstemp, so the file gets the usual permissions (umask).
-            tmp = folder / f".{Path(name).stem}.{uuid.uuid4().hex}.png"
-            staged.append((tmp, folder / name))
-            make(analysis).savefig(tmp, format="png")
-        for tmp, dest in staged:
-            os.replace(tmp, dest)
-    except BaseException:
-        for tmp, _ in staged:
-            with contextlib.suppress(FileNotFoundError):
-                tmp.unlink()
-        raise
-    return [dest for _, dest in staged]
+            make(analysis).savefig(files.path(name), format="png")
+    return files.destinations
