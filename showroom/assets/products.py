@@ -82,6 +82,5 @@ def generated_product(name: str, folder: Path):
     # The dye is white (1): the photograph carries the colour, as a glTF base-colour map does.
     materials = {mat_name: Material(mat_name, "fabric", Spectrum.constant(1.0, name="white"),
                                     base_colour=tex, two_sided=two_sided)}
-    mesh = GeneratedMesh(generator, tuple(params.items()))
-    objects = [Object(mat_name, mesh, mat_name, group=name)]
+    objects = [Object(mat_name, GeneratedMesh(generator, params), mat_name, group=name)]
     return objects, materials, info

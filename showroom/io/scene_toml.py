@@ -251,7 +251,7 @@ def _objects(ctx, i: int, table, assets) -> tuple[list[Object], dict[str, Materi
             allowed = generator_parameters(gen)
         check_keys(ctx, mesh, mw, ("generator", *allowed))
         spec: GeneratedMesh | MeshFile = GeneratedMesh(
-            gen, tuple((k, v) for k, v in mesh.items() if k != "generator"))
+            gen, {k: v for k, v in mesh.items() if k != "generator"})
         with ctx.at(mw):
             generated_mesh(spec)  # builds it once: bad values are reported here, with the line
     else:

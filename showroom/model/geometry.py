@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Union
+from typing import Iterable, Mapping, Union
 
 import numpy as np
 
@@ -67,17 +67,20 @@ def _freeze_value(v):
     return v
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class GeneratedMesh:
     """A mesh made by :mod:`showroom.assets.meshes`: ``generator`` (a name of
-    :data:`~showroom.assets.meshes.MESH_GENERATORS`) and its keyword ``params`` (sorted pairs)."""
+    :data:`~showroom.assets.meshes.MESH_GENERATORS`) and its keyword ``params``, given as a
+    mapping or as pairs and kept as sorted pairs."""
 
     generator: str
     params: tuple[tuple[str, object], ...] = ()
 
-    def __post_init__(self):
-        p = self.params.items() if isinstance(self.params, Mapping) else self.params
-        set_fields(self, params=tuple(sorted((str(k), _freeze_value(v)) for k, v in p)))
+    def __init__(self, generator: str,
+                 params: Mapping[str, object] | Iterable[tuple[str, object]] = ()):
+        p = params.items() if isinstance(params, Mapping) else params
+        set_fields(self, generator=generator,
+                   params=tuple(sorted((str(k), _freeze_value(v)) for k, v in p)))
 
     def kwargs(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.params}
