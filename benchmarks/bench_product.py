@@ -1,20 +1,24 @@
-"""The product flow on the real shoe: ``showroom product`` end to end, every route's error.
+"""The product flow's speed: where a user's wait goes, against Mitsuba's own sampling time.
 
-The shoe of ../shared/data/materials-variants-shoe (Beach colourway's knit, masked: the knit
-region is where Beach has L* > 40 and a* > 6 and Midnight b* < −20, eroded 6 texels, as in
-bench_mapping_quality.py), navy ``lab:25,2,-25`` and sage ``lab:62,-12,10``, under D65, A and
-FL11, at 256² and 64 spp by default.  Prints the wall time of the whole command and every
-route's mean ΔE00 over the knit mask with its noise floor; writes
-benchmarks/results/product.json.  Without ../shared/data the generated cushion is used.
+Runs ``showroom product`` (:func:`showroom.pipeline.product.run_product`) on the shoe
+(../shared/data/materials-variants-shoe, Beach, its automatic region), the velvet sofa
+(glam-velvet-sofa) and the sheen chair (sheen-chair), each with one colourway (after a warm-up
+run that pays the process's one-time costs: imports, the preview's GL context, the product's
+region) and with two (navy ``lab:25,2,-25`` and sage ``lab:62,-12,10``), under D65, A and FL11,
+and prints per stage (load, recolour, masks, Mitsuba scene build, compilation, sampling, the
+first preview's build, the wait for the previews, writing, cross-validation, export, report) the
+wall seconds and share, from the profile each run records in results.json, and the seconds
+done meanwhile in the other threads (the previews; the checks that need no render).  The
+baseline is Mitsuba's own sampling time in the same runs, in the same process; the second
+colourway's cost is the difference between the two runs (the product already loaded), noise
+floor included.  Writes benchmarks/results/product.json: ``figures``, a list of records
+(product, total_s, mitsuba_sampling_s, total_over_sampling, second_colourway_s,
+second_colourway_sampling_s, second_over_sampling, stages, overlapped, the routes' ΔE00).
+Without ../shared/data the generated cushion is used.
 
-``--profile`` runs the shoe, the sheen chair and the generated cushion (the glTF products where
-../shared/data has them) with one colourway (twice: the first pays the process's one-time costs) and with two, and prints, per
-stage (load, recolour,
-masks, Mitsuba scene build, compilation, sampling, previews, writing, cross-validation, export,
-report), wall seconds and share, from the profile each run records in results.json; the
-baseline is Mitsuba's own sampling time in the same runs.  The second colourway's cost is the
-difference between the two runs.  Its ``figures`` (product, total_s, mitsuba_sampling_s,
-second_colourway_s, second_colourway_sampling_s) go into the results file beside the routes.
+``--routes`` instead runs the shoe's knit (masked as bench_mapping_quality.py does) at 256² and
+64 spp by default and prints every route's mean ΔE00 with its noise floor
+(benchmarks/results/product_routes.json).
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import shared, write_results  # noqa: E402
+from common import load_average, shared, write_results  # noqa: E402
 
 
 def knit_mask(folder: Path, out: Path) -> Path:
@@ -38,9 +42,15 @@ def knit_mask(folder: Path, out: Path) -> Path:
 
 PROFILE_PRODUCTS = (("shoe", ("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf"),
                      {"variant": "beach", "regions": "auto"}),
-                    ("chair", ("sheen-chair", "SheenChair.glb"), {"regions": "auto", "part": "SheenChair_fabric"}),
-                    ("cushion", None, {}))
+                    # the sofa's velvet has no texture: dressed in the chair's fabric photo
+                    ("sofa", ("glam-velvet-sofa", "GlamVelvetSofa.glb"),
+                     {"part": "GlamVelvetSofa_fabric",
+                      "photo": ("sheen-chair", "chair_fabric_albedo.png")}),
+                    ("chair", ("sheen-chair", "SheenChair.glb"),
+                     {"regions": "auto", "part": "SheenChair_fabric"}))
 COLOURWAYS = {"navy": "lab:25,2,-25", "sage": "lab:62,-12,10"}
+ROUTE_KEYS = ("colourway", "illuminant", "route", "dE00_mean", "dE00_p95", "noise_floor",
+              "dE00_of_means", "Y_ratio")
 
 
 def _flat(stages: dict) -> dict[str, float]:
@@ -54,83 +64,95 @@ def _flat(stages: dict) -> dict[str, float]:
     return out
 
 
-def profile(w: int, h: int, spp: int, work: Path) -> list[dict]:
+def _products(names: list[str]) -> list[tuple[str, object, dict]]:
+    out = []
+    for name, data, kw in PROFILE_PRODUCTS:
+        if name not in names:
+            continue
+        product = shared(*data)
+        # a tuple names a file of ../shared/data
+        kw = {k: shared(*v) if isinstance(v, tuple) else v for k, v in kw.items()}
+        if product is None or any(v is None for v in kw.values()):
+            print(f"{name}: not in ../shared/data, skipped")
+            continue
+        out.append((name, product, kw))
+    if not out:
+        print("no product of ../shared/data: the generated cushion instead")
+        out.append(("cushion", "cushion", {}))
+    return out
+
+
+def profile(w: int, h: int, spp: int, work: Path, names: list[str]) -> list[dict]:
     """One and two colourways of each product; the stage table of the two-colourway run."""
     from showroom.pipeline.options import ProductOptions
     from showroom.pipeline.product import run_product
 
     figures = []
-    for name, data, kw in PROFILE_PRODUCTS:
-        if data is None:
-            product = "cushion"
-        else:
-            product = shared(*data)
-            if product is None:
-                print(f"{name}: not in ../shared/data, skipped")
-                continue
+    warm = False
+    for name, product, kw in _products(names):
         runs = {}
-        # one colourway twice (the first pays the process's one-time costs: imports, Dr.Jit's
-        # compilation, the preview's GL context, the product's region), then two colourways
-        for key, n in (("warm-up", 1), (1, 1), (2, 2)):
+        load = load_average()  # the machine's load (1, 5, 15 min): other work slows every stage
+        # one colourway (the first run in the process twice: the first pays its one-time
+        # costs: imports, the preview's GL context, Dr.Jit's kernels), then two colourways
+        for key, n in ((("warm-up", 1),) if not warm else ()) + ((1, 1), (2, 2)):
             cws = dict(list(COLOURWAYS.items())[:n])
             res = run_product(product, work / f"{name}-{key}", ProductOptions(
                 colourways=cws, illuminants=["D65", "A", "FL11"], size=(w, h), spp=spp, **kw),
                 progress=False)
             runs[key] = res["profile"]
-        first = runs["warm-up"]["total_s"]
+            if n == 2:
+                routes = [{k: r.get(k) for k in ROUTE_KEYS} for r in res["crossval"]]
+        warm = True
         p = runs[2]
         total, sampling = p["total_s"], p["mitsuba_sampling_s"]
         print(f"\n{name}: {w}x{h}, {spp} spp, 2 colourways x 3 lights: {total:.1f} s, of which "
               f"Mitsuba sampling {sampling:.1f} s ({100 * p['share_sampling']:.0f} %); "
-              f"total / sampling {total / sampling:.1f}x")
+              f"total / sampling {total / sampling:.2f}x")
         for stage, sec in _flat(p["stages"]).items():
             print(f"  {stage:24s} {sec:8.2f} s {100 * sec / total:5.1f} %")
+        for part, sec in p.get("overlapped", {}).items():
+            print(f"  {'(beside) ' + part:24s} {sec:8.2f} s  in another thread")
         second = total - runs[1]["total_s"]
         second_sampling = sampling - runs[1]["mitsuba_sampling_s"]
-        print(f"  second colourway: {second:.1f} s, of which sampling {second_sampling:.1f} s")
-        print(f"  the first run in the process: {first:.1f} s (one colourway)")
+        print(f"  second colourway: {second:.1f} s, of which sampling {second_sampling:.1f} s "
+              f"({second / second_sampling:.2f}x)")
+        if "warm-up" in runs:
+            print(f"  the first run in the process: {runs['warm-up']['total_s']:.1f} s "
+                  "(one colourway)")
         figures.append({"product": name, "size": [w, h], "spp": spp, "total_s": total,
-                        "first_run_s": first,
                         "mitsuba_sampling_s": sampling,
                         "total_over_sampling": round(total / sampling, 2),
                         "second_colourway_s": round(second, 2),
                         "second_colourway_sampling_s": round(second_sampling, 2),
-                        "stages": p["stages"]})
+                        "second_over_sampling": round(second / second_sampling, 2),
+                        **({"first_run_s": runs["warm-up"]["total_s"]}
+                           if "warm-up" in runs else {}),
+                        "load_average": {"before": load, "after": load_average()},
+                        "stages": p["stages"], "overlapped": p.get("overlapped", {}),
+                        "crossval": routes})
     return figures
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--size", default="256x256")
-    ap.add_argument("--spp", type=int, default=64)
-    ap.add_argument("--out", help="keep the product folder here")
-    ap.add_argument("--profile", action="store_true",
-                    help="the per-stage profile of the shoe, chair and cushion (figures)")
-    args = ap.parse_args(argv)
-    if args.profile:
-        w, h = (int(v) for v in args.size.split("x"))
-        figures = profile(w, h, args.spp, Path(tempfile.mkdtemp(prefix="bench-product-")))
-        write_results("product_profile", {"figures": figures})
-        return 0
-    from showroom.pipeline.product import run_product
+def routes(w: int, h: int, spp: int, out: str | None) -> dict:
+    """Every route's error on the shoe's knit (masked)."""
     from showroom.pipeline.options import ProductOptions
+    from showroom.pipeline.product import run_product
 
-    w, h = (int(v) for v in args.size.split("x"))
     work = Path(tempfile.mkdtemp(prefix="bench-product-"))
     shoe = shared("materials-variants-shoe", "glTF")
     if shoe:
-        product, kw = shoe / "MaterialsVariantsShoe.gltf", {"variant": "beach",
-                                                            "mask": knit_mask(shoe, work / "knit.png")}
+        product, kw = shoe / "MaterialsVariantsShoe.gltf", {
+            "variant": "beach", "mask": knit_mask(shoe, work / "knit.png")}
         label = "shoe (Beach knit, masked)"
     else:
         product, kw, label = "cushion", {}, "generated cushion"
-    out = Path(args.out) if args.out else work / "product"
+    folder = Path(out) if out else work / "product"
     t = time.perf_counter()
-    res = run_product(product, out, ProductOptions(
-        colourways={"navy": "lab:25,2,-25", "sage": "lab:62,-12,10"},
-        illuminants=["D65", "A", "FL11"], size=(w, h), spp=args.spp, **kw), progress=True)
+    res = run_product(product, folder, ProductOptions(
+        colourways=COLOURWAYS, illuminants=["D65", "A", "FL11"], size=(w, h), spp=spp, **kw),
+        progress=True)
     wall = time.perf_counter() - t
-    print(f"{label}: {w}x{h}, {args.spp} spp, whole command {wall:.1f} s; product covers "
+    print(f"{label}: {w}x{h}, {spp} spp, whole command {wall:.1f} s; product covers "
           f"{100 * res['frame']['product_share']:.0f} % of the frame, "
           f"{res['frame']['region_pixels']} region pixels")
     print(f"{'colourway':>10s} {'light':>5s} {'route':>9s} {'mean':>6s} {'p95':>6s} {'floor':>6s}"
@@ -141,14 +163,30 @@ def main(argv=None) -> int:
               f"{r['dE00_of_means']:6.2f} {r['Y_ratio']:7.3f}")
         if r.get("why"):
             print(f"{'':>27s} why: {r['why']}")
-    write_results("product", {"product": label, "size": [w, h], "spp": args.spp,
-                              "wall_s": round(wall, 1), "frame": res["frame"],
-                              "colourways": res["colourways"], "crossval": [
-                                  {k: r.get(k) for k in ("colourway", "illuminant", "route",
-                                                          "dE00_mean", "dE00_p95", "noise_floor",
-                                                          "dE00_of_means", "Y_ratio", "why",
-                                                          "metamer_mismatch")}
-                                  for r in res["crossval"]]})
+    return {"product": label, "size": [w, h], "spp": spp, "wall_s": round(wall, 1),
+            "frame": res["frame"], "colourways": res["colourways"], "crossval": [
+                {k: r.get(k) for k in (*ROUTE_KEYS, "why", "metamer_mismatch")}
+                for r in res["crossval"]]}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", default=None, help="WxH (default 128x96; --routes 256x256)")
+    ap.add_argument("--spp", type=int, default=None, help="default 16 (--routes 64)")
+    ap.add_argument("--products", default="shoe,sofa,chair",
+                    help="comma-separated, of shoe, sofa, chair (default all three)")
+    ap.add_argument("--routes", action="store_true",
+                    help="every route's error on the shoe's knit instead (product_routes.json)")
+    ap.add_argument("--out", help="--routes: keep the product folder here")
+    args = ap.parse_args(argv)
+    w, h = (int(v) for v in (args.size or ("256x256" if args.routes else "128x96")).split("x"))
+    spp = args.spp or (64 if args.routes else 16)
+    if args.routes:
+        write_results("product_routes", routes(w, h, spp, args.out))
+        return 0
+    figures = profile(w, h, spp, Path(tempfile.mkdtemp(prefix="bench-product-")),
+                      [n.strip() for n in args.products.split(",")])
+    write_results("product", figures)  # type: ignore[arg-type]  # figures: a list of records
     return 0
 
 

@@ -33,7 +33,7 @@ from ..validate.crossval_product import lab_of
 from ..validate.scene_white import scene_light
 from .load import ProductSetup, shown_texture
 
-__all__ = ["intent_checks", "intent_lines", "OBSERVER", "TEXTURE_REGION_FILE"]
+__all__ = ["intent_checks", "region_checks", "intent_lines", "OBSERVER", "TEXTURE_REGION_FILE"]
 
 OBSERVER = "CIE 1931 2°"
 TEXTURE_REGION_FILE = "texture_region.png"  # the region in texture space, white = recoloured
@@ -62,29 +62,47 @@ def _visible(xyz: np.ndarray, mask: np.ndarray, light: Any, target_lab) -> dict:
     return out
 
 
-def intent_checks(setup: ProductSetup, textures: dict, grid: Any, routes: list[dict],
-                  ills: list[str], folder: Path) -> None:
-    """Add ``intent`` to each colourway of ``textures`` (so to results.json): ``region`` (the
-    texture against its region, :class:`~showroom.region.measure.RegionChange`), ``visible``
-    (per illuminant, the physical render's region mean; under D65 against the target) and
-    ``warnings``; the texture-space region is written to ``folder/texture_region.png``."""
+def region_checks(setup: ProductSetup, textures: dict) -> dict[str, Any]:
+    """Each recoloured colourway's texture against its region
+    (:class:`~showroom.region.measure.RegionChange`; None for a product's own variant): the
+    part of :func:`intent_checks` that needs no render, so a run can measure it while it
+    renders."""
     original = np.asarray(shown_texture(setup).encoded_rgb(), np.float64)
-    region = (np.ones(original.shape[:2], bool) if setup.region is None
-              else np.asarray(setup.region, bool))
-    write_mask(folder / TEXTURE_REGION_FILE, region)
+    region = _texture_region(setup, original.shape[:2])
+    out: dict[str, Any] = {}
+    for cw, info in textures.items():
+        out[cw] = None
+        if info.get("_path") is not None:
+            new = np.asarray(read_image(info["_path"], grey=True).encoded_rgb(), np.float64)
+            out[cw] = region_change(original, new, region)
+    return out
+
+
+def _texture_region(setup: ProductSetup, shape) -> np.ndarray:
+    return np.ones(shape, bool) if setup.region is None else np.asarray(setup.region, bool)
+
+
+def intent_checks(setup: ProductSetup, textures: dict, grid: Any, routes: list[dict],
+                  ills: list[str], folder: Path, regions: dict[str, Any] | None = None) -> None:
+    """Add ``intent`` to each colourway of ``textures`` (so to results.json): ``region`` (the
+    texture against its region, :class:`~showroom.region.measure.RegionChange`; ``regions``:
+    :func:`region_checks`' where the run has made them already), ``visible`` (per
+    illuminant, the physical render's region mean; under D65 against the target) and
+    ``warnings``; the texture-space region is written to ``folder/texture_region.png``."""
+    if regions is None:
+        regions = region_checks(setup, textures)
+    write_mask(folder / TEXTURE_REGION_FILE,
+               _texture_region(setup, shown_texture(setup).shape[:2]))
     whatifs = {(r["colourway"], r["illuminant"]): r.get("whatif") for r in routes
                if r.get("route") == "relight"}
     lights = {ill: scene_light(scene_under(setup.scene, ill)) for ill in ills}
     for cw, info in textures.items():
         check: dict[str, Any] = {"texture_region": TEXTURE_REGION_FILE}
         warnings: list[str] = []
-        if info.get("_path") is not None:
-            new = np.asarray(read_image(info["_path"], grey=True).encoded_rgb(), np.float64)
-            rc = region_change(original, new, region)
-            check["region"] = rc.to_dict()
+        rc = regions.get(cw)
+        check["region"] = None if rc is None else rc.to_dict()  # None: the product's own variant
+        if rc is not None:
             warnings.extend(rc.warnings)
-        else:
-            check["region"] = None  # a product's own variant: not a recolouring of the region
         target = info.get("_target")
         target_lab = None
         if target is not None:  # the colour asked for, not its sRGB-clipped stand-in

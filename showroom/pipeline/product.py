@@ -12,9 +12,12 @@ be called and tested on its own:
 2. :func:`showroom.pipeline.colourways.recolour_textures` — each colourway's texture, the 2-D
    mapping (:mod:`showroom.texture.engine`) of that texture inside the region;
 3. :func:`render_grid` — every colourway × illuminant rendered physically (Mitsuba, spectral; one
-   loaded scene, :class:`~showroom.render.mitsuba.session.MitsubaSession`) with a second seed for
-   the Monte-Carlo noise floor, and as a preview (pyrender), with the renderer's own masks of the
-   part and of the recoloured region;
+   loaded scene, :class:`~showroom.render.mitsuba.session.MitsubaSession`), its samples in two
+   halves whose difference is the Monte-Carlo noise floor, and as a preview (pyrender; one kept
+   preview per light, drawn in a thread while Mitsuba samples: :mod:`showroom.pipeline.previews`),
+   with the renderer's own masks of the part and of the recoloured region; meanwhile another
+   thread measures what needs no render (each texture against its region, the metamer mismatch
+   regions);
 4. :func:`crossval_grid` — the routes of :mod:`showroom.validate.crossval_product` (preview,
    photo-only recolour, image-only relight) measured over the recoloured region;
 5. :func:`results_of` and :func:`showroom.pipeline.report.write_product_report` — ``results.json``
@@ -28,11 +31,13 @@ The folder is built beside its destination and renamed into place at the end
 from __future__ import annotations
 
 import contextlib
+import copy
 import logging
 import math
 import shutil
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from collections.abc import Iterator, Mapping
@@ -46,7 +51,6 @@ from ..io.gltf.product import write_product_glb
 from ..io.images import write_mask
 from ..io.jsonio import write_json
 from ..io.spectrum_syntax import illuminant_spectrum, scene_under
-from ..render.backends import render_scene
 from ..render.mitsuba.masks import coverage, primary_hits, region_coverage
 from ..render.mitsuba.render import xyz_to_outputs
 from ..render.mitsuba.session import MitsubaSession
@@ -56,17 +60,20 @@ from ..validate.scene_white import scene_light
 from ..validate.crossval_product import (
     explain,
     noise_floor,
+    noise_floor_of_halves,
     recolour_render,
     region_delta_e,
     region_whatif,
     relight_render,
 )
 from .colourways import metamer_mismatch, recolour_textures, scene_for, texture_mean_Y
-from .intent import intent_checks
+from .intent import intent_checks, region_checks
 from .load import ProductSetup, cache_root, load_product, parse_colourways, slug
 from .options import MAX_RENDERS, ProductOptions
 from .output import RESULTS_FILE, abandon_output, finish_output, prepare_output
+from .previews import PreviewWork
 from .report import write_product_report
+from .resume import RenderCells
 from .studio import short_name
 
 log = logging.getLogger("showroom")
@@ -130,11 +137,14 @@ class _StageClock:
         finally:
             self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - t0
 
-    def profile(self, grid: Mapping[str, float], total: float) -> dict:
+    def profile(self, grid: Mapping[str, float], total: float,
+                overlapped: Mapping[str, float] | None = None) -> dict:
         """``stages``: each stage's seconds, the render stage split into its parts (masks, Mitsuba
-        scene building and loading, compilation, sampling, previews, and the rest: writing the
-        images and noise floors); ``mitsuba_sampling_s`` and ``share_sampling`` (of the whole
-        run), what a run costs beyond its samples."""
+        scene building and loading, compilation, sampling, the first preview's build, the wait
+        for the previews, and the rest: writing the images and noise floors); ``overlapped``:
+        the seconds of work done in other threads meanwhile (the previews; the checks that need
+        no render), not part of the stages' wall time; ``mitsuba_sampling_s`` and
+        ``share_sampling`` (of the whole run), what a run costs beyond its samples."""
         stages = {k: round(v, 3) for k, v in self.seconds.items()}
         render = self.seconds.get("render", 0.0)
         parts = {k: round(v, 3) for k, v in grid.items()}
@@ -142,7 +152,8 @@ class _StageClock:
         stages["render"] = {"total": round(render, 3), **parts}
         sampling = float(grid.get("mitsuba_sampling", 0.0))
         return {"stages": stages, "total_s": total, "mitsuba_sampling_s": round(sampling, 3),
-                "share_sampling": round(sampling / total, 3) if total > 0 else None}
+                "share_sampling": round(sampling / total, 3) if total > 0 else None,
+                "overlapped": {k: round(v, 3) for k, v in (overlapped or {}).items()}}
 
 
 def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
@@ -188,17 +199,22 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
                              setup.source)
         cws = {v: None for v in setup.variants}
     tmp = prepare_output(out, RESULTS_FILE)
+    side = None
     try:
         with clock("recolour"):
             textures = recolour_textures(setup, cws, method, tmp / "textures")
+        # what needs no render, measured while the grid renders
+        side = _SideChecks(setup, textures, ills, not options.preview_only)
         n_phys = 0 if options.preview_only else len(cws) * len(ills) + 1
         bar = _Progress(1 + n_phys + len(cws) * len(ills) + 1, progress)
         try:
             with clock("render"):
                 grid = render_grid(setup, textures, ills, options, tmp, bar)
             with clock("crossval"):
-                routes = crossval_grid(setup, textures, grid, method, tmp)
-                intent_checks(setup, textures, grid, routes, ills, tmp)  # docs/regions.md §Checks
+                checks = side.result()
+                routes = crossval_grid(setup, textures, grid, method, tmp, checks)
+                # docs/regions.md §Checks
+                intent_checks(setup, textures, grid, routes, ills, tmp, checks["regions"])
             with clock("export"):
                 glb = _write_glb(setup, textures, tmp / "product.glb")
             bar.step("product.glb")
@@ -208,13 +224,70 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
         with clock("report"):
             write_product_report(tmp, results)
         results["seconds"] = round(time.perf_counter() - t_start, 2)
-        results["profile"] = clock.profile(grid.timings, results["seconds"])
+        results["profile"] = clock.profile(grid.timings, results["seconds"],
+                                           {**grid.overlapped, "checks": side.seconds})
         write_json(tmp / RESULTS_FILE, results)
         finish_output(tmp, out)
     except BaseException as exc:
+        if side is not None:
+            side.cancel()
         abandon_output(tmp, out, exc)  # a write without room: one OutputError naming out
         raise
     return results
+
+
+# Metamer mismatch regions of this process, by colour and light: a colour's region (linear
+# programmes, a second or so each) is the same in every run that asks for it.
+_MISMATCH: dict[tuple, Any] = {}
+_MISMATCH_KEPT = 256
+
+
+def _mismatch_of(info: dict, ill: str) -> Any:
+    """:func:`~showroom.pipeline.colourways.metamer_mismatch`, once per colour and light."""
+    key = (info.get("_variant"), bool(info.get("_spectrum")),
+           tuple(float(v) for v in np.asarray(info["target_XYZ_D65"]).ravel()), ill)
+    if key not in _MISMATCH:
+        if len(_MISMATCH) >= _MISMATCH_KEPT:
+            _MISMATCH.clear()
+        _MISMATCH[key] = metamer_mismatch(info, ill)
+    return copy.deepcopy(_MISMATCH[key])
+
+
+class _SideChecks:
+    """What a run measures of its colourways without a render, in a thread while the grid
+    renders: each texture against its region (:func:`~showroom.pipeline.intent.region_checks`),
+    the metamer mismatch region of each colourway's colour under each light but D65
+    (``physical``: only where there are physical renders to relight), and the shown texture's
+    mean luminance over the region.  :meth:`result` waits for them; ``seconds``: the thread's
+    time."""
+
+    def __init__(self, setup: ProductSetup, textures: dict, ills: list[str], physical: bool):
+        self.seconds = 0.0
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="checks")
+        self._future = self._pool.submit(self._run, setup, textures, ills, physical)
+
+    def _run(self, setup: ProductSetup, textures: dict, ills: list[str], physical: bool) -> dict:
+        t0 = time.perf_counter()
+        try:
+            out: dict[str, Any] = {"regions": region_checks(setup, textures),
+                                   "mismatch": {}, "texture_mean_Y": None}
+            if physical:
+                out["texture_mean_Y"] = texture_mean_Y(setup)
+                out["mismatch"] = {(cw, ill): _mismatch_of(info, ill)
+                                   for cw, info in textures.items() for ill in ills
+                                   if ill != "D65"}
+            return out
+        finally:
+            self.seconds = time.perf_counter() - t0
+
+    def result(self) -> dict:
+        try:
+            return self._future.result()
+        finally:
+            self._pool.shutdown(wait=True)
+
+    def cancel(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 @dataclass
@@ -233,9 +306,13 @@ class GridRenders:
     preview_note: str | None = None
     spp_used: int | None = None
     # seconds spent inside the grid, by kind: Mitsuba's scene building and loading, its Dr.Jit
-    # compilation, its sampling, and the previews (the rest is writing images, noise floors)
+    # compilation, its sampling, the first preview's build and the wait for the previews after
+    # the physical renders (the rest is writing images, noise floors)
     timings: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
-        ("masks", "mitsuba_scene", "mitsuba_compile", "mitsuba_sampling", "preview"), 0.0))
+        ("masks", "mitsuba_scene", "mitsuba_compile", "mitsuba_sampling", "preview_build",
+         "preview_wait"), 0.0))
+    # seconds of work done in another thread beside the grid (the previews' worker)
+    overlapped: dict[str, float] = field(default_factory=dict)
 
     def add_physical(self, result: Any) -> None:
         """Account a physical render's own timings (RenderResult.timings)."""
@@ -250,90 +327,131 @@ class GridRenders:
 def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: ProductOptions,
                 folder: Path, bar: _Progress) -> GridRenders:
     """Stage 3: the masks, the original under D65, and every colourway × illuminant rendered
-    physically (two seeds: the noise floor) and as a preview; images written into ``folder``."""
+    physically (its samples in two halves: the noise floor) and as a preview (in a thread of its
+    own while the physical renders sample: :mod:`showroom.pipeline.previews`); images written
+    into ``folder``."""
     size, spp, seed, variant = options.size, options.spp, options.seed, options.mitsuba_variant
     session = MitsubaSession()  # one load for every physical render of the grid
+    cells = RenderCells(folder)  # a killed run's finished renders reused (pipeline/resume.py)
+    previews = None
     try:
         base = setup.scene.with_render(width=size[0], height=size[1], spp=spp, seed=seed)
         setup.scene = base
-        t_masks = time.perf_counter()
-        hits = primary_hits(base, size, k=3, variant=variant)
-        part_cov = coverage(hits, setup.objects)
-        region_cov = part_cov if setup.region is None else region_coverage(
-            hits, setup.objects, setup.region, setup.texture.uv_transform)
+        grid = _masks(setup, base, size, variant, folder)
         bar.step("masks")
-        write_mask(folder / "part_mask.png", part_cov)
-        write_mask(folder / "region_mask.png", region_cov)
-        product_share = float(part_cov.mean())
-        if product_share == 0:
-            raise InputError(f"part {short_name(setup.part)!r} is not visible from the camera")
-        # Statistics over pixels wholly inside the region (an edge pixel mixes in the background).
-        mask = region_cov >= 1.0 - 1e-9
-        write_mask(folder / "measured_mask.png", mask)  # the pixels every statistic is over
-        grid = GridRenders(mask=mask, product_share=product_share, measurable=bool(mask.any()))
-        grid.timings["masks"] = time.perf_counter() - t_masks
-        if not grid.measurable:
-            setup.notes.append("the recoloured region covers no whole pixel at this size: the "
-                               "renders are made but no route is measured; render larger "
-                               "(--size) or widen the region")
+        scenes, lights, stems = {}, {}, {}
+        for cw, info in textures.items():
+            scene_cw = scene_for(setup, info.get("_path"), cw, info.get("_variant"), info)
+            for ill in ills:
+                scenes[(cw, ill)] = scene_under(scene_cw, ill)
+                lights[ill] = scene_light(scenes[(cw, ill)])
+                stems[(cw, ill)] = f"{cw}_{slug(ill)}"
+        preview_ok, note = _preview_available()
+        grid.preview_note = None if preview_ok else note
+        if preview_ok:  # drawn while the physical renders sample
+            previews = PreviewWork(scenes, list(setup.objects), folder, stems, _write_png, lights)
+            grid.timings["preview_build"] = previews.build_s
         if not options.preview_only:
             original = scene_under(scene_for(setup, None, "original"), "D65")
-            r = render_scene(original, progress=False, variant=variant, session=session)
+            r = cells.render(original, progress=False, variant=variant, session=session)
             grid.add_physical(r)
             grid.original_d65 = np.asarray(r.xyz, np.float64)
             _write_render(folder, "original_D65", grid.original_d65,
                           scene_light(original).white_xy)
             bar.step("original D65")
             grid.renderer, grid.spp_used = r.variant, int(r.spp)
-        preview_ok, note = _preview_available()
-        grid.preview_note = None if preview_ok else note
-        for cw, info in textures.items():
-            scene_cw = scene_for(setup, info.get("_path"), cw, info.get("_variant"), info)
-            for ill in ills:
-                scene = scene_under(scene_cw, ill)
-                light = scene_light(scene)
-                stem = f"{cw}_{slug(ill)}"
-                entry: dict[str, Any] = {"colourway": cw, "illuminant": ill,
-                                         "target": info["target"], "mask": f"{stem}_mask.png"}
-                shutil.copyfile(folder / "region_mask.png", folder / entry["mask"])
-                if not options.preview_only:
-                    # the second seed renders the same loaded scene (the noise floor)
-                    r1 = render_scene(scene, progress=False, variant=variant,
-                                      more_seeds=(seed + 1,), session=session)
-                    grid.add_physical(r1)
-                    bar.step(f"{cw} {ill} (two seeds)")
-                    xyz = np.asarray(r1.xyz, np.float64)
-                    grid.physical[(cw, ill)] = xyz
-                    entry.update(_write_render(folder, stem, xyz, light.white_xy))
-                    entry["noise_floor"] = noise_floor(
-                        xyz, np.asarray(r1.extra["more_xyz"][0], np.float64), mask,
-                        light.white_Y, light.white_xy)
-                if preview_ok:
-                    t_p = time.perf_counter()
-                    p = render_scene(scene, backend="pyrender", progress=False)
-                    grid.timings["preview"] += time.perf_counter() - t_p
-                    grid.previews[(cw, ill)] = np.asarray(p.xyz, np.float64)
-                    entry["preview"] = f"{stem}_preview.png"
-                    _write_png(folder / entry["preview"], grid.previews[(cw, ill)],
-                               light.white_xy)
-                bar.step(f"{cw} {ill} preview")
-                grid.entries.append(entry)
+        for (cw, ill), scene in scenes.items():
+            stem, light = stems[(cw, ill)], lights[ill]
+            entry: dict[str, Any] = {"colourway": cw, "illuminant": ill,
+                                     "target": textures[cw]["target"], "mask": f"{stem}_mask.png"}
+            shutil.copyfile(folder / "region_mask.png", folder / entry["mask"])
+            if not options.preview_only:
+                # the picture's samples in two halves: their difference is its noise floor (one
+                # sample per pixel has no halves: a second render at the next seed)
+                noise = {"halves": True} if spp > 1 else {"more_seeds": (seed + 1,)}
+                r1 = cells.render(scene, progress=False, variant=variant, session=session,
+                                  **noise)
+                grid.add_physical(r1)
+                bar.step(f"{cw} {ill}")
+                xyz = np.asarray(r1.xyz, np.float64)
+                grid.physical[(cw, ill)] = xyz
+                entry.update(_write_render(folder, stem, xyz, light.white_xy))
+                entry["noise_floor"] = _noise_floor(r1, grid.mask, light)
+            if previews is not None:
+                entry["preview"] = f"{stem}_preview.png"
+            grid.entries.append(entry)
+        if previews is not None:
+            t_wait = time.perf_counter()
+            grid.previews = previews.result()
+            previews_s, previews = previews.seconds, None
+            grid.timings["preview_wait"] = time.perf_counter() - t_wait
+            grid.overlapped["preview"] = previews_s
+        for cw, ill in scenes:
+            bar.step(f"{cw} {ill} preview")
+        if (resumed := cells.summary()) is not None:
+            setup.notes.append(resumed)
     finally:
+        if previews is not None:  # a failure before the previews were collected
+            previews.cancel()
         session.close()
     return grid
 
 
+def _noise_floor(result: Any, mask: np.ndarray, light: Any) -> float | None:
+    """A physical render's Monte-Carlo noise floor over ``mask``: from its two halves, or from
+    its render at a second seed."""
+    if "halves" in result.extra:
+        (a, b), (n_a, n_b) = result.extra["halves"], result.extra["half_spp"]
+        return noise_floor_of_halves(np.asarray(a, np.float64), np.asarray(b, np.float64), n_a,
+                                     n_b, mask, light.white_Y, light.white_xy)
+    return noise_floor(np.asarray(result.xyz, np.float64),
+                       np.asarray(result.extra["more_xyz"][0], np.float64), mask,
+                       light.white_Y, light.white_xy)
+
+
+def _masks(setup: ProductSetup, base: Any, size: tuple[int, int], variant: str | None,
+           folder: Path) -> GridRenders:
+    """The renderer's own masks of the part and of the recoloured region (written into
+    ``folder``), and the grid that holds them."""
+    t_masks = time.perf_counter()
+    hits = primary_hits(base, size, k=3, variant=variant)
+    part_cov = coverage(hits, setup.objects)
+    region_cov = part_cov if setup.region is None else region_coverage(
+        hits, setup.objects, setup.region, setup.texture.uv_transform)
+    write_mask(folder / "part_mask.png", part_cov)
+    write_mask(folder / "region_mask.png", region_cov)
+    product_share = float(part_cov.mean())
+    if product_share == 0:
+        raise InputError(f"part {short_name(setup.part)!r} is not visible from the camera")
+    # Statistics over pixels wholly inside the region (an edge pixel mixes in the background).
+    mask = region_cov >= 1.0 - 1e-9
+    write_mask(folder / "measured_mask.png", mask)  # the pixels every statistic is over
+    grid = GridRenders(mask=mask, product_share=product_share, measurable=bool(mask.any()))
+    grid.timings["masks"] = time.perf_counter() - t_masks
+    if not grid.measurable:
+        setup.notes.append("the recoloured region covers no whole pixel at this size: the "
+                           "renders are made but no route is measured; render larger "
+                           "(--size) or widen the region")
+    return grid
+
+
 def crossval_grid(setup: ProductSetup, textures: dict, grid: GridRenders, method: str,
-                  folder: Path) -> list[dict]:
+                  folder: Path, checks: Mapping[str, Any] | None = None) -> list[dict]:
     """Stage 4: the routes against the physical renders, over the recoloured region — the
     preview, the photo-only recolour of the original's D65 render, and the image-only relight of
-    each colourway's D65 render to the other lights; ΔE maps and predictions into ``folder``."""
+    each colourway's D65 render to the other lights; ΔE maps and predictions into ``folder``.
+    ``checks``: the metamer mismatch regions and the texture's mean luminance where the run
+    measured them already (:class:`_SideChecks`)."""
     if not grid.physical or not grid.measurable:
         return []
     routes: list[dict] = []
     mask = grid.mask
     floors = {(e["colourway"], e["illuminant"]): e.get("noise_floor") for e in grid.entries}
-    tex_mean_Y = texture_mean_Y(setup)
+    checks = checks or {}
+    tex_mean_Y = checks.get("texture_mean_Y")
+    if tex_mean_Y is None:
+        tex_mean_Y = texture_mean_Y(setup)
+    mismatch = checks.get("mismatch") or {}
     for (cw, ill), xyz in grid.physical.items():
         light = scene_light(scene_under(setup.scene, ill))
         stem = f"{cw}_{slug(ill)}"
@@ -364,7 +482,8 @@ def crossval_grid(setup: ProductSetup, textures: dict, grid: GridRenders, method
         stem = f"{cw}_{slug(ill)}"
         _write_png(folder / f"{stem}_relight.png", pred, light.white_xy)
         extra: dict[str, Any] = {}
-        mm = metamer_mismatch(textures[cw], ill)
+        mm = mismatch[(cw, ill)] if (cw, ill) in mismatch else metamer_mismatch(textures[cw],
+                                                                                  ill)
         if mm is not None:
             extra["metamer_mismatch"] = mm
         # the what-if of the region's mean colour (docs/whatif.md), beside the per-pixel 3×3

@@ -128,8 +128,9 @@ def write_product_report(folder: Path, results: dict) -> Path:
            "white) against the physical render of the same colourway and light: <i>per pixel</i> "
            "the mean and 95th percentile of the pixels' ΔE00, <i>of the means</i> the ΔE00 of "
            "the region's mean colours (what a spectrophotometer over the region would read). The "
-           "noise floor is the render's own Monte-Carlo error, per-pixel mean ΔE00 (two seeds' "
-           "difference over √2). A route whose per-pixel mean lies within floor + 1.0 ΔE00 is "
+           "noise floor is the render's own Monte-Carlo error, per-pixel mean ΔE00 (the "
+           "difference of the two halves its samples were taken in, times √(n₁n₂)/(n₁+n₂): ½ "
+           "for equal halves). A route whose per-pixel mean lies within floor + 1.0 ΔE00 is "
            "marked ✓.</p>",
            f"<p><small>The preview in general, {html.escape(_product_error_text())}, over the "
            "product less a 2-pixel rim against two 256-spp physical renders (the per-pixel "

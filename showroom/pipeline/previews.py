@@ -1,0 +1,92 @@
+"""The previews of a product run's grid, drawn in a thread of their own while the physical
+renders sample (Mitsuba releases the GIL while it samples; docs/architecture.md §Layers).
+
+One :class:`~showroom.render.preview.scene.Preview` per illuminant is built and kept: its
+meshes, lights, the other materials and the OpenGL context are made once, and each further
+colourway only dresses the part in that colourway's material (:meth:`Preview.dress`: its texture
+read once per process, mapped under the light and uploaded in place of the last).  The
+per-vertex visibility the first preview traces (with Mitsuba's ray tracer) is given to the
+others (the geometry and the lights' positions are the same in every cell), and that first
+preview is built in the caller's thread before the worker starts, so that the worker never runs
+Mitsuba beside the physical renders; the worker's OpenGL context is made and used in the worker
+alone.  Each frame is the ``"pyrender"`` back-end's (:func:`~showroom.render.preview.backend.
+frame_xyz`: the same exposure, decoding and filter), written as ``STEM_preview.png``.
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+__all__ = ["PreviewWork"]
+
+
+class PreviewWork:
+    """The previews of ``scenes`` (``(colourway, illuminant) → scene``, every colourway under
+    every illuminant) dressing ``objects``; each frame written by ``write(path, xyz, light)``
+    into ``folder`` as ``stems[(cw, ill)] + "_preview.png"`` (``light``: the white's chromaticity of
+    ``lights[ill]``, a scene light).  :meth:`result` waits for them:
+    ``(colourway, illuminant) → XYZ`` float64.  ``seconds``: the worker's own time;
+    ``build_s``: the first preview's build, in the caller's thread."""
+
+    def __init__(self, scenes: Mapping[tuple[str, str], Any], objects: list[str],
+                 folder: Path, stems: Mapping[tuple[str, str], str],
+                 write: Callable[[Path, np.ndarray, Any], None], lights: Mapping[str, Any]):
+        from ..render.preview import Preview
+        from ..render.preview.backend import headroom_exposure
+
+        self._cws = list(dict.fromkeys(cw for cw, _ in scenes))
+        self._ills = list(dict.fromkeys(ill for _, ill in scenes))
+        self._scenes, self._objects = scenes, list(objects)
+        self._folder, self._stems, self._write, self._lights = folder, stems, write, lights
+        self._preview_type, self._exposure = Preview, headroom_exposure
+        self.seconds = 0.0
+        t0 = time.perf_counter()
+        first = self._scenes[(self._cws[0], self._ills[0])]
+        self._first = Preview(first, exposure=headroom_exposure(first))
+        self.build_s = time.perf_counter() - t0
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="preview")
+        self._future: Future = self._pool.submit(self._run)
+
+    def _run(self) -> dict[tuple[str, str], np.ndarray]:
+        from ..render.preview.backend import frame_xyz
+
+        t0 = time.perf_counter()
+        out: dict[tuple[str, str], np.ndarray] = {}
+        try:
+            for i, ill in enumerate(self._ills):
+                if i == 0:
+                    p = self._first
+                else:
+                    scene = self._scenes[(self._cws[0], ill)]
+                    p = self._preview_type(scene, exposure=self._exposure(scene),
+                                           traced=self._first.traced)
+                try:
+                    for k, cw in enumerate(self._cws):
+                        if k:
+                            p.dress(self._scenes[(cw, ill)], self._objects)
+                        xyz = np.asarray(frame_xyz(p), np.float64)
+                        self._write(self._folder / f"{self._stems[(cw, ill)]}_preview.png", xyz,
+                                    self._lights[ill].white_xy)
+                        out[(cw, ill)] = xyz
+                finally:
+                    p.close()
+        finally:
+            self._first.close()
+            self.seconds = time.perf_counter() - t0
+        return out
+
+    def result(self) -> dict[tuple[str, str], np.ndarray]:
+        """Every preview, once drawn (an error in the worker is raised here)."""
+        try:
+            return self._future.result()
+        finally:
+            self._pool.shutdown(wait=True)
+
+    def cancel(self) -> None:
+        """Wait for the worker to stop (after a failure elsewhere), its errors dropped."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
