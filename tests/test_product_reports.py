@@ -249,7 +249,8 @@ def test_crossval_export_and_batch_outputs_follow_their_schemas(run, cache, tmp_
 
 def test_the_profile_adds_up(run):
     """results.json's profile: every stage timed, the render stage's parts within it, Mitsuba's
-    sampling within the parts, and the stages within the whole run."""
+    sampling within the parts, the stages within the whole run, and the seconds of the work
+    done beside them in other threads."""
     out, results, _, _ = run
     p = results["profile"]
     stages = p["stages"]
@@ -257,8 +258,11 @@ def test_the_profile_adds_up(run):
     render = stages["render"]
     parts = {k: v for k, v in render.items() if k != "total"}
     assert set(parts) == {"masks", "mitsuba_scene", "mitsuba_compile", "mitsuba_sampling",
-                          "preview", "writing"}
+                          "preview_build", "preview_wait", "writing"}
     assert all(v >= 0 for v in parts.values())
+    # the work done in other threads meanwhile: the previews, the checks that need no render
+    assert set(p["overlapped"]) == {"preview", "checks"}
+    assert all(v > 0 for v in p["overlapped"].values())
     assert sum(parts.values()) == pytest.approx(render["total"], abs=0.01)
     assert 0 < p["mitsuba_sampling_s"] == parts["mitsuba_sampling"]
     flat = sum(v["total"] if isinstance(v, dict) else v for v in stages.values())
