@@ -1136,7 +1136,8 @@ function setupUploads() {
     const r = await upload("/api/uploads/glb", $("glb-file"), $("glb-status"));
     if (r) {
       await loadProducts();
-      selectProduct(r.product.id, true);
+      await selectProduct(r.product.id, true);
+      loadThumbnails();
     }
   });
 }
