@@ -33,6 +33,7 @@ from ..colour.spaces import Lab_to_XYZ, linear_srgb_to_XYZ
 from ..errors import InputError, validate_choice
 from ..io.jsonio import to_jsonable
 from ..io.profiles import (
+    document_fields,
     Table,
     numeric_columns,
     read_json_document,
@@ -234,7 +235,7 @@ class CameraModel:
 
     @classmethod
     def from_dict(cls, data: dict, path=None) -> "CameraModel":
-        try:
+        with document_fields("camera model", path):
             method = validate_method(data["model"])
             degree = int(data.get("degree", 1)) if method == "root-polynomial" else 1
             if degree not in ROOT_POLYNOMIAL_TERMS:
@@ -250,11 +251,6 @@ class CameraModel:
                        reference=str(data.get("reference", "")),
                        errors=dict(data.get("errors") or {}),
                        notes=tuple(str(x) for x in data.get("notes") or ()))
-        except InputError as exc:
-            raise exc.with_path(path) if path is not None else exc
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"malformed camera model ({exc.__class__.__name__}: {exc})",
-                             path) from None
 
 
 def load_camera_model(path) -> CameraModel:

@@ -18,7 +18,7 @@ from ..colour.science import colour_science
 from ..colour.spaces import linear_srgb_to_XYZ
 from ..errors import InputError, validate_choice
 from ..io.jsonio import to_jsonable
-from ..io.profiles import read_json_document, write_json_document
+from ..io.profiles import document_fields, read_json_document, write_json_document
 
 __all__ = [
     "DISPLAY_MODELS",
@@ -314,7 +314,7 @@ class DisplayProfile:
 
     @classmethod
     def from_dict(cls, data: dict, path=None) -> "DisplayProfile":
-        try:
+        with document_fields("display profile", path):
             model = validate_model(data["model"])
             n = int(data["bit_depth"])
             if not 1 <= n <= 16:
@@ -343,11 +343,6 @@ class DisplayProfile:
             return cls(model=model, bit_depth=n, matrix=m, black=black, curves=curves,
                        errors=dict(data.get("errors") or {}), source=str(data.get("source", "")),
                        notes=tuple(str(x) for x in data.get("notes") or ()), loading=loading)
-        except InputError as exc:
-            raise exc.with_path(path) if path is not None else exc
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
-            raise InputError(f"malformed display profile ({exc.__class__.__name__}: {exc})",
-                             path) from None
 
 
 def load_display_profile(path: str | Path) -> DisplayProfile:

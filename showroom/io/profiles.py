@@ -14,13 +14,14 @@ with a ``"format"`` key; they are written atomically.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -34,6 +35,7 @@ __all__ = [
     "numeric_columns",
     "write_csv",
     "read_json_document",
+    "document_fields",
     "write_json_document",
 ]
 
@@ -238,6 +240,19 @@ def read_json_document(path: str | Path, fmt: str) -> dict:
     if not isinstance(data, dict) or data.get("format") != fmt:
         raise InputError(f"not a {fmt} (no \"format\": \"{fmt}\")", path)
     return data
+
+
+@contextlib.contextmanager
+def document_fields(what: str, path: str | Path | None) -> Iterator[None]:
+    """Reading a parsed document's fields (a profile, a camera model, a transform): an
+    :class:`InputError` raised inside gains the file's name; a missing key or a value of the
+    wrong type or shape becomes one ``malformed WHAT (...)`` line naming the file."""
+    try:
+        yield
+    except InputError as exc:
+        raise exc.with_path(path) if path is not None else exc
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise InputError(f"malformed {what} ({exc.__class__.__name__}: {exc})", path) from None
 
 
 def write_json_document(path: str | Path, data: dict) -> None:

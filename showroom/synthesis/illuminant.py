@@ -39,6 +39,7 @@ from ..colour.science import colour_science
 from ..colour.whatif import predict_colour
 from ..errors import InputError, fold_name, validate_choice
 from ..io.atomic import atomic_path
+from ..io.profiles import document_fields
 from .clustering import kmeans_features
 from .spectral import (
     TRAINING_SETS,
@@ -202,7 +203,7 @@ class IlluminantTransform:
                 raise InputError(f"not JSON ({exc})", path) from None
         if not isinstance(data, dict) or data.get("format") != _FORMAT:
             raise InputError(f"not a {_FORMAT} (no \"format\": \"{_FORMAT}\")", path)
-        try:
+        with document_fields("illuminant transform", path):
             method = validate_method(data["method"])
             degree = int(data.get("degree", 1))
             if method == "root-polynomial" and degree not in ROOT_POLYNOMIAL_TERMS:
@@ -222,11 +223,6 @@ class IlluminantTransform:
                 cat=None if cat is None else str(cat), errors=dict(data.get("errors") or {}),
                 notes=tuple(str(n) for n in data.get("notes") or ()),
             )
-        except InputError as exc:
-            raise exc.with_path(path) if path is not None else exc
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"malformed illuminant transform ({exc.__class__.__name__}: {exc})",
-                             path) from None
 
 
 def load_transform(path) -> IlluminantTransform:
