@@ -103,6 +103,120 @@ def test_cli_bad_size_is_one_line(capsys):
     assert len(err) == 1 and "--size" in err[0]
 
 
+# --- what the default renders (its cost in samples; never its time) ---------------------------
+
+
+def test_default_takes_the_noise_floor_from_halves_in_a_window():
+    d, f = cv.DEFAULT_SETTINGS, cv.FULL_SETTINGS
+    # The same pictures as --full: 192², 1024 spp, 2x2-binned, the same cases.
+    assert (d.size, d.spp, d.binning, d.fabric_size, d.fabric_spp) == ((192, 192), 1024, 2, 128, 512)
+    assert (f.size, f.spp, f.binning) == (d.size, d.spp, d.binning)
+    assert (d.yarn_size, d.yarn_spp, d.yarn_fabrics) == (96, 48, ("plain", "twill", "satin", "jersey"))
+    # ...but no second render for the noise floor, and only the window around the cup.
+    assert d.noise == "halves" and d.crop and not d.full
+    assert f.noise == "seeds" and not f.crop and f.full
+    # The same cases, one progress line each; the default adds the what-if's whole frames (for
+    # the colours its image-fitted route sees) at a quarter of the samples.
+    plan_d, plan_f = cv.plan_cases(d), cv.plan_cases(f)
+    assert [k for k in plan_d if not k.endswith(" frame")] == list(plan_f)
+    assert [k for k in plan_d if k.endswith(" frame")] == ["what-if red frame",
+                                                           "what-if yellow frame"]
+    # Samples of the cups, what-if and fabric renders: the default's window (at most the frame)
+    # once per picture, against --full's whole frame and a second render of every target.
+    frame = 192 * 192 * 1024
+    full = (8 + 4) * frame + 7 * 128 * 128 * 512
+    default_at_most = (4 + 4) * frame + 2 * frame // 4 + 4 * 128 * 128 * 512
+    assert default_at_most < 0.75 * full
+
+
+def test_plan_names_every_case_once():
+    plan = cv.plan_cases(cv.DEFAULT_SETTINGS)
+    assert list(plan)[:5] == ["mask cup", "cup red", "cup green", "cup blue", "cup yellow"]
+    assert [k for k in plan if k.startswith("what-if")] == [
+        "what-if red frame", "what-if red A", "what-if red FL11",
+        "what-if yellow frame", "what-if yellow A", "what-if yellow FL11"]
+    assert [k for k in plan if k.startswith("yarn")][:2] == ["yarn plain/scanner",
+                                                            "yarn plain/showroom"]
+    assert len(plan) == 1 + 4 + 6 + 4 + 8 + 3 and all(v > 0 for v in plan.values())
+
+
+def test_second_render_from_halves_has_a_second_renders_spread():
+    # Per-sample values ~ N(0, 1): a render of N samples has error variance 1/N; two independent
+    # renders differ by variance 2/N.  Halves of 300 and 724 samples (N = 1024), 20000 pixels.
+    rng = np.random.default_rng(7)
+    na, nb, px = 300, 724, 20000
+    a = rng.normal(0.0, 1.0, (px, na)).mean(axis=1)
+    b = rng.normal(0.0, 1.0, (px, nb)).mean(axis=1)
+    picture = (na * a + nb * b) / (na + nb)
+    stand_in = cv.second_render_from_halves(picture, a, b, na, nb)
+    diff = stand_in - picture
+    assert diff.std() == pytest.approx(math.sqrt(2 / 1024), rel=0.02)
+    assert abs(diff.mean()) < 3 * math.sqrt(2 / 1024 / px)
+    with pytest.raises(ValueError):
+        cv.second_render_from_halves(picture, a, b, 0, nb)
+
+
+def test_cup_window_by_hand():
+    from showroom.validate.crossval_cups import cup_window
+
+    alpha = np.zeros((40, 60))
+    alpha[11:21, 23:30] = 0.3  # rows 11..20, columns 23..29
+    # Grown by 2 px (rows 9..22, columns 21..31), corners on the 2-px grid: x 20..32, y 8..24.
+    assert cup_window(alpha, 2) == (20, 8, 12, 16)
+    assert cup_window(alpha, 1) == (21, 9, 11, 14)
+    alpha[0, 0] = alpha[39, 59] = 1.0  # touching the border: the whole frame
+    assert cup_window(alpha, 2) == (0, 0, 60, 40)
+    with pytest.raises(InputError, match="no pixel"):
+        cup_window(np.zeros((8, 8)))
+
+
+def test_progress_lines_count_cases_and_time_left():
+    import io
+
+    out = io.StringIO()
+    prog = cv.CaseProgress({"a": 1.0, "b": 3.0}, stream=out)
+    prog.case("a", 2.0)
+    prog.case("b", 6.0)
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 2
+    assert lines[0].startswith("crossval [1/2] a ") and " 2.0 s " in lines[0]
+    assert "elapsed 0:00" in lines[0] and "ETA" in lines[0]
+    assert lines[1].startswith("crossval [2/2] b ") and lines[1].endswith("ETA 0:00")
+    quiet = io.StringIO()
+    cv.CaseProgress({"a": 1.0}, enabled=False, stream=quiet).case("a", 1.0)
+    assert quiet.getvalue() == ""
+
+
+def test_cli_quick_and_full_exclude_each_other(capsys):
+    with pytest.raises(SystemExit) as exc:  # argparse's usage error: one line, status 2
+        main(["crossval", "--quick", "--full"])
+    assert exc.value.code == 2
+    assert "--full: not allowed with argument --quick" in capsys.readouterr().err
+    with pytest.raises(InputError, match="not both"):
+        cv.settings_for(quick=True, full=True)
+
+
+def test_cli_passes_full_and_quiet(monkeypatch, capsys):
+    import showroom.app.cmd_crossval as cmd_crossval
+
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def fake(settings, progress=None):
+        seen.append((settings, progress))
+        raise Stop
+
+    monkeypatch.setattr(cmd_crossval, "run_crossval", fake)
+    for argv in (["crossval"], ["crossval", "--full", "-q"], ["crossval", "--quiet"]):
+        with pytest.raises(Stop):
+            main(argv)
+    assert seen[0][0] == cv.DEFAULT_SETTINGS and seen[0][1] is True
+    assert seen[1][0] == cv.FULL_SETTINGS and seen[1][1] is False
+    assert seen[2][1] is False
+
+
 # --- the quick run ------------------------------------------------------------------------------
 
 
@@ -114,8 +228,38 @@ def quick():
         setup.select_variant("llvm_ad_spectral")
     except InputError as exc:
         pytest.skip(f"llvm_ad_spectral not available: {exc}")
+    import contextlib
+    import io
+
     settings = cv.settings_for(quick=True, variant="llvm_ad_spectral")
-    return cv.run_crossval(settings, progress=False)
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        result = cv.run_crossval(settings, progress=True)
+    result.progress_lines = err.getvalue().splitlines()
+    return result
+
+
+@pytest.mark.slow
+def test_quick_run_prints_a_line_per_planned_case(quick):
+    plan = cv.plan_cases(cv.settings_for(quick=True))
+    lines = [ln for ln in quick.progress_lines if ln.startswith("crossval [")]
+    assert len(lines) == len(plan)
+    for line, case in zip(lines, plan):
+        assert f"] {case} " in line and "elapsed" in line and "ETA" in line
+    assert lines[-1].endswith("ETA 0:00")
+
+
+@pytest.mark.slow
+def test_quick_run_renders_the_cup_window_with_halves(quick):
+    c = quick.summary["cups"]
+    x, y, w, h = c["window"]
+    assert 0 <= x and 0 <= y and x + w <= 64 and y + h <= 64 and w * h < 64 * 64
+    assert x % 2 == y % 2 == w % 2 == h % 2 == 0  # on the 2x2 binning grid
+    assert np.asarray(quick.images["cups"]["renders"]["red"]).shape[:2] == (h // 2, w // 2)
+    assert "two halves" in c["noise_method"]
+    # One render a picture: mask, 4 cups, 2 what-if and its frame, 2 fabric, 3 patches (and the
+    # yarn stacks' renders where they were not cached).
+    assert quick.summary["renders"] >= 1 + 4 + 3 + 2 + 3
 
 
 @pytest.mark.slow

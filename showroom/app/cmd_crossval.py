@@ -27,7 +27,13 @@ def register(sub) -> None:
     p = sub.add_parser(
         "crossval",
         description="Cups (Table 6.3), the illuminant what-if, the 2-D mapping and the "
-                    "renderer's colorimetry against Mitsuba 3 renders; a few minutes by default.")
+                    "renderer's colorimetry against Mitsuba 3 renders. The default renders each "
+                    "picture once (its noise floor from its own two half-sample halves) and only "
+                    "the window around the cup: about 140 s of CPU, under 3 minutes on 2 free "
+                    "cores, once the yarn stacks are cached; the first run renders them too "
+                    "(about 150 s of CPU more, kept in ~/.cache/showroom/yarn). A line per case "
+                    "on stderr gives the time so far and an estimate of the time left. --full "
+                    "renders as crossval used to (about 310 s of CPU, the same noise floor).")
     p.add_argument("source", nargs="?", metavar="SCENE|PRODUCT",
                    help="cross-validate this product or scene instead of the built-in "
                    "experiments: a GLB/glTF product's KHR_materials_variants (or a scene's "
@@ -41,14 +47,25 @@ def register(sub) -> None:
     p.add_argument("--part", help="with SCENE|PRODUCT: the part (default its only textured one)")
     p.add_argument("--json", action="store_true", help="print the results as one JSON object")
     p.add_argument("--report", metavar="DIR", help="write an HTML report into DIR")
-    p.add_argument("--size", metavar="WxH", help="size of the cup renders (default 192x192)")
+    p.add_argument("--size", metavar="WxH", help="size of the cup renders (default 192x192; "
+                   "only the window around the cup is rendered)")
     p.add_argument("--spp", type=int, help="samples per pixel of the cup renders (default 1024)")
     p.add_argument("--bin", type=int, dest="binning", metavar="N",
                    help="compare NxN-binned pixels (default 2)")
-    p.add_argument("--seed", type=int, help="render seed (default 0; the noise floor uses seed+1)")
+    p.add_argument("--seed", type=int, help="render seed (default 0; with --full the noise floor "
+                   "renders seed+1)")
     add_mitsuba_variant_argument(p)
-    p.add_argument("--quick", action="store_true",
-                   help="tiny renders (seconds): structure and coarse numbers only")
+    preset = p.add_mutually_exclusive_group()
+    preset.add_argument("--quick", action="store_true",
+                        help="tiny renders (seconds): structure and coarse numbers only")
+    preset.add_argument("--full", action="store_true",
+                        help="the renders as they used to be made: whole frames, and a second "
+                        "full render of every target at another seed for the noise floor "
+                        "(the default takes the floor from each render's two half-sample "
+                        "halves instead, the same samples per pixel)")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress lines on stderr (default: one line per case with its "
+                   "time, the time so far and an estimate of the time left)")
     p.set_defaults(run=run)
 
 
@@ -107,11 +124,11 @@ def run(args) -> int:
         overrides["size"] = parse_size(args.size)
     if args.seed is not None:
         overrides["seed"], overrides["noise_seed"] = args.seed, args.seed + 1
-    settings = settings_for(quick=args.quick, **overrides)
+    settings = settings_for(quick=args.quick, full=args.full, **overrides)
     out = Path(args.report) if args.report else None
     work = _prepare(out) if out is not None else None
     try:
-        result = run_crossval(settings, progress=None)
+        result = run_crossval(settings, progress=not args.quiet)
         if work is not None:
             from ..validate.crossval_report import write_report
 

@@ -31,29 +31,43 @@ from pathlib import Path
 
 import numpy as np
 
-from ..assets.yarns import FABRICS, LIGHTINGS
+from ..assets.yarns import DEFAULT_MODEL, FABRICS, LIGHTINGS, default_cache_dir
 from ..errors import InputError
 from ..io.bundled import scenes_dir
 from ..io.scene_toml import load_scene
 from ..render.backends import render_scene
 from ..render.mitsuba.patches import patch_check
 from ..render.mitsuba.scene import load_mitsuba_scene, translate_scene
+from ..render.mitsuba.session import MitsubaSession
 from ..render.mitsuba.variants import select_variant
 from .crossval_cups import cups_experiment
 from .crossval_fabric import fabric_experiment
-from .crossval_whatif import whatif_experiment
+from .crossval_whatif import FRAME_SPP_SHARE, whatif_experiment
 from .crossval_yarn import YARN_DYES, yarn_experiment
 
 __all__ = [
     "CrossvalSettings",
+    "NOISE_METHODS",
     "DEFAULT_SETTINGS",
+    "FULL_SETTINGS",
     "QUICK_SETTINGS",
+    "Picture",
+    "second_render_from_halves",
+    "CaseProgress",
+    "plan_cases",
     "settings_for",
     "Renderer",
     "patches_experiment",
     "CrossvalResult",
     "run_crossval",
 ]
+
+# How the noise floor is measured (CrossvalSettings.noise).
+NOISE_METHODS = {
+    "halves": "every render in two half-sample halves; the floor from their difference",
+    "seeds": "a second full render of every target at noise_seed",
+}
+
 
 @dataclass(frozen=True)
 class CrossvalSettings:
@@ -62,14 +76,19 @@ class CrossvalSettings:
     ``size`` ``(width, height)`` and ``spp`` of the cup renders (cups and what-if); ``binning``
     the side of the pixel blocks averaged before comparing (2: 2×2-binned pixels, which quarters
     the Monte-Carlo variance at the cost of resolution); ``seed`` of the renders and
-    ``noise_seed`` of the second render of each target that measures the noise floor;
+    ``noise_seed`` of the second render of each target that measures the noise floor where
+    ``noise`` is ``"seeds"``; ``noise`` ``"halves"`` (the default) takes every render's samples
+    in two halves instead and the noise floor from them, at no cost beyond the picture's
+    (:meth:`Renderer.picture`); ``crop`` renders only the film window around the cup
+    (:func:`~showroom.validate.crossval_cups.cup_window`), the same pixels at the same samples;
     ``whatif_colourways`` the cups re-lit under ``whatif_illuminants``; the 2-D experiment renders
     weave ``fabric_weave`` of the swatch board in ``fabric_source`` and each of
     ``fabric_targets`` at ``fabric_size`` (square) and ``fabric_spp``; the yarn experiment renders
     ``yarn_fabrics`` under ``yarn_lightings`` at ``yarn_size`` (square) and ``yarn_spp`` with
     ``yarn_depth`` dye interactions (None: the yarn model's), mapping ``yarn_source`` to each of
     ``yarn_targets`` (:data:`~showroom.validate.crossval_yarn.YARN_DYES`); ``patch_spp`` the
-    samples of the flat-patch check; ``variant`` the Mitsuba variant (None: automatic).
+    samples of the flat-patch check; ``variant`` the Mitsuba variant (None: automatic);
+    ``quick`` and ``full`` mark the presets (:data:`QUICK_SETTINGS`, :data:`FULL_SETTINGS`).
     """
     size: tuple[int, int] = (192, 192)
     spp: int = 1024
@@ -93,7 +112,10 @@ class CrossvalSettings:
     yarn_depth: int | None = None
     patch_spp: int = 144
     variant: str | None = None
+    noise: str = "halves"
+    crop: bool = True
     quick: bool = False
+    full: bool = False
 
     def __post_init__(self):
         w, h = (int(v) for v in self.size)
@@ -107,6 +129,9 @@ class CrossvalSettings:
             raise InputError("the fabric renders need at least 16x16 pixels")
         if int(self.seed) == int(self.noise_seed):
             raise InputError("the noise floor needs a second seed different from the first")
+        if self.noise not in NOISE_METHODS:
+            raise InputError(f"noise floor method {self.noise!r}; choose one of: "
+                             f"{', '.join(NOISE_METHODS)}")
         _check_yarn(self)
         object.__setattr__(self, "size", (w, h))
 
@@ -129,6 +154,9 @@ def _check_yarn(st) -> None:
 
 
 DEFAULT_SETTINGS = CrossvalSettings()
+# The default's renders the way they used to be made: the whole frame, and a second full render of
+# every target at another seed for the noise floor (twice the cups' samples and more).
+FULL_SETTINGS = CrossvalSettings(noise="seeds", crop=False, full=True)
 # Tiny renders for the tests (about 15 s here): structure and coarse bounds only.
 QUICK_SETTINGS = CrossvalSettings(size=(64, 64), spp=64, whatif_colourways=("red",),
                                   fabric_targets=("indigo",), fabric_size=48, fabric_spp=64,
@@ -136,9 +164,11 @@ QUICK_SETTINGS = CrossvalSettings(size=(64, 64), spp=64, whatif_colourways=("red
                                   yarn_spp=4, yarn_depth=3, quick=True)
 
 
-def settings_for(quick: bool = False, **overrides) -> CrossvalSettings:
-    """The default (or quick) settings with ``overrides`` (``None`` values ignored)."""
-    base = QUICK_SETTINGS if quick else DEFAULT_SETTINGS
+def settings_for(quick: bool = False, full: bool = False, **overrides) -> CrossvalSettings:
+    """The default (or quick, or full) settings with ``overrides`` (``None`` values ignored)."""
+    if quick and full:
+        raise InputError("choose --quick or --full, not both")
+    base = QUICK_SETTINGS if quick else FULL_SETTINGS if full else DEFAULT_SETTINGS
     changes = {k: v for k, v in overrides.items() if v is not None}
     return replace(base, **changes) if changes else base
 
@@ -146,37 +176,140 @@ def settings_for(quick: bool = False, **overrides) -> CrossvalSettings:
 # --- rendering ----------------------------------------------------------------------------------
 
 
-class Renderer:
-    """Renders for the experiments through :func:`showroom.render.backends.render_scene`, with one
-    progress bar (tqdm on stderr) over all of them and the render time summed."""
-    def __init__(self, settings: CrossvalSettings, total: int, progress: bool | None = True):
-        from tqdm import tqdm
+@dataclass
+class Picture:
+    """One render of the experiments: ``xyz`` the picture ``(H, W, 3)`` with all its samples and
+    ``noise`` a stand-in for a second, independent render of it (same samples, another seed), so
+    that ``ΔE(xyz, noise)`` is the Monte-Carlo noise floor as the experiments define it; ``None``
+    where it was not asked for.  :meth:`Renderer.picture` says how each is made."""
+    xyz: np.ndarray
+    noise: np.ndarray | None = None
 
+
+def second_render_from_halves(xyz, half_a, half_b, n_a: int, n_b: int) -> np.ndarray:
+    """A stand-in for a second render of ``xyz`` (the sample-weighted mean of two independent
+    halves of ``n_a`` and ``n_b`` samples): ``xyz + k·(a − b)``, ``k = √(2·n_a·n_b)/(n_a + n_b)``.
+
+    With a per-sample variance σ² and N = n_a + n_b, two independent renders of N samples differ by
+    variance 2σ²/N, the halves by σ²(1/n_a + 1/n_b) = σ²·N/(n_a·n_b); ``k`` makes the stand-in
+    differ from the picture as a second render would (zero mean, variance 2σ²/N), so a ΔE
+    between the two is, to first order, the ΔE a second render at another seed gives:
+    ``k = 1/√2`` for equal halves, the factor :mod:`.crossval_yarn` divides its halves' ΔE by."""
+    n_a, n_b = int(n_a), int(n_b)
+    if n_a < 1 or n_b < 1:
+        raise ValueError("both halves need samples!")
+    k = np.sqrt(2.0 * n_a * n_b) / (n_a + n_b)
+    a, b = (np.asarray(h, dtype=np.float64) for h in (half_a, half_b))
+    return np.asarray(xyz, dtype=np.float64) + k * (a - b)
+
+
+class CaseProgress:
+    """One line on stderr per finished case: its number, label, seconds, the time since the start
+    and an estimate of the time left (the seconds per unit of planned cost measured so far times
+    the cost still planned).  ``plan`` maps each case's label to its estimated cost
+    (:func:`plan_cases`); a case not in the plan counts with the mean planned cost."""
+    def __init__(self, plan: dict, enabled: bool = True, stream=None):
+        self.plan = dict(plan)
+        self.total = len(self.plan)
+        self.left = float(sum(self.plan.values()))
+        self.cost_done = 0.0
+        self.done = 0
+        self.enabled = enabled
+        self.stream = stream
+        self.t0 = time.perf_counter()
+
+    def case(self, label: str, seconds: float) -> None:
+        """Case ``label`` took ``seconds``: count it and print its line."""
+        cost = self.plan.pop(label, None)
+        if cost is None:
+            cost = self.cost_done / self.done if self.done else 1.0
+        else:
+            self.left = max(self.left - cost, 0.0)
+        self.cost_done += cost
+        self.done += 1
+        if not self.enabled:
+            return
+        elapsed = time.perf_counter() - self.t0
+        eta = elapsed / self.cost_done * self.left if self.cost_done > 0 else 0.0
+        width = len(str(max(self.total, self.done)))
+        print(f"crossval [{self.done:{width}d}/{max(self.total, self.done)}] {label:<28s} "
+              f"{seconds:6.1f} s  elapsed {_clock(elapsed)}  ETA {_clock(eta)}",
+              file=self.stream or sys.stderr, flush=True)
+
+
+def _clock(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 60}:{s % 60:02d}"
+
+
+class Renderer:
+    """Renders for the experiments through :func:`showroom.render.backends.render_scene` (one
+    :class:`~showroom.render.mitsuba.session.MitsubaSession`: the loaded scene re-dressed between
+    colourways and lights), with the render time summed and a line per case on stderr
+    (:class:`CaseProgress`; ``plan`` the cases' estimated costs, default ``total`` equal ones;
+    ``progress`` None: only when stderr is a terminal)."""
+    def __init__(self, settings: CrossvalSettings, total: int = 0, progress: bool | None = True,
+                 plan: dict | None = None):
         self.settings = settings
         self.seconds = 0.0
+        self.sampling = 0.0  # of which Mitsuba's sampling (mi.render), the rest loads and updates
         self.count = 0
         self.variant = None
-        disable = (not sys.stderr.isatty()) if progress is None else not progress
-        self.bar = tqdm(total=total, desc="crossval", unit="render", file=sys.stderr,
-                        disable=disable, leave=False)
+        self.session = None
+        enabled = sys.stderr.isatty() if progress is None else bool(progress)
+        if plan is None:
+            plan = {f"render {k + 1}": 1.0 for k in range(int(total))}
+        self.progress = CaseProgress(plan, enabled)
 
-    def xyz(self, scene, label: str, **options) -> np.ndarray:
-        """``render_scene(scene, **options)``'s XYZ ``(H, W, 3)`` float64."""
-        self.bar.set_postfix_str(label, refresh=False)
-        t0 = time.perf_counter()
+    def tick(self, label: str, seconds: float, renders: int = 1) -> None:
+        """Count ``renders`` renders of ``seconds`` as the finished case ``label``."""
+        self.seconds += seconds
+        self.count += renders
+        self.progress.case(label, seconds)
+
+    def _render(self, scene, **options):
         if options.get("backend", "mitsuba") == "mitsuba":
             # one loaded scene while the experiments change only dyes, textures and lights
-            if getattr(self, "session", None) is None:
-                from ..render.mitsuba.session import MitsubaSession
-
+            if self.session is None:
                 self.session = MitsubaSession()
             options = {**options, "session": self.session}
         result = render_scene(scene, variant=self.settings.variant, progress=False, **options)
-        self.seconds += time.perf_counter() - t0
-        self.count += 1
         self.variant = result.variant
-        self.bar.update(1)
+        self.sampling += result.timings.get("render", 0.0)
+        return result
+
+    def xyz(self, scene, label: str, **options) -> np.ndarray:
+        """``render_scene(scene, **options)``'s XYZ ``(H, W, 3)`` float64."""
+        t0 = time.perf_counter()
+        result = self._render(scene, **options)
+        self.tick(label, time.perf_counter() - t0)
         return np.asarray(result.xyz, dtype=np.float64)
+
+    def picture(self, scene, label: str, *, noise: bool = False, crop=None, **options) -> Picture:
+        """A :class:`Picture` of ``scene`` (``render_scene`` options; ``crop`` a film window
+        ``(x, y, w, h)``).  With ``settings.noise == "halves"`` the picture's samples are taken in
+        two halves with their own seeds (every picture, so that the renders an experiment
+        compares share their noise as renders of one seed do) and the noise stand-in is
+        :func:`second_render_from_halves`; with ``"seeds"`` the picture is one render at
+        ``settings.seed`` and the noise a second full render at ``settings.noise_seed``."""
+        st = self.settings
+        t0 = time.perf_counter()
+        extra = {} if crop is None else {"crop": tuple(int(v) for v in crop)}
+        if st.noise == "halves":
+            r = self._render(scene, seed=st.seed, halves=True, **extra, **options)
+            xyz = np.asarray(r.xyz, dtype=np.float64)
+            second = None
+            if noise:
+                (a, b), (na, nb) = r.extra["halves"], r.extra["half_spp"]
+                second = second_render_from_halves(xyz, a, b, na, nb)
+            self.tick(label, time.perf_counter() - t0)
+            return Picture(xyz, second)
+        r = self._render(scene, seed=st.seed, more_seeds=(st.noise_seed,) if noise else (),
+                         **extra, **options)
+        xyz = np.asarray(r.xyz, dtype=np.float64)
+        second = np.asarray(r.extra["more_xyz"][0], dtype=np.float64) if noise else None
+        self.tick(label, time.perf_counter() - t0, renders=2 if noise else 1)
+        return Picture(xyz, second)
 
     def coverage(self, scene, obj: str, size, spp: int = 16) -> dict:
         """Per-pixel coverage, position and normal of object ``obj`` alone (box filter): Mitsuba's
@@ -185,8 +318,6 @@ class Renderer:
         averaged over the covered samples."""
         import mitsuba as mi
 
-
-        self.bar.set_postfix_str(f"mask {obj}", refresh=False)
         t0 = time.perf_counter()
         select_variant(self.settings.variant)
         w, h = size
@@ -198,15 +329,19 @@ class Renderer:
         d["camera"]["film"] = {"type": "hdrfilm", "width": int(w), "height": int(h),
                                "pixel_format": "rgba", "rfilter": {"type": "box"}}
         loaded = load_mitsuba_scene(d, self.settings.variant)
+        t1 = time.perf_counter()
         img = np.asarray(mi.render(loaded, spp=spp, seed=0), dtype=np.float64)
-        self.seconds += time.perf_counter() - t0
-        self.bar.update(1)
+        self.sampling += time.perf_counter() - t1
+        self.tick(f"mask {obj}", time.perf_counter() - t0)
         alpha = img[..., 3]
         safe = np.maximum(alpha, 1e-12)[..., None]
         return {"alpha": alpha, "position": img[..., 4:7] / safe, "normal": img[..., 7:10] / safe}
 
     def close(self) -> None:
-        self.bar.close()
+        """Drop the loaded scene."""
+        if self.session is not None:
+            self.session.close()
+            self.session = None
 
 
 # --- d. the renderer's own colorimetry ----------------------------------------------------------
@@ -219,11 +354,9 @@ def patches_experiment(settings: CrossvalSettings, renderer: Renderer,
     select_variant(settings.variant)
     out = {"illuminants": {}, "spp": settings.patch_spp}
     for ill in illuminants:
-        renderer.bar.set_postfix_str(f"patches {ill}", refresh=False)
         t0 = time.perf_counter()
         r = patch_check((ill,), spp=settings.patch_spp, variant=settings.variant)
-        renderer.seconds += time.perf_counter() - t0
-        renderer.bar.update(1)
+        renderer.tick(f"patches {ill}", time.perf_counter() - t0)
         out["illuminants"][ill] = r["illuminants"][ill]
         out.update({k: r[k] for k in ("film", "observer", "size", "variant")})
     out["max_dE00"] = max(max(e["max_dE00"], e["white_dE00"])
@@ -244,18 +377,53 @@ class CrossvalResult:
     images: dict = field(default_factory=dict)
 
 
-def _render_count(settings: CrossvalSettings) -> int:
-    cups = 1 + 2 * len(settings.colourways)
-    whatif = len(settings.whatif_colourways) * len(settings.whatif_illuminants)
-    whatif += sum(c not in settings.colourways for c in settings.whatif_colourways)
-    fabric = 1 + 2 * len(settings.fabric_targets)
+# Seconds per million samples of each kind of render (2 cores, llvm_ad_spectral, the renders of
+# one default run; the yarn's a bounce stack's), and of the cases that cost little else: only the
+# progress lines' estimate of the time left depends on them, through their ratios.
+_SECONDS_PER_MSAMPLE = {"cup": 0.7, "fabric": 0.65, "yarn": 15.0}
+_SECONDS_MASK, _SECONDS_PATCHES, _SECONDS_CACHED_STACK = 3.0, 0.5, 0.1
+# The share of the cups' frame the film window holds (cup_window at 192², measured): the planned
+# cost of a cropped render, before the mask render has given the window.
+_WINDOW_SHARE = 0.4
+
+
+def _stack_cached(fabric: str, lighting: str, size: int) -> bool:
+    """Whether a bounce stack of this fabric, lighting and size is in the yarn cache (any model
+    or samples: a guess for the time left, not a promise)."""
+    return any(default_cache_dir().glob(f"stack-{fabric}-{lighting}-{int(size)}-*.npz"))
+
+
+def plan_cases(settings: CrossvalSettings) -> dict:
+    """Every case :func:`run_crossval` reports a line for, in order, with its estimated seconds:
+    the cups' mask and colours, the what-if renders, the fabric renders, the yarn stacks and the
+    flat patches (:class:`CaseProgress`)."""
+    w, h = settings.size
+    share = _WINDOW_SHARE if settings.crop else 1.0
+    seconds = lambda kind, px, spp: _SECONDS_PER_MSAMPLE[kind] * px * spp / 1e6  # noqa: E731
+    twice = 1 if settings.noise == "halves" else 2
+    cup = seconds("cup", w * h * share, settings.spp)
+    plan = {"mask cup": _SECONDS_MASK}
+    plan.update({f"cup {c}": twice * cup for c in settings.colourways})
+    frame = seconds("cup", w * h, settings.spp) * FRAME_SPP_SHARE
+    for c in settings.whatif_colourways:
+        if c not in settings.colourways:
+            plan[f"what-if {c} D65"] = cup
+        if settings.crop:
+            plan[f"what-if {c} frame"] = frame
+        plan.update({f"what-if {c} {t}": cup for t in settings.whatif_illuminants})
+    n = int(settings.fabric_size)
+    fabric = seconds("fabric", n * n, settings.fabric_spp)
+    plan[f"fabric {settings.fabric_source}"] = fabric
+    plan.update({f"fabric {t}": twice * fabric for t in settings.fabric_targets})
     depth = settings.yarn_depth
     if depth is None:
-        from ..assets.yarns import DEFAULT_MODEL
-
         depth = DEFAULT_MODEL.depth
-    yarn = len(settings.yarn_fabrics) * len(settings.yarn_lightings) * 2 * (int(depth) + 1)
-    return cups + whatif + fabric + yarn + 3
+    stack = seconds("yarn", int(settings.yarn_size) ** 2, settings.yarn_spp) * (int(depth) + 1)
+    plan.update({f"yarn {f}/{li}": _SECONDS_CACHED_STACK
+                 if _stack_cached(f, li, settings.yarn_size) else stack
+                 for f in settings.yarn_fabrics for li in settings.yarn_lightings})
+    plan.update({f"patches {i}": _SECONDS_PATCHES for i in ("A", "D65", "FL11")})
+    return plan
 
 
 def run_crossval(settings: CrossvalSettings = DEFAULT_SETTINGS, progress: bool | None = True,
@@ -271,7 +439,7 @@ def run_crossval(settings: CrossvalSettings = DEFAULT_SETTINGS, progress: bool |
     variant = select_variant(settings.variant)
     cups_scene = load_scene(folder / "cups.toml")
     board = load_scene(folder / "swatch-board.toml")
-    renderer = Renderer(settings, _render_count(settings), progress)
+    renderer = Renderer(settings, progress=progress, plan=plan_cases(settings))
     timings = {}
     try:
         t = time.perf_counter()
@@ -292,6 +460,7 @@ def run_crossval(settings: CrossvalSettings = DEFAULT_SETTINGS, progress: bool |
     finally:
         renderer.close()
     timings["render"] = renderer.seconds
+    timings["sampling"] = renderer.sampling
     timings["total"] = time.perf_counter() - t0
     summary = {
         "settings": settings.to_dict(),

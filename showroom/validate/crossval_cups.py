@@ -9,9 +9,14 @@ synthesis ``I' = α_s·V_B2' + β_s·V_S`` (§6.5.4) and its mean ΔE94 (graphic
 chapter's; reference = the rendered target) over the cup's pixels.  ``V_S`` is known from the
 scene's lights; renders are HDR, so nothing clips (``clip_level = ∞``).
 
-The Monte-Carlo noise floor: each target rendered again with another seed, the same ΔE94 between
-the two renders.  (The matrix compares renders of one seed, whose noise is partly shared by the
-source and the target, so the floor bounds the noise part of an entry from above.)
+The Monte-Carlo noise floor: the same ΔE94 between each target's render and a second render of
+it at another seed.  By default the second render is not made: every render's samples are taken
+in two halves with their own seeds, and the picture plus the scaled difference of its halves
+stands in for it (:func:`~showroom.validate.crossval.second_render_from_halves`); ``--full``
+renders it.  (The matrix compares renders of the same seeds, whose noise is partly shared by the
+source and the target, so the floor bounds the noise part of an entry from above.)  Only the film
+window around the cup is rendered (:func:`cup_window`): the pixels compared are the whole
+frame's, at the same samples per pixel.
 
 Regions of the cup, from the render's geometry (:func:`cup_regions`):
 
@@ -35,9 +40,11 @@ from ..errors import InputError
 from ..synthesis.body_colour import DEFAULT_FRACTION, select_body_pixels, usable_pixels
 from ..synthesis.illuminant_colour import DARK_LEVEL
 from ..synthesis.transfer import body_from_separation, separate_image, synthesise_transfer
-from .scene_white import FILTER_RADIUS_PX, bin_mask, bin_pixels, device_Lab, scene_light, to_device
+from .scene_white import (FILTER_RADIUS_PX, bin_mask, bin_pixels, device_Lab, noise_method,
+                          scene_light, to_device)
 
-__all__ = ["CUP_OBJECT", "REGION_VARIANTS", "HEADLINE_REGION", "cup_regions", "transfer_matrix",
+__all__ = ["CUP_OBJECT", "REGION_VARIANTS", "HEADLINE_REGION", "cup_regions", "cup_window",
+           "transfer_matrix",
            "cups_experiment", "GOAL"]
 
 CUP_OBJECT = "cup"
@@ -76,6 +83,27 @@ def cup_regions(coverage: dict, scene, obj: str = CUP_OBJECT) -> dict:
     if not out["whole"].any():
         raise InputError("the cup covers no whole pixel: render larger (--size)")
     return out
+
+
+def cup_window(alpha, binning: int = 1, margin: int = FILTER_RADIUS_PX) -> tuple[int, int, int, int]:
+    """The film window ``(x, y, width, height)`` that holds every pixel the cup touches
+    (``alpha > 0`` of a coverage render) and ``margin`` pixels more, its corners on the
+    ``binning`` grid so that binned blocks are those of the whole frame.
+
+    A pixel of a cropped render is a pixel of the whole frame when every sample its filter reaches
+    lies in the window; the masks (:func:`cup_regions`) keep only pixels ``FILTER_RADIUS_PX``
+    inside the cup, so the window's border and the margin around it are never compared."""
+    alpha = np.asarray(alpha)
+    h, w = alpha.shape
+    rows, cols = np.nonzero(alpha > 0)
+    if rows.size == 0:
+        raise InputError("the cup covers no pixel: check the scene's camera")
+    b = max(int(binning), 1)
+    x0 = max(int(cols.min()) - margin, 0) // b * b
+    y0 = max(int(rows.min()) - margin, 0) // b * b
+    x1 = min(-(-(int(cols.max()) + 1 + margin) // b) * b, w // b * b)
+    y1 = min(-(-(int(rows.max()) + 1 + margin) // b) * b, h // b * b)
+    return x0, y0, x1 - x0, y1 - y0
 
 
 def _regions_for(variant: str, masks: dict) -> tuple[list[np.ndarray], np.ndarray]:
@@ -166,17 +194,19 @@ def cups_experiment(scene, settings, renderer):
     light = scene_light(scene)
     cov = renderer.coverage(scene, CUP_OBJECT, size)
     full_masks = cup_regions(cov, scene)
+    window = cup_window(cov["alpha"], b) if settings.crop else None
+    if window is not None:
+        x, y, w, h = window
+        full_masks = {k: v[y:y + h, x:x + w] for k, v in full_masks.items()}
     masks = {k: bin_mask(v, b) for k, v in full_masks.items()}
     if not masks["outer"].any():
         raise InputError("cups: the cup's outer wall covers no whole pixel: render larger")
     images, noise = {}, {}
-    opts = {"spp": settings.spp, "size": size}
+    opts = {"spp": settings.spp, "size": size, "crop": window}
     for c in names:
-        xyz = renderer.xyz(scene, f"cup {c}", colourway=c, seed=settings.seed, **opts)
-        images[c] = bin_pixels(to_device(xyz, light), b)
-    for c in names:
-        xyz = renderer.xyz(scene, f"cup {c} (noise)", colourway=c, seed=settings.noise_seed, **opts)
-        noise[c] = bin_pixels(to_device(xyz, light), b)
+        pic = renderer.picture(scene, f"cup {c}", noise=True, colourway=c, **opts)
+        images[c] = bin_pixels(to_device(pic.xyz, light), b)
+        noise[c] = bin_pixels(to_device(pic.noise, light), b)
 
     variants, maps, kept_all = {}, {}, {}
     for variant in REGION_VARIANTS:
@@ -213,11 +243,11 @@ def cups_experiment(scene, settings, renderer):
                                 "diag_mean", "noise_floor", "noise_floor_max",
                                 "noise_floor_per_target", "goal_met", "pixels")},
         "goal": GOAL,
-        "noise_method": (f"Each target rendered with seeds {settings.seed} and "
-                         f"{settings.noise_seed}, the same ΔE94 between the two; "
-                         + (f"{b}x{b}-binned pixels" if b > 1 else "single pixels")),
+        "noise_method": noise_method(settings, "ΔE94") + "; "
+                        + (f"{b}x{b}-binned pixels" if b > 1 else "single pixels"),
         "binning": b,
         "size": list(size), "spp": settings.spp,
+        "window": None if window is None else list(window),
         "light": light.to_dict(),
         "chapter": {"offdiag_mean": 2.29, "offdiag_max": 5.33},
         "variants": {k: {kk: vv for kk, vv in v.items() if kk != "separations"}
@@ -228,5 +258,5 @@ def cups_experiment(scene, settings, renderer):
     summary["whole_R_B_on_inner_wall"] = {c: _R_B_share(images[c], masks, light) for c in names}
     images_out = {"renders": images, "noise": noise, "masks": masks, "light": light,
                   "synth": kept_all, "evaluate": maps}
-    cache = {"images": images, "masks": masks, "light": light}
+    cache = {"images": images, "masks": masks, "light": light, "window": window}
     return summary, images_out, cache

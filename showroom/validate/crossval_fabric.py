@@ -7,7 +7,9 @@ renders are pixel-aligned).  Every 2-D mapping method
 (:data:`showroom.texture.mapping.MAPPING_METHODS`) maps the X render to Y's mean colour, in each method's own space (the encoded mean for the
 chapter's (6.3), (6.4), the linear mean for the linear-light methods, as the self-reproduction
 protocol resolves ``mean``), and is compared with Y's render pixel by pixel (ΔE00 and ΔE*ab of the
-sRGB values, D65, 2°).  The Monte-Carlo noise floor: Y rendered with a second seed.
+sRGB values, D65, 2°).  The Monte-Carlo noise floor: Y against a second render of it at another
+seed, by default the stand-in its own two half-sample renders give
+(:func:`~showroom.validate.crossval.second_render_from_halves`), with ``--full`` rendered.
 
 A matte fabric under one light's spectrum is the dichromatic model with β = 0, so the ``linear``
 method ``U = α·S`` is exact here up to noise and the renderer's clamp of α·R ≤ 1; the chapter's
@@ -26,7 +28,7 @@ from ..colour.encoding import srgb_decode, srgb_encode
 from ..errors import InputError
 from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS, map_pixels
 from .compare import compare_images, compare_with_map
-from .scene_white import scene_light, to_device
+from .scene_white import noise_method, scene_light, to_device
 
 __all__ = ["FRAME_SHARE", "CAMERA_DISTANCE", "LABEL", "swatch_scene", "fabric_experiment"]
 
@@ -73,12 +75,13 @@ def fabric_experiment(board, settings, renderer):
         clipped = int(np.count_nonzero(((lin < 0) | (lin > 1)).any(axis=-1)))
         return srgb_encode(np.clip(lin, 0.0, 1.0)), clipped
 
-    x_enc, x_clip = encoded(renderer.xyz(scene, f"fabric {src}", seed=settings.seed, **opts))
+    x_enc, x_clip = encoded(renderer.picture(scene, f"fabric {src}", **opts).xyz)
     out = {"label": LABEL, "weave": weave, "source": src, "size": [n, n],
            "spp": settings.fabric_spp,
            "default_method": DEFAULT_METHOD, "methods": list(MAPPING_METHODS),
            "frame": f"{FRAME_SHARE:.0%} of the swatch's width, head-on",
-           "light": light.to_dict(), "source_clipped_pixels": x_clip, "targets": {}}
+           "light": light.to_dict(), "source_clipped_pixels": x_clip,
+           "noise_method": noise_method(settings, "ΔE00 and ΔE*ab"), "targets": {}}
     images = {"source": x_enc, "targets": {}}
     flat = x_enc.reshape(-1, 3)
     for tgt in settings.fabric_targets:
@@ -86,9 +89,9 @@ def fabric_experiment(board, settings, renderer):
         if other not in board.materials:
             raise InputError(f"2-D: no swatch {other!r} on the board")
         scene_y = scene.with_dye(material, board.materials[other].dye)
-        y_enc, y_clip = encoded(renderer.xyz(scene_y, f"fabric {tgt}", seed=settings.seed, **opts))
-        y_noise, _ = encoded(renderer.xyz(scene_y, f"fabric {tgt} (noise)",
-                                          seed=settings.noise_seed, **opts))
+        pic = renderer.picture(scene_y, f"fabric {tgt}", noise=True, **opts)
+        y_enc, y_clip = encoded(pic.xyz)
+        y_noise, _ = encoded(pic.noise)
         t_enc = y_enc.reshape(-1, 3).mean(axis=0)
         t_lin = srgb_decode(y_enc).reshape(-1, 3).mean(axis=0)
         floor = compare_images(y_enc, y_noise)

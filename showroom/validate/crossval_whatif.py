@@ -38,7 +38,7 @@ from ..synthesis.metamerism import mismatch_extent
 from ..synthesis.spectral import device_responses
 from .scene_white import bin_pixels, device_Lab, scene_light, to_device
 
-__all__ = ["WHATIF_METHODS", "BODY_HIGHLIGHT_SHARE", "whatif_experiment"]
+__all__ = ["WHATIF_METHODS", "BODY_HIGHLIGHT_SHARE", "FRAME_SPP_SHARE", "whatif_experiment"]
 
 WHATIF_METHODS = {
     "none": "the D65 image as it is (how much the light changes the picture)",
@@ -101,6 +101,29 @@ def _mismatch(info, source, target) -> dict:
                            predicted={k: linear_srgb_to_XYZ(v) for k, v in flat.items()})
 
 
+# The samples per pixel of the frame around the cups' window, against the window's own: the
+# colours the ``whatif`` route fits to are the whole frame's (the cup and the table), as without
+# the window; a quarter of the samples moves a cluster's 90th-percentile level by well under 1 %.
+FRAME_SPP_SHARE = 0.25
+
+
+def _whole_frame(src, scene_src, colourway, settings, renderer, light_src, cache):
+    """The image the ``whatif`` route fits its colours to: ``src`` where only the cups' film
+    window was rendered (``cache["window"]``) set into the whole frame rendered at
+    :data:`FRAME_SPP_SHARE` of the samples; ``src`` itself where the frame was whole."""
+    window = cache.get("window")
+    if window is None:
+        return src
+    b = settings.binning
+    spp = max(int(settings.spp * FRAME_SPP_SHARE), 1)
+    pic = renderer.picture(scene_src, f"what-if {colourway} frame", colourway=colourway, spp=spp,
+                           size=settings.size)
+    frame = bin_pixels(to_device(pic.xyz, light_src), b)
+    x, y = window[0] // b, window[1] // b
+    frame[y:y + src.shape[0], x:x + src.shape[1]] = src
+    return frame
+
+
 def whatif_experiment(scene, settings, renderer, cache):
     """Returns ``(summary, images)``; ``cache`` from :func:`.crossval_cups.cups_experiment`."""
     source = "D65"
@@ -117,6 +140,8 @@ def whatif_experiment(scene, settings, renderer, cache):
            "body_highlight_share": BODY_HIGHLIGHT_SHARE, "colourways": {}}
     images = {}
     b = settings.binning
+    # the cups' film window and way of sampling: the target shares the source's noise
+    opts = {"spp": settings.spp, "size": settings.size, "crop": cache.get("window")}
     for c in settings.whatif_colourways:
         if c not in scene.colourways:
             raise InputError(f"what-if: unknown colourway {c!r}; the scene has "
@@ -126,19 +151,18 @@ def whatif_experiment(scene, settings, renderer, cache):
         if own_d65 and c in cache["images"]:
             src = cache["images"][c]
         else:
-            xyz = renderer.xyz(scene_src, f"what-if {c} {source}", colourway=c,
-                               seed=settings.seed, spp=settings.spp, size=settings.size)
-            src = bin_pixels(to_device(xyz, light_src), b)
+            pic = renderer.picture(scene_src, f"what-if {c} {source}", colourway=c, **opts)
+            src = bin_pixels(to_device(pic.xyz, light_src), b)
+        frame = _whole_frame(src, scene_src, c, settings, renderer, light_src, cache)
         entry, imgs = {}, {"source": src}
         for tgt in settings.whatif_illuminants:
             scene_tgt = scene_under(scene, tgt)
             light_tgt = scene_light(scene_tgt)
-            xyz = renderer.xyz(scene_tgt, f"what-if {c} {tgt}", colourway=c, seed=settings.seed,
-                               spp=settings.spp, size=settings.size)
-            truth = bin_pixels(to_device(xyz, light_tgt), b)
+            pic = renderer.picture(scene_tgt, f"what-if {c} {tgt}", colourway=c, **opts)
+            truth = bin_pixels(to_device(pic.xyz, light_tgt), b)
             preds = {"none": src}
             for method in ("3x3", "root-polynomial", "cat", "whatif"):
-                t = transform_for(source, tgt, "srgb", method, training=TRAINING, image=src)
+                t = transform_for(source, tgt, "srgb", method, training=TRAINING, image=frame)
                 preds[method] = t.apply(src)
             t_L = transform_for(source, tgt, "srgb", "3x3", training=TRAINING)
             preds["spectral"], preds["spectral-model"], share, info = _spectral(

@@ -21,6 +21,7 @@ the target would differ by.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -159,20 +160,24 @@ def yarn_experiment(settings, renderer=None, cache=None):
            "cases": {}}
     images = {}
 
-    def tick(label, seconds):
+    renders = [0]
+
+    def count(label, seconds):
+        renders[0] += 1
         if renderer is not None:
-            renderer.seconds += seconds
-            renderer.count += 1
-            renderer.bar.set_postfix_str(label, refresh=False)
-            renderer.bar.update(1)
+            renderer.sampling += seconds
 
     for fabric in settings.yarn_fabrics:
         for lighting in settings.yarn_lightings:
             half = 5.0 if fabric == "jersey" else 3.0
+            t0 = time.perf_counter()
+            renders[0] = 0
             stack = render_stack(Swatch(fabric, lighting, n, spp, model=model, half=half,
                                         seed=settings.seed),
-                                 variant=settings.variant, cache=cache, on_render=tick)
+                                 variant=settings.variant, cache=cache, on_render=count)
             key = f"{fabric}/{lighting}"
+            if renderer is not None:  # one case a stack (none rendered: read from the cache)
+                renderer.tick(f"yarn {key}", time.perf_counter() - t0, renders=renders[0])
             x_lin = yarn_images(stack, src)[0]
             x_enc, x_clip = _encoded(x_lin)
             case = {"fabric": fabric, "lighting": lighting, "source_clipped_pixels": x_clip,

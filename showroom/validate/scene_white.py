@@ -20,7 +20,7 @@ from ..errors import InputError
 from ..synthesis.spectral import illuminant_response
 
 __all__ = ["FILTER_RADIUS_PX", "SceneLight", "scene_light", "to_device", "device_Lab",
-           "bin_pixels", "bin_mask"]
+           "bin_pixels", "bin_mask", "noise_method"]
 
 # Mitsuba's default reconstruction filter is a Gaussian of σ = 0.5 px cut at 4σ: a pixel mixes
 # the samples of its neighbours up to 2 px away, so masks are eroded by this much before a region
@@ -127,3 +127,15 @@ def bin_pixels(image, factor: int) -> np.ndarray:
 def bin_mask(mask, factor: int) -> np.ndarray:
     """A binned pixel is in the mask when all of its pixels are."""
     return bin_pixels(np.asarray(mask, dtype=np.float64), factor) > 1.0 - 1e-9
+
+
+def noise_method(settings, metric: str) -> str:
+    """How the experiments' noise floor was measured with ``settings`` (a
+    :class:`~showroom.validate.crossval.CrossvalSettings`), in words for the summaries."""
+    if settings.noise == "halves":
+        return (f"every render's samples in two halves with their own seeds (the picture their "
+                f"sample-weighted mean); the {metric} between the picture and picture + "
+                f"k·(half a − half b), k = √(2·n_a·n_b)/(n_a + n_b): a second render of the same "
+                f"samples at another seed, to first order, at no cost beyond the picture's")
+    return (f"each target rendered again with seed {settings.noise_seed} (the picture: seed "
+            f"{settings.seed}), the {metric} between the two")
