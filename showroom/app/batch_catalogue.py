@@ -179,7 +179,7 @@ class _Canon:
     def file(self, p: Path) -> dict:
         digest = file_sha256(p)
         self.files[os.path.relpath(p, self.base)] = digest
-        extra = [self.file(q) for q in gltf_files(p)]
+        extra = [self.file(q) for q in gltf_files(p)[1:]]  # a .gltf's buffers and images
         return {"file": digest, **({"refs": extra} if extra else {})}
 
     def __call__(self, v):

@@ -41,17 +41,18 @@ def file_sha256(path: str | Path) -> str:
 
 
 def gltf_files(path: str | Path) -> list[Path]:
-    """The files a ``.gltf`` (JSON) names by URI that exist: its buffers and images (glTF 2.0
-    §3.6: relative, percent-encoded; ``data:`` URIs are in the file already).  Empty for a GLB
-    or a file that is not readable JSON (its reader says what is wrong with it)."""
+    """The files a glTF product is made of: ``path`` first, then, for a ``.gltf`` (JSON), the
+    buffers and images its URIs name that exist (glTF 2.0 §3.6: relative, percent-encoded;
+    ``data:`` URIs are in the file already).  A GLB, or a file that is not readable JSON (its
+    reader says what is wrong with it), is itself alone."""
     path = Path(path)
     if path.suffix.lower() != ".gltf":
-        return []
+        return [path]
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return []
-    out = []
+        return [path]
+    out = [path]
     for item in [*(doc.get("buffers") or []), *(doc.get("images") or [])]:
         uri = item.get("uri") if isinstance(item, dict) else None
         if isinstance(uri, str) and not uri.startswith("data:"):
