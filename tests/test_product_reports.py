@@ -3,8 +3,11 @@ and the command's output name exists after the run, and each figure they give is
 from the files the pictures are (docs/architecture.md §Errors: no partial output).
 
 One tiny run of the generated cushion (16×12 px, 3 spp; a colourway outside sRGB so that the
-clipping counts are not all zero) and one preview-only run.  The recounts use colour-science, not
-the project's colour code.
+clipping counts are not all zero) and one preview-only run; one tiny run (48×36 px, 2 spp) of each
+real product of ../shared/data as a user runs it — the shoe's knit by its own cues, the chair's
+fabric by its own cues, the sofa's fabric dressed in the chair's fabric photo — each skipped with
+the reason where the data is absent.  The recounts use colour-science, not the project's colour
+code.
 """
 
 from __future__ import annotations
@@ -18,6 +21,8 @@ import numpy as np
 import pytest
 
 from showroom.app.cli import main
+
+from conftest import shared_file
 
 FILE = re.compile(r"[\w./-]+\.(?:png|exr|json|html|glb)\b")
 
@@ -65,8 +70,7 @@ def _exists(name: str, out: Path) -> bool:
     return (p if p.is_absolute() else out / p).exists() or p.exists()
 
 
-def test_every_path_named_exists(run):
-    out, res, page, printed = run
+def _check_paths(out: Path, res: dict, page: str, printed: str) -> None:
     named = [s for s in _strings(res) if FILE.fullmatch(s)]
     assert len(named) > 20
     for s in named:
@@ -75,11 +79,19 @@ def test_every_path_named_exists(run):
     assert len(links) > 20
     for s in links:
         assert (out / s).is_file(), f"index.html links {s}, which is not there"
+    # a part's label may name its texture as the product holds it ("fabric · image2.png")
+    texture = res["product"]["texture"]
+    assert Path(texture).is_file(), texture
     for s in FILE.findall(printed):
-        assert _exists(s, out), f"the output names {s}, which is not there"
+        assert _exists(s, out) or s == Path(texture).name, \
+            f"the output names {s}, which is not there"
     everything = json.dumps(res) + page + printed
     assert ".partial" not in everything and ".old" not in everything
-    assert not [p.name for p in out.parent.iterdir() if p.name.startswith(".cushion")]
+    assert not [p.name for p in out.parent.iterdir() if p.name.startswith(f".{out.name}")]
+
+
+def test_every_path_named_exists(run):
+    _check_paths(*run)
 
 
 def _grey(path: Path) -> np.ndarray:
@@ -121,16 +133,8 @@ def test_every_figure_is_the_files(run):
         enc = read_image(out / cw["texture"]).float_rgb()  # codes / (2^bits - 1)
         lin = colour.cctf_decoding(enc, function="sRGB").reshape(-1, 3).mean(0)
         got = colour.XYZ_to_Lab(colour.sRGB_to_XYZ(lin, apply_cctf_decoding=False))
-        # a target's Lab is relative to D65 for the 10° observer (ISO 105-J01), shown in sRGB
-        # (D65, 2°) after CAT02 (CIE 159:2004)
-        w10 = colour.CCS_ILLUMINANTS["CIE 1964 10 Degree Standard Observer"]["D65"]
-        w2 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
-        xyz10 = colour.Lab_to_XYZ(np.array(lab, float), w10)
-        want = colour.XYZ_to_Lab(colour.chromatic_adaptation(
-            xyz10, colour.xy_to_XYZ(w10), colour.xy_to_XYZ(w2), method="Von Kries",
-            transform="CAT02"), w2)
         assert cw["mean_dE00_vs_target"] == pytest.approx(
-            float(colour.delta_E(got, want, method="CIE 2000")), abs=0.02)
+            float(colour.delta_E(got, _target_lab_2deg(lab), method="CIE 2000")), abs=0.02)
     cyan, navy = res["colourways"]["cyan"], res["colourways"]["navy"]
     assert cyan["in_srgb_gamut"] is False and navy["in_srgb_gamut"] is True
     assert cyan["mean_dE00_vs_target"] > 5  # lab:60,-90,-60 is far outside sRGB
@@ -175,6 +179,120 @@ def test_a_preview_only_run_states_no_sample_count(llvm, cache, tmp_path, capsys
     assert "previews only" in printed and "no physical render" in page
     for s in re.findall(r"(?:href|src)=['\"]([^'\"]+)['\"]", page):
         assert (out / s).is_file(), s
+
+
+# --- the real products of ../shared/data -----------------------------------------------------------
+
+REAL = {  # name: (the product, its options as a user gives them; a tuple is a ../shared/data file)
+    "shoe": (("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf"),
+             ["--variant", "beach", "--regions", "auto"]),
+    "sofa": (("glam-velvet-sofa", "GlamVelvetSofa.glb"),
+             ["--part", "GlamVelvetSofa_fabric", "--photo",
+              ("sheen-chair", "chair_fabric_albedo.png")]),
+    "chair": (("sheen-chair", "SheenChair.glb"), ["--part", "SheenChair_fabric", "--regions", "auto"]),
+}
+REAL_COLOURWAYS = {"navy": (25, 2, -25), "sage": (62, -12, 10)}
+
+
+@pytest.fixture(scope="module", params=sorted(REAL))
+def real_run(request, llvm, cache, tmp_path_factory):
+    """``(out, results, page, printed)`` of one tiny run of a real product (one per product)."""
+    import io
+    from contextlib import redirect_stderr, redirect_stdout
+
+    source, given = REAL[request.param]
+    options = [str(shared_file(*o)) if isinstance(o, tuple) else o for o in given]
+    out = tmp_path_factory.mktemp("reports") / request.param
+    argv = ["-v", "product", str(shared_file(*source)), "-o", str(out), *options,
+            "--illuminant", "D65,A", "--size", "48x36", "--spp", "2"]
+    for name, lab in REAL_COLOURWAYS.items():
+        argv += ["-c", f"{name}=lab:{','.join(map(str, lab))}"]
+    buf = io.StringIO()
+    with redirect_stdout(buf), redirect_stderr(buf):
+        rc = main(argv)
+    assert rc == 0, buf.getvalue()
+    res = json.loads((out / "results.json").read_text())
+    return out, res, (out / "index.html").read_text(encoding="utf-8"), buf.getvalue()
+
+
+def test_a_real_products_paths_exist(real_run):
+    _check_paths(*real_run)
+
+
+def test_a_real_products_results_follow_their_schema(real_run):
+    assert _errors("product", real_run[1]) == []
+
+
+def _target_lab_2deg(lab) -> np.ndarray:
+    """A target's CIELAB (relative to D65 for the 10° observer, ISO 105-J01) as CIELAB of D65
+    for the 2° observer, the sRGB it is shown in, after CAT02 (CIE 159:2004)."""
+    import colour
+
+    w10 = colour.CCS_ILLUMINANTS["CIE 1964 10 Degree Standard Observer"]["D65"]
+    w2 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
+    xyz10 = colour.Lab_to_XYZ(np.array(lab, float), w10)
+    return colour.XYZ_to_Lab(colour.chromatic_adaptation(
+        xyz10, colour.xy_to_XYZ(w10), colour.xy_to_XYZ(w2), method="Von Kries",
+        transform="CAT02"), w2)
+
+
+def test_a_real_products_figures_are_its_files(real_run):
+    """The counts, the texture against its region and the region in the renders, recounted."""
+    import colour
+    from scipy.ndimage import binary_dilation, binary_erosion
+
+    from showroom.io.images import read_image
+
+    out, res, page, _ = real_run
+    f = res["frame"]
+    measured, region, part = (_grey(out / f[k]) for k in ("measured_mask", "region_mask",
+                                                          "part_mask"))
+    assert f["region_pixels"] == int(measured.sum()) > 0 and not (measured & ~region).any()
+    assert abs(f["product_share"] - part.mean()) < 0.1
+    assert f"statistics over {f['region_pixels']} pixels wholly inside" in page
+    assert f"covers {100 * f['product_share']:.0f} % of the frame" in page
+    for r in res["crossval"]:
+        assert r["pixels"] == f["region_pixels"]
+        assert f"{r['dE00_mean']:.2f}</span> (p95 {r['dE00_p95']:.2f}; of the means " \
+               f"{r['dE00_of_means']:.2f}" in page
+    # the texture: nothing changed outside its region (the shoe's sole stays white), and the
+    # region's mean is the colour asked for as results.json says
+    texture_region = _grey(out / "texture_region.png")
+    original = np.asarray(read_image(res["product"]["texture"], grey=True).float_rgb(),
+                          np.float64)
+    for name, lab in REAL_COLOURWAYS.items():
+        cw = res["colourways"][name]
+        new = np.asarray(read_image(out / cw["texture"], grey=True).float_rgb(), np.float64)
+        assert new.shape[:2] == original.shape[:2] == texture_region.shape
+        changed = (np.abs(new - original) > 1e-9).any(-1)
+        rc = cw["intent"]["region"]
+        assert int((changed & ~texture_region).sum()) == rc["changed_outside"] == 0
+        assert rc["region_texels"] == int(texture_region.sum())
+        lin = colour.cctf_decoding(new, function="sRGB")[texture_region].mean(0)
+        got = colour.XYZ_to_Lab(colour.sRGB_to_XYZ(lin, apply_cctf_decoding=False))
+        assert cw["mean_dE00_vs_target"] == pytest.approx(
+            float(colour.delta_E(got, _target_lab_2deg(lab), method="CIE 2000")), abs=0.02)
+    # the renders: the colour changed where the region is, hardly elsewhere on the part
+    white_Y = res["colourways"]["navy"]["intent"]["visible"]["D65"]["white_Y"]
+    w2 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
+
+    def lab_mean(name: str, where: np.ndarray) -> np.ndarray:
+        xyz = np.asarray(read_image(out / name).rgb, np.float64)
+        return colour.XYZ_to_Lab(xyz[where].mean(0) / white_Y, w2)
+
+    # the rest of the part, a pixel away from the region and the part's edge (no mixed pixels):
+    # the shoe's sole and trims
+    rest = binary_erosion(part) & ~binary_dilation(region)
+    for name in REAL_COLOURWAYS:
+        inside = colour.delta_E(lab_mean("original_D65.exr", measured),
+                                lab_mean(f"{name}_D65.exr", measured), method="CIE 2000")
+        assert inside > 10, (name, inside)
+        if rest.sum() >= 30:  # its own colour, but for light the region sends it
+            outside = colour.delta_E(lab_mean("original_D65.exr", rest),
+                                     lab_mean(f"{name}_D65.exr", rest), method="CIE 2000")
+            assert outside < 3, (name, outside, int(rest.sum()))
+    for n in res["notes"]:
+        assert html.escape(n) in page
 
 
 # --- the documented JSON (showroom/schemas/*.schema.json, docs/outputs.md) ----------------------
