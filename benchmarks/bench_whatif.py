@@ -189,7 +189,8 @@ def kind_out() -> dict | None:
     for k, name in KINDS.items():
         test = ces[kinds == k]
         prior = fit_whatif_model.fit_prior(np.vstack([rest, ces[kinds != k]]),
-                                           shipped.radius_scale, shipped.spread)
+                                           shipped.radius_scale, shipped.spread,
+                                           radius_power=shipped.radius_power)
         x1 = test @ A1.T
         row = {"n": int(len(test))}
         for light in LIGHTS:
@@ -228,7 +229,7 @@ def plot(path: Path) -> Path:
         ces = sets["cie2017"]
         prior = fit_whatif_model.fit_prior(
             np.vstack([sets["rawtoaces"], sets["colorchecker"], ces[kinds != 3]]),
-            shipped.radius_scale, shipped.spread)
+            shipped.radius_scale, shipped.spread, radius_power=shipped.radius_power)
         picks = np.flatnonzero(kinds == 3)[[0, 5, 10, 15]]
         spectra = ces[picks]
         names = [f"CIE 2017 textile CES {i + 1}" for i in picks]

@@ -5,9 +5,10 @@
 The prior (docs/whatif.md) is a mixture of Gaussians over reflectances on 380-780 nm at 5 nm:
 the spectra's leading principal components carry each component's full covariance, the rest an
 isotropic residual.  Several EM fits from different starts are pooled into one mixture (their
-average, which is steadier than any one start).  The 95 % radius is calibrated by five-fold
-cross-validation on the training spectra only: the factor that makes 95 % of the held-out folds'
-true colours fall inside it, from D65 to the calibration lights below.
+average, which is steadier than any one start).  The 95 % radius ``c · q^γ`` (``q`` the model's own
+95 % spread of a colour) is calibrated by five-fold cross-validation on the training spectra only:
+for each spread and power ``γ``, ``c`` is the split-conformal 95 % quantile of the held-out folds'
+``error / q^γ``, from D65 to the calibration lights below; the narrowest is kept.
 
 Training data: measured reflectances that colour-science ships (BSD-3-Clause), so the model can
 ship with the project under its BSD-3 licence (sources in ``showroom/colour/data/WHATIF_MODEL.md``).
@@ -48,6 +49,10 @@ STARTS = 5           # EM fits pooled (seeds 0..STARTS-1)
 ITERATIONS = 200
 FOLDS = 5
 SPREADS = (1.0, 1.5, 2.0, 2.5, 3.0)
+# The radius' power γ: below 1 because the model's spread varies more from colour to colour than
+# the real error does (cross-validated median radius over median error, spread 2.5: γ 1 3.03,
+# 0.75 2.94, 0.5 3.00, 0 (one radius for all) 3.59).
+POWERS = (0.5, 0.6, 0.75, 0.9, 1.0)
 CALIBRATION_LIGHTS = ("A", "FL11", "FL2", "FL12", "D50", "LED-B1", "LED-B3", "LED-V1")
 
 SOURCES = {
@@ -113,7 +118,7 @@ def _em(Z: np.ndarray, k: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 def fit_prior(X: np.ndarray, radius_scale: float = 1.0, spread: float = 1.0,
-              info: dict | None = None) -> SpectralPrior:
+              info: dict | None = None, radius_power: float = 1.0) -> SpectralPrior:
     """The pooled mixture of :data:`STARTS` EM fits on reflectances ``X (N, 81)``."""
     mean = X.mean(axis=0)
     _, _, vt = np.linalg.svd(X - mean, full_matrices=False)
@@ -126,19 +131,21 @@ def fit_prior(X: np.ndarray, radius_scale: float = 1.0, spread: float = 1.0,
                          weights=np.concatenate([w for w, _, _ in fits]) / STARTS,
                          means=np.concatenate([m for _, m, _ in fits]),
                          covs=np.concatenate([c for _, _, c in fits]),
-                         radius_scale=radius_scale, spread=spread, info=info or {})
+                         radius_scale=radius_scale, spread=spread, radius_power=radius_power,
+                         info=info or {})
 
 
 def XYZ_to_xy(xyz: np.ndarray) -> np.ndarray:
     return xyz[:2] / xyz.sum()
 
 
-def calibrate(X: np.ndarray) -> tuple[float, float, dict]:
-    """``(spread, radius_scale, figures)`` from :data:`FOLDS`-fold cross-validation.
+def calibrate(X: np.ndarray) -> tuple[float, float, float, dict]:
+    """``(spread, radius_scale, radius_power, figures)`` from :data:`FOLDS`-fold cross-validation.
 
-    For each spread of :data:`SPREADS` the radius factor is the one that puts 95 % of the held-out
-    folds' true colours inside the radius (pooled over :data:`CALIBRATION_LIGHTS`); the spread
-    kept is the one whose calibrated radius is narrowest (median radius over median error)."""
+    For each spread of :data:`SPREADS` and power ``γ`` of :data:`POWERS` the radius factor is the
+    one that puts 95 % of the held-out folds' true colours inside ``factor · q^γ`` (pooled over
+    :data:`CALIBRATION_LIGHTS`; split-conformal); the pair kept is the one whose calibrated radius
+    is narrowest (median radius over median error)."""
     import dataclasses
 
     folds = np.arange(len(X)) % FOLDS
@@ -160,21 +167,22 @@ def calibrate(X: np.ndarray) -> tuple[float, float, dict]:
                 errors.append(err)
                 radii.append(p.radius)
                 report.setdefault(light, []).append(err)
-        r = np.concatenate(ratios)
-        scale = float(np.quantile(r, 0.95))
-        width = scale * float(np.median(np.concatenate(radii)) / np.median(np.concatenate(errors)))
-        print(f"spread {spread}: radius scale {scale:.3f}, median radius {width:.2f}x the median "
-              "error (cross-validated)")
-        if best is None or width < best[2]:
-            cv = {light: {"mean_dE00": float(np.concatenate(e).mean()),
-                          "p95_dE00": float(np.quantile(np.concatenate(e), 0.95))}
-                  for light, e in report.items()}
-            best = (spread, scale, width, {"uncalibrated_coverage": float((r <= 1).mean()),
-                                           "spread": spread, "radius_scale": scale,
-                                           "radius_over_median_error": width,
-                                           "cross_validated": cv})
+        err, q = np.concatenate(errors), np.maximum(np.concatenate(radii), 1e-9)
+        for power in POWERS:
+            scale = float(np.quantile(err / q ** power, 0.95))
+            width = scale * float(np.median(q ** power) / np.median(err))
+            print(f"spread {spread}, power {power}: radius scale {scale:.3f}, median radius "
+                  f"{width:.2f}x the median error (cross-validated)")
+            if best is None or width < best[3]:
+                cv = {light: {"mean_dE00": float(np.concatenate(e).mean()),
+                              "p95_dE00": float(np.quantile(np.concatenate(e), 0.95))}
+                      for light, e in report.items()}
+                best = (spread, scale, power, width, {
+                    "uncalibrated_coverage": float((np.concatenate(ratios) <= 1).mean()),
+                    "spread": spread, "radius_scale": scale, "radius_power": power,
+                    "radius_over_median_error": width, "cross_validated": cv})
     assert best is not None
-    return best[0], best[1], best[3]
+    return best[0], best[1], best[2], best[4]
 
 
 def _de00(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -187,9 +195,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     sets = training_spectra()
     X = np.clip(np.vstack(list(sets.values())), 0.0, 1.0)
-    spread, scale, cal = calibrate(X)
+    spread, scale, power, cal = calibrate(X)
     info = {
-        "format": "showroom what-if reflectance prior", "version": 1,
+        "format": "showroom what-if reflectance prior", "version": 2,
         "wavelengths_nm": [380, 780, 5],
         "components": COMPONENTS * STARTS, "em_starts": STARTS, "dimensions": DIMENSIONS,
         "training": {k: {"n": int(len(v)), "what": SOURCES[k][0], "source": SOURCES[k][1]}
@@ -198,10 +206,11 @@ def main(argv: list[str] | None = None) -> int:
                         "observer": "CIE 1964 10 Degree Standard Observer", **cal},
         "script": "scripts/fit_whatif_model.py",
     }
-    prior = fit_prior(X, scale, spread, info)
+    prior = fit_prior(X, scale, spread, info, power)
     arrays = {"mean": prior.mean, "basis": prior.basis, "tau": np.float64(prior.tau),
               "weights": prior.weights, "means": prior.means, "covs": prior.covs,
               "radius_scale": np.float64(scale), "spread": np.float64(spread),
+              "radius_power": np.float64(power),
               "info": np.array(json.dumps(info))}
     if args.check:
         with np.load(OUT, allow_pickle=False) as z:
@@ -211,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     OUT.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(OUT, **arrays)
     print(f"wrote {OUT.relative_to(ROOT)} ({OUT.stat().st_size} bytes): {len(X)} spectra, "
-          f"spread {spread}, radius scale {scale:.3f} (uncalibrated coverage "
+          f"spread {spread}, radius {scale:.3f} q^{power} (uncalibrated coverage "
           f"{cal['uncalibrated_coverage']:.3f})")
     print(json.dumps(cal["cross_validated"], indent=1))
     return 0

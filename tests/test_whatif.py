@@ -111,7 +111,8 @@ def test_radius_covers_nine_in_ten_of_the_tm30_library(tm30, light):
     p = predict_colour(x1, "D65", light)
     e = _de00(p.lab, _lab(x2, light))
     assert (e <= p.radius).mean() >= 0.9
-    assert np.median(p.radius) <= 4.0 * np.median(e)  # measured 3.1 (A), 3.6 (FL11)
+    # measured 2.9 (A), 3.2 (FL11); before the radius' power was calibrated 3.1, 3.6
+    assert np.median(p.radius) <= 3.5 * np.median(e)
     assert e.mean() < 1.8  # measured 1.35 (A), 1.58 (FL11); the 3×3 1.97, 2.13
 
 

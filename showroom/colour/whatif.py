@@ -16,10 +16,12 @@ very unevenly, so the prediction is a conditional expectation under a prior over
   ``Σₖ − Σₖ A₁ᵀ Sₖ⁻¹ A₁ Σₖ``, with ``Sₖ = A₁ Σₖ A₁ᵀ + σ² I``; the component weights become
   ``πₖ N(x₁; A₁ μₖ, Sₖ)`` normalised (Bishop 2006, §9.2).  Under illuminant 2 every component is a
   Gaussian in XYZ, so the whole computation is on 3 × 3 matrices;
-* ``xyz`` is the mixture's mean colour under illuminant 2; ``radius`` the 95 % quantile of the
-  ΔE00 from it to colours drawn from the likeliest components (fixed draws, so the answer is
-  repeatable), their covariances widened and the quantile scaled by factors calibrated by
-  cross-validation on the training spectra.
+* ``xyz`` is the mixture's mean colour under illuminant 2; ``radius`` grows with the 95 %
+  quantile ``q`` of the ΔE00 from it to colours drawn from the likeliest components (fixed draws,
+  so the answer is repeatable), their covariances widened: ``radius = c · q^γ``, the spread, ``c``
+  and ``γ`` calibrated by cross-validation on the training spectra (a split-conformal quantile of
+  the held-out folds' ``error / q^γ``; ``γ < 1`` because the model's own spread overstates how
+  much the real error varies from colour to colour).
 
 The operators ``A`` are colour-science's ASTM E308 integration of a reflectance on that grid
 (``msds_to_XYZ`` of the unit spectra), normalised so that the perfect white has Y = 1, so a
@@ -66,8 +68,9 @@ class SpectralPrior:
 
     Component ``k`` is ``N(mean + basis·means[k], basis·covs[k]·basisᵀ + tau·(I − basis·basisᵀ))``
     with weight ``weights[k]``.  The 95 % radius draws from each component's conditional
-    covariance times ``spread²`` and is then multiplied by ``radius_scale`` (both calibrated by
-    cross-validation); ``info`` is the provenance (data, licences, figures) of the fitting script.
+    covariance times ``spread²``; the draws' quantile ``q`` becomes ``radius_scale · q^radius_power``
+    (all three calibrated by cross-validation); ``info`` is the provenance (data, licences,
+    figures) of the fitting script.
     """
 
     mean: np.ndarray
@@ -78,6 +81,7 @@ class SpectralPrior:
     covs: np.ndarray
     radius_scale: float = 1.0
     spread: float = 1.0
+    radius_power: float = 1.0
     info: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -110,6 +114,7 @@ def load_prior() -> SpectralPrior:
                          weights=arrays["weights"], means=arrays["means"], covs=arrays["covs"],
                          radius_scale=float(arrays["radius_scale"]),
                          spread=float(arrays["spread"]),
+                         radius_power=float(arrays["radius_power"]),
                          info=json.loads(str(arrays["info"])))
 
 
@@ -338,7 +343,7 @@ def predict_colour(xyz: ArrayLike, source: object = "D65", target: object = "A",
     xyz2 = np.clip(np.einsum("nk,nki->ni", w, means), 0.0, None)
     white = _white_xy(A2)
     lab = XYZ_to_Lab(xyz2, white)
-    r = (p.radius_scale * _radius(w, means, covs * p.spread ** 2, lab, white)
+    r = (p.radius_scale * _radius(w, means, covs * p.spread ** 2, lab, white) ** p.radius_power
          if radius and len(flat)
          else np.full(len(flat), np.nan))
     lead = v.shape[:-1]
