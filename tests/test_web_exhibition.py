@@ -247,6 +247,22 @@ def test_the_page_opens_on_the_gallery_and_the_shoe_in_3d(server, browser, textu
         rgb = [float(v) for v in chip[chip.index("(") + 1:chip.index(")")].split(",")[:3]]
         d = float(deltaE_ciede2000(_lab(rgb), _lab(enc * 255))[0])
         assert d < 1.5, (name, chip, enc * 255, d)
+    # a photo of a fabric: its colour (the mean in linear light, computed here) joins the swatches
+    stripes = np.zeros((64, 64, 3), np.uint8)
+    stripes[:, 0::2] = (200, 100, 50)
+    stripes[:, 1::2] = (100, 50, 25)
+    photo = tmp_path / "stripes.png"
+    Image.fromarray(stripes).save(photo)
+    lin = np.where(stripes / 255 <= 0.04045, stripes / 255 / 12.92,
+                   ((stripes / 255 + 0.055) / 1.055) ** 2.4).reshape(-1, 3).mean(0)
+    enc = np.where(lin <= 0.0031308, 12.92 * lin, 1.055 * lin ** (1 / 2.4) - 0.055)
+    expected = "#" + "".join(f"{int(round(v * 255)):02x}" for v in enc)
+    page.set_input_files("#fabric-photo-file", str(photo))
+    page.click("#fabric-photo-form button[type=submit]")
+    page.wait_for_function("document.querySelectorAll('#my-colours button').length >= 1",
+                           timeout=60_000)
+    assert page.get_attribute("#my-colours button", "data-colour") == expected
+    assert page.inner_text("#colour-key") == expected
     parts = page.locator("#part option").all_inner_texts()
     assert parts and all("/" not in p for p in parts), parts  # readable part names
     _shot(page, tmp_path, "web_gallery.png")
@@ -415,5 +431,7 @@ def test_the_3d_view_changes_with_the_light(server, browser, truth, tmp_path):
     _shot(page, tmp_path, "web_light_a.png", "#viewer-figure")
     moved = float(deltaE_ciede2000(d65[None], under_a[None])[0])
     assert 0.3 < moved < radius + 5.0, (d65, under_a, radius)
+    print(f"knit drawn under D65 {np.round(d65, 1)}, under A {np.round(under_a, 1)}: "
+          f"{moved:.2f} dE00 (what-if radius {radius})")
     assert not errors, errors
     page.close()
