@@ -22,6 +22,9 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from ..render.preview import Preview
+from ..render.preview.backend import frame_xyz, headroom_exposure
+
 __all__ = ["PreviewWork"]
 
 
@@ -36,14 +39,10 @@ class PreviewWork:
     def __init__(self, scenes: Mapping[tuple[str, str], Any], objects: list[str],
                  folder: Path, stems: Mapping[tuple[str, str], str],
                  write: Callable[[Path, np.ndarray, Any], None], lights: Mapping[str, Any]):
-        from ..render.preview import Preview
-        from ..render.preview.backend import headroom_exposure
-
         self._cws = list(dict.fromkeys(cw for cw, _ in scenes))
         self._ills = list(dict.fromkeys(ill for _, ill in scenes))
         self._scenes, self._objects = scenes, list(objects)
         self._folder, self._stems, self._write, self._lights = folder, stems, write, lights
-        self._preview_type, self._exposure = Preview, headroom_exposure
         self.seconds = 0.0
         t0 = time.perf_counter()
         first = self._scenes[(self._cws[0], self._ills[0])]
@@ -53,8 +52,6 @@ class PreviewWork:
         self._future: Future = self._pool.submit(self._run)
 
     def _run(self) -> dict[tuple[str, str], np.ndarray]:
-        from ..render.preview.backend import frame_xyz
-
         t0 = time.perf_counter()
         out: dict[tuple[str, str], np.ndarray] = {}
         try:
@@ -63,8 +60,8 @@ class PreviewWork:
                     p = self._first
                 else:
                     scene = self._scenes[(self._cws[0], ill)]
-                    p = self._preview_type(scene, exposure=self._exposure(scene),
-                                           traced=self._first.traced)
+                    p = Preview(scene, exposure=headroom_exposure(scene),
+                                traced=self._first.traced)
                 try:
                     for k, cw in enumerate(self._cws):
                         if k:
