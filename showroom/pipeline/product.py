@@ -353,7 +353,11 @@ def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: P
             grid.timings["preview_build"] = previews.build_s
         if not options.preview_only:
             original = scene_under(scene_for(setup, None, "original"), "D65")
-            r = cells.render(original, progress=False, variant=variant, session=session)
+            # in halves as the cells are, so that it takes their seeds and sample counts: the
+            # recolour route compares two renders of the same samples' pattern, as it did when
+            # every render took one seed
+            r = cells.render(original, progress=False, variant=variant, session=session,
+                             **({"halves": True} if spp > 1 else {}))
             grid.add_physical(r)
             grid.original_d65 = np.asarray(r.xyz, np.float64)
             _write_render(folder, "original_D65", grid.original_d65,
