@@ -6,9 +6,10 @@ recolour kernels loaded from numba's on-disk cache, the texture decoded.  Left t
 request, a visitor waited 20–28 s for the first colour.  ``showroom serve`` starts a
 :class:`Warmup` with the application (``ServerOptions.warm_up``): in a thread of its own it
 
-1. loads the scene of every glTF product (what the page asks for first, its parts and
-   variants), then starts the colour-recovery workers (:class:`~.choices.DyeRecovery`: spawned
-   processes whose first recovery imports the colour science),
+1. starts a colour-recovery worker (:class:`~.choices.DyeRecovery`: a spawned process whose
+   first recovery imports the colour science; the first colour waits for it), loads the scene
+   of every glTF product (what the page asks for first, its parts and variants), then starts
+   the other recovery workers,
 2. loads every glTF product of the catalogue as the pick loads it (:func:`~.pick_view.
    pick_setup`: kept in memory for the route) in the file's own colourway, and makes one colour
    on the first of them (the kernels, the PNG writer and the GLB writer run once); a product
@@ -125,8 +126,11 @@ class Warmup:
 
     def _run(self) -> None:
         try:
-            steps = self._plan()  # the products' scenes first: the page asks for them first
-            self._start_recovery()
+            # one recovery worker at once (the first colour waits for it), the others after the
+            # products' scenes, which the page asks for first
+            self._start_recovery(0, 1)
+            steps = self._plan()
+            self._start_recovery(1, int(getattr(self.dyes, "workers", 1)))
             self._set(total=len(steps))
             made = False
             for i, step in enumerate(steps):
@@ -157,11 +161,12 @@ class Warmup:
         with self._lock:
             self._state["failed"].append(text)
 
-    def _start_recovery(self) -> None:
-        """One recovery per worker: each spawned process imports what recovering needs."""
+    def _start_recovery(self, first: int, end: int) -> None:
+        """Recovery workers ``first`` to ``end - 1`` started, each by a recovery of its own (a
+        spawned process imports what recovering needs with its first)."""
         if self.dyes is None:
             return
-        for key in WARM_COLOURS[:max(1, int(getattr(self.dyes, "workers", 1)))]:
+        for key in WARM_COLOURS[first:max(1, end)]:
             try:
                 self.dyes.submit(key)
             except Exception as exc:  # noqa: BLE001 - a pool that will not start: noted
