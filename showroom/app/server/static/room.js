@@ -113,6 +113,7 @@ async function render() {
   try {
     const job = await api("/api/room/jobs", {method: "POST", headers: {"content-type": "application/json"},
                                              body: JSON.stringify(body)});
+    $("room-physical").querySelector("img").hidden = false;
     followPhysical(job.id, "room", 250);
     follow(job.id);
   } catch (e) {
@@ -126,6 +127,9 @@ function follow(id) {
 
 function show(id, res) {
   const files = Object.fromEntries(res.files.map((f) => [f.name, f.url]));
+  // The finished renders replace the progressive picture (the first is made of its passes);
+  // its caption (samples, noise floor, how) stays.
+  $("room-physical").querySelector("img").hidden = true;
   res.illuminants.forEach((ill, i) => {
     const f = document.createElement("figure");
     const img = document.createElement("img");
