@@ -94,6 +94,13 @@ def test_every_path_named_exists(run):
     _check_paths(*run)
 
 
+def _time_stated(page: str, res: dict) -> None:
+    """The page gives no run time but the one results.json holds (it said "0 s." of a run of
+    many seconds: the page is written before the run's time is known)."""
+    said = re.findall(r"<small>(\d+) s\.</small>", page)
+    assert said in ([], [f"{res['seconds']:.0f}"]), (said, res["seconds"])
+
+
 def _grey(path: Path) -> np.ndarray:
     from PIL import Image
 
@@ -156,6 +163,7 @@ def test_every_figure_is_the_files(run):
         assert f"product.glb: {n}" in res["notes"]
     for n in res["notes"]:
         assert html.escape(n) in page
+    _time_stated(page, res)
 
 
 def test_the_sample_count_is_mitsubas():
@@ -293,6 +301,7 @@ def test_a_real_products_figures_are_its_files(real_run):
             assert outside < 3, (name, outside, int(rest.sum()))
     for n in res["notes"]:
         assert html.escape(n) in page
+    _time_stated(page, res)
 
 
 # --- the documented JSON (showroom/schemas/*.schema.json, docs/outputs.md) ----------------------

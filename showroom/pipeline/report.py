@@ -167,7 +167,9 @@ def write_product_report(folder: Path, results: dict) -> Path:
     if results.get("notes"):
         out.append("<h2>Notes</h2><ul>" + "".join(f"<li>{html.escape(n)}</li>"
                                                  for n in results["notes"]) + "</ul>")
-    out.append(f"<p><small>{results.get('seconds', 0):.0f} s.</small></p></html>")
+    seconds = results.get("seconds")  # absent while the run is still writing its report
+    out.append((f"<p><small>{seconds:.0f} s.</small></p>" if seconds is not None else "")
+               + "</html>")
     path = folder / "index.html"
     with atomic_path(path) as t:
         Path(t).write_text("\n".join(out), encoding="utf-8")
