@@ -103,10 +103,11 @@ def test_pick_product_colour_and_light_changes_the_preview(server, browser, tmp_
     page = browser.new_page(viewport={"width": 1400, "height": 1000})
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
-    page.goto(server + "/")
+    # The cups (the page opens on a glTF product when there is one: its first preview is slower)
+    page.goto(server + "/#product=scene-cups")
     page.wait_for_selector("body[data-ready=true]", timeout=60_000)
     count = _next_preview(page, 0)
-    # The product: the cups (the page may have opened another first).
+    # The product: the cups, chosen from the gallery.
     page.click("button.product[data-id=scene-cups]")
     count = _next_preview(page, count)
     assert page.get_attribute("button.product[data-id=scene-cups]", "aria-pressed") == "true"
