@@ -11,7 +11,8 @@ wall seconds and share, from the profile each run records in results.json, and t
 done meanwhile in the other threads (the previews; the checks that need no render).  The
 baseline is Mitsuba's own sampling time in the same runs, in the same process; the second
 colourway's cost is the difference between the two runs (the product already loaded), noise
-floor included.  Writes benchmarks/results/product.json: ``figures``, a list of records
+floor included; each is run ``--repeat`` times (default 2) in turn and the fastest kept, as
+other work on the machine only ever slows a run.  Writes benchmarks/results/product.json: ``figures``, a list of records
 (product, total_s, mitsuba_sampling_s, total_over_sampling, second_colourway_s,
 second_colourway_sampling_s, second_over_sampling, stages, overlapped, the routes' ΔE00).
 Without ../shared/data the generated cushion is used.
@@ -82,8 +83,11 @@ def _products(names: list[str]) -> list[tuple[str, object, dict]]:
     return out
 
 
-def profile(w: int, h: int, spp: int, work: Path, names: list[str]) -> list[dict]:
-    """One and two colourways of each product; the stage table of the two-colourway run."""
+def profile(w: int, h: int, spp: int, work: Path, names: list[str],
+            repeat: int = 2) -> list[dict]:
+    """One and two colourways of each product, each ``repeat`` times in turn; the stage table
+    of the fastest two-colourway run, and the second colourway's cost from the fastest run of
+    each (other work on the machine only ever slows a run)."""
     from showroom.pipeline.options import ProductOptions
     from showroom.pipeline.product import run_product
 
@@ -94,14 +98,16 @@ def profile(w: int, h: int, spp: int, work: Path, names: list[str]) -> list[dict
         load = load_average()  # the machine's load (1, 5, 15 min): other work slows every stage
         # one colourway (the first run in the process twice: the first pays its one-time
         # costs: imports, the preview's GL context, Dr.Jit's kernels), then two colourways
-        for key, n in ((("warm-up", 1),) if not warm else ()) + ((1, 1), (2, 2)):
+        plan = ((("warm-up", 1),) if not warm else ()) + ((1, 1), (2, 2)) * max(1, repeat)
+        for key, n in plan:
             cws = dict(list(COLOURWAYS.items())[:n])
             res = run_product(product, work / f"{name}-{key}", ProductOptions(
                 colourways=cws, illuminants=["D65", "A", "FL11"], size=(w, h), spp=spp, **kw),
                 progress=False)
-            runs[key] = res["profile"]
-            if n == 2:
-                routes = [{k: r.get(k) for k in ROUTE_KEYS} for r in res["crossval"]]
+            if key not in runs or res["profile"]["total_s"] < runs[key]["total_s"]:
+                runs[key] = res["profile"]
+                if n == 2:
+                    routes = [{k: r.get(k) for k in ROUTE_KEYS} for r in res["crossval"]]
         warm = True
         p = runs[2]
         total, sampling = p["total_s"], p["mitsuba_sampling_s"]
@@ -175,6 +181,8 @@ def main(argv=None) -> int:
     ap.add_argument("--spp", type=int, default=None, help="default 16 (--routes 64)")
     ap.add_argument("--products", default="shoe,sofa,chair",
                     help="comma-separated, of shoe, sofa, chair (default all three)")
+    ap.add_argument("--repeat", type=int, default=2,
+                    help="runs of one and of two colourways per product, the fastest kept")
     ap.add_argument("--routes", action="store_true",
                     help="every route's error on the shoe's knit instead (product_routes.json)")
     ap.add_argument("--out", help="--routes: keep the product folder here")
@@ -185,7 +193,7 @@ def main(argv=None) -> int:
         write_results("product_routes", routes(w, h, spp, args.out))
         return 0
     figures = profile(w, h, spp, Path(tempfile.mkdtemp(prefix="bench-product-")),
-                      [n.strip() for n in args.products.split(",")])
+                      [n.strip() for n in args.products.split(",")], args.repeat)
     write_results("product", figures)  # type: ignore[arg-type]  # figures: a list of records
     return 0
 
