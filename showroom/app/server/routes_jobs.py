@@ -12,8 +12,8 @@ from starlette.concurrency import run_in_threadpool
 
 from .api_common import NotFound, ServerContext, catalogue, error, invalid, with_dye
 from .api_models import FILE_NAME, JOB_ID, MAX_JOB_SAMPLES, JobRequest
-from .catalogue import apply_choice
 from .jobs import QueueFull, Unavailable
+from .pick_view import flow_scene
 
 __all__ = ["register", "register_status", "job_json", "check_lights_and_samples", "queue_job",
            "find_job"]
@@ -84,9 +84,10 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
         cat = catalogue(request)
 
         def payload():
-
-            scene, _ = apply_choice(cat.scene(prod.id), prod, choice, prt, cat.alpha_dir)
-            return {"scene": scene, "illuminants": lights, "objects": prt.objects,
+            # Staged as the product flow stages it, a picked colour on a textured part in the
+            # flow's own texture (pick_view.flow_scene): its objects named as in that scene.
+            flow = flow_scene(cat, prod, choice, prt, aspect=body.width / body.height)
+            return {"scene": flow.scene, "illuminants": lights, "objects": list(flow.objects),
                     "width": body.width, "height": body.height, "spp": body.spp,
                     "seed": body.seed, "tolerance": body.tolerance,
                     "mesh_cache": str(ctx.dirs["cache"] / "meshes"),

@@ -4,6 +4,8 @@ composed by :mod:`.room`, rendered progressively by :mod:`.progressive`)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse
@@ -11,10 +13,12 @@ from starlette.concurrency import run_in_threadpool
 
 from ...errors import InputError
 from ...io.spectrum_syntax import scene_under
+from ...pipeline.studio import STAGE_FLOOR, short_name
 from ...validate.scene_white import scene_light
 from .api_common import STATIC_DIR, ServerContext, catalogue, invalid, with_dye
 from .api_models import RoomRequest
 from .catalogue import apply_choice
+from .pick_view import flow_scene
 from .room import MAX_ROOM_PRODUCTS, compose_room
 from .progressive import run_progressive_room_job
 from .routes_jobs import check_lights_and_samples, queue_job
@@ -102,7 +106,11 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
             scene, _ = apply_choice(cat.scene(room.id), room, room_choice, None, cat.alpha_dir)
             placed = []
             for prod, prt, choice in chosen:
-                ps, _ = apply_choice(cat.scene(prod.id), prod, choice, prt, cat.alpha_dir)
+                # The product as the product flow stages it (pick_view.flow_scene), without
+                # its stage's floor: the room is its stage.
+                ps = flow_scene(cat, prod, choice, prt, aspect=body.width / body.height).scene
+                ps = replace(ps, objects=tuple(o for o in ps.objects
+                                               if short_name(o.name) != STAGE_FLOOR))
                 placed.append((prod, ps))
             try:
                 scene, names, placements = compose_room(scene, placed, ctx.dirs["cache"],
