@@ -85,3 +85,19 @@ def test_a_room_places_the_product_flows_texture_without_its_stage(shoe_app, tmp
     api = showroom.colourway_texture(shoe, SAGE, regions="auto", cache=tmp_path / "api")
     textures = {t for t in _textures(scene, objects) if t is not None}
     assert any(Path(t).read_bytes() == api.png for t in textures)
+
+
+@pytest.mark.slow
+def test_a_jobs_colourway_is_staged_in_the_studio_for_its_pictures(shoe_app):
+    from showroom.pipeline.studio import STAGE_FLOOR
+
+    _, client, seen = shoe_app
+    r = client.post("/api/jobs", json={"product": "gltf-materialsvariantsshoe",
+                                       "colour": "variant:beach", "illuminants": ["D65"],
+                                       "width": 32, "height": 16, "spp": 1})
+    assert r.status_code == 429, r.text
+    scene, objects = seen[-1]["scene"], seen[-1]["objects"]
+    assert objects and all(scene.object(o) is not None for o in objects)
+    assert any(o.name.endswith(STAGE_FLOOR) for o in scene.objects)
+    # the file's own Beach colourway on the part (its texture in the glTF file)
+    assert {Path(t).name for t in _textures(scene, objects)} == {"diffuseBeach.jpg"}
