@@ -19,8 +19,8 @@ import json
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -137,6 +137,16 @@ def _product_row(cw: str, light: str) -> Callable[[dict], str]:
     return row
 
 
+def _product_speed_row(product: str) -> Callable[[dict], str]:
+    """The guide's row of one product's wait against its Mitsuba sampling (bench_product.py)."""
+    def row(f: Any) -> str:  # the figures: a list of records
+        r = _row(f, product=product)
+        return (f"| {product} | {r['total_s']:.1f} | {r['mitsuba_sampling_s']:.1f} | "
+                f"{r['total_over_sampling']:.1f}× | {r['second_colourway_s']:.1f} | "
+                f"{r['second_colourway_sampling_s']:.1f} | {r['second_over_sampling']:.1f}× |")
+    return row
+
+
 FIGURES: tuple[Figure, ...] = (
     Figure("WebGL worst fabric mean", "web_fidelity",
            lambda f: max(r["region_mean_dE00"] for r in f if r["view"] == "webgl"), 2,
@@ -205,6 +215,10 @@ FIGURES: tuple[Figure, ...] = (
            text=_product_row(cw, light))
     for cw in ("navy", "sage")
     for light in _RELIGHT_LIGHTS
+) + tuple(
+    Figure(f"product run {product}: total and second colourway against sampling", "product",
+           None, 1, "{}", text=_product_speed_row(product))
+    for product in ("shoe", "sofa", "chair")
 )
 
 
