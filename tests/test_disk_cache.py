@@ -10,6 +10,7 @@ import time
 
 import pytest
 
+from showroom.io.digest import gltf_files
 from showroom.pipeline import disk_cache
 
 MODULE = "showroom.region.combine"
@@ -113,8 +114,8 @@ def test_the_files_of_a_gltf_are_its_buffers_and_images(tmp_path):
     g.write_text(json.dumps(doc))
     (tmp_path / "mesh data.bin").write_bytes(b"\0")
     (tmp_path / "tex.png").write_bytes(b"\0")
-    assert [p.name for p in disk_cache.gltf_files(g)] == ["p.gltf", "mesh data.bin", "tex.png"]
-    assert disk_cache.gltf_files(tmp_path / "x.glb") == [tmp_path / "x.glb"]
+    assert [p.name for p in gltf_files(g)] == ["p.gltf", "mesh data.bin", "tex.png"]
+    assert gltf_files(tmp_path / "x.glb") == [tmp_path / "x.glb"]
 
 
 def test_the_code_of_the_region_step():

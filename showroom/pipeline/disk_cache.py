@@ -35,16 +35,15 @@ import time
 import zlib
 from pathlib import Path
 from typing import Any, Callable, Iterable
-from urllib.parse import unquote
 
 from ..io.bundled import user_cache_dir
+from ..io.digest import file_sha256
 
-__all__ = ["cached", "cache_dir", "file_digest", "gltf_files", "code_digest", "code_files", "KEEP"]
+__all__ = ["cached", "cache_dir", "code_digest", "code_files", "KEEP"]
 
 _FORMAT = 2  # of the entries themselves: a zlib-compressed pickle
 KEEP = 64  # entries kept per step (the most recently used)
 _LOCK = threading.Lock()
-_DIGESTS: dict[tuple, str] = {}
 _CODE: dict[str, str] = {}
 _BUSY: dict[str, threading.Lock] = {}
 
@@ -52,44 +51,6 @@ _BUSY: dict[str, threading.Lock] = {}
 def cache_dir() -> Path:
     """The folder of the cached steps: ``$XDG_CACHE_HOME/showroom/steps``."""
     return user_cache_dir().with_name("steps")
-
-
-def file_digest(path: Path) -> str:
-    """SHA-256 of a file's bytes (remembered while its size and modification time stay)."""
-    st = os.stat(path)
-    key = (str(Path(path).resolve()), st.st_size, st.st_mtime_ns)
-    with _LOCK:
-        hit = _DIGESTS.get(key)
-    if hit is None:
-        h = hashlib.sha256()
-        with open(path, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                h.update(block)
-        hit = h.hexdigest()
-        with _LOCK:
-            _DIGESTS[key] = hit
-    return hit
-
-
-def gltf_files(path: Path) -> list[Path]:
-    """The files a glTF product is made of: a GLB itself; a ``.gltf`` and the buffers and
-    images its URIs name (glTF 2.0 §3.6: relative, percent-encoded; ``data:`` URIs are in the
-    file already)."""
-    path = Path(path)
-    if path.suffix.lower() != ".gltf":
-        return [path]
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return [path]  # the step itself says what is wrong with it
-    out = [path]
-    for item in [*(doc.get("buffers") or []), *(doc.get("images") or [])]:
-        uri = item.get("uri") if isinstance(item, dict) else None
-        if isinstance(uri, str) and not uri.startswith("data:"):
-            f = path.parent / unquote(uri)
-            if f.is_file():
-                out.append(f)
-    return out
 
 
 def code_files(module: str) -> list[Path]:
@@ -141,7 +102,7 @@ def code_digest(module: str) -> str:
 
 def _key(step: str, module: str, files: Iterable[Path], params: dict) -> str:
     text = json.dumps({"step": step, "format": _FORMAT, "code": code_digest(module),
-                       "files": [file_digest(f) for f in files], "params": params},
+                       "files": [file_sha256(f) for f in files], "params": params},
                       sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 

@@ -63,7 +63,9 @@ def studio_environment(width: int = 256) -> np.ndarray:
             to = np.asarray(light.position, dtype=np.float64)
             dist = float(np.linalg.norm(to))
             to = to / dist
-            cos_l = max(float(-np.dot(light.normal, to)), 0.0)
+            normal = light.normal
+            assert normal is not None  # an area light's (Light.normal)
+            cos_l = max(float(-np.dot(normal, to)), 0.0)
             solid = light.area * cos_l / dist ** 2  # the key's solid angle from the centre
             disc = d @ to >= math.cos(math.sqrt(solid / math.pi))
             # the disc's radiance scaled so that its pixels hold the light's power exactly

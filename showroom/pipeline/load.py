@@ -22,14 +22,17 @@ from ..errors import InputError
 from ..io.gltf.product import gltf_material_labels
 from ..io.gltf.read import load_gltf
 from ..io.bundled import user_cache_dir
-from ..io.images import Image, read_image
+from ..io.digest import gltf_files
+from ..io.gltf.to_model import gltf_import
+from ..io.images import Image, read_image, read_mask
 from ..io.meshes import load_mesh, mesh_has_uv
 from ..io.scene_toml import load_scene
 from ..io.targets import parse_target
-from ..model.materials import Texture
+from ..model.materials import Texture, uv_affine
+from ..model.scene import Scene
 from ..region.combine import auto_texture_region, gltf_part_labels, numbered_region
 from ..synthesis.segmentation import segment_regions
-from .disk_cache import cached, gltf_files
+from .disk_cache import cached
 from .options import ProductOptions
 from .studio import short_name, studio_stage
 
@@ -41,13 +44,13 @@ __all__ = ["ProductSetup", "load_product", "parse_colourways", "shown_texture",
 class ProductSetup:
     """A product ready to dress: its scene (on the stage), the part's objects and material, the
     texture to recolour and where in it (``region``, texture space, top row first)."""
-    scene: object
+    scene: Scene
     name: str
     source: str
     kind: str  # "gltf", "scene" or "generated"
     part: str  # the part's material name in the scene
     objects: list[str]
-    texture: object  # showroom.model.Texture
+    texture: Texture
     region: np.ndarray | None = None
     region_source: str = "whole texture"
     gltf: Path | None = None
@@ -201,8 +204,6 @@ def _open_product(product, assets: Path, variant: str | None, aspect: float) -> 
     path = Path(text)
     suffix = path.suffix.lower()
     if suffix in (".glb", ".gltf"):
-        from ..io.gltf.to_model import gltf_import
-
         if not path.is_file():
             raise InputError("no such glTF/GLB file", path)
         name = slug(path.stem)
@@ -258,8 +259,6 @@ def _photo_part(opened: _OpenedProduct, part: str | None, photo: Path, tile_size
         if not (tile_size > 0 and math.isfinite(tile_size)):
             raise InputError(f"--tile-size {tile_size}: must be a positive length in metres")
         repeats = uv_metres(scene, objs) / float(tile_size)
-        from ..model.materials import uv_affine
-
         placement = uv_affine((repeats, repeats))
     else:
         placement = old.uv_transform if old is not None else (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
@@ -272,17 +271,18 @@ def product_region(setup: ProductSetup, mask, regions: str | None, picked, varia
     combined region of a glTF product's own cues (``regions="auto"``, docs/regions.md), or
     :func:`choose_region`'s (a mask, a segmentation, the whole texture)."""
     own = setup.kind == "gltf" and not setup.photo and mask is None
-    index = gltf_material_labels(setup.gltf, setup.name).get(setup.part, -1) if own else -1
+    gltf = setup.gltf if own else None  # the product's own glTF file, whose cues count
+    index = -1 if gltf is None else gltf_material_labels(gltf, setup.name).get(setup.part, -1)
     if picked is not None:
         cand, why = picked
-        ref = load_gltf(setup.gltf).materials[index].base_colour_texture if index >= 0 else None
+        ref = (None if gltf is None or index < 0
+               else load_gltf(gltf).materials[index].base_colour_texture)
         if ref is None or ref.image != cand.image:
             raise InputError(f"--region {cand.number} ({cand.label}) lies in another texture "
                              f"than part {setup.label!r}'s; leave out --part or choose another "
                              "region", setup.source)
         return cand.mask, why
-    if regions == "auto" and own:  # 15-25 s on two cores: kept on disk by content
-        gltf = setup.gltf
+    if regions == "auto" and gltf is not None:  # 15-25 s on two cores: kept on disk by content
         return cached("auto-region", _REGIONS, gltf_files(gltf),
                       {"material": index, "variant": variant},
                       lambda: auto_texture_region(gltf, index, variant=variant))
@@ -314,7 +314,7 @@ def _part_of_image(gltf: Path, group: str, image: int, material: str) -> str | N
 def base_factor(setup: ProductSetup) -> tuple:
     """The linear RGB that multiplies the part's texture: a glTF material's baseColorFactor, a
     scene material's dye as linear sRGB under D65 (1 for a white dye)."""
-    if setup.kind == "gltf":
+    if setup.kind == "gltf" and setup.gltf is not None:  # a glTF product has its file
         i = gltf_material_labels(setup.gltf, setup.name).get(setup.part, -1)
         if i >= 0:
             return tuple(float(v) for v in load_gltf(setup.gltf).materials[i].
@@ -381,8 +381,6 @@ def choose_region(texture, mask, regions):
             m = mask.astype(bool)
             label = "mask (array)"
         else:
-            from ..io.images import read_mask
-
             m = read_mask(mask)
             label = f"mask {Path(mask).name}"
         if m.shape != (h, w):
@@ -442,9 +440,6 @@ def load_render_source(path, *, colourway: str | None = None, size=None, assets=
     KHR_materials_variants variant).  Returns ``(scene, product objects)``."""
     p = Path(path)
     if p.suffix.lower() in (".glb", ".gltf"):
-        from ..io.gltf.to_model import gltf_import
-        from .studio import studio_stage
-
         if not p.is_file():
             raise InputError("no such glTF/GLB file", p)
         aspect = size[0] / size[1] if size else 4 / 3

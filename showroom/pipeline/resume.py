@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from ..io.gltf.container import resolve_uri
+from ..io.digest import file_sha256, gltf_files
 from ..render.backends import render_scene
 from ..render.protocol import RenderResult
 from ..version import __version__
@@ -49,43 +49,13 @@ log = logging.getLogger("showroom")
 __all__ = ["RenderCells", "render_key", "code_version"]
 
 _CELL = "cell.json"
-_FILE_HASHES: dict[tuple[str, int, int], str] = {}
-
-
-def _file_sha256(path: Path) -> str:
-    st = path.stat()
-    key = (str(path), st.st_size, st.st_mtime_ns)
-    if key not in _FILE_HASHES:
-        h = hashlib.sha256()
-        with open(path, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                h.update(block)
-        _FILE_HASHES[key] = h.hexdigest()
-    return _FILE_HASHES[key]
-
-
-def _gltf_files(path: Path) -> list[Path]:
-    """The files a ``.gltf`` (JSON) names by URI: its buffers and images (glTF 2.0 §3.9)."""
-    if path.suffix.lower() != ".gltf":
-        return []
-    try:
-        doc = json.loads(path.read_bytes())
-    except ValueError:
-        return []
-    uris = [item.get("uri") for key in ("buffers", "images") for item in doc.get(key, [])
-            if isinstance(item, dict)]
-    found = (resolve_uri(path, u, "URI") for u in uris
-             if isinstance(u, str) and not u.startswith("data:"))
-    return [p for p in found if p.is_file()]
-
-
 def _canon(value: Any) -> Any:
     """A JSON-able form of ``value`` that changes exactly when what it renders changes: files
     by their bytes' hash, arrays by theirs, floats exactly."""
     if isinstance(value, Path):
         if not value.is_file():
             return {"path": str(value)}
-        return {"file": _file_sha256(value), "refs": [_file_sha256(p) for p in _gltf_files(value)]}
+        return {"file": file_sha256(value), "refs": [file_sha256(p) for p in gltf_files(value)[1:]]}
     if isinstance(value, np.ndarray):
         a = np.ascontiguousarray(value)
         return {"array": hashlib.sha256(a.tobytes()).hexdigest(), "dtype": a.dtype.str,

@@ -108,6 +108,7 @@ def frame_camera(vertices: ArrayLike, direction: ArrayLike = (0.0, 0.35, 1.0), f
         score = share * (_FRAME_PREFERENCE if k == 0 else 1.0)
         if best is None or score > best[0]:
             best = (score, cam)
+    assert best is not None  # the loop tries at least one view
     return best[1]
 
 

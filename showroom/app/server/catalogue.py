@@ -31,13 +31,25 @@ from pathlib import Path
 
 import numpy as np
 
+from ...colour.encoding import srgb_decode
 from ...errors import InputError
 from ...io.bundled import scenes_dir
 from ...io.codec_errors import oiio_message, open_image
-from ...model.spectrum import Spectrum
+from ...io.gltf.read import gltf_variants
+from ...io.gltf.to_model import gltf_import
+from ...io.images import write_image
+from ...io.jsonio import write_json
 from ...io.meshes import load_mesh
+from ...io.scene_toml import load_scene
+from ...io.spectrum_syntax import illuminant_spectrum, reflectance_spectrum
+from ...model.geometry import GeneratedMesh, Object, Transform
+from ...model.lights import Camera, Light
+from ...model.materials import Material, Texture
+from ...model.scene import Scene
+from ...model.spectrum import Spectrum
 from ...pipeline.studio import STAGE_FLOOR
 from ...region.parts import PartInfo, common_name_prefix, part_label
+from ...render.preview.colour import reflectance_rgb
 
 __all__ = [
     "catalogue_files",
@@ -121,8 +133,6 @@ def _scene_product(path: Path) -> Product | None:
 
 def _gltf_product(path: Path, source: str, pid: str | None = None,
                   title: str | None = None) -> Product | None:
-    from ...io.gltf.read import gltf_variants
-
     try:
         variants = tuple(gltf_variants(path))
     except InputError as exc:
@@ -134,7 +144,7 @@ def _gltf_product(path: Path, source: str, pid: str | None = None,
 
 
 def _find_gltf(folder: Path, depth: int = 3) -> list[Path]:
-    out = []
+    out: list[Path] = []
     for suffix in _GLTF_SUFFIXES:
         for k in range(depth + 1):
             out.extend(folder.glob("/".join(["*"] * k + [f"*{suffix}"])))
@@ -147,13 +157,6 @@ def _find_gltf(folder: Path, depth: int = 3) -> list[Path]:
 def gltf_product_scene(path: Path, group: str, cache_dir: Path, title: str = ""):
     """A glTF model as a product scene (module docstring): the model's own materials (default
     variant), floor, camera, key light and ambient; 320 × 240 at 64 spp by default."""
-    from ...io.gltf.to_model import gltf_import
-    from ...model.lights import Camera, Light
-    from ...model.geometry import GeneratedMesh, Object, Transform
-    from ...model.materials import Material
-    from ...model.scene import Scene
-    from ...io.spectrum_syntax import illuminant_spectrum, reflectance_spectrum
-
     objects, materials = gltf_import(path, None, group=group, cache_dir=cache_dir)
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for o in objects:
@@ -222,8 +225,6 @@ def _texture_luminance(path: Path, encoding: str) -> np.ndarray:
     (IEC 61966-2-1) for RGB, the value itself for a grey picture."""
     import OpenImageIO as oiio
 
-    from ...colour.encoding import srgb_decode
-
     inp = open_image(path)
     if inp is None:
         msg = oiio_message(oiio.geterror()) or "unknown format"
@@ -248,9 +249,6 @@ def luminance_alpha(texture, alpha_dir: Path):
     """A base-colour picture's relative luminance as an α map (:class:`~showroom.model.
     Texture`): ``Y/mean(Y)`` of its linear Rec. 709 values (Y weights of IEC 61966-2-1), written
     once as a 16-bit PNG holding ``α/factor`` and reused."""
-    from ...io.images import write_image
-    from ...model.materials import Texture
-
     src = Path(texture.path)
     st = src.stat()
     digest = hashlib.sha1(f"{src.resolve()}|{st.st_mtime_ns}|{st.st_size}|{texture.factor}"
@@ -270,8 +268,6 @@ def luminance_alpha(texture, alpha_dir: Path):
         Path(alpha_dir).mkdir(parents=True, exist_ok=True)
         write_image(out, np.repeat((alpha / factor)[..., None], 3, axis=-1), bit_depth="uint16",
                     encoding="linear")
-        from ...io.jsonio import write_json
-
         write_json(meta, {"source": src.name, "factor": factor})
     return Texture(out, encoding="linear", factor=factor, uv_transform=texture.uv_transform)
 
@@ -279,9 +275,6 @@ def luminance_alpha(texture, alpha_dir: Path):
 def sheen_for_dye(sheen, dye: Spectrum):
     if sheen is None or sheen.strength <= 0:
         return sheen
-    from ...render.preview.colour import reflectance_rgb
-    from ...io.spectrum_syntax import illuminant_spectrum
-
     rgb = np.clip(reflectance_rgb(dye, illuminant_spectrum("D65")), 0.0, None)
     top = float(rgb.max())
     tint = rgb / top if top > 0 else np.ones(3)
@@ -444,8 +437,6 @@ class Catalogue:
         with lock:  # one load per product, others wait for it
             if product_id not in self._scenes:
                 if product.kind == "scene":
-                    from ...io.scene_toml import load_scene
-
                     scene = load_scene(product.path)
                 else:
                     scene = gltf_product_scene(product.path, product.group,

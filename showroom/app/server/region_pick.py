@@ -27,7 +27,8 @@ from ...errors import InputError
 from ...io.gltf.container import encode_png
 from ...io.gltf.product import gltf_material_labels
 from ...io.gltf.read import load_gltf
-from ...pipeline.disk_cache import cached, gltf_files
+from ...io.digest import gltf_files
+from ...pipeline.disk_cache import cached
 from ...region.combine import Candidate, ProductRegions, find_regions
 
 __all__ = ["HIGHLIGHT", "product_regions", "part_image", "texel_of", "region_at",

@@ -33,8 +33,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ...colour.spectra import luminance_weighted_mean
 from ...errors import InputError
 from ...io.gltf.container import glb_layout, gltf_json
+from ...io.gltf.read import load_gltf
+from ...io.images import read_image, read_image_size
+from ...io.spectra import read_spectra
+from ...model.spectrum import VISIBLE_NM, Spectrum
 
 __all__ = ["SPD_LIMIT", "GLB_LIMIT", "PHOTO_LIMIT", "MASK_LIMIT", "clean_name", "store_spd",
            "store_glb", "check_glb_header", "json_depth", "store_image", "stored_image"]
@@ -79,9 +84,6 @@ def store_spd(data: bytes, filename: str | None, folder: Path) -> dict:
     folder = Path(folder)
     hexid, tmp = _stage(folder, ".csv", data)
     try:
-        from ...colour.spectra import luminance_weighted_mean
-        from ...model.spectrum import VISIBLE_NM, Spectrum
-
         wl, values = _parse_spd(tmp)
         if wl.size < 3:
             raise InputError("an SPD needs at least 3 samples")
@@ -121,8 +123,6 @@ def _parse_spd(path: Path) -> tuple[np.ndarray, np.ndarray]:
     semicolon, tab or space separated; header and ``#`` comment lines before the data)."""
     text = path.read_text(encoding="utf-8-sig")
     if "BEGIN_DATA_FORMAT" in text.upper():
-        from ...io.spectra import read_spectra
-
         try:
             _, sd = read_spectra(path)[0]
         except InputError as exc:
@@ -196,8 +196,6 @@ def store_glb(data: bytes, filename: str | None, folder: Path) -> dict:
     folder = Path(folder)
     hexid, tmp = _stage(folder, ".glb", data)
     try:
-        from ...io.gltf.read import load_gltf
-
         try:
             asset = load_gltf(tmp)
         except InputError as exc:
@@ -249,8 +247,6 @@ def store_image(data: bytes, filename: str | None, folder: Path, *, what: str = 
     folder = Path(folder)
     hexid, tmp = _stage(folder, suffix, data)
     try:
-        from ...io.images import read_image, read_image_size
-
         try:  # the sides from the header first: a small file may claim gigapixels
             w, h = read_image_size(tmp)
         except InputError as exc:

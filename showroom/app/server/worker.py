@@ -36,6 +36,7 @@ from ...pipeline.options import ProductOptions
 from ...pipeline.product import run_product
 from ...render.backends import render_scene, validate_backend
 from ...render.mitsuba.render import xyz_to_outputs
+from ...render.mitsuba.session import MitsubaSession
 from ...render.mitsuba.variants import select_variant
 from ...validate.compare import write_delta_e_map
 from .metamerism import (
@@ -118,8 +119,6 @@ def worker_session():
     docstring), made on first use."""
     session = _SESSION.get("session")
     if session is None:
-        from ...render.mitsuba.session import MitsubaSession
-
         session = _SESSION["session"] = MitsubaSession()
     return session
 

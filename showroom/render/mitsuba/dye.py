@@ -155,7 +155,7 @@ def alpha_texture_dict(alpha) -> dict | float | None:
     if isinstance(alpha, dict):
         return alpha
     if np.isscalar(alpha):
-        a = float(alpha)
+        a = float(np.asarray(alpha))
         if not np.isfinite(a) or a < 0:
             raise InputError(f"alpha must be finite and non-negative, got {alpha!r}")
         return a

@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+from typing import Any
 from collections import OrderedDict
 from pathlib import Path
 
@@ -226,7 +227,7 @@ def reflectance_dict(material, textures: TextureReader, notes: list[str],
                  "smooth spectra by Mitsuba (Jakob & Hanika 2019): no metamerism from it")
     if material.alpha is None and _is_constant_one(dye):
         return base
-    out = {"type": PRODUCT_PLUGIN, "a": body, "b": base}
+    out: dict[str, Any] = {"type": PRODUCT_PLUGIN, "a": body, "b": base}
     if clamp:
         out["max_value"] = 1.0
     return out
@@ -250,7 +251,8 @@ def _sheen_bsdf(material, base: dict, textures: TextureReader, notes: list[str])
     spec = sheen_spectrum(tuple(float(c) for c in sheen.colour))
     colour: dict = spectrum_dict(spec.wavelengths, spec.values, bounded=True,
                                  what=f"material {material.name!r} sheen colour")
-    weight = float(sheen.strength)
+    strength = float(sheen.strength)
+    weight: float | dict = strength
     if sheen.texture is not None:
         px = textures.pixels(sheen.texture)
         f = np.float32(sheen.texture.factor)
@@ -262,11 +264,12 @@ def _sheen_bsdf(material, base: dict, textures: TextureReader, notes: list[str])
             colour = {"type": PRODUCT_PLUGIN, "a": colour,
                       "b": _bitmap(px[..., :1] * f, sheen.texture, raw=True)}
             w = px[..., :1]
-        weight = _bitmap(w * np.float32(weight) * f, sheen.texture, raw=True)
-    rough = float(sheen.roughness)
+        weight = _bitmap(w * np.float32(strength) * f, sheen.texture, raw=True)
+    roughness = float(sheen.roughness)
+    rough: float | dict = roughness
     if sheen.roughness_texture is not None:
         a = _channel_map(material, sheen.roughness_texture, textures, 3)
-        rough = _bitmap(np.clip(a * np.float32(rough), 0.0, 1.0), sheen.roughness_texture,
+        rough = _bitmap(np.clip(a * np.float32(roughness), 0.0, 1.0), sheen.roughness_texture,
                         raw=True)
     return {"type": SHEEN_PLUGIN, "base": base, "sheen_colour": colour, "sheen_weight": weight,
             "sheen_roughness": rough}

@@ -95,7 +95,7 @@ class Passes:
                 result = render_mitsuba(scene, replace(options, seed=int(self.seed) + k),
                                         mesh_cache=self.mesh_cache, session=self.session)
             except BaseException:
-                self.session.close()  # type: ignore[attr-defined]
+                self.session.close()
                 raise
             yield k, result
             k += 1

@@ -159,10 +159,11 @@ _TRAVERSE_NAMES = {
 
 def _param_key(root: dict, path: tuple) -> str:
     """The ``mi.traverse`` key of the dict entry at ``path``."""
-    names, node = [], root
+    names: list[str] = []
+    node = root
     for k in path:
         kind = node.get("type") if isinstance(node, dict) else None
-        names.append(_TRAVERSE_NAMES.get((kind, k), k))
+        names.append(_TRAVERSE_NAMES.get((kind or "", k), k))
         node = node[k] if isinstance(node, dict) else None
     return ".".join(names)
 
@@ -232,7 +233,7 @@ class MitsubaSession:
         """``(parameter key, kind, new value, its dict)`` for each change, or raise
         :class:`_Structural` for one the loaded scene cannot take."""
         params = self._traversed()
-        writes = []
+        writes: list[tuple[str, str, object, dict]] = []
         for path, value, parent in changes:
             leaf = path[-1]
             if leaf == "values" and parent.get("type") in _SPECTRA:

@@ -39,7 +39,7 @@ __all__ = [
 # Mitsuba 3's spectral range, nm (include/mitsuba/core/spectrum.h: MI_CIE_MIN, MI_CIE_MAX).
 MITSUBA_RANGE = (360.0, 830.0)
 _GRID_TOL = 1e-6  # nm: how close to a uniform grid a spacing must be to pass as ``regular``
-trapezoid = getattr(np, "trapezoid", None) or np.trapz  # NumPy 2 renamed trapz
+trapezoid = getattr(np, "trapezoid", None) or getattr(np, "trapz")  # NumPy 2 renamed trapz
 
 
 

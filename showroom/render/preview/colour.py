@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import Any
 
 import numpy as np
 
@@ -262,7 +263,7 @@ PREVIEW_NOTE = (
 # "cyan" lies outside the sRGB gamut (clipped: 2.42), the rest is 8-bit quantisation (black
 # 0.81).  Under A and FL11 (lights of one illuminant) the exact mode also equals that floor.
 # Re-measure after changing the colour handling.
-MEASURED_ERROR = {
+MEASURED_ERROR: dict[str, Any] = {
     "scene": "24 ColorChecker patches, flat, diffuse, head-on directional D65",
     "reference": "Mitsuba 3 llvm_ad_spectral, specfilm CIE 1931 2°, 256 spp",
     "srgb8_floor": {"mean_dE00": 0.29, "max_dE00": 2.42},
@@ -286,7 +287,7 @@ MEASURED_ERROR = {
 # average differently from the path tracer's samples, the 8-bit frame; under A and FL11 the
 # chair's mango velvet lies outside the sRGB gamut unadapted ("in_gamut").  Re-measure after
 # changing the preview's shading.
-MEASURED_PRODUCT_ERROR = {
+MEASURED_PRODUCT_ERROR: dict[str, Any] = {
     "scene": "glTF products on the studio stage, 128x96, preview with traced visibility",
     "reference": "Mitsuba 3 llvm_ad_spectral, mean of two 256-spp renders",
     "metric": "CIEDE2000 over the product less a 2-pixel rim",

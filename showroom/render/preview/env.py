@@ -43,7 +43,7 @@ def configure_environment(interactive: bool = False) -> str | None:
     interactive window leaves the platform to pyglet (GLX).  Returns the platform in effect.
     """
     if not hasattr(np, "infty"):
-        np.infty = np.inf  # pyrender 0.1.45 (mesh.py, scene.py) still spells it so
+        setattr(np, "infty", np.inf)  # pyrender 0.1.45 (mesh.py, scene.py) still spells it so
     if not interactive and "PYOPENGL_PLATFORM" not in os.environ:
         if "OpenGL" in sys.modules:
             log.warning("OpenGL was imported before the preview set PYOPENGL_PLATFORM=egl; "

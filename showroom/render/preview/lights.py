@@ -12,6 +12,7 @@ import numpy as np
 from ...errors import ShowroomError
 from ...io.meshes import load_mesh
 from .colour import illuminant_rgb, rectangle_irradiance
+from .state import PreviewState
 from .visibility import bake_visibility
 
 # Lambertian emitter ↔ pyrender's own spot cone (gamma and raw modes): its fall-off
@@ -37,7 +38,7 @@ def _pose_towards(position, direction, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     return m
 
 
-class PreviewLights:
+class PreviewLights(PreviewState):
     """The lights-and-camera half of :class:`~showroom.render.preview.scene.Preview`."""
 
     def _add_lights(self) -> None:
@@ -60,8 +61,9 @@ class PreviewLights:
             # Area light → spots over its rectangle (2 × 2 when it is the only one: a soft
             # terminator and a stepped penumbra), their irradiance at the target, on a surface
             # facing the light, matched to the rectangle's exactly.
-            d = float(np.linalg.norm(np.subtract(light.target, light.position)))
-            e = rectangle_irradiance(light.intensity, light.size[0], light.size[1], d)
+            position, target, size = light.placement()
+            d = float(np.linalg.norm(np.subtract(target, position)))
+            e = rectangle_irradiance(light.intensity, size[0], size[1], d)
             k = 2 if n_area == 1 and self.colour == "exact" else 1
             m = light.to_world()
             offsets = [(0.0, 0.0)] if k == 1 else [(x, y) for x in (-0.5, 0.5)
@@ -70,7 +72,7 @@ class PreviewLights:
             spots, geometry = [], 0.0
             for x, y in offsets:
                 pos = (m @ np.array([x, y, 0.0, 1.0]))[:3]
-                to = np.asarray(light.target) - pos
+                to = np.asarray(target) - pos
                 dist = float(np.linalg.norm(to))
                 geometry += float(np.dot(normal, to) / dist) * float(
                     np.dot(-to / dist, -normal)) / dist ** 2
@@ -166,7 +168,7 @@ class PreviewLights:
             e += rgb / math.pi * max(float(np.dot(axis, to / dist)), 0.0) * max(
                 float(np.dot(-to / dist, up)), 0.0) / dist ** 2
         for light in self.scene.lights:
-            if light.kind == "directional":
+            if light.kind == "directional" and light.direction is not None:  # it has one
                 e += (self.exposure * light.intensity
                       * illuminant_rgb(light.spectrum, self.observer)
                       * max(-float(np.dot(light.direction, up)), 0.0))

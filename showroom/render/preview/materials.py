@@ -21,6 +21,7 @@ from ...io.meshes import load_mesh, mesh_has_uv
 from ..mitsuba.sheen import albedo_lookup, sheen_spectrum
 from .colour import albedo_rgb, apply_texel_lut, texel_lut
 from .shader import DEFAULT_UNIFORMS, uv4
+from .state import MaterialState, PreviewState
 
 
 # The pixels of textures read in this process, as the file holds them (8- or 16-bit integers, or
@@ -172,20 +173,6 @@ def _resample(image: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return zoom(image, f, order=1, grid_mode=True, mode="grid-wrap")
 
 
-class MaterialState:
-    """One scene material in pyrender: the pyrender material shared by its primitives, the
-    scale moved out of its texture, and how its colour was made."""
-
-    def __init__(self, name, material, pr_material, texture_scale, uv_matrix):
-        self.name = name
-        self.material = material
-        self.pr_material = pr_material
-        self.texture_scale = texture_scale
-        self.uv_matrix = uv_matrix
-        self.albedo = np.ones(3)
-        self.clipped = False
-
-
 
 def ambient_scaling(mu_o, weight: float, roughness: float, n: int = 257) -> np.ndarray:
     """The base layer's albedo scaling under uniform light, for view cosines ``mu_o``:
@@ -200,7 +187,7 @@ def ambient_scaling(mu_o, weight: float, roughness: float, n: int = 257) -> np.n
     return 2.0 * np.trapezoid(scale * mu_i[None, :], mu_i, axis=1)
 
 
-class PreviewMaterials:
+class PreviewMaterials(PreviewState):
     """The material half of :class:`~showroom.render.preview.scene.Preview` (its building)."""
 
     def _material_state(self, name: str) -> MaterialState:

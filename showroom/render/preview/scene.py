@@ -25,8 +25,9 @@ from .colour import (
 )
 from .env import import_pyrender
 from .lights import PreviewLights
-from .materials import MaterialState, PreviewMaterials
+from .materials import PreviewMaterials
 from .shader import shader_dir
+from .state import MaterialState
 from .update import PreviewUpdates
 
 COLOUR_MODES = {

@@ -9,6 +9,7 @@ import functools
 import shutil
 import tempfile
 import threading
+from typing import Any
 from pathlib import Path
 
 import numpy as np
@@ -347,7 +348,7 @@ def unpack_rows_tightly() -> None:
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1)
 
 
-DEFAULT_UNIFORMS = {
+DEFAULT_UNIFORMS: dict[str, Any] = {
     "sheen_colour": np.zeros(3, np.float32), "sheen_weight": 0.0, "sheen_roughness": 0.5,
     "uv_base": np.eye(4, dtype=np.float32), "uv_normal": np.eye(4, dtype=np.float32),
     "uv_mr": np.eye(4, dtype=np.float32), "uv_occlusion": np.eye(4, dtype=np.float32),

@@ -40,6 +40,7 @@ from ...errors import InputError, ShowroomError
 from .colour import GAMMA22_TO_SRGB, albedo_rgb
 from .env import PreviewUnavailable, first_line
 from .shader import DEFAULT_UNIFORMS, FRAMEBUFFER_LOCK, showroom_classes, unpack_rows_tightly
+from .state import PreviewState
 
 __all__ = ["encode_srgb8", "encode_pixels", "PreviewUpdates", "LAYER_ALBEDOS", "layer_weights"]
 
@@ -309,7 +310,7 @@ class _Layers:
         self.values = values  # (len(LAYER_ALBEDOS), n, 3) float32: the frames there
 
 
-class PreviewUpdates:
+class PreviewUpdates(PreviewState):
     """The frames and colour changes of :class:`~showroom.render.preview.scene.Preview`
     (module docstring): :meth:`render`, :meth:`linear`, :meth:`recolour`, :meth:`set_dye`,
     :meth:`set_albedo`, :meth:`dress`."""
@@ -371,6 +372,7 @@ class PreviewUpdates:
         with self._lock:
             if self._linear is None:
                 self.render()
+            assert self._linear is not None  # render() keeps the exact mode's linear frame
             view = self._linear.view()
             view.flags.writeable = False
             return view
@@ -441,12 +443,14 @@ class PreviewUpdates:
             self.recolour_fell_back = False
             idx = layers.index
             self.last_changed = idx
+            linear, last = self._linear, self._last
+            assert linear is not None and last is not None  # _image_space: the frames are there
             if idx.size:
-                flat = self._linear.reshape(-1, 3)
+                flat = linear.reshape(-1, 3)
                 dw = layer_weights(rgb) - layer_weights(old)
                 _kernels()["add_layers"](flat, idx, layers.values, dw)
-                encode_pixels(flat, idx, _IDENTITY, self._last.reshape(-1, 3))
-            return self._last.copy()
+                encode_pixels(flat, idx, _IDENTITY, last.reshape(-1, 3))
+            return last.copy()
 
     def dress(self, scene, objects) -> None:
         """Give ``objects`` (names) the materials they have in ``scene``, a scene of the same
