@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -53,7 +53,7 @@ __all__ = [
 # Colour encodings an image can carry: sRGB-encoded, linear sRGB (Rec. 709 primaries), CIE XYZ.
 ENCODINGS = ("srgb", "linear", "xyz")
 
-_INT_FORMATS = {"uint8": np.uint8, "uint16": np.uint16}
+_INT_FORMATS: dict[str, type[np.unsignedinteger]] = {"uint8": np.uint8, "uint16": np.uint16}
 _LINEAR_NAMES = ("linear", "lin_", "scene_linear", "acescg", "aces2065")
 _EXTENSIONS = {".png", ".tif", ".tiff", ".jpg", ".jpeg", ".exr"}
 IMAGE_EXTENSIONS = tuple(sorted(_EXTENSIONS))
@@ -390,7 +390,7 @@ def write_image(
             ["A"] if image.extra.shape[-1] == 1 else [f"extra{i}" for i in range(image.extra.shape[-1])]
         )
     data = np.ascontiguousarray(np.concatenate(planes, axis=-1) if len(planes) > 1 else rgb)
-    attributes = {
+    attributes: dict[str, Any] = {
         "oiio:ColorSpace": {"srgb": "srgb_rec709_scene", "xyz": "CIE-XYZ"}.get(
             enc, "lin_rec709_scene"),
         "showroom:encoding": enc,

@@ -145,7 +145,7 @@ class _StageClock:
         the seconds of work done in other threads meanwhile (the previews; the checks that need
         no render), not part of the stages' wall time; ``mitsuba_sampling_s`` and
         ``share_sampling`` (of the whole run), what a run costs beyond its samples."""
-        stages = {k: round(v, 3) for k, v in self.seconds.items()}
+        stages: dict[str, Any] = {k: round(v, 3) for k, v in self.seconds.items()}
         render = self.seconds.get("render", 0.0)
         parts = {k: round(v, 3) for k, v in grid.items()}
         parts["writing"] = round(max(render - sum(grid.values()), 0.0), 3)

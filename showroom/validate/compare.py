@@ -258,7 +258,7 @@ def _write_png(tmp: Path, values: np.ndarray, mask, vmax, title) -> None:
     if vmax is None:
         vmax = float(np.percentile(finite, 99.0)) if finite.size else 1.0
     vmax = float(vmax) if np.isfinite(vmax) and vmax > 0 else 1.0
-    shown = np.ma.masked_array(values, mask=None if mask is None else ~mask)
+    shown = np.ma.masked_array(values, mask=False if mask is None else ~mask)  # None: all shown
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.5")
 
     h, w = values.shape

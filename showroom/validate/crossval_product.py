@@ -119,7 +119,7 @@ def frame_delta_e(reference, sample, white_xy, scale: float = 1.0, region=None) 
             return {"dE00_mean": None, "dE00_p95": None, "pixels": 0, "white_Y": white_Y}
     stats, _ = region_delta_e(reference, sample, lit, white_Y, white_xy, scale,
                               gamut=region is not None)
-    keep = ("dE00_mean", "dE00_p95", "pixels")
+    keep: tuple[str, ...] = ("dE00_mean", "dE00_p95", "pixels")
     if region is not None:
         keep += ("dE00_of_means", "gamut_dE00_of_means", "dE00_of_means_in_gamut")
     return {**{k: stats[k] for k in keep}, "white_Y": white_Y}
