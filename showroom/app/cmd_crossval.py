@@ -18,6 +18,7 @@ from ..errors import InputError
 from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
 from ..pipeline.product import run_product
 from ..validate.crossval import run_crossval, settings_for
+from ..validate.crossval_report import write_report
 from .common import add_mitsuba_variant_argument, parse_size, print_json
 
 MARKER = ".showroom-crossval"
@@ -129,9 +130,7 @@ def run(args) -> int:
     work = _prepare(out) if out is not None else None
     try:
         result = run_crossval(settings, progress=not args.quiet)
-        if work is not None:
-            from ..validate.crossval_report import write_report
-
+        if out is not None and work is not None:  # both or neither
             (work / MARKER).write_text("written by showroom crossval\n")
             write_report(result, work)
             if out.exists():
@@ -155,7 +154,7 @@ def _run_source(args) -> int:
     import re
 
 
-    size = parse_size(args.size) if args.size else (256, 192)
+    size = (parse_size(args.size) if args.size else None) or (256, 192)
     name = re.sub(r"[^A-Za-z0-9._-]+", "-", Path(args.source).stem).strip("-") or "product"
     out = Path(args.report) if args.report else Path("out") / f"crossval-{name}"
     options = ProductOptions(part=args.part, mask=args.mask, colourways="variants",
