@@ -55,13 +55,13 @@ def max_pixels() -> int:
     return int(value)
 
 
-def shown_name(path: object) -> str:
+def shown_name(path: str | bytes | os.PathLike) -> str:
     """A file name as it can be printed: bytes that are not UTF-8 as ``\\xe9`` escapes
     (:func:`showroom.errors.printable`)."""
     return printable(os.fsdecode(os.fspath(path)))
 
 
-def oiio_name(path: object, *, label: str | None = None) -> str:
+def oiio_name(path: str | bytes | os.PathLike, *, label: str | None = None) -> str:
     """``path`` as the text OpenImageIO takes (it accepts UTF-8 names only); an
     :class:`InputError` naming the file (or ``label``) where the name is not valid UTF-8."""
     name = os.fspath(path)
@@ -76,7 +76,7 @@ def oiio_name(path: object, *, label: str | None = None) -> str:
     return name
 
 
-def open_image(path: object, config=None, *, label: str | None = None):
+def open_image(path: str | bytes | os.PathLike, config=None, *, label: str | None = None):
     """``OpenImageIO.ImageInput.open`` of ``path`` (with ``config`` when given) whose header has
     been checked: ``None`` where OpenImageIO cannot open it (its error pending, as after
     ``ImageInput.open``); an :class:`InputError` naming the file (or ``label``, for an image that

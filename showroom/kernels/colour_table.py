@@ -274,7 +274,7 @@ def borrow_tables(nchunks: int):
                 _POOL.append(tables)
 
 
-def as_words(rows: np.ndarray):
+def as_words(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """``(flat, words)``: the image's bytes and its first ``12·⌊N/4⌋`` bytes as little-endian
     uint32 words, or ``None`` where the bytes are not 4-byte aligned or the machine is big-endian."""
     flat = rows.reshape(-1)
@@ -329,7 +329,9 @@ def lookup_codes(src, mask, table) -> np.ndarray:
     if words is None:
         lookup_masked(r, m if use else np.ones(src.shape[:2], dtype=np.bool_), table, out)
     else:
-        lookup_words(*words, table, *as_words(out))
+        out_words = as_words(out)
+        assert out_words is not None  # out is laid out as r is
+        lookup_words(*words, table, *out_words)
     return out.reshape(src.shape)
 
 
