@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any
 
 import numpy as np
 
@@ -215,7 +216,7 @@ def summarise(out: dict) -> dict:
                 if near:
                     row["near"].append(r["dE00"])
                     row["excess_near"].append(r["dE00"] - entry["noise_floor"]["dE00"])
-    summary = {}
+    summary: dict[str, dict[str, Any]] = {}
     for name, row in rows.items():
         summary[name] = {
             "mean_dE00": float(np.mean(row["all"])),
@@ -224,6 +225,6 @@ def summarise(out: dict) -> dict:
         }
     ranking = sorted((k for k in summary if k != TRANSFER), key=lambda k: summary[k]["mean_dE00"])
     default = out.get("default_method")
-    d = summary.get(default, {})
+    d = summary.get(default, {}) if default is not None else {}
     goal = None if d.get("max_excess_near") is None else d["max_excess_near"] <= 0.5
     return {"methods": summary, "ranking": ranking, "default_goal_met": goal}
