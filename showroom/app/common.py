@@ -12,7 +12,7 @@ from pathlib import Path
 from ..characterisation.display_profile import load_display_profile
 from ..errors import InputError
 from ..io.codec_errors import oiio_name
-from ..io.images import read_image, read_mask
+from ..io.images import IMAGE_EXTENSIONS, read_image, read_mask
 from ..io.jsonio import to_jsonable  # re-exported: the JSON helpers live in io
 
 __all__ = [
@@ -49,8 +49,6 @@ def check_output(out: str | Path, inputs, *, image: bool = False) -> Path:
         if _same(out, i) or out.resolve() == i.resolve():
             raise InputError("output would overwrite an input; choose another -o", out)
     if image:
-        from ..io.images import IMAGE_EXTENSIONS
-
         oiio_name(out)  # a name the image library cannot write (not UTF-8), before any work
         if out.is_dir():
             raise InputError("is a folder; give an image file name", out)

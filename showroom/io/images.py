@@ -360,8 +360,6 @@ def write_image(
                       extra=arr[..., 3:] if arr.shape[-1] > 3 else None)
     enc = encoding or image.encoding
     if enc == "xyz" and ext != ".exr":  # only EXR says "XYZ": elsewhere the pixels become sRGB
-        from ..colour.encoding import srgb_encode
-
         lin = Image(rgb=np.asarray(image.rgb), encoding="xyz").linear_rgb()
         tol = 1e-4  # the matrix round trip is exact only to ~1e-7; a white stays unclipped
         out = int(np.count_nonzero(((lin < -tol) | (lin > 1 + tol)).any(axis=-1)))
