@@ -75,8 +75,8 @@ def run(args) -> int:
         raise InputError("the data directory is a file", data)
     files = _user_files(args.scene, args.catalogue)
     app = create_app(data, ServerOptions(
-        gltf_dirs=gltf, max_running=args.workers, max_queued=args.queue, files=files,
-        warm_up=True))
+        gltf_dirs=tuple(gltf), max_running=args.workers, max_queued=args.queue,
+        files=tuple(files), warm_up=True))
     print(f"showroom: http://{args.host}:{args.port}/ (data in {data}; Ctrl-C stops)")
     uvicorn.run(app, host=args.host, port=args.port,
                 log_level="info" if args.verbose else "warning")
