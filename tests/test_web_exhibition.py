@@ -18,6 +18,7 @@ keep WebGL on the software rasteriser quick.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import threading
@@ -77,6 +78,18 @@ THUMBS = """() => [...document.querySelectorAll("#products img.thumb")].map((img
   return {id: img.closest("button").dataset.id, w: c.width, sd: Math.sqrt(q / n - (s / n) ** 2)};
 })"""
 
+
+
+def _webgl_fidelity(file_name: str, light: str) -> float | None:
+    """The fidelity benchmark's WebGL fabric-mean ΔE00 for a product file under a light, from
+    the repository's results file; None where it was not measured."""
+    results = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "web_fidelity.json"
+    if not results.is_file():
+        return None
+    for r in json.loads(results.read_text(encoding="utf-8")).get("figures", []):
+        if r.get("file") == file_name and r.get("illuminant") == light and r.get("view") == "webgl":
+            return float(r["region_mean_dE00"])
+    return None
 
 def _canvas(page, viewer="viewer") -> dict:
     c = page.evaluate(CANVAS, viewer)
@@ -365,6 +378,14 @@ def test_the_light_switcher_and_two_views_side_by_side(server, browser, truth, t
     assert page.get_attribute("#light-switch button[data-light=A]", "aria-pressed") == "true"
     assert page.input_value("#illuminant") == "A" and "light=A" in page.url
     assert "ΔE00" in page.inner_text("#viewer-label")
+    # the 3-D view's measured distance from the physical render under A, as the fidelity
+    # benchmark wrote it (benchmarks/results/web_fidelity.json), stated beside the view
+    measured = _webgl_fidelity("MaterialsVariantsShoe.gltf", "A")
+    if measured is not None:
+        page.wait_for_function("document.getElementById('viewer-label').textContent"
+                               ".includes('of the physical render')", timeout=30_000)
+        assert f"within {measured:.1f} ΔE00 of the physical render" \
+            in page.inner_text("#viewer-label")
     # two lights side by side: the second view under FL11, turned with the first
     page.select_option("#compare-mode", "light")
     page.select_option("#compare-light", "FL11")

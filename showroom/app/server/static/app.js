@@ -844,6 +844,14 @@ function colourName(colour) {
   return colour;
 }
 
+// The 3-D view's measured distance from the physical render under this light (the fidelity
+// benchmark's figure, GET /api/products/{id} 'fidelity'); nothing where it was not measured.
+function fidelityText(light) {
+  const f = state.details && state.details.fidelity;
+  const w = f && f.views && f.views.webgl && f.views.webgl[light];
+  return w && w.text ? ` · 3-D view ${w.text} (fabric mean, measured)` : "";
+}
+
 async function showViewLabels() {
   const seq = ++labelSeq;
   const views = [["viewer-label", state.colour, state.light]];
@@ -854,6 +862,7 @@ async function showViewLabels() {
       const w = await whatif(colour, light);
       if (w.available && light !== "D65") text += ` — likely within ±${w.radius_dE00.toFixed(1)} ΔE00`;
     } catch (e) { /* the label without the what-if */ }
+    text += fidelityText(light);
     if (seq !== labelSeq) return;
     $(id).textContent = text;
   }
