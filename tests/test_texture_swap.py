@@ -1,0 +1,85 @@
+"""The page's new colour without a new GLB: ``GET /api/products/{id}/texture.png`` gives the
+texture the GLB's variant ``showroom pick`` would embed (one texture per colour,
+docs/architecture.md §Rendering), kept for a second ask, and refuses what it cannot give.
+
+On the knit shoe of ../shared/data (skipped where absent), in its Beach colourway, its region the
+product's own, the colour sage (CIELAB 62, −12, 10): the texture is compared with the Python API's
+``showroom.colourway_texture`` (another entry to the same stage) and, under CIE A, with the image
+the full ``model.glb`` under A embeds for its pick.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import pytest
+
+from conftest import shared_file
+
+SAGE = "lab:62,-12,10"
+PRODUCT_ID = "gltf-materialsvariantsshoe"
+
+
+def _pick_image(glb: bytes) -> bytes:
+    """The base-colour image bytes of the material the variant ``showroom pick`` maps to."""
+    length = struct.unpack_from("<I", glb, 12)[0]
+    doc = json.loads(glb[20:20 + length])
+    names = [v["name"] for v in doc["extensions"]["KHR_materials_variants"]["variants"]]
+    vi = names.index("showroom pick")
+    found = {m["material"] for mesh in doc["meshes"] for prim in mesh["primitives"]
+             for m in prim.get("extensions", {}).get("KHR_materials_variants", {}).get(
+                 "mappings", []) if vi in m["variants"]}
+    picked = [i for i in found if doc["materials"][i]["name"].endswith("showroom pick")]
+    assert len(picked) == 1
+    info = doc["materials"][picked[0]]["pbrMetallicRoughness"]["baseColorTexture"]
+    view = doc["bufferViews"][doc["images"][doc["textures"][info["index"]]["source"]]
+                              ["bufferView"]]
+    start = 20 + length + 8 + view.get("byteOffset", 0)
+    return glb[start:start + view["byteLength"]]
+
+
+@pytest.mark.slow
+def test_texture_route_gives_the_glb_texture_and_keeps_it(tmp_path):
+    from fastapi.testclient import TestClient
+
+    import showroom
+    from showroom.app.server import create_app
+    from showroom.app.server.options import ServerOptions
+
+    shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
+    app = create_app(tmp_path / "server", ServerOptions(scenes_dir=None,
+                                                        gltf_dirs=(shoe.parent.parent,)))
+    url = f"/api/products/{PRODUCT_ID}/texture.png"
+    with TestClient(app) as client:
+        part = client.get(f"/api/products/{PRODUCT_ID}").json()["default_part"]
+        query = {"colour": SAGE, "part": part, "base": "beach"}
+        first = client.get(url, params=query)
+        assert first.status_code == 200, first.text
+        assert first.headers["content-type"] == "image/png"
+        assert first.headers["X-Showroom-Cache"] == "miss"
+        again = client.get(url, params=query)
+        assert again.status_code == 200
+        assert again.headers["X-Showroom-Cache"] == "hit" and again.content == first.content
+        assert client.get(url, params=query, headers={"If-None-Match": first.headers["ETag"]}
+                          ).status_code == 304
+        # refused: not a colour, the product's own variant, a variant the product lacks,
+        # a product the catalogue lacks
+        for bad in ({"colour": "not-a-colour"}, {"colour": "variant:beach"},
+                    {"colour": SAGE, "base": "nope"}):
+            r = client.get(url, params={"part": part, **bad})
+            assert r.status_code == 422, (bad, r.status_code, r.text)
+        assert client.get("/api/products/no-such/texture.png",
+                          params={"colour": SAGE}).status_code == 404
+        # under CIE A: the image the full GLB under A embeds for its pick
+        under_a = client.get(url, params={**query, "illuminant": "A"})
+        assert under_a.status_code == 200, under_a.text
+        assert under_a.content != first.content
+        glb = client.get(f"/api/products/{PRODUCT_ID}/model.glb",
+                         params={**query, "illuminant": "A"})
+        assert glb.status_code == 200, glb.text
+        assert _pick_image(glb.content) == under_a.content
+
+    api = showroom.colourway_texture(shoe, SAGE, variant="beach", regions="auto",
+                                     cache=tmp_path / "api-cache")
+    assert first.content == api.png  # byte for byte: one texture per colour
