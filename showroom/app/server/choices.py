@@ -14,6 +14,7 @@ import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,6 +30,9 @@ from ...io.spectrum_syntax import illuminant_spectrum, reflectance_spectrum, wha
 from ...io.targets import parse_target
 from ...model.spectrum import Spectrum
 from .processes import stop_executor
+
+if TYPE_CHECKING:
+    from concurrent.futures import Future
 
 __all__ = [
     "COLOUR_SYNTAX",
@@ -85,7 +89,7 @@ class ColourChoice:
     dye: Spectrum | None = None
 
     def describe(self) -> dict:
-        d = {"colour": self.key, "kind": self.kind}
+        d: dict[str, object] = {"colour": self.key, "kind": self.kind}
         if self.variant is not None:
             d["variant"] = self.variant
         if self.dye is not None:
@@ -169,7 +173,7 @@ class DyeRecovery:
         self.workers = int(workers)
         self._cache: collections.OrderedDict[str, Spectrum] = collections.OrderedDict()
         self._size = int(cache)
-        self._pending: dict[str, object] = {}
+        self._pending: dict[str, Future[Spectrum]] = {}
         self._lock = threading.Lock()
         self._pool = None
 
@@ -182,7 +186,7 @@ class DyeRecovery:
                                              mp_context=multiprocessing.get_context("spawn"))
         return self._pool
 
-    def _store(self, key, fut) -> None:
+    def _store(self, key: str, fut: Future[Spectrum]) -> None:
         with self._lock:
             self._pending.pop(key, None)
             if not fut.cancelled() and fut.exception() is None:
@@ -190,7 +194,7 @@ class DyeRecovery:
                 while len(self._cache) > self._size:
                     self._cache.popitem(last=False)
 
-    def submit(self, key: str):
+    def submit(self, key: str) -> Future[Spectrum]:
         """A ``concurrent.futures.Future`` of the reflectance of ``key``."""
         from concurrent.futures import Future
         from concurrent.futures.process import BrokenProcessPool
@@ -199,11 +203,12 @@ class DyeRecovery:
             hit = self._cache.get(key)
             if hit is not None:
                 self._cache.move_to_end(key)
-                fut = Future()
-                fut.set_result(hit)
-                return fut
+                done: Future[Spectrum] = Future()
+                done.set_result(hit)
+                return done
             if key in self._pending:
                 return self._pending[key]
+            fut: Future[Spectrum]
             if self.workers <= 0:
                 fut = Future()
                 try:
@@ -217,7 +222,7 @@ class DyeRecovery:
                     self._pool = None
                     fut = self._executor().submit(recover_dye, key)
             self._pending[key] = fut
-        fut.add_done_callback(lambda f, k=key: self._store(k, f))
+        fut.add_done_callback(functools.partial(self._store, key))
         return fut
 
     async def complete(self, choice: ColourChoice) -> ColourChoice:

@@ -25,6 +25,7 @@ picture (``physical``, :mod:`.progressive`) where it has one.
 from __future__ import annotations
 
 import collections
+import functools
 import json
 import logging
 import multiprocessing
@@ -34,10 +35,12 @@ import signal
 import threading
 import time
 import uuid
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from .processes import executor_processes, stop_executor
 from .progressive import read_physical, warm_worker
@@ -68,7 +71,7 @@ class Job:
     id: str
     folder: Path
     params: dict
-    payload: object = None
+    payload: Any = None  # opaque to the queue: the task's second argument
     state: str = "queued"
     created: float = field(default_factory=time.time)
     started: float | None = None
@@ -78,7 +81,8 @@ class Job:
     cancel_requested: bool = False
     slot: int | None = None
     worker_pid: int | None = None
-    task: object = None  # the function the worker runs (None: the queue's own)
+    # The function the worker runs, ``(job_dir, payload) -> report`` (None: the queue's own).
+    task: Callable[[str, Any], dict] | None = None
     fresh: bool = False  # run in a worker process of its own, started for it
 
     def progress(self) -> dict:
@@ -313,9 +317,12 @@ class JobQueue:
                 self._finish(self._queue.popleft(), "cancelled", error="the server shut down")
             running = [s for s in self._slots if s.job is not None]
             for s in running:
-                s.job.cancel_requested = True
+                job = s.job
+                if job is None:  # cannot be: ``running`` was taken under this lock
+                    continue
+                job.cancel_requested = True
                 try:
-                    (s.job.folder / "cancel").touch()
+                    (job.folder / "cancel").touch()
                 except OSError:
                     pass
         deadline = time.monotonic() + grace_s
@@ -375,7 +382,7 @@ class JobQueue:
                 self._finish(job, "failed", error=f"could not start a render worker: "
                              f"{describe_error(exc)}")
                 continue
-            fut.add_done_callback(lambda f, s=slot, j=job: self._done(s, j, f))
+            fut.add_done_callback(functools.partial(self._done, slot, job))
 
     def _done(self, slot: _Slot, job: Job, fut) -> None:
         with self._lock:

@@ -242,18 +242,18 @@ class PreviewService:
                 raise Busy("the preview service is shutting down")
             hit = self._images.get(key)
             if hit is not None:
-                fut = concurrent.futures.Future()
-                fut.set_result(hit)
-                return fut
-            fut = self._inflight.get(key)
-            if fut is not None:
-                return fut
+                done: concurrent.futures.Future = concurrent.futures.Future()
+                done.set_result(hit)
+                return done
+            shared = self._inflight.get(key)
+            if shared is not None:
+                return shared
             if len(self._inflight) >= self.max_pending:
                 raise Busy(f"{len(self._inflight)} previews are waiting; try again shortly")
-            fut = concurrent.futures.Future()
+            fut: concurrent.futures.Future = concurrent.futures.Future()
             self._executor.submit(self._render, request, fut)
             self._inflight[key] = fut
-        fut.add_done_callback(lambda f, k=key: self._finished(k, f))
+        fut.add_done_callback(functools.partial(self._finished, key))
         return fut
 
     def available(self) -> tuple[bool, str]:

@@ -203,7 +203,8 @@ def refine(scene, passes: Passes, *, regions_of, picture_of, rule: Refine, progr
         passes = replace(passes, spp=pass_spp(width, height))
     light = scene_light(scene if passes.illuminant is None else
                         scene_under(scene, passes.illuminant))
-    acc, picture, regions, floor, t_first, last = PassAccumulator(), None, {}, None, None, None
+    acc, picture, regions, floor, last = PassAccumulator(), None, {}, None, None
+    t_first = time.perf_counter()  # set again once the first pass is in (its k is 0)
     lo, hi = span
     for k, result in passes.of(scene):
         acc.add(result.xyz, result.spp)

@@ -264,12 +264,13 @@ def room_quads(scene) -> dict[str, np.ndarray]:
             continue
         p = o.mesh.kwargs()
         w = float(p.get("width", 4.0))
+        local: list[tuple[float, float, float]]
         if o.mesh.generator == "wall":
             h = float(p.get("height", 2.6))
-            local = [(-w / 2, 0, 0), (w / 2, 0, 0), (w / 2, h, 0), (-w / 2, h, 0)]
+            local = [(-w / 2, 0.0, 0.0), (w / 2, 0.0, 0.0), (w / 2, h, 0.0), (-w / 2, h, 0.0)]
         else:
             d = float(p.get("depth", 4.0))
-            local = [(-w / 2, 0, d / 2), (w / 2, 0, d / 2), (w / 2, 0, -d / 2), (-w / 2, 0, -d / 2)]
+            local = [(-w / 2, 0.0, d / 2), (w / 2, 0.0, d / 2), (w / 2, 0.0, -d / 2), (-w / 2, 0.0, -d / 2)]
         m = o.matrix()
         out[o.name] = np.array(local, float) @ m[:3, :3].T + m[:3, 3]
     return out

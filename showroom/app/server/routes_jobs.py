@@ -119,7 +119,8 @@ def register_status(app: FastAPI) -> None:
         if name not in files:  # only the names the job wrote, joined to its own folder
             raise NotFound(f"job {job_id} has no file {name}")
         media = {"png": "image/png", "exr": "image/x-exr", "json": "application/json"}
-        kwargs = {"filename": f"showroom-{job_id[:8]}-{name}"} if download or \
-            not name.endswith(".png") else {}
+        # A file name (an attachment) for a download or a non-picture; None: shown inline.
+        filename = f"showroom-{job_id[:8]}-{name}" if download or \
+            not name.endswith(".png") else None
         return FileResponse(job.folder / name, media_type=media[name.rsplit(".", 1)[1]],
-                            **kwargs)
+                            filename=filename)

@@ -172,6 +172,8 @@ def run_render_job(job_dir: str, payload: dict, render=None) -> dict:
                                                    f"render {i + 1} of {n} ({ill.key})")
         renders.append(xyz)
         meta = result
+    if meta is None:
+        raise ValueError("a render job needs at least one light in payload['illuminants']")
     progress(0.91, "comparing")
     objects = payload.get("objects") or ()
     mask, why = None, "no part"
@@ -248,15 +250,15 @@ def _compare_lights(folder: Path, shots: list, mask, region: str, exposure: floa
             if dye is not None:
                 stats["dye_alone_dE00"] = round(dye_inconstancy(dye, lights[a].spectrum,
                                                                 lights[b].spectrum), 4)
-            first = a == 0 and b == 1
-            name = "delta-e" if first else f"delta-e-{a + 1}-{b + 1}"
+            first_pair = a == 0 and b == 1
+            name = "delta-e" if first_pair else f"delta-e-{a + 1}-{b + 1}"
             inside = dE[mask] if mask is not None else dE.ravel()
             vmax = max(2.0 * stats["tolerance"], float(np.percentile(inside, 99.0)))
             write_delta_e_map(folder / f"{name}.png", dE, mask, vmax=vmax,
                               title=f"ΔE00 {lights[a].key} vs {lights[b].key} (adapted)")
             files[f"{name}.png"] = (f"ΔE00 map between {lights[a].key} and "
                                     f"{lights[b].key} after adaptation (heat map)")
-            if first:
+            if first_pair:
                 write_delta_e_map(folder / "delta-e.exr", dE, mask)
                 files["delta-e.exr"] = "ΔE00 values (float EXR, with the part mask)"
             stats["map"] = f"{name}.png"
@@ -269,7 +271,7 @@ def _compare_lights(folder: Path, shots: list, mask, region: str, exposure: floa
         first["dye_note"] = ("the dye's spectrum was recovered from a colour (Jakob "
                              "2019): one plausible reflectance among its metamers, so "
                              "its change under another light is an estimate")
-    out = {"inconstancy": first}
+    out: dict[str, dict] = {"inconstancy": first}
     worst = max(pairs, key=lambda p: p["mean_colour_dE00"])
     out["pairs"] = {"tolerance": tolerance, "matrix_dE00": matrix,
                        "pairs": pairs, "worst": worst["keys"],

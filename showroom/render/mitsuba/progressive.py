@@ -15,11 +15,15 @@ passes themselves.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..protocol import RenderOptions
 from .backend import render_mitsuba
+
+if TYPE_CHECKING:
+    from ...model.spectrum import Spectrum
 
 __all__ = ["PASS_SAMPLES", "pass_spp", "PassAccumulator", "Passes"]
 
@@ -80,7 +84,7 @@ class Passes:
     seed: int
     session: object
     size: tuple[int, int] | None = None
-    illuminant: object = None
+    illuminant: str | Spectrum | None = None
     mesh_cache: object = None
 
     def of(self, scene):
