@@ -133,10 +133,12 @@ class RenderOptions:
 
 class Renderer(Protocol):
     """A render back-end (the module docstring): a scene and the common options in, a
-    :class:`RenderResult` out."""
+    :class:`RenderResult` out.  The signature states only the part every back-end shares (the
+    two positional arguments); each back-end declares its own keyword options, which
+    :func:`~showroom.render.backends.render_scene` passes through and the back-end checks (a
+    ``**backend_options: Any`` here would require every back-end to accept any keyword)."""
 
-    def __call__(self, scene: "Scene", options: RenderOptions, /,
-                 **backend_options: Any) -> RenderResult: ...
+    def __call__(self, scene: "Scene", options: RenderOptions, /) -> RenderResult: ...
 
 
 def apply_options(scene: "Scene", options: RenderOptions) -> "Scene":

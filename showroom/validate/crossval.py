@@ -330,7 +330,9 @@ class Renderer:
                                "pixel_format": "rgba", "rfilter": {"type": "box"}}
         loaded = load_mitsuba_scene(d, self.settings.variant)
         t1 = time.perf_counter()
-        img = np.asarray(mi.render(loaded, spp=spp, seed=0), dtype=np.float64)
+        # Mitsuba's stub types ``seed`` as mi.UInt32; the binding converts a Python int.
+        img = np.asarray(mi.render(loaded, spp=spp, seed=0),  # type: ignore[arg-type]
+                         dtype=np.float64)
         self.sampling += time.perf_counter() - t1
         self.tick(f"mask {obj}", time.perf_counter() - t0)
         alpha = img[..., 3]
@@ -352,16 +354,17 @@ def patches_experiment(settings: CrossvalSettings, renderer: Renderer,
     """:func:`showroom.render.mitsuba.patches.patch_check`: the 24 ColorChecker reflectances as
     flat head-on patches under each illuminant against colour-science's XYZ (ΔE00)."""
     select_variant(settings.variant)
-    out = {"illuminants": {}, "spp": settings.patch_spp}
+    per_illuminant: dict[str, dict] = {}
+    out: dict[str, object] = {"illuminants": per_illuminant, "spp": settings.patch_spp}
     for ill in illuminants:
         t0 = time.perf_counter()
         r = patch_check((ill,), spp=settings.patch_spp, variant=settings.variant)
         renderer.tick(f"patches {ill}", time.perf_counter() - t0)
-        out["illuminants"][ill] = r["illuminants"][ill]
+        per_illuminant[ill] = r["illuminants"][ill]
         out.update({k: r[k] for k in ("film", "observer", "size", "variant")})
     out["max_dE00"] = max(max(e["max_dE00"], e["white_dE00"])
-                          for e in out["illuminants"].values())
-    out["mean_dE00"] = float(np.mean([e["mean_dE00"] for e in out["illuminants"].values()]))
+                          for e in per_illuminant.values())
+    out["mean_dE00"] = float(np.mean([e["mean_dE00"] for e in per_illuminant.values()]))
     out["reference"] = "colour-science sd_to_XYZ (ASTM E308), ColorChecker N Ohta"
     return out
 
