@@ -31,12 +31,16 @@ def headroom_exposure(scene) -> float:
 
 
 def frame_xyz(preview: Preview, rfilter: str = "gaussian") -> np.ndarray:
-    """A new frame of ``preview`` as CIE XYZ ``(H, W, 3)`` float32 on the render's scale: the
-    8-bit sRGB frame decoded (IEC 61966-2-1), divided by the preview's exposure, and filtered by
-    ``rfilter`` (:func:`render_pyrender`)."""
+    """A new frame of ``preview`` as CIE XYZ ``(H, W, 3)`` float32 on the render's scale: in the
+    exact mode its linear floating-point frame, unclipped (nothing outside the gamut is lost
+    before a caller's own display encoding), in the 8-bit modes the sRGB frame decoded
+    (IEC 61966-2-1); divided by the preview's exposure, and filtered by ``rfilter``
+    (:func:`render_pyrender`)."""
     if rfilter not in ("gaussian", "box"):
         raise InputError(f"reconstruction filter {rfilter!r}; choose gaussian or box")
-    linear = srgb8_to_linear(preview.render()) / preview.exposure
+    frame = preview.render()
+    linear = (preview.linear() if preview.colour == "exact" else srgb8_to_linear(frame)) \
+        / preview.exposure
     if rfilter == "gaussian":
         # Mitsuba's default reconstruction filter (a Gaussian of σ = 0.5 px), as the physical
         # render's pixels have it: silhouettes and texture edges then compare like for like.

@@ -13,6 +13,12 @@ unadapted (as :func:`showroom.render.mitsuba.render.xyz_to_outputs` writes a ren
 Under a second illuminant S' the product ``albedo_rgb ⊙ M·XYZ(S')`` is a von Kries-like guess in
 sRGB space, not ``M·XYZ(R·S')``: metamerism and lamp lines cannot show, one reason a preview is
 not colorimetric.  A colour outside the sRGB gamut (a negative channel) is clipped to 0 and counted.
+The exact mode takes every one of these RGBs in the space of the observer adapted to the
+reference light (:func:`adaptation`: CAT02, CIE 159:2004), where that light's white is
+``(1, 1, 1)`` and a real surface under A or FL11 is almost always inside the gamut, and maps its
+linear frame back to the unadapted scale: only what the adapted observer sees outside the gamut
+is clipped before display encoding (clipping unadapted and adapting afterwards turned the sheen
+chair's mango velvet pink under A: 6.6 ΔE00 against the physical render, now 0.35).
 
 Integration follows Mitsuba's spectral film: spectra interpolated linearly onto 1 nm over
 360–830 nm, end values held (CIE 15:2004 §7.2.2.1), summed against colour-science's 1 nm
@@ -37,7 +43,7 @@ import numpy as np
 from ...colour.cie import observer_name
 from ...colour.encoding import srgb_decode, srgb_encode
 from ...colour.science import colour_science
-from ...colour.spaces import XYZ_to_linear_srgb
+from ...colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
 from ...colour.spectral import XYZ_1nm  # the one owner of the 1 nm sum
 from ...errors import InputError
 from ..mitsuba.variants import import_mitsuba
@@ -46,6 +52,7 @@ __all__ = [
     "PREVIEW_OBSERVER",
     "GAMMA",
     "spectrum_XYZ_1nm",
+    "adaptation",
     "illuminant_rgb",
     "reflectance_rgb",
     "albedo_rgb",
@@ -95,30 +102,54 @@ def spectrum_XYZ_1nm(reflectance, illuminant, observer=PREVIEW_OBSERVER) -> np.n
     return XYZ_1nm(r, ill, observer)
 
 
-def illuminant_rgb(illuminant, observer=PREVIEW_OBSERVER) -> np.ndarray:
-    """Linear sRGB ``(3,)`` of an illuminant's perfect white (``Y = 1``), unadapted."""
-    return XYZ_to_linear_srgb(spectrum_XYZ_1nm(None, illuminant, observer))
+def adaptation(illuminant, observer=PREVIEW_OBSERVER) -> np.ndarray:
+    """``(3, 3)``: linear sRGB of a colour under ``illuminant`` → linear sRGB as the observer
+    adapted to that light sees it (CAT02 von Kries from its white to D65, CIE 159:2004, as
+    :func:`~showroom.colour.spaces.XYZ_to_linear_srgb` adapts), so that the light's white is
+    ``(1, 1, 1)``.  The exact mode computes its colours in this space, where real surfaces
+    under a warm or green light lie inside the sRGB gamut, and maps the frame back
+    (docs/architecture.md §Rendering: clip only at display encoding)."""
+    colour = colour_science()
+    white_xy = colour.XYZ_to_xy(spectrum_XYZ_1nm(None, illuminant, observer))
+    # Row i: the adapted RGB of the unit RGB e_i; as a matrix acting on columns, its transpose.
+    return XYZ_to_linear_srgb(linear_srgb_to_XYZ(np.eye(3)), white_xy).T
 
 
-def reflectance_rgb(reflectance, illuminant, observer=PREVIEW_OBSERVER) -> np.ndarray:
+def _adapted(rgb, adapt) -> np.ndarray:
+    return rgb if adapt is None else np.asarray(rgb, np.float64) @ np.asarray(adapt).T
+
+
+def illuminant_rgb(illuminant, observer=PREVIEW_OBSERVER, adapt=None) -> np.ndarray:
+    """Linear sRGB ``(3,)`` of an illuminant's perfect white (``Y = 1``), unadapted (``adapt``
+    None) or mapped by ``adapt`` (:func:`adaptation`)."""
+    return _adapted(XYZ_to_linear_srgb(spectrum_XYZ_1nm(None, illuminant, observer)), adapt)
+
+
+def reflectance_rgb(reflectance, illuminant, observer=PREVIEW_OBSERVER,
+                    adapt=None) -> np.ndarray:
     """Linear sRGB ``(3,)`` of a reflectance under an illuminant (white ``Y = 1``), unadapted
-    and unclipped."""
-    return XYZ_to_linear_srgb(spectrum_XYZ_1nm(reflectance, illuminant, observer))
+    (``adapt`` None) or mapped by ``adapt`` (:func:`adaptation`), unclipped."""
+    return _adapted(XYZ_to_linear_srgb(spectrum_XYZ_1nm(reflectance, illuminant, observer)),
+                    adapt)
 
 
 def albedo_rgb(reflectance, illuminant, observer=PREVIEW_OBSERVER,
-               white=None) -> tuple[np.ndarray, bool]:
+               white=None, adapt=None) -> tuple[np.ndarray, bool]:
     """The RGB albedo an RGB renderer needs so that, lit by :func:`illuminant_rgb`, it shows the
     reflectance's colour under ``illuminant`` (module docstring).  Returns ``(rgb, clipped)``:
     channels below 0 (outside the sRGB gamut) are set to 0 and ``clipped`` is True.  ``white``
-    is the illuminant's :func:`illuminant_rgb` where the caller has it already."""
-    white = illuminant_rgb(illuminant, observer) if white is None else np.asarray(white)
+    is the illuminant's :func:`illuminant_rgb` (with the same ``adapt``) where the caller has
+    it already.  With ``adapt`` (:func:`adaptation`) both are taken in the adapted observer's
+    space first, so that only what that observer sees outside the gamut is clipped: clipping
+    the unadapted colour of a saturated surface under A (its blue below 0) and adapting
+    afterwards brings the lost blue back amplified."""
+    white = illuminant_rgb(illuminant, observer, adapt) if white is None else np.asarray(white)
     if np.any(white <= 0):
         raise InputError(
             f"illuminant {getattr(illuminant, 'name', '')!r} lies outside the sRGB gamut "
             f"(linear sRGB {np.round(white, 4).tolist()}): the preview cannot light with it"
         )
-    rgb = reflectance_rgb(reflectance, illuminant, observer) / white
+    rgb = reflectance_rgb(reflectance, illuminant, observer, adapt) / white
     clipped = bool(np.any(rgb < -1e-6))
     return np.maximum(rgb, 0.0), clipped
 
@@ -145,22 +176,23 @@ def _texel_spectra():
     return spectra
 
 
-def texel_lut(dye, illuminant, observer=PREVIEW_OBSERVER, white=None):
+def texel_lut(dye, illuminant, observer=PREVIEW_OBSERVER, white=None, adapt=None):
     """``(17, 17, 17, 3)``: for linear sRGB texels on a grid over [0, 1]³, the RGB albedo (as
     :func:`albedo_rgb`, relative to ``illuminant``'s white) of ``dye(λ)·S(λ; texel)`` divided
     by the dye's own albedo, where ``S`` is the smooth spectrum Mitsuba upsamples an RGB texel
     to (its ``srgb_model``: Jakob & Hanika 2019's sigmoid of a quadratic in λ), so that the
     preview's texel × albedo(dye) × the light's RGB is what the spectral render shows under
-    that light.  None where Mitsuba is not installed (the texels then stay as they are)."""
+    that light.  ``adapt`` as for :func:`albedo_rgb` (``white`` then with the same ``adapt``).
+    None where Mitsuba is not installed (the texels then stay as they are)."""
     spectra = _texel_spectra()
     if spectra is None:
         return None
     ill = np.asarray(illuminant(_GRID), dtype=np.float64)
     d = np.asarray(dye(_GRID), dtype=np.float64) if dye is not None else np.ones_like(_GRID)
     xyz = XYZ_1nm(spectra * d, ill, observer)
-    white = illuminant_rgb(illuminant, observer) if white is None else np.asarray(white)
-    albedo = XYZ_to_linear_srgb(xyz) / white
-    dye_albedo, _ = albedo_rgb(dye, illuminant, observer, white) if dye is not None else \
+    white = illuminant_rgb(illuminant, observer, adapt) if white is None else np.asarray(white)
+    albedo = _adapted(XYZ_to_linear_srgb(xyz), adapt) / white
+    dye_albedo, _ = albedo_rgb(dye, illuminant, observer, white, adapt) if dye is not None else \
         (np.ones(3), False)
     safe = np.where(dye_albedo > 1e-4, dye_albedo, 1.0)
     out = np.where(dye_albedo > 1e-4, albedo / safe, 0.0)

@@ -52,7 +52,7 @@ class PreviewLights(PreviewState):
             if light.kind == "constant":
                 continue
             counts[light.kind] += 1
-            colour = illuminant_rgb(light.spectrum, self.observer)
+            colour = illuminant_rgb(light.spectrum, self.observer, self._adapt)
             if light.kind == "directional":
                 node = pr.DirectionalLight(color=colour, intensity=self._scale * light.intensity)
                 self._pscene.add(node, name=light.name,
@@ -170,7 +170,7 @@ class PreviewLights(PreviewState):
         for light in self.scene.lights:
             if light.kind == "directional" and light.direction is not None:  # it has one
                 e += (self.exposure * light.intensity
-                      * illuminant_rgb(light.spectrum, self.observer)
+                      * illuminant_rgb(light.spectrum, self.observer, self._adapt)
                       * max(-float(np.dot(light.direction, up)), 0.0))
         ground = (albedo * e).astype(np.float32)  # π × the ground's radiance, as ambient_light
         for st in self._materials.values():

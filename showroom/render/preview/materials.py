@@ -235,7 +235,8 @@ class PreviewMaterials(PreviewState):
             if self.colour == "exact":
                 # Each texel as the spectral renderer upsamples it, times the dye, under the
                 # reference light (texel_lut): not the texel's D65 RGB times the light's RGB.
-                lut = texel_lut(m.dye, self.reference.spectrum, self.observer, self._white)
+                lut = texel_lut(m.dye, self.reference.spectrum, self.observer, self._white,
+                                self._adapt)
                 if lut is not None:
                     v = map_texels(lut, v)
             layers.append(("base_colour", m.base_colour, v))
@@ -297,7 +298,8 @@ class PreviewMaterials(PreviewState):
         material here)."""
         sheen = m.sheen
         colour, _ = albedo_rgb(sheen_spectrum(tuple(float(c) for c in sheen.colour)),
-                               self.reference.spectrum, self.observer, self._white)
+                               self.reference.spectrum, self.observer, self._white,
+                               self._adapt)
         weight = float(sheen.strength)
         rough = float(sheen.roughness)
         if sheen.texture is not None:

@@ -20,6 +20,7 @@ from .colour import (
     PREVIEW_NOTE,
     PREVIEW_OBSERVER,
     error_text,
+    adaptation,
     illuminant_rgb,
     reference_light,
 )
@@ -143,7 +144,13 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         if ref is None:
             raise InputError("the scene has no lights")
         self.reference = ref
-        self._white = illuminant_rgb(ref.spectrum, observer)
+        # The exact mode lights and colours in the space of the observer adapted to the
+        # reference light (colour.adaptation) and maps the linear frame back to the render's
+        # unadapted scale: what lies outside the gamut is clipped only there, at display
+        # encoding.  The 8-bit modes stay unadapted (their frames cannot be mapped back).
+        self._adapt = adaptation(ref.spectrum, observer) if colour == "exact" else None
+        self._unadapt = np.linalg.inv(self._adapt) if self._adapt is not None else np.eye(3)
+        self._white = illuminant_rgb(ref.spectrum, observer, self._adapt)
         self._materials: dict[str, MaterialState] = {}
         self._nodes: dict[str, object] = {}
         self._texture_means: dict[str, np.ndarray] = {}
@@ -157,8 +164,8 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         ambient = np.zeros(3)
         for light in self.scene.lights:
             if light.kind == "constant":  # pyrender adds albedo × ambient: π·L (docstring)
-                ambient += self._scale * light.intensity * illuminant_rgb(light.spectrum,
-                                                                          self.observer)
+                ambient += self._scale * light.intensity * illuminant_rgb(
+                    light.spectrum, self.observer, self._adapt)
         # A constant light seen directly (the background) is π·L, as in the render; the clear
         # colour bypasses the shader, so it is written encoded.
         bg = np.clip(ambient, 0.0, 1.0)

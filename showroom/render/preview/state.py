@@ -65,6 +65,8 @@ class PreviewState:
     _scale: float
     _ambient: np.ndarray
     _white: np.ndarray
+    _adapt: np.ndarray | None  # linear sRGB → the adapted observer's (exact mode; colour.py)
+    _unadapt: np.ndarray  # its inverse (the identity in the 8-bit modes)
     _materials: dict[str, MaterialState]
     _nodes: dict[str, Any]
     _texture_means: dict[str, np.ndarray]

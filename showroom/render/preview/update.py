@@ -168,9 +168,6 @@ def encode_pixels(flat: np.ndarray, idx, matrix, out: np.ndarray) -> None:
 _NO_INDEX = np.zeros(0, dtype=np.int64)
 
 
-_IDENTITY = np.eye(3)
-
-
 # --- the renderer: a float framebuffer, linear light out --------------------------------------------
 
 
@@ -354,7 +351,8 @@ class PreviewUpdates(PreviewState):
             if self.colour == "exact":
                 self._linear = frame
                 self._last = np.empty(frame.shape, dtype=np.uint8)
-                encode_pixels(frame.reshape(-1, 3), None, _IDENTITY, self._last.reshape(-1, 3))
+                encode_pixels(frame.reshape(-1, 3), None, self._unadapt,
+                              self._last.reshape(-1, 3))
             else:
                 self._last = frame
             self.last_changed = None
@@ -363,17 +361,20 @@ class PreviewUpdates(PreviewState):
     def linear(self) -> np.ndarray:
         """The current frame in linear light, ``(height, width, 3)`` float64, unclipped, on the
         render's scale (exact mode only; a GPU frame is rendered where there is none)."""
-        return self.linear_view().copy()
+        out = self.linear_view()
+        out.flags.writeable = True
+        return out
 
     def linear_view(self) -> np.ndarray:
-        """:meth:`linear` without the copy: a read-only view, valid until the next change."""
+        """:meth:`linear`, read-only (a new array: the frame is kept adapted, scene.py)."""
         if self.colour != "exact":
             raise InputError(f"linear frames are the exact colour mode's, not {self.colour!r}'s")
         with self._lock:
             if self._linear is None:
                 self.render()
             assert self._linear is not None  # render() keeps the exact mode's linear frame
-            view = self._linear.view()
+            # Kept in the adapted observer's space (scene.py): mapped back to the render's.
+            view = self._linear @ self._unadapt.T
             view.flags.writeable = False
             return view
 
@@ -429,7 +430,8 @@ class PreviewUpdates(PreviewState):
         sheen takes a new frame."""
         with self._lock:
             state = self._state(material)
-            rgb, clipped = albedo_rgb(dye, self.reference.spectrum, self.observer, self._white)
+            rgb, clipped = albedo_rgb(dye, self.reference.spectrum, self.observer, self._white,
+                                      self._adapt)
             self.recolour_fell_back = True
             new_sheen = sheen is not _KEEP and sheen != state.material.sheen
             if new_sheen:
@@ -449,7 +451,7 @@ class PreviewUpdates(PreviewState):
                 flat = linear.reshape(-1, 3)
                 dw = layer_weights(rgb) - layer_weights(old)
                 _kernels()["add_layers"](flat, idx, layers.values, dw)
-                encode_pixels(flat, idx, _IDENTITY, last.reshape(-1, 3))
+                encode_pixels(flat, idx, self._unadapt, last.reshape(-1, 3))
             return last.copy()
 
     def dress(self, scene, objects) -> None:
@@ -548,7 +550,7 @@ class PreviewUpdates(PreviewState):
         mapped through the dye (re-uploaded in place) and, for the ground, the light it
         reflects onto everything else."""
         rgb, clipped = albedo if albedo is not None else albedo_rgb(
-            dye, self.reference.spectrum, self.observer, self._white)
+            dye, self.reference.spectrum, self.observer, self._white, self._adapt)
         m = state.material
         if (self.colour == "exact" and m.base_colour is not None and dye is not None
                 and self._texture_follows_dye(state) and state.pr_material.baseColorTexture
