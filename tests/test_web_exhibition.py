@@ -352,6 +352,28 @@ def test_pointing_highlights_the_knit_and_a_typed_colour_dyes_it_only(server, br
     print(f"knit L*a*b* {np.round(m0, 1)} -> {np.round(m1, 1)}, mean dE00 to the target "
           f"{d0:.1f} -> {d1:.1f}; sole change {np.abs(s1 - s0).mean():.2f} codes, background "
           f"{np.abs(b1 - b0).max():.2f}")
+
+    # a second colour on the same variant and region: only the pick's texture comes
+    # (texture.png), no new GLB, and the view draws what the full GLB of that colour draws
+    loads, glbs = page.evaluate("window.showroomViewer.loads"), len(models)
+    page.fill("#colour-text", "navy")
+    page.click("#colour-form button[type=submit]")
+    page.mouse.move(2, 2)
+    page.wait_for_function("window.showroomViewer.swaps >= 1", timeout=120_000)
+    page.wait_for_timeout(300)
+    assert page.evaluate("window.showroomViewer.loads") == loads and len(models) == glbs
+    swapped = _canvas(page)
+    _shot(page, tmp_path, "web_colour_swapped.png", "#viewer-figure")
+    page.evaluate("loadViewer()")  # the same colour as a whole new GLB
+    _reload_done(page, loads)
+    assert len(models) == glbs + 1 and "colour=%23000080" in models[-1], models[-1:]
+    full = _canvas(page)
+    ks, kf = _at(swapped, knit), _at(full, knit)
+    assert float(np.abs(ks - kf).mean()) < 2.0, (ks.mean(0), kf.mean(0))
+    assert float(np.abs(_at(swapped, sole) - s0).mean()) < 3.0
+    assert float(np.mean(_lab(kf)[:, 2])) < float(np.mean(k1[:, 2])) - 20  # navy: bluer
+    print(f"swap {page.evaluate('window.showroomViewer.swapMs')} ms; knit swapped vs full GLB "
+          f"{np.abs(ks - kf).mean():.2f} codes")
     assert not errors, errors
     page.close()
 

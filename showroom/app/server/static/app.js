@@ -407,19 +407,26 @@ function updateGlbLink() {
 // --- the 3-D view (WebGL: <model-viewer>, served by this server) ----------------------------
 // The product's GLB carries its own variants (KHR_materials_variants): switching one is a
 // property change in the browser, no request. A new colour loads the GLB once more with the
-// project's recoloured textures as the variant "showroom pick".
+// project's recoloured textures as the variant "showroom pick". A further colour for the same
+// part, variant, region and light swaps only that variant's base-colour texture
+// (GET /api/products/{id}/texture.png: the bytes the GLB would embed), no new GLB.
 
 const PICK_VARIANT = "showroom pick";
 // Timings for benchmarks/bench_server.py: first interactive frame (ms from navigation start),
-// each variant switch to its repaint (ms), each model load (ms).
+// each variant switch to its repaint (ms), each model load (ms), each texture swap from the
+// colour's pick to its repaint (ms; "swapped": the colour on show by a swap).
 window.showroomViewer = {loads: 0, loadMs: [], firstFrameMs: null, switches: [], variants: [],
-                         ready: false, error: null};
+                         ready: false, error: null, swaps: 0, swapMs: [], swapped: null};
 let viewerOk = false;
 let viewerSrc = null;
 let viewerLight = null;     // the light the model on show was asked for
 let viewerWant = null;      // the variant to show once the current src has loaded
 let viewerTimer = null;
 let viewerLoadT0 = 0;
+let viewerPickKey = null;   // what the model on show's "showroom pick" was made for (not the colour)
+const swapRefused = new Set();  // pick keys whose texture.png said no (the pick is more than a texture)
+let swapSeq = 0;
+let swapBlob = null;
 
 function nextFrame() {
   return new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
@@ -515,13 +522,18 @@ function modelUrl() {
 function setViewerSrc(url, variant) {
   const mv = $("viewer");
   viewerWant = variant;
-  if (viewerSrc === url) return false;
+  if (viewerSrc === url && window.showroomViewer.swapped === null) return false;
   viewerSrc = url;
   viewerLight = state.light;
+  viewerPickKey = dyePicked() ? pickKey() : null;
+  // The same model again after a texture swap: a new src string (the fragment is not fetched)
+  // so that the viewer loads it afresh.
+  const again = url === mv.src && window.showroomViewer.swapped !== null;
+  window.showroomViewer.swapped = null;
   window.showroomViewer.ready = false;
   viewerLoadT0 = performance.now();
   $("viewer-status").textContent = "loading the 3-D model…";
-  mv.src = url;
+  mv.src = again ? `${url}#reload-${performance.now()}` : url;
   return true;
 }
 
@@ -559,9 +571,91 @@ function updateViewer() {
     }
     return;
   }
-  // A new colour: its recoloured textures come from the server (a little later, so that a
-  // colour being dragged does not load a model per step).
+  // A new colour: its recoloured texture comes from the server (a little later, so that a
+  // colour being dragged does not ask for one per step): into the model on show where it has
+  // the pick for this part, variant, region and light, else with a new model.
+  const t0 = performance.now();
+  if (canSwap()) {
+    viewerTimer = setTimeout(() => swapColour(state.colour, t0).then((ok) => {
+      if (!ok) setViewerSrc(modelUrl(), wantedVariant());
+    }), 60);
+    return;
+  }
   viewerTimer = setTimeout(() => setViewerSrc(modelUrl(), want), 250);
+}
+
+function pickKey() {
+  return JSON.stringify([state.product, state.part || null, state.base || null,
+                         state.region || null, state.light || "D65"]);
+}
+
+function textureUrlFor(colour, light) {
+  const p = new URLSearchParams({colour});
+  if (state.part) p.set("part", state.part);
+  if (state.base) p.set("base", state.base);
+  if (state.region) p.set("region", state.region);
+  if (light && light !== "D65") p.set("illuminant", light);
+  return `/api/products/${encodeURIComponent(state.product)}/texture.png?${p}`;
+}
+
+function canSwap() {
+  const sv = window.showroomViewer;
+  return viewerOk && sv.ready && state.details && state.details.kind === "gltf" &&
+    viewerPickKey !== null && viewerPickKey === pickKey() && !swapRefused.has(viewerPickKey);
+}
+
+function pickSlots(mv) {
+  // The base-colour texture slots of the variant "showroom pick"'s materials (named
+  // "<material> showroom pick" by the server), the variant on show.
+  const mats = (mv.model && mv.model.materials) || [];
+  return mats.filter((m) => (m.name || "").endsWith(" " + PICK_VARIANT))
+    .map((m) => m.pbrMetallicRoughness.baseColorTexture)
+    .filter((info) => info && info.texture);
+}
+
+function copySampler(from, to) {
+  // The slot's placement (KHR_texture_transform) and wrapping kept on the new texture.
+  if (!from || !to) return;
+  to.setWrapS(from.wrapS);
+  to.setWrapT(from.wrapT);
+  to.setMinFilter(from.minFilter);
+  to.setMagFilter(from.magFilter);
+  to.setRotation(from.rotation);
+  to.setScale(from.scale);
+  to.setOffset(from.offset);
+}
+
+// The colour on the model on show: its pick's texture swapped (true), or false where that is
+// not possible (the page then loads the model for the colour).
+async function swapColour(colour, t0) {
+  const mv = $("viewer");
+  const sv = window.showroomViewer;
+  const seq = ++swapSeq;
+  const key = viewerPickKey;
+  if ((mv.variantName || null) !== PICK_VARIANT) await applyVariant(mv, PICK_VARIANT);
+  if (!pickSlots(mv).length) { swapRefused.add(key); return false; }
+  const r = await fetch(textureUrlFor(colour, state.light));
+  if (!r.ok) { swapRefused.add(key); return false; }
+  const blob = URL.createObjectURL(await r.blob());
+  const tex = await mv.createTexture(blob);
+  if (!tex) { URL.revokeObjectURL(blob); swapRefused.add(key); return false; }
+  if (seq !== swapSeq || key !== viewerPickKey) { URL.revokeObjectURL(blob); return true; }
+  clearHighlight();  // the slots' own textures back first
+  for (const info of pickSlots(mv)) {
+    copySampler(info.texture.sampler, tex.sampler);
+    info.setTexture(tex);
+  }
+  if (swapBlob) URL.revokeObjectURL(swapBlob);
+  swapBlob = blob;
+  await nextFrame();
+  if (seq !== swapSeq) return true;
+  sv.swaps += 1;
+  sv.swapMs.push(performance.now() - t0);
+  sv.swapped = colour;
+  mv.dataset.variant = mv.variantName || "";
+  mv.dataset.colour = colour;
+  $("viewer-status").textContent = "";
+  return true;
 }
 
 // --- picking by pointing ---------------------------------------------------------------------
