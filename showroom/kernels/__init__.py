@@ -18,6 +18,8 @@ What each module owns:
 * :mod:`.floats` — every mapping method's passes on half and float images;
 * :mod:`.transfer` — colour transfer's passes: angle keys, the ``R_B`` selection, the two-variable
   non-negative separation and the synthesis.
+* :mod:`.ciede2000` — CIEDE2000 between pairs of 8-bit sRGB colours, straight from their codes
+  (the product's region check).
 
 Each kernel takes its mask as ``(mask, use_mask)`` (:func:`.layout.mask_args`) and runs one loop
 for both cases: where a per-pixel test of the mask would keep LLVM from vectorising, the flag is a

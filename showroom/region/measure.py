@@ -16,10 +16,11 @@ import numpy as np
 
 from ..colour.difference import delta_E
 from ..colour.spaces import srgb_to_Lab
+from ..kernels.ciede2000 import delta_E00_codes
 from .combine import merge_close_colours
 from .texture_cues import colour_clusters
 
-__all__ = ["RegionChange", "region_change", "CHANGED_DE00"]
+__all__ = ["RegionChange", "region_change", "texel_de00", "CHANGED_DE00"]
 
 # A texel changed where the recolouring moved it by more than this CIEDE2000 (half the
 # textile tolerance of 0.6–1.0 CIELAB units for solid colours; 8-bit rounding moves a texel by
@@ -71,6 +72,27 @@ def _count_materials(values: np.ndarray) -> int:
     return sum(1 for _, n in groups if n >= SPAN_SHARE * len(q))
 
 
+def texel_de00(a: np.ndarray, b: np.ndarray, *, fused: bool = True) -> np.ndarray:
+    """CIEDE2000 (CIE 142-2001) between sRGB-encoded float texels ``(N, 3)`` (D65 CIELAB);
+    exactly 0 where a texel is unchanged.  Textures of 8-bit codes (values ``k/255``, what
+    glTF's PNG and JPEG textures hold) go through the fused kernel
+    (:mod:`showroom.kernels.ciede2000`, equal to colour-science's to ~1e-10 relative); others,
+    or all with ``fused=False``, through colour-science where they differ."""
+    ca, cb = np.rint(a * 255.0), np.rint(b * 255.0)
+    if fused and all(c.size == 0 or (c.min() >= 0 and c.max() <= 255
+                                     and np.array_equal(c / 255.0, x))
+                     for c, x in ((ca, a), (cb, b))):
+        return delta_E00_codes(ca.astype(np.uint8), cb.astype(np.uint8))
+    # an unchanged texel's ΔE00 is exactly 0 (the same CIELAB), and a recolouring leaves most
+    # of an atlas as it was
+    differ = np.any(a != b, axis=-1)
+    de = np.zeros(len(a))
+    if differ.any():
+        de[differ] = np.asarray(delta_E(srgb_to_Lab(a[differ]), srgb_to_Lab(b[differ]),
+                                        "CIE 2000"), np.float64)
+    return de
+
+
 def region_change(original: np.ndarray, recoloured: np.ndarray, mask: np.ndarray, *,
                   materials: np.ndarray | None = None, used: np.ndarray | None = None,
                   ) -> RegionChange:
@@ -86,16 +108,13 @@ def region_change(original: np.ndarray, recoloured: np.ndarray, mask: np.ndarray
     m = np.asarray(mask, bool)
     if a.shape != b.shape or a.shape[:2] != m.shape:
         raise ValueError(f"original {a.shape}, recoloured {b.shape} and mask {m.shape} differ")
-    sel = np.ones(m.shape, bool) if used is None else np.asarray(used, bool)
-    a_sel, b_sel = a[sel], b[sel]
-    # ΔE00 where the texels differ: an unchanged texel's is exactly 0 (the same CIELAB), and a
-    # recolouring leaves most of an atlas as it was
-    differ = np.any(a_sel != b_sel, axis=-1)
-    de = np.zeros(len(a_sel))
-    if differ.any():
-        de[differ] = np.asarray(delta_E(srgb_to_Lab(a_sel[differ]), srgb_to_Lab(b_sel[differ]),
-                                        "CIE 2000"), np.float64)
-    inside = m[sel]
+    if used is None:  # every texel: views, not copies of the atlas
+        sel = np.ones(m.shape, bool)
+        a_sel, b_sel, inside = a.reshape(-1, 3), b.reshape(-1, 3), m.reshape(-1)
+    else:
+        sel = np.asarray(used, bool)
+        a_sel, b_sel, inside = a[sel], b[sel], m[sel]
+    de = texel_de00(a_sel, b_sel)
     out_de = de[~inside]
     changed_out = int(np.count_nonzero(out_de > CHANGED_DE00))
     n_out = max(int(out_de.size), 1)
