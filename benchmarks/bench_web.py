@@ -16,8 +16,13 @@ a. **A new colour on the 3-D view** (``GET /api/products/{id}/model.glb?colour=â
      the same from the process start;
    * ``ready_s``: the health endpoint's ``warmup`` says ``ready``;
    * ``first_colour_ready_s``: the first new colour after that;
-   * ``colour_warm_s``: the median of :data:`WARM_COLOURS` further new colours (never asked
-     before: no answer is cached), ``colour_warm_max_s`` their slowest.
+   * ``colour_warm_glb_s``: the median of :data:`WARM_COLOURS` further new colours as whole
+     GLBs (never asked before: no answer is cached), ``colour_warm_glb_max_s`` their slowest;
+   * ``colour_warm_s``: what the page waits for a further new colour (its path,
+     ``colour_warm_path``): where the product's pick is a texture (the shoe's knit), the median
+     of :data:`TEXTURE_COLOURS` as ``GET /api/products/{id}/texture.png`` (the page swaps it
+     into the GLB it has), ``texture_bytes`` its size; else (the sofa's velvet, a factor) the
+     whole GLB's figure.  ``colour_warm_max_s`` the slowest.
 
    Two starts per product: *cache empty* (``$XDG_CACHE_HOME`` a new folder: no region found
    before, the first start after installing; the numba kernels' own cache is in the
@@ -35,7 +40,9 @@ The machine these numbers come from is shared with other work unless said otherw
 upper bounds, the ratios travel better.
 
 Run: .venv/bin/python benchmarks/bench_web.py [--products shoe,sofa] [--no-physical]
-[--no-empty] [--json FILE]; writes benchmarks/results/web.json.
+[--no-empty] [--keep] [--json FILE]; writes benchmarks/results/web.json (``--keep``: the figures
+measured now over the file's records, each record's other figures and the other products kept,
+``updated`` naming what this run measured).
 """
 
 from __future__ import annotations
@@ -70,6 +77,9 @@ READY_COLOUR = "lab:60,-20,15"
 # further new colours (CIELAB inside sRGB), none asked before in a run
 WARM_COLOURS = ("lab:35,10,-35", "lab:70,5,40", "lab:50,-30,-5", "lab:40,45,20",
                 "lab:65,-10,-25", "lab:55,15,5", "lab:30,-5,10")
+# the texture path's own new colours (asked after the GLBs', none asked before)
+TEXTURE_COLOURS = ("lab:45,-15,25", "lab:60,30,-10", "lab:38,20,-40", "lab:72,-8,30",
+                   "lab:52,40,35", "lab:42,-25,-20", "lab:66,12,18")
 START_TIMEOUT_S = 120.0
 READY_TIMEOUT_S = 900.0
 
@@ -144,6 +154,21 @@ def _colour(client, url: str, pid: str, part: str, colour: str) -> tuple[float, 
     return took, r.content
 
 
+def _texture(client, url: str, pid: str, part: str, colour: str) -> tuple[float, bytes | None]:
+    """A new colour as the page asks for it once it has the GLB of a pick: its texture alone
+    (None where the server says the pick is more than a texture)."""
+    t = time.perf_counter()
+    r = client.get(f"{url}/api/products/{pid}/texture.png",
+                   params={"colour": colour, "part": part}, timeout=600.0)
+    took = time.perf_counter() - t
+    if r.status_code == 422:
+        return took, None
+    if r.status_code != 200 or r.headers.get("X-Showroom-Cache") != "miss":
+        raise SystemExit(f"texture.png {colour}: {r.status_code} "
+                         f"{r.headers.get('X-Showroom-Cache')} {r.text[:300]}")
+    return took, r.content
+
+
 def _product(client, url: str) -> tuple[str, str]:
     items = [p for p in client.get(url + "/api/products", timeout=600.0).json()["products"]
              if p["kind"] == "gltf"]
@@ -173,6 +198,12 @@ def one_start(gltf_dir: Path, cache_home: Path, work: Path, label: str) -> dict:
             for c in WARM_COLOURS:
                 took, glb = _colour(client, server.url, pid, part, c)
                 warm_times.append(took)
+            texture_times, texture = [], None
+            for c in TEXTURE_COLOURS:
+                took, texture = _texture(client, server.url, pid, part, c)
+                if texture is None:
+                    break
+                texture_times.append(took)
             health = []
             for _ in range(10):
                 t = time.perf_counter()
@@ -187,9 +218,21 @@ def one_start(gltf_dir: Path, cache_home: Path, work: Path, label: str) -> dict:
             "first_colour_from_start_s": cold_from_start, "ready_s": ready,
             "warmup_s": warm.get("seconds"), "warmup_steps": warm.get("total"),
             "warmup_failed": warm.get("failed"), "first_colour_ready_s": first_ready,
-            "colour_warm_s": statistics.median(warm_times), "colour_warm_max_s": max(warm_times),
-            "colour_warm_all_s": warm_times, "health_s": statistics.median(health),
+            "colour_warm_glb_s": statistics.median(warm_times),
+            "colour_warm_glb_max_s": max(warm_times), "colour_warm_glb_all_s": warm_times,
+            **_warm(warm_times, texture_times, texture),
+            "health_s": statistics.median(health),
             "glb_bytes": len(glb), "warmup_log": log, "_glb": glb}
+
+
+def _warm(glb_times: list[float], texture_times: list[float], texture: bytes | None) -> dict:
+    """The page's warm colour (module docstring): the texture path where the server gives it."""
+    if texture is None:
+        return {"colour_warm_s": statistics.median(glb_times),
+                "colour_warm_max_s": max(glb_times), "colour_warm_path": "model.glb"}
+    return {"colour_warm_s": statistics.median(texture_times),
+            "colour_warm_max_s": max(texture_times), "colour_warm_all_s": texture_times,
+            "colour_warm_path": "texture.png", "texture_bytes": len(texture)}
 
 
 def baselines(glb: bytes, texture: Path | None, work: Path) -> dict:
@@ -236,6 +279,8 @@ def measure_colour(name: str, empty: bool) -> dict | None:
         record.update(kept)
         record.update(baselines(glb, gltf_dir / texture if texture else None, work))
     record["warm_over_health"] = record["colour_warm_s"] / record["health_s"]
+    if record.get("colour_warm_path") == "texture.png":
+        record["glb_over_texture"] = record["colour_warm_glb_s"] / record["colour_warm_s"]
     if "texture_copy_s" in record:
         record["warm_over_texture_copy"] = record["colour_warm_s"] / record["texture_copy_s"]
     return record
@@ -259,6 +304,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-empty", action="store_true",
                     help="skip the start with an empty cache (uses this user's cache)")
     ap.add_argument("--no-physical", action="store_true", help="skip the physical picture")
+    ap.add_argument("--keep", action="store_true",
+                    help="keep the results file's other figures and products (module docstring)")
     ap.add_argument("--json", help="also write the figures alone to this file")
     args = ap.parse_args(argv)
     figures = []
@@ -275,8 +322,20 @@ def main(argv=None) -> int:
     if not figures:
         print("no product measured")
         return 0
-    write_results("web", figures, args.json)
+    write_results("web", _kept(figures) if args.keep else figures, args.json)
     return 0
+
+
+def _kept(figures: list[dict]) -> list[dict]:
+    """``figures`` over benchmarks/results/web.json's records (``--keep``)."""
+    path = ROOT / "benchmarks" / "results" / "web.json"
+    old = json.loads(path.read_text()) if path.is_file() else {"figures": []}
+    out = {r["product"]: dict(r) for r in old.get("figures", [])}
+    for rec in figures:
+        merged = out.setdefault(rec["product"], {})
+        merged.update(rec)
+        merged["updated"] = {"keys": sorted(rec), "over_results_of": old.get("date")}
+    return list(out.values())
 
 
 def _print(r: dict) -> None:
@@ -289,7 +348,9 @@ def _print(r: dict) -> None:
           f"cold {s('first_colour_cold_s')} from the request ({s('first_colour_from_start_s')} "
           f"from start), ready {s('ready_s')}, first colour after ready "
           f"{s('first_colour_ready_s')}, warm {s('colour_warm_s')} median (max "
-          f"{s('colour_warm_max_s')}); GLB {r['glb_bytes'] / 1e6:.1f} MB")
+          f"{s('colour_warm_max_s')}) by {r.get('colour_warm_path')}, as a whole GLB "
+          f"{s('colour_warm_glb_s')} ({r['glb_bytes'] / 1e6:.1f} MB)"
+          + (f", {r['glb_over_texture']:.1f}x the texture's" if "glb_over_texture" in r else ""))
     if "empty_first_colour_cold_s" in r:
         print(f"  cache empty: first colour cold {s('empty_first_colour_cold_s')} from the "
               f"request ({s('empty_first_colour_from_start_s')} from start), ready "
