@@ -32,6 +32,12 @@ a. **A new colour on the 3-D view** (``GET /api/products/{id}/model.glb?colour=â
    trip of ``GET /api/health``, the server's HTTP floor), ``glb_read_s`` (reading the received
    GLB's bytes back from a file) and ``texture_copy_s`` (a numpy copy of the product's base-colour
    texture, decoded): ``warm_over_health`` and ``warm_over_texture_copy`` are the ratios.
+   With ``--page``, the same as the page in headless Chromium (Playwright, the viewer on
+   the software rasteriser) on the cache-kept server after its warm-up: ``page_colour_glb_s``
+   a new colour from the shoe's own Beach colourway (a whole GLB, from the colour typed to the
+   model drawn), ``page_colour_warm_s`` the median of :data:`PAGE_COLOURS` further colours
+   (the texture swapped, to its repaint), ``page_texture_fetch_s`` of that the texture's
+   request.
 b. **The physical picture on demand**: ``physical_first_s``, ``physical_final_s`` and
    ``physical_floor_dE00`` from :func:`web_physical.measure_physical` (the page's dress job at its
    96 Ã— 72, time to its first and final physical picture and the final one's noise floor).
@@ -40,7 +46,7 @@ The machine these numbers come from is shared with other work unless said otherw
 upper bounds, the ratios travel better.
 
 Run: .venv/bin/python benchmarks/bench_web.py [--products shoe,sofa] [--no-physical]
-[--no-empty] [--keep] [--json FILE]; writes benchmarks/results/web.json (``--keep``: the figures
+[--no-empty] [--page] [--keep] [--json FILE]; writes benchmarks/results/web.json (``--keep``: the figures
 measured now over the file's records, each record's other figures and the other products kept,
 ``updated`` naming what this run measured).
 """
@@ -80,6 +86,8 @@ WARM_COLOURS = ("lab:35,10,-35", "lab:70,5,40", "lab:50,-30,-5", "lab:40,45,20",
 # the texture path's own new colours (asked after the GLBs', none asked before)
 TEXTURE_COLOURS = ("lab:45,-15,25", "lab:60,30,-10", "lab:38,20,-40", "lab:72,-8,30",
                    "lab:52,40,35", "lab:42,-25,-20", "lab:66,12,18")
+PAGE_FIRST = "lab:47,30,25"
+PAGE_COLOURS = ("lab:48,-20,15", "lab:58,25,-20", "lab:36,10,-30")
 START_TIMEOUT_S = 120.0
 READY_TIMEOUT_S = 900.0
 
@@ -178,7 +186,8 @@ def _product(client, url: str) -> tuple[str, str]:
     return pid, client.get(f"{url}/api/products/{pid}", timeout=600.0).json()["default_part"]
 
 
-def one_start(gltf_dir: Path, cache_home: Path, work: Path, label: str) -> dict:
+def one_start(gltf_dir: Path, cache_home: Path, work: Path, label: str,
+              page: bool = False) -> dict:
     """One server start (module docstring, a): its times and the last GLB received."""
     import httpx
 
@@ -204,6 +213,7 @@ def one_start(gltf_dir: Path, cache_home: Path, work: Path, label: str) -> dict:
                 if texture is None:
                     break
                 texture_times.append(took)
+            browser = page_colours(server.url, pid) if page else {}
             health = []
             for _ in range(10):
                 t = time.perf_counter()
@@ -222,7 +232,39 @@ def one_start(gltf_dir: Path, cache_home: Path, work: Path, label: str) -> dict:
             "colour_warm_glb_max_s": max(warm_times), "colour_warm_glb_all_s": warm_times,
             **_warm(warm_times, texture_times, texture),
             "health_s": statistics.median(health),
-            "glb_bytes": len(glb), "warmup_log": log, "_glb": glb}
+            "glb_bytes": len(glb), "warmup_log": log, "_glb": glb, **browser}
+
+
+def page_colours(url: str, pid: str) -> dict:
+    """The page's own waits for a new colour (module docstring, ``--page``)."""
+    from playwright.sync_api import sync_playwright
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from test_server_browser import CHROMIUM, CHROMIUM_ARGS
+
+    def colour(page, text: str, counter: str) -> None:
+        n = page.evaluate(f"window.showroomViewer.{counter}")
+        page.fill("#colour-text", text)
+        page.click("#colour-form button[type=submit]")
+        page.wait_for_function(f"window.showroomViewer.{counter} > {n} && "
+                               "window.showroomViewer.ready", timeout=600_000)
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1000, "height": 760})
+            page.goto(f"{url}/#product={pid}&colour=variant:beach&base=beach")
+            page.wait_for_function("window.showroomViewer.ready", timeout=600_000)
+            colour(page, PAGE_FIRST, "loads")
+            for c in PAGE_COLOURS:
+                colour(page, c, "swaps")
+            sv = page.evaluate("window.showroomViewer")
+        finally:
+            browser.close()
+    swaps = [v / 1000 for v in sv["swapMs"]]
+    return {"page_colour_glb_s": sv["loadMs"][-1] / 1000,
+            "page_colour_warm_s": statistics.median(swaps), "page_colour_warm_all_s": swaps,
+            "page_texture_fetch_s": statistics.median(v / 1000 for v in sv["swapFetchMs"])}
 
 
 def _warm(glb_times: list[float], texture_times: list[float], texture: bytes | None) -> dict:
@@ -256,7 +298,7 @@ def _timed(fn) -> float:
     return time.perf_counter() - t
 
 
-def measure_colour(name: str, empty: bool) -> dict | None:
+def measure_colour(name: str, empty: bool, page: bool = False) -> dict | None:
     folder, sub, texture = PRODUCTS[name]
     src = shared(folder)
     if src is None:
@@ -274,7 +316,7 @@ def measure_colour(name: str, empty: bool) -> dict | None:
                            if k not in ("product_id", "warmup_failed", "warmup_log")})
         else:  # the cache as this machine's user has it
             cache_home = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-        kept = one_start(gltf_dir, cache_home, work, "kept")
+        kept = one_start(gltf_dir, cache_home, work, "kept", page and name == "shoe")
         glb = kept.pop("_glb")
         record.update(kept)
         record.update(baselines(glb, gltf_dir / texture if texture else None, work))
@@ -304,6 +346,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-empty", action="store_true",
                     help="skip the start with an empty cache (uses this user's cache)")
     ap.add_argument("--no-physical", action="store_true", help="skip the physical picture")
+    ap.add_argument("--page", action="store_true",
+                    help="the shoe's colours in the page too (headless Chromium)")
     ap.add_argument("--keep", action="store_true",
                     help="keep the results file's other figures and products (module docstring)")
     ap.add_argument("--json", help="also write the figures alone to this file")
@@ -312,7 +356,7 @@ def main(argv=None) -> int:
     for name in [p.strip() for p in args.products.split(",") if p.strip()]:
         if name not in PRODUCTS:
             raise SystemExit(f"--products: unknown {name!r}; choose from {', '.join(PRODUCTS)}")
-        rec = measure_colour(name, empty=not args.no_empty)
+        rec = measure_colour(name, empty=not args.no_empty, page=args.page)
         if rec is None:
             continue
         if not args.no_physical:
@@ -360,6 +404,10 @@ def _print(r: dict) -> None:
           f"{s('texture_copy_s')}; warm colour = {r['warm_over_health']:.0f}x health"
           + (f", {r['warm_over_texture_copy']:.0f}x texture copy"
              if "warm_over_texture_copy" in r else ""))
+    if "page_colour_warm_s" in r:
+        print(f"  in the page: a new colour as a whole GLB {s('page_colour_glb_s')}, by a "
+              f"texture swap {s('page_colour_warm_s')} median (its request "
+              f"{s('page_texture_fetch_s')})")
     for line in r.get("warmup_log", []):
         print("  " + line)
     if "physical_first_s" in r:

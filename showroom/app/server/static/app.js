@@ -414,9 +414,11 @@ function updateGlbLink() {
 const PICK_VARIANT = "showroom pick";
 // Timings for benchmarks/bench_server.py: first interactive frame (ms from navigation start),
 // each variant switch to its repaint (ms), each model load (ms), each texture swap from the
-// colour's pick to its repaint (ms; "swapped": the colour on show by a swap).
+// colour's pick to its repaint (ms; swapFetchMs: to its texture received; "swapped": the colour
+// on show by a swap).
 window.showroomViewer = {loads: 0, loadMs: [], firstFrameMs: null, switches: [], variants: [],
-                         ready: false, error: null, swaps: 0, swapMs: [], swapped: null};
+                         ready: false, error: null, swaps: 0, swapMs: [], swapFetchMs: [],
+                         swapped: null};
 let viewerOk = false;
 let viewerSrc = null;
 let viewerLight = null;     // the light the model on show was asked for
@@ -637,6 +639,7 @@ async function swapColour(colour, t0) {
   const r = await fetch(textureUrlFor(colour, state.light));
   if (!r.ok) { swapRefused.add(key); return false; }
   const blob = URL.createObjectURL(await r.blob());
+  const fetched = performance.now() - t0;
   const tex = await mv.createTexture(blob);
   if (!tex) { URL.revokeObjectURL(blob); swapRefused.add(key); return false; }
   if (seq !== swapSeq || key !== viewerPickKey) { URL.revokeObjectURL(blob); return true; }
@@ -651,6 +654,7 @@ async function swapColour(colour, t0) {
   if (seq !== swapSeq) return true;
   sv.swaps += 1;
   sv.swapMs.push(performance.now() - t0);
+  sv.swapFetchMs.push(fetched);
   sv.swapped = colour;
   mv.dataset.variant = mv.variantName || "";
   mv.dataset.colour = colour;
