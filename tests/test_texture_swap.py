@@ -5,7 +5,8 @@ docs/architecture.md §Rendering), kept for a second ask, and refuses what it ca
 On the knit shoe of ../shared/data (skipped where absent), in its Beach colourway, its region the
 product's own, the colour sage (CIELAB 62, −12, 10): the texture is compared with the Python API's
 ``showroom.colourway_texture`` (another entry to the same stage) and, under CIE A, with the image
-the full ``model.glb`` under A embeds for its pick.
+the full ``model.glb`` under A embeds for its pick; neither route recovers a reflectance for a
+colour text.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ def _pick_image(glb: bytes) -> bytes:
 
 
 @pytest.mark.slow
-def test_texture_route_gives_the_glb_texture_and_keeps_it(tmp_path):
+def test_texture_route_gives_the_glb_texture_and_keeps_it(tmp_path, monkeypatch):
     from fastapi.testclient import TestClient
 
     import showroom
@@ -52,6 +53,12 @@ def test_texture_route_gives_the_glb_texture_and_keeps_it(tmp_path):
                                                         gltf_dirs=(shoe.parent.parent,)))
     url = f"/api/products/{PRODUCT_ID}/texture.png"
     with TestClient(app) as client:
+        # a colour text (CIELAB) is the pick's target as it is: no reflectance is recovered
+        # for it (a worker process), neither for texture.png nor for model.glb
+        async def no_recovery(choice):
+            raise AssertionError(f"{choice.key}: a dye recovered for a colour text")
+
+        monkeypatch.setattr(app.state.dyes, "complete", no_recovery)
         part = client.get(f"/api/products/{PRODUCT_ID}").json()["default_part"]
         query = {"colour": SAGE, "part": part, "base": "beach"}
         first = client.get(url, params=query)
