@@ -637,7 +637,10 @@ async function swapColour(colour, t0) {
   if ((mv.variantName || null) !== PICK_VARIANT) await applyVariant(mv, PICK_VARIANT);
   if (!pickSlots(mv).length) { swapRefused.add(key); return false; }
   const r = await fetch(textureUrlFor(colour, state.light));
-  if (!r.ok) { swapRefused.add(key); return false; }
+  if (!r.ok) {  // 422: the pick is more than a texture here; else (busy, gone) only this once
+    if (r.status === 422) swapRefused.add(key);
+    return false;
+  }
   const blob = URL.createObjectURL(await r.blob());
   const fetched = performance.now() - t0;
   const tex = await mv.createTexture(blob);
