@@ -7,7 +7,8 @@ Cases: Beach recoloured navy (``lab:25,2,-25``, the project's default mapping) i
 (the texels the shoe's own colourways change, ``shoe_cases.truth_mask``), the check a product
 run makes; and Beach against Midnight, a whole colourway of the product's own.  Per case: the
 best wall time of each route, their ratio, the largest difference of any texel's ΔE00 and of the
-report's numbers between the routes; and the ΔE00 step alone (``texel_de00``) each way, with the
+report's numbers between the routes (the fused route's first call, and a further colourway
+against the same region, whose colour clusters ``colour_cluster_count`` keeps); and the ΔE00 step alone (``texel_de00``) each way, with the
 distinct changed pairs the kernel computes (it de-duplicates them: ``np.unique`` of the two
 textures' RGB packed into 48 bits).  Before it de-duplicated, the kernel over every changed texel
 took 1.02 s and 1.77 s for the two cases where ``np.unique`` of their pairs took 0.21 s and
@@ -53,11 +54,16 @@ def main(argv=None) -> int:
         new = np.asarray(other, np.float64)
         flat_a, flat_b = original.reshape(-1, 3), new.reshape(-1, 3)
         fused(flat_a, flat_b)  # the kernel loaded from numba's cache (or compiled) once
-        t_new = best_of(lambda: measure.region_change(original, new, truth), args.repeat)
+        def cold():  # a first colourway: no memory of the region's colour clusters
+            measure.forget_colour_clusters()
+            return measure.region_change(original, new, truth)
+
+        t_first = best_of(cold, args.repeat)
         r_new = measure.region_change(original, new, truth)
+        t_new = best_of(lambda: measure.region_change(original, new, truth), args.repeat)
         measure.texel_de00 = partial(fused, fused=False)
         try:
-            t_old = best_of(lambda: measure.region_change(original, new, truth), args.repeat)
+            t_old = best_of(cold, args.repeat)
             r_old = measure.region_change(original, new, truth)
         finally:
             measure.texel_de00 = fused
@@ -73,8 +79,8 @@ def main(argv=None) -> int:
         codes = np.rint(np.concatenate([flat_a[differ], flat_b[differ]], 1) * 255)
         distinct = int(np.unique(codes.astype(np.int64) @ (256 ** np.arange(6)), axis=0).size)
         row = {"case": name, "texels": int(differ.size), "changed_texels": int(differ.sum()),
-               "distinct_changed_pairs": distinct, "old_s": t_old, "new_s": t_new,
-               "speedup": t_old / t_new, "de00_fused_s": t_kernel, "de00_colour_science_s": t_kernel_old,
+               "distinct_changed_pairs": distinct, "old_s": t_old, "new_first_s": t_first,
+               "new_s": t_new, "speedup_first": t_old / t_first, "speedup": t_old / t_new, "de00_fused_s": t_kernel, "de00_colour_science_s": t_kernel_old,
                "max_texel_de00_diff": float(np.abs(de_new - de_old).max()),
                "max_texel_de00_rel_diff": float((np.abs(de_new - de_old)
                                                  / np.maximum(de_old, 1e-300)).max()),
@@ -83,7 +89,8 @@ def main(argv=None) -> int:
         rows.append(row)
         print(f"{name}: {row['changed_texels']} of {row['texels']} texels changed "
               f"({distinct} distinct pairs); region_change colour-science {t_old:.2f} s, fused "
-              f"{t_new:.2f} s ({row['speedup']:.1f}x); the ΔE00 step alone {t_kernel_old:.2f} s -> "
+              f"{t_first:.2f} s ({row['speedup_first']:.1f}x), a further colourway against the "
+              f"same region {t_new:.2f} s ({row['speedup']:.1f}x); the ΔE00 step alone {t_kernel_old:.2f} s -> "
               f"{t_kernel:.3f} s ({t_kernel_old / t_kernel:.0f}x); largest ΔE00 "
               f"difference {row['max_texel_de00_diff']:.2e} "
               f"(relative {row['max_texel_de00_rel_diff']:.2e}), of the report {report_diff:.2e}")

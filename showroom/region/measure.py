@@ -10,6 +10,7 @@ which is worth a warning: a region that takes a white sole along with a knit is 
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,7 +21,8 @@ from ..kernels.ciede2000 import delta_E00_codes
 from .combine import merge_close_colours
 from .texture_cues import colour_clusters
 
-__all__ = ["RegionChange", "region_change", "texel_de00", "CHANGED_DE00"]
+__all__ = ["RegionChange", "region_change", "texel_de00", "colour_cluster_count",
+           "forget_colour_clusters", "CHANGED_DE00"]
 
 # A texel changed where the recolouring moved it by more than this CIEDE2000 (half the
 # textile tolerance of 0.6–1.0 CIELAB units for solid colours; 8-bit rounding moves a texel by
@@ -32,6 +34,7 @@ MATERIAL_STEP = 0.1
 SPAN_SHARE = 0.02
 # The colour clusters are counted on at most about this many texels of the region (evenly strided).
 _CLUSTER_SAMPLES = 100_000
+_CLUSTER_COUNTS: dict[bytes, int] = {}  # colour_cluster_count's, by sample digest
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,31 @@ def _count_materials(values: np.ndarray) -> int:
         else:
             groups.append((keys[i], int(counts[i])))
     return sum(1 for _, n in groups if n >= SPAN_SHARE * len(q))
+
+
+def colour_cluster_count(rgb: np.ndarray) -> int:
+    """The colour clusters among sRGB-encoded texels ``(N, 3)`` holding ``SPAN_SHARE`` of them
+    (k-means of their CIELAB on at most ``_CLUSTER_SAMPLES``, evenly strided, clusters within
+    12 ΔE*ab one colour).  The k-means is seeded, so its count is kept per distinct sample (a
+    product run checks every colourway against the same original region): the next colourway's
+    check skips it (:func:`forget_colour_clusters` empties the memory)."""
+    sample = np.ascontiguousarray(rgb[:: max(1, len(rgb) // _CLUSTER_SAMPLES)], np.float64)
+    if not sample.size:
+        return 0
+    key = hashlib.blake2b(sample.tobytes(), digest_size=16).digest() + bytes(str(sample.shape),
+                                                                             "ascii")
+    if key not in _CLUSTER_COUNTS:
+        labels, centres, _ = colour_clusters(srgb_to_Lab(sample))
+        counts = np.bincount(merge_close_colours(labels, centres))
+        while len(_CLUSTER_COUNTS) >= 8:  # a few regions at a time
+            _CLUSTER_COUNTS.pop(next(iter(_CLUSTER_COUNTS)))
+        _CLUSTER_COUNTS[key] = int(np.count_nonzero(counts >= SPAN_SHARE * len(labels)))
+    return _CLUSTER_COUNTS[key]
+
+
+def forget_colour_clusters() -> None:
+    """Empty :func:`colour_cluster_count`'s memory (a benchmark's cold start)."""
+    _CLUSTER_COUNTS.clear()
 
 
 def texel_de00(a: np.ndarray, b: np.ndarray, *, fused: bool = True) -> np.ndarray:
@@ -118,13 +146,7 @@ def region_change(original: np.ndarray, recoloured: np.ndarray, mask: np.ndarray
     out_de = de[~inside]
     changed_out = int(np.count_nonzero(out_de > CHANGED_DE00))
     n_out = max(int(out_de.size), 1)
-    region_rgb = a_sel[inside]
-    region_lab = srgb_to_Lab(region_rgb[:: max(1, len(region_rgb) // _CLUSTER_SAMPLES)])
-    k = 0
-    if region_lab.size:
-        labels, centres, _ = colour_clusters(region_lab)
-        counts = np.bincount(merge_close_colours(labels, centres))
-        k = int(np.count_nonzero(counts >= SPAN_SHARE * len(labels)))
+    k = colour_cluster_count(a_sel[inside])
     n_mat = None
     if materials is not None and inside.any():
         n_mat = _count_materials(np.asarray(materials)[sel][inside])
