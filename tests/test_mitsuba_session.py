@@ -122,7 +122,9 @@ def test_shoe_colourways_through_render_mitsuba_equal_independent_renders(llvm, 
 
 def test_product_grid_cells_equal_independent_renders(llvm, tmp_path, monkeypatch):
     """``showroom product``'s renders (one session for the grid) against a render of one cell's
-    scene alone, same seed: the EXR the product wrote is that render."""
+    scene alone, same seed and its samples in the same two halves (the product takes every
+    picture in halves, their difference its noise floor): the EXR the product wrote is that
+    render."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     import OpenImageIO as oiio
 
@@ -144,7 +146,7 @@ def test_product_grid_cells_equal_independent_renders(llvm, tmp_path, monkeypatc
     setup.scene = setup.scene.with_render(width=32, height=24, spp=4, seed=0)
     for cw in ("navy", "sage"):
         scene = scene_for(setup, out / "textures" / f"{cw}.png", cw)
-        r = render_scene(scene_under(scene, "A"), progress=False, variant=llvm)
+        r = render_scene(scene_under(scene, "A"), progress=False, variant=llvm, halves=True)
         got = oiio.ImageBuf(str(out / f"{cw}_A.exr")).get_pixels(oiio.FLOAT)  # X, Y, Z
         np.testing.assert_allclose(np.asarray(got, np.float64), r.xyz, rtol=0,
                                    atol=1e-5 * float(r.xyz.max()))
