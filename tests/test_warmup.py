@@ -41,6 +41,8 @@ def searches(monkeypatch, tmp_path):
         calls.append(f"candidates {variant}")
         return {"stand-in for": "ProductRegions"}
     monkeypatch.setattr(region_pick, "find_regions", candidates)
+    # an empty in-memory store of candidate regions: earlier tests in the process leave theirs
+    monkeypatch.setattr(region_pick, "_REGIONS", type(region_pick._REGIONS)())
     return calls
 
 
