@@ -437,9 +437,14 @@ def test_the_light_switcher_and_two_views_side_by_side(server, browser, truth, t
     page.select_option("#compare-colour", "variant:midnight")
     page.wait_for_function("document.getElementById('viewer-b').dataset.variant === 'midnight'",
                            timeout=300_000)
-    page.wait_for_timeout(300)
-    hits = page.evaluate(HITS, "viewer-b")
-    knit = _points_on(truth["knit"], hits)
+    # the variant is set when its model is asked for; its hit test answers once it is drawn
+    # (seconds on the software rasteriser of a loaded machine)
+    end = time.monotonic() + 120
+    while True:
+        page.wait_for_timeout(300)
+        knit = _points_on(truth["knit"], page.evaluate(HITS, "viewer-b"))
+        if len(knit) > 20 or time.monotonic() > end:
+            break
     assert len(knit) > 20
     blue = _at(_canvas(page, "viewer-b"), knit).mean(0)
     assert blue[2] > blue[0] + 20, blue  # Midnight's blue knit
