@@ -59,7 +59,6 @@ def test_the_floor_of_halves_is_the_pictures_own_error():
 
 @pytest.fixture(scope="module")
 def cups():
-    pytest.importorskip("mitsuba")
     from showroom.io.scene_toml import load_scene
 
     return load_scene(SCENES / "cups.toml")

@@ -7,15 +7,14 @@ chromatic adaptation, not the code under test."""
 
 from __future__ import annotations
 
+import colour
 import numpy as np
 import pytest
 
-colour = pytest.importorskip("colour")
-
-from showroom.render.preview import accuracy as acc  # noqa: E402
-from showroom.render.preview import colour as pc  # noqa: E402
-from showroom.render.preview import configure_environment  # noqa: E402
-from showroom.model.spectrum import Spectrum  # noqa: E402
+from showroom.render.preview import accuracy as acc
+from showroom.render.preview import colour as pc
+from showroom.render.preview import configure_environment
+from showroom.model.spectrum import Spectrum
 
 CMFS_2 = "CIE 1931 2 Degree Standard Observer"
 
