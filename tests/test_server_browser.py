@@ -9,6 +9,7 @@ and room tests use ../shared/data's SheenChair where present (the photo test ski
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import threading
 import time
@@ -49,16 +50,11 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
+@contextlib.contextmanager
+def served(app):
+    """``app`` served by uvicorn on a free loopback port in a thread: its URL while in use."""
     import uvicorn
 
-    from showroom.app.server import create_app
-    from showroom.app.server.options import ServerOptions
-
-    app = create_app(tmp_path_factory.mktemp("showroom-browser"), ServerOptions(
-        scenes_dir=ROOT / "showroom" / "scenes", gltf_dirs=(CHAIR,) if CHAIR.is_dir() else (),
-        max_running=1, max_queued=2, warm_workers=True))
     port = free_port()
     srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
     thread = threading.Thread(target=srv.run, daemon=True)
@@ -67,9 +63,25 @@ def server(tmp_path_factory):
     while not srv.started and time.monotonic() < deadline:
         time.sleep(0.05)
     assert srv.started, "the server did not start"
-    yield f"http://127.0.0.1:{port}"
-    srv.should_exit = True
-    thread.join(20)
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        srv.should_exit = True
+        thread.join(20)
+
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+
+    from showroom.app.server import create_app
+    from showroom.app.server.options import ServerOptions
+
+    app = create_app(tmp_path_factory.mktemp("showroom-browser"), ServerOptions(
+        scenes_dir=ROOT / "showroom" / "scenes", gltf_dirs=(CHAIR,) if CHAIR.is_dir() else (),
+        max_running=1, max_queued=2, warm_workers=True))
+    with served(app) as url:
+        yield url
 
 
 @pytest.fixture(scope="module")

@@ -10,8 +10,6 @@ three colourway textures differ by more than 20 codes in some channel.
 
 from __future__ import annotations
 
-import threading
-import time
 
 import numpy as np
 import pytest
@@ -19,7 +17,7 @@ from PIL import Image
 from scipy.ndimage import binary_erosion
 
 from conftest import shared_file
-from test_server_browser import CHROMIUM, CHROMIUM_ARGS, free_port
+from test_server_browser import CHROMIUM, CHROMIUM_ARGS, served
 
 PRODUCT_ID = "gltf-materialsvariantsshoe"
 
@@ -102,7 +100,6 @@ def _points_on(mask: np.ndarray, hits) -> list:
 
 @pytest.fixture(scope="module")
 def server(shoe, tmp_path_factory):
-    import uvicorn
 
     from showroom.app.server import create_app
     from showroom.app.server.options import ServerOptions
@@ -114,17 +111,8 @@ def server(shoe, tmp_path_factory):
         pytest.skip(why)
     app = create_app(tmp_path_factory.mktemp("showroom-pick"), ServerOptions(
         scenes_dir=None, gltf_dirs=(shoe.parent.parent,), max_running=1, max_queued=2))
-    port = free_port()
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=srv.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 30
-    while not srv.started and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert srv.started, "the server did not start"
-    yield f"http://127.0.0.1:{port}"
-    srv.should_exit = True
-    thread.join(20)
+    with served(app) as url:
+        yield url
 
 
 @pytest.mark.slow

@@ -21,7 +21,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import threading
 import time
 import urllib.request
 from pathlib import Path
@@ -33,7 +32,7 @@ from scipy.ndimage import binary_erosion
 from skimage.color import deltaE_ciede2000, rgb2lab
 
 from conftest import shared_file
-from test_server_browser import CHROMIUM, CHROMIUM_ARGS, free_port
+from test_server_browser import CHROMIUM, CHROMIUM_ARGS, served
 
 ROOT = Path(__file__).resolve().parents[1]
 SHOE = "gltf-materialsvariantsshoe"
@@ -169,7 +168,6 @@ def truth(textures):
 
 @pytest.fixture(scope="module")
 def server(shoe, tmp_path_factory):
-    import uvicorn
 
     from showroom.app.server import create_app
     from showroom.app.server.options import ServerOptions
@@ -181,17 +179,8 @@ def server(shoe, tmp_path_factory):
     app = create_app(tmp_path_factory.mktemp("showroom-web"), ServerOptions(
         scenes_dir=ROOT / "showroom" / "scenes", gltf_dirs=(shoe.parent.parent,),
         max_running=1, max_queued=2))
-    port = free_port()
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=srv.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 30
-    while not srv.started and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert srv.started, "the server did not start"
-    yield f"http://127.0.0.1:{port}"
-    srv.should_exit = True
-    thread.join(20)
+    with served(app) as url:
+        yield url
 
 
 @pytest.fixture(scope="module")
