@@ -171,3 +171,64 @@ def test_velvet_under_a_uniform_sky_in_both_renderers(llvm, roughness):
     assert y == pytest.approx(expected, rel=0.03)
     view_side_only = dye * (1 - (expected - dye * s)) + (expected - dye * s)
     assert abs(view_side_only - expected) > 0.06 * expected  # the test can tell them apart
+
+
+# --- the traced visibility between the samples of a thin triangle --------------------------------
+
+
+def _sliver_scene(tmp_path, dye: float):
+    """A 2 × 2 patch facing the camera made of 400 upright strips (two triangles each) a
+    twentieth of a pixel wide in a 16 × 16 frame, under uniform light of 1/π (a white diffuser
+    shows Y = 1); ``(scene, object name, vertex count)``."""
+    import trimesh
+
+    from showroom.io.spectrum_syntax import illuminant_spectrum
+    from showroom.model.geometry import MeshFile, Object
+    from showroom.model.lights import Camera, Light, Render
+    from showroom.model.materials import Material
+    from showroom.model.scene import Scene
+    from showroom.model.spectrum import Spectrum
+
+    n = 400
+    x = np.linspace(-1.0, 1.0, n + 1)
+    v = np.concatenate([np.stack([x, np.full(n + 1, -1.0), np.zeros(n + 1)], 1),
+                        np.stack([x, np.full(n + 1, 1.0), np.zeros(n + 1)], 1)])
+    k = np.arange(n)
+    f = np.concatenate([np.stack([k, k + 1, n + 1 + k + 1], 1),
+                        np.stack([k, n + 1 + k + 1, n + 1 + k], 1)])
+    path = tmp_path / "strips.ply"
+    trimesh.Trimesh(v, f, process=False).export(path)
+    sky = Light("sky", "constant", illuminant_spectrum("D65"), 1.0 / math.pi, "D65")
+    cam = Camera(position=(0.0, 0.0, 40.0), target=(0.0, 0.0, 0.0), fov=2.0)
+    mat = Material("dark", "fabric", Spectrum.constant(dye))
+    scene = Scene(objects=(Object("strips", MeshFile(path), "dark"),),
+                  materials={"dark": mat}, lights=(sky,), camera=cam,
+                  render=Render(width=16, height=16, spp=1))
+    return scene, "strips", len(v)
+
+
+@pytest.mark.parametrize("dye", [0.03, 0.3])
+def test_occluded_sky_never_lights_a_surface_more_than_the_open_sky(tmp_path, dye):
+    """Every vertex sees between none and all of the sky, so no pixel of a diffuse patch under
+    uniform light shows more than the dye's own albedo (Y = dye, the open sky's).  With
+    multisampling a pixel whose centre lies outside a sliver triangle was given the vertex
+    visibility extrapolated there (far outside [0, 1]), and the occlusion fit of a negative
+    occlusion lit a dark dye up to hundreds of times its albedo (the navy shoe's bright spot at a
+    UV seam)."""
+    from conftest import require_preview
+
+    require_preview()
+    from showroom.colour.spaces import linear_srgb_to_XYZ
+    from showroom.render.preview import Preview
+
+    scene, name, nv = _sliver_scene(tmp_path, dye)
+    vis = np.ones((nv, 4), np.float32)
+    vis[:, 1] = np.tile(np.arange(nv // 2) % 2, 2)  # the sky seen from every other column
+    vis[:, 2] = 0.0  # no ground
+    with Preview(scene, traced={name: vis}) as p:
+        y = linear_srgb_to_XYZ(p.linear())[..., 1]
+    with Preview(scene, traced={name: np.ones((nv, 4), np.float32)}) as p:
+        y_open = linear_srgb_to_XYZ(p.linear())[..., 1]
+    assert float(np.median(y_open)) == pytest.approx(dye, rel=0.02)
+    assert float(y.max()) <= dye * 1.001
+    assert float(y.mean()) < 0.9 * dye  # half the vertices see no sky: the patch is darker

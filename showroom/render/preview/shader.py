@@ -68,6 +68,15 @@ vec3 showroom_multibounce(float ao, vec3 albedo) {
 vec3 showroom_bounce_share(float ao, vec3 albedo) {
     return albedo * ((2.0404 * ao - 4.7951) * ao + 2.7552);
 }
+#ifdef COLOR_0_LOC
+// The traced visibility (preview/visibility.py: r the key light's, g the sky's, b the ground's
+// view factor) as the fractions it is: interpolated at a point outside its triangle (a pixel
+// whose centre a sliver triangle misses; multisampling shades it once, at the centre or, for a
+// centroid input, at a covered sample, which a near-degenerate triangle's barycentrics still
+// put far out) the vertex colour is extrapolated far outside [0, 1], and the occlusion fit's
+// cubic of a negative occlusion lit a dark albedo tens of times over (GLSL 3.30 §4.3.9).
+vec4 showroom_vis() { return clamp(color_multiplier, 0.0, 1.0); }
+#endif
 float showroom_sheen_E(float mu) {
     float x = clamp(mu, 0.0, 1.0) * 31.0;
     int i = min(int(x), 30);
@@ -170,9 +179,10 @@ SHADER_PATCHES = (
      # ambient is what the vertex sees of each, its occlusion the larger of the map's and the
      # traced one.
      "#ifdef COLOR_0_LOC\n"
-     "    float vis_amb = color_multiplier.g + color_multiplier.b;\n"
-     "    if (vis_amb > 0.001) amb = (color_multiplier.g * ambient_light"
-     " + color_multiplier.b * material.ground_light) / vis_amb;\n"
+     "    vec4 vis = showroom_vis();\n"
+     "    float vis_amb = vis.g + vis.b;\n"
+     "    if (vis_amb > 0.001) amb = (vis.g * ambient_light + vis.b * material.ground_light)"
+     " / vis_amb;\n"
      "    ao = min(ao, vis_amb);\n#endif\n"
      "    vec3 ambient_term = base_color.xyz * amb;\n"
      "    if (any(greaterThan(f0, vec3(0.0)))) {\n"
@@ -191,9 +201,15 @@ SHADER_PATCHES = (
      "        float e = showroom_sheen_E(mu_o);\n"
      "        ambient_term = ambient_term * showroom_sheen_S(mu_o)"
      " + material.sheen_colour * e * amb;\n    }\n"
-     "    vec3 ao_rgb = showroom_multibounce(ao, base_color.rgb);\n"
+     "    vec3 ao_rgb = showroom_multibounce(clamp(ao, 0.0, 1.0), base_color.rgb);\n"
      "    color.xyz += ao_rgb * ambient_term;\n"),
     ("    return frag_normal;\n", "    return normalize(frag_normal);\n"),
+    # The traced visibility is read where a sample of the primitive lies (centroid; its twin in
+    # :data:`VERTEX_PATCHES`): with multisampling, a pixel whose centre is outside a sliver
+    # triangle (a UV seam's) was given the vertex colour extrapolated to that centre, far
+    # outside [0, 1] (GLSL 3.30 §4.3.9), and the occlusion fit's cubic of a negative ao blew up
+    # for a dark albedo (at the navy shoe's eyelet seam, a 3 × 3-pixel spot up to 24 times white).
+    ("in vec4 color_multiplier;\n", "centroid in vec4 color_multiplier;\n"),
     # Two-sided sheets (curtains) lit on the side the camera sees.
     ("    vec3 n = normalize(get_normal());\n",
      "    vec3 n = get_normal();\n    if (!gl_FrontFacing) n = -n;\n"),
@@ -210,10 +226,10 @@ SHADER_PATCHES = (
     # seat and back light each other: in the physical render that is +13 % of the fabric's
     # key light (max_depth 2 against 8, the floor black), which the preview lacked.
     ("#ifdef SPOT_LIGHT_SHADOWS\n        float nl = clamp(dot(n,l), 0.0, 1.0);\n",
-     "#ifdef COLOR_0_LOC\n        res = res * color_multiplier.r;\n"
-     "        float occ_b = clamp(1.0 - color_multiplier.g - color_multiplier.b, 0.0, 1.0);\n"
+     "#ifdef COLOR_0_LOC\n        vec4 vis_k = showroom_vis();\n        res = res * vis_k.r;\n"
+     "        float occ_b = clamp(1.0 - vis_k.g - vis_k.b, 0.0, 1.0);\n"
      "        vec3 bounce_b = showroom_bounce_share(1.0 - occ_b, c_diff);\n"
-     "        vec3 e_b = radiance * clamp(dot(n, l), 0.0, 1.0) * color_multiplier.r * bounce_b;\n"
+     "        vec3 e_b = radiance * clamp(dot(n, l), 0.0, 1.0) * vis_k.r * bounce_b;\n"
      "        vec3 bounced = c_diff / PI * e_b;\n"
      "        if (material.sheen_weight > 0.0) {\n"
      "            float mu_b = clamp(abs(dot(n, v)), 0.001, 1.0);\n"
@@ -257,11 +273,21 @@ SHADER_PATCHES = (
 )
 
 
-def patch_shader(text: str) -> str:
-    for old, new in SHADER_PATCHES:
+# (what pyrender 0.1.45's shaders/mesh.vert says, what the exact mode says instead): the
+# interpolation qualifier of the traced visibility, which must match the fragment shader's
+# (GLSL 3.30 §4.3.4, §4.3.9).
+VERTEX_PATCHES = (
+    ("out vec4 color_multiplier;\n", "centroid out vec4 color_multiplier;\n"),
+)
+
+
+def patch_shader(text: str, patches=SHADER_PATCHES) -> str:
+    """``text`` (pyrender 0.1.45's mesh.frag, or with :data:`VERTEX_PATCHES` its mesh.vert)
+    with every one of ``patches`` applied (each ``old`` must occur exactly once)."""
+    for old, new in patches:
         if text.count(old) != 1:
             raise PreviewUnavailable(
-                "pyrender's mesh.frag is not the one the exact colour mode patches (pyrender "
+                "pyrender's shaders are not the ones the exact colour mode patches (pyrender "
                 f"0.1.45); use --colour gamma (missing: {old.strip()[:50]!r})"
             )
         text = text.replace(old, new)
@@ -270,7 +296,8 @@ def patch_shader(text: str) -> str:
 
 @functools.lru_cache(maxsize=1)
 def shader_dir() -> str:
-    """A per-process copy of pyrender's shaders with mesh.frag patched (removed at exit)."""
+    """A per-process copy of pyrender's shaders with mesh.frag and mesh.vert patched (removed
+    at exit)."""
     import pyrender
 
     src = Path(pyrender.__file__).resolve().parent / "shaders"
@@ -280,6 +307,8 @@ def shader_dir() -> str:
         if f.is_file():
             shutil.copyfile(f, dst / f.name)
     (dst / "mesh.frag").write_text(patch_shader((src / "mesh.frag").read_text()))
+    (dst / "mesh.vert").write_text(patch_shader((src / "mesh.vert").read_text(),
+                                                VERTEX_PATCHES))
     return str(dst)
 
 
