@@ -172,3 +172,35 @@ def test_render_illuminant_list_equals_one_render_per_command(llvm, tmp_path, ca
     grid, alone = read(tmp_path / "grid_A.exr"), read(tmp_path / "alone.exr")
     np.testing.assert_allclose(grid, alone, rtol=0, atol=1e-5 * float(alone.max()))
     assert np.abs(read(tmp_path / "grid_D65.exr").mean((0, 1)) - alone.mean((0, 1))).max() > 0.01
+
+
+def test_a_colourway_upsamples_only_its_changed_texels(llvm):
+    """A new colourway of a bitmap changes its region's texels only: the session upsamples those
+    alone (a one-row bitmap of them) into a copy of the loaded data, and the data equals what
+    Mitsuba makes of the whole new bitmap (its upsampling is texel by texel), bit for bit; a
+    bitmap that changes nearly everywhere is upsampled whole."""
+    import mitsuba as mi
+
+    from showroom.render.mitsuba.render import load_dict_fresh
+    from showroom.render.mitsuba.session import MitsubaSession, forget_upsampled
+
+    rng = np.random.default_rng(11)
+    base = rng.random((64, 48, 3))
+    region = np.zeros((64, 48), bool)
+    region[10:30, 5:40] = True  # 700 of 3072 texels
+    new = base.copy()
+    new[region] = np.clip(new[region] * [0.3, 0.5, 0.9], 0, 1)
+    forget_upsampled()
+    session = MitsubaSession()
+    session.prepare(_textured_quad(base, "D65"), llvm)
+    prep = session.prepare(_textured_quad(new, "D65"), llvm)
+    assert prep.how == "updated"
+    assert session.stats["texels_upsampled"] == int(region.sum())
+    got = np.array(mi.traverse(prep.scene)["quad.bsdf.reflectance.data"])
+    whole = _textured_quad(new, "D65")["quad"]["bsdf"]["reflectance"]
+    want = np.array(mi.traverse(load_dict_fresh(whole, mi))["data"])
+    assert got.shape == want.shape and np.array_equal(got, want)
+    # changed everywhere: the whole bitmap upsampled
+    session.prepare(_textured_quad(1.0 - base, "D65"), llvm)
+    assert session.stats["texels_upsampled"] == int(region.sum())
+    session.close()

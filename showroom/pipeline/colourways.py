@@ -4,6 +4,7 @@ colour (the metamer mismatch region a relight must stay inside)."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from ..io.gltf.to_model import factor_dye
 from ..io.images import read_image, write_image
 from ..model.materials import Texture
 from ..model.spectrum import Spectrum
+from ..render.mitsuba.materials import remember_texture
 from ..synthesis.illuminant import transform_for
 from ..synthesis.metamerism import mismatch_extent
 from .load import ProductSetup, short_name, shown_texture
@@ -44,8 +46,9 @@ def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path)
         made = colourway_texture(img, setup.region, target, method)  # one texture per colour
         new, report = made.image, made.report
         path = made.write(folder / f"{name}.png")
-        lin = new.linear_rgb()
-        mean_xyz = linear_srgb_to_XYZ(np.asarray(lin)[region].mean(axis=0))
+        if made.codes is not None:  # the renderer decodes these codes, not the file again
+            remember_texture(path, made.codes)
+        mean_xyz = linear_srgb_to_XYZ(region_mean_linear(new, region))
         wp = whitepoint_xy("D65", 2)
         got = XYZ_to_Lab(mean_xyz, wp)
         # against the colour asked for, not its sRGB-clipped stand-in (a target outside the
@@ -58,6 +61,8 @@ def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path)
         else:
             out_alpha = None
         out[name] = {"texture": f"textures/{name}.png", "_path": path, "target": target.text,
+                     # the image the file holds, where it holds its codes exactly
+                     "_image": new if made.codes is not None else None,
                      "_spectrum": target.spectrum is not None, "_alpha": out_alpha,
                      "_target": target,
                      "rendered_as": ("the measured reflectance × the texture's α map"
@@ -70,6 +75,25 @@ def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path)
                      "clipped_texels": int(report.get("clipped_pixels", 0)),
                      "notes": list(report.get("notes", []))}
     return out
+
+
+@functools.lru_cache(maxsize=2)
+def _linear_table(dtype: str) -> np.ndarray:
+    """The linear value (IEC 61966-2-1 eq. 1) of every code of ``dtype``, float64, computed
+    as :meth:`~showroom.io.images.Image.linear_rgb` computes a texel's (code / max, decoded)."""
+    top = np.iinfo(np.dtype(dtype)).max
+    table = srgb_decode(np.arange(top + 1, dtype=np.float64) / top)
+    table.setflags(write=False)
+    return table
+
+
+def region_mean_linear(image, region: np.ndarray) -> np.ndarray:
+    """The mean linear sRGB of ``image`` (an :class:`~showroom.io.images.Image`) over
+    ``region``: for sRGB integer codes, the region's texels decoded by table (the numbers of
+    ``image.linear_rgb()[region]``, without decoding the whole texture in floating point)."""
+    if image.encoding == "srgb" and image.rgb.dtype in (np.uint8, np.uint16):
+        return _linear_table(image.rgb.dtype.name)[image.rgb[region]].mean(axis=0)
+    return np.asarray(image.linear_rgb())[region].mean(axis=0)
 
 
 def _lab_D65(xyz) -> np.ndarray:
@@ -238,7 +262,10 @@ def texture_mean_Y(setup) -> float:
     if setup.factor_only:
         return float(reflectance_to_XYZ(setup.scene.materials[setup.part].dye.to_sd(), "D65",
                                         2)[1])
-    lin = srgb_decode(shown_texture(setup).encoded_rgb())
-    region = setup.region if setup.region is not None else np.ones(lin.shape[:2], bool)
+    img = shown_texture(setup)
+    region = setup.region if setup.region is not None else np.ones(img.shape[:2], bool)
+    if img.encoding == "srgb":  # its codes decoded by table (region_mean_linear)
+        return float(linear_srgb_to_XYZ(region_mean_linear(img, region))[1])
+    lin = srgb_decode(img.encoded_rgb())
     return float(linear_srgb_to_XYZ(lin[region].mean(axis=0))[1])
 

@@ -17,7 +17,9 @@ with the what-if of the relight route (docs/whatif.md) where the run made one.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -31,9 +33,11 @@ from ..io.spectrum_syntax import scene_under
 from ..region.measure import region_change
 from ..validate.crossval_product import lab_of
 from ..validate.scene_white import scene_light
+from .disk_cache import cached
 from .load import ProductSetup, shown_texture
 
-__all__ = ["intent_checks", "region_checks", "intent_lines", "OBSERVER", "TEXTURE_REGION_FILE"]
+__all__ = ["intent_checks", "region_checks", "region_png", "intent_lines", "OBSERVER",
+           "TEXTURE_REGION_FILE"]
 
 OBSERVER = "CIE 1931 2°"
 TEXTURE_REGION_FILE = "texture_region.png"  # the region in texture space, white = recoloured
@@ -69,15 +73,39 @@ def region_checks(setup: ProductSetup, textures: dict) -> dict[str, Any]:
     renders.  A part whose colour is its material's factor has no texture: None each."""
     if setup.factor_only:
         return dict.fromkeys(textures)
-    original = np.asarray(shown_texture(setup).encoded_rgb(), np.float64)
-    region = _texture_region(setup, original.shape[:2])
+    shown = shown_texture(setup)
+    region = _texture_region(setup, shown.shape[:2])
     out: dict[str, Any] = {}
     for cw, info in textures.items():
         out[cw] = None
         if info.get("_path") is not None:
-            new = np.asarray(read_image(info["_path"], grey=True).encoded_rgb(), np.float64)
-            out[cw] = region_change(original, new, region)
+            # the image the texture file holds, where the run kept it (else read back)
+            image = info.get("_image") or read_image(info["_path"], grey=True)
+            out[cw] = region_change(*_encoded(shown, image), region)
     return out
+
+
+def region_png(region: np.ndarray) -> bytes:
+    """The PNG bytes :func:`~showroom.io.images.write_mask` writes of a texture-space region,
+    made once per region (its bits' digest) and kept on disk (:mod:`.disk_cache`): a 2048²
+    mask is a second of encoding that every run on the product would otherwise pay again."""
+    bits = np.packbits(np.asarray(region, bool))
+    params = {"shape": list(np.shape(region)),
+              "bits": hashlib.sha256(bits.tobytes()).hexdigest()}
+
+    def encode() -> bytes:
+        with tempfile.TemporaryDirectory(prefix="showroom-region-") as tmp:
+            return write_mask(Path(tmp) / TEXTURE_REGION_FILE, region).read_bytes()
+
+    return cached("texture-region-png", "showroom.io.images", [], params, encode)
+
+
+def _encoded(*images) -> list[np.ndarray]:
+    """The sRGB-encoded colours of ``images`` as :func:`~showroom.region.measure.region_change`
+    takes them: their 8-bit codes as they are where all are 8-bit sRGB, else floats."""
+    if all(i.encoding == "srgb" and i.rgb.dtype == np.uint8 for i in images):
+        return [i.rgb for i in images]
+    return [np.asarray(i.encoded_rgb(), np.float64) for i in images]
 
 
 def _texture_region(setup: ProductSetup, shape) -> np.ndarray:
@@ -95,7 +123,8 @@ def intent_checks(setup: ProductSetup, textures: dict, grid: Any, routes: list[d
         regions = region_checks(setup, textures)
     region_file = None if setup.factor_only else TEXTURE_REGION_FILE  # no texture: whole part
     if region_file is not None:
-        write_mask(folder / region_file, _texture_region(setup, shown_texture(setup).shape[:2]))
+        (folder / region_file).write_bytes(
+            region_png(_texture_region(setup, shown_texture(setup).shape[:2])))
     whatifs = {(r["colourway"], r["illuminant"]): r.get("whatif") for r in routes
                if r.get("route") == "relight"}
     lights = {ill: scene_light(scene_under(setup.scene, ill)) for ill in ills}

@@ -15,7 +15,9 @@ frame_xyz`: the same exposure, decoding and filter), written as ``STEM_preview.p
 
 from __future__ import annotations
 
+import threading
 import time
+from collections import OrderedDict
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Callable, Mapping
@@ -26,6 +28,45 @@ from ..render.preview import Preview
 from ..render.preview.backend import frame_xyz, headroom_exposure
 
 __all__ = ["PreviewWork"]
+
+
+# The traced visibility of this process's last few products (:func:`traced_visibility`).
+_TRACED: OrderedDict = OrderedDict()
+_TRACED_KEPT = 4
+_TRACED_LOCK = threading.Lock()
+
+
+def _geometry_key(scene: Any) -> tuple:
+    """What a preview's traced visibility depends on: every object's mesh (a file's by its
+    size and modification time too), placement and name (the ground is found by its geometry),
+    and the area lights' placement; not the materials or the lights' spectra."""
+    objects = []
+    for o in scene.objects:
+        path = getattr(o.mesh, "path", None)
+        st = Path(path).stat() if path is not None else None
+        objects.append((o.name, o.mesh, None if st is None else (st.st_size, st.st_mtime_ns),
+                        np.asarray(o.matrix(), np.float64).tobytes()))
+    lights = tuple((np.asarray(light.to_world(), np.float64).tobytes(),
+                    np.asarray(light.normal, np.float64).tobytes())
+                   for light in scene.lights if light.kind == "area")
+    return tuple(objects), lights
+
+
+def traced_visibility(scene: Any) -> dict:
+    """:meth:`Preview.trace` of ``scene``, once per geometry (:func:`_geometry_key`) in this
+    process: the next run on the same product (a server's next job, another colourway) finds
+    the per-vertex visibility its previews were built with."""
+    key = _geometry_key(scene)
+    with _TRACED_LOCK:
+        if key in _TRACED:
+            _TRACED.move_to_end(key)
+            return _TRACED[key]
+    traced = Preview.trace(scene)
+    with _TRACED_LOCK:
+        _TRACED[key] = traced
+        while len(_TRACED) > _TRACED_KEPT:
+            _TRACED.popitem(last=False)
+    return traced
 
 
 class PreviewWork:
@@ -45,7 +86,7 @@ class PreviewWork:
         self._folder, self._stems, self._write, self._lights = folder, stems, write, lights
         self.seconds = 0.0
         t0 = time.perf_counter()
-        self._traced = Preview.trace(self._scenes[(self._cws[0], self._ills[0])])
+        self._traced = traced_visibility(self._scenes[(self._cws[0], self._ills[0])])
         self.build_s = time.perf_counter() - t0
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="preview")
         self._future: Future = self._pool.submit(self._run)

@@ -210,12 +210,13 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
                              setup.source)
         cws = {v: None for v in setup.variants}
     tmp = prepare_output(out, RESULTS_FILE)
-    side = None
+    side = export = None
     try:
         with clock("recolour"):
             textures = recolour_textures(setup, cws, method, tmp / "textures")
-        # what needs no render, measured while the grid renders
-        side = _SideChecks(setup, textures, ills, not options.preview_only)
+        # what needs no render, measured (and the GLB written) while the grid renders
+        side = _Background(_side_checks, setup, textures, ills, not options.preview_only)
+        export = _Background(_write_glb, setup, textures, tmp / "product.glb")
         n_phys = 0 if options.preview_only else len(cws) * len(ills) + 1
         bar = _Progress(1 + n_phys + len(cws) * len(ills) + 1, progress)
         try:
@@ -228,8 +229,8 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
                     routes = crossval_grid(setup, textures, grid, method, tmp, checks, maps)
                     # docs/regions.md §Checks
                     intent_checks(setup, textures, grid, routes, ills, tmp, checks["regions"])
-                with clock("export"):
-                    glb = _write_glb(setup, textures, tmp / "product.glb")
+                with clock("export"):  # written meanwhile: its wait
+                    glb = export.result()
             finally:
                 with clock("crossval"):  # the ΔE maps drawn meanwhile
                     maps.wait()
@@ -241,12 +242,15 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
             write_product_report(tmp, results)
         results["seconds"] = round(time.perf_counter() - t_start, 2)
         results["profile"] = clock.profile(grid.timings, results["seconds"],
-                                           {**grid.overlapped, "checks": side.seconds})
+                                           {**grid.overlapped, "checks": side.seconds,
+                                            "export": export.seconds})
         write_json(tmp / RESULTS_FILE, results)
         finish_output(tmp, out)
     except BaseException as exc:
         if side is not None:
             side.cancel()
+        if export is not None:
+            export.cancel()
         abandon_output(tmp, out, exc)  # a write without room: one OutputError naming out
         raise
     return results
@@ -284,34 +288,23 @@ def _mismatch_kept(info: dict, ill: str) -> Any:
                   lambda: metamer_mismatch(info, ill))
 
 
-class _SideChecks:
-    """What a run measures of its colourways without a render, in a thread while the grid
-    renders: each texture against its region (:func:`~showroom.pipeline.intent.region_checks`),
-    the metamer mismatch region of each colourway's colour under each light but D65
-    (``physical``: only where there are physical renders to relight), and the shown texture's
-    mean luminance over the region.  :meth:`result` waits for them; ``seconds``: the thread's
-    time."""
+class _Background:
+    """``fn(*args)`` in a thread of its own from now on; :meth:`result` waits for it (its
+    error raised there), :meth:`cancel` after a failure elsewhere; ``seconds``: its time."""
 
-    def __init__(self, setup: ProductSetup, textures: dict, ills: list[str], physical: bool):
+    def __init__(self, fn: Callable, *args: Any):
         self.seconds = 0.0
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="checks")
-        self._future = self._pool.submit(self._run, setup, textures, ills, physical)
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="background")
+        self._future = self._pool.submit(self._run, fn, *args)
 
-    def _run(self, setup: ProductSetup, textures: dict, ills: list[str], physical: bool) -> dict:
+    def _run(self, fn: Callable, *args: Any) -> Any:
         t0 = time.perf_counter()
         try:
-            out: dict[str, Any] = {"regions": region_checks(setup, textures),
-                                   "mismatch": {}, "texture_mean_Y": None}
-            if physical:
-                out["texture_mean_Y"] = texture_mean_Y(setup)
-                out["mismatch"] = {(cw, ill): _mismatch_of(info, ill)
-                                   for cw, info in textures.items() for ill in ills
-                                   if ill != "D65"}
-            return out
+            return fn(*args)
         finally:
             self.seconds = time.perf_counter() - t0
 
-    def result(self) -> dict:
+    def result(self) -> Any:
         try:
             return self._future.result()
         finally:
@@ -319,6 +312,21 @@ class _SideChecks:
 
     def cancel(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _side_checks(setup: ProductSetup, textures: dict, ills: list[str], physical: bool) -> dict:
+    """What a run measures of its colourways without a render (run in a thread while the grid
+    renders: :class:`_Background`): each texture against its region
+    (:func:`~showroom.pipeline.intent.region_checks`), the metamer mismatch region of each
+    colourway's colour under each light but D65 (``physical``: only where there are physical
+    renders to relight), and the shown texture's mean luminance over the region."""
+    out: dict[str, Any] = {"regions": region_checks(setup, textures),
+                           "mismatch": {}, "texture_mean_Y": None}
+    if physical:
+        out["texture_mean_Y"] = texture_mean_Y(setup)
+        out["mismatch"] = {(cw, ill): _mismatch_of(info, ill)
+                           for cw, info in textures.items() for ill in ills if ill != "D65"}
+    return out
 
 
 @dataclass
@@ -502,7 +510,7 @@ def crossval_grid(setup: ProductSetup, textures: dict, grid: GridRenders, method
     preview, the photo-only recolour of the original's D65 render, and the image-only relight of
     each colourway's D65 render to the other lights; ΔE maps and predictions into ``folder``.
     ``checks``: the metamer mismatch regions and the texture's mean luminance where the run
-    measured them already (:class:`_SideChecks`); ``maps``: where the ΔE maps are drawn in a
+    measured them already (:func:`_side_checks`); ``maps``: where the ΔE maps are drawn in a
     thread of their own (None: here, before returning)."""
     if not grid.physical or not grid.measurable:
         return []

@@ -55,12 +55,15 @@ REFERENCE_LIGHT = "D65"
 @dataclass(frozen=True)
 class ColourwayTexture:
     """A colourway's texture: the PNG bytes (``png``), the decoded image they hold (``image``),
-    the mapping's report and the region it was made for (None: the whole texture)."""
+    the mapping's report, the region it was made for (None: the whole texture) and, where the
+    PNG holds the image's integer codes exactly (``codes``: colour then extra channels, as
+    stored), those codes: what reading the file back would give, without reading it."""
 
     png: bytes = field(repr=False)
     image: Image = field(repr=False)
     report: dict
     region: np.ndarray | None = field(default=None, repr=False)
+    codes: np.ndarray | None = field(default=None, repr=False)
 
     def write(self, path: Path) -> Path:
         path = Path(path)
@@ -79,21 +82,24 @@ def colourway_texture(texture: Image, region: np.ndarray | None, target: Any,
     mask = None if region is None else np.asarray(region, dtype=bool)
     new, report = recolour_image(texture, target, name, mask)
     depth = np.uint16 if texture.rgb.dtype != np.uint8 else np.uint8
-    return ColourwayTexture(_texture_png(new, depth), new, report, mask)
+    png, codes = _texture_png(new, depth)
+    return ColourwayTexture(png, new, report, mask, codes)
 
 
-def _texture_png(image: Image, depth) -> bytes:
-    """PNG bytes of a recoloured texture in ``depth`` (uint8 or uint16): stored codes by the
-    fast writer (:func:`~showroom.io.png.fast_png`, a visitor waits for them), anything else
-    (float data, several extra channels) by :func:`~showroom.io.images.write_image`."""
+def _texture_png(image: Image, depth) -> tuple[bytes, np.ndarray | None]:
+    """PNG bytes of a recoloured texture in ``depth`` (uint8 or uint16), and the codes they
+    hold where they are the image's own: stored codes by the fast writer
+    (:func:`~showroom.io.png.fast_png`, a visitor waits for them), anything else (float data,
+    several extra channels) by :func:`~showroom.io.images.write_image` (codes None)."""
     extra = image.extra
     if image.rgb.dtype == depth and image.encoding == "srgb" and (
             extra is None or (extra.shape[-1] == 1 and extra.dtype == depth)):
-        return fast_png(image.rgb if extra is None else np.concatenate([image.rgb, extra], -1))
+        codes = image.rgb if extra is None else np.concatenate([image.rgb, extra], -1)
+        return fast_png(codes), codes
     with tempfile.TemporaryDirectory(prefix="showroom-texture-") as folder:
         f = Path(folder) / "texture.png"
         write_image(f, image, bit_depth=np.dtype(depth).name, encoding="srgb")
-        return f.read_bytes()
+        return f.read_bytes(), None
 
 
 def setup_texture(setup: Any, target: Any, method: str | None) -> ColourwayTexture:

@@ -105,7 +105,10 @@ def texel_de00(a: np.ndarray, b: np.ndarray, *, fused: bool = True) -> np.ndarra
     exactly 0 where a texel is unchanged.  Textures of 8-bit codes (values ``k/255``, what
     glTF's PNG and JPEG textures hold) go through the fused kernel
     (:mod:`showroom.kernels.ciede2000`, equal to colour-science's to ~1e-10 relative); others,
-    or all with ``fused=False``, through colour-science where they differ."""
+    or all with ``fused=False``, through colour-science where they differ; ``uint8`` codes
+    themselves go to the fused kernel as they are."""
+    if fused and a.dtype == np.uint8 and b.dtype == np.uint8:
+        return delta_E00_codes(a, b)
     ca, cb = np.rint(a * 255.0), np.rint(b * 255.0)
     if fused and all(c.size == 0 or (c.min() >= 0 and c.max() <= 255
                                      and np.array_equal(c / 255.0, x))
@@ -126,13 +129,15 @@ def region_change(original: np.ndarray, recoloured: np.ndarray, mask: np.ndarray
                   ) -> RegionChange:
     """Measure a recolouring against its region.
 
-    ``original`` and ``recoloured``: sRGB-encoded float ``(H, W, 3)``; ``mask``: the region
+    ``original`` and ``recoloured``: sRGB-encoded float ``(H, W, 3)``, or both their 8-bit
+    codes (``uint8``: measured without converting the atlas to floats); ``mask``: the region
     ``(H, W)``; ``materials``: optional ``(H, W, 2)`` roughness and metalness
     (:func:`~showroom.region.texture_cues.material_values`); ``used``: optional texels a
     triangle covers (the share of the atlas and the counts are then of those only).  ΔE00 is
     CIEDE2000 (CIE 142-2001) between the two textures' CIELAB values (D65 sRGB)."""
-    a = np.asarray(original, np.float64)
-    b = np.asarray(recoloured, np.float64)
+    codes = np.asarray(original).dtype == np.uint8 and np.asarray(recoloured).dtype == np.uint8
+    a = np.asarray(original) if codes else np.asarray(original, np.float64)
+    b = np.asarray(recoloured) if codes else np.asarray(recoloured, np.float64)
     m = np.asarray(mask, bool)
     if a.shape != b.shape or a.shape[:2] != m.shape:
         raise ValueError(f"original {a.shape}, recoloured {b.shape} and mask {m.shape} differ")
@@ -146,7 +151,7 @@ def region_change(original: np.ndarray, recoloured: np.ndarray, mask: np.ndarray
     out_de = de[~inside]
     changed_out = int(np.count_nonzero(out_de > CHANGED_DE00))
     n_out = max(int(out_de.size), 1)
-    k = colour_cluster_count(a_sel[inside])
+    k = colour_cluster_count(a_sel[inside] / 255.0 if codes else a_sel[inside])
     n_mat = None
     if materials is not None and inside.any():
         n_mat = _count_materials(np.asarray(materials)[sel][inside])

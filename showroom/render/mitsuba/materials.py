@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+import threading
 from typing import Any
 from collections import OrderedDict
 from pathlib import Path
@@ -30,7 +31,7 @@ from .sheen import SHEEN_PLUGIN, sheen_spectrum
 from .spectra import spectrum_dict
 
 __all__ = ["PRODUCT_PLUGIN", "ALPHA_CLAMPS", "TextureReader", "cached_material_dict",
-           "forget_materials", "material_dict", "reflectance_dict", "uv_to_mitsuba"]
+           "forget_materials", "remember_texture", "decoded_codes", "material_dict", "reflectance_dict", "uv_to_mitsuba"]
 
 log = logging.getLogger("showroom.render")
 
@@ -94,7 +95,10 @@ def forget_materials(files: bool = True) -> None:
     _MATERIALS.clear()
     _unit_normals.cache_clear()
     if files:
-        _read_pixels.cache_clear()
+        with _LOCK:
+            _DECODED.clear()
+            _WRITTEN.clear()
+            _DERIVED.clear()
 
 
 def _file_stamp(path) -> tuple:
@@ -113,25 +117,127 @@ class TextureReader:
         self.count = 0
 
     def pixels(self, tex) -> np.ndarray:
-        """``(H, W, C)`` float32 of ``tex`` decoded by its encoding (sRGB → linear); a copy the
-        caller may own."""
+        """``(H, W, C)`` float32 of ``tex`` decoded by its encoding (sRGB → linear); read-only,
+        shared with every translation of the file."""
         p = Path(tex.path)
         try:
             st = p.stat()
         except OSError:
             raise InputError("texture file is missing", p) from None
         self.count += 1
-        return _read_pixels(str(p), st.st_mtime_ns, st.st_size, tex.encoding).copy()
+        return _read_pixels(str(p), st.st_mtime_ns, st.st_size, tex.encoding)
+
+    def derived(self, tex, what: tuple, make) -> np.ndarray:
+        """``make(pixels)`` of ``tex``'s :meth:`pixels` (a map a material makes of a texture
+        file: a roughness or metallic channel times its factor, a sheen weight), kept per
+        file content and ``what`` (the kind and its factors): a colourway's new material finds
+        the maps of the files it did not change as the same read-only arrays, which a
+        :class:`~showroom.render.mitsuba.session.MitsubaSession` then takes as unchanged at
+        once."""
+        px = self.pixels(tex)
+        key = (_file_stamp(tex.path), tex.encoding, what)
+        with _LOCK:
+            got = _DERIVED.get(key)
+            if got is not None:
+                _DERIVED.move_to_end(key)
+                return got
+        got = np.ascontiguousarray(make(px), dtype=np.float32)
+        got.setflags(write=False)
+        with _LOCK:
+            _DERIVED[key] = got
+            while len(_DERIVED) > _DERIVED_KEPT:
+                _DERIVED.popitem(last=False)
+        return got
 
 
-@functools.lru_cache(maxsize=64)
+# Decoded texture files of this process, by (path, modification time, size, encoding).
+_DECODED: OrderedDict = OrderedDict()
+_DECODED_KEPT = 64
+# The integer codes of files this process has just written (remember_texture), by (path,
+# modification time, size): their pixels are decoded from memory, not read back.
+_WRITTEN: OrderedDict = OrderedDict()
+_WRITTEN_KEPT = 8
+# The maps materials make of texture files (TextureReader.derived), by file content and kind.
+_DERIVED: OrderedDict = OrderedDict()
+_DERIVED_KEPT = 12
+_LOCK = threading.Lock()
+
+
+def remember_texture(path, codes: np.ndarray) -> None:
+    """Record that the file at ``path``, as it is now, holds the integer ``codes`` ``(H, W, C)``
+    (uint8 or uint16, as stored: a colourway's texture the product flow has just encoded), so
+    that its decoding for Mitsuba comes from them (:func:`decoded_codes`) instead of reading
+    and decompressing the file again: the same float32 values.  Codes with an alpha channel
+    are not kept (OpenImageIO's reader associates the colour with the alpha: the file is read
+    as before)."""
+    a = np.asarray(codes)
+    if a.dtype not in (np.uint8, np.uint16):
+        raise ValueError(f"remember_texture takes uint8 or uint16 codes, not {a.dtype}")
+    a = a[..., None] if a.ndim == 2 else a
+    if a.shape[-1] not in (1, 3):
+        return
+    p = Path(path).resolve()
+    st = p.stat()
+    with _LOCK:
+        _WRITTEN[(str(p), st.st_mtime_ns, st.st_size)] = a
+        while len(_WRITTEN) > _WRITTEN_KEPT:
+            _WRITTEN.popitem(last=False)
+
+
+@functools.lru_cache(maxsize=4)
+def _code_tables(dtype: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(as float, sRGB-decoded)`` of every value of the integer type ``dtype``, float32: the
+    float OpenImageIO converts each code to when a file is read as float
+    (:func:`~showroom.io.images.read_texture_pixels`), and that value decoded as
+    :func:`_read_pixels` decodes it (IEC 61966-2-1 eq. 1), so that indexing a texture's codes
+    gives the numbers reading its file gives."""
+    import OpenImageIO as oiio
+
+    n = 256 if dtype == "uint8" else 65536
+    codes = np.arange(n, dtype=np.dtype(dtype)).reshape(1, n, 1)
+    buf = oiio.ImageBuf(oiio.ImageSpec(n, 1, 1, dtype))
+    buf.set_pixels(oiio.ROI(0, n, 0, 1, 0, 1, 0, 1), codes)
+    as_float = np.asarray(buf.get_pixels("float"), dtype=np.float32).reshape(n)
+    decoded = srgb_decode(np.clip(as_float, 0.0, 1.0)).astype(np.float32)
+    return as_float, decoded
+
+
+def decoded_codes(codes: np.ndarray, encoding: str) -> np.ndarray:
+    """``(H, W, C)`` float32 of integer texture ``codes`` as :func:`_read_pixels` decodes the
+    file that holds them: the colour channels (the first three) sRGB-decoded where ``encoding``
+    is ``"srgb"``, the others as float."""
+    as_float, decoded = _code_tables(np.asarray(codes).dtype.name)
+    if encoding != "srgb":
+        return as_float[codes]
+    colour = decoded[codes[..., :3]]
+    if codes.shape[-1] <= 3:
+        return colour
+    return np.concatenate([colour, as_float[codes[..., 3:]]], axis=-1)
+
+
 def _read_pixels(path: str, mtime_ns: int, size: int, encoding: str) -> np.ndarray:
-    data = read_texture_pixels(path)
-    if encoding == "srgb":
-        colour = srgb_decode(np.clip(data[..., :3], 0.0, 1.0)).astype(np.float32)
-        data = np.concatenate([colour, data[..., 3:]], axis=-1) if data.shape[-1] > 3 else colour
+    key = (path, mtime_ns, size, encoding)
+    with _LOCK:
+        data = _DECODED.get(key)
+        if data is not None:
+            _DECODED.move_to_end(key)
+            return data
+        codes = _WRITTEN.get((str(Path(path).resolve()), mtime_ns, size))
+    if codes is not None:
+        data = decoded_codes(codes, encoding)
+    else:
+        data = read_texture_pixels(path)
+        if encoding == "srgb":
+            colour = srgb_decode(np.clip(data[..., :3], 0.0, 1.0)).astype(np.float32)
+            data = np.concatenate([colour, data[..., 3:]], axis=-1) if data.shape[-1] > 3 \
+                else colour
     data.setflags(write=False)
+    with _LOCK:
+        _DECODED[key] = data
+        while len(_DECODED) > _DECODED_KEPT:
+            _DECODED.popitem(last=False)
     return data
+
 
 def _bitmap(pixels: np.ndarray, tex, *, raw: bool) -> dict:
     return {
@@ -214,14 +320,16 @@ def reflectance_dict(material, textures: TextureReader, notes: list[str],
     return out
 
 
-def _channel_map(material, tex, textures: TextureReader, channel: int) -> np.ndarray:
-    """One channel of a texture as ``(H, W, 1)`` (a grey map's only channel for any)."""
-    px = textures.pixels(tex)
+def _channel_map(material, tex, textures: TextureReader, what: tuple, make) -> np.ndarray:
+    """``make(channel)`` of one channel of a texture as ``(H, W, 1)`` (a grey map's only
+    channel for any; ``what[1]`` the channel), kept per file and ``what``
+    (:meth:`TextureReader.derived`)."""
     if tex.texcoord != 0:
         log.info("material %r: %s uses TEXCOORD_1, which the Mitsuba meshes do not carry; "
                  "TEXCOORD_0 taken", material.name, Path(tex.path).name)
-    k = channel if px.shape[-1] > channel else 0
-    return px[..., k:k + 1]
+    k = what[1]
+    return textures.derived(tex, what, lambda px: make(
+        px[..., (k if px.shape[-1] > k else 0):(k if px.shape[-1] > k else 0) + 1]))
 
 
 def _sheen_bsdf(material, base: dict, textures: TextureReader, notes: list[str]) -> dict:
@@ -235,23 +343,26 @@ def _sheen_bsdf(material, base: dict, textures: TextureReader, notes: list[str])
     strength = float(sheen.strength)
     weight: float | dict = strength
     if sheen.texture is not None:
-        px = textures.pixels(sheen.texture)
-        f = np.float32(sheen.texture.factor)
-        if px.shape[-1] >= 3:
-            colour = {"type": PRODUCT_PLUGIN, "a": colour,
-                      "b": _bitmap(np.clip(px[..., :3] * f, 0.0, 1.0), sheen.texture, raw=False)}
-            w = px[..., :3].max(axis=-1, keepdims=True)
+        tex = sheen.texture
+        f = np.float32(tex.factor)
+        rgb = textures.pixels(tex).shape[-1] >= 3
+        if rgb:
+            colour = {"type": PRODUCT_PLUGIN, "a": colour, "b": _bitmap(textures.derived(
+                tex, ("sheen colour", f), lambda px: np.clip(px[..., :3] * f, 0.0, 1.0)), tex,
+                raw=False)}
         else:
-            colour = {"type": PRODUCT_PLUGIN, "a": colour,
-                      "b": _bitmap(px[..., :1] * f, sheen.texture, raw=True)}
-            w = px[..., :1]
-        weight = _bitmap(w * np.float32(strength) * f, sheen.texture, raw=True)
+            colour = {"type": PRODUCT_PLUGIN, "a": colour, "b": _bitmap(textures.derived(
+                tex, ("sheen grey", f), lambda px: px[..., :1] * f), tex, raw=True)}
+        weight = _bitmap(textures.derived(tex, ("sheen weight", rgb, strength, f), lambda px: (
+            px[..., :3].max(axis=-1, keepdims=True) if rgb else px[..., :1])
+            * np.float32(strength) * f), tex, raw=True)
     roughness = float(sheen.roughness)
     rough: float | dict = roughness
     if sheen.roughness_texture is not None:
-        a = _channel_map(material, sheen.roughness_texture, textures, 3)
-        rough = _bitmap(np.clip(a * np.float32(roughness), 0.0, 1.0), sheen.roughness_texture,
-                        raw=True)
+        a = _channel_map(material, sheen.roughness_texture, textures,
+                         ("sheen roughness", 3, roughness),
+                         lambda c: np.clip(c * np.float32(roughness), 0.0, 1.0))
+        rough = _bitmap(a, sheen.roughness_texture, raw=True)
     return {"type": SHEEN_PLUGIN, "base": base, "sheen_colour": colour, "sheen_weight": weight,
             "sheen_roughness": rough}
 
@@ -265,9 +376,13 @@ def _metal_rough(material, textures: TextureReader, notes: list[str]):
     tex = material.metallic_roughness
     if tex is None:
         return material.roughness, material.roughness, material.metallic
-    g = _channel_map(material, tex, textures, 1) * np.float32(r)
-    b = _channel_map(material, tex, textures, 2) * np.float32(material.metallic)
-    alpha = np.clip(g * g, 1e-4, 1.0).astype(np.float32)
+    def coat_alpha(c: np.ndarray) -> np.ndarray:
+        g = c * np.float32(r)
+        return np.clip(g * g, 1e-4, 1.0).astype(np.float32)
+
+    alpha = _channel_map(material, tex, textures, ("coat alpha", 1, r), coat_alpha)
+    b = _channel_map(material, tex, textures, ("metallic", 2, material.metallic),
+                     lambda c: c * np.float32(material.metallic))
     coat = float(alpha.mean())
     notes.append(f"material {material.name!r}: metallicRoughnessTexture read (roughness "
                  f"α {float(alpha.min()):.3g}-{float(alpha.max()):.3g}, the coat takes the mean "
@@ -362,11 +477,12 @@ def _gltf_pbr(material, refl: dict, textures: TextureReader) -> dict:
     rough: float | dict = r
     tex = material.metallic_roughness
     if tex is not None:
-        g = _channel_map(material, tex, textures, 1) * np.float32(r)
-        b = _channel_map(material, tex, textures, 2) * np.float32(material.metallic)
-        rough = _bitmap(np.clip(g, 0.0, 1.0), tex, raw=True)
-        metallic = _bitmap(np.clip(b, 0.0, 1.0), tex, raw=True) if float(b.max()) > 1e-3 \
-            else 0.0
+        g = _channel_map(material, tex, textures, ("gltf roughness", 1, r),
+                         lambda c: np.clip(c * np.float32(r), 0.0, 1.0))
+        b = _channel_map(material, tex, textures, ("gltf metallic", 2, material.metallic),
+                         lambda c: np.clip(c * np.float32(material.metallic), 0.0, 1.0))
+        rough = _bitmap(g, tex, raw=True)
+        metallic = _bitmap(b, tex, raw=True) if float(b.max()) > 1e-3 else 0.0
     f0 = ((material.ior - 1.0) / (material.ior + 1.0)) ** 2 if material.kind == "plastic" \
         else 0.0
     return {"type": GLTF_PLUGIN, "base_color": refl, "metallic": metallic, "roughness": rough,

@@ -188,7 +188,7 @@ class MitsubaSession:
         self._params = None
         self._sensors: OrderedDict = OrderedDict()
         self.stats = {"loads": 0, "updates": 0, "parameters": 0, "upsampled": 0,
-                      "upsample_reused": 0, "reload_reasons": []}
+                      "upsample_reused": 0, "texels_upsampled": 0, "reload_reasons": []}
 
     # -- the public step --------------------------------------------------------------------
 
@@ -246,7 +246,7 @@ class MitsubaSession:
                 key = _param_key(root, path[:-1]) + ".data"
                 if key not in params:
                     raise _Structural(key)
-                writes.append((key, "bitmap", value, parent))
+                writes.append((key, "bitmap", value, (parent, _at(self._rest, path[:-1]))))
             else:
                 raise _Structural(".".join(path))
         return writes
@@ -261,7 +261,7 @@ class MitsubaSession:
                 params[key] = mi.Float(value)
             else:
                 t = time.perf_counter()
-                params[key] = self._upsampled_data(parent)
+                params[key] = self._upsampled_data(parent[0], parent[1], params[key])
                 t_up += time.perf_counter() - t
         if writes:
             params.update()
@@ -293,24 +293,87 @@ class MitsubaSession:
             self._sensors.move_to_end(key)
         return sensor
 
-    def _upsampled_data(self, bitmap_dict: dict):
+    def _upsampled_data(self, bitmap_dict: dict, loaded: dict | None = None, data=None):
         """The ``data`` tensor Mitsuba makes of a bitmap dict (spectral upsampling of a non-raw
-        one), computed once per content."""
-        key = (self._variant, _digest({k: v for k, v in bitmap_dict.items() if k != "to_uv"}))
-        data = _UPSAMPLED.get(key)
-        if data is not None:
+        one), computed once per content.  ``loaded`` (the bitmap dict the scene holds now) and
+        ``data`` (its tensor): where the new bitmap differs from it in a few texels only (a
+        colourway changes its region), only those are upsampled and written into a copy of
+        ``data`` (:func:`_changed_texels`)."""
+        plain = {k: v for k, v in bitmap_dict.items() if k != "to_uv"}
+        key = (self._variant, _digest(plain))
+        got = _UPSAMPLED.get(key)
+        if got is not None:
             _UPSAMPLED.move_to_end(key)
             self.stats["upsample_reused"] += 1
-            return data
+            return got
         import mitsuba as mi
 
-        tex = load_dict_fresh({k: v for k, v in bitmap_dict.items() if k != "to_uv"}, mi)
-        data = mi.traverse(tex)["data"]
-        _UPSAMPLED[key] = data
+        changed = _changed_texels(loaded, plain) if data is not None else None
+        got = None if changed is None else _patched(data, plain, changed, mi)
+        if got is None:
+            got = mi.traverse(load_dict_fresh(plain, mi))["data"]
+        else:
+            self.stats["texels_upsampled"] += int(changed.sum())  # type: ignore[union-attr]
+        _UPSAMPLED[key] = got
         self.stats["upsampled"] += 1
         while len(_UPSAMPLED) > _UPSAMPLED_KEPT:
             _UPSAMPLED.popitem(last=False)
-        return data
+        return got
+
+
+# A bitmap is upsampled texel by texel where fewer than this share of its texels changed.
+_PATCH_SHARE = 0.75
+
+
+def _changed_texels(loaded: dict | None, new: dict) -> np.ndarray | None:
+    """The ``(H, W)`` texels where bitmap dict ``new`` differs from ``loaded`` (the same but for
+    its pixels), or None where it differs otherwise or in most texels (upsampled whole)."""
+    if not isinstance(loaded, dict):
+        return None
+    a, b = loaded.get("bitmap"), new.get("bitmap")
+    if not (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)) or a.shape != b.shape \
+            or a.ndim != 3 or a.dtype != b.dtype:
+        return None
+    rest = [k for k in new if k not in ("bitmap", "to_uv")]
+    if set(rest) != {k for k in loaded if k not in ("bitmap", "to_uv")} or any(
+            isinstance(new[k], (dict, list, np.ndarray)) or new[k] != loaded[k] for k in rest):
+        return None
+    changed = np.any(a != b, axis=-1)
+    return changed if changed.sum() <= _PATCH_SHARE * changed.size else None
+
+
+def _patched(data, plain: dict, changed: np.ndarray, mi):
+    """``data`` (the loaded bitmap's tensor, ``(H, W, C)``) with the texels ``changed``
+    upsampled from ``plain``'s pixels: Mitsuba's spectral upsampling of a bitmap (Jakob &
+    Hanika 2019 coefficients, src/textures/bitmap.cpp) is texel by texel, so a bitmap of the
+    changed texels alone gives the same coefficients for them.  That bitmap is two rows (Mitsuba
+    doubles a side of one texel), padded with copies of the last texel."""
+    out = np.array(data, dtype=np.float32)
+    if out.shape[:2] != changed.shape:  # not the layout expected: upsampled whole
+        return None
+    texels = np.asarray(plain["bitmap"], np.float32)[changed]
+    n = len(texels)
+    if n:
+        half = max(2, -(-n // 2))
+        rows = np.empty((2 * half, texels.shape[-1]), np.float32)
+        rows[:n], rows[n:] = texels, texels[-1]
+        part = mi.traverse(load_dict_fresh({**plain, "bitmap": rows.reshape(2, half, -1)},
+                                           mi))["data"]
+        part = np.asarray(part, dtype=np.float32)
+        if part.shape[:2] != (2, half):
+            return None
+        out[changed] = part.reshape(2 * half, -1)[:n]
+    return type(data)(out)
+
+
+def _at(root: dict | None, path: tuple):
+    """The entry of nested dict ``root`` at ``path`` (None where there is none)."""
+    node = root
+    for k in path:
+        if not isinstance(node, dict) or k not in node:
+            return None
+        node = node[k]
+    return node
 
 
 def forget_upsampled() -> None:
