@@ -81,7 +81,8 @@ def region_checks(setup: ProductSetup, textures: dict) -> dict[str, Any]:
         if info.get("_path") is not None:
             # the image the texture file holds, where the run kept it (else read back)
             image = info.get("_image") or read_image(info["_path"], grey=True)
-            out[cw] = region_change(*_encoded(shown, image), region)
+            original, new = _encoded(shown, image)
+            out[cw] = region_change(original, new, region)
     return out
 
 
@@ -100,7 +101,7 @@ def region_png(region: np.ndarray) -> bytes:
     return cached("texture-region-png", "showroom.io.images", [], params, encode)
 
 
-def _encoded(*images) -> list[np.ndarray]:
+def _encoded(*images: Any) -> list[np.ndarray]:
     """The sRGB-encoded colours of ``images`` as :func:`~showroom.region.measure.region_change`
     takes them: their 8-bit codes as they are where all are 8-bit sRGB, else floats."""
     if all(i.encoding == "srgb" and i.rgb.dtype == np.uint8 for i in images):

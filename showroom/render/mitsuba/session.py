@@ -33,6 +33,7 @@ import logging
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -229,11 +230,11 @@ class MitsubaSession:
         self.stats["loads"] += 1
         return Prepared(scene, sensor, "loaded")
 
-    def _writes(self, root: dict, changes) -> list[tuple[str, str, object, dict]]:
+    def _writes(self, root: dict, changes) -> list[tuple[str, str, object, Any]]:
         """``(parameter key, kind, new value, its dict)`` for each change, or raise
         :class:`_Structural` for one the loaded scene cannot take."""
         params = self._traversed()
-        writes: list[tuple[str, str, object, dict]] = []
+        writes: list[tuple[str, str, object, Any]] = []
         for path, value, parent in changes:
             leaf = path[-1]
             if leaf == "values" and parent.get("type") in _SPECTRA:
