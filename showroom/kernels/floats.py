@@ -11,6 +11,8 @@ needed) as constants from one dispatch per row, so every combination compiles to
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
@@ -80,9 +82,57 @@ def keep(row, orow, j, linear_in):
         orow[3 * j + c] = max(v, f32(0.0)) if linear_in else v
 
 
-# Each kernel's inner loop is a plain function over one row, called from the parallel loop:
-# written inline in the prange body the same loop ran ~5× slower (its counters and sums
-# were not kept in registers).
+@inline
+def linear_pixel(row, j, linear_in):
+    # Pixel j's linear values.
+    return (to_linear(f32(row[3 * j]), linear_in), to_linear(f32(row[3 * j + 1]), linear_in),
+            to_linear(f32(row[3 * j + 2]), linear_in))
+
+
+@inline
+def encoded_pixel(row, j, linear_in):
+    # Pixel j's encoded values.
+    return (to_encoded(f32(row[3 * j]), linear_in), to_encoded(f32(row[3 * j + 1]), linear_in),
+            to_encoded(f32(row[3 * j + 2]), linear_in))
+
+
+@inline
+def log_pixel(row, j, linear_in):
+    # log max(linear, LOG_FLOOR) of pixel j (LOG_FLOOR of showroom.shading), one expression per
+    # channel: through linear_pixel the masked m histogram measured 1.5× slower.  The writes of
+    # a pixel stay in each span: an inlined helper writing the three channels measured 3× slower
+    # masked once the kernel was loaded from numba's cache (equal when freshly compiled).
+    floor = f32(1e-4)
+    return (flog(max(to_linear(f32(row[3 * j]), linear_in), floor)),
+            flog(max(to_linear(f32(row[3 * j + 1]), linear_in), floor)),
+            flog(max(to_linear(f32(row[3 * j + 2]), linear_in), floor)))
+
+
+@inline
+def clip_unit(u0, u1, u2):
+    # U clipped to [0, 1], and 1 where a channel lay outside.
+    zero = f32(0.0)
+    one = f32(1.0)
+    bad = 1 if min(u0, min(u1, u2)) < zero or max(u0, max(u1, u2)) > one else 0
+    return min(max(u0, zero), one), min(max(u1, zero), one), min(max(u2, zero), one), bad
+
+
+def row_function(span):
+    """The row function of ``span`` that a kernel's parallel loop calls: ``span(row, mask, i,
+    use_mask, linear_in, k, buf)`` (``k`` the kernel's coefficients, ``buf`` the per-row arrays it
+    reads or writes) with its flags as constants, one loop each: a branch on them per pixel keeps
+    LLVM from vectorising (measured 2.7× slower).  Not inlined into the parallel loop: written
+    inline in the prange body the same loops ran ~5× slower (their counters and sums were not
+    kept in registers)."""
+    def row(pixels, mask, i, use_mask, linear_in, k, buf):
+        if use_mask:
+            return span(pixels, mask, i, True, linear_in, k, buf)
+        if linear_in:
+            return span(pixels, mask, i, False, True, k, buf)
+        return span(pixels, mask, i, False, False, k, buf)
+
+    row.__name__ = row.__qualname__ = "row_" + span.py_func.__name__.removeprefix("span_")
+    return serial(row)
 
 
 @inline
@@ -90,9 +140,9 @@ def span_stats(row, mask, i, use_mask, linear_in, need_log, need_enc, a, yrow):
     # Over the region's pixels of a row: Σ Y601(encoded), Σ Y601², Σ Y(linear), Σ Y²,
     # Σ encoded (3), Σ linear (3), Σ log max(linear, floor) (3), min and max of that log
     # (3 + 3), count; Y601 of each pixel into yrow where the encoded values are needed (the
-    # affine pass reads it instead of encoding the pixel again).  One loop over the row for each group of sums (the row is still in the
-    # cache for the next): with all twenty accumulators in one loop they no longer fit the
-    # vector registers, and the loop ran ~2.5× slower.
+    # affine pass reads it instead of encoding the pixel again).  One loop over the row for each
+    # group of sums (the row is still in the cache for the next): with all twenty accumulators
+    # in one loop they no longer fit the vector registers, and the loop ran ~2.5× slower.
     w = row.shape[0] // 3
     floor = f32(1e-4)  # LOG_FLOOR of showroom.shading
     sye = sye2 = syl = syl2 = 0.0
@@ -105,9 +155,7 @@ def span_stats(row, mask, i, use_mask, linear_in, need_log, need_enc, a, yrow):
             if use_mask and not mask[i, j]:
                 continue
             # The encoded values only where they are needed (a power function each).
-            e0 = to_encoded(f32(row[3 * j]), linear_in)
-            e1 = to_encoded(f32(row[3 * j + 1]), linear_in)
-            e2 = to_encoded(f32(row[3 * j + 2]), linear_in)
+            e0, e1, e2 = encoded_pixel(row, j, linear_in)
             ye = 0.299 * e0 + 0.587 * e1 + 0.114 * e2
             yrow[j] = f32(ye)
             sye += ye
@@ -118,9 +166,7 @@ def span_stats(row, mask, i, use_mask, linear_in, need_log, need_enc, a, yrow):
     for j in range(w):
         if use_mask and not mask[i, j]:
             continue
-        l0 = to_linear(f32(row[3 * j]), linear_in)
-        l1 = to_linear(f32(row[3 * j + 1]), linear_in)
-        l2 = to_linear(f32(row[3 * j + 2]), linear_in)
+        l0, l1, l2 = linear_pixel(row, j, linear_in)
         yl = 0.2126 * l0 + 0.7152 * l1 + 0.0722 * l2
         syl += yl
         syl2 += yl * yl
@@ -132,9 +178,10 @@ def span_stats(row, mask, i, use_mask, linear_in, need_log, need_enc, a, yrow):
         for j in range(w):
             if use_mask and not mask[i, j]:
                 continue
-            sg0 += flog(max(to_linear(f32(row[3 * j]), linear_in), floor))
-            sg1 += flog(max(to_linear(f32(row[3 * j + 1]), linear_in), floor))
-            sg2 += flog(max(to_linear(f32(row[3 * j + 2]), linear_in), floor))
+            g0, g1, g2 = log_pixel(row, j, linear_in)
+            sg0 += g0
+            sg1 += g1
+            sg2 += g2
         # The range of the logs from that of the stored values (to_linear and flog increase),
         # in a loop of its own: min and max beside the logs made that loop 2.5× slower.
         for j in range(w):
@@ -164,8 +211,7 @@ def span_stats(row, mask, i, use_mask, linear_in, need_log, need_enc, a, yrow):
 
 @serial
 def row_stats(row, mask, i, use_mask, linear_in, need_log, need_enc, a, yrow):
-    # Flags as constants in each loop: a branch on them per pixel keeps LLVM from
-    # vectorising (measured 2.7× slower).
+    # As row_function, with the statistics' two further flags.
     if use_mask:
         return span_stats(row, mask, i, True, linear_in, need_log, need_enc, a, yrow)
     if linear_in:
@@ -191,104 +237,97 @@ def stats(rows, mask, use_mask, linear_in, need_log, need_enc, ybuf):
     return acc
 
 
+class Affine(NamedTuple):
+    """The affine map's coefficients in float32: U = t + k·(Y601 − yb) (6.3)/(6.4)."""
+    t0: np.float32
+    t1: np.float32
+    t2: np.float32
+    k0: np.float32
+    k1: np.float32
+    k2: np.float32
+    yb: np.float32
+
+
 @inline
-def span_affine(row, yrow, mask, i, use_mask, linear_in, t0, t1, t2, k0, k1, k2, yb, orow):
+def span_affine(row, mask, i, use_mask, linear_in, k, buf):
     # (6.3)/(6.4): U = t + gain·(Y − mean Y) in encoded values, clipped, decoded for linear;
-    # Y601 of the encoded pixel from yrow (written by stats).
+    # Y601 of the encoded pixel from yrow (written by stats).  k: Affine; buf: (yrow, orow).
+    yrow, orow = buf
     w = row.shape[0] // 3
-    zero = f32(0.0)
-    one = f32(1.0)
     bad = 0
     for j in range(w):
         if use_mask and not mask[i, j]:
             keep(row, orow, j, linear_in)
             continue
-        dy = yrow[j] - yb
-        u0 = t0 + k0 * dy
-        u1 = t1 + k1 * dy
-        u2 = t2 + k2 * dy
-        bad += 1 if min(u0, min(u1, u2)) < zero or max(u0, max(u1, u2)) > one else 0
-        c0 = min(max(u0, zero), one)
-        c1 = min(max(u1, zero), one)
-        c2 = min(max(u2, zero), one)
+        dy = yrow[j] - k.yb
+        c0, c1, c2, b = clip_unit(k.t0 + k.k0 * dy, k.t1 + k.k1 * dy, k.t2 + k.k2 * dy)
+        bad += b
         orow[3 * j] = decode(c0) if linear_in else c0
         orow[3 * j + 1] = decode(c1) if linear_in else c1
         orow[3 * j + 2] = decode(c2) if linear_in else c2
     return bad
 
 
-@serial
-def row_affine(row, yrow, mask, i, use_mask, linear_in, t0, t1, t2, k0, k1, k2, yb, orow):
-    # Flags as constants in each loop: a branch on them per pixel keeps LLVM from
-    # vectorising (measured 2.7× slower).
-    if use_mask:
-        return span_affine(row, yrow, mask, i, True, linear_in, t0, t1, t2, k0, k1, k2, yb, orow)
-    if linear_in:
-        return span_affine(row, yrow, mask, i, False, True, t0, t1, t2, k0, k1, k2, yb, orow)
-    return span_affine(row, yrow, mask, i, False, False, t0, t1, t2, k0, k1, k2, yb, orow)
+row_affine = row_function(span_affine)
 
 
 @jit
 def affine(rows, ybuf, mask, use_mask, linear_in, t, gain, ybar, out):
+    k = Affine(f32(t[0]), f32(t[1]), f32(t[2]), f32(gain[0]), f32(gain[1]), f32(gain[2]),
+               f32(ybar))
     bad = np.zeros(rows.shape[0], dtype=np.int64)
     for i in nb.prange(rows.shape[0]):
-        bad[i] = row_affine(rows[i], ybuf[i], mask, i, use_mask, linear_in,
-                            f32(t[0]), f32(t[1]), f32(t[2]), f32(gain[0]), f32(gain[1]),
-                            f32(gain[2]), f32(ybar), out[i])
+        bad[i] = row_affine(rows[i], mask, i, use_mask, linear_in, k, (ybuf[i], out[i]))
     return bad.sum()
 
 
 @inline
-def span_scale(row, mask, i, use_mask, linear_in, t0, t1, t2, inv, orow):
+def span_scale(row, mask, i, use_mask, linear_in, k, orow):
     # U = α·S, α = Y/mean(Y) in linear light, clipped; encoded for sRGB-encoded files.
+    # k: (S_0, S_1, S_2, 1/mean Y) in float32.
+    t0, t1, t2, inv = k
     w = row.shape[0] // 3
-    zero = f32(0.0)
-    one = f32(1.0)
     bad = 0
     for j in range(w):
         if use_mask and not mask[i, j]:
             keep(row, orow, j, linear_in)
             continue
-        l0 = to_linear(f32(row[3 * j]), linear_in)
-        l1 = to_linear(f32(row[3 * j + 1]), linear_in)
-        l2 = to_linear(f32(row[3 * j + 2]), linear_in)
+        l0, l1, l2 = linear_pixel(row, j, linear_in)
         al = (f32(0.2126) * l0 + f32(0.7152) * l1 + f32(0.0722) * l2) * inv
-        u0 = al * t0
-        u1 = al * t1
-        u2 = al * t2
-        bad += 1 if min(u0, min(u1, u2)) < zero or max(u0, max(u1, u2)) > one else 0
-        c0 = min(max(u0, zero), one)
-        c1 = min(max(u1, zero), one)
-        c2 = min(max(u2, zero), one)
+        c0, c1, c2, b = clip_unit(al * t0, al * t1, al * t2)
+        bad += b
         orow[3 * j] = c0 if linear_in else encode(c0)
         orow[3 * j + 1] = c1 if linear_in else encode(c1)
         orow[3 * j + 2] = c2 if linear_in else encode(c2)
     return bad
 
 
-@serial
-def row_scale(row, mask, i, use_mask, linear_in, t0, t1, t2, inv, orow):
-    # Flags as constants in each loop: a branch on them per pixel keeps LLVM from
-    # vectorising (measured 2.7× slower).
-    if use_mask:
-        return span_scale(row, mask, i, True, linear_in, t0, t1, t2, inv, orow)
-    if linear_in:
-        return span_scale(row, mask, i, False, True, t0, t1, t2, inv, orow)
-    return span_scale(row, mask, i, False, False, t0, t1, t2, inv, orow)
+row_scale = row_function(span_scale)
 
 
 @jit
 def scale_luminance(rows, mask, use_mask, linear_in, t, ybar, out):
+    k = (f32(t[0]), f32(t[1]), f32(t[2]), f32(1.0 / ybar))
     bad = np.zeros(rows.shape[0], dtype=np.int64)
     for i in nb.prange(rows.shape[0]):
-        bad[i] = row_scale(rows[i], mask, i, use_mask, linear_in,
-                           f32(t[0]), f32(t[1]), f32(t[2]), f32(1.0 / ybar), out[i])
+        bad[i] = row_scale(rows[i], mask, i, use_mask, linear_in, k, out[i])
     return bad.sum()
 
 
+class MHist(NamedTuple):
+    """The g-weighted m histogram's map from a pixel's logs: ``log g = P_0·log V + q_0`` and
+    ``m = P_1·log V + q_1``; g is divided by ``e^{log_g_max}``; ``nbins`` bins of ``width`` from
+    ``m_lo``."""
+    P: np.ndarray
+    q: np.ndarray
+    log_g_max: float
+    m_lo: float
+    width: float
+    nbins: int
+
+
 @inline
-def span_mhist(row, mask, i, use_mask, linear_in, P, q, log_g_max, m_lo, inv, last, a,
-               ks, gs, ds):
+def span_mhist(row, mask, i, use_mask, linear_in, k, buf):
     # The g-weighted m histogram: bin k = ⌊(m − m_lo)/width⌋ gets Σ g' and Σ g'·(pos − k − ½),
     # g' = g·e^{−log_g_max}; m and log g in float64 from the float32 logs.  First the bins and
     # weights of the row (a loop LLVM vectorises; g' = 0 outside the mask), then the sums into
@@ -296,67 +335,56 @@ def span_mhist(row, mask, i, use_mask, linear_in, P, q, log_g_max, m_lo, inv, la
     # so that neighbours in one bin do not wait on each other's stores.
     # All in float32 but the sums: the bin position to ≈ 1e-6 of m (bins are 1e-3 wide), g' to
     # ≈ 1e-6 relative, both far below what the centroid correction leaves.
+    # k: MHist; buf: (the row's sums, and its bins, weights and offsets).
+    a, ks, gs, ds = buf
+    P, q = k.P, k.q
+    inv = 1.0 / k.width
     w = row.shape[0] // 3
-    floor = f32(1e-4)
-    top = f32(last)
+    top = f32(k.nbins - 1)
     p00, p01, p02 = f32(P[0, 0]), f32(P[0, 1]), f32(P[0, 2])
     p10, p11, p12 = f32(P[1, 0] * inv), f32(P[1, 1] * inv), f32(P[1, 2] * inv)
-    c0 = f32(q[0] - log_g_max)
-    c1 = f32((q[1] - m_lo) * inv)
+    c0 = f32(q[0] - k.log_g_max)
+    c1 = f32((q[1] - k.m_lo) * inv)
     zero = f32(0.0)
     half = f32(0.5)
     for j in range(w):
-        g0 = flog(max(to_linear(f32(row[3 * j]), linear_in), floor))
-        g1 = flog(max(to_linear(f32(row[3 * j + 1]), linear_in), floor))
-        g2 = flog(max(to_linear(f32(row[3 * j + 2]), linear_in), floor))
+        g0, g1, g2 = log_pixel(row, j, linear_in)
         g = fexp(p00 * g0 + p01 * g1 + p02 * g2 + c0)
         if use_mask:
             g = g if mask[i, j] else zero
         pos = p10 * g0 + p11 * g1 + p12 * g2 + c1
-        k = np.int32(min(max(pos, zero), top))
-        ks[j] = k
+        bin_ = np.int32(min(max(pos, zero), top))
+        ks[j] = bin_
         gs[j] = g
-        ds[j] = g * (pos - f32(k) - half)
+        ds[j] = g * (pos - f32(bin_) - half)
     for j in range(w):
         at = 8 * np.intp(ks[j]) + 2 * (j & 3)
         a[at] += np.float64(gs[j])
         a[at + 1] += np.float64(ds[j])
 
 
-@serial
-def row_mhist(row, mask, i, use_mask, linear_in, P, q, log_g_max, m_lo, inv, last, a,
-              ks, gs, ds):
-    # Flags as constants in each loop: a branch on them per pixel keeps LLVM from
-    # vectorising (measured 2.7× slower).
-    if use_mask:
-        return span_mhist(row, mask, i, True, linear_in, P, q, log_g_max, m_lo, inv, last, a,
-                          ks, gs, ds)
-    if linear_in:
-        return span_mhist(row, mask, i, False, True, P, q, log_g_max, m_lo, inv, last, a,
-                          ks, gs, ds)
-    return span_mhist(row, mask, i, False, False, P, q, log_g_max, m_lo, inv, last, a,
-                      ks, gs, ds)
+row_mhist = row_function(span_mhist)
 
 
 @jit
-def mhist(rows, mask, use_mask, linear_in, P, q, log_g_max, m_lo, width, nbins, nchunks):
-    # Returns (nchunks, nbins, 4 copies, 2): sum over the chunks and copies.
+def mhist(rows, mask, use_mask, linear_in, k, nchunks):
+    # k: MHist.  Returns (nchunks, nbins, 4 copies, 2): sum over the chunks and copies.
     h = rows.shape[0]
     w = rows.shape[1] // 3
-    acc = np.zeros((nchunks, 8 * nbins))
+    acc = np.zeros((nchunks, 8 * k.nbins))
     for ch in nb.prange(nchunks):
-        ks = np.empty(w, dtype=np.int32)
-        gs = np.empty(w, dtype=np.float32)
-        ds = np.empty(w, dtype=np.float32)
+        buf = (acc[ch], np.empty(w, dtype=np.int32), np.empty(w, dtype=np.float32),
+               np.empty(w, dtype=np.float32))
         for i in range(ch * h // nchunks, (ch + 1) * h // nchunks):
-            row_mhist(rows[i], mask, i, use_mask, linear_in, P, q,
-                      log_g_max, m_lo, 1.0 / width, nbins - 1, acc[ch], ks, gs, ds)
+            row_mhist(rows[i], mask, i, use_mask, linear_in, k, buf)
     return acc
 
 
 @inline
-def span_power(row, mask, i, use_mask, linear_in, W, b, orow):
+def span_power(row, mask, i, use_mask, linear_in, k, orow):
     # U_n = exp(Σ_k W_nk·log V_k + b_n), clipped at 1 (counted where any channel exceeds it).
+    # k: (W, b).
+    W, b = k
     w = row.shape[0] // 3
     w00, w01, w02 = f32(W[0, 0]), f32(W[0, 1]), f32(W[0, 2])
     w10, w11, w12 = f32(W[1, 0]), f32(W[1, 1]), f32(W[1, 2])
@@ -385,23 +413,14 @@ def span_power(row, mask, i, use_mask, linear_in, W, b, orow):
     return bad
 
 
-@serial
-def row_power(row, mask, i, use_mask, linear_in, W, b, orow):
-    # Flags as constants in each loop: a branch on them per pixel keeps LLVM from
-    # vectorising (measured 2.7× slower).
-    if use_mask:
-        return span_power(row, mask, i, True, linear_in, W, b, orow)
-    if linear_in:
-        return span_power(row, mask, i, False, True, W, b, orow)
-    return span_power(row, mask, i, False, False, W, b, orow)
+row_power = row_function(span_power)
 
 
 @jit
 def power_synth(rows, mask, use_mask, linear_in, W, b, out):
     bad = np.zeros(rows.shape[0], dtype=np.int64)
     for i in nb.prange(rows.shape[0]):
-        bad[i] = row_power(rows[i], mask, i, use_mask, linear_in, W, b,
-                           out[i])
+        bad[i] = row_power(rows[i], mask, i, use_mask, linear_in, (W, b), out[i])
     return bad.sum()
 
 

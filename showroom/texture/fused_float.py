@@ -109,8 +109,9 @@ def _interreflection_synthesis(rows, mask, linear_in, acc, n, t_lin, notes, ridg
         nbins = m_bins(lo[1], hi[1])
         width = (hi[1] - lo[1]) / nbins if hi[1] > lo[1] else 1.0
         nchunks = max(1, min(rows.shape[0], threads()))
-        h = floats.mhist(rows, m, use, linear_in, P, q, float(hi[0]), float(lo[1]), width,
-                         nbins, nchunks).reshape(nchunks, nbins, 4, 2).sum(axis=(0, 2))
+        k = floats.MHist(P, q, float(hi[0]), float(lo[1]), float(width), int(nbins))
+        h = floats.mhist(rows, m, use, linear_in, k, nchunks).reshape(nchunks, nbins, 4,
+                                                                      2).sum(axis=(0, 2))
         centres = lo[1] + (np.arange(nbins) + 0.5) * width
         return P, q, body_from_m_histogram(centres, h[:, 0], h[:, 1] * width, n, t_lin,
                                            float(hi[0]))
