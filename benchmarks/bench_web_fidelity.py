@@ -260,7 +260,8 @@ AIM = """async ([o, w, h, env]) => {
   return {orbit: mv.getCameraOrbit().toString(), target: mv.getCameraTarget().toString(),
           fov: mv.getFieldOfView(),
           toneMapping: mv.toneMapping, exposure: mv.exposure,
-          env: mv.environmentImage || null};
+          env: mv.environmentImage || null,
+          shading: (window.showroomShading && window.showroomShading.viewer) || null};
 }"""
 
 LOAD_ID = """async (url) => {
@@ -550,6 +551,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-write", action="store_true", help="print only (no results file, no "
                     "package figures): for trying a change")
     ap.add_argument("--no-webgl", action="store_true", help="the preview only (no Chromium)")
+    ap.add_argument("--no-preview", action="store_true", help="the WebGL view only (no preview "
+                    "records; with --picture the preview is still rendered for the picture)")
     ap.add_argument("--out", default=None, help="folder for the pictures (default a temporary)")
     ap.add_argument("--picture", default=None, help="also write the side-by-side pictures "
                     "(WebGL | preview | physical; one row a product and light) to this PNG")
@@ -595,7 +598,11 @@ def main(argv=None) -> int:
                                        if key != "shoe" else path.parent.parent)
         try:
             for ill in ills:
-                phys = physical(staged, ill, (w, h), args.spp)
+                phys = physical(staged, ill, (w, h), args.spp,
+                                preview=not args.no_preview or bool(args.picture))
+                shown = phys["preview"]
+                if args.no_preview:  # rendered for the picture only
+                    phys["preview"] = None
                 if "preview_note" in phys:
                     notes.append(f"{key} {ill}: {phys['preview_note']}")
                 web = None
@@ -613,8 +620,8 @@ def main(argv=None) -> int:
                 records += _records(key, product, ill, phys, web, (w, h), args.spp)
                 row = folder / f"side_{key}_{ill}.png"
                 side_by_side(web["shot"] if web else None,
-                             None if phys["preview"] is None else adapted_linear(
-                                 phys["preview"], phys["white_xy"]),
+                             None if shown is None else adapted_linear(
+                                 shown, phys["white_xy"]),
                              adapted_linear(phys["xyz"], phys["white_xy"]), row)
                 if ill in ("D65", "A"):  # the picture: the two lights of the WebGL goal
                     rows.append(row)

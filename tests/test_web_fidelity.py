@@ -1,9 +1,10 @@
 """The page's WebGL 3-D view shows the fabric as the physical render does (headless Chromium
 against Mitsuba, the same camera, colourway and light; benchmarks/bench_web_fidelity.py's
-measurement at a small size): the shoe's knit under D65, and the sheen chair's velvet under A,
-where the page's model carries textures adapted to A (the session's one Chromium and showroom
-server, tests/conftest.py).  Skipped where Chromium, the viewer, Mitsuba's LLVM variant or the
-product of ../shared/data is missing."""
+measurement at a small size): the shoe's part-metallic knit under D65 (what the page's own BRDF,
+glTF Appendix B's, is for: tests/test_webgl_brdf.py checks it against the formula), and the
+sheen chair's velvet under A, where the page's model carries textures adapted to A (the
+session's one Chromium and showroom server, tests/conftest.py).  Skipped where Chromium, the
+viewer, Mitsuba's LLVM variant or the product of ../shared/data is missing."""
 
 from __future__ import annotations
 
@@ -15,10 +16,12 @@ import pytest
 from conftest import CHROMIUM, shared_file
 
 ROOT = Path(__file__).resolve().parents[1]
-# The bounds: the fabric's mean within 3 ΔE00 of the physical render's, the shoe's white sole
-# within 5 L* (benchmarks/results/web_fidelity.json has the full-size figures; this runs at
-# 96×72, 8 spp).
-FABRIC_DE00 = 3.0
+# The bounds: the fabric's mean within the goal, 2.0 ΔE00 of the physical render's, the shoe's
+# part-metallic knit within 1.0 (three.js's own BRDF, its multiple-scattering energy, put it
+# 2.2 away; the page shades with glTF Appendix B's, common.js), the shoe's white sole within
+# 5 L* (benchmarks/results/web_fidelity.json has the full-size figures; this runs at 96×72,
+# 8 spp).
+FABRIC_DE00 = {"shoe": 1.0, "chair": 2.0}
 SOLE_L = 5.0
 
 if not CHROMIUM.is_file():
@@ -60,7 +63,7 @@ def test_the_pages_fabric_matches_the_physical_render(bench, llvm, showroom_serv
                            bench.id_glb(path, staged.region, staged.sole, product["id_prefix"]),
                            {}, tmp_path, key, product, illuminant)
     rec = bench.compare(phys, srgb_decode(web["rgb"] / 255.0), web["masks"]["fabric"])
-    assert rec["region_mean_dE00"] <= FABRIC_DE00, rec
+    assert rec["region_mean_dE00"] <= FABRIC_DE00[key], rec
     if key == "shoe":
         sm, wm = phys["masks"]["sole"], web["masks"]["sole"]
         sole_p = bench.lab_of_xyz(phys["xyz"][sm].mean(axis=0), phys["white_xy"])

@@ -51,3 +51,137 @@ async function followJob(id, prefix, what, every, done) {
   }
   done(job);
 }
+
+// --- the 3-D view's BRDF: glTF 2.0 Appendix B, as the physical render's ----------------------
+// (docs/guide.md §Web showroom and catalogues.) <model-viewer> lights a product by its
+// environment only, so three.js (r183, lights_physical_pars_fragment) shades it all in
+// RE_IndirectSpecular_Physical, which adds Fdez-Agüera's (2019) multiple-scattering energy to
+// the specular lobes (what a rough metal's single-scattering microfacets lose) and weighs the
+// diffuse by 1 − (single + multiple scattering) of the dielectric. glTF 2.0 Appendix B's BRDF,
+// the physical render's (render/mitsuba/gltf.py), is single scattering:
+//   f = (1 − m)·[(1 − F_d)·C/π + F_d·D·V] + m·F_m·D·V,
+// so under an environment each lobe reflects its single-scattering albedo E_ss = F0·A + F90·B
+// (Karis 2013's split sum; three.js's table, read by showroomDFG) and the diffuse base is
+// weighted by 1 − F_d over the cosine-weighted hemisphere (Schlick's F_d of v·h with the
+// dielectric's F0: three.js's 1 − E_ss is about 2 % more on rough surfaces, whose microfacets
+// shadow part of the specular). On the shoe's part-metallic knit (metallic 0.53, roughness 0.69
+// on average) three.js's own made the page 10 % lighter and more chromatic than the physical
+// render. Otherwise three.js's function (clear coat and sheen as they are); iridescence keeps
+// three.js's own.
+const GLTF_APPENDIX_B_GLSL = `
+#ifndef USE_IRIDESCENCE
+// three.js's 16 × 16 split-sum table (A, B of roughness and n·v, height-correlated Smith GGX)
+// holds its values at texel centres, (i + ½)/16, and is clamped beyond them: roughness 1 read
+// as 0.97, a rough metal 12 % too bright. Extrapolated linearly beyond the outer roughness
+// centres and below the first n·v centre (grazing); head-on the table is flat in n·v.
+vec2 showroomDFG( const in float roughness, const in float dotNV ) {
+  vec2 x = vec2( roughness, dotNV ) * 16.0 - 0.5;
+  vec2 c = clamp( x, 0.0, 15.0 );
+  vec2 f = texture2D( dfgLUT, ( c + 0.5 ) / 16.0 ).rg;
+  float dr = x.x - c.x;
+  if ( dr != 0.0 ) {
+    vec2 inner = ( c + vec2( - sign( dr ), 0.0 ) + 0.5 ) / 16.0;
+    f += abs( dr ) * ( f - texture2D( dfgLUT, inner ).rg );
+  }
+  float dv = min( x.y, 0.0 );
+  if ( dv != 0.0 ) {
+    f -= dv * ( f - texture2D( dfgLUT, ( c + vec2( 0.0, 1.0 ) + 0.5 ) / 16.0 ).rg );
+  }
+  return f;
+}
+void RE_IndirectSpecular_glTF( const in vec3 radiance, const in vec3 irradiance,
+    const in vec3 clearcoatRadiance, const in vec3 geometryPosition, const in vec3 geometryNormal,
+    const in vec3 geometryViewDir, const in vec3 geometryClearcoatNormal,
+    const in PhysicalMaterial material, inout ReflectedLight reflectedLight ) {
+  #ifdef USE_CLEARCOAT
+    clearcoatSpecularIndirect += clearcoatRadiance * EnvironmentBRDF( geometryClearcoatNormal,
+        geometryViewDir, material.clearcoatF0, material.clearcoatF90, material.clearcoatRoughness );
+  #endif
+  #ifdef USE_SHEEN
+    sheenSpecularIndirect += irradiance * material.sheenColor * IBLSheenBRDF( geometryNormal,
+        geometryViewDir, material.sheenRoughness ) * RECIPROCAL_PI;
+  #endif
+  float dotNV = saturate( dot( geometryNormal, geometryViewDir ) );
+  vec2 fab = showroomDFG( material.roughness, dotNV );
+  vec3 singleDielectric = material.specularColor * fab.x + material.specularF90 * fab.y;
+  vec3 singleMetallic = material.diffuseColor * fab.x + material.specularF90 * fab.y;
+  vec3 indirectSpecular = radiance * mix( singleDielectric, singleMetallic, material.metalness );
+  // (1 − F_d) over the cosine-weighted hemisphere: 1 − F0 − (F90 − F0)·G5(μo), G5 the mean of
+  // (1 − v·h)⁵ (0.028 at grazing, 0 head-on; fitted within 0.001)
+  float g5 = 0.0282 * pow( 1.0 - dotNV, 2.5 );
+  vec3 diffuseWeight = 1.0 - material.specularColor -
+      ( material.specularF90 - material.specularColor ) * g5;
+  vec3 indirectDiffuse = material.diffuseContribution * diffuseWeight *
+      irradiance * RECIPROCAL_PI;
+  #ifdef USE_SHEEN
+    float sheenEnergyComp = 1.0 - max3( material.sheenColor ) *
+        IBLSheenBRDF( geometryNormal, geometryViewDir, material.sheenRoughness );
+    indirectSpecular *= sheenEnergyComp;
+    indirectDiffuse *= sheenEnergyComp;
+  #endif
+  reflectedLight.indirectSpecular += indirectSpecular;
+  reflectedLight.indirectDiffuse += indirectDiffuse;
+}
+#undef RE_IndirectSpecular
+#define RE_IndirectSpecular RE_IndirectSpecular_glTF
+#endif
+`;
+const GLTF_INCLUDE = "#include <lights_physical_pars_fragment>";
+
+function gltfBrdf(shader) {
+  shader.fragmentShader = shader.fragmentShader.replace(
+    GLTF_INCLUDE, `${GLTF_INCLUDE}\n${GLTF_APPENDIX_B_GLSL}`);
+}
+
+function gltfKey() {
+  return "showroom-gltf-appendix-b";
+}
+
+const gltfCompiled = new WeakSet();  // materials recompiled once the patch was in
+
+// Every standard (and physical) material of three.js shaded with GLTF_APPENDIX_B_GLSL: the
+// patch goes on three.js's Material prototype (the class that owns onBeforeCompile), so a
+// variant's material or a new model's, compiled later, has it too; the materials on show in
+// `mv` are recompiled. Returns {materials, shaded}: the standard materials on show in `mv` and
+// those that carry the patch; null where <model-viewer>'s three.js scene is not found (its
+// internal `scene` symbol, <model-viewer> 4.4 of package-lock.json).
+function shadeAsGltf(mv) {
+  const sym = Object.getOwnPropertySymbols(mv).find((s) => s.description === "scene");
+  const scene = sym && mv[sym];
+  if (!scene || typeof scene.traverse !== "function") return null;
+  let materials = 0;
+  let shaded = 0;
+  scene.traverse((o) => {
+    const list = Array.isArray(o.material) ? o.material : (o.material ? [o.material] : []);
+    for (const m of list) {
+      if (!m.isMeshStandardMaterial) continue;
+      materials += 1;
+      let owner = Object.getPrototypeOf(m);
+      while (owner && !Object.prototype.hasOwnProperty.call(owner, "onBeforeCompile")) {
+        owner = Object.getPrototypeOf(owner);
+      }
+      if (owner && owner.onBeforeCompile !== gltfBrdf) {
+        owner.onBeforeCompile = gltfBrdf;
+        owner.customProgramCacheKey = gltfKey;
+      }
+      if (m.onBeforeCompile !== gltfBrdf) continue;  // a material with its own: left as it is
+      shaded += 1;
+      if (!gltfCompiled.has(m)) {
+        gltfCompiled.add(m);
+        m.needsUpdate = true;
+      }
+    }
+  });
+  if (typeof scene.queueRender === "function") scene.queueRender();
+  return {materials, shaded};
+}
+
+// Each 3-D view of the page shaded so after its model loads and after each variant switch;
+// window.showroomShading: each view's id → shadeAsGltf's last answer (for the page's tests and
+// benchmarks/bench_web_fidelity.py).
+window.showroomShading = {};
+for (const mv of document.querySelectorAll("model-viewer")) {
+  const shade = () => { window.showroomShading[mv.id] = shadeAsGltf(mv); };
+  mv.addEventListener("load", shade);
+  mv.addEventListener("variant-applied", shade);
+}
