@@ -24,8 +24,8 @@ What each module owns:
 Each kernel takes its mask as ``(mask, use_mask)`` (:func:`.layout.mask_args`) and runs one loop
 for both cases: where a per-pixel test of the mask would keep LLVM from vectorising, the flag is a
 constant of an inlined row function, so the masked and the unmasked loop compile apart from one
-source (the 8-bit synthesis of :mod:`.interreflection` keeps two copies: merged, it measured 3–5 %
-slower unmasked).  What the methods compute (targets, region
+source (the 8-bit synthesis of :mod:`.interreflection` keeps a masked and an unmasked loop around one
+inlined pixel body: one loop with the flag a constant measured 3–5 % slower unmasked).  What the methods compute (targets, region
 statistics, the body colour) lives in :mod:`showroom.texture` and :mod:`showroom.synthesis`,
 which call these.  Importing a module here imports numba (~0.3 s): import them where pixels are
 recoloured, not at the package's top.

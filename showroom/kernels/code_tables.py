@@ -10,11 +10,13 @@ threshold, and one comparison with that threshold.
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
 from ..colour.encoding import srgb_decode
 from ..shading import LOG_FLOOR, Y_LINEAR_SRGB
+from .jit import inline
 
 
 @lru_cache(maxsize=2)
@@ -48,6 +50,25 @@ def encode_tables(top: int):
     for a in (lut, thr):
         a.flags.writeable = False
     return lut, thr, lo, scale
+
+
+class ShiftedCodes(NamedTuple):
+    """:func:`encode_tables` relative to its ``lo``, as a kernel reads it: the code of ``u = log U
+    − lo`` is ``lut[⌊u·scale⌋]`` or one more where ``u`` reaches ``thr[k + 1]`` (``thr`` shifted
+    by ``−lo`` too, in the kernel's float type); see :func:`table_code`."""
+    lut: np.ndarray
+    thr: np.ndarray
+    scale: float
+
+
+@inline
+def table_code(u, cell, codes):
+    # The code of u = log U − lo (ShiftedCodes) in its cell ⌊u·scale⌋ (clamped to the table,
+    # converted by the caller: int32 for float32 u, where a conversion to intp or to the stored
+    # width keeps LLVM from vectorising; intp for float64, 5 % faster than int32 there): the
+    # cell's code, or one more where u reaches the next threshold.
+    k = np.int32(codes.lut[cell])
+    return k + np.int32(u >= codes.thr[k + 1])
 
 
 @lru_cache(maxsize=2)

@@ -27,7 +27,7 @@ from contextlib import contextmanager
 import numba as nb
 import numpy as np
 
-from .code_tables import decode_tables, encode_tables
+from .code_tables import ShiftedCodes, decode_tables, encode_tables, table_code
 from .jit import inline, jit, serial, serial_copy, threads
 from .layout import as_rows, mask_args
 
@@ -138,13 +138,13 @@ def _colour_mhist(keys, cnt, gt, pt, nbins, nchunks):
     return acc
 
 
-def _colour_synth(keys, cnt, lv, W, b, lut, scale, thr, table, nchunks):
+def _colour_synth(keys, cnt, lv, W, b, codes, table, nchunks):
     # kernels.interreflection.synth's codes for each distinct colour, packed r | g<<8 | b<<16
     # into table[key]; returns the region's clipped pixel count (each colour weighted by its
-    # count).
+    # count); codes: the ShiftedCodes of float64 log U.
     k_all = keys.shape[0]
-    fs = scale
-    last = np.float64(lut.shape[0] - 1)
+    fs = codes.scale
+    last = np.float64(codes.lut.shape[0] - 1)
     one = b[3]
     bad = np.zeros(nchunks, dtype=np.int64)
     for ch in nb.prange(nchunks):
@@ -159,12 +159,9 @@ def _colour_synth(keys, cnt, lv, W, b, lut, scale, thr, table, nchunks):
             u2 = W[2, 0] * l0 + W[2, 1] * l1 + W[2, 2] * l2 + b[2]
             if max(u0, max(u1, u2)) > one:
                 rc += cnt[t]
-            k0 = np.intp(lut[np.intp(min(max(u0 * fs, 0.0), last))])
-            k1 = np.intp(lut[np.intp(min(max(u1 * fs, 0.0), last))])
-            k2 = np.intp(lut[np.intp(min(max(u2 * fs, 0.0), last))])
-            k0 += 1 if u0 >= thr[k0 + 1] else 0
-            k1 += 1 if u1 >= thr[k1 + 1] else 0
-            k2 += 1 if u2 >= thr[k2 + 1] else 0
+            k0 = np.intp(table_code(u0, np.intp(min(max(u0 * fs, 0.0), last)), codes))
+            k1 = np.intp(table_code(u1, np.intp(min(max(u1 * fs, 0.0), last)), codes))
+            k2 = np.intp(table_code(u2, np.intp(min(max(u2 * fs, 0.0), last)), codes))
             table[key] = np.uint32(k0 | (k1 << 8) | (k2 << 16))
         bad[ch] = rc
     return bad.sum()
@@ -372,5 +369,5 @@ def synthesise_colour_codes(keys, cnt, W, b, table) -> int:
     shifted = np.append(np.asarray(b, np.float64) - lo, -lo)  # u = log U − lo
     nchunks = _colour_chunks(keys)
     kernel = colour_synth if nchunks > 1 else colour_synth_serial
-    return int(kernel(keys, cnt, lv, np.asarray(W, np.float64), shifted, lut, scale, thr - lo,
-                      table, nchunks))
+    return int(kernel(keys, cnt, lv, np.asarray(W, np.float64), shifted,
+                      ShiftedCodes(lut, thr - lo, scale), table, nchunks))

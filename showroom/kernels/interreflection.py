@@ -14,9 +14,11 @@ import numba as nb
 import numpy as np
 
 from . import deep
-from .code_tables import decode_tables, encode_tables
-from .jit import jit, threads
+from .code_tables import ShiftedCodes, decode_tables, encode_tables, table_code
+from .jit import inline, jit, threads
 from .layout import as_rows, keep_outside, mask_args
+
+f32 = np.float32
 
 
 @jit
@@ -93,26 +95,37 @@ def mhist(rows, mask, use_mask, gt, pt, nbins, nchunks):
     return acc
 
 
+@inline
+def synth_pixel(row, orow, j, lv, k, codes):
+    # Pixel j's codes into orow (u_n = Σ_k W_nk·lv_k + b_n, k the coefficients of synth in
+    # float32); True where U > 1 in a channel.
+    w00, w01, w02, w10, w11, w12, w20, w21, w22, b0, b1, b2, fs, last, zero, one = k
+    l0 = lv[np.intp(row[3 * j])]
+    l1 = lv[np.intp(row[3 * j + 1])]
+    l2 = lv[np.intp(row[3 * j + 2])]
+    u0 = w00 * l0 + w01 * l1 + w02 * l2 + b0
+    u1 = w10 * l0 + w11 * l1 + w12 * l2 + b1
+    u2 = w20 * l0 + w21 * l1 + w22 * l2 + b2
+    orow[3 * j] = np.uint8(table_code(u0, np.int32(min(max(u0 * fs, zero), last)), codes))
+    orow[3 * j + 1] = np.uint8(table_code(u1, np.int32(min(max(u1 * fs, zero), last)), codes))
+    orow[3 * j + 2] = np.uint8(table_code(u2, np.int32(min(max(u2 * fs, zero), last)), codes))
+    return max(u0, max(u1, u2)) > one
+
+
 @jit
-def synth(rows, mask, use_mask, lv, W, b, lut, scale, thr, out, cast, ft):
-    # u_n = log U_n − lo = Σ_k W_nk·lv_k + b_n (b already shifted by −lo); the code is
-    # lut[⌊u·scale⌋] or one more where u reaches the next threshold (thr shifted by −lo too).
-    # The masked and unmasked loops are written apart and codes go through int32: a select on
-    # the mask per pixel, or a direct conversion to the stored width, keeps LLVM from
-    # vectorising the loop.  Unlike the affine kernel of .luma, this one keeps two copies of
-    # the loop: one inlined row function called with use_mask a constant (as there) measured
-    # 3–5 % slower unmasked (6.35–6.76 against 6.71–7.08 ms on 1.5 Mpix, one thread, the same
-    # process), equal masked.
+def synth(rows, mask, use_mask, lv, W, b, codes, out):
+    # 8-bit codes: u_n = log U_n − lo = Σ_k W_nk·lv_k + b_n (b already shifted by −lo; b[3] is u
+    # at U = 1, above which encode(U) > 1, clipped: mapping.recolour's count); codes: the
+    # ShiftedCodes of float32 log U.  The masked and the unmasked loop are written apart around
+    # one inlined pixel body: a select on the mask per pixel keeps LLVM from vectorising, and
+    # one inlined row function called with use_mask a constant (as the affine kernel of .luma)
+    # measured 3–5 % slower unmasked (6.35–6.76 against 6.71–7.08 ms on 1.5 Mpix, one thread,
+    # the same process), equal masked.
     h = rows.shape[0]
     w = rows.shape[1] // 3
-    w00, w01, w02 = ft(W[0, 0]), ft(W[0, 1]), ft(W[0, 2])
-    w10, w11, w12 = ft(W[1, 0]), ft(W[1, 1]), ft(W[1, 2])
-    w20, w21, w22 = ft(W[2, 0]), ft(W[2, 1]), ft(W[2, 2])
-    b0, b1, b2 = ft(b[0]), ft(b[1]), ft(b[2])
-    fs = ft(scale)
-    last = ft(lut.shape[0] - 1)
-    zero = ft(0.0)
-    one = ft(b[3])  # u of U = 1: above it encode(U) > 1, clipped (mapping.recolour's count)
+    k = (f32(W[0, 0]), f32(W[0, 1]), f32(W[0, 2]), f32(W[1, 0]), f32(W[1, 1]), f32(W[1, 2]),
+         f32(W[2, 0]), f32(W[2, 1]), f32(W[2, 2]), f32(b[0]), f32(b[1]), f32(b[2]),
+         f32(codes.scale), f32(codes.lut.shape[0] - 1), f32(0.0), f32(b[3]))
     clipped = 0
     for i in nb.prange(h):
         row = rows[i]
@@ -121,43 +134,11 @@ def synth(rows, mask, use_mask, lv, W, b, lut, scale, thr, out, cast, ft):
         if use_mask:
             mrow = mask[i]
             for j in range(w):
-                l0 = lv[np.intp(row[3 * j])]
-                l1 = lv[np.intp(row[3 * j + 1])]
-                l2 = lv[np.intp(row[3 * j + 2])]
-                u0 = w00 * l0 + w01 * l1 + w02 * l2 + b0
-                u1 = w10 * l0 + w11 * l1 + w12 * l2 + b1
-                u2 = w20 * l0 + w21 * l1 + w22 * l2 + b2
-                bad = max(u0, max(u1, u2)) > one
-                k0 = np.int32(lut[np.int32(min(max(u0 * fs, zero), last))])
-                k1 = np.int32(lut[np.int32(min(max(u1 * fs, zero), last))])
-                k2 = np.int32(lut[np.int32(min(max(u2 * fs, zero), last))])
-                k0 += np.int32(u0 >= thr[k0 + 1])
-                k1 += np.int32(u1 >= thr[k1 + 1])
-                k2 += np.int32(u2 >= thr[k2 + 1])
-                rc += bad & mrow[j]
-                orow[3 * j] = cast(k0)
-                orow[3 * j + 1] = cast(k1)
-                orow[3 * j + 2] = cast(k2)
+                rc += synth_pixel(row, orow, j, lv, k, codes) & mrow[j]
             keep_outside(row, orow, mrow)
         else:
             for j in range(w):
-                l0 = lv[np.intp(row[3 * j])]
-                l1 = lv[np.intp(row[3 * j + 1])]
-                l2 = lv[np.intp(row[3 * j + 2])]
-                u0 = w00 * l0 + w01 * l1 + w02 * l2 + b0
-                u1 = w10 * l0 + w11 * l1 + w12 * l2 + b1
-                u2 = w20 * l0 + w21 * l1 + w22 * l2 + b2
-                bad = max(u0, max(u1, u2)) > one
-                k0 = np.int32(lut[np.int32(min(max(u0 * fs, zero), last))])
-                k1 = np.int32(lut[np.int32(min(max(u1 * fs, zero), last))])
-                k2 = np.int32(lut[np.int32(min(max(u2 * fs, zero), last))])
-                k0 += np.int32(u0 >= thr[k0 + 1])
-                k1 += np.int32(u1 >= thr[k1 + 1])
-                k2 += np.int32(u2 >= thr[k2 + 1])
-                rc += bad
-                orow[3 * j] = cast(k0)
-                orow[3 * j + 1] = cast(k1)
-                orow[3 * j + 2] = cast(k2)
+                rc += synth_pixel(row, orow, j, lv, k, codes)
         clipped += rc
     return clipped
 
@@ -233,6 +214,7 @@ def synthesise_codes(src, W, b, mask=None):
     # Everything relative to lo, the bottom of the table: u = log U − lo ≥ 0 in the table's range;
     # the last entry of b is u at U = 1, above which a pixel is clipped.
     shifted = np.append(np.asarray(b, np.float64) - lo, -lo)
-    clipped = synth(r, m, use, lv.astype(np.float32), np.asarray(W, np.float64), shifted, lut,
-                    scale, (thr - lo).astype(np.float32), out, np.uint8, np.float32)
+    codes = ShiftedCodes(lut, (thr - lo).astype(np.float32), scale)
+    clipped = synth(r, m, use, lv.astype(np.float32), np.asarray(W, np.float64), shifted, codes,
+                    out)
     return out.reshape(src.shape), int(clipped)

@@ -17,23 +17,28 @@ import numpy as np
 
 from ..shading import Y_LINEAR_SRGB
 from . import deep
-from .code_tables import decode_tables, encode_tables, luminance_table
+from .code_tables import (
+    ShiftedCodes,
+    decode_tables,
+    encode_tables,
+    luminance_table,
+    table_code,
+)
 from .jit import jit
 from .layout import as_rows, keep_pixel, mask_args
 
 
 @jit
-def linear_synth(rows, mask, use_mask, ylut, b, lut, scale, thr, out, cast):
-    # u_c = log U_c − lo = log Y + b_c, b_c = log S_c − log mean(Y) − lo; the code is
-    # lut[⌊u·scale⌋] or one more where u reaches the next threshold (thr shifted by −lo).
-    # b[3] = −lo is u at U = 1, above which a pixel is clipped.
+def linear_synth(rows, mask, use_mask, ylut, b, codes, out):
+    # 8-bit codes: u_c = log U_c − lo = log Y + b_c, b_c = log S_c − log mean(Y) − lo, by the
+    # ShiftedCodes of float64 log U.  b[3] = −lo is u at U = 1, above which a pixel is clipped.
     h = rows.shape[0]
     w = rows.shape[1] // 3
     ncodes = ylut.shape[0] // 3
     b0, b1, b2 = b[0], b[1], b[2]
     one = b[3]
-    fs = scale
-    last = np.float64(lut.shape[0] - 1)
+    fs = codes.scale
+    last = np.float64(codes.lut.shape[0] - 1)
     tiny = 1e-300  # Y = 0 (a black pixel): log Y finite, every code 0
     clipped = 0
     for i in nb.prange(h):
@@ -51,15 +56,9 @@ def linear_synth(rows, mask, use_mask, ylut, b, lut, scale, thr, out, cast):
             u1 = ly + b1
             u2 = ly + b2
             rc += 1 if max(u0, max(u1, u2)) > one else 0
-            k0 = np.int32(lut[np.intp(min(max(u0 * fs, 0.0), last))])
-            k1 = np.int32(lut[np.intp(min(max(u1 * fs, 0.0), last))])
-            k2 = np.int32(lut[np.intp(min(max(u2 * fs, 0.0), last))])
-            k0 += np.int32(u0 >= thr[k0 + 1])
-            k1 += np.int32(u1 >= thr[k1 + 1])
-            k2 += np.int32(u2 >= thr[k2 + 1])
-            orow[3 * j] = cast(k0)
-            orow[3 * j + 1] = cast(k1)
-            orow[3 * j + 2] = cast(k2)
+            orow[3 * j] = np.uint8(table_code(u0, np.intp(min(max(u0 * fs, 0.0), last)), codes))
+            orow[3 * j + 1] = np.uint8(table_code(u1, np.intp(min(max(u1 * fs, 0.0), last)), codes))
+            orow[3 * j + 2] = np.uint8(table_code(u2, np.intp(min(max(u2 * fs, 0.0), last)), codes))
         clipped += rc
     return clipped
 
@@ -81,5 +80,6 @@ def synthesise_linear(src: np.ndarray, log_gain, mask: np.ndarray | None = None)
     b = np.append(log_gain - lo, -lo)
     # thr's ±∞ ends as large finite numbers (fastmath assumes no infinities).
     thr_u = np.clip(thr - lo, -1e300, 1e300)
-    clipped = linear_synth(r, m, use, luminance_table(top), b, lut, scale, thr_u, out, np.uint8)
+    clipped = linear_synth(r, m, use, luminance_table(top), b, ShiftedCodes(lut, thr_u, scale),
+                           out)
     return out.reshape(src.shape), int(clipped)
