@@ -176,9 +176,10 @@ def test_render_illuminant_list_equals_one_render_per_command(llvm, tmp_path, ca
 
 def test_a_colourway_upsamples_only_its_changed_texels(llvm):
     """A new colourway of a bitmap changes its region's texels only: the session upsamples those
-    alone (a one-row bitmap of them) into a copy of the loaded data, and the data equals what
-    Mitsuba makes of the whole new bitmap (its upsampling is texel by texel), bit for bit; a
-    bitmap that changes nearly everywhere is upsampled whole."""
+    alone (a small bitmap of their distinct colours) into a copy of the loaded data, and the
+    data equals what Mitsuba makes of the whole new bitmap (its upsampling is texel by texel),
+    bit for bit, for distinct and for repeated colours; a bitmap that changes nearly everywhere
+    is upsampled whole."""
     import mitsuba as mi
 
     from showroom.render.mitsuba.render import load_dict_fresh
@@ -200,7 +201,16 @@ def test_a_colourway_upsamples_only_its_changed_texels(llvm):
     whole = _textured_quad(new, "D65")["quad"]["bsdf"]["reflectance"]
     want = np.array(mi.traverse(load_dict_fresh(whole, mi))["data"])
     assert got.shape == want.shape and np.array_equal(got, want)
+    # a region of a few colours (as 8-bit codes give): each colour upsampled once, the same data
+    palette = rng.random((5, 3))
+    quantised = base.copy()
+    quantised[region] = palette[rng.integers(0, 5, int(region.sum()))]
+    prep = session.prepare(_textured_quad(quantised, "D65"), llvm)
+    got = np.array(mi.traverse(prep.scene)["quad.bsdf.reflectance.data"])
+    whole = _textured_quad(quantised, "D65")["quad"]["bsdf"]["reflectance"]
+    assert np.array_equal(got, np.array(mi.traverse(load_dict_fresh(whole, mi))["data"]))
     # changed everywhere: the whole bitmap upsampled
+    before = session.stats["texels_upsampled"]
     session.prepare(_textured_quad(1.0 - base, "D65"), llvm)
-    assert session.stats["texels_upsampled"] == int(region.sum())
+    assert session.stats["texels_upsampled"] == before
     session.close()

@@ -85,3 +85,24 @@ def test_region_png_is_write_mask_s_bytes(tmp_path, monkeypatch):
     assert region_png(region) == want
     assert region_png(region) == want  # from the cache the second time
     assert list((tmp_path / "cache").rglob("*.pickle"))
+
+
+def test_a_kept_map_figure_draws_the_bytes_of_a_new_one(tmp_path, monkeypatch):
+    """The ΔE maps of a run are drawn on a kept figure with new pixels: each PNG is the bytes a
+    figure made for it alone writes."""
+    from collections import OrderedDict
+
+    from showroom.validate import compare
+
+    rng = np.random.default_rng(2)
+    mask = rng.random((48, 64)) < 0.7
+    maps = [rng.random((48, 64)) * 6.0, rng.random((48, 64)) * 2.0, rng.random((48, 64)) * 7.0]
+    alone = []
+    for i, m in enumerate(maps):
+        monkeypatch.setattr(compare, "_FIGURES", OrderedDict())  # a new figure for each
+        alone.append(compare.write_delta_e_map(tmp_path / f"alone{i}.png", m, mask,
+                                               vmax=5.0).read_bytes())
+    monkeypatch.setattr(compare, "_FIGURES", OrderedDict())
+    for i, m in enumerate(maps + maps):
+        got = compare.write_delta_e_map(tmp_path / f"kept{i}.png", m, mask, vmax=5.0)
+        assert got.read_bytes() == alone[i % 3]

@@ -92,7 +92,7 @@ def region_mean_linear(image, region: np.ndarray) -> np.ndarray:
     ``region``: for sRGB integer codes, the region's texels decoded by table (the numbers of
     ``image.linear_rgb()[region]``, without decoding the whole texture in floating point)."""
     if image.encoding == "srgb" and image.rgb.dtype in (np.uint8, np.uint16):
-        return _linear_table(image.rgb.dtype.name)[image.rgb[region]].mean(axis=0)
+        return _linear_table(image.rgb.dtype.name).take(image.rgb[region]).mean(axis=0)
     return np.asarray(image.linear_rgb())[region].mean(axis=0)
 
 

@@ -8,6 +8,8 @@ for the asymmetric formulas (ΔE94, CMC).
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
@@ -248,10 +250,16 @@ def _write_exr(values: np.ndarray, mask, path: Path) -> None:
     write_planes(path, data, names, "float", {"showroom:content": "per-pixel colour difference"})
 
 
+# Figures of ΔE maps kept for the next map of the same layout (size, range, colour bar ends,
+# title): a product run draws a dozen alike, and a kept figure is drawn again with the new
+# pixels, its layout (matplotlib's constrained layout: half a map's time) computed once.
+_FIGURES: OrderedDict = OrderedDict()
+_FIGURES_KEPT = 4
+_FIGURES_LOCK = threading.Lock()
+
+
 def _write_png(tmp: Path, values: np.ndarray, mask, vmax, title) -> None:
     import matplotlib
-    from matplotlib.backends.backend_agg import FigureCanvasAgg  # no pyplot: no global state
-    from matplotlib.figure import Figure
 
     inside = values if mask is None else values[mask]
     finite = inside[np.isfinite(inside)]
@@ -260,8 +268,30 @@ def _write_png(tmp: Path, values: np.ndarray, mask, vmax, title) -> None:
     vmax = float(vmax) if np.isfinite(vmax) and vmax > 0 else 1.0
     shown = np.ma.masked_array(values, mask=False if mask is None else ~mask)  # None: all shown
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.5")
+    extend = "max" if finite.size and finite.max() > vmax else "neither"
+    key = (values.shape, vmax, title, extend)
+    with _FIGURES_LOCK:  # taken out while drawn: one thread at a time draws a figure
+        kept = _FIGURES.pop(key, None)
+    if kept is None:
+        fig, im = _map_figure(shown, cmap, vmax, title, extend)
+        fig.savefig(str(tmp), format="png")
+        fig.set_layout_engine("none")  # the constrained layout's positions kept as they are
+    else:
+        fig, im = kept
+        im.set_data(shown)
+        fig.savefig(str(tmp), format="png")
+    with _FIGURES_LOCK:
+        _FIGURES[key] = (fig, im)
+        while len(_FIGURES) > _FIGURES_KEPT:
+            _FIGURES.popitem(last=False)
 
-    h, w = values.shape
+
+def _map_figure(shown, cmap, vmax: float, title, extend: str):
+    """A ΔE map's figure (the image and its colour bar, constrained layout) and its image."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # no pyplot: no global state
+    from matplotlib.figure import Figure
+
+    h, w = shown.shape
     # The image area gets about one screen pixel per image pixel, within 400–1600 pixels.
     dpi = 100
     long_side = min(max(h, w), 1600)
@@ -275,7 +305,6 @@ def _write_png(tmp: Path, values: np.ndarray, mask, vmax, title) -> None:
     im = ax.imshow(shown, cmap=cmap, vmin=0.0, vmax=vmax, interpolation="antialiased")
     ax.set_axis_off()
     ax.set_title(title or "ΔE00 (CIEDE2000)", fontsize=10)
-    extend = "max" if finite.size and finite.max() > vmax else "neither"
     cb = fig.colorbar(im, ax=ax, fraction=0.05, pad=0.02, extend=extend)
     cb.set_label("ΔE")
-    fig.savefig(str(tmp), format="png")
+    return fig, im

@@ -208,11 +208,11 @@ def decoded_codes(codes: np.ndarray, encoding: str) -> np.ndarray:
     is ``"srgb"``, the others as float."""
     as_float, decoded = _code_tables(np.asarray(codes).dtype.name)
     if encoding != "srgb":
-        return as_float[codes]
-    colour = decoded[codes[..., :3]]
+        return as_float.take(codes)
+    colour = decoded.take(codes[..., :3])
     if codes.shape[-1] <= 3:
         return colour
-    return np.concatenate([colour, as_float[codes[..., 3:]]], axis=-1)
+    return np.concatenate([colour, as_float.take(codes[..., 3:])], axis=-1)
 
 
 def _read_pixels(path: str, mtime_ns: int, size: int, encoding: str) -> np.ndarray:

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ...kernels.distinct import distinct_rows
 from .render import load_dict_fresh
 from .scene import load_mitsuba_scene
 
@@ -339,7 +340,15 @@ def _changed_texels(loaded: dict | None, new: dict) -> np.ndarray | None:
     if set(rest) != {k for k in loaded if k not in ("bitmap", "to_uv")} or any(
             isinstance(new[k], (dict, list, np.ndarray)) or new[k] != loaded[k] for k in rest):
         return None
-    changed = np.any(a != b, axis=-1)
+    # texels whose bits differ in any channel (a superset of those whose values differ, -0 and
+    # +0 apart; an unchanged texel's bits, and so its coefficients, are the same)
+    if a.dtype.itemsize == 4:
+        ne = np.ascontiguousarray(a).view(np.uint32) != np.ascontiguousarray(b).view(np.uint32)
+        changed = ne[..., 0].copy()
+        for c in range(1, ne.shape[-1]):
+            changed |= ne[..., c]
+    else:
+        changed = np.any(a != b, axis=-1)
     return changed if changed.sum() <= _PATCH_SHARE * changed.size else None
 
 
@@ -347,24 +356,35 @@ def _patched(data, plain: dict, changed: np.ndarray, mi):
     """``data`` (the loaded bitmap's tensor, ``(H, W, C)``) with the texels ``changed``
     upsampled from ``plain``'s pixels: Mitsuba's spectral upsampling of a bitmap (Jakob &
     Hanika 2019 coefficients, src/textures/bitmap.cpp) is texel by texel, so a bitmap of the
-    changed texels alone gives the same coefficients for them.  That bitmap is two rows (Mitsuba
-    doubles a side of one texel), padded with copies of the last texel."""
-    out = np.array(data, dtype=np.float32)
-    if out.shape[:2] != changed.shape:  # not the layout expected: upsampled whole
+    changed texels' distinct colours alone (:func:`~showroom.kernels.distinct.distinct_rows`: a
+    recoloured region of 8-bit codes has a few thousand among a million texels) gives the same
+    coefficients for them.  That bitmap is two rows (Mitsuba doubles a side of one texel),
+    padded with copies of the last colour; the coefficients are spread back to the texels and
+    scattered into a copy of ``data`` (Dr.Jit copies a scatter's target that is shared)."""
+    import drjit as dr
+
+    if tuple(data.shape[:2]) != changed.shape:  # not the layout expected: upsampled whole
         return None
-    texels = np.asarray(plain["bitmap"], np.float32)[changed]
-    n = len(texels)
-    if n:
-        half = max(2, -(-n // 2))
-        rows = np.empty((2 * half, texels.shape[-1]), np.float32)
-        rows[:n], rows[n:] = texels, texels[-1]
-        part = mi.traverse(load_dict_fresh({**plain, "bitmap": rows.reshape(2, half, -1)},
-                                           mi))["data"]
-        part = np.asarray(part, dtype=np.float32)
-        if part.shape[:2] != (2, half):
-            return None
-        out[changed] = part.reshape(2 * half, -1)[:n]
-    return type(data)(out)
+    texels = np.ascontiguousarray(np.asarray(plain["bitmap"], np.float32)[changed])
+    c = int(data.shape[2]) if len(data.shape) == 3 else 0
+    if not len(texels):
+        return data
+    colours, inverse = distinct_rows(texels)  # each colour upsampled once
+    n = len(colours)
+    half = max(2, -(-n // 2))
+    rows = np.empty((2 * half, texels.shape[-1]), np.float32)
+    rows[:n], rows[n:] = colours, colours[-1]
+    part = mi.traverse(load_dict_fresh({**plain, "bitmap": rows.reshape(2, half, -1)},
+                                       mi))["data"]
+    if tuple(part.shape) != (2, half, c):
+        return None
+    texel = mi.UInt32(np.flatnonzero(changed).astype(np.uint32))
+    colour = mi.UInt32(inverse.astype(np.uint32))
+    target = type(data.array)(data.array)
+    for k in range(c):  # each texel's coefficients from its colour's, channel by channel
+        dr.scatter(target, dr.gather(type(part.array), part.array, colour * c + k),
+                   texel * c + k)
+    return type(data)(target, tuple(data.shape))
 
 
 def _at(root: dict | None, path: tuple):
