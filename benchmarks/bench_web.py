@@ -10,10 +10,14 @@ a. **A new colour on the 3-D view** (``GET /api/products/{id}/model.glb?colour=â
    * ``listening_s``: ``GET /api/health`` first answers;
    * ``details_s``: the product's listing and details (``GET /api/products``, ``GET
      /api/products/{id}``: what the page asks before the 3-D view);
-   * ``first_colour_cold_s``: the first new colour asked the moment the server answers, from
-     that request to the GLB received (the visitor who arrives first; the server's warm-up,
-     :mod:`showroom.app.server.warmup`, may still be under way), and ``first_colour_from_start_s``
-     the same from the process start;
+   * ``first_colour_cold_s``: the first new colour asked the moment the server answers, as the
+     page asks for it on the GLB it has (``first_colour_cold_path``: where the server names the
+     material the page copies to make the pick, ``X-Showroom-Material``, the progressive swap's
+     preview, ``texture.png?preview=true``, and ``first_colour_cold_full_s`` to the full
+     texture after it; else the pick's whole GLB, ``model.glb``), from that request to the
+     answer received (the visitor who arrives first; the server's warm-up,
+     :mod:`showroom.app.server.warmup`, may still be under way), and
+     ``first_colour_from_start_s`` the same from the process start;
    * ``ready_s``: the health endpoint's ``warmup`` says ``ready``;
    * ``first_colour_ready_s``: the first new colour after that;
    * ``colour_warm_glb_s``: the median of :data:`WARM_COLOURS` further new colours as whole
@@ -35,9 +39,12 @@ a. **A new colour on the 3-D view** (``GET /api/products/{id}/model.glb?colour=â
    GLB's bytes back from a file) and ``texture_copy_s`` (a numpy copy of the product's base-colour
    texture, decoded): ``warm_over_health`` and ``warm_over_texture_copy`` are the ratios.
    With ``--page``, the same as the page in headless Chromium (Playwright, the viewer on
-   the software rasteriser) on the cache-kept server after its warm-up: ``page_colour_glb_s``
-   a new colour from the shoe's own Beach colourway (a whole GLB, from the colour typed to the
-   model drawn), ``page_colour_warm_s`` the median of :data:`PAGE_COLOURS` further colours
+   the software rasteriser) on the cache-kept server after its warm-up: ``page_colour_first_s``
+   a new colour from the shoe's own Beach colourway (the pick made in the page and its texture
+   swapped in, from the colour typed to the preview drawn; ``page_colour_first_full_s`` to the
+   full texture's), ``page_colour_glb_s`` that colour as the pick's whole GLB (the page's
+   ``loadViewer()``, to the model drawn), ``page_colour_warm_s`` the median of
+   :data:`PAGE_COLOURS` further colours
    (the preview swapped, to its repaint), ``page_texture_fetch_s`` of that the preview's
    request, ``page_colour_full_s`` to the full texture's repaint.
 c. **The swap's stages** (in this process, after the server runs): ``stage_setup_s`` the
@@ -194,6 +201,30 @@ def _texture(client, url: str, pid: str, part: str, colour: str
     return shown, time.perf_counter() - t, r.content, preview
 
 
+def _first(client, url: str, pid: str, part: str, colour: str) -> tuple[float, float, str]:
+    """The first new colour as the page asks for it on the GLB without a pick (docs/web.md
+    Â§Speed): the progressive swap's preview, then the texture, where the server names the
+    material the page copies to make the pick (``X-Showroom-Material``); else the pick's whole
+    GLB.  ``(to the first picture, to the full colour, the path)``."""
+    t = time.perf_counter()
+    query = {"colour": colour, "part": part}
+    first = client.get(f"{url}/api/products/{pid}/texture.png",
+                       params={**query, "preview": "true"}, timeout=600.0)
+    shown = time.perf_counter() - t
+    if first.status_code == 200 and "X-Showroom-Material" in first.headers:
+        if first.headers.get("X-Showroom-Preview") == "1":
+            r = client.get(f"{url}/api/products/{pid}/texture.png", params=query,
+                           timeout=600.0)
+            if r.status_code != 200:
+                raise SystemExit(f"texture.png {colour}: {r.status_code} {r.text[:300]}")
+        return shown, time.perf_counter() - t, "texture.png?preview=true"
+    if first.status_code not in (200, 422):
+        raise SystemExit(f"texture.png {colour}: {first.status_code} {first.text[:300]}")
+    t = time.perf_counter()
+    took, _ = _colour(client, url, pid, part, colour)
+    return took, took, "model.glb"
+
+
 def _product(client, url: str) -> tuple[str, str]:
     items = [p for p in client.get(url + "/api/products", timeout=600.0).json()["products"]
              if p["kind"] == "gltf"]
@@ -215,7 +246,7 @@ def one_start(gltf_dir: Path, cache_home: Path, work: Path, label: str,
             t = time.perf_counter()
             pid, part = _product(client, server.url)
             details = time.perf_counter() - t
-            cold, _ = _colour(client, server.url, pid, part, FIRST_COLOUR)
+            cold, cold_full, cold_path = _first(client, server.url, pid, part, FIRST_COLOUR)
             cold_from_start = server.since_start()
             warm = server.wait_ready(client)
             ready = server.since_start()
@@ -242,7 +273,8 @@ def one_start(gltf_dir: Path, cache_home: Path, work: Path, label: str,
     log = [line for line in server.log.read_text(errors="replace").splitlines()
            if line.startswith("showroom: warm-up") or "ready for visitors" in line]
     return {"product_id": pid, "listening_s": listening, "details_s": details,
-            "first_colour_cold_s": cold,
+            "first_colour_cold_s": cold, "first_colour_cold_path": cold_path,
+            "first_colour_cold_full_s": cold_full,
             "first_colour_from_start_s": cold_from_start, "ready_s": ready,
             "warmup_s": warm.get("seconds"), "warmup_steps": warm.get("total"),
             "warmup_failed": warm.get("failed"), "first_colour_ready_s": first_ready,
@@ -272,8 +304,16 @@ def page_colours(url: str, pid: str) -> dict:
         try:
             page = browser.new_page(viewport={"width": 1000, "height": 760})
             page.goto(f"{url}/#product={pid}&colour=variant:beach&base=beach")
+            page.evaluate("document.getElementById('stage').scrollIntoView()")
             page.wait_for_function("window.showroomViewer.ready", timeout=600_000)
-            colour(page, PAGE_FIRST, "loads")
+            colour(page, PAGE_FIRST, "swaps")
+            page.wait_for_function("document.getElementById('viewer').dataset.texture "
+                                   "=== 'full'", timeout=600_000)
+            first = page.evaluate("window.showroomViewer")
+            n = first["loads"]
+            page.evaluate("loadViewer()")  # the same colour as the pick's whole GLB
+            page.wait_for_function(f"window.showroomViewer.loads > {n} && "
+                                   "window.showroomViewer.ready", timeout=600_000)
             for c in PAGE_COLOURS:
                 colour(page, c, "swaps")
                 page.wait_for_function("document.getElementById('viewer').dataset.texture "
@@ -281,12 +321,16 @@ def page_colours(url: str, pid: str) -> dict:
             sv = page.evaluate("window.showroomViewer")
         finally:
             browser.close()
-    swaps = [v / 1000 for v in sv["swapMs"]]
-    return {"page_colour_glb_s": sv["loadMs"][-1] / 1000,
+    swaps = [v / 1000 for v in sv["swapMs"][1:]]
+    full = sv.get("swapFullMs") or []
+    return {"page_colour_first_s": first["swapMs"][0] / 1000,
+            **({"page_colour_first_full_s": first["swapFullMs"][0] / 1000}
+               if first.get("swapFullMs") else {}),
+            "page_colour_glb_s": sv["loadMs"][-1] / 1000,
             "page_colour_warm_s": statistics.median(swaps), "page_colour_warm_all_s": swaps,
-            "page_texture_fetch_s": statistics.median(v / 1000 for v in sv["swapFetchMs"]),
-            **({"page_colour_full_s": statistics.median(v / 1000 for v in sv["swapFullMs"])}
-               if sv.get("swapFullMs") else {})}
+            "page_texture_fetch_s": statistics.median(v / 1000 for v in sv["swapFetchMs"][1:]),
+            **({"page_colour_full_s": statistics.median(v / 1000 for v in full[1:])}
+               if len(full) > 1 else {})}
 
 
 def _warm(glb_times: list[float], texture_times: list[float], full_times: list[float],
@@ -474,8 +518,10 @@ def _print(r: dict) -> None:
 
     print(f"{r['product']} ({r['product_id']}): listening {s('listening_s')}, details "
           f"{s('details_s')}, first colour "
-          f"cold {s('first_colour_cold_s')} from the request ({s('first_colour_from_start_s')} "
-          f"from start), ready {s('ready_s')}, first colour after ready "
+          f"cold {s('first_colour_cold_s')} from the request by "
+          f"{r.get('first_colour_cold_path')} ({s('first_colour_from_start_s')} "
+          f"from start; full {s('first_colour_cold_full_s')}), ready {s('ready_s')}, first "
+          "colour after ready "
           f"{s('first_colour_ready_s')}, warm {s('colour_warm_s')} median (max "
           f"{s('colour_warm_max_s')}) by {r.get('colour_warm_path')}, as a whole GLB "
           f"{s('colour_warm_glb_s')} ({r['glb_bytes'] / 1e6:.1f} MB)"
@@ -497,7 +543,9 @@ def _print(r: dict) -> None:
               f"PNG {s('stage_preview_png_s')}, texture PNG {s('stage_png_s')}; from nothing "
               f"(before) {s('stage_texture_before_s')}, same bytes {r['stage_same_bytes']}")
     if "page_colour_warm_s" in r:
-        print(f"  in the page: a new colour as a whole GLB {s('page_colour_glb_s')}, by a "
+        print(f"  in the page: the first colour by the pick made in the page "
+              f"{s('page_colour_first_s')} (full {s('page_colour_first_full_s')}), as a whole "
+              f"GLB {s('page_colour_glb_s')}, a further colour by a "
               f"texture swap {s('page_colour_warm_s')} median (its request "
               f"{s('page_texture_fetch_s')}), the full texture {s('page_colour_full_s')}")
     for line in r.get("warmup_log", []):

@@ -28,6 +28,8 @@ from typing import Any
 
 from ...colour.spectral import reflectance_to_Lab
 from ...errors import InputError
+from ...io.gltf.product import gltf_material_labels
+from ...io.gltf.read import load_gltf
 from ...io.targets import parse_target
 from ...pipeline.colourways import scene_for
 from ...pipeline.load import load_product
@@ -37,7 +39,7 @@ from ...pipeline.texture import colourway_glb, setup_texture, target_XYZ_D65
 from .catalogue import apply_choice, recolour
 
 __all__ = ["PICK_REGIONS", "pick_applies", "pick_setup", "pick_target", "pick_texture", "pick_glb",
-           "FlowScene", "flow_scene"]
+           "pick_source_material", "FlowScene", "flow_scene"]
 
 PICK_REGIONS = "auto"  # the product's own region, as `showroom product --regions auto`
 _SETUPS: OrderedDict = OrderedDict()
@@ -115,6 +117,25 @@ def pick_glb(catalogue: Any, product: Any, choice: Any, part: Any, variant_name:
     target = pick_target(choice)
     return colourway_glb(setup, {variant_name: setup_texture(setup, target, method)},
                          {variant_name: target})
+
+
+def pick_source_material(setup: Any) -> int | None:
+    """The glTF material index (in the product's own file, the view's GLB without a pick) whose
+    copy with the pick's texture in its base-colour slot is the pick's material in
+    :func:`pick_glb` (:func:`~showroom.io.gltf.product.write_product_glb` copies the part's
+    material in the variant on show, its base-colour factor set to 1 and, where it has sheen,
+    its sheen colour changed), so that the page can make the variant ``showroom pick`` itself
+    from the GLB it has: the part's material where its factor is already 1 and it has no sheen
+    colour; None otherwise (the page then loads the pick's GLB)."""
+    if setup.gltf is None or setup.texture is None:
+        return None
+    index = gltf_material_labels(setup.gltf, setup.name).get(setup.part.split("@")[0])
+    if index is None or index < 0:
+        return None
+    mat = load_gltf(setup.gltf).materials[index]
+    if mat.sheen_colour is not None or tuple(mat.base_colour_factor[:3]) != (1.0, 1.0, 1.0):
+        return None
+    return index
 
 
 @dataclass(frozen=True)

@@ -48,7 +48,7 @@ from .choices import (
 from .fidelity import product_fidelity, webgl_note
 from .pick_view import pick_applies, pick_glb
 from .preview_service import Busy, PreviewRequest
-from .texture_swap import texture_kept, view_texture
+from .texture_swap import texture_kept, view_material, view_texture
 from .viewer import product_glb, viewer_available
 
 __all__ = ["register", "register_export", "EXPORT_VARIANT", "needs_dye"]
@@ -196,7 +196,9 @@ def _register_texture(app: FastAPI, ctx: ServerContext) -> None:
         gives (:func:`view_texture`): the same bytes, without the GLB around them; with
         ``preview=true`` the progressive swap's first, smaller picture where there is one
         (``X-Showroom-Preview: 1``; else the texture itself, ``0``).  422 where the pick is more
-        than a texture (the page then loads ``model.glb``)."""
+        than a texture (the page then loads ``model.glb``).  ``X-Showroom-Material``: the glTF
+        material of ``model.glb`` without a colour whose copy with this texture is the pick's
+        material (:func:`view_material`), for the page's first colour on that GLB."""
         cat = catalogue(request)
         shown_product(cat, product_id, base)
         prod, prt, choice, lights = await run_in_threadpool(
@@ -210,6 +212,7 @@ def _register_texture(app: FastAPI, ctx: ServerContext) -> None:
         try:
             png, is_preview = await run_in_threadpool(view_texture, cat, prod, choice, prt,
                                                       base, region, lights[0], preview)
+            source = await run_in_threadpool(view_material, cat, prod, prt, base, region)
         except InputError as exc:
             raise invalid(("query", "part"), f"no texture to swap: {exc.message}") from None
         etag = '"' + hashlib.sha1(png).hexdigest()[:20] + '"'
@@ -217,6 +220,8 @@ def _register_texture(app: FastAPI, ctx: ServerContext) -> None:
                    "X-Showroom-Cache": "hit" if hit else "miss",
                    "X-Showroom-Preview": "1" if is_preview else "0",
                    "X-Showroom-Illuminant": lights[0].key}
+        if source is not None:  # the page may make the variant "showroom pick" from it
+            headers["X-Showroom-Material"] = str(source)
         if request.headers.get("if-none-match") == etag:
             return Response(status_code=304, headers=headers)
         return Response(png, media_type="image/png", headers=headers)

@@ -47,10 +47,10 @@ from ...texture.fused_interreflection import (
     synthesise_region_colours,
 )
 from ...texture.mapping import validate_method
-from .pick_view import pick_applies, pick_setup, pick_target, pick_texture
+from .pick_view import pick_applies, pick_setup, pick_source_material, pick_target, pick_texture
 
 __all__ = ["KeptRegion", "kept_region", "swap_codes", "preview_png", "PREVIEW_FACTOR",
-           "view_texture", "texture_kept"]
+           "view_texture", "texture_kept", "view_material"]
 
 PREVIEW_FACTOR = 4  # the preview's side: a quarter of the texture's (2048² → 512²)
 _TEXTURES: OrderedDict = OrderedDict()  # (product, part, colour, base, region, light) -> PNG
@@ -224,6 +224,15 @@ def view_texture(cat: Any, product, choice, part, base: str | None, region: int 
         _keep(_TEXTURES, made, _TEXTURES_KEPT)
     (k, png), = made.items()
     return png, k != key
+
+
+def view_material(cat: Any, product, part, base: str | None, region: int | None) -> int | None:
+    """The glTF material (index) of the view's GLB without a pick whose copy, with
+    :func:`view_texture`'s texture in its base-colour slot, is the pick's material of the GLB
+    with the pick (:func:`~.pick_view.pick_source_material`): what the page copies to show a
+    first colour without loading that GLB (docs/web.md §Speed); None where it cannot."""
+    setup = pick_setup(product, part, base, cat.cache_dir / "product", region)
+    return pick_source_material(setup)
 
 
 def _encode_full(key: tuple, codes: np.ndarray) -> bytes:

@@ -436,10 +436,25 @@ function nextFrame() {
 }
 
 function applyVariant(mv, name) {
-  // Resolves once <model-viewer> has swapped the materials (its "variant-applied" event).
-  const applied = new Promise((r) => {
-    mv.addEventListener("variant-applied", r, {once: true});
-    setTimeout(r, 5000);
+  // Resolves once <model-viewer> has swapped the materials (its "variant-applied" event) and the
+  // variant's materials are the ones on show. Not after a fixed wait: a variant's material loads
+  // on its first use (its texture decoded and uploaded), which on a loaded machine took longer
+  // than the 5 s this once waited, and the page then measured and showed the old colour as
+  // the new one (the knit of a typed colour drawn unchanged). At most a minute.
+  const shown = () => name === null || !mv.model ||
+    mv.model.materials.some((m) => m.isActive && m.hasVariant(name));
+  const applied = new Promise((resolve) => {
+    const t0 = performance.now();
+    let seen = (mv.variantName || null) === name;  // no change: no event comes
+    const check = () => {
+      if (!(seen && shown()) && performance.now() - t0 < 60000) return;
+      clearInterval(timer);
+      mv.removeEventListener("variant-applied", onEvent);
+      resolve();
+    };
+    const onEvent = () => { seen = true; check(); };
+    const timer = setInterval(check, 200);
+    mv.addEventListener("variant-applied", onEvent);
   });
   mv.variantName = name;
   return applied;
@@ -578,7 +593,7 @@ function updateViewer() {
   // colour being dragged does not ask for one per step): into the model on show where it has
   // the pick for this part, variant, region and light, else with a new model.
   const t0 = performance.now();
-  if (canSwap()) {
+  if (canSwap() || canSwapFirst()) {
     viewerTimer = setTimeout(() => swapColour(state.colour, t0).then((ok) => {
       if (!ok) setViewerSrc(modelUrl(), wantedVariant());
     }), 60);
@@ -605,6 +620,32 @@ function canSwap() {
   const sv = window.showroomViewer;
   return viewerOk && sv.ready && state.details && state.details.kind === "gltf" &&
     viewerPickKey !== null && viewerPickKey === pickKey() && !swapRefused.has(viewerPickKey);
+}
+
+// The first colour on a model without the pick (the product's own GLB): the variant "showroom
+// pick" made here as the server makes it (a copy of the part's material in the variant on show,
+// io/gltf/product.py), where the server says that copy with the pick's texture is the pick's
+// material (texture.png's X-Showroom-Material: the material's index), then its texture swapped
+// in: the 12 MB GLB of the pick is not needed (docs/web.md §Speed).
+const firstRefused = new Set();  // pick keys whose first colour needs the pick's GLB
+
+function canSwapFirst() {
+  const sv = window.showroomViewer;
+  const mv = $("viewer");
+  return viewerOk && sv.ready && state.details && state.details.kind === "gltf" &&
+    viewerPickKey === null && viewerLight === state.light && mv.model &&
+    !mv.model.hasVariant(PICK_VARIANT) && !firstRefused.has(pickKey());
+}
+
+async function makePick(mv, index) {
+  const model = mv.model;
+  const source = Number.isInteger(index) ? model.materials[index] : null;
+  if (!source || model.hasVariant(PICK_VARIANT)) return false;
+  await source.ensureLoaded();
+  const made = model.createMaterialInstanceForVariant(index, `${source.name} ${PICK_VARIANT}`,
+                                                      PICK_VARIANT, false);
+  window.showroomViewer.variants = mv.availableVariants || [];
+  return made !== null && pickSlots(mv).length > 0;
 }
 
 function pickSlots(mv) {
@@ -639,8 +680,10 @@ async function fetchTexture(url, key) {
     if (r.status === 422) swapRefused.add(key);
     return null;
   }
+  const material = r.headers.get("X-Showroom-Material");
   return {blob: URL.createObjectURL(await r.blob()),
-          preview: r.headers.get("X-Showroom-Preview") === "1"};
+          preview: r.headers.get("X-Showroom-Preview") === "1",
+          material: material === null ? null : Number(material)};
 }
 
 async function showTexture(mv, got, seq, key) {
@@ -664,13 +707,27 @@ async function swapColour(colour, t0) {
   const mv = $("viewer");
   const sv = window.showroomViewer;
   const seq = ++swapSeq;
-  const key = viewerPickKey;
-  if ((mv.variantName || null) !== PICK_VARIANT) await applyVariant(mv, PICK_VARIANT);
-  if (!pickSlots(mv).length) { swapRefused.add(key); return false; }
+  const first = viewerPickKey === null;  // the model on show has no pick yet (canSwapFirst)
+  const key = first ? pickKey() : viewerPickKey;
+  if (!first) {
+    if ((mv.variantName || null) !== PICK_VARIANT) await applyVariant(mv, PICK_VARIANT);
+    if (!pickSlots(mv).length) { swapRefused.add(key); return false; }
+  }
   const url = textureUrlFor(colour, state.light);
   let got = await fetchTexture(`${url}&preview=true`, key);
-  if (!got) return false;
+  if (!got) { if (first) firstRefused.add(key); return false; }
   const fetched = performance.now() - t0;
+  if (first) {
+    if (seq !== swapSeq) { URL.revokeObjectURL(got.blob); return true; }
+    if (key !== pickKey() || !mv.model || mv.model.hasVariant(PICK_VARIANT) ||
+        !await makePick(mv, got.material)) {
+      URL.revokeObjectURL(got.blob);
+      firstRefused.add(key);
+      return false;
+    }
+    viewerPickKey = key;
+    await applyVariant(mv, PICK_VARIANT);
+  }
   if (!await showTexture(mv, got, seq, key)) return false;
   if (seq !== swapSeq) return true;
   sv.swaps += 1;
