@@ -232,3 +232,94 @@ def test_occluded_sky_never_lights_a_surface_more_than_the_open_sky(tmp_path, dy
     assert float(np.median(y_open)) == pytest.approx(dye, rel=0.02)
     assert float(y.max()) <= dye * 1.001
     assert float(y.mean()) < 0.9 * dye  # half the vertices see no sky: the patch is darker
+
+
+# --- the ground's light as the object sees it -----------------------------------------------------
+
+
+@pytest.mark.parametrize("shelf, lit", [(False, 1.0), (True, 0.5)])
+def test_the_lit_ground_a_vertex_sees_has_the_objects_shadow_on_it(llvm, shelf, lit):
+    """A vertex 1 m over the ground facing down sees nothing but ground (ground view factor 1);
+    under a distant light that lights the ground evenly the ground it sees is as lit as the
+    reference point under it (lit ground 1), and with an opaque shelf over x < 0 between the
+    light and the ground half of what it sees (by symmetry) is in the shelf's shadow: 0.5.
+    The preview's ambient from below took the whole ground as lit as the reference point (the
+    clear-coated wicker's bounce of the key off the floor 23 % over the physical render's)."""
+    from showroom.io.spectrum_syntax import illuminant_spectrum
+    from showroom.model.lights import Light
+    from showroom.render.preview.visibility import bake_visibility
+
+    light = Light("key", "area", illuminant_spectrum("D65"), 1.0, "D65", (0.0, 1000.0, 0.0),
+                  (0.0, 0.0, 0.0), (200.0, 200.0))
+    rv, rn, rf = _receiver((0.0, -1.0, 0.0))
+    objects = [("receiver", rv + [0.0, 1.0, 0.0], rn, rf, not shelf)]  # one occluder at least
+    if shelf:
+        s = np.array([[-50.0, 2.0, -50.0], [0.0, 2.0, -50.0], [0.0, 2.0, 50.0],
+                      [-50.0, 2.0, 50.0]])
+        objects.append(("shelf", s, np.tile([0.0, -1.0, 0.0], (4, 1)),
+                        np.array([[0, 1, 2], [0, 2, 3]]), True))
+    out = bake_visibility(objects, light, rays=1024,
+                          ground_point=(0.0, 0.0, 0.0))["receiver"][0]
+    assert out[2] == pytest.approx(1.0)  # all ground
+    assert out[3] == pytest.approx(lit, abs=0.04)
+    # without a ground point the lit ground is the ground
+    plain = bake_visibility(objects, light)["receiver"][0]
+    assert plain[3] == plain[2]
+
+
+# --- a normal map's highlights at any picture size ------------------------------------------------
+
+
+def _bumpy_plastic(tmp_path, size: int):
+    """A 2 × 2 black plastic patch (GGX α 0.04: its light all specular) with a normal map of
+    random tilts (σ ≈ 20°, a texel each: 256²) seen head-on, lit by a rectangle near the mirror
+    direction."""
+    from showroom.io.images import write_image
+    from showroom.io.spectrum_syntax import illuminant_spectrum
+    from showroom.model.geometry import GeneratedMesh, Object
+    from showroom.model.lights import Camera, Light, Render
+    from showroom.model.materials import Material, Texture
+    from showroom.model.scene import Scene
+    from showroom.model.spectrum import Spectrum
+
+    path = tmp_path / "bumps.png"
+    if not path.exists():
+        rng = np.random.default_rng(1)
+        t = rng.normal(0.0, 0.35, (256, 256, 2))
+        n = np.concatenate([t, np.ones((256, 256, 1))], -1)
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        write_image(path, np.rint((n + 1.0) * 0.5 * 255.0).astype(np.uint8))
+    mat = Material("bumpy", "plastic", Spectrum.constant(0.001), roughness=0.04,
+                   normal=Texture(path, "linear"))
+    key = Light("key", "area", illuminant_spectrum("D65"), 4.0, "D65", (0.0, 1.2, 6.0),
+                (0.0, 0.0, 0.0), (0.6, 0.6))
+    cam = Camera(position=(0.0, -1.2, 6.0), target=(0.0, 0.0, 0.0), fov=12.0)
+    return Scene(objects=(Object("patch", GeneratedMesh("patch", {"size": 2.0}), "bumpy"),),
+                 materials={"bumpy": mat}, lights=(key,), camera=cam,
+                 render=Render(width=size, height=size, spp=1))
+
+
+def test_a_normal_maps_highlights_do_not_change_with_the_picture_size(tmp_path):
+    """The mean light of a bumpy glossy patch is the surface's, whatever the picture's size:
+    the GPU's mip-maps average the normal map (a shorter normal where its texels differ), and
+    the specular lobe of that average is widened by their spread (Toksvig 2005) instead of
+    taking the shortened normal as it is, which dimmed the highlights the more the smaller the
+    picture (the clear-coated wicker's key light 15 % brighter at 240 × 180 than at 96 × 72)."""
+    from conftest import require_preview
+
+    require_preview()
+    from showroom.colour.spaces import linear_srgb_to_XYZ
+    from showroom.render.preview import Preview
+
+    means = []
+    for size in (24, 192):
+        scene = _bumpy_plastic(tmp_path, size)
+        with Preview(scene, visibility=False) as p:
+            y = linear_srgb_to_XYZ(p.linear())[..., 1]
+            mask = p.object_mask("patch")
+        inner = mask.copy()
+        inner[[0, -1], :] = inner[:, [0, -1]] = False  # no silhouette pixels
+        means.append(float(y[inner].mean()))
+    assert means[0] > 0.0
+    # measured 192 px over 24 px: 0.83 (the shortened normal in the lobe: 4.5)
+    assert means[1] == pytest.approx(means[0], rel=0.25)

@@ -112,7 +112,9 @@ class PreviewLights(PreviewState):
             n = np.asarray(tm.vertex_normals, np.float64) @ np.linalg.inv(m[:3, :3])
             objects.append((obj.name, v, n, np.asarray(tm.faces), True))
         try:
-            out = bake_visibility(objects, area[0] if len(area) == 1 else None)
+            out = bake_visibility(objects, area[0] if len(area) == 1 else None,
+                                  ground_point=None if found is None else
+                                  self._ground_point(found[1]))
         except (ShowroomError, ImportError, RuntimeError) as exc:  # no Mitsuba LLVM here
             self.notes.append(f"visibility not traced ({exc})")
             return {}
@@ -157,28 +159,39 @@ class PreviewLights(PreviewState):
         state = self._materials[obj.material]
         albedo = state.albedo * state.texture_scale * self._texture_means.get(
             obj.material, np.ones(3))
-        p = np.array(self.scene.camera.target, dtype=np.float64)
-        p[1] = height
+        p = self._ground_point(height)
         up = np.array([0.0, 1.0, 0.0])
         e = np.array(self._ambient, dtype=np.float64)  # the ground sees the whole sky
+        e_key = np.zeros(3)
         for pos, axis, rgb in self._spots:
             to = p - pos
             dist = float(np.linalg.norm(to))
             # pyrender's intensities carry π (pixels on the reflectance-factor scale): / π
-            e += rgb / math.pi * max(float(np.dot(axis, to / dist)), 0.0) * max(
+            e_key += rgb / math.pi * max(float(np.dot(axis, to / dist)), 0.0) * max(
                 float(np.dot(-to / dist, up)), 0.0) / dist ** 2
+        e += e_key
         for light in self.scene.lights:
             if light.kind == "directional" and light.direction is not None:  # it has one
                 e += (self.exposure * light.intensity
                       * illuminant_rgb(light.spectrum, self.observer, self._adapt)
                       * max(-float(np.dot(light.direction, up)), 0.0))
         ground = (albedo * e).astype(np.float32)  # π × the ground's radiance, as ambient_light
+        # the area lights' part of it, which a traced vertex sees as lit as the ground it meets
+        # (visibility.py's lit ground: the object's own shadow on the ground)
+        key = (albedo * e_key).astype(np.float32)
         for st in self._materials.values():
             if st.pr_material.showroom_uniforms is not None:
-                st.pr_material.showroom_uniforms.update(ground_light=ground,
+                st.pr_material.showroom_uniforms.update(ground_light=ground, ground_key=key,
                                                         sky_up=up.astype(np.float32))
         self.notes.append(f"ambient light from below: the ground {obj.name!r}'s reflection "
                           "(one bounce), the constant light from above only")
+
+    def _ground_point(self, height: float) -> np.ndarray:
+        """The point of the ground (at ``height``) where its light is reckoned: under the
+        camera's target."""
+        p = np.array(self.scene.camera.target, dtype=np.float64)
+        p[1] = height
+        return p
 
     def _add_emitter_quad(self, light, colour) -> None:
         pr = self._pr

@@ -235,6 +235,20 @@ def _mip_texture_class():
     return MipTexture
 
 
+@functools.lru_cache(maxsize=1)
+def _primitive_class():
+    """pyrender's primitive whose vertex colour is data (the traced visibility: its fourth
+    channel the lit ground, visibility.py), not an opacity: pyrender draws a primitive whose
+    vertex alpha is not 1 as a transparent one."""
+    pr = import_pyrender()
+
+    class DataColourPrimitive(pr.Primitive):
+        def _compute_transparency(self):
+            return bool(self.material.is_transparent)
+
+    return DataColourPrimitive
+
+
 def _data_map(tex) -> np.ndarray:
     """A linear data map's texels as 8-bit RGB (a grey map repeated)."""
     v = read_texture(tex)
@@ -480,7 +494,7 @@ class PreviewMaterials(PreviewState):
                              "without texture coordinates")
         if colour0 is not None and len(colour0) == len(tm.vertices):
             kwargs["color_0"] = np.asarray(colour0, dtype=np.float32)  # traced visibility
-        prim = pr.Primitive(
+        prim = _primitive_class()(
             positions=np.asarray(tm.vertices, dtype=np.float32),
             normals=np.asarray(tm.vertex_normals, dtype=np.float32),
             indices=np.asarray(tm.faces, dtype=np.uint32),

@@ -70,13 +70,26 @@ vec3 showroom_bounce_share(float ao, vec3 albedo) {
 }
 #ifdef COLOR_0_LOC
 // The traced visibility (preview/visibility.py: r the key light's, g the sky's, b the ground's
-// view factor) as the fractions it is: interpolated at a point outside its triangle (a pixel
-// whose centre a sliver triangle misses; multisampling shades it once, at the centre or, for a
-// centroid input, at a covered sample, which a near-degenerate triangle's barycentrics still
-// put far out) the vertex colour is extrapolated far outside [0, 1], and the occlusion fit's
-// cubic of a negative occlusion lit a dark albedo tens of times over (GLSL 3.30 §4.3.9).
+// view factor, a the lit ground's) as the fractions it is: interpolated at a point outside its
+// triangle (a pixel whose centre a sliver triangle misses; multisampling shades it once, at the
+// centre or, for a centroid input, at a covered sample, which a near-degenerate triangle's
+// barycentrics still put far out) the vertex colour is extrapolated far outside [0, 1], and the
+// occlusion fit's cubic of a negative occlusion lit a dark albedo tens of times over (GLSL 3.30
+// §4.3.9).
 vec4 showroom_vis() { return clamp(color_multiplier, 0.0, 1.0); }
 #endif
+// The perceptual roughness a specular lobe takes on a mip-filtered normal map: the texels'
+// normals averaged over the pixel's footprint give a normal of length r < 1 (kept so for the
+// diffuse, which is linear in it), their spread a von Mises-Fisher lobe of concentration
+// κ = (3r − r³)/(1 − r²) (Banerjee et al. 2005), slope variance 1/κ per axis, added to the GGX
+// lobe's α²/2 (Toksvig 2005; Han et al. 2007, "Frequency domain normal map filtering"): α'² =
+// α² + 2/κ.  r = 1 (no normal map, or texels alike) leaves the roughness as it is.
+float showroom_filtered_roughness(float roughness, float len_n) {
+    float r = clamp(len_n, 1e-3, 1.0);
+    float a = roughness * roughness;
+    float a2 = r < 0.9999 ? a * a + 2.0 * (1.0 - r * r) / (3.0 * r - r * r * r) : a * a;
+    return sqrt(sqrt(min(a2, 1.0)));
+}
 float showroom_sheen_E(float mu) {
     float x = clamp(mu, 0.0, 1.0) * 31.0;
     int i = min(int(x), 30);
@@ -113,7 +126,7 @@ SHADER_PATCHES = (
      "    float sheen_E[32];\n    float sheen_S[32];\n"
      "    mat4 uv_base;\n    mat4 uv_normal;\n    mat4 uv_mr;\n"
      "    mat4 uv_occlusion;\n    int occlusion_set;\n    float occlusion_strength;\n"
-     "    vec3 ground_light;\n    vec3 sky_up;\n"),
+     "    vec3 ground_light;\n    vec3 ground_key;\n    vec3 sky_up;\n"),
     # Helpers: a texture's placement, and the Charlie sheen (Estevez & Kulla 2017, as
     # KHR_materials_sheen; showroom.render.mitsuba.sheen has the same model for Mitsuba).
     ("const float min_roughness = 0.04;\n",
@@ -175,14 +188,15 @@ SHADER_PATCHES = (
      " * (texture(material.occlusion_texture, uv_ao).r - 1.0);\n#endif\n"
      "    vec3 amb = mix(material.ground_light, ambient_light,"
      " clamp(0.5 + 0.5 * dot(normalize(n), material.sky_up), 0.0, 1.0));\n"
-     # Traced visibility (preview/visibility.py: g the sky's, b the ground's view factor): the
-     # ambient is what the vertex sees of each, its occlusion the larger of the map's and the
-     # traced one.
+     # Traced visibility (preview/visibility.py: g the sky's, b the ground's view factor, a the
+     # lit ground's): the ambient is what the vertex sees of each, the ground's light from the
+     # area lights (ground_key) by the lit ground (the product's own shadow on it), its
+     # occlusion the larger of the map's and the traced one.
      "#ifdef COLOR_0_LOC\n"
      "    vec4 vis = showroom_vis();\n"
      "    float vis_amb = vis.g + vis.b;\n"
-     "    if (vis_amb > 0.001) amb = (vis.g * ambient_light + vis.b * material.ground_light)"
-     " / vis_amb;\n"
+     "    if (vis_amb > 0.001) amb = (vis.g * ambient_light + vis.b * (material.ground_light"
+     " - material.ground_key) + vis.a * material.ground_key) / vis_amb;\n"
      "    ao = min(ao, vis_amb);\n#endif\n"
      "    vec3 ambient_term = base_color.xyz * amb;\n"
      "    if (any(greaterThan(f0, vec3(0.0)))) {\n"
@@ -191,7 +205,8 @@ SHADER_PATCHES = (
      "        vec3 r_a = reflect(-v_a, n_a);\n"
      "        vec3 amb_r = mix(material.ground_light, ambient_light,"
      " clamp(0.5 + 0.5 * dot(r_a, material.sky_up), 0.0, 1.0));\n"
-     "        vec2 ab = showroom_env_brdf(roughness, clamp(dot(n_a, v_a), 0.0, 1.0));\n"
+     "        vec2 ab = showroom_env_brdf(showroom_filtered_roughness(roughness, length(n)),"
+     " clamp(dot(n_a, v_a), 0.0, 1.0));\n"
      "        vec3 f_env = f0 * ab.x + ab.y;\n"
      "        float fd_env = material.coat_f0 > 0.0 ? material.coat_f0 * ab.x + ab.y : 0.0;\n"
      "        ambient_term = c_diff * (1.0 - fd_env) * amb + f_env * amb_r;\n"
@@ -244,6 +259,21 @@ SHADER_PATCHES = (
     ("        float attenuation = clamp(cd * las + lao, 0.0, 1.0);\n"
      "        attenuation = attenuation * attenuation * spot_lights[i].intensity;\n",
      "        float attenuation = cd * spot_lights[i].intensity;\n"),
+    # The specular lobe of a normal-mapped surface: its mean normal's direction and the
+    # roughness its texels' spread adds (showroom_filtered_roughness); the diffuse keeps the
+    # averaged, shortened normal (linear in it).  With the shortened normal in the GGX lobe a
+    # normal map's highlights changed with the picture's mip level (the clear-coated wicker's key
+    # light 15 % brighter than the physical render's at 240 × 180, equal at 96 × 72).
+    ("        vec3 spec_contrib = F * G * D / (4.0 * nl * nv + 0.001);\n",
+     "        float len_n = length(n);\n"
+     "        vec3 n_s = n / max(len_n, 1e-4);\n"
+     "        PBRInfo info_s = PBRInfo(clamp(dot(n_s, l), 0.001, 1.0),"
+     " clamp(abs(dot(n_s, v)), 0.001, 1.0), clamp(dot(n_s, h), 0.0, 1.0), lh, vh,"
+     " showroom_filtered_roughness(roughness, len_n), metalness, f0, c_diff);\n"
+     # pyrender's F·G·D / (4·nl·nv) times nl is F·D·V·nl: here n_s's nl over n's, which the
+     # line after multiplies in
+     "        vec3 spec_contrib = F * geometric_occlusion(info_s) * microfacet_distribution(info_s)"
+     " / (4.0 * info_s.nl * info_s.nv + 0.001) * info_s.nl / nl;\n"),
     # Smith's masking-shadowing for GGX, height-correlated (glTF 2.0 Appendix B; the Mitsuba
     # glTF BSDF's), instead of the Schlick-GGX approximation with k = (r + 1)²/8: returns
     # 4·nl·nv·V so that pyrender's F·G·D / (4·nl·nv) is F·D·V.
@@ -418,7 +448,8 @@ DEFAULT_UNIFORMS: dict[str, Any] = {
     "uv_base": np.eye(4, dtype=np.float32), "uv_normal": np.eye(4, dtype=np.float32),
     "uv_mr": np.eye(4, dtype=np.float32), "uv_occlusion": np.eye(4, dtype=np.float32),
     "occlusion_set": 0, "occlusion_strength": 1.0,
-    "ground_light": np.zeros(3, np.float32), "sky_up": np.array([0.0, 1.0, 0.0], np.float32),
+    "ground_light": np.zeros(3, np.float32), "ground_key": np.zeros(3, np.float32),
+    "sky_up": np.array([0.0, 1.0, 0.0], np.float32),
 }
 
 

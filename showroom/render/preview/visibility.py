@@ -12,11 +12,21 @@ tracer (``Scene.ray_test``; geometry only, no shading):
   rays escape upwards (the constant light) and downwards (the ground's bounce), 64 directions
   (a Hammersley set mapped by Malley's method, cosine-weighted), so that ``sky + ground`` is the
   vertex's ambient visibility (1 − its ambient occlusion) and, unoccluded, ``sky`` is the plane's
-  view factor (1 + n·up)/2.
+  view factor (1 + n·up)/2;
+* ``lit ground``: where the scene has a ground and an area light, the same rays that reach the
+  ground, each weighted by the light on the ground where it lands over the light at the ground's
+  reference point (under the camera's target, where the shader's ground light is reckoned):
+  one of the light's 4 × 4 points (stratified over the vertex's rays), its form-factor kernel
+  and a shadow ray from the ground to it, so that the object's own shadow on the ground and the
+  light's fall-off over it are the ground's (without it the ground a product sees was taken as
+  lit as the reference point throughout: the clear-coated wicker's bounce of the key off the
+  floor 23 % over the physical render's, the velvet sofa's 20 %; traced, the sofa's is within
+  1 %); clipped to [0, 1]; equal to ``ground`` otherwise.
 
-The exact mode's shader takes them as the vertex colour (``COLOR_0``: r key, g sky, b ground):
-the key light's spots times ``key``; the ambient the visible sky and ground blended by ``sky`` and
-``ground``, its occlusion the smaller of the occlusion map's and ``1 − sky − ground``, with the
+The exact mode's shader takes them as the vertex colour (``COLOR_0``: r key, g sky, b ground,
+a lit ground): the key light's spots times ``key``; the ambient the visible sky and ground blended
+by ``sky`` and ``ground`` (the ground's light from the area lights by ``lit ground``), its
+occlusion the smaller of the occlusion map's and ``1 − sky − ground``, with the
 multi-bounce correction (Jimenez et al. 2016) for the light bouncing inside it.  Interpolated
 over each triangle: a vertex-resolution bake, so shadows finer than the mesh are softened.
 """
@@ -103,11 +113,14 @@ def _occluded(mi, scene, origins: np.ndarray, dirs: np.ndarray, maxt=None) -> np
 
 
 def bake_visibility(objects, light=None, *, up=(0.0, 1.0, 0.0), rays: int = HEMISPHERE_RAYS,
-                    light_samples: int = LIGHT_SAMPLES, chunk: int = 1 << 20) -> dict:
-    """``{name: (V, 4) float32}`` vertex colours (key, sky, ground, 1) of ``objects``, a list of
-    ``(name, world vertices (V, 3), world vertex normals (V, 3), faces, occludes)``: every
-    object with ``occludes`` blocks rays; ``light`` the area light whose visibility is
-    ``key`` (a :class:`~showroom.model.Light`, or None)."""
+                    light_samples: int = LIGHT_SAMPLES, chunk: int = 1 << 20,
+                    ground_point=None) -> dict:
+    """``{name: (V, 4) float32}`` vertex colours (key, sky, ground, lit ground) of ``objects``,
+    a list of ``(name, world vertices (V, 3), world vertex normals (V, 3), faces, occludes)``:
+    every object with ``occludes`` blocks rays; ``light`` the area light whose visibility is
+    ``key`` (a :class:`~showroom.model.Light`, or None); ``ground_point`` a point of the ground
+    plane (normal ``up``) where its light is reckoned (module docstring; None: the lit ground
+    is the ground)."""
     occluders = [(v, f) for _, v, _, f, occ in objects if occ and len(f)]
     if not occluders:
         return {}
@@ -119,6 +132,9 @@ def bake_visibility(objects, light=None, *, up=(0.0, 1.0, 0.0), rays: int = HEMI
         g = (np.arange(light_samples) + 0.5) / light_samples * 2 - 1
         pts = np.array([(x, y, 0.0, 1.0) for x in g for y in g]) @ m.T
         lpts, lnormal = pts[:, :3], np.asarray(light.normal, dtype=np.float64)
+    lit = None
+    if light is not None and ground_point is not None:
+        lit = _LitGround(mi, scene, np.asarray(ground_point, np.float64), up, lpts, lnormal)
     out = {}
     for name, v, nrm, faces, _ in objects:
         v = np.asarray(v, np.float64)
@@ -137,6 +153,9 @@ def bake_visibility(objects, light=None, *, up=(0.0, 1.0, 0.0), rays: int = HEMI
             upward = (d @ up) > 0
             res[sl, 1] = np.mean(~blocked & upward, axis=1)
             res[sl, 2] = np.mean(~blocked & ~upward, axis=1)
+            res[sl, 3] = res[sl, 2] if lit is None else np.mean(
+                lit.light_share(o, d.reshape(-1, 3), (~blocked & ~upward).reshape(-1))
+                .reshape(-1, rays), axis=1)
         if light is not None:
             k = len(lpts)
             to = lpts[None, :, :] - origin[:, None, :]
@@ -149,5 +168,57 @@ def bake_visibility(objects, light=None, *, up=(0.0, 1.0, 0.0), rays: int = HEMI
             total = weight.sum(axis=1)
             seen = (weight * ~blocked).sum(axis=1)
             res[:, 0] = np.where(total > 0, seen / np.where(total > 0, total, 1.0), 1.0)
+        np.clip(res[:, 3], 0.0, 1.0, out=res[:, 3])
         out[name] = res
     return out
+
+
+class _LitGround:
+    """The key light on the ground where a vertex's rays meet it, relative to its light at the
+    reference point (the ground's light in the shader, lights.py): the object's own shadow on
+    the ground and the light's fall-off over it (module docstring)."""
+
+    def __init__(self, mi, scene, point: np.ndarray, up: np.ndarray, lpts: np.ndarray,
+                 lnormal: np.ndarray):
+        self.mi, self.scene, self.lpts, self.lnormal = mi, scene, lpts, lnormal
+        self.up = up / np.linalg.norm(up)
+        self.height = float(point @ self.up)
+        self.reference = float(self._kernel(point[None, :], None, every=True)[0])
+
+    def _kernel(self, points: np.ndarray, which, every: bool = False) -> np.ndarray:
+        """The form-factor kernel cosθ·cosθ'/d² from ``points`` on the ground to light sample
+        ``which`` (one per point), or to every sample (``every``: summed per point)."""
+        lp = self.lpts if every else self.lpts[which]
+        to = (lp[None, :, :] - points[:, None, :]) if every else (lp - points)[:, None, :]
+        dist = np.linalg.norm(to, axis=-1)
+        w = to / np.maximum(dist, 1e-12)[..., None]
+        k = np.maximum(w @ self.up, 0.0) * np.maximum(-(w @ self.lnormal), 0.0) / dist ** 2
+        return k.sum(axis=1) if every else k[:, 0]
+
+    def light_share(self, origins: np.ndarray, dirs: np.ndarray, ground: np.ndarray
+                    ) -> np.ndarray:
+        """Per ray: 0 where it does not reach the ground (``ground`` False), else the key's
+        light at the point it meets the ground over the reference point's, estimated from one
+        of the light's samples (the ray's index modulo their count: stratified over a
+        vertex's rays) and a shadow ray to it."""
+        out = np.zeros(len(dirs))
+        idx = np.flatnonzero(ground)
+        if not len(idx) or not self.reference > 0:
+            return out
+        o, d = origins[idx], dirs[idx]
+        down = d @ self.up
+        t = (self.height - o @ self.up) / np.where(down < -1e-9, down, -1e-9)
+        keep = t > 0
+        idx, o, d, t = idx[keep], o[keep], d[keep], t[keep]
+        if not len(idx):  # every ray starts under the ground
+            return out
+        hit = o + t[:, None] * d
+        which = idx % len(self.lpts)
+        kernel = self._kernel(hit, which)
+        to = self.lpts[which] - hit
+        dist = np.linalg.norm(to, axis=1)
+        # the ground is no occluder: a shadow ray may start on it
+        shadow = _occluded(self.mi, self.scene, hit, to / np.maximum(dist, 1e-12)[:, None],
+                           dist * (1 - 1e-4))
+        out[idx] = len(self.lpts) * kernel * ~shadow / self.reference
+        return out
