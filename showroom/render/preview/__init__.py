@@ -38,8 +38,12 @@ Translation of a :class:`~showroom.model.Scene` (one pyrender scene, built once)
   colour the linear sRGB of its illuminant's white;
 * in the exact mode each vertex's visibility is traced once, at build
   (:mod:`~showroom.render.preview.visibility`, Mitsuba's ray tracer): the area light's visible
-  fraction (its soft shadow) and the sky's and the ground's view factors (ambient occlusion), as
-  the vertex colour the shader reads; a velvet's base under that ambient is scaled by the
+  fraction (its soft shadow), the sky's and the ground's view factors (ambient occlusion) and the
+  lit ground (the ground it sees weighted by the key's light there: the product's own shadow on
+  the floor), as the vertex colour the shader reads;
+* a normal map's texels averaged by mip-mapping shade the diffuse base by their mean, shortened
+  normal (linear in it) and the specular lobe by that normal's direction, its roughness widened
+  by the texels' spread (Toksvig 2005: the von Mises-Fisher fit of the mean's length); a velvet's base under that ambient is scaled by the
   KHR_materials_sheen factor averaged over the incident light, not its view-side value alone;
 * the camera from ``Camera.pose()`` (OpenGL camera-to-world) and its vertical field of view.
 
