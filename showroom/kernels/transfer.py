@@ -11,6 +11,8 @@ every pixel for NaN and infinity.  Matrices of the separation come per region: `
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
@@ -201,13 +203,27 @@ def brightest(px, P, WA, G):
     return best, where
 
 
+class Recolour(NamedTuple):
+    """What the synthesis puts in: ``vb2`` the new body colour V_B2' (``(3,)``, or ``(K, 3)`` one
+    per region), ``vs2`` the new illuminant colour V_S', ``vb1`` and ``vs1`` the separation's V_B
+    (likewise) and V_S, and ``residual``: whether the pixel's residual from ``α·V_B + β·V_S`` is
+    added.  Separate arrays: read from one ``(5, 3)`` array the loop ran slower."""
+    vb2: np.ndarray
+    vs2: np.ndarray
+    vb1: np.ndarray
+    vs1: np.ndarray
+    residual: bool
+
+
 @exact_jit
-def synth(rows, mask, use_mask, P, WA, G, vb2, vs2, vb1, vs1, residual, out, amap, bmap,
-          keep_maps):
+def synth(rows, mask, use_mask, nn, c, out, maps, keep_maps):
     # One region: out = clip(α·V_B2' + β·V_S' [+ residual], 0, 1) inside it, the input outside
-    # (vb2 = V_B2', vs2 = V_S', vb1 = V_B, vs1 = V_S).  α, β by nnls (a branch there is twice as
-    # fast as the branch-free select: most pixels need no fallback).  The colours stay separate
-    # arguments: read from one (5, 3) array the loop ran slower.
+    # (c: Recolour).  α, β by nnls with nn = (P, WA, G) (a branch there is twice as fast as the
+    # branch-free select: most pixels need no fallback); maps = (α, β) maps, written where
+    # keep_maps.
+    P, WA, G = nn
+    vb2, vs2, vb1, vs1, residual = c
+    amap, bmap = maps
     h = rows.shape[0]
     w = rows.shape[1] // 3
     clipped = np.zeros(h, dtype=np.int64)
@@ -263,10 +279,12 @@ def ab_regions(rows, labels, use_labels, P, WA, G, amap, bmap):
 
 
 @exact_jit
-def synth_regions(rows, labels, use_labels, P, WA, G, vb2, vs2, vb1, vs1, residual, out):
-    # out = α·V_B2'_k + β·V_S' [+ residual] in region k, unclipped; the input outside (vb2 and
-    # vb1 (K, 3): V_B2'_k and V_B_k; vs2 = V_S', vs1 = V_S).  Returns per region the pixels
-    # outside [0, 1].
+def synth_regions(rows, labels, use_labels, nn, c, out):
+    # out = α·V_B2'_k + β·V_S' [+ residual] in region k, unclipped; the input outside (c:
+    # Recolour with vb2 and vb1 (K, 3); nn = (P, WA, G)).  Returns per region the pixels outside
+    # [0, 1].
+    P, WA, G = nn
+    vb2, vs2, vb1, vs1, residual = c
     h = rows.shape[0]
     w = rows.shape[1] // 3
     nreg = P.shape[0]

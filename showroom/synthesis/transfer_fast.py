@@ -108,8 +108,9 @@ def transfer_fast(linear: ArrayLike, illuminant: IlluminantColour | ArrayLike,
     out = np.empty_like(rows)
     amap = np.zeros((h, w) if keep_maps else (1, 1))
     bmap = np.zeros_like(amap)
-    clipped = kernels.synth(rows, m, use_mask, P, WA, G, vb2, s_new, vb, s, method == "residual",
-                            out, amap, bmap, keep_maps)
+    clipped = kernels.synth(rows, m, use_mask, (P, WA, G),
+                            kernels.Recolour(vb2, s_new, vb, s, method == "residual"), out,
+                            (amap, bmap), keep_maps)
     info = {"V_B": vb, "eta": eta, "V_BR": rb[j].astype(np.float64),
             "alpha_R": alpha_R, "R_B_pixels": len(rb), "usable_pixels": int(n_usable),
             "clipped_pixels": int(clipped), "V_B2_scaled": vb2, "method": method}
@@ -240,8 +241,9 @@ def synthesise_transfer_fast(linear: ArrayLike, sep: Separation,
     P, WA, G = _nnls_matrices(vb1, s, weights)
     labels, use = _labels([r.mask for r in sep.regions], v.shape[:2])
     out = np.empty(rows.shape)
-    bad = kernels.synth_regions(rows, labels, use, P, WA, G, np.array(vb2), s_new, vb1, s,
-                                method == "residual", out)
+    bad = kernels.synth_regions(rows, labels, use, (P, WA, G),
+                                kernels.Recolour(np.array(vb2), s_new, vb1, s,
+                                                 method == "residual"), out)
     report_rows = [{"V_B2_scaled": [float(x) for x in b2], "V_BR_body_target":
                     [float(x) for x in t], "out_of_range_pixels": int(n)}
                    for b2, t, n in zip(vb2, targets, bad)]
