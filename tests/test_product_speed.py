@@ -106,3 +106,25 @@ def test_a_kept_map_figure_draws_the_bytes_of_a_new_one(tmp_path, monkeypatch):
     for i, m in enumerate(maps + maps):
         got = compare.write_delta_e_map(tmp_path / f"kept{i}.png", m, mask, vmax=5.0)
         assert got.read_bytes() == alone[i % 3]
+
+
+def test_a_written_colourway_texture_reads_as_its_file(tmp_path):
+    """ColourwayTexture.write tells the preview's and Mitsuba's readers the codes it wrote: what
+    they then give equals what they give for a copy of the file they have not seen."""
+    from showroom.io.targets import parse_target
+    from showroom.model.materials import Texture
+    from showroom.pipeline.texture import colourway_texture
+    from showroom.render.mitsuba.materials import TextureReader
+    from showroom.render.preview.materials import read_texture
+
+    rng = np.random.default_rng(4)
+    image = Image(rng.integers(0, 256, size=(40, 52, 3), dtype=np.uint8))
+    made = colourway_texture(image, rng.random((40, 52)) < 0.5, parse_target("#6f8f72"), None)
+    assert made.codes is not None
+    written = made.write(tmp_path / "written.png")
+    copy = tmp_path / "copy.png"
+    copy.write_bytes(written.read_bytes())
+    assert np.array_equal(read_texture(Texture(written, "srgb")),
+                          read_texture(Texture(copy, "srgb")))
+    assert np.array_equal(TextureReader().pixels(Texture(written, "srgb")),
+                          TextureReader().pixels(Texture(copy, "srgb")))

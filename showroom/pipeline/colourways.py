@@ -21,7 +21,6 @@ from ..io.gltf.to_model import factor_dye
 from ..io.images import read_image, write_image
 from ..model.materials import Texture
 from ..model.spectrum import Spectrum
-from ..render.mitsuba.materials import remember_texture
 from ..synthesis.illuminant import transform_for
 from ..synthesis.metamerism import mismatch_extent
 from .load import ProductSetup, short_name, shown_texture
@@ -46,8 +45,6 @@ def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path)
         made = colourway_texture(img, setup.region, target, method)  # one texture per colour
         new, report = made.image, made.report
         path = made.write(folder / f"{name}.png")
-        if made.codes is not None:  # the renderer decodes these codes, not the file again
-            remember_texture(path, made.codes)
         mean_xyz = linear_srgb_to_XYZ(region_mean_linear(new, region))
         wp = whitepoint_xy("D65", 2)
         got = XYZ_to_Lab(mean_xyz, wp)

@@ -32,6 +32,7 @@ from ..io.gltf.container import Glb, decode_image, declare_extensions, encode_pn
 from ..io.gltf.product import write_product_glb
 from ..io.images import Image, write_image
 from ..io.png import fast_png
+from ..render.mitsuba.materials import remember_texture
 from ..render.mitsuba.sheen import sheen_spectrum
 from ..render.preview.colour import (
     albedo_rgb,
@@ -40,6 +41,7 @@ from ..render.preview.colour import (
     spectrum_XYZ_1nm,
     texel_xyz_lut,
 )
+from ..render.preview.materials import remember_pixels
 from ..texture.engine import recolour_image
 from ..texture.mapping import validate_method
 from .load import shown_texture
@@ -66,9 +68,14 @@ class ColourwayTexture:
     codes: np.ndarray | None = field(default=None, repr=False)
 
     def write(self, path: Path) -> Path:
+        """The PNG written to ``path``; where it holds ``codes``, the renderers' texture readers
+        are told so (Mitsuba's and the preview's decode them from memory, not the file)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(self.png)
+        if self.codes is not None:
+            remember_texture(path, self.codes)
+            remember_pixels(path, self.codes)
         return path
 
 

@@ -87,6 +87,24 @@ def _pixels(path: Path) -> np.ndarray:
     return v
 
 
+def remember_pixels(path: Path, codes: np.ndarray) -> None:
+    """Record that the texture file at ``path``, as it is now, holds the integer ``codes``
+    ``(H, W, 3)`` (or one channel) as stored, so that :func:`_pixels` takes them instead of
+    reading and decompressing the file again (a colourway texture the product flow has just
+    encoded).  Codes with alpha are not kept (the reader associates the colour with it)."""
+    a = np.asarray(codes)
+    if a.dtype not in (np.uint8, np.uint16) or a.ndim != 3 or a.shape[-1] not in (1, 3):
+        return
+    path = Path(path)
+    st = path.stat()
+    v = a.view()
+    v.flags.writeable = False
+    with _PIXELS_LOCK:
+        _PIXELS[(str(path.resolve()), st.st_size, st.st_mtime_ns)] = v
+        while len(_PIXELS) > _PIXELS_KEPT:
+            _PIXELS.popitem(last=False)
+
+
 @functools.lru_cache(maxsize=4)
 def _decode_table(fmt: str) -> np.ndarray:
     """The sRGB decoding (IEC 61966-2-1) of every value of ``fmt`` as float, float64."""
