@@ -83,6 +83,18 @@ def encode_block(u, count, orow, base, ftop):
         orow[base + t] = np.uint16(encode_code(u[t], ftop))
 
 
+@inline
+def add_codes(row, j, lv, sums, ends):
+    # Pixel j into one set of the statistics' sums (Σ lv_n) and into the code range of each
+    # channel (lowest 3, highest 3): the nine of them, flat.
+    c0 = np.intp(row[3 * j])
+    c1 = np.intp(row[3 * j + 1])
+    c2 = np.intp(row[3 * j + 2])
+    lo0, lo1, lo2, hi0, hi1, hi2 = ends
+    return (sums[0] + lv[c0], sums[1] + lv[c1], sums[2] + lv[c2], min(lo0, c0), min(lo1, c1),
+            min(lo2, c2), max(hi0, c0), max(hi1, c1), max(hi2, c2))
+
+
 @jit
 def statistics(rows, mask, use_mask, lv):
     # Per row: Σ log V_n (3), the code range of each channel (min 3, max 3) and the pixel count.
@@ -100,27 +112,15 @@ def statistics(rows, mask, use_mask, lv):
             if use_mask and not mask[i, j]:
                 j += 1
                 continue
-            c0 = np.intp(row[3 * j])
-            c1 = np.intp(row[3 * j + 1])
-            c2 = np.intp(row[3 * j + 2])
-            a0 += lv[c0]
-            a1 += lv[c1]
-            a2 += lv[c2]
-            lo0, lo1, lo2 = min(lo0, c0), min(lo1, c1), min(lo2, c2)
-            hi0, hi1, hi2 = max(hi0, c0), max(hi1, c1), max(hi2, c2)
+            a0, a1, a2, lo0, lo1, lo2, hi0, hi1, hi2 = add_codes(
+                row, j, lv, (a0, a1, a2), (lo0, lo1, lo2, hi0, hi1, hi2))
             n += 1
             j += 1
             if use_mask or j == w:
                 continue
             # the odd pixel of a pair into the second set of sums
-            c0 = np.intp(row[3 * j])
-            c1 = np.intp(row[3 * j + 1])
-            c2 = np.intp(row[3 * j + 2])
-            b0 += lv[c0]
-            b1 += lv[c1]
-            b2 += lv[c2]
-            lo0, lo1, lo2 = min(lo0, c0), min(lo1, c1), min(lo2, c2)
-            hi0, hi1, hi2 = max(hi0, c0), max(hi1, c1), max(hi2, c2)
+            b0, b1, b2, lo0, lo1, lo2, hi0, hi1, hi2 = add_codes(
+                row, j, lv, (b0, b1, b2), (lo0, lo1, lo2, hi0, hi1, hi2))
             n += 1
             j += 1
         o = out[i]
