@@ -20,6 +20,7 @@ sofa's velvet) as the picked dye itself; a scene product in its own scene.
 from __future__ import annotations
 
 import hashlib
+import tempfile
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -28,18 +29,18 @@ from typing import Any
 
 from ...colour.spectral import reflectance_to_Lab
 from ...errors import InputError
-from ...io.gltf.product import gltf_material_labels
+from ...io.gltf.product import gltf_material_labels, write_product_glb
 from ...io.gltf.read import load_gltf
 from ...io.targets import parse_target
-from ...pipeline.colourways import scene_for
+from ...pipeline.colourways import factor_colourway, scene_for
 from ...pipeline.load import load_product
 from ...pipeline.options import ProductOptions
 from ...pipeline.studio import studio_scene
 from ...pipeline.texture import colourway_glb, setup_texture, target_XYZ_D65
 from .catalogue import apply_choice, recolour
 
-__all__ = ["PICK_REGIONS", "pick_applies", "pick_setup", "pick_target", "pick_texture", "pick_glb",
-           "pick_source_material", "FlowScene", "flow_scene"]
+__all__ = ["PICK_REGIONS", "part_key", "pick_applies", "pick_setup", "pick_target", "pick_texture", "pick_glb",
+           "pick_source_material", "pick_factor_glb", "FlowScene", "flow_scene"]
 
 PICK_REGIONS = "auto"  # the product's own region, as `showroom product --regions auto`
 _SETUPS: OrderedDict = OrderedDict()
@@ -117,6 +118,27 @@ def pick_glb(catalogue: Any, product: Any, choice: Any, part: Any, variant_name:
     target = pick_target(choice)
     return colourway_glb(setup, {variant_name: setup_texture(setup, target, method)},
                          {variant_name: target})
+
+
+def pick_factor_glb(catalogue: Any, product: Any, choice: Any, part: Any, variant_name: str,
+                    base: str | None = None) -> tuple[bytes, list[str]] | None:
+    """``(GLB bytes, variant names)`` of a glTF product whose picked part's colour is its
+    material's factor (the sofa's velvet): the colour as the variant ``variant_name`` over the
+    colourway ``base``, made by the product flow's own factor stage
+    (:func:`~showroom.pipeline.colourways.factor_colourway`: the base-colour factor the target's
+    linear sRGB clipped, the sheen moved to the new hue with its strength kept) and written as
+    ``showroom product`` writes ``product.glb`` (:func:`~showroom.io.gltf.product.
+    write_product_glb` with ``factors``): the same product, colour and part give the same
+    material in both (docs/outputs.md §Factor parts).  None where the part has a texture."""
+    setup = pick_setup(product, part, base, catalogue.cache_dir / "product")
+    if not setup.factor_only:
+        return None
+    made = factor_colourway(setup, variant_name, pick_target(choice))
+    with tempfile.TemporaryDirectory(prefix="showroom-pick-") as folder:
+        out = Path(folder) / "product.glb"
+        report = write_product_glb(setup, {}, out,
+                                   factors={variant_name: (made["_factor"], made["_sheen"])})
+        return out.read_bytes(), list(report["variants"])
 
 
 def pick_source_material(setup: Any) -> int | None:

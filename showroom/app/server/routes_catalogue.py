@@ -46,7 +46,7 @@ from .choices import (
     resolve_illuminant,
 )
 from .fidelity import product_fidelity, webgl_note
-from .pick_view import pick_applies, pick_glb
+from .pick_view import part_key, pick_applies, pick_factor_glb, pick_glb
 from .preview_service import Busy, PreviewRequest
 from .texture_swap import texture_kept, view_material, view_texture
 from .viewer import product_glb, viewer_available
@@ -349,6 +349,10 @@ def _export(cat: Catalogue, product, part, choice, base: str | None = None,
     CIE 1964 10° (the textile default of ``lab:``)."""
     if product.kind == "gltf" and pick_applies(cat.scene(product.id), part):
         return pick_glb(cat, product, choice, part, EXPORT_VARIANT, base, region=region)[0]
+    if product.kind == "gltf" and part_key(part) is not None:
+        made = pick_factor_glb(cat, product, choice, part, EXPORT_VARIANT, base)
+        if made is not None:  # a factor part: the product flow's factor stage, as the view
+            return made[0]
     lab = reflectance_to_Lab(choice.dye.to_sd(), "D65", 10)
     target = "lab:" + ",".join(f"{v:.3f}" for v in lab)
     # Keys: a glTF part by its name in the file (after the product's group), a scene object.

@@ -32,7 +32,7 @@ from ...io.gltf.container import declare_extensions, fix_position_bounds, glb_fr
 from ...io.gltf.export import build_colourways_glb
 from ...io.gltf.write import glb_from_scene
 from ...pipeline.texture import REFERENCE_LIGHT, view_glb
-from .pick_view import pick_applies, pick_glb
+from .pick_view import part_key, pick_applies, pick_factor_glb, pick_glb
 
 __all__ = ["NODE_MODULES", "VENDOR", "PICK_VARIANT", "vendor_dirs", "viewer_available",
            "product_glb"]
@@ -122,6 +122,11 @@ def _product_glb(catalogue, product, choice=None, part=None, base: str | None = 
     if choice is not None and choice.kind == "dye" and part is not None \
             and product.kind == "gltf" and pick_applies(scene, part):
         return pick_glb(catalogue, product, choice, part, PICK_VARIANT, base, region=region)
+    if choice is not None and choice.kind == "dye" and part is not None \
+            and product.kind == "gltf" and part_key(part) is not None:
+        made = pick_factor_glb(catalogue, product, choice, part, PICK_VARIANT, base)
+        if made is not None:  # a factor part: the product flow's factor stage
+            return made
     colourways = _scene_colourways(scene) if product.kind == "scene" else []
     if choice is not None and choice.kind == "dye" and part is not None:
         # a colour text as it is (the visitor's own CIELAB, D65, 10°, or sRGB), a dye as its

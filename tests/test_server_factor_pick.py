@@ -1,0 +1,85 @@
+"""A colour on a part whose colour is its material's factor (the velvet sofa of ../shared/data,
+skipped where absent) is the same material on the web page, in the page's GLB download and in
+``showroom product``'s ``product.glb``: all three come from the product flow's factor stage
+(docs/outputs.md §Factor parts), so the same product, part and colour give the same
+base-colour factor and sheen colour.
+
+The reference is a real ``showroom product`` run (previews only, 16 × 12) with the colourway
+``madder=lab:40,52,30``; its GLB's colourway material is compared, value for value and with every
+other field, with the material of the variant ``showroom pick`` of ``model.glb`` and of the
+export's variant, each named apart (the page's after the view's own shading step,
+``showroom.pipeline.texture.view_glb``, applied to the product flow's GLB as well).
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import pytest
+
+from showroom.app.cli import main
+
+from conftest import shared_file
+
+COLOUR = "lab:40,52,30"
+
+
+def _doc(glb: bytes) -> dict:
+    length = struct.unpack_from("<I", glb, 12)[0]
+    return json.loads(glb[20:20 + length])
+
+
+def _variant_material(doc: dict, variant: str) -> dict:
+    """The material the variant ``variant`` maps the product's one changed primitive set to,
+    its name left out."""
+    names = [v["name"] for v in doc["extensions"]["KHR_materials_variants"]["variants"]]
+    vi = names.index(variant)
+    found = {m["material"] for mesh in doc["meshes"] for prim in mesh["primitives"]
+             for m in prim.get("extensions", {}).get("KHR_materials_variants", {}).get(
+                 "mappings", []) if vi in m["variants"]
+             and doc["materials"][m["material"]]["name"].endswith(variant)}
+    assert len(found) == 1, found
+    mat = dict(doc["materials"][found.pop()])
+    mat.pop("name")
+    return mat
+
+
+@pytest.mark.slow
+def test_the_page_export_and_product_flow_give_one_factor_material(llvm, asset_cache, tmp_path):
+    from fastapi.testclient import TestClient
+
+    from showroom.app.server import create_app
+    from showroom.app.server.options import ServerOptions
+
+    sofa = shared_file("glam-velvet-sofa", "GlamVelvetSofa.glb")
+    out = tmp_path / "product"
+    assert main(["product", str(sofa), "-o", str(out), "-c", f"madder={COLOUR}",
+                 "--illuminant", "D65", "--size", "16x12", "--preview-only"]) == 0
+    from showroom.pipeline.texture import view_glb
+
+    made = (out / "product.glb").read_bytes()
+    flow = _variant_material(_doc(made), "madder")
+    # the page's GLB is shaded for the view as the physical render shades it (view_glb)
+    viewed = _variant_material(_doc(view_glb(made, None)), "madder")
+    app = create_app(tmp_path / "server", ServerOptions(scenes_dir=None, gltf_dirs=(sofa.parent,),
+                                                        warm_workers=False))
+    with TestClient(app) as client:
+        pid = next(p["id"] for p in client.get("/api/products").json()["products"]
+                   if p["kind"] == "gltf")
+        part = client.get(f"/api/products/{pid}").json()["default_part"]
+        r = client.get(f"/api/products/{pid}/model.glb", params={"colour": COLOUR, "part": part})
+        assert r.status_code == 200, r.text[:300]
+        page = _variant_material(_doc(r.content), "showroom pick")
+        r = client.get("/api/export.glb", params={"product": pid, "colour": COLOUR, "part": part})
+        assert r.status_code == 200, r.text[:300]
+        exported = _doc(r.content)
+    export_variant = next(v["name"] for v in exported["extensions"]["KHR_materials_variants"]
+                          ["variants"] if v["name"] not in
+                          ("Champagne", "Navy", "Gray", "Black", "Pale Pink"))
+    download = _variant_material(exported, export_variant)
+    assert page == viewed, (page, viewed)
+    assert download == flow, (download, flow)
+    # the colour asked for: madder's linear sRGB, inside the gamut, as the factor
+    factor = flow["pbrMetallicRoughness"]["baseColorFactor"]
+    assert factor[3] == 1.0 and factor[0] > 5 * max(factor[1], factor[2]), factor
