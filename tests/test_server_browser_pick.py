@@ -145,11 +145,14 @@ def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, browser, tr
     assert f"Region {answer['number']}" in page.inner_text("#region-info")
     assert f"region={answer['number']}" in page.evaluate("location.hash")
 
-    # a colour picked now dyes that region: the model comes with region=N
-    n_loads = page.evaluate("window.showroomViewer.loads")
+    # a colour picked now dyes that region: its texture (the first colour, swapped into the
+    # GLB on show: app.js makePick) or its model comes with region=N
+    page.on("request", lambda r: models.append(r.url) if "texture.png" in r.url else None)
+    n_loads, n_swaps = page.evaluate("[window.showroomViewer.loads, window.showroomViewer.swaps]")
     page.click("button[data-tab=dyes]")
     page.click("button.dye[aria-label='blue']")
-    page.wait_for_function(f"window.showroomViewer.loads > {n_loads} && "
+    page.wait_for_function(f"(window.showroomViewer.loads > {n_loads} || "
+                           f"window.showroomViewer.swaps > {n_swaps}) && "
                            "window.showroomViewer.ready", timeout=300_000)
     assert any(f"region={answer['number']}" in u and "colour=" in u for u in models), models
     page.locator("#viewer").screenshot(path=str(tmp_path / "dyed-viewer.png"))

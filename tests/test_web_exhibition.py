@@ -295,13 +295,16 @@ def test_pointing_highlights_the_knit_and_a_typed_colour_dyes_it_only(server, br
     page.wait_for_timeout(300)
     assert float(np.abs(_at(_canvas(page), knit) - k0).mean()) < 3.0
 
-    # a colour typed by its name: the project's textile madder, CIELAB 40, 52, 30
-    n = page.evaluate("window.showroomViewer.loads")
+    # a colour typed by its name: the project's textile madder, CIELAB 40, 52, 30 (the first
+    # colour: its texture swapped into the GLB on show, app.js makePick)
     page.fill("#colour-text", "madder")
     page.click("#colour-form button[type=submit]")
     page.mouse.move(2, 2)
-    _reload_done(page, n)
-    assert any("colour=lab%3A40%2C52%2C30" in u and "base=beach" in u for u in models), models
+    page.wait_for_function("window.showroomViewer.swaps >= 1 && "
+                           "document.getElementById('viewer').dataset.texture === 'full'",
+                           timeout=300_000)
+    page.wait_for_timeout(300)
+    assert page.get_attribute("#viewer", "data-colour") == "lab:40,52,30"
     assert page.locator("#my-colours button[data-colour='lab:40,52,30']").count() == 1
     after = _canvas(page)
     _shot(page, tmp_path, "web_colour_after.png", "#viewer-figure")
@@ -337,7 +340,7 @@ def test_pointing_highlights_the_knit_and_a_typed_colour_dyes_it_only(server, br
     page.fill("#colour-text", "navy")
     page.click("#colour-form button[type=submit]")
     page.mouse.move(2, 2)
-    page.wait_for_function("window.showroomViewer.swaps >= 1", timeout=120_000)
+    page.wait_for_function("window.showroomViewer.swaps >= 2", timeout=120_000)
     page.wait_for_timeout(300)
     preview = _canvas(page)
     assert page.evaluate("document.getElementById('viewer').dataset.texture") == "preview"
