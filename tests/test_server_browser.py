@@ -31,6 +31,12 @@ if not _preview_ok()[0]:
     pytest.skip(f"no pyrender/OpenGL for previews: {_preview_ok()[1]}", allow_module_level=True)
 
 
+# The page at the exhibition's size (tests/test_web_exhibition.py): the 3-D view's canvas is what
+# the software rasteriser draws, at every resize too, so the screenshots of the main page are of
+# the viewport (a full-page one resizes the page, and the 3-D view draws twice more).
+VIEWPORT = {"width": 1000, "height": 760}
+
+
 @pytest.fixture(scope="module")
 def server(showroom_server):
     """The session's showroom server (tests/conftest.py): the bundled scenes and, where
@@ -58,7 +64,7 @@ def _next_preview(page, count: int) -> int:
 
 
 def test_pick_product_colour_and_light_changes_the_preview(server, browser, tmp_path):
-    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page = browser.new_page(viewport=VIEWPORT)
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     # The cups (the page opens on a glTF product when there is one: its first preview is slower)
@@ -95,7 +101,7 @@ def test_pick_product_colour_and_light_changes_the_preview(server, browser, tmp_
     page.wait_for_function("document.getElementById('whatif').textContent"
                            ".startsWith('under FL11: likely within ±')", timeout=30_000)
     shot = tmp_path / "showroom.png"
-    page.screenshot(path=str(shot), full_page=True)
+    page.screenshot(path=str(shot))
     assert shot.stat().st_size > 10_000
     assert not errors
     page.close()
@@ -103,7 +109,7 @@ def test_pick_product_colour_and_light_changes_the_preview(server, browser, tmp_
 
 @pytest.mark.slow
 def test_a_render_job_survives_a_reload(server, browser, tmp_path):
-    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page = browser.new_page(viewport=VIEWPORT)
     page.goto(server + "/#product=scene-cups&colour=colorchecker%3Ared&light=D65&light2=A")
     page.wait_for_selector("body[data-ready=true]", timeout=60_000)
     page.click("#render-btn")
@@ -116,7 +122,7 @@ def test_a_render_job_survives_a_reload(server, browser, tmp_path):
     assert page.locator("#render-2").get_attribute("src").startswith(f"/api/jobs/{job}/files/")
     verdict = page.inner_text("#verdict")
     assert "ΔE00" in verdict and ("Metamerism risk" in verdict or "Colour holds" in verdict)
-    page.screenshot(path=str(tmp_path / "render.png"), full_page=True)
+    page.screenshot(path=str(tmp_path / "render.png"))
     page.close()
 
 
@@ -162,7 +168,7 @@ CANVAS_STATS = """async () => {
 
 
 def _open_viewer(browser, server, product: str):
-    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page = browser.new_page(viewport=VIEWPORT)
     errors, models, offsite = [], [], []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.on("request", lambda r: models.append(r.url) if "model.glb" in r.url else None)
@@ -196,7 +202,7 @@ def test_the_3d_view_loads_the_product_and_switches_variants_in_the_browser(serv
     # The red cup turned blue: its red pixels went and as many blue ones came.
     assert blue["redder"] < 0.25 * red["redder"], (red, blue)
     assert blue["bluer"] > red["bluer"] + 0.5 * red["redder"], (red, blue)
-    page.screenshot(path=str(tmp_path / "viewer.png"), full_page=True)
+    page.screenshot(path=str(tmp_path / "viewer.png"))
     assert not offsite, offsite  # everything from this server: nothing from a CDN
     assert not errors
     page.close()
@@ -258,7 +264,7 @@ def test_dress_the_chair_with_a_photo_end_to_end(server, browser, tmp_path):
     photo = np.clip(stripes[..., None] * np.array([0.75, 0.5, 0.35]), 0, 1)
     path = tmp_path / "my fabric.png"
     write_image(path, photo, bit_depth="uint8", encoding="srgb")
-    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page = browser.new_page(viewport=VIEWPORT)
     page.goto(server + "/dress")
     page.wait_for_selector("body[data-ready=true]", timeout=60_000)
     page.select_option("#dress-product", "gltf-sheenchair")
@@ -311,7 +317,7 @@ def test_dress_the_chair_with_a_photo_end_to_end(server, browser, tmp_path):
 
 @pytest.mark.slow
 def test_the_room_page_renders_the_room_with_its_products(server, browser, tmp_path):
-    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page = browser.new_page(viewport=VIEWPORT)
     page.goto(server + "/room")
     page.wait_for_selector("body[data-ready=true]", timeout=60_000)
     assert page.input_value("#room") == "scene-room"  # the fitted interior

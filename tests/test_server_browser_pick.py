@@ -19,6 +19,10 @@ from scipy.ndimage import binary_erosion
 from conftest import served, shared_file
 
 PRODUCT_ID = "gltf-materialsvariantsshoe"
+# The exhibition's page size (tests/test_web_exhibition.py): the 3-D view's canvas is what the
+# software rasteriser draws; the screenshots are of the viewport (a full-page one resizes the
+# page, and the view draws again).
+VIEWPORT = {"width": 1000, "height": 760}
 
 # Screen points of the viewer (client pixels) and the glTF texture coordinate under each.
 HITS = """() => {
@@ -119,7 +123,7 @@ def server(shoe, tmp_path_factory):
 
 @pytest.mark.slow
 def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, browser, truth, tmp_path):
-    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page = browser.new_page(viewport=VIEWPORT)
     errors, models = [], []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.on("request", lambda r: models.append(r.url) if "model.glb" in r.url else None)
@@ -138,7 +142,7 @@ def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, browser, tr
     answer = page.evaluate("window.showroomRegion.answer")
     assert answer["fabric"] is True and answer["auto"] is True, answer
     page.wait_for_timeout(300)
-    page.screenshot(path=str(tmp_path / "highlight.png"), full_page=True)
+    page.screenshot(path=str(tmp_path / "highlight.png"))
     page.locator("#viewer").screenshot(path=str(tmp_path / "highlight-viewer.png"))
     after = page.evaluate(YELLOW)
     assert after > before + 0.05, (before, after)
