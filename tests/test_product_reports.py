@@ -378,8 +378,9 @@ def test_the_profile_adds_up(run):
     assert set(parts) == {"masks", "mitsuba_scene", "mitsuba_compile", "mitsuba_sampling",
                           "preview_build", "preview_wait", "writing"}
     assert all(v >= 0 for v in parts.values())
-    # the work done in other threads meanwhile: the previews, the checks that need no render
-    assert set(p["overlapped"]) == {"preview", "checks"}
+    # the work done in other threads meanwhile: the previews, the checks that need no render,
+    # the GLB's export
+    assert set(p["overlapped"]) == {"preview", "checks", "export"}
     assert all(v > 0 for v in p["overlapped"].values())
     assert sum(parts.values()) == pytest.approx(render["total"], abs=0.01)
     assert 0 < p["mitsuba_sampling_s"] == parts["mitsuba_sampling"]
