@@ -1,4 +1,5 @@
-"""``showroom demo``: the main job end to end on generated fabrics (small swatches)."""
+"""``showroom demo``: the main job end to end on generated fabrics (small swatches), in the
+session's asset cache (tests/conftest.py), never the user's own."""
 
 import json
 
@@ -8,7 +9,7 @@ from showroom.app.cli import main
 
 
 @pytest.mark.slow
-def test_demo_writes_a_complete_report(tmp_path, capsys):
+def test_demo_writes_a_complete_report(tmp_path, capsys, asset_cache):
     out = tmp_path / "demo"
     assert main(["demo", "-o", str(out), "--size", "64", "--products", "cushion",
                  "--product-size", "32x24", "--product-spp", "4"]) == 0
@@ -39,7 +40,7 @@ def test_demo_writes_a_complete_report(tmp_path, capsys):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".demo.")]
 
 
-def test_demo_refuses_a_folder_it_did_not_write(tmp_path):
+def test_demo_refuses_a_folder_it_did_not_write(tmp_path, asset_cache):
     (tmp_path / "mine").mkdir()
     (tmp_path / "mine" / "thesis.txt").write_text("precious")
     assert main(["demo", "-o", str(tmp_path / "mine"), "--size", "64", "--products",

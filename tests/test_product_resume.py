@@ -37,15 +37,16 @@ def _finished(store: Path) -> int:
 
 
 @pytest.fixture(scope="module")
-def runs(llvm, tmp_path_factory):
+def runs(llvm, asset_cache, tmp_path_factory):
     """A run killed after two renders, a clean run and the rerun: ``(clean, resumed, killed
-    cells, printed by the rerun, renders the rerun made)``."""
+    cells, printed by the rerun, renders the rerun made)``.  All three in the session's asset
+    cache (tests/conftest.py): its generated fabric, meshes and spectral tables are made once
+    (the cells of the renders are beside the output, not in it)."""
     base = tmp_path_factory.mktemp("resume")
     mp = pytest.MonkeyPatch()
-    mp.setenv("XDG_CACHE_HOME", str(base / "cache"))
     try:
         out = base / "out"
-        env = {**os.environ, "XDG_CACHE_HOME": str(base / "cache")}
+        env = {**os.environ, "XDG_CACHE_HOME": str(asset_cache)}
         log = (base / "killed.log").open("wb")
         proc = subprocess.Popen([sys.executable, "-m", "showroom", *ARGS[:2], "-o", str(out),
                                  *ARGS[2:]], env=env, stdout=log, stderr=log)
