@@ -13,8 +13,11 @@ scene and, for the next cell, compares that cell's scene dictionary (plain data 
   makes of it: a spectral variant stores a non-raw bitmap as Jakob & Hanika (2019) sigmoid
   coefficients, not RGB, so the new pixels go through a bitmap plugin of their own and its
   ``data`` is what the loaded texture receives (writing RGB into ``data`` would be read as
-  coefficients: a wrong colour with no error).  The coefficients are kept per texture content,
-  so a colourway is upsampled once whatever the number of lights;
+  coefficients: a wrong colour with no error).  Where the new bitmap differs from the loaded one
+  in part of its texels (a colourway changes its region), only those texels' distinct colours
+  are upsampled and scattered into a copy of the loaded data (the upsampling is texel by texel:
+  the same coefficients).  The coefficients are kept per texture content, so a colourway is
+  upsampled once whatever the number of lights;
 * a changed camera or film (the film's wavelength importance channel follows the lights, and
   ``specfilm`` builds its sampling distribution when it is loaded) is a separately loaded sensor,
   passed to ``mi.render(scene, sensor=...)``, and kept per camera;
