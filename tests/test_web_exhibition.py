@@ -18,6 +18,8 @@ keep WebGL on the software rasteriser quick.
 
 from __future__ import annotations
 
+import base64
+import io
 import json
 import os
 import re
@@ -50,18 +52,9 @@ HITS = """(id) => {
   return out;
 }"""
 
-# What a viewer last drew, as an (H, W, 4) RGBA array's bytes, with its client rectangle.
-CANVAS = """async (id) => {
-  const mv = document.getElementById(id);
-  const img = new Image();
-  await new Promise((ok, e) => { img.onload = ok; img.onerror = e; img.src = mv.toDataURL("image/png"); });
-  const c = document.createElement("canvas");
-  c.width = img.naturalWidth; c.height = img.naturalHeight;
-  const g = c.getContext("2d");
-  g.drawImage(img, 0, 0);
-  const d = g.getImageData(0, 0, c.width, c.height).data;
-  return {w: c.width, h: c.height, data: Array.from(d)};
-}"""
+# What a viewer last drew, as a PNG data URL (decoded here: the page's pixels come back as one
+# string, not as a list of a million numbers).
+CANVAS = """(id) => document.getElementById(id).toDataURL("image/png")"""
 
 # Each gallery card's thumbnail: its size and the spread of its pixels (a blank one has none).
 THUMBS = """() => [...document.querySelectorAll("#products img.thumb")].map((img) => {
@@ -90,9 +83,13 @@ def _webgl_fidelity(file_name: str, light: str) -> float | None:
     return None
 
 def _canvas(page, viewer="viewer") -> dict:
-    c = page.evaluate(CANVAS, viewer)
-    c["rgba"] = np.asarray(c.pop("data"), np.uint8).reshape(c["h"], c["w"], 4)
-    return c
+    """What a viewer last drew: ``{"w", "h", "rgba"}`` (an (H, W, 4) uint8 array; a transparent
+    pixel black, as a 2-D canvas reads it back)."""
+    url = page.evaluate(CANVAS, viewer)
+    png = base64.b64decode(url.split(",", 1)[1])
+    rgba = np.array(Image.open(io.BytesIO(png)).convert("RGBA"), np.uint8)
+    rgba[rgba[..., 3] == 0, :3] = 0
+    return {"w": rgba.shape[1], "h": rgba.shape[0], "rgba": rgba}
 
 
 def _at(canvas: dict, points) -> np.ndarray:
@@ -380,11 +377,17 @@ def _orbit(page, viewer: str) -> list[float]:
 
 @pytest.mark.slow
 def test_the_light_switcher_and_two_views_side_by_side(server, browser, truth, tmp_path):
+    """The light switcher: under A the server adapts the base-colour textures to the light
+    (``model.glb?illuminant=``), and the knit's drawn colour moves by about what the what-if
+    beside the switch says (its radius a generous bound); then two views side by side, two
+    lights and two colourways, turned together."""
     page, errors, models, _ = _open(browser, f"{server}/#product={SHOE}&colour=lab%3A40%2C52%2C30"
                                              "&base=beach")
     assert [b.get_attribute("data-light") for b in page.locator("#light-switch button").all()] \
         == ["D65", "A", "FL11", "LED-B3"]
     assert page.get_attribute("#light-switch button[data-light=D65]", "aria-pressed") == "true"
+    lit = _points_on(truth["knit"], page.evaluate(HITS, "viewer"))
+    d65 = _lab(_at(_canvas(page), lit)).mean(0)
     # the light: A; the page says how far the colour may move, and asks for the model under A
     n = page.evaluate("window.showroomViewer.loads")
     page.click("#light-switch button[data-light=A]")
@@ -392,6 +395,14 @@ def test_the_light_switcher_and_two_views_side_by_side(server, browser, truth, t
                            ".startsWith('under A: likely within ±')", timeout=60_000)
     _reload_done(page, n)
     assert "illuminant=A" in models[-1], models
+    # the knit's drawn colour under A: moved, by no more than the what-if's radius (+ 5)
+    radius = float(page.inner_text("#whatif").split("±")[1].split()[0])
+    under_a = _lab(_at(_canvas(page), lit)).mean(0)
+    _shot(page, tmp_path, "web_light_a.png", "#viewer-figure")
+    moved = float(deltaE_ciede2000(d65[None], under_a[None])[0])
+    assert 0.3 < moved < radius + 5.0, (d65, under_a, radius)
+    print(f"knit drawn under D65 {np.round(d65, 1)}, under A {np.round(under_a, 1)}: "
+          f"{moved:.2f} dE00 (what-if radius {radius})")
     assert page.get_attribute("#light-switch button[data-light=A]", "aria-pressed") == "true"
     assert page.input_value("#illuminant") == "A" and "light=A" in page.url
     assert "ΔE00" in page.inner_text("#viewer-label")
@@ -444,37 +455,5 @@ def test_the_light_switcher_and_two_views_side_by_side(server, browser, truth, t
     blue = _at(_canvas(page, "viewer-b"), knit).mean(0)
     assert blue[2] > blue[0] + 20, blue  # Midnight's blue knit
     _shot(page, tmp_path, "web_compare_colourways.png", "#stage")
-    assert not errors, errors
-    page.close()
-
-
-def _glb(server: str, query: str) -> bytes:
-    return urllib.request.urlopen(f"{server}/api/products/{SHOE}/model.glb?{query}").read()
-
-
-@pytest.mark.slow
-def test_the_3d_view_changes_with_the_light(server, browser, truth, tmp_path):
-    """Where the server adapts the base-colour textures to the light (``model.glb?illuminant=``),
-    switching the light switches the knit's drawn colour, by about what the what-if beside the
-    switch says (its radius a generous bound), and not the background."""
-    query = "colour=lab%3A40%2C52%2C30&base=beach"
-    if _glb(server, query) == _glb(server, query + "&illuminant=A"):
-        pytest.skip("model.glb takes no illuminant= here: its textures are the same under A")
-    page, errors, _, _ = _open(browser, f"{server}/#product={SHOE}&{query}")
-    hits = page.evaluate(HITS, "viewer")
-    knit = _points_on(truth["knit"], hits)
-    d65 = _lab(_at(_canvas(page), knit)).mean(0)
-    n = page.evaluate("window.showroomViewer.loads")
-    page.click("#light-switch button[data-light=A]")
-    _reload_done(page, n)
-    page.wait_for_function("document.getElementById('whatif').textContent.includes('±')",
-                           timeout=60_000)
-    radius = float(page.inner_text("#whatif").split("±")[1].split()[0])
-    under_a = _lab(_at(_canvas(page), knit)).mean(0)
-    _shot(page, tmp_path, "web_light_a.png", "#viewer-figure")
-    moved = float(deltaE_ciede2000(d65[None], under_a[None])[0])
-    assert 0.3 < moved < radius + 5.0, (d65, under_a, radius)
-    print(f"knit drawn under D65 {np.round(d65, 1)}, under A {np.round(under_a, 1)}: "
-          f"{moved:.2f} dE00 (what-if radius {radius})")
     assert not errors, errors
     page.close()
