@@ -39,7 +39,7 @@ from ...io.png import fast_png
 from ...kernels.colour_table import counted_colours, scatter_codes
 from ...kernels.reduce import block_means
 from ...pipeline.load import shown_texture
-from ...pipeline.texture import REFERENCE_LIGHT, adapted_linear, factor_spectrum
+from ...pipeline.texture import REFERENCE_LIGHT, adapted_linear, factor_spectrum, setup_texture
 from ...texture.fused_interreflection import (
     COLOUR_TABLE_MIN_PIXELS,
     RegionColours,
@@ -62,6 +62,7 @@ _PENDING: dict = {}  # key -> the Future of a full texture a preview started
 _ENCODER = ThreadPoolExecutor(1, thread_name_prefix="showroom-texture")
 _KEPT: OrderedDict = OrderedDict()  # id(setup) → (setup, KeptRegion or None)
 _KEPT_MAX = 6
+_KEPT_BUSY: dict = {}  # id(setup) → the lock of its kept work being made
 _LOCK = threading.Lock()
 _TABLE: list[np.ndarray] = []  # one table over all 2²⁴ colour keys, zero between swaps
 _TABLE_LOCK = threading.Lock()
@@ -97,13 +98,18 @@ def kept_region(setup: Any, method: str | None = None) -> KeptRegion | None:
     if method is not None and validate_method(method).name != validate_method(None).name:
         return None
     with _LOCK:
-        hit = _KEPT.get(id(setup))
-        if hit is not None and hit[0] is setup:
-            _KEPT.move_to_end(id(setup))
-            return hit[1]
-    kept = _make(setup) if _applies(setup, method) else None
-    with _LOCK:
-        _keep(_KEPT, {id(setup): (setup, kept)}, _KEPT_MAX)
+        busy = _KEPT_BUSY.setdefault(id(setup), threading.Lock())
+    with busy:  # one making of a setup's kept work at a time: the others wait for it
+        with _LOCK:
+            hit = _KEPT.get(id(setup))
+            if hit is not None and hit[0] is setup:
+                _KEPT.move_to_end(id(setup))
+                return hit[1]
+        kept = _make(setup) if _applies(setup, method) else None
+        with _LOCK:
+            _keep(_KEPT, {id(setup): (setup, kept)}, _KEPT_MAX)
+            for gone in set(_KEPT_BUSY) - set(_KEPT) - {id(setup)}:
+                _KEPT_BUSY.pop(gone, None)
     return kept
 
 
@@ -180,10 +186,11 @@ def view_texture(cat: Any, product, choice, part, base: str | None, region: int 
     texture as the observer adapted to the light sees it
     (:func:`~showroom.pipeline.texture.adapted_linear` with the pick's factor 1, encoded as
     :func:`~showroom.pipeline.texture.view_glb` encodes it); kept (the last
-    :data:`_TEXTURES_KEPT`).  ``preview``: under D65 where the region's work is kept, the
-    progressive swap's first picture instead (:func:`preview_png`; the full texture is then
-    encoded at once in the background, for the page's next request), else the texture itself
-    (and False).  An :class:`InputError` where the GLB's pick is more than a
+    :data:`_TEXTURES_KEPT`).  ``preview``: under D65 where the texture takes the region's kept
+    work, the progressive swap's first picture instead (:func:`preview_png`; the full texture is
+    then encoded at once in the background, for the page's next request; for the setup's first
+    colour, before that work is kept, the texture is made from nothing, the same codes, and the
+    work kept in the background for the next colours), else the texture itself (and False).  An :class:`InputError` where the GLB's pick is more than a
     texture (a part without a texture of its own, or with a sheen colour)."""
     if product.kind != "gltf" or not pick_applies(cat.scene(product.id), part):
         raise InputError("the part's colour is its material's factor, not a texture: "
@@ -201,9 +208,18 @@ def view_texture(cat: Any, product, choice, part, base: str | None, region: int 
     setup = pick_setup(product, part, base, cat.cache_dir / "product", region)
     if _has_sheen(product, setup):
         raise InputError("the part has a sheen colour the pick changes too: load model.glb")
-    kept = kept_region(setup) if light.key == REFERENCE_LIGHT else None
+    kept = _kept_now(setup) if light.key == REFERENCE_LIGHT else None
     made: dict[tuple, bytes]
-    if kept is not None:
+    if kept is None and preview and light.key == REFERENCE_LIGHT and _applies(setup, None):
+        # the product's first colour: the region's work is not kept yet (1-2 s), so this colour
+        # is made from nothing (the same codes, a fraction of that) and the work kept meanwhile
+        # for the next colours
+        tex = setup_texture(setup, pick_target(choice), None)
+        codes = np.asarray(tex.image.rgb)
+        codes.setflags(write=False)
+        made = {key + ("preview",): preview_png(codes), key: tex.png}
+        _ENCODER.submit(kept_region, setup)
+    elif kept is not None:
         codes = _swap_codes(key, kept, pick_target(choice))
         if not preview:
             made = {key: fast_png(codes)}
@@ -222,8 +238,8 @@ def view_texture(cat: Any, product, choice, part, base: str | None, region: int 
         made = {key: png}
     with _TEXTURES_LOCK:
         _keep(_TEXTURES, made, _TEXTURES_KEPT)
-    (k, png), = made.items()
-    return png, k != key
+    shown = key + ("preview",) if key + ("preview",) in made else key
+    return made[shown], shown != key
 
 
 def view_material(cat: Any, product, part, base: str | None, region: int | None) -> int | None:
@@ -233,6 +249,20 @@ def view_material(cat: Any, product, part, base: str | None, region: int | None)
     first colour without loading that GLB (docs/web.md §Speed); None where it cannot."""
     setup = pick_setup(product, part, base, cat.cache_dir / "product", region)
     return pick_source_material(setup)
+
+
+def _kept_now(setup: Any) -> KeptRegion | None:
+    """The setup's :class:`KeptRegion` where it is made (or is being made: waited for), None
+    where it is not yet asked for (:func:`view_texture` then makes its first colour from
+    nothing) or the texture does not take it."""
+    with _LOCK:
+        hit = _KEPT.get(id(setup))
+        busy = _KEPT_BUSY.get(id(setup))
+    if hit is not None and hit[0] is setup:
+        return hit[1]
+    if busy is None:
+        return None
+    return kept_region(setup)
 
 
 def _encode_full(key: tuple, codes: np.ndarray) -> bytes:
