@@ -160,6 +160,13 @@ def albedo_rgb(reflectance, illuminant, observer=PREVIEW_OBSERVER,
 
 
 _LUT_NODES = 17  # per axis of the texel look-up table
+# Its nodes per axis, linear values spaced evenly in their cube root (CIE 1976 L* ∝ Y^⅓) and
+# interpolated linearly in value within a cell: a dark texel's spectrum changes shape fast, and
+# with nodes even in value every texel below 1/16 (a navy's) lay in the first cell.  Against each
+# distinct texel of the shoe's three colourways, a navy recolour and the chair computed directly
+# (CIEDE2000, the light's white): mean / max 0.51 / 3.61 → 0.10 / 1.26 under A, 1.56 / 10.4 →
+# 0.17 / 1.88 under FL11, 0.03 / 0.21 → 0.02 / 0.21 under D65.
+_LUT_AXIS = np.linspace(0.0, 1.0, _LUT_NODES) ** 3
 
 
 @functools.lru_cache(maxsize=1)
@@ -171,7 +178,7 @@ def _texel_spectra():
         m = import_mitsuba().scalar_spectral
     except Exception:  # noqa: BLE001 - no Mitsuba, or a build without that variant
         return None
-    g = np.linspace(0.0, 1.0, _LUT_NODES)
+    g = _LUT_AXIS
     rgb = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
     coeff = np.array([list(m.srgb_model_fetch(m.Color3f(*map(float, c)))) for c in rgb])
     lam = _GRID[None, :]
@@ -182,7 +189,8 @@ def _texel_spectra():
 
 
 def texel_lut(dye, illuminant, observer=PREVIEW_OBSERVER, white=None, adapt=None):
-    """``(17, 17, 17, 3)``: for linear sRGB texels on a grid over [0, 1]³, the RGB albedo (as
+    """``(17, 17, 17, 3)``: for linear sRGB texels on a grid over [0, 1]³ (:data:`_LUT_AXIS`
+    per axis), the RGB albedo (as
     :func:`albedo_rgb`, relative to ``illuminant``'s white) of ``dye(λ)·S(λ; texel)`` divided
     by the dye's own albedo, where ``S`` is the smooth spectrum Mitsuba upsamples an RGB texel
     to (its ``srgb_model``: Jakob & Hanika 2019's sigmoid of a quadratic in λ), so that the
@@ -205,7 +213,8 @@ def texel_lut(dye, illuminant, observer=PREVIEW_OBSERVER, white=None, adapt=None
 
 
 def texel_xyz_lut(dye, illuminant, observer=PREVIEW_OBSERVER):
-    """``(17, 17, 17, 3)``: for linear sRGB texels on a grid over [0, 1]³, the XYZ (white
+    """``(17, 17, 17, 3)``: for linear sRGB texels on a grid over [0, 1]³ (:data:`_LUT_AXIS`
+    per axis), the XYZ (white
     ``Y = 1``) of ``dye(λ)·S(λ; texel)`` under ``illuminant``, ``S`` the smooth spectrum Mitsuba
     upsamples a texel to (as :func:`texel_lut`, without dividing by the dye's own albedo: no
     channel is lost where the dye reflects almost nothing).  None without Mitsuba."""
@@ -218,10 +227,12 @@ def texel_xyz_lut(dye, illuminant, observer=PREVIEW_OBSERVER):
 
 
 def apply_texel_lut(lut, texels) -> np.ndarray:
-    """Trilinear interpolation of :func:`texel_lut` at linear sRGB ``texels`` ``(..., 3)``."""
+    """Trilinear interpolation of :func:`texel_lut` at linear sRGB ``texels`` ``(..., 3)``
+    (clipped to [0, 1]), linear in value within each cell of the table's uneven grid."""
     from scipy.ndimage import map_coordinates
 
-    t = np.clip(np.asarray(texels, dtype=np.float32), 0.0, 1.0) * (_LUT_NODES - 1)
+    t = np.interp(np.asarray(texels, dtype=np.float32), _LUT_AXIS,
+                  np.arange(_LUT_NODES, dtype=np.float64)).astype(np.float32)
     coords = np.moveaxis(t, -1, 0).reshape(3, -1)
     out = np.stack([map_coordinates(lut[..., c].astype(np.float32), coords, order=1,
                                     mode="nearest") for c in range(3)], -1)
