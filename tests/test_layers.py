@@ -28,7 +28,7 @@ SPLIT_UNITS = {"showroom.assets.yarns": "assets.yarns", "showroom.assets.product
                "showroom.io.scene_toml": "io.scene", "showroom.io.gltf": "io.scene",
                "showroom.io.meshes": "io.scene", "showroom.io.spectrum_syntax": "io.scene"}
 LAYERS: list[tuple[str, ...]] = [
-    ("errors", "version"),
+    ("errors", "version", "lru"),
     ("model",),  # values only: imports errors, never io (io builds model values)
     ("colour",),
     ("io",),

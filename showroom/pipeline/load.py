@@ -6,8 +6,6 @@ and ``preview`` take (:func:`load_render_source`)."""
 from __future__ import annotations
 
 import math
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,6 +26,7 @@ from ..io.images import Image, read_image, read_mask
 from ..io.meshes import load_mesh, mesh_has_uv
 from ..io.scene_toml import load_scene
 from ..io.targets import parse_target
+from ..lru import LruCache
 from ..model.materials import Texture, uv_affine
 from ..model.scene import Scene
 from ..region.combine import auto_texture_region, gltf_part_labels, numbered_region
@@ -389,11 +388,9 @@ def shown_texture(setup: ProductSetup):
     path = Path(setup.texture.path)
     st = path.stat()
     key = (str(path.resolve()), st.st_size, st.st_mtime_ns, tuple(float(v) for v in setup.factor))
-    with _SHOWN_LOCK:
-        hit = _SHOWN.get(key)
-        if hit is not None:
-            _SHOWN.move_to_end(key)
-            return hit
+    hit = _SHOWN.get(key)
+    if hit is not None:
+        return hit
     img = read_image(path, grey=True)
     f = np.asarray(setup.factor, dtype=np.float64)
     if not np.allclose(f, 1.0):
@@ -402,16 +399,10 @@ def shown_texture(setup: ProductSetup):
     for a in (img.rgb, img.extra):
         if isinstance(a, np.ndarray):
             a.setflags(write=False)
-    with _SHOWN_LOCK:
-        _SHOWN[key] = img
-        while len(_SHOWN) > _SHOWN_KEPT:
-            _SHOWN.popitem(last=False)
-    return img
+    return _SHOWN.put(key, img)
 
 
-_SHOWN: OrderedDict = OrderedDict()
-_SHOWN_LOCK = threading.Lock()
-_SHOWN_KEPT = 4  # decoded textures (a 2048² 16-bit one: 25 MB)
+_SHOWN = LruCache(4)  # decoded textures (a 2048² 16-bit one: 25 MB)
 
 
 def slug(text: str) -> str:

@@ -15,16 +15,15 @@ from __future__ import annotations
 import functools
 import logging
 import math
-import threading
-from typing import Any
-from collections import OrderedDict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ...colour.encoding import srgb_decode
 from ...errors import InputError
 from ...io.images import read_texture_pixels
+from ...lru import LruCache
 from .dye import dye_texture_dict
 from .gltf import GLTF_PLUGIN
 from .sheen import SHEEN_PLUGIN, sheen_spectrum
@@ -58,8 +57,7 @@ def uv_to_mitsuba(uv_transform) -> np.ndarray:
 # notes, maps read).  A grid of renders changes one part's material; the others (and their
 # decoded maps) are the same objects cell after cell, which a MitsubaSession compares in no time.
 # The dicts are shared: read them, never modify them.
-_MATERIALS: OrderedDict = OrderedDict()
-_MATERIALS_KEPT = 32
+_MATERIALS = LruCache(32)
 
 
 def cached_material_dict(material, textures: "TextureReader", notes: list[str],
@@ -78,12 +76,8 @@ def cached_material_dict(material, textures: "TextureReader", notes: list[str],
         own_notes: list[str] = []
         before = textures.count
         d = material_dict(material, textures, own_notes, alpha_clamp, sheen)
-        hit = (d, tuple(own_notes), textures.count - before)
-        _MATERIALS[key] = hit
-        while len(_MATERIALS) > _MATERIALS_KEPT:
-            _MATERIALS.popitem(last=False)
+        hit = _MATERIALS.put(key, (d, tuple(own_notes), textures.count - before))
     else:
-        _MATERIALS.move_to_end(key)
         textures.count += hit[2]
     notes.extend(hit[1])
     return hit[0]
@@ -95,10 +89,9 @@ def forget_materials(files: bool = True) -> None:
     _MATERIALS.clear()
     _unit_normals.cache_clear()
     if files:
-        with _LOCK:
-            _DECODED.clear()
-            _WRITTEN.clear()
-            _DERIVED.clear()
+        _DECODED.clear()
+        _WRITTEN.clear()
+        _DERIVED.clear()
 
 
 def _file_stamp(path) -> tuple:
@@ -136,31 +129,21 @@ class TextureReader:
         once."""
         px = self.pixels(tex)
         key = (_file_stamp(tex.path), tex.encoding, what)
-        with _LOCK:
-            got = _DERIVED.get(key)
-            if got is not None:
-                _DERIVED.move_to_end(key)
-                return got
+        got = _DERIVED.get(key)
+        if got is not None:
+            return got
         got = np.ascontiguousarray(make(px), dtype=np.float32)
         got.setflags(write=False)
-        with _LOCK:
-            _DERIVED[key] = got
-            while len(_DERIVED) > _DERIVED_KEPT:
-                _DERIVED.popitem(last=False)
-        return got
+        return _DERIVED.put(key, got)
 
 
 # Decoded texture files of this process, by (path, modification time, size, encoding).
-_DECODED: OrderedDict = OrderedDict()
-_DECODED_KEPT = 64
+_DECODED = LruCache(64)
 # The integer codes of files this process has just written (remember_texture), by (path,
 # modification time, size): their pixels are decoded from memory, not read back.
-_WRITTEN: OrderedDict = OrderedDict()
-_WRITTEN_KEPT = 8
+_WRITTEN = LruCache(8)
 # The maps materials make of texture files (TextureReader.derived), by file content and kind.
-_DERIVED: OrderedDict = OrderedDict()
-_DERIVED_KEPT = 12
-_LOCK = threading.Lock()
+_DERIVED = LruCache(12)
 
 
 def remember_texture(path, codes: np.ndarray) -> None:
@@ -178,10 +161,7 @@ def remember_texture(path, codes: np.ndarray) -> None:
         return
     p = Path(path).resolve()
     st = p.stat()
-    with _LOCK:
-        _WRITTEN[(str(p), st.st_mtime_ns, st.st_size)] = a
-        while len(_WRITTEN) > _WRITTEN_KEPT:
-            _WRITTEN.popitem(last=False)
+    _WRITTEN.put((str(p), st.st_mtime_ns, st.st_size), a)
 
 
 @functools.lru_cache(maxsize=4)
@@ -217,12 +197,10 @@ def decoded_codes(codes: np.ndarray, encoding: str) -> np.ndarray:
 
 def _read_pixels(path: str, mtime_ns: int, size: int, encoding: str) -> np.ndarray:
     key = (path, mtime_ns, size, encoding)
-    with _LOCK:
-        data = _DECODED.get(key)
-        if data is not None:
-            _DECODED.move_to_end(key)
-            return data
-        codes = _WRITTEN.get((str(Path(path).resolve()), mtime_ns, size))
+    data = _DECODED.get(key)
+    if data is not None:
+        return data
+    codes = _WRITTEN.get((str(Path(path).resolve()), mtime_ns, size))
     if codes is not None:
         data = decoded_codes(codes, encoding)
     else:
@@ -232,11 +210,7 @@ def _read_pixels(path: str, mtime_ns: int, size: int, encoding: str) -> np.ndarr
             data = np.concatenate([colour, data[..., 3:]], axis=-1) if data.shape[-1] > 3 \
                 else colour
     data.setflags(write=False)
-    with _LOCK:
-        _DECODED[key] = data
-        while len(_DECODED) > _DECODED_KEPT:
-            _DECODED.popitem(last=False)
-    return data
+    return _DECODED.put(key, data)
 
 
 def _bitmap(pixels: np.ndarray, tex, *, raw: bool) -> dict:

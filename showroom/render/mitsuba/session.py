@@ -34,13 +34,13 @@ from __future__ import annotations
 import hashlib
 import logging
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ...kernels.distinct import distinct_rows
+from ...lru import LruCache
 from .render import load_dict_fresh
 from .scene import load_mitsuba_scene
 
@@ -49,12 +49,10 @@ __all__ = ["MitsubaSession", "Prepared", "jit_timer"]
 log = logging.getLogger("showroom.render")
 
 _SPECTRA = ("regular", "irregular", "showroom_dye")
-_SENSORS_KEPT = 8
 # Upsampled bitmap data of this process, by (variant, content): a colourway's texture is upsampled
 # once for all its lights and for later sessions (a server's next job); 4 of the shoe's 2048²
 # textures are 200 MB.
-_UPSAMPLED: OrderedDict = OrderedDict()
-_UPSAMPLED_KEPT = 4
+_UPSAMPLED = LruCache(4)
 
 
 class _Structural(Exception):
@@ -191,7 +189,7 @@ class MitsubaSession:
         self._variant = None
         self._rest: dict | None = None
         self._params = None
-        self._sensors: OrderedDict = OrderedDict()
+        self._sensors = LruCache(8)
         self.stats = {"loads": 0, "updates": 0, "parameters": 0, "upsampled": 0,
                       "upsample_reused": 0, "texels_upsampled": 0, "reload_reasons": []}
 
@@ -230,7 +228,7 @@ class MitsubaSession:
         self._scene, self._variant, self._rest = scene, variant, rest
         sensor = scene.sensors()[0]
         if camera is not None:
-            self._sensors[_digest(camera)] = sensor
+            self._sensors.put(_digest(camera), sensor)
         self.stats["loads"] += 1
         return Prepared(scene, sensor, "loaded")
 
@@ -290,12 +288,7 @@ class MitsubaSession:
         if sensor is None:
             import mitsuba as mi
 
-            sensor = load_dict_fresh(camera, mi)
-            self._sensors[key] = sensor
-            while len(self._sensors) > _SENSORS_KEPT:
-                self._sensors.popitem(last=False)
-        else:
-            self._sensors.move_to_end(key)
+            sensor = self._sensors.put(key, load_dict_fresh(camera, mi))
         return sensor
 
     def _upsampled_data(self, bitmap_dict: dict, loaded: dict | None = None, data=None):
@@ -308,7 +301,6 @@ class MitsubaSession:
         key = (self._variant, _digest(plain))
         got = _UPSAMPLED.get(key)
         if got is not None:
-            _UPSAMPLED.move_to_end(key)
             self.stats["upsample_reused"] += 1
             return got
         import mitsuba as mi
@@ -319,11 +311,8 @@ class MitsubaSession:
             got = mi.traverse(load_dict_fresh(plain, mi))["data"]
         else:
             self.stats["texels_upsampled"] += int(changed.sum())  # type: ignore[union-attr]
-        _UPSAMPLED[key] = got
         self.stats["upsampled"] += 1
-        while len(_UPSAMPLED) > _UPSAMPLED_KEPT:
-            _UPSAMPLED.popitem(last=False)
-        return got
+        return _UPSAMPLED.put(key, got)
 
 
 # A bitmap is upsampled texel by texel where fewer than this share of its texels changed.
