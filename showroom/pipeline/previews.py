@@ -15,25 +15,22 @@ frame_xyz`: the same exposure, decoding and filter), written as ``STEM_preview.p
 
 from __future__ import annotations
 
-import threading
 import time
-from collections import OrderedDict
-from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from ..lru import LruCache
 from ..render.preview import Preview
 from ..render.preview.backend import frame_xyz, headroom_exposure
+from .background import Background
 
 __all__ = ["PreviewWork"]
 
 
 # The traced visibility of this process's last few products (:func:`traced_visibility`).
-_TRACED: OrderedDict = OrderedDict()
-_TRACED_KEPT = 4
-_TRACED_LOCK = threading.Lock()
+_TRACED = LruCache(4)
 
 
 def _geometry_key(scene: Any) -> tuple:
@@ -57,16 +54,8 @@ def traced_visibility(scene: Any) -> dict:
     process: the next run on the same product (a server's next job, another colourway) finds
     the per-vertex visibility its previews were built with."""
     key = _geometry_key(scene)
-    with _TRACED_LOCK:
-        if key in _TRACED:
-            _TRACED.move_to_end(key)
-            return _TRACED[key]
-    traced = Preview.trace(scene)
-    with _TRACED_LOCK:
-        _TRACED[key] = traced
-        while len(_TRACED) > _TRACED_KEPT:
-            _TRACED.popitem(last=False)
-    return traced
+    traced = _TRACED.get(key)
+    return traced if traced is not None else _TRACED.put(key, Preview.trace(scene))
 
 
 class PreviewWork:
@@ -84,41 +73,37 @@ class PreviewWork:
         self._ills = list(dict.fromkeys(ill for _, ill in scenes))
         self._scenes, self._objects = scenes, list(objects)
         self._folder, self._stems, self._write, self._lights = folder, stems, write, lights
-        self.seconds = 0.0
         t0 = time.perf_counter()
         self._traced = traced_visibility(self._scenes[(self._cws[0], self._ills[0])])
         self.build_s = time.perf_counter() - t0
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="preview")
-        self._future: Future = self._pool.submit(self._run)
+        self._work = Background(self._draw, name="preview")
 
-    def _run(self) -> dict[tuple[str, str], np.ndarray]:
-        t0 = time.perf_counter()
+    @property
+    def seconds(self) -> float:
+        """The worker's own time (0 until it has finished)."""
+        return self._work.seconds
+
+    def _draw(self) -> dict[tuple[str, str], np.ndarray]:
         out: dict[tuple[str, str], np.ndarray] = {}
-        try:
-            for ill in self._ills:
-                scene = self._scenes[(self._cws[0], ill)]
-                p = Preview(scene, exposure=headroom_exposure(scene), traced=self._traced)
-                try:
-                    for k, cw in enumerate(self._cws):
-                        if k:
-                            p.dress(self._scenes[(cw, ill)], self._objects)
-                        xyz = np.asarray(frame_xyz(p), np.float64)
-                        self._write(self._folder / f"{self._stems[(cw, ill)]}_preview.png", xyz,
-                                    self._lights[ill].white_xy)
-                        out[(cw, ill)] = xyz
-                finally:
-                    p.close()
-        finally:
-            self.seconds = time.perf_counter() - t0
+        for ill in self._ills:
+            scene = self._scenes[(self._cws[0], ill)]
+            p = Preview(scene, exposure=headroom_exposure(scene), traced=self._traced)
+            try:
+                for k, cw in enumerate(self._cws):
+                    if k:
+                        p.dress(self._scenes[(cw, ill)], self._objects)
+                    xyz = np.asarray(frame_xyz(p), np.float64)
+                    self._write(self._folder / f"{self._stems[(cw, ill)]}_preview.png", xyz,
+                                self._lights[ill].white_xy)
+                    out[(cw, ill)] = xyz
+            finally:
+                p.close()
         return out
 
     def result(self) -> dict[tuple[str, str], np.ndarray]:
         """Every preview, once drawn (an error in the worker is raised here)."""
-        try:
-            return self._future.result()
-        finally:
-            self._pool.shutdown(wait=True)
+        return self._work.result()
 
     def cancel(self) -> None:
         """Wait for the worker to stop (after a failure elsewhere), its errors dropped."""
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        self._work.cancel()

@@ -67,6 +67,7 @@ from ..validate.crossval_product import (
     region_whatif,
     relight_render,
 )
+from .background import Background
 from .colourways import metamer_mismatch, recolour_textures, scene_for, texture_mean_Y
 from .disk_cache import cached
 from .intent import intent_checks, region_checks
@@ -215,8 +216,8 @@ def run_product(product: Any, out_dir: str | Path, options: ProductOptions, *,
         with clock("recolour"):
             textures = recolour_textures(setup, cws, method, tmp / "textures")
         # what needs no render, measured (and the GLB written) while the grid renders
-        side = _Background(_side_checks, setup, textures, ills, not options.preview_only)
-        export = _Background(_write_glb, setup, textures, tmp / "product.glb")
+        side = Background(_side_checks, setup, textures, ills, not options.preview_only)
+        export = Background(_write_glb, setup, textures, tmp / "product.glb")
         n_phys = 0 if options.preview_only else len(cws) * len(ills) + 1
         bar = _Progress(1 + n_phys + len(cws) * len(ills) + 1, progress)
         try:
@@ -288,35 +289,9 @@ def _mismatch_kept(info: dict, ill: str) -> Any:
                   lambda: metamer_mismatch(info, ill))
 
 
-class _Background:
-    """``fn(*args)`` in a thread of its own from now on; :meth:`result` waits for it (its
-    error raised there), :meth:`cancel` after a failure elsewhere; ``seconds``: its time."""
-
-    def __init__(self, fn: Callable, *args: Any):
-        self.seconds = 0.0
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="background")
-        self._future = self._pool.submit(self._run, fn, *args)
-
-    def _run(self, fn: Callable, *args: Any) -> Any:
-        t0 = time.perf_counter()
-        try:
-            return fn(*args)
-        finally:
-            self.seconds = time.perf_counter() - t0
-
-    def result(self) -> Any:
-        try:
-            return self._future.result()
-        finally:
-            self._pool.shutdown(wait=True)
-
-    def cancel(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
-
-
 def _side_checks(setup: ProductSetup, textures: dict, ills: list[str], physical: bool) -> dict:
     """What a run measures of its colourways without a render (run in a thread while the grid
-    renders: :class:`_Background`): each texture against its region
+    renders: :class:`~showroom.pipeline.background.Background`): each texture against its region
     (:func:`~showroom.pipeline.intent.region_checks`), the metamer mismatch region of each
     colourway's colour under each light but D65 (``physical``: only where there are physical
     renders to relight), and the shown texture's mean luminance over the region."""
