@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import InputError
-from .register import register_plugin
+from .register import put_params, register_plugin
 from .spectra import MITSUBA_RANGE, extend_to_range, validate_spectrum
 
 __all__ = ["DYE_PLUGIN", "register_plugins", "dye_texture_dict", "alpha_texture_dict"]
@@ -115,10 +115,9 @@ def _make_dye_class(mi, dr):
             return mi.ScalarVector2f(self.m_lo, self.m_hi)
 
         def traverse(self, callback):
-            if self.m_jit:  # a new dye without reloading the scene (mi.traverse)
-                callback.put("values", self.m_values, mi.ParamFlags.NonDifferentiable)
-            if self.m_alpha is not None:
-                callback.put("alpha", self.m_alpha, mi.ParamFlags.NonDifferentiable)
+            # values: a new dye without reloading the scene (mi.traverse), where it is a JIT array
+            put_params(callback, mi, values=self.m_values if self.m_jit else None,
+                       alpha=self.m_alpha)
 
         def parameters_changed(self, keys):
             if "values" in keys and self.m_jit:

@@ -22,7 +22,7 @@ weighed by the mixture's pdf.
 
 from __future__ import annotations
 
-from .register import register_plugin
+from .register import put_params, register_plugin
 
 __all__ = ["GLTF_PLUGIN", "MIN_ROUGHNESS", "register_gltf_plugin"]
 
@@ -124,8 +124,7 @@ def _make_class(mi, dr):
             return self._base(si, active) * (1.0 - m)
 
         def traverse(self, callback):
-            if self.m_base is not None:
-                callback.put("base_color", self.m_base, mi.ParamFlags.NonDifferentiable)
+            put_params(callback, mi, base_color=self.m_base)
 
         def to_string(self):
             return f"GltfPbrBSDF[f0={self.m_f0}]"

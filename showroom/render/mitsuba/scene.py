@@ -74,7 +74,7 @@ from ...model.spectrum import Spectrum
 from .dye import register_plugins
 from .gltf import register_gltf_plugin
 from .materials import PRODUCT_PLUGIN, TextureReader, cached_material_dict
-from .register import register_plugin
+from .register import put_params, register_plugin
 from .render import load_scene, look_at, xyz_film_dict
 from .sheen import register_sheen_plugin
 from .spectra import spectrum_dict
@@ -374,9 +374,7 @@ def _make_product_class(mi, dr):
             return True
 
         def traverse(self, callback):
-            callback.put("a", self.m_a, mi.ParamFlags.NonDifferentiable)
-            if self.m_b is not None:
-                callback.put("b", self.m_b, mi.ParamFlags.NonDifferentiable)
+            put_params(callback, mi, a=self.m_a, b=self.m_b)
 
         def to_string(self):
             return f"ProductTexture[a={self.m_a}, b={self.m_b}, max={self.m_max}]"

@@ -40,7 +40,7 @@ from ...colour.cie import OBSERVER_2
 from ...colour.spaces import linear_srgb_to_XYZ
 from ...io.spectrum_syntax import recover_reflectance
 from ...model.spectrum import Spectrum
-from .register import register_plugin
+from .register import put_params, register_plugin
 
 __all__ = [
     "SHEEN_PLUGIN",
@@ -328,9 +328,7 @@ def _make_sheen_class(mi, dr):
             return self.m_base.eval_diffuse_reflectance(si, active)
 
         def traverse(self, callback):
-            callback.put("base", self.m_base, mi.ParamFlags.NonDifferentiable)
-            if self.m_colour is not None:
-                callback.put("sheen_colour", self.m_colour, mi.ParamFlags.NonDifferentiable)
+            put_params(callback, mi, base=self.m_base, sheen_colour=self.m_colour)
 
         def to_string(self):
             return f"SheenBSDF[base={self.m_base}]"
