@@ -46,6 +46,7 @@ PICK_REGIONS = "auto"  # the product's own region, as `showroom product --region
 _SETUPS: OrderedDict = OrderedDict()
 _LOCK = threading.Lock()
 _MAX_SETUPS = 6
+_BUSY: dict = {}  # a setup's key → the lock of its one load (a few keys per product)
 
 
 def part_key(part: Any) -> str | None:
@@ -75,16 +76,19 @@ def pick_setup(product: Any, part: Any, base: str | None, cache_dir: Path,
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, part_key(part), base, region)
     with _LOCK:
-        if key in _SETUPS:
-            _SETUPS.move_to_end(key)
-            return _SETUPS[key]
-    setup = load_product(path, Path(cache_dir), ProductOptions(
-        part=part_key(part), regions=PICK_REGIONS if region is None else None, region=region,
-        variant=base))
-    with _LOCK:
-        _SETUPS[key] = setup
-        while len(_SETUPS) > _MAX_SETUPS:
-            _SETUPS.popitem(last=False)
+        busy = _BUSY.setdefault(key, threading.Lock())
+    with busy:  # one load of a key at a time: a request during the warm-up's waits for it
+        with _LOCK:
+            if key in _SETUPS:
+                _SETUPS.move_to_end(key)
+                return _SETUPS[key]
+        setup = load_product(path, Path(cache_dir), ProductOptions(
+            part=part_key(part), regions=PICK_REGIONS if region is None else None,
+            region=region, variant=base))
+        with _LOCK:
+            _SETUPS[key] = setup
+            while len(_SETUPS) > _MAX_SETUPS:
+                _SETUPS.popitem(last=False)
     return setup
 
 
