@@ -191,13 +191,16 @@ SHADER_PATCHES = (
      # Traced visibility (preview/visibility.py: g the sky's, b the ground's view factor, a the
      # lit ground's): the ambient is what the vertex sees of each, the ground's light from the
      # area lights (ground_key) by the lit ground (the product's own shadow on it), its
-     # occlusion the larger of the map's and the traced one.
+     # occlusion the traced one alone: the physical render uses no occlusion map either
+     # (render/mitsuba/scene.py), and the map taken over it (the darker of the two) counted
+     # the product's own occlusion twice (the velvet sofa's ambient 0.95 of the physical
+     # render's, a dark dye's 0.91; without the map 0.98 / 0.96).
      "#ifdef COLOR_0_LOC\n"
      "    vec4 vis = showroom_vis();\n"
      "    float vis_amb = vis.g + vis.b;\n"
      "    if (vis_amb > 0.001) amb = (vis.g * ambient_light + vis.b * (material.ground_light"
      " - material.ground_key) + vis.a * material.ground_key) / vis_amb;\n"
-     "    ao = min(ao, vis_amb);\n#endif\n"
+     "    ao = vis_amb;\n#endif\n"
      "    vec3 ambient_term = base_color.xyz * amb;\n"
      "    if (any(greaterThan(f0, vec3(0.0)))) {\n"
      "        vec3 v_a = normalize(cam_pos - frag_position);\n"
