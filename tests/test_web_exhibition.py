@@ -174,6 +174,19 @@ def server(shoe, showroom_server):
     return showroom_server
 
 
+@pytest.fixture(scope="module")
+def madder_render(shoe, asset_cache, tmp_path_factory):
+    """The knit's mean CIELAB in the physical (Mitsuba) render of the shoe dyed madder under D65:
+    what the page's 3-D view should show, from the product flow's own report of its render."""
+    from showroom.app.cli import main
+
+    out = tmp_path_factory.mktemp("madder") / "run"
+    assert main(["product", str(shoe), "--variant", "beach", "-c", "madder=lab:40,52,30",
+                 "--illuminant", "D65", "--size", "96x72", "--spp", "8", "-o", str(out)]) == 0
+    report = json.loads((out / "results.json").read_text())
+    return np.array(report["colourways"]["madder"]["intent"]["visible"]["D65"]["render_Lab"])
+
+
 def _open(browser, url: str):
     page = browser.new_page(viewport=VIEWPORT)
     errors, models, offsite = [], [], []
@@ -257,7 +270,7 @@ def test_the_page_opens_on_the_gallery_and_the_shoe_in_3d(server, browser, textu
 
 @pytest.mark.slow
 def test_pointing_highlights_the_knit_and_a_typed_colour_dyes_it_only(server, browser, truth,
-                                                                      tmp_path):
+                                                                      madder_render, tmp_path):
     page, errors, models, _ = _open(browser, f"{server}/#product={SHOE}&colour=variant:beach"
                                              "&base=beach")
     hits = page.evaluate(HITS, "viewer")
@@ -316,14 +329,21 @@ def test_pointing_highlights_the_knit_and_a_typed_colour_dyes_it_only(server, br
     assert chroma(m1) > chroma(m0) + 20, (m0, m1)
     d0 = float(np.mean(deltaE_ciede2000(k0, np.broadcast_to(target, k0.shape))))
     d1 = float(np.mean(deltaE_ciede2000(k1, np.broadcast_to(target, k1.shape))))
-    assert d1 < 0.6 * d0, (m0, m1, d0, d1)
+    # and its colour is what the physical render of the same colourway shows (the knit lit by
+    # the studio is darker than the dye's own CIELAB: compared with the target alone, the page
+    # would be asked to show the dye unlit); another camera and 8 spp, so a view's tolerance
+    # (measured 0.4 when written)
+    seen = madder_render
+    d_render = float(deltaE_ciede2000(m1, seen))
+    assert d_render < 3.0, (m1, seen, d_render)
     # nothing outside the knit changed: the white sole and the background
     s0, s1 = _at(before, sole), _at(after, sole)
     assert float(np.abs(s1 - s0).mean()) < 3.0, (s0.mean(0), s1.mean(0))
     b0, b1 = _at(before, background), _at(after, background)
     assert float(np.abs(b1 - b0).max()) < 3.0
     print(f"knit L*a*b* {np.round(m0, 1)} -> {np.round(m1, 1)}, mean dE00 to the target "
-          f"{d0:.1f} -> {d1:.1f}; sole change {np.abs(s1 - s0).mean():.2f} codes, background "
+          f"{d0:.1f} -> {d1:.1f}, to the physical render's knit {np.round(seen, 1)} "
+          f"{d_render:.1f}; sole change {np.abs(s1 - s0).mean():.2f} codes, background "
           f"{np.abs(b1 - b0).max():.2f}")
 
     # a second colour on the same variant and region: only the pick's texture comes
