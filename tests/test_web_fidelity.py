@@ -19,10 +19,12 @@ ROOT = Path(__file__).resolve().parents[1]
 # The bounds: the fabric's mean within the goal, 2.0 ΔE00 of the physical render's, the shoe's
 # part-metallic knit within 1.0 (three.js's own BRDF, its multiple-scattering energy, put it
 # 2.2 away; the page shades with glTF Appendix B's, common.js), the shoe's white sole within
-# 5 L* (benchmarks/results/web_fidelity.json has the full-size figures; this runs at 96×72,
-# 8 spp).
+# 5.5 L* (benchmarks/results/web_fidelity.json has the full-size figures; this runs at 96×72,
+# 8 spp).  The sole's bound pins a known gap, not a goal: the page lacks the product's shadow
+# on the floor and on itself, and its sole measured 4.6–5.01 L* light at this size (2.8 at
+# 240×180), run to run, so a bound of 5.0 failed by chance.
 FABRIC_DE00 = {"shoe": 1.0, "chair": 2.0}
-SOLE_L = 5.0
+SOLE_L = 5.5
 
 if not CHROMIUM.is_file():
     pytest.skip("no system Chromium at /usr/bin/chromium (scripts/setup.sh installs it)",
