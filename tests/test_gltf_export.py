@@ -410,9 +410,13 @@ def test_sofa_fabric_without_texture_gets_a_linear_factor(tmp_path):
     assert mat["pbrMetallicRoughness"]["baseColorFactor"][:3] == pytest.approx(target,
                                                                            abs=MATRIX_TOL)
     assert "baseColorTexture" not in mat["pbrMetallicRoughness"]
-    # Champagne's sheen strength 0.9 (sheenColorFactor [0.9, 0.7, 0.6]) × the target's hue
+    # a factor part's sheen as `showroom product` dresses it (docs/outputs.md §Factor parts):
+    # Champagne's own sheen [0.9, 0.7, 0.6] with its hue moved as the base colour's moves (each
+    # channel × the target's chromaticity over Champagne's base [0.075, 0.06, 0.04], each over
+    # its largest channel), its strength 0.9 kept
+    moved = np.array([0.9, 0.7, 0.6]) * tint(target) / tint(np.array([0.075, 0.06, 0.04]))
     assert mat["extensions"]["KHR_materials_sheen"]["sheenColorFactor"] == pytest.approx(
-        0.9 * tint(target), abs=MATRIX_TOL)
+        np.clip(moved * 0.9 / moved.max(), 0, 1), abs=MATRIX_TOL)
     assert mat["extensions"]["KHR_materials_specular"] == {"specularColorFactor": [0, 0, 0]}
     assert validate_glb(result.glb) == []
 

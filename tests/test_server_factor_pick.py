@@ -31,14 +31,14 @@ def _doc(glb: bytes) -> dict:
 
 
 def _variant_material(doc: dict, variant: str) -> dict:
-    """The material the variant ``variant`` maps the product's one changed primitive set to,
-    its name left out."""
+    """The material the variant ``variant`` maps the product's one changed primitive set to
+    (named ``… variant`` or, by ``showroom export``, ``… (variant)``), its name left out."""
     names = [v["name"] for v in doc["extensions"]["KHR_materials_variants"]["variants"]]
     vi = names.index(variant)
     found = {m["material"] for mesh in doc["meshes"] for prim in mesh["primitives"]
              for m in prim.get("extensions", {}).get("KHR_materials_variants", {}).get(
                  "mappings", []) if vi in m["variants"]
-             and doc["materials"][m["material"]]["name"].endswith(variant)}
+             and doc["materials"][m["material"]]["name"].rstrip(")").endswith(variant)}
     assert len(found) == 1, found
     mat = dict(doc["materials"][found.pop()])
     mat.pop("name")
@@ -83,3 +83,18 @@ def test_the_page_export_and_product_flow_give_one_factor_material(llvm, asset_c
     # the colour asked for: madder's linear sRGB, inside the gamut, as the factor
     factor = flow["pbrMetallicRoughness"]["baseColorFactor"]
     assert factor[3] == 1.0 and factor[0] > 5 * max(factor[1], factor[2]), factor
+    # the command line's export of the same colour on the velvet (its material on show, a
+    # colourways file): the same base-colour factor and sheen colour as the product flow's
+    # (showroom.io.gltf.export moved the sheen as the flow does; the old rule, the source's
+    # strength in the target's hue, gave the sheen [0.5, 0.032, 0.035] for [0.5, 0.107, 0.353])
+    cw = tmp_path / "madder.toml"
+    cw.write_text('[[colourways]]\nname = "madder"\n[colourways.materials]\n'
+                  f'GlamVelvetSofa_fabric_navy = "{COLOUR}"\n')
+    assert main(["export", str(sofa), "-c", str(cw), "-o", str(tmp_path / "cli.glb")]) == 0
+    cli = _variant_material(_doc((tmp_path / "cli.glb").read_bytes()), "madder")
+    # (the product flow writes its factors rounded to 6 decimals)
+    assert cli["pbrMetallicRoughness"]["baseColorFactor"] == pytest.approx(factor, abs=1e-6)
+    sheen, got = flow["extensions"]["KHR_materials_sheen"], cli["extensions"]["KHR_materials_sheen"]
+    assert got["sheenColorFactor"] == pytest.approx(sheen["sheenColorFactor"], abs=1e-6), (got,
+                                                                                          sheen)
+    assert got["sheenRoughnessFactor"] == sheen["sheenRoughnessFactor"]

@@ -16,7 +16,7 @@ from ..colour.encoding import srgb_decode
 from ..colour.spaces import XYZ_to_Lab, linear_srgb_to_XYZ
 from ..colour.spectral import reflectance_to_XYZ
 from ..errors import InputError
-from ..io.gltf.product import sheen_colour_for, sheen_colour_shifted
+from ..io.gltf.colourways import sheen_colour_for, sheen_colour_shifted
 from ..io.gltf.to_model import factor_dye
 from ..io.images import read_image, write_image
 from ..model.materials import Texture
@@ -104,7 +104,7 @@ def factor_colourway(setup: ProductSetup, name: str, target) -> dict:
     rendered in (:func:`~showroom.io.gltf.to_model.factor_dye`: the exported GLB reads back as
     the same spectrum) or, for a measured target, its own reflectance; the sheen, where the
     part has one, moved to the new hue with its strength kept
-    (:func:`~showroom.io.gltf.product.sheen_colour_shifted`).  ``mean_dE00_vs_target``: the
+    (:func:`~showroom.io.gltf.colourways.sheen_colour_shifted`).  ``mean_dE00_vs_target``: the
     material's colour (the dye under D65, CIE 1931 2°) against the colour asked for (a measured
     one's spectrum under D65, 2°)."""
     mat = setup.scene.materials[setup.part]

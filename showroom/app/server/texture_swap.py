@@ -160,7 +160,7 @@ def preview_png(codes: np.ndarray, factor: int = PREVIEW_FACTOR) -> bytes:
 
 def _has_sheen(product, setup) -> bool:
     """Whether the picked part's glTF material has a sheen colour (KHR_materials_sheen): a
-    picked colour changes it too (:func:`~showroom.io.gltf.product.sheen_colour_for`), which a
+    picked colour changes it too (:func:`~showroom.io.gltf.colourways.sheen_colour_for`), which a
     texture alone does not carry."""
     index = gltf_material_labels(setup.gltf, setup.name).get(setup.part.split("@")[0])
     if index is None or index < 0:

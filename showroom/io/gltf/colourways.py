@@ -10,16 +10,17 @@ import json
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
+from ...colour.spaces import XYZ_to_linear_srgb
 from ...colour.targets import ColourTarget
 from ...errors import InputError
 from ..targets import parse_target
 
 __all__ = ["MaterialColour", "ExportColourway", "COLOURWAY_KEYS", "parse_colourways",
-           "load_colourways"]
+           "load_colourways", "sheen_colour_for", "sheen_colour_shifted"]
 
 COLOURWAY_KEYS = ("name", "base_variant", "materials")
 _MATERIAL_COLOUR_KEYS = ("target", "sheen", "sheen_roughness")
@@ -158,3 +159,37 @@ def load_colourways(path: str | Path, *, allow_files: bool = True) -> tuple[Expo
         return parse_colourways(data, path.parent, allow_files=allow_files)
     except InputError as exc:
         raise exc.with_path(path)
+
+
+# --- a colourway's sheen colour (docs/outputs.md §Factor parts) ---------------------------
+
+
+def sheen_colour_for(strength: float, target_xyz) -> tuple:
+    """A colourway's sheen colour: the source's sheen strength (its largest channel) in the
+    target's hue (linear sRGB scaled to a largest channel of 1), as a velvet dyed in that colour
+    has; the source's own sheen hue would tint the new colour back towards the old."""
+    t = np.clip(XYZ_to_linear_srgb(np.asarray(target_xyz, dtype=np.float64)), 0.0, None)
+    top = float(t.max())
+    hue = t / top if top > 0 else np.ones(3)
+    return tuple(float(v) for v in np.clip(strength * hue, 0.0, 1.0))
+
+
+def sheen_colour_shifted(sheen_colour, base_factor, target_factor) -> tuple:
+    """A factor part's sheen colour in a colourway: the material's own sheen colour with its
+    hue moved as the base colour's moves — each channel times the ratio of the target's to the
+    base colour's chromaticity (linear sRGB over its largest channel; a von Kries-like
+    transfer) — and its strength (largest channel) kept.  A target equal to the base colour
+    leaves the sheen as authored (the sofa's Pale Pink sheen is paler than its base, Navy's
+    base is near black under a blue sheen: :func:`sheen_colour_for` would change both)."""
+    old = np.clip(np.asarray(sheen_colour, np.float64)[:3], 0.0, 1.0)
+
+    def hue(c: Any) -> np.ndarray:
+        c = np.clip(np.asarray(c, np.float64)[:3], 0.0, None)
+        top = float(c.max())
+        return c / top if top > 0 else np.ones(3)
+
+    new = old * hue(target_factor) / np.maximum(hue(base_factor), 1e-3)
+    top = float(new.max())
+    if not top > 0:
+        return tuple(float(v) for v in old)
+    return tuple(float(v) for v in np.clip(new * (float(old.max()) / top), 0.0, 1.0))

@@ -12,10 +12,13 @@ materials:
 * a material without one gets ``baseColorFactor`` = the target in linear sRGB (glTF base colour
   factors are linear, §3.9.2), clipped into the gamut with a note where it lies outside;
 * KHR_materials_sheen ``sheenColorFactor`` is the colourway's sheen colour where it gives one,
-  else derived from the target: the source's sheen strength (its largest channel,
+  else derived from the target as ``showroom product`` derives it: on a textured material the
+  source's sheen strength (its largest channel,
   :attr:`Sheen.strength <showroom.model.Sheen.strength>`) times the target's hue (the
-  target divided by its largest channel).  A material without sheen gets it only where the
-  colourway asks.
+  target divided by its largest channel); on a factor material (no base-colour texture) the
+  source's own sheen colour with its hue moved as the base colour's moves, its strength kept
+  (:func:`~showroom.io.gltf.colourways.sheen_colour_shifted`, docs/outputs.md §Factor parts).  A
+  material without sheen gets it only where the colourway asks.
 
 From a glTF source, geometry, other materials and existing variants are kept as they are (the
 binary buffer is repacked: every buffer view 4-byte aligned, external buffers and images
@@ -77,6 +80,7 @@ from .colourways import (
     MaterialColour,
     load_colourways,
     parse_colourways,
+    sheen_colour_shifted,
 )
 from .container import (
     SHEEN_EXT,
@@ -190,6 +194,12 @@ def _recoloured_material(glb: Glb, source: dict, spec: MaterialColour, cw_name: 
     sheen = None
     if spec.sheen is not None:
         sheen, how = np.asarray(spec.sheen), "colourway"
+    elif src_sheen is not None and new_info is None:
+        # a factor part: its own sheen moved to the new hue, as `showroom product` dresses it
+        # (docs/outputs.md §Factor parts)
+        sheen = np.asarray(sheen_colour_shifted(
+            src_sheen.get("sheenColorFactor", [0.0, 0.0, 0.0]), factor[:3], t_lin))
+        how = "the source's, moved to the target's hue"
     elif src_sheen is not None:  # the source's strength, the target's hue
         strength = max(src_sheen.get("sheenColorFactor", [0.0, 0.0, 0.0]))
         top = float(t_lin.max())

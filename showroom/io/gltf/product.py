@@ -13,11 +13,8 @@ from __future__ import annotations
 
 import copy
 from pathlib import Path
-from typing import Any
 
-import numpy as np
 
-from ...colour.spaces import XYZ_to_linear_srgb
 from ...errors import InputError
 from ..atomic import atomic_path
 from .container import (
@@ -28,44 +25,14 @@ from .container import (
     glb_from_file,
     validate_glb,
 )
+from .colourways import sheen_colour_for
 from .export import set_variant_mapping, variant_mapping
 from .read import load_gltf
 from .write import glb_from_scene, texture_transform_from_uv
 
-__all__ = ["write_product_glb", "gltf_material_labels", "sheen_colour_for", "sheen_colour_shifted"]
+__all__ = ["write_product_glb", "gltf_material_labels"]
 
 _TT_EXT = "KHR_texture_transform"
-
-
-def sheen_colour_for(strength: float, target_xyz) -> tuple:
-    """A colourway's sheen colour: the source's sheen strength (its largest channel) in the
-    target's hue (linear sRGB scaled to a largest channel of 1), as a velvet dyed in that colour
-    has; the source's own sheen hue would tint the new colour back towards the old."""
-    t = np.clip(XYZ_to_linear_srgb(np.asarray(target_xyz, dtype=np.float64)), 0.0, None)
-    top = float(t.max())
-    hue = t / top if top > 0 else np.ones(3)
-    return tuple(float(v) for v in np.clip(strength * hue, 0.0, 1.0))
-
-
-def sheen_colour_shifted(sheen_colour, base_factor, target_factor) -> tuple:
-    """A factor part's sheen colour in a colourway: the material's own sheen colour with its
-    hue moved as the base colour's moves — each channel times the ratio of the target's to the
-    base colour's chromaticity (linear sRGB over its largest channel; a von Kries-like
-    transfer) — and its strength (largest channel) kept.  A target equal to the base colour
-    leaves the sheen as authored (the sofa's Pale Pink sheen is paler than its base, Navy's
-    base is near black under a blue sheen: :func:`sheen_colour_for` would change both)."""
-    old = np.clip(np.asarray(sheen_colour, np.float64)[:3], 0.0, 1.0)
-
-    def hue(c: Any) -> np.ndarray:
-        c = np.clip(np.asarray(c, np.float64)[:3], 0.0, None)
-        top = float(c.max())
-        return c / top if top > 0 else np.ones(3)
-
-    new = old * hue(target_factor) / np.maximum(hue(base_factor), 1e-3)
-    top = float(new.max())
-    if not top > 0:
-        return tuple(float(v) for v in old)
-    return tuple(float(v) for v in np.clip(new * (float(old.max()) / top), 0.0, 1.0))
 
 
 def gltf_material_labels(path, group: str) -> dict[str, int]:
