@@ -38,6 +38,26 @@ def shared_file(*parts: str) -> Path:
     return path
 
 
+def shoe_colourway_truth(shoe: Path) -> dict[str, np.ndarray]:
+    """Which texels of the knit shoe's atlas are knit and which white sole, from the shoe's own
+    three colourway textures (read here with Pillow), not from the code under test: the knit
+    where they differ by more than 20 codes (``knit_all``; ``knit`` well inside it, 9 × 9
+    neighbourhoods), the light sole where they agree within 4 codes and Beach is above 215
+    (``sole``, well inside)."""
+    from PIL import Image
+    from scipy.ndimage import binary_erosion
+
+    tex = [np.asarray(Image.open(shoe.parent / f"diffuse{n}.jpg").convert("RGB"), np.int16)
+           for n in ("Midnight", "Beach", "Street")]
+    diff = np.zeros(tex[0].shape[:2], np.int16)
+    for i in range(3):
+        for j in range(i + 1, 3):
+            diff = np.maximum(diff, np.abs(tex[i] - tex[j]).max(-1))
+    inside = np.ones((9, 9), bool)
+    return {"knit_all": diff > 20, "knit": binary_erosion(diff > 20, inside),
+            "sole": binary_erosion((diff <= 4) & (tex[1].min(-1) > 215), inside)}
+
+
 def require_preview() -> None:
     """Skip the calling test unless an off-screen OpenGL context (EGL) for the pyrender preview
     works here."""

@@ -13,10 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from PIL import Image
-from scipy.ndimage import binary_erosion
 
-from conftest import served, shared_file
+from conftest import served, shared_file, shoe_colourway_truth
 
 PRODUCT_ID = "gltf-materialsvariantsshoe"
 # The exhibition's page size (tests/test_web_exhibition.py): the 3-D view's canvas is what the
@@ -82,18 +80,9 @@ def shoe():
 
 @pytest.fixture(scope="module")
 def truth(shoe):
-    """The knit (the colourways differ by more than 20 codes) and the light sole (they agree
-    within 4 codes), each well inside (9×9 neighbourhoods)."""
-    folder = shoe.parent
-    tex = [np.asarray(Image.open(folder / f"diffuse{n}.jpg").convert("RGB"), np.int16)
-           for n in ("Midnight", "Beach", "Street")]
-    diff = np.zeros(tex[0].shape[:2], np.int16)
-    for i in range(3):
-        for j in range(i + 1, 3):
-            diff = np.maximum(diff, np.abs(tex[i] - tex[j]).max(-1))
-    sole = (diff <= 4) & (tex[1].min(-1) > 215)
-    return {name: binary_erosion(m, np.ones((9, 9), bool))
-            for name, m in (("knit", diff > 20), ("sole", sole))}
+    """The knit and the light sole in texture space, from the shoe's own colourways
+    (conftest.shoe_colourway_truth)."""
+    return shoe_colourway_truth(shoe)
 
 
 def _points_on(mask: np.ndarray, hits) -> list:

@@ -25,9 +25,8 @@ import struct
 import numpy as np
 import pytest
 from PIL import Image
-from scipy.ndimage import binary_erosion
 
-from conftest import shared_file
+from conftest import shared_file, shoe_colourway_truth
 
 PRODUCT_ID = "gltf-materialsvariantsshoe"
 MADDER = "lab:40,52,30"
@@ -40,16 +39,12 @@ def shoe():
 
 @pytest.fixture(scope="module")
 def texels(shoe):
-    """A texel well inside the knit and one well inside the sole (column, row)."""
-    tex = [np.asarray(Image.open(shoe.parent / f"diffuse{n}.jpg").convert("RGB"), np.int16)
-           for n in ("Midnight", "Beach", "Street")]
-    diff = np.zeros(tex[0].shape[:2], np.int16)
-    for i in range(3):
-        for j in range(i + 1, 3):
-            diff = np.maximum(diff, np.abs(tex[i] - tex[j]).max(-1))
+    """A texel well inside the knit and one well inside the sole (column, row), from the shoe's
+    own colourways (conftest.shoe_colourway_truth)."""
+    truth = shoe_colourway_truth(shoe)
     out = {}
-    for name, mask in (("knit", diff > 20), ("sole", (diff <= 4) & (tex[1].min(-1) > 215))):
-        where = np.argwhere(binary_erosion(mask, np.ones((9, 9), bool)))
+    for name in ("knit", "sole"):
+        where = np.argwhere(truth[name])
         y, x = where[len(where) // 2]
         out[name] = (int(x), int(y))
     return out

@@ -31,10 +31,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
-from scipy.ndimage import binary_erosion
 from skimage.color import deltaE_ciede2000, rgb2lab
 
-from conftest import shared_file
+from conftest import shared_file, shoe_colourway_truth
 
 SHOE = "gltf-materialsvariantsshoe"
 VIEWPORT = {"width": 1000, "height": 760}
@@ -148,18 +147,10 @@ def textures(shoe):
 
 
 @pytest.fixture(scope="module")
-def truth(textures):
-    """The knit (the colourways differ by more than 20 codes) and the light sole (they agree
-    within 4 codes), each well inside (9 × 9 neighbourhoods), in texture space."""
-    t = list(textures.values())
-    diff = np.zeros(t[0].shape[:2])
-    for i in range(3):
-        for j in range(i + 1, 3):
-            diff = np.maximum(diff, np.abs(t[i] - t[j]).max(-1))
-    sole = (diff <= 4) & (t[1].min(-1) > 215)
-    return {"knit_all": diff > 20,
-            "knit": binary_erosion(diff > 20, np.ones((9, 9), bool)),
-            "sole": binary_erosion(sole, np.ones((9, 9), bool))}
+def truth(shoe):
+    """The knit and the light sole in texture space, from the shoe's own colourways
+    (conftest.shoe_colourway_truth)."""
+    return shoe_colourway_truth(shoe)
 
 
 @pytest.fixture(scope="module")

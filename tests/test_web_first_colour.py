@@ -15,10 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from PIL import Image
-from scipy.ndimage import binary_erosion
 
-from conftest import shared_file
+from conftest import shared_file, shoe_colourway_truth
 
 SHOE = "gltf-materialsvariantsshoe"
 
@@ -44,16 +42,10 @@ LOOK = """async () => {
 
 @pytest.fixture(scope="module")
 def masks():
-    shoe = shared_file("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
-    tex = [np.asarray(Image.open(shoe.parent / f"diffuse{n}.jpg").convert("RGB"), np.int16)
-           for n in ("Midnight", "Beach", "Street")]
-    diff = np.zeros(tex[0].shape[:2], np.int16)
-    for i in range(3):
-        for j in range(i + 1, 3):
-            diff = np.maximum(diff, np.abs(tex[i] - tex[j]).max(-1))
-    sole = (diff <= 4) & (tex[1].min(-1) > 215)
-    return {name: binary_erosion(m, np.ones((9, 9), bool))
-            for name, m in (("knit", diff > 20), ("sole", sole))}
+    """The knit and the light sole in texture space, from the shoe's own colourways
+    (conftest.shoe_colourway_truth)."""
+    return shoe_colourway_truth(shared_file("materials-variants-shoe", "glTF",
+                                            "MaterialsVariantsShoe.gltf"))
 
 
 def _colours(look: dict, mask: np.ndarray | None) -> np.ndarray:
