@@ -30,7 +30,7 @@ from .export import set_variant_mapping, variant_mapping
 from .read import load_gltf
 from .write import glb_from_scene, texture_transform_from_uv
 
-__all__ = ["write_product_glb", "gltf_material_labels"]
+__all__ = ["write_product_glb", "gltf_material_labels", "factor_material"]
 
 _TT_EXT = "KHR_texture_transform"
 
@@ -120,10 +120,10 @@ def _map_variant(doc: dict, vi: int, start, part_index: int, material: int) -> N
             set_variant_mapping(prim, mapping)
 
 
-def _factor_material(source: dict, cw: str, factor, sheen) -> dict:
-    """The part's material for a colourway of a factor part: ``baseColorFactor`` the colourway's
-    colour (linear sRGB, alpha kept), ``sheenColorFactor`` ``sheen`` where given; every map and
-    other extension as authored."""
+def factor_material(source: dict, cw: str, factor, sheen) -> dict:
+    """The part's material for a colourway of a factor part (as :func:`write_product_glb` writes
+    it): ``baseColorFactor`` the colourway's colour (linear sRGB, alpha kept),
+    ``sheenColorFactor`` ``sheen`` where given; every map and other extension as authored."""
     mat = copy.deepcopy(source)
     mat["name"] = f"{source.get('name', 'part')} {cw}"
     pbr = mat.setdefault("pbrMetallicRoughness", {})
@@ -167,7 +167,7 @@ def write_product_glb(setup, textures: dict, path: Path, sheen_targets=None,
     for cw, (factor, sheen) in (factors or {}).items():
         name = cw if cw not in existing else f"{cw} (showroom)"
         variants.append({"name": name})
-        materials.append(_factor_material(source, cw, factor, sheen))
+        materials.append(factor_material(source, cw, factor, sheen))
         made[cw] = {"variant": name, "material": len(materials) - 1, "texture": None,
                     "baseColorFactor": materials[-1]["pbrMetallicRoughness"]["baseColorFactor"]}
         _map_variant(doc, len(variants) - 1, start, part_index, len(materials) - 1)
