@@ -16,7 +16,9 @@ from collections.abc import Iterable, Sequence
 from ..errors import ShowroomError
 from ..version import __version__
 
-# name → (module, one-line summary); each module defines register(subparsers) and run(args).
+# name → (module, one-line summary).  A command module defines ``add_arguments(parser)``, its
+# ``DESCRIPTION`` and ``run(args)`` (or actions, each with its own ``run``: common.add_action);
+# build_parser makes each command's parser here, in one place.
 # The summary lives here, once: ``showroom --help`` lists the commands without importing them.
 COMMANDS: dict[str, tuple[str, str]] = {
     "product": ("showroom.app.cmd_product", "dress a 3-D product in recoloured fabric, render it "
@@ -67,17 +69,6 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-class _Commands:
-    """The sub-parsers action as a command module sees it: its parser gets the table's summary."""
-
-    def __init__(self, sub: argparse._SubParsersAction):
-        self._sub = sub
-
-    def add_parser(self, name: str, **kwargs) -> argparse.ArgumentParser:
-        kwargs.setdefault("help", COMMANDS[name][1])
-        return self._sub.add_parser(name, **kwargs)
-
-
 def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
     """The ``showroom`` parser; ``commands`` names the sub-commands whose modules are imported
     and registered in full (default all); the others are listed by their summary only."""
@@ -92,7 +83,12 @@ def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentPars
     sub.required = True
     for name, (module, summary) in COMMANDS.items():
         if name in wanted:
-            importlib.import_module(module).register(_Commands(sub))
+            command = importlib.import_module(module)
+            p = sub.add_parser(name, help=summary,
+                               description=getattr(command, "DESCRIPTION", None))
+            command.add_arguments(p)
+            if hasattr(command, "run"):
+                p.set_defaults(run=command.run)
         else:
             sub.add_parser(name, help=summary)
     return parser

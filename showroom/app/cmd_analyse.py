@@ -21,15 +21,15 @@ from .common import check_output, print_json
 log = logging.getLogger("showroom")
 
 
-def register(sub) -> None:
+DESCRIPTION = """
+Analyse the texture of a fabric image in 8-bit code values of its sRGB-encoded RGB: mean and σ
+per channel and of Y (6.2), correlation of each channel's deviation with the luminance deviation
+(Fig. 6.4), histograms (Fig. 6.3), texture strength W_Y (6.5) and the NGTDM features of Amadasun
+& King (1989).
+"""
 
-    p = sub.add_parser(
-        "analyse",
-        description="Analyse the texture of a fabric image in 8-bit code values of its "
-        "sRGB-encoded RGB: mean and σ per channel and of Y (6.2), correlation of each channel's deviation with "
-        "the luminance deviation (Fig. 6.4), histograms (Fig. 6.3), texture strength W_Y (6.5) "
-        "and the NGTDM features of Amadasun & King (1989).",
-    )
+
+def add_arguments(p) -> None:
     p.add_argument("image", metavar="IMAGE", help="PNG, TIFF, JPEG or EXR")
     p.add_argument("--mask", help="mask image, white = analyse")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -44,7 +44,6 @@ def register(sub) -> None:
                    help="NGTDM neighbourhood size d, window (2d+1)^2 (default 1)")
     p.add_argument("--neighbourhood", choices=NEIGHBOURHOODS, default="full",
                    help="NGTDM windows: full (Amadasun & King) or partial (IBSI, pyradiomics)")
-    p.set_defaults(run=run)
 
 
 def _fmt(v, spec=".4g") -> str:

@@ -9,14 +9,14 @@ from .common import print_json, progress, square_size
 DEFAULT_FOLDER = "assets/generated"
 
 
-def register(sub) -> None:
-    p = sub.add_parser(
-        "assets",
-        description="Write deterministic procedural woven fabrics: for each weave a 16-bit "
-        "height map, an 8-bit tangent-space normal map, a 16-bit dichromatic alpha map "
-        "(alpha/2), a 16-bit sheen map and 8-bit sRGB swatches in named colourways, plus "
-        "manifest.json.",
-    )
+DESCRIPTION = """
+Write deterministic procedural woven fabrics: for each weave a 16-bit height map, an 8-bit
+tangent-space normal map, a 16-bit dichromatic alpha map (alpha/2), a 16-bit sheen map and 8-bit
+sRGB swatches in named colourways, plus manifest.json.
+"""
+
+
+def add_arguments(p) -> None:
     p.add_argument("-o", "--output", default=DEFAULT_FOLDER,
                    help=f"output folder (default {DEFAULT_FOLDER})")
     p.add_argument("--size", type=square_size, metavar="N", default=512,
@@ -28,7 +28,6 @@ def register(sub) -> None:
                    help="weave to generate, repeatable: plain, twill[:2/2], satin[:5/2], "
                         "rhomb[:2/2/6] (default all four)")
     p.add_argument("--json", action="store_true", help="print the list of files as JSON")
-    p.set_defaults(run=run)
 
 
 def run(args) -> int:

@@ -10,16 +10,17 @@ from .batch_executors import open_executor
 from .common import print_json
 
 
-def register(sub) -> None:
-    p = sub.add_parser(
-        "batch",
-        description="Render every product x colourway x illuminant (x view) of a catalogue file "
-        "(catalogues/README.md) into OUTDIR/renders: EXR (linear CIE XYZ), PNG (sRGB) and a "
-        "sidecar JSON with the job's content hash and the outputs' checksums. A rerun renders "
-        "only what is missing, corrupt or whose inputs changed; an interrupted run resumes. "
-        "Writes OUTDIR/manifest.json, manifest.csv and index.html (a contact sheet). Exit "
-        "status 1 when some job failed (the manifest says why), 2 for a bad catalogue.",
-    )
+DESCRIPTION = """
+Render every product x colourway x illuminant (x view) of a catalogue file
+(catalogues/README.md) into OUTDIR/renders: EXR (linear CIE XYZ), PNG (sRGB) and a sidecar JSON
+with the job's content hash and the outputs' checksums. A rerun renders only what is missing,
+corrupt or whose inputs changed; an interrupted run resumes. Writes OUTDIR/manifest.json,
+manifest.csv and index.html (a contact sheet). Exit status 1 when some job failed (the manifest
+says why), 2 for a bad catalogue.
+"""
+
+
+def add_arguments(p) -> None:
     p.add_argument("catalogue", metavar="CATALOGUE", help="a catalogue file (TOML)")
     p.add_argument("-o", "--output", metavar="OUTDIR", required=True,
                    help="output folder (created; an existing one must come from showroom batch)")
@@ -39,7 +40,6 @@ def register(sub) -> None:
     p.add_argument("--dry-run", action="store_true",
                    help="list the jobs and which are cached; render nothing")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
-    p.set_defaults(run=run)
 
 
 def run(args) -> int:

@@ -37,28 +37,27 @@ from ..characterisation.display_profile import (
 from ..errors import InputError
 from ..io.images import read_image
 from ..io.profiles import COLUMN_ALIASES, numeric_columns, read_table, write_csv
-from .common import check_output, print_json
+from .common import add_action, add_actions, check_output, print_json
 
 log = logging.getLogger("showroom")
 
 
-def register(sub) -> None:
+DESCRIPTION = """
+Device characterisation: a display model turns colour into drive values, a camera model turns
+RGB into XYZ (CIE 122-1996; Berns 1996; Finlayson et al. 2015).
+"""
 
-    p = sub.add_parser(
-        "characterise",
-        description="Device characterisation: a display model turns colour into drive values, a "
-        "camera model turns RGB into XYZ (CIE 122-1996; Berns 1996; Finlayson et al. 2015).",
-    )
-    csub = p.add_subparsers(dest="characterise_command", metavar="ACTION")
-    csub.required = True
 
-    d = csub.add_parser(
-        "display", help="fit a display model to measured patches and report held-out errors",
-        description="Fit a display model to a measurement file: CSV with columns R,G,B (drive "
-        "values 0..2^N-1) and X,Y,Z, or a CGATS export (RGB_R.. XYZ_Z). Black (0,0,0), one ramp "
-        "per channel up to full drive (the other channels at 0) and, for checking, mixtures. "
-        "Models: " + "; ".join(f"{k}: {v}" for k, v in DISPLAY_MODELS.items()) + ". Errors are "
-        "CIEDE2000 in CIELAB relative to the display's white.")
+def add_arguments(p) -> None:
+    csub = add_actions(p, "characterise_command")
+
+    d = add_action(csub, "display", run_display,
+                   help="fit a display model to measured patches and report held-out errors",
+                   description="Fit a display model to a measurement file: CSV with columns R,G,B (drive "
+                   "values 0..2^N-1) and X,Y,Z, or a CGATS export (RGB_R.. XYZ_Z). Black (0,0,0), one ramp "
+                   "per channel up to full drive (the other channels at 0) and, for checking, mixtures. "
+                   "Models: " + "; ".join(f"{k}: {v}" for k, v in DISPLAY_MODELS.items()) + ". Errors are "
+                   "CIEDE2000 in CIELAB relative to the display's white.")
     d.add_argument("measurements", metavar="MEASUREMENTS", help="CSV or CGATS measurement file")
     d.add_argument("--model", default="gog", help="gog (CRT, default) or lut (LCD)")
     d.add_argument("-o", "--output", required=True, help="display profile to write (JSON)")
@@ -72,24 +71,22 @@ def register(sub) -> None:
                    help="a second measurement file to test on (the first is then fitted whole)")
     d.add_argument("--seed", type=int, default=0, help="seed of the hold-out choice (default 0)")
     d.add_argument("--json", action="store_true", help="print the profile as JSON")
-    d.set_defaults(run=run_display)
 
-    a = csub.add_parser(
-        "apply", help="convert a list of drive values to XYZ (or XYZ to drive values)",
-        description="Convert a CSV of R,G,B drive values to X,Y,Z through a display profile, or "
-        "X,Y,Z to R,G,B with --inverse (out-of-gamut colours clipped and flagged).")
+    a = add_action(csub, "apply", run_apply,
+                   help="convert a list of drive values to XYZ (or XYZ to drive values)",
+                   description="Convert a CSV of R,G,B drive values to X,Y,Z through a display profile, or "
+                   "X,Y,Z to R,G,B with --inverse (out-of-gamut colours clipped and flagged).")
     a.add_argument("profile", metavar="display.json", help="a profile from 'characterise display'")
     a.add_argument("patches", metavar="PATCHES", help="CSV (or CGATS) with R,G,B or X,Y,Z")
     a.add_argument("-o", "--output", required=True, help="CSV to write")
     a.add_argument("--inverse", action="store_true", help="X,Y,Z in, drive values R,G,B out")
-    a.set_defaults(run=run_apply)
 
-    c = csub.add_parser(
-        "camera", help="fit an RGB-to-XYZ model from a photographed ColorChecker",
-        description="Characterise a camera or scanner from a photograph of a 24-patch "
-        "ColorChecker: the central part of each patch is sampled (a perspective homography from "
-        "the four corners), and a model from the image's linear RGB to the reference XYZ is "
-        "fitted. Models: " + "; ".join(f"{k}: {v}" for k, v in CAMERA_METHODS.items()) + ".")
+    c = add_action(csub, "camera", run_camera,
+                   help="fit an RGB-to-XYZ model from a photographed ColorChecker",
+                   description="Characterise a camera or scanner from a photograph of a 24-patch "
+                   "ColorChecker: the central part of each patch is sampled (a perspective homography from "
+                   "the four corners), and a model from the image's linear RGB to the reference XYZ is "
+                   "fitted. Models: " + "; ".join(f"{k}: {v}" for k, v in CAMERA_METHODS.items()) + ".")
     c.add_argument("photo", metavar="PHOTO", help="PNG, TIFF, JPEG or EXR")
     g = c.add_mutually_exclusive_group(required=True)
     g.add_argument("--corners", metavar="x1,y1,x2,y2,x3,y3,x4,y4",
@@ -108,7 +105,6 @@ def register(sub) -> None:
                    help="central fraction of each patch's width sampled (default 0.5)")
     c.add_argument("-o", "--output", required=True, help="camera model to write (JSON)")
     c.add_argument("--json", action="store_true", help="print the model as JSON")
-    c.set_defaults(run=run_camera)
 
 
 def _stat(label: str, e: dict, extra: str = "") -> str:

@@ -18,15 +18,16 @@ DEFAULT_VIEWING_DISTANCE_MM = 500.0
 DEFAULT_DPI = 300.0
 
 
-def register(sub) -> None:
-    p = sub.add_parser(
-        "compare",
-        description="Compare two images pixel by pixel in CIELAB (the sRGB reference: D65, "
-        "2° observer); A is the reference. Prints mean, median, 95th percentile and maximum of "
-        "ΔE*ab, ΔE94 (graphic arts and textiles), CIEDE2000 and CMC(2:1). --scielab adds the "
-        "spatial colour difference S-CIELAB (Zhang & Wandell 1996), which blurs both images as "
-        "the eye does at the given viewing distance and resolution.",
-    )
+DESCRIPTION = """
+Compare two images pixel by pixel in CIELAB (the sRGB reference: D65, 2° observer); A is the
+reference. Prints mean, median, 95th percentile and maximum of ΔE*ab, ΔE94 (graphic arts and
+textiles), CIEDE2000 and CMC(2:1). --scielab adds the spatial colour difference S-CIELAB (Zhang
+& Wandell 1996), which blurs both images as the eye does at the given viewing distance and
+resolution.
+"""
+
+
+def add_arguments(p) -> None:
     p.add_argument("image_a", metavar="A", help="reference image (PNG, TIFF, JPEG or EXR)")
     p.add_argument("image_b", metavar="B", help="image to compare with A (same size)")
     p.add_argument("--mask", help="mask image, white = pixels to compare")
@@ -45,7 +46,6 @@ def register(sub) -> None:
                    help="a camera model from 'showroom characterise camera': both images go "
                    "through it to XYZ and CIELAB (relative to its reference white), so that ΔE "
                    "is device-independent")
-    p.set_defaults(run=run)
 
 
 def _positive(value, option: str) -> float | None:

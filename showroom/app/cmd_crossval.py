@@ -24,17 +24,18 @@ from .common import add_mitsuba_variant_argument, parse_size, print_json
 MARKER = ".showroom-crossval"
 
 
-def register(sub) -> None:
-    p = sub.add_parser(
-        "crossval",
-        description="Cups (Table 6.3), the illuminant what-if, the 2-D mapping and the "
-                    "renderer's colorimetry against Mitsuba 3 renders. The default renders each "
-                    "picture once (its noise floor from its own two half-sample halves) and only "
-                    "the window around the cup: about 140 s of CPU, under 3 minutes on 2 free "
-                    "cores, once the yarn stacks are cached; the first run renders them too "
-                    "(about 150 s of CPU more, kept in ~/.cache/showroom/yarn). A line per case "
-                    "on stderr gives the time so far and an estimate of the time left. --full "
-                    "renders as crossval used to (about 310 s of CPU, the same noise floor).")
+DESCRIPTION = """
+Cups (Table 6.3), the illuminant what-if, the 2-D mapping and the renderer's colorimetry against
+Mitsuba 3 renders. The default renders each picture once (its noise floor from its own two
+half-sample halves) and only the window around the cup: about 140 s of CPU, under 3 minutes on 2
+free cores, once the yarn stacks are cached; the first run renders them too (about 150 s of CPU
+more, kept in ~/.cache/showroom/yarn). A line per case on stderr gives the time so far and an
+estimate of the time left. --full renders as crossval used to (about 310 s of CPU, the same
+noise floor).
+"""
+
+
+def add_arguments(p) -> None:
     p.add_argument("source", nargs="?", metavar="SCENE|PRODUCT",
                    help="cross-validate this product or scene instead of the built-in "
                    "experiments: a GLB/glTF product's KHR_materials_variants (or a scene's "
@@ -67,7 +68,6 @@ def register(sub) -> None:
     p.add_argument("-q", "--quiet", action="store_true",
                    help="no progress lines on stderr (default: one line per case with its "
                    "time, the time so far and an estimate of the time left)")
-    p.set_defaults(run=run)
 
 
 def _prepare(out: Path) -> Path:

@@ -45,8 +45,7 @@ MARKER = ".showroom-demo"
 SOURCE_COLOURWAY = "madder"
 
 
-def register(sub) -> None:
-    p = sub.add_parser("demo")
+def add_arguments(p) -> None:
     p.add_argument("-o", "--output", default="out/demo", help="report folder (default out/demo)")
     p.add_argument("--size", type=square_size, metavar="N", default=256,
                    help="swatch size in pixels, a square (default 256)")
@@ -58,7 +57,6 @@ def register(sub) -> None:
     p.add_argument("--products", default="cushion,shoe", metavar="LIST",
                    help="products of the 3-D section (default cushion,shoe; the shoe only where "
                    "../shared/data is present beside the checkout); 'none' skips the section")
-    p.set_defaults(run=run)
 
 
 # The demo's colourways for the products (CIELAB D65/10°): a deep navy and a sage.

@@ -22,24 +22,23 @@ from ..perception.experiment import (
 )
 from ..perception.experiment_analysis import analyse_experiment, write_experiment_plots
 from ..perception.experiment_answers import load_all_answers
-from .common import print_json, progress, square_size
+from .common import add_action, add_actions, print_json, progress, square_size
 
 log = logging.getLogger("showroom")
 
 
-def register(sub) -> None:
+DESCRIPTION = """
+Texture and perceived colour difference (Shen & Xin §6.4.2): generate stimuli (colour centres ×
+textures × ΔL* pairs) and the ISO 105-A02 grey scale through a display profile, run the grading
+page on a local server, and analyse the answers (ΔV_t,W (6.7), K_W (6.8), Table 6.2 slopes, PF/3
+accuracy and repeatability).
+"""
 
-    p = sub.add_parser(
-        "experiment",
-        description="Texture and perceived colour difference (Shen & Xin §6.4.2): generate "
-        "stimuli (colour centres × textures × ΔL* pairs) and the ISO 105-A02 grey scale through "
-        "a display profile, run the grading page on a local server, and analyse the answers "
-        "(ΔV_t,W (6.7), K_W (6.8), Table 6.2 slopes, PF/3 accuracy and repeatability).",
-    )
-    ex = p.add_subparsers(dest="action", metavar="ACTION")
-    ex.required = True
 
-    g = ex.add_parser("generate", help="write the stimuli, design.json and the page")
+def add_arguments(p) -> None:
+    ex = add_actions(p, "action")
+
+    g = add_action(ex, "generate", run_generate, help="write the stimuli, design.json and the page")
     g.add_argument("-o", "--output", required=True, metavar="EXPDIR",
                    help="new (or empty) experiment folder")
     g.add_argument("--display", metavar="PROFILE",
@@ -62,20 +61,18 @@ def register(sub) -> None:
     g.add_argument("--blank-ms", type=int, default=500,
                    help="blank interval before each pair in ms (default 500)")
     g.add_argument("--json", action="store_true", help="print a JSON summary")
-    g.set_defaults(run=run_generate)
 
-    s = ex.add_parser("serve", help="serve the page and collect answers")
+    s = add_action(ex, "serve", run_serve, help="serve the page and collect answers")
     s.add_argument("expdir", metavar="EXPDIR")
     s.add_argument("--port", type=int, default=8765, help="port (default 8765; 0: any free)")
     s.add_argument("--host", default="127.0.0.1",
                    help="address to bind (default 127.0.0.1, this machine only)")
-    s.set_defaults(run=run_serve)
 
-    a = ex.add_parser("analyse", help="ΔV_t,W, K_W, Table 6.2 slopes, accuracy, repeatability")
+    a = add_action(ex, "analyse", run_analyse,
+                   help="ΔV_t,W, K_W, Table 6.2 slopes, accuracy, repeatability")
     a.add_argument("expdir", metavar="EXPDIR")
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.add_argument("--plots", metavar="DIR", help="write Figs 6.9 and 6.10 as PNG into DIR")
-    a.set_defaults(run=run_analyse)
 
 
 def _split(text: str) -> list[str]:

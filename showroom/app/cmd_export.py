@@ -20,14 +20,14 @@ from .common import check_output, print_json
 log = logging.getLogger("showroom")
 
 
-def register(sub) -> None:
+DESCRIPTION = """
+Export a scene (TOML) or a glTF/GLB product with colourways as KHR_materials_variants variants:
+base-colour textures recoloured by the 2-D mapping, base colour factors and sheen set from each
+colourway's targets.
+"""
 
-    p = sub.add_parser(
-        "export",
-        description="Export a scene (TOML) or a glTF/GLB product with colourways as "
-        "KHR_materials_variants variants: base-colour textures recoloured by the 2-D mapping, "
-        "base colour factors and sheen set from each colourway's targets.",
-    )
+
+def add_arguments(p) -> None:
     p.add_argument("source", metavar="SCENE|GLB", help="a scene file (.toml) or glTF (.glb/.gltf)")
     p.add_argument("--colourways", "-c", required=True, metavar="FILE",
                    help="colourways file (TOML or JSON): [[colourways]] name, base_variant, "
@@ -42,7 +42,6 @@ def register(sub) -> None:
                    "base-colour texture (a texture-space image of the texture's size; white = "
                    "recolour): an atlas holds more than the fabric")
     p.add_argument("--json", action="store_true", help="print a JSON report")
-    p.set_defaults(run=run)
 
 
 def run(args) -> int:

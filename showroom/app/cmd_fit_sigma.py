@@ -9,17 +9,13 @@ from ..texture.sigma import fit_sigma_relation, sample_statistics
 from .common import check_output, print_json, progress
 
 
-def register(sub) -> None:
-    p = sub.add_parser(
-        "fit-sigma",
-    )
+def add_arguments(p) -> None:
     p.add_argument("images", nargs="+", metavar="IMAGE",
                    help="one fabric in several colours (at least two)")
     p.add_argument("--mask", action="append",
                    help="mask per image (repeat in the same order) or one for all")
     p.add_argument("-o", "--output", required=True, help="relation JSON to write")
     p.add_argument("--json", action="store_true", help="print the relation")
-    p.set_defaults(run=run)
 
 
 def run(args) -> int:

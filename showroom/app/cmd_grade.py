@@ -18,15 +18,16 @@ AVERAGING = {
 }
 
 
-def register(sub) -> None:
-    p = sub.add_parser(
-        "grade",
-        description="Grade image B (the specimen) against image A (the original). Prints "
-        "pixel-wise ΔE*ab, ΔE94 and CIEDE2000 statistics (A the reference), the texture "
-        "strength W_Y (6.5) of A, the parametric factor K_W and texture-adjusted visual "
-        "difference K_W·ΔE (Shen & Xin (6.8), Table 6.2, pooled slope), and the ISO 105-A05 "
-        "grey-scale grade of B's mean colour against A's. CIELAB of the sRGB values: D65, 2°.",
-    )
+DESCRIPTION = """
+Grade image B (the specimen) against image A (the original). Prints pixel-wise ΔE*ab, ΔE94 and
+CIEDE2000 statistics (A the reference), the texture strength W_Y (6.5) of A, the parametric
+factor K_W and texture-adjusted visual difference K_W·ΔE (Shen & Xin (6.8), Table 6.2, pooled
+slope), and the ISO 105-A05 grey-scale grade of B's mean colour against A's. CIELAB of the sRGB
+values: D65, 2°.
+"""
+
+
+def add_arguments(p) -> None:
     p.add_argument("image_a", metavar="A", help="the original / reference (PNG, TIFF, JPEG or EXR)")
     p.add_argument("image_b", metavar="B", help="the specimen to grade (same size as A)")
     p.add_argument("--mask", help="mask image, white = the region to grade")
@@ -34,7 +35,6 @@ def register(sub) -> None:
                    help="how a region's colour is formed for the grade: " + "; ".join(
                        f"{k}: {v}" for k, v in AVERAGING.items()) + " (default xyz)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(run=run)
 
 
 def region_Lab(encoded, mask, average: str):

@@ -30,7 +30,7 @@ from ..synthesis.spectral import (
     resolve_illuminant,
     training_pairs,
 )
-from .common import check_output, print_json
+from .common import add_action, add_actions, check_output, print_json
 
 log = logging.getLogger("showroom")
 
@@ -39,17 +39,17 @@ _TRAINING_HELP = ("colorchecker (24 ColorChecker patches), cie2017 (the 99 CIE 2
                   "(linear RGB devices) or X,Y,Z,X2,Y2,Z2 (xyz), white = 1 (or percent)")
 
 
-def register(sub) -> None:
-    p = sub.add_parser(
-        "illuminant",
-        description="Predict device responses under a second illuminant from those under a first: "
-        "V' = T_L V (6.12), fitted on training colours (3x3, root-polynomial) or a chromatic "
-        "adaptation (cat). Illuminants are compared at equal illuminance (the white's Y = 1).",
-    )
-    isub = p.add_subparsers(dest="illuminant_command", metavar="ACTION")
-    isub.required = True
+DESCRIPTION = """
+Predict device responses under a second illuminant from those under a first: V' = T_L V (6.12),
+fitted on training colours (3x3, root-polynomial) or a chromatic adaptation (cat). Illuminants
+are compared at equal illuminance (the white's Y = 1).
+"""
 
-    f = isub.add_parser("fit", help="fit T_L and report its errors in and out of sample")
+
+def add_arguments(p) -> None:
+    isub = add_actions(p, "illuminant_command")
+
+    f = add_action(isub, "fit", run_fit, help="fit T_L and report its errors in and out of sample")
     f.add_argument("--from", dest="source", default="D65",
                    help="source illuminant: a CIE name (A, D50, D65, FL11, LED-B1, ...) or an SPD "
                    "CSV of wavelength,power (default D65)")
@@ -70,9 +70,8 @@ def register(sub) -> None:
     f.add_argument("-o", "--output",
                    help="write the transform as JSON (for 'apply' and 'transfer')")
     f.add_argument("--json", action="store_true", help="print the transform and errors as JSON")
-    f.set_defaults(run=run_fit)
 
-    a = isub.add_parser("apply", help="apply a transform to an image, in linear light")
+    a = add_action(isub, "apply", run_apply, help="apply a transform to an image, in linear light")
     a.add_argument("transform", metavar="T.json", help="a transform from 'showroom illuminant fit'")
     a.add_argument("image", metavar="IMAGE",
                    help="PNG, TIFF, JPEG or EXR: sRGB or linear images with a transform fitted "
@@ -82,14 +81,13 @@ def register(sub) -> None:
     a.add_argument("--bit-depth", choices=["uint8", "uint16", "half", "float"],
                    help="output bit depth (default: as the input)")
     a.add_argument("--json", action="store_true", help="print a JSON report")
-    a.set_defaults(run=run_apply)
 
-    w = isub.add_parser(
-        "predict", help="what a colour will look like under another light, with its likely range",
-        description="Predict a colour's appearance under --to from its colour under --from alone "
-        "(no spectrum): the most likely colour under a model of measured reflectances, and the "
-        "CIEDE2000 radius that holds the true colour with 95 %% probability (docs/whatif.md). The "
-        "chapter's 3x3 T_L (6.12, ColorChecker) is printed beside it.")
+    w = add_action(isub, "predict", run_predict,
+                   help="what a colour will look like under another light, with its likely range",
+                   description="Predict a colour's appearance under --to from its colour under --from alone "
+                   "(no spectrum): the most likely colour under a model of measured reflectances, and the "
+                   "CIEDE2000 radius that holds the true colour with 95 % probability (docs/whatif.md). The "
+                   "chapter's 3x3 T_L (6.12, ColorChecker) is printed beside it.")
     w.add_argument("colours", nargs="+", metavar="COLOUR",
                    help="lab:L,a,b or lch:L,C,h as measured under --from (its white, --observer); "
                    "#rrggbb or srgb:r,g,b (an sRGB colour, seen under D65); spectrum:FILE, "
@@ -104,11 +102,10 @@ def register(sub) -> None:
                    help="also the physical limit: the largest ΔE00 to the metamer mismatch "
                    "region (every reflectance in [0, 1]; a linear program, ~0.3 s a colour)")
     w.add_argument("--json", action="store_true", help="print the predictions as JSON")
-    w.set_defaults(run=run_predict)
 
-    ls = isub.add_parser("list", help="list illuminants, devices, training sets and methods")
+    ls = add_action(isub, "list", run_list,
+                    help="list illuminants, devices, training sets and methods")
     ls.add_argument("--json", action="store_true")
-    ls.set_defaults(run=run_list)
 
 
 def _line(label: str, e: dict) -> str:

@@ -23,13 +23,13 @@ from .common import check_output, parse_size, print_json
 
 log = logging.getLogger("showroom")
 
-def register(sub) -> None:
+DESCRIPTION = f"""
+Render a scene file with pyrender (OpenGL; headless through EGL) to an sRGB PNG, or open an
+interactive window where a display exists. A {PREVIEW_NOTE}.
+"""
 
-    p = sub.add_parser(
-        "preview",
-        description="Render a scene file with pyrender (OpenGL; headless through EGL) to an sRGB "
-        f"PNG, or open an interactive window where a display exists. A {PREVIEW_NOTE}.",
-    )
+
+def add_arguments(p) -> None:
     p.add_argument("scene", metavar="SCENE", help="scene file (TOML), e.g. showroom/scenes/living-room.toml, or a GLB/glTF "
                    "product (put on the studio stage, the camera framed on it)")
     p.add_argument("-o", "--output", help="output PNG (required unless --interactive)")
@@ -48,7 +48,6 @@ def register(sub) -> None:
     p.add_argument("--samples", type=int, default=4, help="multisampling: 0, 2, 4 or 8 (default 4)")
     p.add_argument("--exposure", type=float, default=1.0, help="scale every light (default 1)")
     p.add_argument("--json", action="store_true", help="print a JSON report")
-    p.set_defaults(run=run)
 
 
 

@@ -16,19 +16,18 @@ from .common import parse_size, print_json
 log = logging.getLogger("showroom")
 
 
-def register(sub) -> None:
+DESCRIPTION = f"""
+Put a product (GLB/glTF, a scene file, or a generated product: {', '.join(GENERATED_PRODUCTS)})
+on the studio stage, recolour its fabric part's texture (or a photo tiled over it; of a part
+without a texture, its material's colour) for every colourway, render every colourway x
+illuminant physically (Mitsuba, spectral) and as a preview (pyrender), and measure the preview, a
+photo-only recolour and an image-only relight against the physical renders over the renderer's
+own mask of the recoloured region. Writes renders, masks, delta-E maps, product.glb (one variant
+per colourway), index.html and results.json.
+"""
 
-    p = sub.add_parser(
-        "product",
-        description="Put a product (GLB/glTF, a scene file, or a generated product: "
-        f"{', '.join(GENERATED_PRODUCTS)}) on the studio stage, recolour its fabric part's "
-        "texture (or a photo tiled over it; of a part without a texture, its material's "
-        "colour) for every colourway, render every colourway x "
-        "illuminant physically (Mitsuba, spectral) and as a preview (pyrender), and measure the "
-        "preview, a photo-only recolour and an image-only relight against the physical renders "
-        "over the renderer's own mask of the recoloured region. Writes renders, masks, delta-E "
-        "maps, product.glb (one variant per colourway), index.html and results.json.",
-    )
+
+def add_arguments(p) -> None:
     p.add_argument("product", metavar="PRODUCT",
                    help=f"a .glb/.gltf or .toml file, or one of: {', '.join(GENERATED_PRODUCTS)}")
     p.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="output folder")
@@ -70,7 +69,6 @@ def register(sub) -> None:
     p.add_argument("--preview-only", action="store_true",
                    help="previews only: no physical render, so no cross-validation")
     p.add_argument("--json", action="store_true", help="print results.json")
-    p.set_defaults(run=run)
 
 
 def run(args) -> int:

@@ -48,15 +48,13 @@ log = logging.getLogger("showroom")
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,63}")
 
 
-def register(sub) -> None:
+DESCRIPTION = ("Recolour textured fabric images, keeping their texture. Each output is "
+               "reported with the mean colour of the result against the target (ΔE00), the pixels "
+               "clipped and the method's measured accuracy. Methods: "
+               + "; ".join(f"{m.name}: {m.summary} [{m.reference}]" for m in MAPPING_METHODS.values()))
 
-    p = sub.add_parser(
-        "recolour",
-        description="Recolour textured fabric images, keeping their texture. Each output is "
-        "reported with the mean colour of the result against the target (ΔE00), the pixels "
-        "clipped and the method's measured accuracy. Methods: "
-        + "; ".join(f"{m.name}: {m.summary} [{m.reference}]" for m in MAPPING_METHODS.values()),
-    )
+
+def add_arguments(p) -> None:
     p.add_argument("images", nargs="+", metavar="IMAGE",
                    help="PNG, TIFF, JPEG or EXR (also the renderer's linear CIE XYZ EXR)")
     p.add_argument("--target", "-t", required=True, action="append", metavar="[NAME=]COLOUR",
@@ -76,7 +74,6 @@ def register(sub) -> None:
                    help="output bit depth (default: as the input)")
     p.add_argument("--json", action="store_true", help="print a JSON report")
     add_display_argument(p)
-    p.set_defaults(run=run)
 
 
 def _method_params(args) -> dict:

@@ -27,23 +27,22 @@ from ..kernels.reduce import box_downsample
 SHEET_TILE = 384
 
 
-def register(sub) -> None:
+DESCRIPTION = """
+Find the regions of a glTF/GLB product a colourway may recolour: its parts, the texels its own
+variants change, and the materials inside each texture (colour clusters and material maps over
+whole UV charts, fabric told apart by its texture statistics W_Y and NGTDM). Writes
+region_NN.png masks at the atlas resolution, regions.png (each candidate numbered on its atlas)
+and regions.json.
+"""
 
-    p = sub.add_parser(
-        "regions",
-        description="Find the regions of a glTF/GLB product a colourway may recolour: its "
-        "parts, the texels its own variants change, and the materials inside each texture "
-        "(colour clusters and material maps over whole UV charts, fabric told apart by its "
-        "texture statistics W_Y and NGTDM). Writes region_NN.png masks at the atlas "
-        "resolution, regions.png (each candidate numbered on its atlas) and regions.json.",
-    )
+
+def add_arguments(p) -> None:
     p.add_argument("product", metavar="PRODUCT", help="a .glb or .gltf file")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
     p.add_argument("--variant", help="show this KHR_materials_variants variant's materials")
     p.add_argument("--work-size", type=int, default=DEFAULT_SIZE, metavar="TEXELS",
                    help=f"texture cues on atlases box-averaged to at most this many texels a "
                    f"side (default {DEFAULT_SIZE}); masks are written at full resolution")
-    p.set_defaults(run=run)
 
 
 def _overlay(atlas: np.ndarray, mask: np.ndarray | None) -> np.ndarray:

@@ -30,15 +30,15 @@ log = logging.getLogger("showroom")
 _SUFFIXES = (".exr", ".png")
 
 
-def register(sub) -> None:
-    p = sub.add_parser(
-        "render",
-        description="Render a scene file (showroom/scenes/README.md) with Mitsuba 3 in a spectral variant "
-        "(cuda_ad_spectral, llvm_ad_spectral, else scalar_spectral with a warning): dyes as "
-        "reflectance spectra, lights as CIE illuminants. Writes OUT.exr (linear CIE XYZ, "
-        "CIE 1931 2 degree observer, a white diffuser under unit irradiance at Y = 1) and "
-        "OUT.png (sRGB, clipped), both or neither.",
-    )
+DESCRIPTION = """
+Render a scene file (showroom/scenes/README.md) with Mitsuba 3 in a spectral variant
+(cuda_ad_spectral, llvm_ad_spectral, else scalar_spectral with a warning): dyes as reflectance
+spectra, lights as CIE illuminants. Writes OUT.exr (linear CIE XYZ, CIE 1931 2 degree observer,
+a white diffuser under unit irradiance at Y = 1) and OUT.png (sRGB, clipped), both or neither.
+"""
+
+
+def add_arguments(p) -> None:
     p.add_argument("scene", metavar="SCENE", help="a scene file (TOML), or a GLB/glTF product "
                    "(put on the studio stage, the camera framed on it)")
     p.add_argument("-o", "--output", metavar="OUT",
@@ -63,7 +63,6 @@ def register(sub) -> None:
                    help="PNG only: CAT02-adapt from the lights' white to D65 (as an observer "
                    "adapted to the scene's light sees it); needs one illuminant for all lights")
     p.add_argument("--json", action="store_true", help="print a JSON report")
-    p.set_defaults(run=run)
 
 
 def output_stem(out: str | None, scene) -> Path:

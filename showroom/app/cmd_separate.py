@@ -139,12 +139,13 @@ def separate_from_args(args, path) -> SeparatedInput:
     return SeparatedInput(image, linear, clip, dark, ill, seg, sep)
 
 
-def register(sub) -> None:
-    p = sub.add_parser(
-        "separate",
-        description="Separate a photographed object into body and highlight terms, "
-        "V = α·V_B + β·V_S (6.10), on linear device values (chapter §6.5).",
-    )
+DESCRIPTION = """
+Separate a photographed object into body and highlight terms, V = α·V_B + β·V_S (6.10), on
+linear device values (chapter §6.5).
+"""
+
+
+def add_arguments(p) -> None:
     p.add_argument("image", metavar="IMAGE", help="PNG, TIFF, JPEG or EXR")
     p.add_argument("--mask", help="the object's pixels, white = in (default: the whole image)")
     add_illuminant_arguments(p)
@@ -152,7 +153,6 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plots", metavar="DIR",
                    help="write alpha/beta maps (EXR, PNG), body_scatter.png, separation.json")
-    p.set_defaults(run=run)
 
 
 def _summary(path, d: dict) -> str:

@@ -19,14 +19,15 @@ log = logging.getLogger("showroom")
 _SHARED_DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 
 
-def register(sub) -> None:
-    p = sub.add_parser(
-        "serve",
-        description="Start the web showroom (FastAPI on uvicorn): a catalogue of products (the "
-        "project's scenes, glTF models), a colour and light picker, instant pyrender previews, "
-        "Mitsuba render jobs under two lights with a ΔE00 map and a metamerism warning, and "
-        "uploads of SPDs and GLB products. Binds the loopback address unless told otherwise.",
-    )
+DESCRIPTION = """
+Start the web showroom (FastAPI on uvicorn): a catalogue of products (the project's scenes, glTF
+models), a colour and light picker, instant pyrender previews, Mitsuba render jobs under two
+lights with a ΔE00 map and a metamerism warning, and uploads of SPDs and GLB products. Binds the
+loopback address unless told otherwise.
+"""
+
+
+def add_arguments(p) -> None:
     p.add_argument("--host", default="127.0.0.1",
                    help="address to bind (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=int, default=8000, help="port (default 8000; 0: any free one)")
@@ -43,7 +44,6 @@ def register(sub) -> None:
                    "(repeatable)")
     p.add_argument("--workers", type=int, default=2, help="render jobs run at once (default 2)")
     p.add_argument("--queue", type=int, default=8, help="render jobs that may wait (default 8)")
-    p.set_defaults(run=run)
 
 
 def run(args) -> int:

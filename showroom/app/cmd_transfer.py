@@ -55,13 +55,13 @@ from .common import (
 log = logging.getLogger("showroom")
 
 
-def register(sub) -> None:
+DESCRIPTION = """
+Synthesise I1' = α1·V_B2' + β1·V_S' (chapter §6.5.4): SOURCE's geometry with a target body
+colour, V_B2's magnitude set through V_BR.
+"""
 
-    p = sub.add_parser(
-        "transfer",
-        description="Synthesise I1' = α1·V_B2' + β1·V_S' (chapter §6.5.4): SOURCE's geometry "
-        "with a target body colour, V_B2's magnitude set through V_BR.",
-    )
+
+def add_arguments(p) -> None:
     p.add_argument("source", metavar="SOURCE", help="PNG, TIFF, JPEG or EXR")
     p.add_argument("-o", "--output", required=True, help="output image (never an input)")
     g = p.add_mutually_exclusive_group(required=True)
@@ -93,7 +93,6 @@ def register(sub) -> None:
                    help="output bit depth (default: as SOURCE)")
     p.add_argument("--json", action="store_true", help="print a JSON report")
     add_display_argument(p)
-    p.set_defaults(run=run)
 
 
 def _targets_from_colours(texts, sep, scene_vs):

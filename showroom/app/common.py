@@ -23,6 +23,8 @@ __all__ = [
     "add_display_argument",
     "add_mitsuba_variant_argument",
     "add_deprecated_alias",
+    "add_actions",
+    "add_action",
     "parse_size",
     "square_size",
     "load_display",
@@ -113,6 +115,22 @@ class _Deprecated(argparse.Action):
 def add_deprecated_alias(parser, old: str, new: str, dest: str) -> None:
     """Keep ``old`` (hidden from the help) as a spelling of ``new`` for one release."""
     parser.add_argument(old, dest=dest, action=_Deprecated, new=new, help=argparse.SUPPRESS)
+
+
+def add_actions(parser, dest: str):
+    """The actions of a command that has several (``showroom illuminant fit|apply|...``): one
+    must be given; each is made by :func:`add_action`."""
+    actions = parser.add_subparsers(dest=dest, metavar="ACTION")
+    actions.required = True
+    return actions
+
+
+def add_action(actions, name: str, run, **kwargs) -> argparse.ArgumentParser:
+    """One action's parser (``help``, ``description`` in ``kwargs``); it runs ``run(args)``, as a
+    command's parser runs its module's ``run`` (``showroom.app.cli.build_parser``)."""
+    parser = actions.add_parser(name, **kwargs)
+    parser.set_defaults(run=run)
+    return parser
 
 
 MAX_SIDE = 16384  # pixels a side that any --size may ask for
