@@ -16,7 +16,7 @@ from ..io.images import read_image, read_mask
 from ..texture.analysis import DEFAULT_LEVELS, DEFAULT_SMOOTHING, analyse_texture
 from ..texture.ngtdm import NEIGHBOURHOODS
 from ..texture.plots import PLOT_NAMES, write_texture_plots
-from .common import check_output, print_json
+from .common import add_json_argument, check_output, print_json
 
 log = logging.getLogger("showroom")
 
@@ -32,7 +32,7 @@ per channel and of Y (6.2), correlation of each channel's deviation with the lum
 def add_arguments(p) -> None:
     p.add_argument("image", metavar="IMAGE", help="PNG, TIFF, JPEG or EXR")
     p.add_argument("--mask", help="mask image, white = analyse")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_json_argument(p, "print one JSON object")
     p.add_argument("--plots", metavar="DIR", help="write histograms.png and correlation.png here")
     p.add_argument("--bins", type=int, default=256, help="histogram bins (default 256)")
     p.add_argument("--smoothing", type=float, default=DEFAULT_SMOOTHING,

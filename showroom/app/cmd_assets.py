@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ..assets.weaves import generate_assets
 from ..errors import InputError
-from .common import print_json, progress, square_size
+from .common import add_json_argument, print_json, progress, square_size
 
 DEFAULT_FOLDER = "assets/generated"
 
@@ -27,7 +27,7 @@ def add_arguments(p) -> None:
     p.add_argument("--weave", action="append", metavar="W",
                    help="weave to generate, repeatable: plain, twill[:2/2], satin[:5/2], "
                         "rhomb[:2/2/6] (default all four)")
-    p.add_argument("--json", action="store_true", help="print the list of files as JSON")
+    add_json_argument(p, "print the list of files as JSON")
 
 
 def run(args) -> int:

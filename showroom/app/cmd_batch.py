@@ -7,7 +7,7 @@ from ..errors import InputError
 from .batch import run_batch
 from .batch_catalogue import load_catalogue
 from .batch_executors import open_executor
-from .common import print_json
+from .common import add_json_argument, print_json
 
 
 DESCRIPTION = """
@@ -39,7 +39,7 @@ def add_arguments(p) -> None:
                    help="times a job is retried when its worker process dies (default 2)")
     p.add_argument("--dry-run", action="store_true",
                    help="list the jobs and which are cached; render nothing")
-    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    add_json_argument(p, "print a JSON summary")
 
 
 def run(args) -> int:

@@ -37,7 +37,7 @@ from ..characterisation.display_profile import (
 from ..errors import InputError
 from ..io.images import read_image
 from ..io.profiles import COLUMN_ALIASES, numeric_columns, read_table, write_csv
-from .common import add_action, add_actions, check_output, print_json
+from .common import add_action, add_actions, add_json_argument, check_output, print_json
 
 log = logging.getLogger("showroom")
 
@@ -70,7 +70,7 @@ def add_arguments(p) -> None:
     h.add_argument("--holdout-file", metavar="F",
                    help="a second measurement file to test on (the first is then fitted whole)")
     d.add_argument("--seed", type=int, default=0, help="seed of the hold-out choice (default 0)")
-    d.add_argument("--json", action="store_true", help="print the profile as JSON")
+    add_json_argument(d, "print the profile as JSON")
 
     a = add_action(csub, "apply", run_apply,
                    help="convert a list of drive values to XYZ (or XYZ to drive values)",
@@ -104,7 +104,7 @@ def add_arguments(p) -> None:
     c.add_argument("--fraction", type=float, default=0.5,
                    help="central fraction of each patch's width sampled (default 0.5)")
     c.add_argument("-o", "--output", required=True, help="camera model to write (JSON)")
-    c.add_argument("--json", action="store_true", help="print the model as JSON")
+    add_json_argument(c, "print the model as JSON")
 
 
 def _stat(label: str, e: dict, extra: str = "") -> str:

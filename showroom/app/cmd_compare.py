@@ -10,7 +10,13 @@ from ..characterisation.camera import lab_as_srgb, load_camera_model
 from ..colour.encoding import srgb_encode
 from ..errors import InputError
 from ..validate.compare import compare_images, compare_with_map, write_delta_e_map
-from .common import check_output, print_json, read_image_pair
+from .common import (
+    add_image_pair_arguments,
+    add_json_argument,
+    check_output,
+    print_json,
+    read_image_pair,
+)
 
 log = logging.getLogger("showroom")
 
@@ -28,10 +34,10 @@ resolution.
 
 
 def add_arguments(p) -> None:
-    p.add_argument("image_a", metavar="A", help="reference image (PNG, TIFF, JPEG or EXR)")
-    p.add_argument("image_b", metavar="B", help="image to compare with A (same size)")
-    p.add_argument("--mask", help="mask image, white = pixels to compare")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_image_pair_arguments(p, "reference image (PNG, TIFF, JPEG or EXR)",
+                             "image to compare with A (same size)",
+                             "mask image, white = pixels to compare")
+    add_json_argument(p, "print one JSON object")
     p.add_argument("--map", metavar="FILE",
                    help="write the ΔE00 map: a .png heat map or the raw values as .exr")
     p.add_argument("--scielab", action="store_true",

@@ -19,7 +19,7 @@ from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
 from ..pipeline.product import run_product
 from ..validate.crossval import run_crossval, settings_for
 from ..validate.crossval_report import write_report
-from .common import add_mitsuba_variant_argument, parse_size, print_json
+from .common import add_json_argument, add_mitsuba_variant_argument, parse_size, print_json
 
 MARKER = ".showroom-crossval"
 
@@ -47,7 +47,7 @@ def add_arguments(p) -> None:
     p.add_argument("--mask", metavar="MASK", help="with SCENE|PRODUCT: the region in texture "
                    "space to measure (default the whole part)")
     p.add_argument("--part", help="with SCENE|PRODUCT: the part (default its only textured one)")
-    p.add_argument("--json", action="store_true", help="print the results as one JSON object")
+    add_json_argument(p, "print the results as one JSON object")
     p.add_argument("--report", metavar="DIR", help="write an HTML report into DIR")
     p.add_argument("--size", metavar="WxH", help="size of the cup renders (default 192x192; "
                    "only the window around the cup is rendered)")

@@ -22,7 +22,15 @@ from ..perception.experiment import (
 )
 from ..perception.experiment_analysis import analyse_experiment, write_experiment_plots
 from ..perception.experiment_answers import load_all_answers
-from .common import add_action, add_actions, print_json, progress, square_size
+from .common import (
+    add_action,
+    add_actions,
+    add_json_argument,
+    add_server_arguments,
+    print_json,
+    progress,
+    square_size,
+)
 
 log = logging.getLogger("showroom")
 
@@ -60,18 +68,16 @@ def add_arguments(p) -> None:
                    help="comma-separated observer ids whose orders to record in the design")
     g.add_argument("--blank-ms", type=int, default=500,
                    help="blank interval before each pair in ms (default 500)")
-    g.add_argument("--json", action="store_true", help="print a JSON summary")
+    add_json_argument(g, "print a JSON summary")
 
     s = add_action(ex, "serve", run_serve, help="serve the page and collect answers")
     s.add_argument("expdir", metavar="EXPDIR")
-    s.add_argument("--port", type=int, default=8765, help="port (default 8765; 0: any free)")
-    s.add_argument("--host", default="127.0.0.1",
-                   help="address to bind (default 127.0.0.1, this machine only)")
+    add_server_arguments(s, 8765)
 
     a = add_action(ex, "analyse", run_analyse,
                    help="ΔV_t,W, K_W, Table 6.2 slopes, accuracy, repeatability")
     a.add_argument("expdir", metavar="EXPDIR")
-    a.add_argument("--json", action="store_true", help="print one JSON object")
+    add_json_argument(a, "print one JSON object")
     a.add_argument("--plots", metavar="DIR", help="write Figs 6.9 and 6.10 as PNG into DIR")
 
 

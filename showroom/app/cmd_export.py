@@ -15,7 +15,7 @@ from ..errors import InputError
 from ..io.gltf.colourways import load_colourways
 from ..io.gltf.export import build_colourways_glb
 from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
-from .common import check_output, print_json
+from .common import add_json_argument, check_output, print_json
 
 log = logging.getLogger("showroom")
 
@@ -41,7 +41,7 @@ def add_arguments(p) -> None:
     p.add_argument("--mask", metavar="MASK", help="recolour only this region of each "
                    "base-colour texture (a texture-space image of the texture's size; white = "
                    "recolour): an atlas holds more than the fabric")
-    p.add_argument("--json", action="store_true", help="print a JSON report")
+    add_json_argument(p)
 
 
 def run(args) -> int:

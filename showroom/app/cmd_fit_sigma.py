@@ -6,7 +6,7 @@ from ..errors import InputError
 from ..io.images import read_image, read_mask
 from ..io.jsonio import write_json
 from ..texture.sigma import fit_sigma_relation, sample_statistics
-from .common import check_output, print_json, progress
+from .common import add_json_argument, check_output, print_json, progress
 
 
 def add_arguments(p) -> None:
@@ -15,7 +15,7 @@ def add_arguments(p) -> None:
     p.add_argument("--mask", action="append",
                    help="mask per image (repeat in the same order) or one for all")
     p.add_argument("-o", "--output", required=True, help="relation JSON to write")
-    p.add_argument("--json", action="store_true", help="print the relation")
+    add_json_argument(p, "print the relation")
 
 
 def run(args) -> int:

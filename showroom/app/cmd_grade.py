@@ -10,7 +10,7 @@ from ..perception.greyscale import grade_iso105_a05
 from ..perception.texture_difference import texture_adjusted_difference
 from ..texture.analysis import analyse_texture
 from ..validate.compare import compare_images
-from .common import print_json, read_image_pair
+from .common import add_image_pair_arguments, add_json_argument, print_json, read_image_pair
 
 AVERAGING = {
     "xyz": "CIELAB of the region's mean XYZ (light averaged, as a spectrophotometer aperture does)",
@@ -28,13 +28,13 @@ values: D65, 2°.
 
 
 def add_arguments(p) -> None:
-    p.add_argument("image_a", metavar="A", help="the original / reference (PNG, TIFF, JPEG or EXR)")
-    p.add_argument("image_b", metavar="B", help="the specimen to grade (same size as A)")
-    p.add_argument("--mask", help="mask image, white = the region to grade")
+    add_image_pair_arguments(p, "the original / reference (PNG, TIFF, JPEG or EXR)",
+                             "the specimen to grade (same size as A)",
+                             "mask image, white = the region to grade")
     p.add_argument("--average", choices=sorted(AVERAGING), default="xyz",
                    help="how a region's colour is formed for the grade: " + "; ".join(
                        f"{k}: {v}" for k, v in AVERAGING.items()) + " (default xyz)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_json_argument(p, "print one JSON object")
 
 
 def region_Lab(encoded, mask, average: str):

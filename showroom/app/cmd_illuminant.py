@@ -30,7 +30,14 @@ from ..synthesis.spectral import (
     resolve_illuminant,
     training_pairs,
 )
-from .common import add_action, add_actions, check_output, print_json
+from .common import (
+    add_action,
+    add_actions,
+    add_bit_depth_argument,
+    add_json_argument,
+    check_output,
+    print_json,
+)
 
 log = logging.getLogger("showroom")
 
@@ -69,7 +76,7 @@ def add_arguments(p) -> None:
                    "(CAT02, Bradford, Von Kries, CAT16, ...; default CAT02)")
     f.add_argument("-o", "--output",
                    help="write the transform as JSON (for 'apply' and 'transfer')")
-    f.add_argument("--json", action="store_true", help="print the transform and errors as JSON")
+    add_json_argument(f, "print the transform and errors as JSON")
 
     a = add_action(isub, "apply", run_apply, help="apply a transform to an image, in linear light")
     a.add_argument("transform", metavar="T.json", help="a transform from 'showroom illuminant fit'")
@@ -78,9 +85,8 @@ def add_arguments(p) -> None:
                    "with --device srgb; the renderer's linear CIE XYZ EXRs with --device xyz or "
                    "xyz2 (or srgb: converted through the IEC 61966-2-1 matrix and back)")
     a.add_argument("-o", "--output", required=True, help="output image")
-    a.add_argument("--bit-depth", choices=["uint8", "uint16", "half", "float"],
-                   help="output bit depth (default: as the input)")
-    a.add_argument("--json", action="store_true", help="print a JSON report")
+    add_bit_depth_argument(a)
+    add_json_argument(a)
 
     w = add_action(isub, "predict", run_predict,
                    help="what a colour will look like under another light, with its likely range",
@@ -101,11 +107,11 @@ def add_arguments(p) -> None:
     w.add_argument("--bound", action="store_true",
                    help="also the physical limit: the largest ΔE00 to the metamer mismatch "
                    "region (every reflectance in [0, 1]; a linear program, ~0.3 s a colour)")
-    w.add_argument("--json", action="store_true", help="print the predictions as JSON")
+    add_json_argument(w, "print the predictions as JSON")
 
     ls = add_action(isub, "list", run_list,
                     help="list illuminants, devices, training sets and methods")
-    ls.add_argument("--json", action="store_true")
+    add_json_argument(ls, None)
 
 
 def _line(label: str, e: dict) -> str:
@@ -193,7 +199,7 @@ def run_apply(args) -> int:
                          f"for a transform fitted on XYZ ({observer}) and back")
             values = image.encode_linear(linear)
     outside = int(np.count_nonzero(((linear < 0) | (linear > 1)).any(axis=-1)))
-    depth = args.bit_depth or _stored_depth(image)
+    depth = args.bit_depth or image.stored_depth
     clipped = write_image(out, image.with_rgb(values.astype(np.float32)), bit_depth=depth)
     if image.assumed:
         log.warning("%s: %s", args.image, image.colour_note())
@@ -221,12 +227,6 @@ def _xyz_to_srgb():
 
     # XYZ_to_linear_srgb(v) = v @ M⁻¹ᵀ: its rows for the unit vectors are M⁻¹ᵀ, so M⁻¹ = that ᵀ.
     return np.asarray(XYZ_to_linear_srgb(np.eye(3))).T
-
-
-def _stored_depth(image) -> str:
-    """The input's own bit depth: integers as read, half or float as the file stored them."""
-    fmt = str(image.metadata.get("oiio:format", ""))
-    return fmt if fmt in ("half", "float") else image.bit_depth
 
 
 def _light(text: str):

@@ -19,7 +19,7 @@ from ..render.preview import (
     write_preview_png,
 )
 from ..render.preview.colour import PREVIEW_NOTE
-from .common import check_output, parse_size, print_json
+from .common import add_json_argument, check_output, parse_size, print_json
 
 log = logging.getLogger("showroom")
 
@@ -47,7 +47,7 @@ def add_arguments(p) -> None:
     p.add_argument("--no-normal-maps", action="store_true", help="skip the weaves' normal maps")
     p.add_argument("--samples", type=int, default=4, help="multisampling: 0, 2, 4 or 8 (default 4)")
     p.add_argument("--exposure", type=float, default=1.0, help="scale every light (default 1)")
-    p.add_argument("--json", action="store_true", help="print a JSON report")
+    add_json_argument(p)
 
 
 

@@ -11,7 +11,7 @@ from ..errors import InputError
 from ..pipeline.options import DEFAULT_ILLUMINANTS, DEFAULT_SIZE, DEFAULT_SPP, ProductOptions
 from ..pipeline.product import run_product
 from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
-from .common import parse_size, print_json
+from .common import add_json_argument, parse_size, print_json
 
 log = logging.getLogger("showroom")
 
@@ -68,7 +68,7 @@ def add_arguments(p) -> None:
                    f"{DEFAULT_METHOD})")
     p.add_argument("--preview-only", action="store_true",
                    help="previews only: no physical render, so no cross-validation")
-    p.add_argument("--json", action="store_true", help="print results.json")
+    add_json_argument(p, "print results.json")
 
 
 def run(args) -> int:

@@ -34,13 +34,14 @@ from ..texture.mapping_quality import MEASURED, SOURCE
 from ..texture.sigma import load_relation
 from ..version import __version__
 from .common import (
-    DISPLAY_NOTE,
+    add_bit_depth_argument,
     add_display_argument,
+    add_json_argument,
     check_output,
-    encode_for_display,
     load_display,
     print_json,
     progress,
+    soft_proof,
 )
 
 log = logging.getLogger("showroom")
@@ -70,9 +71,8 @@ def add_arguments(p) -> None:
     p.add_argument("--relation", help="σ relation JSON from 'showroom fit-sigma' for 'scaled'")
     p.add_argument("--ridge", type=float,
                    help=f"ridge on m for 'interreflection' (default {RIDGE:g})")
-    p.add_argument("--bit-depth", choices=["uint8", "uint16", "half", "float"],
-                   help="output bit depth (default: as the input)")
-    p.add_argument("--json", action="store_true", help="print a JSON report")
+    add_bit_depth_argument(p)
+    add_json_argument(p)
     add_display_argument(p)
 
 
@@ -316,14 +316,10 @@ def _resume(args, jobs):
 
 
 def _soft_proof(result, report: dict, display, profile_path):
-    """The result as the display's drive values (linear sRGB → XYZ → the display profile's
-    inverse), the proof noted in ``report``."""
-    drive, outside = encode_for_display(result.linear_rgb(), display, dtype=result.rgb.dtype)
-    note = DISPLAY_NOTE.format(path=profile_path, model=display.model)
-    report["display"] = {"profile": str(profile_path), "model": display.model,
-                         "out_of_gamut_pixels": outside, "note": note}
-    report["notes"] = list(report["notes"]) + [note] + (
-        [f"{outside} pixel(s) outside the display's gamut, clipped"] if outside else [])
+    """The result as the display's drive values in its own dtype, the proof noted in ``report``."""
+    drive, report["display"], notes = soft_proof(result.linear_rgb(), display, profile_path,
+                                                 result.rgb.dtype)
+    report["notes"] = list(report["notes"]) + notes
     return result.with_rgb(drive, encoding="srgb")
 
 

@@ -23,7 +23,13 @@ from ..render.backends import render_scene
 from ..render.mitsuba.masks import coverage, primary_hits
 from ..render.mitsuba.render import xyz_to_outputs
 from ..render.mitsuba.session import MitsubaSession
-from .common import add_mitsuba_variant_argument, check_output, parse_size, print_json
+from .common import (
+    add_json_argument,
+    add_mitsuba_variant_argument,
+    check_output,
+    parse_size,
+    print_json,
+)
 
 log = logging.getLogger("showroom")
 
@@ -62,7 +68,7 @@ def add_arguments(p) -> None:
     p.add_argument("--adapt", action="store_true",
                    help="PNG only: CAT02-adapt from the lights' white to D65 (as an observer "
                    "adapted to the scene's light sees it); needs one illuminant for all lights")
-    p.add_argument("--json", action="store_true", help="print a JSON report")
+    add_json_argument(p)
 
 
 def output_stem(out: str | None, scene) -> Path:

@@ -31,7 +31,7 @@ from ..synthesis.plots import OUTPUT_NAMES, write_separation_files
 from ..synthesis.segmentation import segment_regions
 from ..synthesis.transfer import Separation
 from ..synthesis.transfer_fast import separate_image_fast as separate_image
-from .common import check_output, print_json
+from .common import add_json_argument, check_output, print_json
 
 log = logging.getLogger("showroom")
 
@@ -150,7 +150,7 @@ def add_arguments(p) -> None:
     p.add_argument("--mask", help="the object's pixels, white = in (default: the whole image)")
     add_illuminant_arguments(p)
     add_region_arguments(p)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_json_argument(p, "print one JSON object")
     p.add_argument("--plots", metavar="DIR",
                    help="write alpha/beta maps (EXR, PNG), body_scatter.png, separation.json")
 

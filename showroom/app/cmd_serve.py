@@ -10,6 +10,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..io.gltf.read import load_gltf
 from ..io.scene_toml import load_scene
+from .common import add_server_arguments
 from .server.catalogue import catalogue_files
 from .server.processes import stop_resource_tracker
 
@@ -28,9 +29,7 @@ loopback address unless told otherwise.
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--host", default="127.0.0.1",
-                   help="address to bind (default 127.0.0.1: this machine only)")
-    p.add_argument("--port", type=int, default=8000, help="port (default 8000; 0: any free one)")
+    add_server_arguments(p, 8000)
     p.add_argument("--data", default="showroom-data", metavar="DIR",
                    help="data directory: uploads, render jobs, caches (default ./showroom-data)")
     p.add_argument("--gltf", action="append", default=None, metavar="PATH",

@@ -43,13 +43,14 @@ from .cmd_separate import (
     separate_from_args,
 )
 from .common import (
-    DISPLAY_NOTE,
+    add_bit_depth_argument,
     add_deprecated_alias,
     add_display_argument,
+    add_json_argument,
     check_output,
-    encode_for_display,
     load_display,
     print_json,
+    soft_proof,
 )
 
 log = logging.getLogger("showroom")
@@ -89,9 +90,8 @@ def add_arguments(p) -> None:
     ill.add_argument("--to", metavar="ILLUMINANT", help="re-illuminate to a CIE illuminant")
     p.add_argument("--from", dest="from_", default="D65", metavar="ILLUMINANT",
                    help="the light SOURCE was taken under, for --to (default D65)")
-    p.add_argument("--bit-depth", choices=["uint8", "uint16", "half", "float"],
-                   help="output bit depth (default: as SOURCE)")
-    p.add_argument("--json", action="store_true", help="print a JSON report")
+    add_bit_depth_argument(p, "as SOURCE")
+    add_json_argument(p)
     add_display_argument(p)
 
 
@@ -211,11 +211,15 @@ def run(args) -> int:
     clipped = int(np.count_nonzero(over & regions))  # pixels of the regions, each counted once
     clipped_outside = int(np.count_nonzero(over & ~regions))  # by the illuminant transform
     if display is not None:
-        rgb = _soft_proof(result, image, display, args.display, notes, report)
+        if not np.all(np.isfinite(result)):
+            raise InputError("the synthesis produced non-finite values; check the transform")
+        stored = image.rgb.dtype if image.rgb.dtype.kind == "u" else np.float32
+        rgb, report["display"], proof_notes = soft_proof(result, display, args.display, stored)
+        notes += proof_notes
     report.update(synthesis=synth, illuminant_route=route, clipped_pixels=clipped,
                   clipped_outside_regions=clipped_outside,
                   region_pixels=int(np.count_nonzero(regions)), notes=notes)
-    depth = args.bit_depth or _stored_depth(image)
+    depth = args.bit_depth or image.stored_depth
     out_image = image.with_rgb(rgb, encoding="srgb" if display is not None else None)
     report["clipped_on_write"] = write_image(out_path, out_image, bit_depth=depth)
     if image.assumed:
@@ -260,27 +264,6 @@ def _illuminant_route(args, colour_targets, targets, ill, sep):
             f"transform {args.from_} → {args.to} (transform_for, 3×3 on the "
             "ColorChecker) applied to the synthesised image; give --body spectrum:FILE "
             "for the exact spectral route")
-
-
-def _soft_proof(result, image, display, profile_path, notes: list, report: dict):
-    """Every pixel as the display's drive values (linear sRGB → XYZ → the profile's inverse),
-    noted in ``notes`` and ``report``."""
-    if not np.all(np.isfinite(result)):
-        raise InputError("the synthesis produced non-finite values; check the transform")
-    stored = image.rgb.dtype if image.rgb.dtype.kind == "u" else np.float32
-    rgb, outside = encode_for_display(result, display, dtype=stored)
-    notes.append(DISPLAY_NOTE.format(path=profile_path, model=display.model))
-    if outside:
-        notes.append(f"{outside} pixel(s) outside the display's gamut, clipped")
-    report["display"] = {"profile": str(profile_path), "model": display.model,
-                         "out_of_gamut_pixels": outside}
-    return rgb
-
-
-def _stored_depth(image) -> str:
-    """The input's own bit depth: integers as read, and half or float as the file stored it."""
-    fmt = str(image.metadata.get("oiio:format", ""))
-    return fmt if fmt in ("half", "float") else image.bit_depth
 
 
 def _to_stored(image, linear, changed):

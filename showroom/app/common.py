@@ -12,7 +12,7 @@ from pathlib import Path
 from ..characterisation.display_profile import load_display_profile
 from ..errors import InputError
 from ..io.codec_errors import oiio_name
-from ..io.images import IMAGE_EXTENSIONS, read_image, read_mask
+from ..io.images import BIT_DEPTHS, IMAGE_EXTENSIONS, read_image, read_mask
 from ..io.jsonio import to_jsonable  # re-exported: the JSON helpers live in io
 
 __all__ = [
@@ -21,6 +21,10 @@ __all__ = [
     "progress",
     "print_json",
     "add_display_argument",
+    "add_json_argument",
+    "add_bit_depth_argument",
+    "add_server_arguments",
+    "add_image_pair_arguments",
     "add_mitsuba_variant_argument",
     "add_deprecated_alias",
     "add_actions",
@@ -29,6 +33,7 @@ __all__ = [
     "square_size",
     "load_display",
     "encode_for_display",
+    "soft_proof",
 ]
 
 
@@ -179,6 +184,35 @@ def add_mitsuba_variant_argument(parser) -> None:
                          "colourway in product and regions)", "mitsuba_variant")
 
 
+def add_json_argument(parser, help: str | None = "print a JSON report") -> None:
+    """``--json``: print the command's report as JSON (:func:`print_json`) instead of text."""
+    parser.add_argument("--json", action="store_true", help=help)
+
+
+def add_bit_depth_argument(parser, default: str = "as the input") -> None:
+    """``--bit-depth``: the output image's bit depth (:data:`~showroom.io.images.BIT_DEPTHS`);
+    ``default`` says what it is when not given (:attr:`~showroom.io.images.Image.stored_depth`)."""
+    parser.add_argument("--bit-depth", choices=list(BIT_DEPTHS),
+                        help=f"output bit depth (default: {default})")
+
+
+def add_server_arguments(parser, port: int) -> None:
+    """``--host`` and ``--port`` of a command that serves a page (``serve``, ``experiment
+    serve``): the loopback interface by default, so that only this machine reaches it."""
+    parser.add_argument("--host", default="127.0.0.1",
+                        help="address to bind (default 127.0.0.1: this machine only)")
+    parser.add_argument("--port", type=int, default=port,
+                        help=f"port (default {port}; 0: any free one)")
+
+
+def add_image_pair_arguments(parser, a: str, b: str, mask: str) -> None:
+    """``A B [--mask M]``: a reference image, one of its size to set against it (both read by
+    :func:`read_image_pair`) and the region that counts; the texts say each one's role."""
+    parser.add_argument("image_a", metavar="A", help=a)
+    parser.add_argument("image_b", metavar="B", help=b)
+    parser.add_argument("--mask", help=mask)
+
+
 def add_display_argument(parser) -> None:
     """``--display display.json``: write drive values for a characterised display (soft proof)."""
     parser.add_argument(
@@ -221,6 +255,23 @@ def encode_for_display(linear_or_xyz, profile, *, space: str = "linear-srgb", wh
     elif dtype is not None:
         values = values.astype(dtype)
     return values, int(np.count_nonzero(out))
+
+
+def soft_proof(linear, display, profile_path, dtype):
+    """Linear sRGB pixels as the drive values of a characterised display (a soft proof,
+    :func:`encode_for_display`), quantised to ``dtype``.
+
+    Returns ``(drive, record, notes)``: ``record`` is the JSON report's ``display`` entry
+    (profile, model, pixels outside the gamut, the note), ``notes`` the lines that tell the user
+    how to show the file.
+    """
+    drive, outside = encode_for_display(linear, display, dtype=dtype)
+    note = DISPLAY_NOTE.format(path=profile_path, model=display.model)
+    record = {"profile": str(profile_path), "model": display.model,
+              "out_of_gamut_pixels": outside, "note": note}
+    notes = [note] + ([f"{outside} pixel(s) outside the display's gamut, clipped"] if outside
+                      else [])
+    return drive, record, notes
 
 
 def read_image_pair(path_a, path_b, mask_path=None):

@@ -60,6 +60,8 @@ _EXTENSIONS = {".png", ".tif", ".tiff", ".jpg", ".jpeg", ".exr"}
 IMAGE_EXTENSIONS = tuple(sorted(_EXTENSIONS))
 # The OpenEXR chromaticities of CIE XYZ as primaries (OpenEXR technical introduction, "CIE XYZ").
 XYZ_CHROMATICITIES = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1 / 3, 1 / 3)
+# The bit depths write_image writes (its ``bit_depth``).
+BIT_DEPTHS = ("uint8", "uint16", "half", "float")
 
 
 @dataclass(frozen=True)
@@ -89,6 +91,13 @@ class Image:
     @property
     def bit_depth(self) -> str:
         return {"uint8": "uint8", "uint16": "uint16"}.get(self.rgb.dtype.name, "float")
+
+    @property
+    def stored_depth(self) -> str:
+        """The file's own bit depth (one of :data:`BIT_DEPTHS`): integers as read, ``half`` or
+        ``float`` as the file stored them (a half EXR is read as float32)."""
+        fmt = str(self.metadata.get("oiio:format", ""))
+        return fmt if fmt in ("half", "float") else self.bit_depth
 
     def float_rgb(self) -> np.ndarray:
         """Colour channels as float64 in their own encoding; integers scaled to [0, 1]."""
