@@ -55,27 +55,32 @@ def patch(size: float = 1.0, divisions: int = 1):
                   (0.0, 0.0, 1.0))
 
 
+def _rectangle(name: str, sides: dict[str, float], divisions: int, uv_length: float | None,
+               place, normal):
+    """A flat ``a × b`` sheet (``sides``: the two lengths by their names, which the errors use)
+    of :func:`_plane`, its UVs in lengths of ``uv_length`` (default the longer side)."""
+    require_positive(name, **sides)
+    require_count(name, divisions=divisions)
+    a, b = sides.values()
+    return _plane(name, divisions, place, normal, (a, b), uv_length_for(uv_length, name, a, b))
+
+
 def wall(width: float = 4.0, height: float = 2.6, divisions: int = 4,
          uv_length: float | None = None):
     """A wall ``width`` (x, centred) × ``height`` (y from 0) in the z = 0 plane, facing +Z."""
-    require_positive("wall", width=width, height=height)
-    require_count("wall", divisions=divisions)
-    L = uv_length_for(uv_length, "wall", width, height)
-    return _plane("wall", divisions,
-                  lambda gu, gv: ((gu - 0.5) * width, gv * height, np.zeros_like(gu)),
-                  (0.0, 0.0, 1.0), (width, height), L)
+    return _rectangle("wall", {"width": width, "height": height}, divisions, uv_length,
+                      lambda gu, gv: ((gu - 0.5) * width, gv * height, np.zeros_like(gu)),
+                      (0.0, 0.0, 1.0))
 
 
 def floor(width: float = 4.0, depth: float = 4.0, divisions: int = 4,
           uv_length: float | None = None):
     """A floor ``width`` (x) × ``depth`` (z), centred, in the y = 0 plane, facing +Y."""
-    require_positive("floor", width=width, depth=depth)
-    require_count("floor", divisions=divisions)
-    L = uv_length_for(uv_length, "floor", width, depth)
     # rows run towards −z so that the grid's counter-clockwise winding faces +y
-    return _plane("floor", divisions,
-                  lambda gu, gv: ((gu - 0.5) * width, np.zeros_like(gu), (0.5 - gv) * depth),
-                  (0.0, 1.0, 0.0), (width, depth), L)
+    return _rectangle("floor", {"width": width, "depth": depth}, divisions, uv_length,
+                      lambda gu, gv: ((gu - 0.5) * width, np.zeros_like(gu), (0.5 - gv) * depth),
+                      (0.0, 1.0, 0.0))
+
 
 def curtain(
     width: float = 1.2,
