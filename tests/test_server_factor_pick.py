@@ -8,7 +8,10 @@ The reference is a real ``showroom product`` run (previews only, 16 × 12) with 
 ``madder=lab:40,52,30``; its GLB's colourway material is compared, value for value and with every
 other field, with the material of the variant ``showroom pick`` of ``model.glb`` and of the
 export's variant, each named apart (the page's after the view's own shading step,
-``showroom.pipeline.texture.view_glb``, applied to the product flow's GLB as well).
+``showroom.pipeline.texture.view_glb``, applied to the product flow's GLB as well); and the page's
+swap without a GLB (``GET /api/products/{id}/factors``) names the velvet's own material and sets
+the product flow's base-colour factor and sheen colour on it (under A: those of the page's GLB
+under A).
 """
 
 from __future__ import annotations
@@ -74,12 +77,34 @@ def test_the_page_export_and_product_flow_give_one_factor_material(llvm, asset_c
         r = client.get("/api/export.glb", params={"product": pid, "colour": COLOUR, "part": part})
         assert r.status_code == 200, r.text[:300]
         exported = _doc(r.content)
+        # the page's swap without a GLB: the fields the pick's material changes, and their values
+        factors = client.get(f"/api/products/{pid}/factors",
+                             params={"colour": COLOUR, "part": part}).json()
+        under_a = client.get(f"/api/products/{pid}/factors",
+                             params={"colour": COLOUR, "part": part, "illuminant": "A"}).json()
+        r = client.get(f"/api/products/{pid}/model.glb",
+                       params={"colour": COLOUR, "part": part, "illuminant": "A"})
+        assert r.status_code == 200, r.text[:300]
+        page_a = _variant_material(_doc(r.content), "showroom pick")
+        refused = client.get(f"/api/products/{pid}/factors",
+                             params={"colour": "variant:Navy", "part": part})
+        assert refused.status_code == 422, refused.text[:300]
     export_variant = next(v["name"] for v in exported["extensions"]["KHR_materials_variants"]
                           ["variants"] if v["name"] not in
                           ("Champagne", "Navy", "Gray", "Black", "Pale Pink"))
     download = _variant_material(exported, export_variant)
     assert page == viewed, (page, viewed)
     assert download == flow, (download, flow)
+    # /factors: the product flow's values, on a copy of the velvet's own material (the file's
+    # default, navy), under A as the page's GLB under A holds them
+    own = _doc(sofa.read_bytes())["materials"]
+    assert own[factors["material"]]["name"] == "GlamVelvetSofa_fabric_navy", factors
+    for got, want in ((factors, flow), (under_a, page_a)):
+        assert got["set"] == {
+            "pbrMetallicRoughness.baseColorFactor": want["pbrMetallicRoughness"]["baseColorFactor"],
+            "extensions.KHR_materials_sheen.sheenColorFactor":
+                want["extensions"]["KHR_materials_sheen"]["sheenColorFactor"]}, (got, want)
+    assert under_a["set"] != factors["set"]
     # the colour asked for: madder's linear sRGB, inside the gamut, as the factor
     factor = flow["pbrMetallicRoughness"]["baseColorFactor"]
     assert factor[3] == 1.0 and factor[0] > 5 * max(factor[1], factor[2]), factor

@@ -175,20 +175,21 @@ class FlowScene:
 
 
 def flow_scene(catalogue: Any, product: Any, choice: Any, part: Any, base: str | None = None,
-               aspect: float = 4 / 3) -> FlowScene:
+               aspect: float = 4 / 3, region: int | None = None) -> FlowScene:
     """A catalogue product as the visitor picked it (module docstring): a glTF product on the
     product flow's stage, a scene product in its own scene (its file is its stage,
     :func:`~.catalogue.apply_choice`).  ``choice`` a :class:`~.choices.ColourChoice` (its dye
     recovered), ``base`` the variant a picked colour goes over (None: the file's default),
     ``aspect`` the pictures' width / height (the stage's camera frames the product for it; a
-    picked texture's stage is the kept setup's, 4:3)."""
+    picked texture's stage is the kept setup's, 4:3), ``region`` the numbered candidate a picked
+    texture dyes (None: the product's own region; a factor part has none: its whole material)."""
     if product.kind != "gltf":
         scene, dyed = apply_choice(catalogue.scene(product.id), product, choice, part,
                                    catalogue.alpha_dir)
         return FlowScene(scene, tuple(part.objects) if part is not None else (), tuple(dyed))
     path = Path(product.path)
     if choice.kind == "dye" and pick_applies(catalogue.scene(product.id), part):
-        setup = pick_setup(product, part, base, catalogue.cache_dir / "product")
+        setup = pick_setup(product, part, base, catalogue.cache_dir / "product", region)
         target = pick_target(choice)
         made = setup_texture(setup, target, None)
         folder = catalogue.cache_dir / "product" / "textures"

@@ -148,7 +148,9 @@ def adaptation_headroom(spectrum) -> float:
 class PreviewRequest:
     """What to preview: a :class:`~.catalogue.Product`, a :class:`~.catalogue.Part`, a
     :class:`~.choices.ColourChoice`, an :class:`~.choices.Illuminant`, a frame size and, for a
-    picked colour on a glTF product, the variant ``base`` it goes over (None: the default)."""
+    picked colour on a glTF product, the variant ``base`` it goes over (None: the default) and
+    the numbered candidate ``region`` it dyes (None: the product's own region), as the 3-D
+    view's."""
     product: Any
     part: Any
     colour: Any
@@ -157,13 +159,15 @@ class PreviewRequest:
     height: int
     adapt: bool = True
     base: str | None = None
+    region: int | None = None
 
     @property
     def structure(self) -> tuple:
         c = self.colour  # the variant on show: the product's, or the one a dye goes over
         variant = c.variant if c.kind == "variant" else self.base if c.kind == "dye" else None
         return (self.product.id, variant, self.part.id if c.kind == "dye" else None,
-                self.illuminant.key, self.width, self.height)
+                self.region if c.kind == "dye" else None, self.illuminant.key, self.width,
+                self.height)
 
     @property
     def key(self) -> tuple:
@@ -308,7 +312,7 @@ class PreviewService:
             self._previews.move_to_end(skey)
             return entry
         flow = flow_scene(cat, request.product, request.colour, request.part, request.base,
-                          request.width / request.height)
+                          request.width / request.height, request.region)
         scene, picked = flow.scene, list(flow.dyed)
         sheens = {name: scene.materials[name[len(PICKED_PREFIX):]].sheen for name in picked
                   if name[len(PICKED_PREFIX):] in scene.materials}

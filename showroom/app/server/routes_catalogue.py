@@ -11,7 +11,7 @@ import hashlib
 import json
 import re
 
-from fastapi import FastAPI, Query, Request
+from fastapi import Depends, FastAPI, Query, Request
 from fastapi import Path as PathParam
 from fastapi.responses import FileResponse, Response
 from starlette.concurrency import run_in_threadpool
@@ -253,6 +253,13 @@ def _register_library(app: FastAPI, ctx: ServerContext) -> None:
         return await run_in_threadpool(colour_whatif, choice, light)
 
 
+def _colourway_on_show(base: str | None = Query(None, max_length=200),
+                       region: int | None = Query(None, ge=1, le=10000)) -> tuple:
+    """``(base, region)`` of a query: the variant a picked colour goes over and the numbered
+    candidate region it dyes, as the 3-D view has them."""
+    return base, region
+
+
 def _register_preview(app: FastAPI, ctx: ServerContext) -> None:
     """``GET /api/preview.png``: the pyrender preview (:mod:`.preview_service`)."""
     @app.get("/api/preview.png", responses={200: {"content": {"image/png": {}}}})
@@ -264,15 +271,17 @@ def _register_preview(app: FastAPI, ctx: ServerContext) -> None:
                       width: int = Query(320, ge=32, le=1024),
                       height: int = Query(240, ge=32, le=1024),
                       adapt: bool = Query(True),
-                      base: str | None = Query(None, max_length=200)):
+                      shown: tuple = Depends(_colourway_on_show)):
         """The product as picked, under the light, on the product flow's stage; a picked
         colour on a glTF product's textured part is the product flow's texture over the
-        variant ``base`` (:mod:`.preview_service`)."""
+        variant ``base`` in the product's region or candidate ``region``, as the 3-D view's
+        (:mod:`.preview_service`)."""
+        base, region = shown
         prod, prt, choice, lights = await run_in_threadpool(
             ctx.resolve, catalogue(request), "query", product, colour, part, [illuminant])
         check_base(prod, base)
         choice = await with_dye(request, "query", choice)
-        req = PreviewRequest(prod, prt, choice, lights[0], width, height, adapt, base)
+        req = PreviewRequest(prod, prt, choice, lights[0], width, height, adapt, base, region)
         service = request.app.state.previews
         try:
             fut = service.submit(req)

@@ -1,5 +1,6 @@
-"""A picked colour's texture for the page's swap, with the region's work kept:
-:func:`kept_region`, :func:`swap_codes`, :func:`preview_png`.
+"""A picked colour for the page's swap into the GLB it has: a texture, with the region's work
+kept (:func:`kept_region`, :func:`swap_codes`, :func:`preview_png`), or a factor part's material
+values (:func:`view_factors`).
 
 The page swaps a new colour's base-colour texture into the GLB it has (docs/web.md §Speed).
 :func:`~showroom.pipeline.texture.colourway_texture` makes that texture from nothing each time:
@@ -32,14 +33,23 @@ import numpy as np
 
 from ...colour.encoding import srgb_decode, srgb_encode
 from ...errors import InputError
-from ...io.gltf.container import decode_image, encode_png
-from ...io.gltf.product import gltf_material_labels
+from ...io.gltf.container import Glb, decode_image, encode_png, read_gltf
+from ...io.gltf.product import factor_material, gltf_material_labels
 from ...io.gltf.read import load_gltf
 from ...io.png import fast_png
 from ...kernels.colour_table import counted_colours, scatter_codes
 from ...kernels.reduce import block_means
+from ...lru import LruCache
+from ...pipeline.colourways import factor_colourway
 from ...pipeline.load import shown_texture
-from ...pipeline.texture import REFERENCE_LIGHT, adapted_linear, factor_spectrum, setup_texture
+from ...pipeline.texture import (
+    REFERENCE_LIGHT,
+    adapt_materials,
+    adapted_linear,
+    factor_spectrum,
+    physical_shading,
+    setup_texture,
+)
 from ...texture.fused_interreflection import (
     COLOUR_TABLE_MIN_PIXELS,
     RegionColours,
@@ -47,10 +57,18 @@ from ...texture.fused_interreflection import (
     synthesise_region_colours,
 )
 from ...texture.mapping import validate_method
-from .pick_view import pick_applies, pick_setup, pick_source_material, pick_target, pick_texture
+from .pick_view import (
+    part_key,
+    pick_applies,
+    pick_setup,
+    pick_source_material,
+    pick_target,
+    pick_texture,
+)
+from .viewer import PICK_VARIANT
 
 __all__ = ["KeptRegion", "kept_region", "swap_codes", "preview_png", "PREVIEW_FACTOR",
-           "view_texture", "texture_kept", "view_material"]
+           "view_texture", "texture_kept", "view_material", "view_factors"]
 
 PREVIEW_FACTOR = 4  # the preview's side: a quarter of the texture's (2048² → 512²)
 _TEXTURES: OrderedDict = OrderedDict()  # (product, part, colour, base, region, light) -> PNG
@@ -66,6 +84,7 @@ _KEPT_BUSY: dict = {}  # id(setup) → the lock of its kept work being made
 _LOCK = threading.Lock()
 _TABLE: list[np.ndarray] = []  # one table over all 2²⁴ colour keys, zero between swaps
 _TABLE_LOCK = threading.Lock()
+_FACTORS = LruCache(32)  # (product, part, colour, base, light) -> view_factors' answer
 
 
 @dataclass(frozen=True)
@@ -295,3 +314,63 @@ def _keep(store: OrderedDict, items: dict, most: int) -> None:
     store.update(items)
     while len(store) > most:
         store.popitem(last=False)
+
+
+def view_factors(cat: Any, product, choice, part, base: str | None, light) -> dict:
+    """A picked colour on a factor part as the page sets it on the GLB it has (module
+    docstring): ``{"material": the glTF material (index) of the view's GLB without a pick whose
+    copy is the pick's material, "set": {field: value}}``, each field a dotted path in the
+    glTF material (``pbrMetallicRoughness.baseColorFactor``,
+    ``extensions.KHR_materials_sheen.sheenColorFactor``) whose value in the pick's material of
+    ``model.glb`` (the same query) differs from the copied material's; kept.  An
+    :class:`InputError` where the part's colour is a texture or the swap cannot give what the
+    GLB gives (the page then swaps ``texture.png`` or loads ``model.glb``)."""
+    key = (product.id, part.id, choice.key, base, light.key)
+    hit = _FACTORS.get(key)
+    if hit is not None:
+        return hit
+    if product.kind != "gltf" or part_key(part) is None:
+        raise InputError("the part is not one glTF material: load model.glb")
+    setup = pick_setup(product, part, base, cat.cache_dir / "product")
+    if not setup.factor_only:
+        raise InputError("the part's colour is a texture: swap texture.png")
+    index = gltf_material_labels(setup.gltf, setup.name).get(setup.part.split("@")[0])
+    if index is None or index < 0:
+        raise InputError("the part has no glTF material of its own: load model.glb")
+    own = read_gltf(setup.gltf).json["materials"][index]
+    made = factor_colourway(setup, PICK_VARIANT, pick_target(choice))
+    # the pick's material as the product flow writes it (write_product_glb) and as the view's
+    # GLB shows it (view_glb); the fields it changes found before the light's adaptation,
+    # which maps each material's values alone (the part's own need not be adapted too)
+    pick = factor_material(own, PICK_VARIANT, made["_factor"], made["_sheen"])
+    was, now = _fields(own), _fields(pick)
+    if set(was) - set(now) - {"name"}:
+        raise InputError("the pick's material lacks a field of the part's: load model.glb")
+    doc = {"materials": [pick]}
+    physical_shading(doc)
+    if light.key != REFERENCE_LIGHT:
+        if _colour_texture(pick):
+            raise InputError("the part has a colour texture the light changes: load model.glb")
+        adapt_materials(Glb(doc), light.spectrum)
+    shown = _fields(doc["materials"][0])
+    changed = {k: shown[k] for k, v in now.items() if k != "name" and was.get(k) != v}
+    return _FACTORS.put(key, {"material": index, "set": changed})
+
+
+def _colour_texture(material: dict) -> bool:
+    """Whether a glTF material has a colour texture (base colour or sheen colour), which a
+    light's adaptation makes anew (:func:`~showroom.pipeline.texture.adapt_materials`)."""
+    sheen = material.get("extensions", {}).get("KHR_materials_sheen", {})
+    return ("baseColorTexture" in material.get("pbrMetallicRoughness", {})
+            or "sheenColorTexture" in sheen)
+
+
+def _fields(value: dict, prefix: str = "") -> dict:
+    """A glTF material's values by dotted path (an object's members; a list is one value)."""
+    out: dict = {}
+    for k, v in value.items():
+        if isinstance(v, dict):
+            out.update(_fields(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out

@@ -344,6 +344,9 @@ function previewUrl() {
                                  illuminant: state.light, width: 400, height: 300,
                                  adapt: $("adapt").checked ? "true" : "false"});
   if (state.part) p.set("part", state.part);
+  // the colourway a picked colour goes over and the region it dyes, as the 3-D view's
+  if (isDye(state.colour) && state.base) p.set("base", state.base);
+  if (isDye(state.colour) && state.region) p.set("region", state.region);
   return `/api/preview.png?${p}`;
 }
 
@@ -409,17 +412,19 @@ function updateGlbLink() {
 // property change in the browser, no request. A new colour loads the GLB once more with the
 // project's recoloured textures as the variant "showroom pick". A further colour for the same
 // part, variant, region and light swaps only that variant's base-colour texture
-// (GET /api/products/{id}/texture.png: the bytes the GLB would embed), no new GLB.
+// (GET /api/products/{id}/texture.png: the bytes the GLB would embed), no new GLB; on a part
+// whose colour is its material's factor (the sofa's velvet) it sets that material's factors
+// (GET /api/products/{id}/factors: the values the GLB would hold), no texture at all.
 
 const PICK_VARIANT = "showroom pick";
 // Timings for benchmarks/bench_server.py: first interactive frame (ms from navigation start),
 // each variant switch to its repaint (ms), each model load (ms), each texture swap from the
 // colour's pick to its first repaint (ms; swapFetchMs: to its first texture received;
 // swapFullMs: to the full texture's repaint after a preview; "swapped": the colour on show by a
-// swap).
+// swap; factorSwaps: how many of the swaps set a factor part's values).
 window.showroomViewer = {loads: 0, loadMs: [], firstFrameMs: null, switches: [], variants: [],
                          ready: false, error: null, swaps: 0, swapMs: [], swapFetchMs: [],
-                         swapFullMs: [], swapped: null};
+                         swapFullMs: [], swapped: null, factorSwaps: 0};
 let viewerOk = false;
 let viewerSrc = null;
 let viewerLight = null;     // the light the model on show was asked for
@@ -427,7 +432,10 @@ let viewerWant = null;      // the variant to show once the current src has load
 let viewerTimer = null;
 let viewerLoadT0 = 0;
 let viewerPickKey = null;   // what the model on show's "showroom pick" was made for (not the colour)
-const swapRefused = new Set();  // pick keys whose texture.png said no (the pick is more than a texture)
+const swapRefused = new Set();  // pick keys whose swap the server refused (the GLB is needed)
+// product, part and colourway → "factor" where texture.png said the part's colour is its
+// material's factor (then /factors is asked first)
+const swapKinds = new Map();
 let swapSeq = 0;
 let swapBlob = null;
 
@@ -469,8 +477,9 @@ function setupViewer() {
     return;
   }
   viewerOk = true;
-  mv.addEventListener("load", async () => {
+  mv.addEventListener("load", async (ev) => {
     const sv = window.showroomViewer;
+    const src = (ev.detail && ev.detail.url) || mv.src;
     highlight = null;  // a new model: its textures are the server's own
     highlightTextures.clear();
     window.showroomRegion.highlighted = false;
@@ -481,7 +490,7 @@ function setupViewer() {
         (want === null || sv.variants.includes(want))) {
       await applyVariant(mv, want);
     }
-    await nextFrame();
+    if (!await drawnFrame(mv, src)) return;  // overtaken by another model: its load is ready
     sv.loads += 1;
     sv.loadMs.push(performance.now() - viewerLoadT0);
     if (sv.firstFrameMs === null) sv.firstFrameMs = performance.now();
@@ -645,15 +654,19 @@ async function makePick(mv, index) {
   const made = model.createMaterialInstanceForVariant(index, `${source.name} ${PICK_VARIANT}`,
                                                       PICK_VARIANT, false);
   window.showroomViewer.variants = mv.availableVariants || [];
-  return made !== null && pickSlots(mv).length > 0;
+  return made !== null && pickMaterials(mv).length > 0;
+}
+
+function pickMaterials(mv) {
+  // The variant "showroom pick"'s materials (named "<material> showroom pick" by the server,
+  // and by makePick).
+  const mats = (mv.model && mv.model.materials) || [];
+  return mats.filter((m) => (m.name || "").endsWith(" " + PICK_VARIANT));
 }
 
 function pickSlots(mv) {
-  // The base-colour texture slots of the variant "showroom pick"'s materials (named
-  // "<material> showroom pick" by the server), the variant on show.
-  const mats = (mv.model && mv.model.materials) || [];
-  return mats.filter((m) => (m.name || "").endsWith(" " + PICK_VARIANT))
-    .map((m) => m.pbrMetallicRoughness.baseColorTexture)
+  // The base-colour texture slots of the variant "showroom pick"'s materials.
+  return pickMaterials(mv).map((m) => m.pbrMetallicRoughness.baseColorTexture)
     .filter((info) => info && info.texture);
 }
 
@@ -678,7 +691,7 @@ async function fetchTexture(url, key) {
   const r = await fetch(url);
   if (!r.ok) {  // 422: the pick is more than a texture here; else (busy, gone) only this once
     if (r.status === 422) swapRefused.add(key);
-    return null;
+    return r.status === 422 ? "refused" : null;
   }
   const material = r.headers.get("X-Showroom-Material");
   return {blob: URL.createObjectURL(await r.blob()),
@@ -711,16 +724,23 @@ async function swapColour(colour, t0) {
   const key = first ? pickKey() : viewerPickKey;
   if (!first) {
     if ((mv.variantName || null) !== PICK_VARIANT) await applyVariant(mv, PICK_VARIANT);
-    if (!pickSlots(mv).length) { swapRefused.add(key); return false; }
+    if (!pickMaterials(mv).length) { swapRefused.add(key); return false; }
   }
+  const kind = partKey();
+  if (swapKinds.get(kind) === "factor") return swapFactors(mv, colour, t0, seq, first, key);
   const url = textureUrlFor(colour, state.light);
   let got = await fetchTexture(`${url}&preview=true`, key);
+  if (got === "refused") {  // perhaps a factor part: its material's values instead
+    swapRefused.delete(key);
+    swapKinds.set(kind, "factor");
+    return swapFactors(mv, colour, t0, seq, first, key);
+  }
   if (!got) { if (first) firstRefused.add(key); return false; }
   const fetched = performance.now() - t0;
   if (first) {
     if (seq !== swapSeq) { URL.revokeObjectURL(got.blob); return true; }
     if (key !== pickKey() || !mv.model || mv.model.hasVariant(PICK_VARIANT) ||
-        !await makePick(mv, got.material)) {
+        !await makePick(mv, got.material) || !pickSlots(mv).length) {
       URL.revokeObjectURL(got.blob);
       firstRefused.add(key);
       return false;
@@ -751,6 +771,77 @@ async function swapColour(colour, t0) {
     sv.swapFullMs.push(performance.now() - t0);
   }
   mv.dataset.texture = "full";
+  $("viewer-status").textContent = "";
+  return true;
+}
+
+function partKey() {
+  return JSON.stringify([state.product, state.part || null, state.base || null]);
+}
+
+function factorsUrlFor(colour, light) {
+  const p = new URLSearchParams({colour});
+  if (state.part) p.set("part", state.part);
+  if (state.base) p.set("base", state.base);
+  if (light && light !== "D65") p.set("illuminant", light);
+  return `/api/products/${encodeURIComponent(state.product)}/factors?${p}`;
+}
+
+// A factor part's fields the page sets (glTF material paths, GET /api/products/{id}/factors'
+// "set") by model-viewer's material API; another field: the page loads the GLB.
+const FACTOR_SETTERS = {
+  "pbrMetallicRoughness.baseColorFactor": (m, v) => m.pbrMetallicRoughness.setBaseColorFactor(v),
+  "pbrMetallicRoughness.metallicFactor": (m, v) => m.pbrMetallicRoughness.setMetallicFactor(v),
+  "pbrMetallicRoughness.roughnessFactor": (m, v) => m.pbrMetallicRoughness.setRoughnessFactor(v),
+  "emissiveFactor": (m, v) => m.setEmissiveFactor(v),
+  "extensions.KHR_materials_sheen.sheenColorFactor": (m, v) => m.setSheenColorFactor(v),
+  "extensions.KHR_materials_sheen.sheenRoughnessFactor": (m, v) => m.setSheenRoughnessFactor(v),
+};
+
+// The colour on a factor part (the sofa's velvet): the values the product flow's factor stage
+// writes into the pick's material, under the light on show (the server adapts them as it
+// adapts the GLB), set on the pick's material of the model on show (made here from the
+// server's X-Showroom-Material's counterpart, "material", for the first colour): no GLB, no
+// texture (docs/web.md §Speed). False where the server refuses (the page loads the GLB).
+async function swapFactors(mv, colour, t0, seq, first, key) {
+  const sv = window.showroomViewer;
+  let f = null;
+  try {
+    const r = await fetch(factorsUrlFor(colour, state.light));
+    if (r.ok) f = await r.json();
+    else if (r.status !== 422) return false;  // busy or gone: only this once
+  } catch (e) { return false; }
+  if (!f || !Object.keys(f.set).every((k) => k in FACTOR_SETTERS)) {
+    swapRefused.add(key);
+    if (first) firstRefused.add(key);
+    return false;
+  }
+  const fetched = performance.now() - t0;
+  if (seq !== swapSeq) return true;
+  if (first) {
+    if (key !== pickKey() || !mv.model || mv.model.hasVariant(PICK_VARIANT) ||
+        !await makePick(mv, f.material)) {
+      firstRefused.add(key);
+      return false;
+    }
+    viewerPickKey = key;
+  }
+  if (seq !== swapSeq || key !== viewerPickKey) return true;
+  for (const m of pickMaterials(mv)) {
+    await m.ensureLoaded();
+    for (const [field, value] of Object.entries(f.set)) FACTOR_SETTERS[field](m, value);
+  }
+  if ((mv.variantName || null) !== PICK_VARIANT) await applyVariant(mv, PICK_VARIANT);
+  await nextFrame();
+  if (seq !== swapSeq) return true;
+  sv.swaps += 1;
+  sv.factorSwaps += 1;
+  sv.swapMs.push(performance.now() - t0);
+  sv.swapFetchMs.push(fetched);
+  sv.swapped = colour;
+  mv.dataset.variant = mv.variantName || "";
+  mv.dataset.colour = colour;
+  mv.dataset.texture = "factors";  // what the swap put on show: the material's values
   $("viewer-status").textContent = "";
   return true;
 }
@@ -985,17 +1076,18 @@ function copyCamera(from, to) {
 
 function setupCompare() {
   const a = $("viewer"), b = $("viewer-b");
-  b.addEventListener("load", async () => {
+  b.addEventListener("load", async (ev) => {
     const cs = window.showroomCompare;
+    const src = (ev.detail && ev.detail.url) || b.src;
     if ((b.variantName || null) !== compareWant &&
         (compareWant === null || (b.availableVariants || []).includes(compareWant))) {
       await applyVariant(b, compareWant);
     }
     copyCamera(a, b);
-    await nextFrame();
+    if (!await drawnFrame(b, src)) return;  // overtaken by another model: its load is ready
     cs.loads += 1;
     cs.ready = true;
-    cs.src = b.src;
+    cs.src = src;
     b.dataset.variant = b.variantName || "";
     $("viewer-b-status").textContent = "";
   });
