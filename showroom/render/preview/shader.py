@@ -5,6 +5,7 @@ renderer classes that use the patched copy and upload showroom's per-material un
 from __future__ import annotations
 
 import atexit
+import contextlib
 import functools
 import shutil
 import tempfile
@@ -17,6 +18,25 @@ import numpy as np
 from .env import PreviewUnavailable, destroy_egl_context, import_pyrender
 
 FRAMEBUFFER_LOCK = threading.RLock()  # re-entered: a segmentation frame sets up a framebuffer
+
+
+@contextlib.contextmanager
+def gl_calls_replaced(**stand_ins):
+    """pyrender's renderer with some of its GL calls replaced while the block runs: each keyword
+    names a function of ``pyrender.renderer`` and gives its stand-in, called with the original
+    first.  Under :data:`FRAMEBUFFER_LOCK`, so that two renderers never swap one at once; the
+    originals are put back however the block ends."""
+    import pyrender.renderer as renderer_module
+
+    with FRAMEBUFFER_LOCK:
+        originals = {name: getattr(renderer_module, name) for name in stand_ins}
+        for name, stand_in in stand_ins.items():
+            setattr(renderer_module, name, functools.partial(stand_in, originals[name]))
+        try:
+            yield
+        finally:
+            for name, original in originals.items():
+                setattr(renderer_module, name, original)
 
 SHEEN_GLSL = """
 // 1: linear, unclamped light out, for a float framebuffer (preview/update.py); 0: sRGB.
@@ -368,10 +388,10 @@ def showroom_classes():
     from pyrender.renderer import Renderer
     from pyrender.shader_program import ShaderProgramCache
 
-    skip = RenderFlags.DEPTH_ONLY | RenderFlags.SEG | RenderFlags.FLAT
-
     class ShowroomRenderer(Renderer):
         samples = 4  # MSAA samples of the main framebuffer (pyrender: always 4)
+        # The passes drawn without the showroom's material uniforms.
+        plain_passes = RenderFlags.DEPTH_ONLY | RenderFlags.SEG | RenderFlags.FLAT
 
         def __init__(self, *args, **kwargs):
             super().__init__(*args, **kwargs)
@@ -381,31 +401,21 @@ def showroom_classes():
             # pyrender hard-codes 4 samples in this call; substitute ours while it runs (the
             # module-level lock keeps two renderers from swapping the function at once).
             samples = int(self.samples)
-            with FRAMEBUFFER_LOCK:
-                original = renderer_module.glRenderbufferStorageMultisample
-                renderer_module.glRenderbufferStorageMultisample = (
-                    lambda target, _n, fmt, w, h: original(target, samples, fmt, w, h))
-                try:
-                    super()._configure_main_framebuffer()
-                finally:
-                    renderer_module.glRenderbufferStorageMultisample = original
+            with gl_calls_replaced(glRenderbufferStorageMultisample=(
+                    lambda original, target, _n, fmt, w, h: original(target, samples, fmt, w, h))):
+                super()._configure_main_framebuffer()
 
         def render(self, scene, flags, seg_node_map=None):
             if not flags & RenderFlags.SEG:
                 return super().render(scene, flags, seg_node_map)
             # pyrender turns multisampling off for segmentation; kept on, a segmentation
             # render gives each pixel's coverage, as anti-aliased as the colour frame.
-            with FRAMEBUFFER_LOCK:
-                original = renderer_module.glDisable
-                renderer_module.glDisable = (
-                    lambda cap: None if cap == renderer_module.GL_MULTISAMPLE else original(cap))
-                try:
-                    return super().render(scene, flags, seg_node_map)
-                finally:
-                    renderer_module.glDisable = original
+            with gl_calls_replaced(glDisable=lambda original, cap: (
+                    None if cap == renderer_module.GL_MULTISAMPLE else original(cap))):
+                return super().render(scene, flags, seg_node_map)
 
         def _bind_and_draw_primitive(self, primitive, pose, program, flags):
-            if not flags & skip:
+            if not flags & self.plain_passes:
                 _set_material_uniforms(program, primitive.material)
             super()._bind_and_draw_primitive(primitive, pose, program, flags)
 
@@ -426,10 +436,18 @@ def showroom_classes():
                 self._renderer.samples = self._samples
 
         def delete(self):
+            # pyrender's OffscreenRenderer.delete but for its closing gc.collect(): a full
+            # collection of the process's heap (0.16 s here, the GIL held throughout, once per
+            # preview closed), where the context and its objects are gone already
             platform = self._platform
-            if platform is not None and hasattr(platform, "_egl_context"):
+            if platform is None:
+                return
+            if hasattr(platform, "_egl_context"):
                 platform.delete_context = functools.partial(destroy_egl_context, platform)
-            super().delete()
+            platform.make_current()
+            self._renderer.delete()
+            platform.delete_context()
+            self._renderer = self._platform = None
 
     return ShowroomRenderer, PreviewOffscreenRenderer
 

@@ -39,7 +39,7 @@ from ...colour.encoding import srgb_encode
 from ...errors import InputError, ShowroomError
 from .colour import GAMMA22_TO_SRGB, albedo_rgb
 from .env import PreviewUnavailable, first_line
-from .shader import DEFAULT_UNIFORMS, FRAMEBUFFER_LOCK, showroom_classes, unpack_rows_tightly
+from .shader import DEFAULT_UNIFORMS, gl_calls_replaced, showroom_classes, unpack_rows_tightly
 from .state import PreviewState
 
 __all__ = ["encode_srgb8", "encode_pixels", "PreviewUpdates", "LAYER_ALBEDOS", "layer_weights",
@@ -227,12 +227,10 @@ def _linear_classes():
     """The exact mode's off-screen renderer with a float (RGBA32F) framebuffer and the shader's
     linear output (``showroom_linear_output``); frames come back as float32 linear light."""
     import pyrender
-    import pyrender.renderer as renderer_module
     from OpenGL.GL import GL_RGBA, GL_RGBA32F
     from pyrender.constants import RenderFlags
 
     shader_renderer, offscreen = showroom_classes()
-    skip = RenderFlags.DEPTH_ONLY | RenderFlags.SEG | RenderFlags.FLAT
 
     def as_float(fmt):
         return GL_RGBA32F if fmt == GL_RGBA else fmt
@@ -241,18 +239,12 @@ def _linear_classes():
         linear_bg = None  # the clear colour in linear light (the scene's is encoded)
 
         def _configure_main_framebuffer(self):
-            with FRAMEBUFFER_LOCK:
-                single = renderer_module.glRenderbufferStorage
-                multi = renderer_module.glRenderbufferStorageMultisample
-                renderer_module.glRenderbufferStorage = (
-                    lambda target, fmt, w, h: single(target, as_float(fmt), w, h))
-                renderer_module.glRenderbufferStorageMultisample = (
-                    lambda target, n, fmt, w, h: multi(target, n, as_float(fmt), w, h))
-                try:
-                    super()._configure_main_framebuffer()
-                finally:
-                    renderer_module.glRenderbufferStorage = single
-                    renderer_module.glRenderbufferStorageMultisample = multi
+            with gl_calls_replaced(
+                    glRenderbufferStorage=lambda single, target, fmt, w, h: single(
+                        target, as_float(fmt), w, h),
+                    glRenderbufferStorageMultisample=lambda multi, target, n, fmt, w, h: multi(
+                        target, n, as_float(fmt), w, h)):
+                super()._configure_main_framebuffer()
 
         def render(self, scene, flags, seg_node_map=None):
             if flags & RenderFlags.SEG or self.linear_bg is None:
@@ -265,7 +257,7 @@ def _linear_classes():
                 scene.bg_color = encoded
 
         def _bind_and_draw_primitive(self, primitive, pose, program, flags):
-            if not flags & skip:
+            if not flags & self.plain_passes:
                 program.set_uniform("showroom_linear_output", 1)
             super()._bind_and_draw_primitive(primitive, pose, program, flags)
 
