@@ -24,3 +24,16 @@ def test_block_means_are_linear_light_means(shape, factor):
     want = lin.reshape(hh, factor, ww, factor, shape[2]).mean(axis=(1, 3))
     assert got.shape == (hh, ww, shape[2])
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("dtype, channels", [(np.uint8, 3), (np.uint16, 3), (np.uint8, 1)])
+def test_block_means_of_a_table_are_the_means_of_the_looked_up_values(dtype, channels):
+    from showroom.kernels.reduce import block_means
+
+    rng = np.random.default_rng(11)
+    n = np.iinfo(dtype).max + 1
+    table = rng.random(n) ** 2.2  # any value per code, not a decoding
+    codes = rng.integers(0, n, (64, 40, channels), dtype=dtype)
+    got = block_means(codes, 4, table)
+    want = table[codes].reshape(16, 4, 10, 4, channels).mean(axis=(1, 3))
+    np.testing.assert_allclose(got, want, rtol=1e-13, atol=0)

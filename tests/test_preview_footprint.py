@@ -113,3 +113,29 @@ def test_the_preview_keeps_a_dark_checker_at_its_mean(tmp_path):
     five, six, checker = means
     half = (checker - five) / (six - five)
     assert np.all(np.abs(half - 0.5) < 0.15), half
+
+
+def test_a_texture_at_a_level_is_the_block_means_of_its_values(tmp_path):
+    # made from the stored codes in one pass: the same numbers as the decoded texture's block
+    # means (numpy's, of read_texture's values), and the fitting sample the decoded texture's
+    import OpenImageIO as oiio
+
+    from showroom.model.materials import Texture
+    from showroom.render.preview.materials import read_texture, texture_at_level
+
+    rng = np.random.default_rng(5)
+    codes = rng.integers(0, 256, (256, 512, 3), dtype=np.uint8)
+    path = tmp_path / "codes.png"
+    buf = oiio.ImageBuf(oiio.ImageSpec(512, 256, 3, "uint8"))
+    buf.set_pixels(oiio.ROI(0, 512, 0, 256, 0, 1, 0, 3), codes)
+    assert buf.write(str(path))
+    for encoding in ("srgb", "linear"):
+        tex = Texture(path=path, encoding=encoding)
+        full = read_texture(tex)
+        for level in (1, 2):
+            got, fit = texture_at_level(tex, level)
+            np.testing.assert_allclose(got, box_downsample(full, 1 << level), rtol=1e-13,
+                                       atol=0)
+            flat = full.reshape(-1, 3)
+            rows = np.random.default_rng(0).choice(len(flat), 1 << 14, replace=False)
+            np.testing.assert_array_equal(fit, flat[rows])

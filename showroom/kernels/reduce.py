@@ -51,12 +51,14 @@ def _block_means(codes, f, lut, out):
     return 0
 
 
-def block_means(codes: np.ndarray, factor: int) -> np.ndarray:
+def block_means(codes: np.ndarray, factor: int, table: np.ndarray | None = None) -> np.ndarray:
     """``(H // factor, W // factor, C)`` float64: the mean of each ``factor²`` block of ``codes``
     (``(H, W, 3|4)`` uint8 sRGB codes, alpha last), the colour channels in linear light, alpha as
-    its codes; edges that do not fill a block are left out."""
+    its codes; edges that do not fill a block are left out.  ``table``: the value of each code
+    (float64, indexed by the codes: uint8 or uint16) in place of the sRGB decoding, for the first
+    three channels of ``(H, W, C)`` codes (the mean of ``table[codes]`` without making it)."""
     h, w, n = codes.shape
     out = np.empty((h // factor, w // factor, n), dtype=np.float64)
-    lin, _ = decode_tables(255)
-    _block_means(np.ascontiguousarray(codes), int(factor), lin, out)
+    lut = decode_tables(255)[0] if table is None else np.ascontiguousarray(table, np.float64)
+    _block_means(np.ascontiguousarray(codes), int(factor), lut, out)
     return out

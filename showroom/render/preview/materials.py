@@ -18,7 +18,7 @@ from ...colour.encoding import srgb_decode, srgb_encode
 from ...errors import InputError
 from ...io.codec_errors import oiio_message, open_image
 from ...io.meshes import load_mesh, mesh_has_uv
-from ...kernels.reduce import box_downsample
+from ...kernels.reduce import block_means, box_downsample
 from ..mitsuba.sheen import albedo_lookup, sheen_spectrum
 from .colour import albedo_rgb, apply_texel_lut, texel_lut
 from .footprint import mip_level, texel_density
@@ -147,9 +147,14 @@ def read_texture(tex) -> np.ndarray:
     if v.dtype.kind == "f":
         v = np.asarray(v, dtype=np.float64)
         return srgb_decode(v) if tex.encoding == "srgb" else v
-    fmt = "uint8" if v.dtype == np.uint8 else "uint16"
-    table = _decode_table(fmt) if tex.encoding == "srgb" else _to_float(fmt)
-    return table[v]
+    return _code_table(v.dtype, tex.encoding)[v]
+
+
+def _code_table(dtype: np.dtype, encoding: str) -> np.ndarray:
+    """The linear value of every code of an integer texture of ``dtype`` (uint8 or uint16)
+    and ``encoding``: what :func:`read_texture` gives a texel of that code."""
+    fmt = "uint8" if dtype == np.uint8 else "uint16"
+    return _decode_table(fmt) if encoding == "srgb" else _to_float(fmt)
 
 
 _TEXEL_SAMPLE = 1 << 14  # texels a large texture's table mapping is fitted on
@@ -181,10 +186,19 @@ def texture_at_level(tex, level: int) -> tuple[np.ndarray, np.ndarray | None]:
         if key in _LEVELS:
             _LEVELS.move_to_end(key)
             return _LEVELS[key]
-    full = read_texture(tex)
-    flat = full.reshape(-1, full.shape[-1])
-    fit = flat[_fit_rows(len(flat))] if len(flat) > 4 * _TEXEL_SAMPLE else None
-    out = box_downsample(full, 1 << level)
+    codes = _pixels(path)
+    if codes.dtype.kind == "f":
+        full = read_texture(tex)
+        flat = full.reshape(-1, full.shape[-1])
+        fit = flat[_fit_rows(len(flat))] if len(flat) > 4 * _TEXEL_SAMPLE else None
+        out = box_downsample(full, 1 << level)
+    else:  # read_texture's table of every code, its block means made from the codes in one
+        # pass (no full-size float64 texture: 100 MB for a 2048² map, most of the time)
+        table = _code_table(codes.dtype, tex.encoding)
+        flat_codes = codes.reshape(-1, codes.shape[-1])
+        fit = table[flat_codes[_fit_rows(len(flat_codes))]] \
+            if len(flat_codes) > 4 * _TEXEL_SAMPLE else None
+        out = block_means(codes, 1 << level, table)
     for a in (out, fit):
         if a is not None:
             a.flags.writeable = False
