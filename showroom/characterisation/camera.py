@@ -33,10 +33,9 @@ from ..colour.spaces import Lab_to_XYZ, linear_srgb_to_XYZ
 from ..errors import InputError, validate_choice
 from ..io.jsonio import to_jsonable
 from ..io.profiles import (
-    document_fields,
     Table,
+    load_json_document,
     numeric_columns,
-    read_json_document,
     read_table,
     write_json_document,
 )
@@ -234,28 +233,28 @@ class CameraModel:
         }
 
     @classmethod
-    def from_dict(cls, data: dict, path=None) -> "CameraModel":
-        with document_fields("camera model", path):
-            method = validate_method(data["model"])
-            degree = int(data.get("degree", 1)) if method == "root-polynomial" else 1
-            if degree not in ROOT_POLYNOMIAL_TERMS:
-                raise InputError(f"root-polynomial degree must be 2 or 3, not {degree}")
-            m = np.array(data["matrix"], dtype=np.float64)
-            n = len(ROOT_POLYNOMIAL_TERMS[degree])
-            if m.shape != (3, n):
-                raise InputError(f"matrix must be 3×{n} for {method}, not {m.shape}")
-            white = np.array(data["white_xy"], dtype=np.float64)
-            if white.shape != (2,) or not (np.all(np.isfinite(m)) and np.all(np.isfinite(white))):
-                raise InputError("matrix or white_xy malformed (NaN, or white_xy not two values)")
-            return cls(method=method, matrix=m, degree=degree, white_xy=white,
-                       reference=str(data.get("reference", "")),
-                       errors=dict(data.get("errors") or {}),
-                       notes=tuple(str(x) for x in data.get("notes") or ()))
+    def from_dict(cls, data: dict) -> "CameraModel":
+        """From the dict :meth:`to_dict` made (:func:`load_camera_model` names the file)."""
+        method = validate_method(data["model"])
+        degree = int(data.get("degree", 1)) if method == "root-polynomial" else 1
+        if degree not in ROOT_POLYNOMIAL_TERMS:
+            raise InputError(f"root-polynomial degree must be 2 or 3, not {degree}")
+        m = np.array(data["matrix"], dtype=np.float64)
+        n = len(ROOT_POLYNOMIAL_TERMS[degree])
+        if m.shape != (3, n):
+            raise InputError(f"matrix must be 3×{n} for {method}, not {m.shape}")
+        white = np.array(data["white_xy"], dtype=np.float64)
+        if white.shape != (2,) or not (np.all(np.isfinite(m)) and np.all(np.isfinite(white))):
+            raise InputError("matrix or white_xy malformed (NaN, or white_xy not two values)")
+        return cls(method=method, matrix=m, degree=degree, white_xy=white,
+                   reference=str(data.get("reference", "")),
+                   errors=dict(data.get("errors") or {}),
+                   notes=tuple(str(x) for x in data.get("notes") or ()))
 
 
 def load_camera_model(path) -> CameraModel:
     """Read a model written by :func:`save_camera_model` (``showroom characterise camera``)."""
-    return CameraModel.from_dict(read_json_document(path, CAMERA_FORMAT), path)
+    return load_json_document(path, CAMERA_FORMAT, "camera model", CameraModel.from_dict)
 
 
 def save_camera_model(model: CameraModel, path) -> None:

@@ -18,7 +18,7 @@ from ..colour.science import colour_science
 from ..colour.spaces import linear_srgb_to_XYZ
 from ..errors import InputError, validate_choice
 from ..io.jsonio import to_jsonable
-from ..io.profiles import document_fields, read_json_document, write_json_document
+from ..io.profiles import load_json_document, write_json_document
 
 __all__ = [
     "DISPLAY_MODELS",
@@ -313,42 +313,42 @@ class DisplayProfile:
         }
 
     @classmethod
-    def from_dict(cls, data: dict, path=None) -> "DisplayProfile":
-        with document_fields("display profile", path):
-            model = validate_model(data["model"])
-            n = int(data["bit_depth"])
-            if not 1 <= n <= 16:
-                raise InputError(f"bit_depth must be 1-16, not {n}")
-            m = np.array(data["matrix"], dtype=np.float64)
-            black = np.array(data["black"], dtype=np.float64)
-            if m.shape != (3, 3) or black.shape != (3,):
-                raise InputError("matrix must be 3×3 and black 3 values")
-            if not (np.all(np.isfinite(m)) and np.all(np.isfinite(black))):
-                raise InputError("matrix or black contain NaN or infinite values")
-            p = data["parameters"]
-            curves: tuple[GOGCurve | LUTCurve, ...]
-            if model == "gog":
-                gog = tuple(GOGCurve(float(p["gain"][c]), float(p["offset"][c]),
-                                     float(p["gamma"][c])) for c in range(3))
-                if not all(c.gain > 0 and c.gamma > 0 for c in gog):
-                    raise InputError("GOG gain and gamma must be positive")
-                curves = gog
-            else:
-                top = 2**n - 1
-                curves = tuple(LUTCurve(np.array(p[ch]["drive"], dtype=np.float64) / top,
-                                        p[ch]["scalar"]) for ch in CHANNELS)
-            loading = np.array(data.get("loading", [0.0, 0.0, 0.0]), dtype=np.float64)
-            if loading.shape != (3,) or not np.all(np.isfinite(loading)):
-                raise InputError("loading must be three finite numbers")
-            return cls(model=model, bit_depth=n, matrix=m, black=black, curves=curves,
-                       errors=dict(data.get("errors") or {}), source=str(data.get("source", "")),
-                       notes=tuple(str(x) for x in data.get("notes") or ()), loading=loading)
+    def from_dict(cls, data: dict) -> "DisplayProfile":
+        """From the dict :meth:`to_dict` made (:func:`load_display_profile` names the file)."""
+        model = validate_model(data["model"])
+        n = int(data["bit_depth"])
+        if not 1 <= n <= 16:
+            raise InputError(f"bit_depth must be 1-16, not {n}")
+        m = np.array(data["matrix"], dtype=np.float64)
+        black = np.array(data["black"], dtype=np.float64)
+        if m.shape != (3, 3) or black.shape != (3,):
+            raise InputError("matrix must be 3×3 and black 3 values")
+        if not (np.all(np.isfinite(m)) and np.all(np.isfinite(black))):
+            raise InputError("matrix or black contain NaN or infinite values")
+        p = data["parameters"]
+        curves: tuple[GOGCurve | LUTCurve, ...]
+        if model == "gog":
+            gog = tuple(GOGCurve(float(p["gain"][c]), float(p["offset"][c]),
+                                 float(p["gamma"][c])) for c in range(3))
+            if not all(c.gain > 0 and c.gamma > 0 for c in gog):
+                raise InputError("GOG gain and gamma must be positive")
+            curves = gog
+        else:
+            top = 2**n - 1
+            curves = tuple(LUTCurve(np.array(p[ch]["drive"], dtype=np.float64) / top,
+                                    p[ch]["scalar"]) for ch in CHANNELS)
+        loading = np.array(data.get("loading", [0.0, 0.0, 0.0]), dtype=np.float64)
+        if loading.shape != (3,) or not np.all(np.isfinite(loading)):
+            raise InputError("loading must be three finite numbers")
+        return cls(model=model, bit_depth=n, matrix=m, black=black, curves=curves,
+                   errors=dict(data.get("errors") or {}), source=str(data.get("source", "")),
+                   notes=tuple(str(x) for x in data.get("notes") or ()), loading=loading)
 
 
 def load_display_profile(path: str | Path) -> DisplayProfile:
     """Read a profile written by :func:`save_display_profile` (``showroom characterise
     display``)."""
-    return DisplayProfile.from_dict(read_json_document(path, PROFILE_FORMAT), path)
+    return load_json_document(path, PROFILE_FORMAT, "display profile", DisplayProfile.from_dict)
 
 
 def save_display_profile(profile: DisplayProfile, path: str | Path) -> None:

@@ -34,8 +34,10 @@ __all__ = [
     "read_table",
     "numeric_columns",
     "write_csv",
+    "json_document",
     "read_json_document",
     "document_fields",
+    "load_json_document",
     "write_json_document",
 ]
 
@@ -228,18 +230,26 @@ def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence])
                 w.writerow([_format(v) for v in row])
 
 
-def read_json_document(path: str | Path, fmt: str) -> dict:
-    """A JSON object whose ``"format"`` is ``fmt``; :class:`InputError` otherwise."""
-    path = Path(path)
-    text = _text(path)
-    try:
-        data = json.loads(text)
-    except ValueError as exc:
-        msg = getattr(exc, "msg", str(exc))
-        raise InputError(f"not JSON ({msg} at line {getattr(exc, 'lineno', '?')})", path) from None
+def json_document(data, fmt: str, path: str | Path | None = None) -> dict:
+    """The JSON object whose ``"format"`` is ``fmt``, from its text (``str`` or ``bytes``) or
+    already parsed; :class:`InputError` naming ``path`` otherwise."""
+    if isinstance(data, (str, bytes)):
+        try:
+            data = json.loads(data)
+        except ValueError as exc:  # JSONDecodeError, or bytes that are not UTF-8
+            msg = getattr(exc, "msg", str(exc))
+            raise InputError(f"not JSON ({msg} at line {getattr(exc, 'lineno', '?')})",
+                             path) from None
     if not isinstance(data, dict) or data.get("format") != fmt:
         raise InputError(f"not a {fmt} (no \"format\": \"{fmt}\")", path)
     return data
+
+
+def read_json_document(path: str | Path, fmt: str) -> dict:
+    """The JSON object in the file ``path`` whose ``"format"`` is ``fmt``; :class:`InputError`
+    otherwise."""
+    path = Path(path)
+    return json_document(_text(path), fmt, path)
 
 
 @contextlib.contextmanager
@@ -253,6 +263,15 @@ def document_fields(what: str, path: str | Path | None) -> Iterator[None]:
         raise exc.with_path(path) if path is not None else exc
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise InputError(f"malformed {what} ({exc.__class__.__name__}: {exc})", path) from None
+
+
+def load_json_document(path: str | Path, fmt: str, what: str, build):
+    """``build(data)`` of the document file ``path`` (:func:`read_json_document`), its fields read
+    inside :func:`document_fields`: every error names the file, a missing or malformed field
+    becomes one ``malformed WHAT (...)`` line."""
+    data = read_json_document(path, fmt)
+    with document_fields(what, path):
+        return build(data)
 
 
 def write_json_document(path: str | Path, data: dict) -> None:

@@ -38,8 +38,7 @@ from ..colour.difference import delta_E
 from ..colour.science import colour_science
 from ..colour.whatif import predict_colour
 from ..errors import InputError, fold_name, validate_choice
-from ..io.atomic import atomic_path
-from ..io.profiles import document_fields
+from ..io.profiles import document_fields, json_document, write_json_document
 from .clustering import kmeans_features
 from .spectral import (
     TRAINING_SETS,
@@ -194,15 +193,7 @@ class IlluminantTransform:
     @classmethod
     def from_json(cls, data, path=None) -> "IlluminantTransform":
         """From a JSON string or the dict :meth:`to_dict` made; :class:`InputError` if malformed."""
-        if isinstance(data, (str, bytes)):
-            try:
-                data = json.loads(data)
-            except json.JSONDecodeError as exc:
-                raise InputError(f"not JSON ({exc.msg} at line {exc.lineno})", path) from None
-            except ValueError as exc:  # bytes that are not UTF-8
-                raise InputError(f"not JSON ({exc})", path) from None
-        if not isinstance(data, dict) or data.get("format") != _FORMAT:
-            raise InputError(f"not a {_FORMAT} (no \"format\": \"{_FORMAT}\")", path)
+        data = json_document(data, _FORMAT, path)
         with document_fields("illuminant transform", path):
             method = validate_method(data["method"])
             degree = int(data.get("degree", 1))
@@ -239,8 +230,7 @@ def load_transform(path) -> IlluminantTransform:
 
 def save_transform(transform: IlluminantTransform, path) -> None:
     """Write a transform as JSON, atomically."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(transform.to_json() + "\n", encoding="utf-8")
+    write_json_document(path, transform.to_dict())
 
 
 # --- fitting -----------------------------------------------------------------------------------
