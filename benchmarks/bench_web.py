@@ -14,7 +14,9 @@ a. **A new colour on the 3-D view** (``GET /api/products/{id}/model.glb?colour=â
      page asks for it on the GLB it has (``first_colour_cold_path``: where the server names the
      material the page copies to make the pick, ``X-Showroom-Material``, the progressive swap's
      preview, ``texture.png?preview=true``, and ``first_colour_cold_full_s`` to the full
-     texture after it; else the pick's whole GLB, ``model.glb``), from that request to the
+     texture after it; where ``texture.png`` answers that the part's colour is a factor (422),
+     the factor swap's values after that answer, ``texture.png+factors``; else the pick's whole
+     GLB, ``model.glb``), from that request to the
      answer received (the visitor who arrives first; the server's warm-up,
      :mod:`showroom.app.server.warmup`, may still be under way), and
      ``first_colour_from_start_s`` the same from the process start;
@@ -27,8 +29,10 @@ a. **A new colour on the 3-D view** (``GET /api/products/{id}/model.glb?colour=â
      of :data:`TEXTURE_COLOURS` as ``GET /api/products/{id}/texture.png?preview=true`` (the
      progressive swap's first picture, which the page swaps into the GLB it has), and
      ``colour_warm_full_s`` to the full texture after it (``texture.png``, ``texture_bytes``
-     its size); else (the sofa's velvet, a factor) the whole GLB's figure.
-     ``colour_warm_max_s`` the slowest.
+     its size); where the part's colour is a factor (the sofa's velvet) the median of
+     :data:`TEXTURE_COLOURS` as ``GET /api/products/{id}/factors`` (the values the page sets on
+     the GLB it has, ``factors``); else the whole GLB's figure.  ``colour_warm_max_s`` the
+     slowest.
 
    Two starts per product: *cache empty* (``$XDG_CACHE_HOME`` a new folder: no region found
    before, the first start after installing; the numba kernels' own cache is in the
@@ -46,7 +50,9 @@ a. **A new colour on the 3-D view** (``GET /api/products/{id}/model.glb?colour=â
    ``loadViewer()``, to the model drawn), ``page_colour_warm_s`` the median of
    :data:`PAGE_COLOURS` further colours
    (the preview swapped, to its repaint), ``page_texture_fetch_s`` of that the preview's
-   request, ``page_colour_full_s`` to the full texture's repaint.
+   request, ``page_colour_full_s`` to the full texture's repaint; on the sofa the same from its
+   Champagne colourway by the factor swap (the values set, to the repaint;
+   ``page_texture_fetch_s`` the ``factors`` request).
 c. **The swap's stages** (in this process, after the server runs): ``stage_setup_s`` the
    product loaded as the pick loads it (its region from the on-disk cache), ``stage_kept_region_s``
    the region's work kept (:mod:`showroom.app.server.texture_swap`), and the medians over
@@ -177,6 +183,18 @@ def _colour(client, url: str, pid: str, part: str, colour: str) -> tuple[float, 
     return took, r.content
 
 
+def _factors(client, url: str, pid: str, part: str, colour: str) -> float:
+    """A new colour on a factor part as the page asks for it once it knows the part is one
+    (``GET /api/products/{id}/factors``): the seconds to the answer."""
+    t = time.perf_counter()
+    r = client.get(f"{url}/api/products/{pid}/factors", params={"colour": colour, "part": part},
+                   timeout=600.0)
+    took = time.perf_counter() - t
+    if r.status_code != 200 or not r.json().get("set"):
+        raise SystemExit(f"factors {colour}: {r.status_code} {r.text[:300]}")
+    return took
+
+
 def _texture(client, url: str, pid: str, part: str, colour: str
              ) -> tuple[float, float, bytes | None, bool]:
     """A new colour as the page asks for it once it has the GLB of a pick: the progressive
@@ -220,6 +238,10 @@ def _first(client, url: str, pid: str, part: str, colour: str) -> tuple[float, f
         return shown, time.perf_counter() - t, "texture.png?preview=true"
     if first.status_code not in (200, 422):
         raise SystemExit(f"texture.png {colour}: {first.status_code} {first.text[:300]}")
+    if first.status_code == 422 and "factor" in first.text:  # as the page: the factor swap
+        _factors(client, url, pid, part, colour)
+        took = time.perf_counter() - t
+        return took, took, "texture.png+factors"
     t = time.perf_counter()
     took, _ = _colour(client, url, pid, part, colour)
     return took, took, "model.glb"
@@ -262,7 +284,9 @@ def one_start(gltf_dir: Path, cache_home: Path, work: Path, label: str,
                     break
                 texture_times.append(took)
                 full_times.append(full)
-            browser = page_colours(server.url, pid) if page else {}
+            factor_times = [] if texture is not None else [
+                _factors(client, server.url, pid, part, c) for c in TEXTURE_COLOURS]
+            browser = page_colours(server.url, pid, factor_times != []) if page else {}
             health = []
             for _ in range(10):
                 t = time.perf_counter()
@@ -280,13 +304,15 @@ def one_start(gltf_dir: Path, cache_home: Path, work: Path, label: str,
             "warmup_failed": warm.get("failed"), "first_colour_ready_s": first_ready,
             "colour_warm_glb_s": statistics.median(warm_times),
             "colour_warm_glb_max_s": max(warm_times), "colour_warm_glb_all_s": warm_times,
-            **_warm(warm_times, texture_times, full_times, texture, preview),
+            **_warm(warm_times, texture_times, full_times, texture, preview, factor_times),
             "health_s": statistics.median(health),
             "glb_bytes": len(glb), "warmup_log": log, "_glb": glb, **browser}
 
 
-def page_colours(url: str, pid: str) -> dict:
-    """The page's own waits for a new colour (module docstring, ``--page``)."""
+def page_colours(url: str, pid: str, factors: bool = False) -> dict:
+    """The page's own waits for a new colour (module docstring, ``--page``): the shoe's from
+    its Beach colourway by texture swaps, or with ``factors`` the sofa's from its Champagne
+    colourway by factor swaps."""
     from playwright.sync_api import sync_playwright
 
     sys.path.insert(0, str(ROOT / "tests"))
@@ -298,17 +324,19 @@ def page_colours(url: str, pid: str) -> dict:
         page.click("#colour-form button[type=submit]")
         page.wait_for_function(f"window.showroomViewer.{counter} > {n} && "
                                "window.showroomViewer.ready", timeout=600_000)
+        page.wait_for_function("document.getElementById('viewer').dataset.texture "
+                               f"=== '{shown}'", timeout=600_000)
 
+    shown, start = ("factors", "variant:Champagne&base=Champagne") if factors else \
+        ("full", "variant:beach&base=beach")
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
             page = browser.new_page(viewport={"width": 1000, "height": 760})
-            page.goto(f"{url}/#product={pid}&colour=variant:beach&base=beach")
+            page.goto(f"{url}/#product={pid}&colour={start}")
             page.evaluate("document.getElementById('stage').scrollIntoView()")
             page.wait_for_function("window.showroomViewer.ready", timeout=600_000)
             colour(page, PAGE_FIRST, "swaps")
-            page.wait_for_function("document.getElementById('viewer').dataset.texture "
-                                   "=== 'full'", timeout=600_000)
             first = page.evaluate("window.showroomViewer")
             n = first["loads"]
             page.evaluate("loadViewer()")  # the same colour as the pick's whole GLB
@@ -316,8 +344,6 @@ def page_colours(url: str, pid: str) -> dict:
                                    "window.showroomViewer.ready", timeout=600_000)
             for c in PAGE_COLOURS:
                 colour(page, c, "swaps")
-                page.wait_for_function("document.getElementById('viewer').dataset.texture "
-                                       "=== 'full'", timeout=600_000)
             sv = page.evaluate("window.showroomViewer")
         finally:
             browser.close()
@@ -334,10 +360,14 @@ def page_colours(url: str, pid: str) -> dict:
 
 
 def _warm(glb_times: list[float], texture_times: list[float], full_times: list[float],
-          texture: bytes | None, preview: bool) -> dict:
+          texture: bytes | None, preview: bool, factor_times: list[float]) -> dict:
     """The page's warm colour (module docstring): the texture path where the server gives it,
     ``colour_warm_s`` to the first picture of the colour (the preview where there is one),
-    ``colour_warm_full_s`` to the full texture."""
+    ``colour_warm_full_s`` to the full texture; the factor swap's values on a factor part."""
+    if factor_times:
+        return {"colour_warm_s": statistics.median(factor_times),
+                "colour_warm_max_s": max(factor_times), "colour_warm_all_s": factor_times,
+                "colour_warm_path": "factors"}
     if texture is None:
         return {"colour_warm_s": statistics.median(glb_times),
                 "colour_warm_max_s": max(glb_times), "colour_warm_path": "model.glb"}
@@ -388,7 +418,7 @@ def measure_colour(name: str, empty: bool, page: bool = False) -> dict | None:
                            if k not in ("product_id", "warmup_failed", "warmup_log")})
         else:  # the cache as this machine's user has it
             cache_home = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-        kept = one_start(gltf_dir, cache_home, work, "kept", page and name == "shoe")
+        kept = one_start(gltf_dir, cache_home, work, "kept", page)
         glb = kept.pop("_glb")
         record.update(kept)
         record.update(baselines(glb, gltf_dir / texture if texture else None, work))
@@ -476,7 +506,7 @@ def main(argv=None) -> int:
                     help="skip the start with an empty cache (uses this user's cache)")
     ap.add_argument("--no-physical", action="store_true", help="skip the physical picture")
     ap.add_argument("--page", action="store_true",
-                    help="the shoe's colours in the page too (headless Chromium)")
+                    help="the colours in the page too (headless Chromium)")
     ap.add_argument("--keep", action="store_true",
                     help="keep the results file's other figures and products (module docstring)")
     ap.add_argument("--json", help="also write the figures alone to this file")
@@ -543,10 +573,11 @@ def _print(r: dict) -> None:
               f"PNG {s('stage_preview_png_s')}, texture PNG {s('stage_png_s')}; from nothing "
               f"(before) {s('stage_texture_before_s')}, same bytes {r['stage_same_bytes']}")
     if "page_colour_warm_s" in r:
+        swap = "factor" if r.get("colour_warm_path") == "factors" else "texture"
         print(f"  in the page: the first colour by the pick made in the page "
               f"{s('page_colour_first_s')} (full {s('page_colour_first_full_s')}), as a whole "
               f"GLB {s('page_colour_glb_s')}, a further colour by a "
-              f"texture swap {s('page_colour_warm_s')} median (its request "
+              f"{swap} swap {s('page_colour_warm_s')} median (its request "
               f"{s('page_texture_fetch_s')}), the full texture {s('page_colour_full_s')}")
     for line in r.get("warmup_log", []):
         print("  " + line)
