@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import functools
 import math
-import threading
-from collections import OrderedDict
 from dataclasses import replace
 from pathlib import Path
 
@@ -19,6 +17,7 @@ from ...errors import InputError
 from ...io.codec_errors import oiio_message, open_image
 from ...io.meshes import load_mesh, mesh_has_uv
 from ...kernels.reduce import block_means, box_downsample
+from ...lru import LruCache
 from ..mitsuba.sheen import albedo_lookup, sheen_spectrum
 from .colour import albedo_rgb, apply_texel_lut, texel_lut
 from .footprint import mip_level, texel_density
@@ -31,9 +30,8 @@ from .update import upload_levels
 # The pixels of textures read in this process, as the file holds them (8- or 16-bit integers, or
 # floats), by (path, size, modification time): a texture that several materials, lights and
 # previews use is read and decompressed once.  16 of the shoe's 2048² RGB maps are 200 MB.
-_PIXELS: OrderedDict = OrderedDict()
 _PIXELS_KEPT = 16
-_PIXELS_LOCK = threading.Lock()
+_PIXELS = LruCache(_PIXELS_KEPT)
 
 
 @functools.lru_cache(maxsize=4)
@@ -57,10 +55,9 @@ def _pixels(path: Path) -> np.ndarray:
 
     st = path.stat()
     key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
-    with _PIXELS_LOCK:
-        if key in _PIXELS:
-            _PIXELS.move_to_end(key)
-            return _PIXELS[key]
+    kept = _PIXELS.get(key)
+    if kept is not None:
+        return kept
     inp = open_image(path)
     if inp is None:
         msg = oiio_message(oiio.geterror()) or "unknown format"
@@ -80,11 +77,7 @@ def _pixels(path: Path) -> np.ndarray:
     if v.dtype.kind == "f" and not np.all(np.isfinite(v)):
         raise InputError("texture contains NaN or infinite values", path)
     v.flags.writeable = False
-    with _PIXELS_LOCK:
-        _PIXELS[key] = v
-        while len(_PIXELS) > _PIXELS_KEPT:
-            _PIXELS.popitem(last=False)
-    return v
+    return _PIXELS.put(key, v)
 
 
 def remember_pixels(path: Path, codes: np.ndarray) -> None:
@@ -99,10 +92,7 @@ def remember_pixels(path: Path, codes: np.ndarray) -> None:
     st = path.stat()
     v = a.view()
     v.flags.writeable = False
-    with _PIXELS_LOCK:
-        _PIXELS[(str(path.resolve()), st.st_size, st.st_mtime_ns)] = v
-        while len(_PIXELS) > _PIXELS_KEPT:
-            _PIXELS.popitem(last=False)
+    _PIXELS.put((str(path.resolve()), st.st_size, st.st_mtime_ns), v)
 
 
 @functools.lru_cache(maxsize=4)
@@ -113,7 +103,7 @@ def _decode_table(fmt: str) -> np.ndarray:
 
 # The 8-bit maps made of a texture file that no light or dye changes (normal, metallic-roughness
 # and occlusion maps), by file content, kind and factor: every preview of a product shares them.
-_MAPS: OrderedDict = OrderedDict()
+_MAPS = LruCache(_PIXELS_KEPT)
 
 
 def _map_of(kind: str, tex, make, level: int = 0) -> np.ndarray:
@@ -123,18 +113,13 @@ def _map_of(kind: str, tex, make, level: int = 0) -> np.ndarray:
     path = Path(tex.path)
     st = path.stat()
     key = (kind, str(path.resolve()), st.st_size, st.st_mtime_ns, float(tex.factor), level)
-    with _PIXELS_LOCK:
-        if key in _MAPS:
-            _MAPS.move_to_end(key)
-            return _MAPS[key]
+    kept = _MAPS.get(key)
+    if kept is not None:
+        return kept
     data = make(tex) if level == 0 else np.rint(
         box_downsample(_map_of(kind, tex, make), 1 << level)).astype(np.uint8)
     data.flags.writeable = False
-    with _PIXELS_LOCK:
-        _MAPS[key] = data
-        while len(_MAPS) > _PIXELS_KEPT:
-            _MAPS.popitem(last=False)
-    return data
+    return _MAPS.put(key, data)
 
 
 def read_texture(tex) -> np.ndarray:
@@ -168,7 +153,7 @@ def _fit_rows(n: int) -> np.ndarray:
 # A texture's linear values at a mip level, with the full texture's fitting sample
 # (:func:`map_texels`), by file content, encoding and level: the level every preview of a
 # product at one size takes (a 2048² map at level 2: 6 MB, not 100 MB).
-_LEVELS: OrderedDict = OrderedDict()
+_LEVELS = LruCache(_PIXELS_KEPT)
 
 
 def texture_at_level(tex, level: int) -> tuple[np.ndarray, np.ndarray | None]:
@@ -182,10 +167,9 @@ def texture_at_level(tex, level: int) -> tuple[np.ndarray, np.ndarray | None]:
     path = Path(tex.path)
     st = path.stat()
     key = (str(path.resolve()), st.st_size, st.st_mtime_ns, tex.encoding, level)
-    with _PIXELS_LOCK:
-        if key in _LEVELS:
-            _LEVELS.move_to_end(key)
-            return _LEVELS[key]
+    kept = _LEVELS.get(key)
+    if kept is not None:
+        return kept
     codes = _pixels(path)
     if codes.dtype.kind == "f":
         full = read_texture(tex)
@@ -202,11 +186,7 @@ def texture_at_level(tex, level: int) -> tuple[np.ndarray, np.ndarray | None]:
     for a in (out, fit):
         if a is not None:
             a.flags.writeable = False
-    with _PIXELS_LOCK:
-        _LEVELS[key] = (out, fit)
-        while len(_LEVELS) > _PIXELS_KEPT:
-            _LEVELS.popitem(last=False)
-    return out, fit
+    return _LEVELS.put(key, (out, fit))
 
 
 def map_texels(lut, texels: np.ndarray, fit: np.ndarray | None = None) -> np.ndarray:
