@@ -137,6 +137,44 @@ function gltfKey() {
   return "showroom-gltf-appendix-b";
 }
 
+// <model-viewer>'s three.js scene (its internal `scene` symbol, <model-viewer> 4.4 of
+// package-lock.json); null where it is not found.
+function modelScene(mv) {
+  const sym = Object.getOwnPropertySymbols(mv).find((s) => s.description === "scene");
+  return (sym && mv[sym]) || null;
+}
+
+// Resolves true once `mv` has drawn the model `src` in a frame begun after this call: loaded,
+// with the variant and materials then on show, shadeAsGltf's patch compiled in (three.js
+// compiles a material's program in the render that first draws it) and the pixels in the
+// view's canvas (<model-viewer> counts a scene's renders after drawing and copying them). False
+// as soon as `src` is no longer the model asked for: a load that another src overtook is not
+// the one on show, and the later load's own event follows. A view out of sight is drawn once
+// only (<model-viewer> skips it after its first frame): loaded and drawn once is drawn. Not a
+// fixed wait: on a loaded machine <model-viewer>'s load event may come before any frame
+// (its own wait for two frames gives up after 0.5 s), and the first frame after the patch
+// recompiles every material. At most a minute.
+function drawnFrame(mv, src) {
+  const scene = modelScene(mv);
+  if (!scene || typeof scene.renderCount !== "number") {
+    return new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(
+      () => r(mv.src === src))));
+  }
+  const start = scene.renderCount;
+  const t0 = performance.now();
+  scene.queueRender();
+  return new Promise((resolve) => {
+    const check = () => {
+      if (mv.src !== src) return resolve(false);
+      const drawn = mv.loaded &&
+        (scene.renderCount > start || (!mv.modelIsVisible && scene.renderCount > 0));
+      if (drawn || performance.now() - t0 > 60000) return resolve(true);
+      requestAnimationFrame(check);
+    };
+    requestAnimationFrame(check);
+  });
+}
+
 const gltfCompiled = new WeakSet();  // materials recompiled once the patch was in
 
 // Every standard (and physical) material of three.js shaded with GLTF_APPENDIX_B_GLSL: the
@@ -146,8 +184,7 @@ const gltfCompiled = new WeakSet();  // materials recompiled once the patch was 
 // those that carry the patch; null where <model-viewer>'s three.js scene is not found (its
 // internal `scene` symbol, <model-viewer> 4.4 of package-lock.json).
 function shadeAsGltf(mv) {
-  const sym = Object.getOwnPropertySymbols(mv).find((s) => s.description === "scene");
-  const scene = sym && mv[sym];
+  const scene = modelScene(mv);
   if (!scene || typeof scene.traverse !== "function") return null;
   let materials = 0;
   let shaded = 0;
