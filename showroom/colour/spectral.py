@@ -13,7 +13,6 @@ Three integrations, each used where it matches its consumer:
 
 from __future__ import annotations
 
-import warnings
 from typing import Any, Callable
 
 import numpy as np
@@ -30,7 +29,7 @@ from .cie import (
     observer_name,
     whitepoint_xy,
 )
-from .science import colour_science
+from .science import colour_science, range_warnings_quiet
 from .spaces import XYZ_to_Lab
 
 __all__ = ["reflectance_to_XYZ", "reflectance_to_Lab", "XYZ_1nm", "luminance_weight"]
@@ -53,10 +52,7 @@ def reflectance_to_XYZ(sd: Any, illuminant: str = TEXTILE_ILLUMINANT,
     colour = colour_science()
     cmfs = colour.MSDS_CMFS[observer_name(observer)]
     ill = colour.SDS_ILLUMINANTS[validate_choice(illuminant, illuminant_names(), "illuminant")]
-    # colour-science warns when it trims or extends a measured range to the observer's; the
-    # ASTM E308 treatment it applies is the intended one.
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", colour.utilities.ColourRuntimeWarning)
+    with range_warnings_quiet():
         return np.asarray(colour.sd_to_XYZ(sd, cmfs, ill)) / 100.0
 
 

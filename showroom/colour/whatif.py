@@ -32,11 +32,8 @@ absolute bound; ``showroom.predict_colour(..., bound=True)`` adds it.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import json
-import warnings
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -46,7 +43,7 @@ from numpy.typing import ArrayLike
 from ..errors import InputError, validate_choice
 from .cie import illuminant_names, observer_name
 from .difference import delta_E
-from .science import colour_science
+from .science import colour_science, range_warnings_quiet
 from .spaces import XYZ_to_Lab
 
 __all__ = ["WAVELENGTHS", "MODEL_FILE", "Prediction", "SpectralPrior", "load_prior",
@@ -147,18 +144,6 @@ class Prediction:
         return text
 
 
-@contextlib.contextmanager
-def _quiet() -> Iterator[None]:
-    # colour-science warns when it extends a spectrum to the observer's range; ASTM E308's
-    # treatment of the ends is the intended one.
-    from colour.utilities import ColourRuntimeWarning, ColourUsageWarning
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ColourRuntimeWarning)
-        warnings.simplefilter("ignore", ColourUsageWarning)
-        yield
-
-
 def resolve_light(illuminant: object) -> tuple[str, Any]:
     """``(name, SpectralDistribution)`` of a CIE illuminant name (any case, as ``showroom
     illuminant`` takes them), a colour-science ``SpectralDistribution`` or an ``(M, 2)`` array of
@@ -187,7 +172,7 @@ def resolve_light(illuminant: object) -> tuple[str, Any]:
 def _operator(sd: Any, observer: str) -> np.ndarray:
     colour = colour_science()
     eye = colour.MultiSpectralDistributions(np.eye(len(WAVELENGTHS)), WAVELENGTHS)
-    with _quiet():
+    with range_warnings_quiet():
         xyz = colour.msds_to_XYZ(eye, colour.MSDS_CMFS[observer], sd, method="ASTM E308",
                                  shape=colour.SpectralShape(380, 780, 5))
     A = np.asarray(xyz, dtype=np.float64).reshape(len(WAVELENGTHS), 3).T / 100.0

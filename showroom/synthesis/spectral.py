@@ -23,10 +23,8 @@ numbers here are colour-science's.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import functools
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -34,7 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..colour.cie import OBSERVER_2, OBSERVER_10, observer_name
-from ..colour.science import colour_science
+from ..colour.science import colour_science, range_warnings_quiet
 from ..colour.spaces import srgb_matrices
 from ..errors import InputError
 from ..io.spectra import read_spectrum
@@ -72,20 +70,6 @@ TRAINING_SETS = {
     "cie2017": "CIE 224:2017 99 colour evaluation samples",
 }
 RECOVERY_METHODS = ("Jakob 2019", "Otsu 2018", "Mallett 2019")
-
-
-
-@contextlib.contextmanager
-def _quiet():
-    # colour-science warns when it extends or trims a spectrum to the observer's range; the
-    # ASTM E308 treatment it then applies is the intended one.  (Its own suppress_warnings
-    # restores the filter list it has mutated in place, so it would leave the filters changed.)
-    from colour.utilities import ColourRuntimeWarning, ColourUsageWarning
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ColourRuntimeWarning)
-        warnings.simplefilter("ignore", ColourUsageWarning)
-        yield
 
 
 # --- devices -----------------------------------------------------------------------------------
@@ -195,7 +179,7 @@ def _as_sd_list(sds):
 
 def _responses(sd_list, ill_sd, device: Device) -> np.ndarray:
     colour = colour_science()
-    with _quiet():
+    with range_warnings_quiet():
         v = np.array(
             [colour.sd_to_XYZ(s, device.sensitivities, ill_sd) for s in sd_list], dtype=np.float64
         ).reshape(-1, 3) / 100.0  # colour-science's k: the white's Y (G) = 100
@@ -400,7 +384,7 @@ def _recover_XYZ(xyz, ill_sd, cmfs, method: str):
 def _recover_many(xyz, ill_sd, cmfs, method: str) -> list:
     colour = colour_science()
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
-    with _quiet():
+    with range_warnings_quiet():
         if method == "Jakob 2019":
             # The cached coefficient table polished to each colour, all at once; colour-science's
             # exact fit where a colour lies outside it (showroom.synthesis.upsampling).
