@@ -9,8 +9,9 @@ run makes; and Beach against Midnight, a whole colourway of the product's own.  
 best wall time of each route, their ratio, the largest difference of any texel's ΔE00 and of the
 report's numbers between the routes (the fused route's first call, and a further colourway
 against the same region, whose colour clusters ``colour_cluster_count`` keeps); and the ΔE00 step alone (``texel_de00``) each way, with the
-distinct changed pairs the kernel computes (it de-duplicates them: ``np.unique`` of the two
-textures' RGB packed into 48 bits).  Before it de-duplicated, the kernel over every changed texel
+distinct changed pairs the kernel computes (it de-duplicates them in one pass: a hash table of
+each first colour and the pair it came in; ``np.unique`` of the two textures' RGB packed into 48
+bits before, and still for a colour recoloured more than one way).  Before it de-duplicated, the kernel over every changed texel
 took 1.02 s and 1.77 s for the two cases where ``np.unique`` of their pairs took 0.21 s and
 0.38 s (load average 8.7, same process).
 

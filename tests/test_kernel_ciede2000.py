@@ -112,3 +112,19 @@ def test_bad_arguments_are_refused():
         delta_E00_codes(np.zeros((3, 3)), np.zeros((3, 3)))
     with pytest.raises(ValueError, match=r"\(N, 3\)"):
         delta_E00_pairs(np.zeros((3, 3)), np.zeros((2, 3)))
+
+
+def test_codes_of_a_colour_recoloured_several_ways_match_colour_science(rng):
+    # a recolouring maps a colour to one colour (each pair found in one pass); here a few
+    # colours go to many (a colour seen again with another partner, measured apart), with
+    # unchanged texels between them
+    n = 30_000
+    a = rng.integers(0, 256, (12, 3), dtype=np.uint8)[rng.integers(0, 12, n)]
+    b = a.copy()
+    moved = rng.random(n) < 0.7
+    b[moved] = rng.integers(0, 256, (int(moved.sum()), 3), dtype=np.uint8)
+    b[: n // 4] = np.where(moved[: n // 4, None], a[0], b[: n // 4])  # one pair many times
+    ours = delta_E00_codes(a, b)
+    ref = np.asarray(colour.difference.delta_E_CIE2000(_srgb8_to_Lab(a), _srgb8_to_Lab(b)))
+    np.testing.assert_allclose(ours, ref, rtol=1e-9, atol=1e-12)
+    assert np.all(ours[~np.any(a != b, axis=1)] == 0.0)

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..colour.spaces import srgb_matrices
 from .code_tables import decode_tables
-from .jit import exact_inline, exact_jit
+from .jit import exact_inline, exact_jit, exact_serial
 
 __all__ = ["lab_constants", "delta_E00_codes", "delta_E00_pairs"]
 
@@ -140,27 +140,62 @@ def _pairs_kernel(lab1, lab2, out):
         out[i] = _de00(lab1[i, 0], lab1[i, 1], lab1[i, 2], lab2[i, 0], lab2[i, 1], lab2[i, 2])
 
 
-def delta_E00_codes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """CIEDE2000 between 8-bit sRGB colours ``a`` and ``b`` (``(N, 3)`` uint8, D65, 2°): the
-    ΔE00 of their CIELAB values as :func:`showroom.colour.spaces.srgb_to_Lab` gives them;
-    exactly 0 where they are equal.
+@exact_serial
+def _first_pairs(a, b, keys, slots, shift, pairs, pair_of):
+    # One pass over the texels: pair_of[i] = the index in ``pairs`` of texel i's (a, b) colours,
+    # -1 where they are equal, -2 where a[i]'s colour was first seen with another b (left to
+    # the caller).  ``keys``/``slots`` (-1 at first; 2^(32 - shift) entries): a hash table,
+    # open addressing with linear probing (Knuth's multiplicative hash, TAOCP vol. 3 §6.4), of
+    # each a colour and the pair first seen with it.  Returns the number of pairs, or -1 where
+    # the table would be more than half full (the caller retries with a larger one).
+    size = keys.shape[0]
+    n = 0
+    for i in range(a.shape[0]):
+        a0, a1, a2 = a[i, 0], a[i, 1], a[i, 2]
+        b0, b1, b2 = b[i, 0], b[i, 1], b[i, 2]
+        if a0 == b0 and a1 == b1 and a2 == b2:
+            pair_of[i] = -1
+            continue
+        ka = (np.int64(a0) << 16) | (np.int64(a1) << 8) | np.int64(a2)
+        h = ((ka * 2654435761) & 0xFFFFFFFF) >> shift
+        s = -1
+        while True:
+            k = keys[h]
+            if k == ka:
+                s = slots[h]
+                break
+            if k < 0:
+                if 2 * (n + 1) > size:
+                    return -1
+                keys[h] = ka
+                slots[h] = n
+                break
+            h = (h + 1) & (size - 1)
+        if s < 0:
+            pairs[n, 0], pairs[n, 1], pairs[n, 2] = a0, a1, a2
+            pairs[n, 3], pairs[n, 4], pairs[n, 5] = b0, b1, b2
+            pair_of[i] = n
+            n += 1
+        elif pairs[s, 3] == b0 and pairs[s, 4] == b1 and pairs[s, 5] == b2:
+            pair_of[i] = s
+        else:
+            pair_of[i] = -2
+    return n
 
-    The changed pairs are computed once per distinct pair (``np.unique`` of the two colours
-    packed into 48 bits, the result spread back): a recoloured texture holds few distinct
-    pairs (the shoe's knit recoloured: 14 thousand among 1.4 million changed texels), and the
-    sort measured under the kernel's time even where a quarter of the pairs are distinct
-    (benchmarks/bench_region_check.py)."""
-    a = np.ascontiguousarray(a)
-    b = np.ascontiguousarray(b)
-    if a.dtype != np.uint8 or b.dtype != np.uint8 or a.shape != b.shape or a.ndim != 2 \
-            or a.shape[1] != 3:
-        raise ValueError(f"a {a.dtype}{a.shape} and b {b.dtype}{b.shape} must be (N, 3) uint8")
-    out = np.zeros(a.shape[0])
-    differ = np.flatnonzero(np.any(a != b, axis=1))
-    if differ.size == 0:
-        return out
-    ka = a[differ].astype(np.int64)
-    kb = b[differ].astype(np.int64)
+
+@exact_serial
+def _spread(de, pair_of, out):
+    # out[i] = de[pair_of[i]] where texel i is one of the pairs (unchanged texels stay 0).
+    for i in range(pair_of.shape[0]):
+        if pair_of[i] >= 0:
+            out[i] = de[pair_of[i]]
+
+
+def _distinct_de00(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """ΔE00 of each row pair of ``(N, 3)`` uint8 ``a``, ``b``, computed once per distinct pair
+    (``np.unique`` of the two colours packed into 48 bits, the result spread back)."""
+    ka = a.astype(np.int64)
+    kb = b.astype(np.int64)
     keys = ((ka[:, 0] << 40) | (ka[:, 1] << 32) | (ka[:, 2] << 24) | (kb[:, 0] << 16)
             | (kb[:, 1] << 8) | kb[:, 2])
     distinct, inverse = np.unique(keys, return_inverse=True)
@@ -170,7 +205,45 @@ def delta_E00_codes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     de = np.empty(distinct.size)
     _codes_kernel(np.ascontiguousarray(codes[:, :3]), np.ascontiguousarray(codes[:, 3:]), lut,
                   M, white, de)
-    out[differ] = de[inverse.reshape(-1)]
+    return de[inverse.reshape(-1)]
+
+
+def delta_E00_codes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """CIEDE2000 between 8-bit sRGB colours ``a`` and ``b`` (``(N, 3)`` uint8, D65, 2°): the
+    ΔE00 of their CIELAB values as :func:`showroom.colour.spaces.srgb_to_Lab` gives them;
+    exactly 0 where they are equal.
+
+    The changed pairs are computed once per distinct pair, and found in one pass over the
+    texels (a hash table of each first colour and the pair it first came in): a recoloured
+    texture holds few distinct pairs (the shoe's knit recoloured: 14.6 thousand among 1.4
+    million changed texels), and a recolouring maps each colour of its region to one colour,
+    so the table finds them all (0.05 s for the shoe's 2048² atlas, where ``np.unique`` of the
+    packed pairs took 0.45 s: its sort).  A colour that comes with several others (texels
+    recoloured apart) has its pairs made distinct by ``np.unique``, as every pair was before."""
+    a = np.ascontiguousarray(a)
+    b = np.ascontiguousarray(b)
+    if a.dtype != np.uint8 or b.dtype != np.uint8 or a.shape != b.shape or a.ndim != 2 \
+            or a.shape[1] != 3:
+        raise ValueError(f"a {a.dtype}{a.shape} and b {b.dtype}{b.shape} must be (N, 3) uint8")
+    out = np.zeros(a.shape[0])
+    if a.shape[0] == 0:
+        return out
+    pairs = np.empty((a.shape[0], 6), np.uint8)
+    pair_of = np.empty(a.shape[0], np.int64)
+    bits, n = 16, -1
+    while n < 0:  # a table of 2^bits colours, made larger where they are more
+        keys = np.full(1 << bits, -1, np.int64)
+        n = _first_pairs(a, b, keys, np.empty(1 << bits, np.int64), 32 - bits, pairs, pair_of)
+        bits += 2
+    if n:
+        lut, M, white = lab_constants()
+        de = np.empty(n)
+        _codes_kernel(np.ascontiguousarray(pairs[:n, :3]), np.ascontiguousarray(pairs[:n, 3:]),
+                      lut, M, white, de)
+        _spread(de, pair_of, out)
+    rest = np.flatnonzero(pair_of == -2)
+    if rest.size:
+        out[rest] = _distinct_de00(a[rest], b[rest])
     return out
 
 
