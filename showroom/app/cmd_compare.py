@@ -14,6 +14,7 @@ from .common import (
     add_image_pair_arguments,
     add_json_argument,
     check_output,
+    image_pair_report,
     print_json,
     read_image_pair,
 )
@@ -135,13 +136,7 @@ def run(args) -> int:
         report, dE = compare_images(a, b, mask=mask, scielab=scielab), None
     if scielab is not None:
         report["scielab"]["dpi_source"] = dpi_source
-    report = {
-        "a": str(args.image_a),
-        "b": str(args.image_b),
-        "mask": None if args.mask is None else str(args.mask),
-        "colour": {"a": image_a.colour_note(), "b": image_b.colour_note()},
-        **report,
-    }
+    report = image_pair_report(args, image_a, image_b, report)
     if camera is not None:
         report["lab_reference"] = (f"CIELAB of the camera model {args.camera} "
                                    f"({camera.describe()}), relative to its reference white")

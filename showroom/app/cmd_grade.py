@@ -10,7 +10,13 @@ from ..perception.greyscale import grade_iso105_a05
 from ..perception.texture_difference import texture_adjusted_difference
 from ..texture.analysis import analyse_texture
 from ..validate.compare import compare_images
-from .common import add_image_pair_arguments, add_json_argument, print_json, read_image_pair
+from .common import (
+    add_image_pair_arguments,
+    add_json_argument,
+    image_pair_report,
+    print_json,
+    read_image_pair,
+)
 
 AVERAGING = {
     "xyz": "CIELAB of the region's mean XYZ (light averaged, as a spectrophotometer aperture does)",
@@ -99,13 +105,7 @@ def run(args) -> int:
 
     image_a, image_b, mask = read_image_pair(args.image_a, args.image_b, args.mask)
     report = grade_images(image_a.encoded_rgb(), image_b.encoded_rgb(), mask, args.average)
-    report = {
-        "a": str(args.image_a),
-        "b": str(args.image_b),
-        "mask": None if args.mask is None else str(args.mask),
-        "colour": {"a": image_a.colour_note(), "b": image_b.colour_note()},
-        **report,
-    }
+    report = image_pair_report(args, image_a, image_b, report)
     if args.json:
         print_json(report)
     else:

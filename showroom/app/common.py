@@ -34,6 +34,8 @@ __all__ = [
     "load_display",
     "encode_for_display",
     "soft_proof",
+    "read_image_pair",
+    "image_pair_report",
 ]
 
 
@@ -288,3 +290,15 @@ def read_image_pair(path_a, path_b, mask_path=None):
         if image.assumed:
             logging.getLogger("showroom").warning("%s: %s", name, image.colour_note())
     return image_a, image_b, mask
+
+
+def image_pair_report(args, image_a, image_b, report: dict) -> dict:
+    """``report`` headed by what :func:`add_image_pair_arguments` gave and
+    :func:`read_image_pair` read: the two files, the mask and each image's colour encoding."""
+    return {
+        "a": str(args.image_a),
+        "b": str(args.image_b),
+        "mask": None if args.mask is None else str(args.mask),
+        "colour": {"a": image_a.colour_note(), "b": image_b.colour_note()},
+        **report,
+    }
