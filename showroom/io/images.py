@@ -183,14 +183,21 @@ def _srgb_xyz_matrices():
 _M_XYZ = None
 
 
+def _recorded(spec, name: str, in_description: str):
+    """A value this package recorded in a file: the attribute ``showroom:NAME`` (PNG, EXR) or,
+    where a format keeps no such attribute (TIFF), the word after ``in_description`` in the
+    image description (written by :func:`write_image`); ``None`` where there is none."""
+    value = spec.getattribute(f"showroom:{name}")
+    if value is None:
+        desc = str(spec.getattribute("ImageDescription") or "")
+        if in_description in desc:
+            value = desc.split(in_description, 1)[1].split()[0]
+    return value
+
+
 def _own_tag(spec):
     """The encoding this package recorded: an attribute (PNG, EXR) or the TIFF description."""
-    tag = spec.getattribute("showroom:encoding")
-    if tag is None:
-        desc = str(spec.getattribute("ImageDescription") or "")
-        if _DESCRIPTION_TAG in desc:
-            tag = desc.split(_DESCRIPTION_TAG, 1)[1].split()[0]
-    return tag
+    return _recorded(spec, "encoding", _DESCRIPTION_TAG)
 
 
 def _is_xyz(spec, own) -> bool:
@@ -434,28 +441,35 @@ def read_image_size(path: str | Path) -> tuple[int, int]:
         drain_oiio_error()
 
 
-def read_texture_pixels(path: str | Path, channels: int | None = None) -> np.ndarray:
+def read_texture_pixels(path: str | Path, channels: int | None = None, *,
+                        stored: bool = False) -> np.ndarray:
     """A texture file's pixels ``(H, W, C)`` as stored, float32 (no decoding), its first
-    ``channels`` channels (default all); the package's one plain texture reader, which the
-    renderers and the catalogue decode as they need.  An :class:`InputError` naming the file
-    where it cannot be opened, is damaged or truncated, or holds NaN or infinite values."""
+    ``channels`` channels (default all); with ``stored``, an 8- or 16-bit integer file's in its
+    own dtype (the preview's textures, decoded by a table of every code).  The package's one
+    plain texture reader, which the renderers and the catalogue decode as they need.  An
+    :class:`InputError` naming the file where it cannot be opened, is damaged or truncated, or
+    holds NaN or infinite values."""
     oiio = oiio_module()
     inp = open_image(path)
     if inp is None:
         msg = oiio_message(oiio.geterror()) or "unknown format"
         raise InputError(f"cannot read texture ({msg})", path)
     try:
-        n = inp.spec().nchannels
-        data = inp.read_image(0, 0, 0, n if channels is None else min(n, channels), "float")
+        spec = inp.spec()
+        fmt = str(spec.format)
+        fmt = fmt if stored and fmt in _INT_FORMATS and spec.get_int_attribute(
+            "oiio:BitsPerSample", 0) in (0, 8, 16) else "float"
+        n = spec.nchannels
+        data = inp.read_image(0, 0, 0, n if channels is None else min(n, channels), fmt)
         err = inp.geterror()
     finally:
         inp.close()
     if data is None or (err and "error" in err.lower()):
         raise InputError(f"damaged or truncated texture ({err.strip() or 'no pixels'})", path)
-    data = np.asarray(data, dtype=np.float32)
+    data = np.asarray(data, dtype=np.float32) if fmt == "float" else np.asarray(data)
     if data.ndim == 2:
         data = data[..., None]
-    if not np.all(np.isfinite(data)):
+    if fmt == "float" and not np.all(np.isfinite(data)):
         raise InputError("texture contains NaN or infinite values", path)
     return data
 
@@ -476,11 +490,7 @@ def read_job_key(path: str | Path) -> str | None:
             return None
         try:
             spec = inp.spec()
-            key = spec.getattribute("showroom:job")
-            if key is None:
-                desc = str(spec.getattribute("ImageDescription") or "")
-                if _JOB_TAG in desc:
-                    key = desc.split(_JOB_TAG, 1)[1].split()[0]
+            key = _recorded(spec, "job", _JOB_TAG)
         finally:
             inp.close()
             drain_oiio_error()

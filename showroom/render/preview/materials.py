@@ -14,7 +14,7 @@ import numpy as np
 
 from ...colour.encoding import srgb_decode, srgb_encode
 from ...errors import InputError
-from ...io.codec_errors import oiio_message, open_image
+from ...io.images import read_texture_pixels
 from ...io.meshes import load_mesh, mesh_has_uv
 from ...kernels.reduce import block_means, box_downsample
 from ...lru import LruCache
@@ -51,31 +51,12 @@ def _to_float(fmt: str) -> np.ndarray:
 def _pixels(path: Path) -> np.ndarray:
     """The texture's first three channels ``(H, W, C)`` as stored (uint8, uint16 or float32),
     read once per file content (:data:`_PIXELS`); read-only."""
-    import OpenImageIO as oiio
-
     st = path.stat()
     key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
     kept = _PIXELS.get(key)
     if kept is not None:
         return kept
-    inp = open_image(path)
-    if inp is None:
-        msg = oiio_message(oiio.geterror()) or "unknown format"
-        raise InputError(f"cannot read texture ({msg})", path)
-    try:
-        spec = inp.spec()
-        fmt = str(spec.format)
-        fmt = fmt if fmt in ("uint8", "uint16") and spec.get_int_attribute(
-            "oiio:BitsPerSample", 0) in (0, 8, 16) else "float"
-        data = inp.read_image(0, 0, 0, min(spec.nchannels, 3), fmt)
-    finally:
-        inp.close()
-    if data is None:
-        raise InputError("damaged or truncated texture (no pixels)", path)
-    v = np.asarray(data)
-    v = v[..., None] if v.ndim == 2 else v
-    if v.dtype.kind == "f" and not np.all(np.isfinite(v)):
-        raise InputError("texture contains NaN or infinite values", path)
+    v = read_texture_pixels(path, 3, stored=True)
     v.flags.writeable = False
     return _PIXELS.put(key, v)
 
