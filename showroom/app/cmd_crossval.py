@@ -10,11 +10,10 @@ run leaves no half-written report; an existing DIR is replaced only if crossval 
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from pathlib import Path
 
 from ..errors import InputError
+from ..io.atomic import replaced_folder
 from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
 from ..pipeline.product import run_product
 from ..validate.crossval import run_crossval, settings_for
@@ -70,14 +69,6 @@ def add_arguments(p) -> None:
                    "time, the time so far and an estimate of the time left)")
 
 
-def _prepare(out: Path) -> Path:
-    if out.exists() and not (out / MARKER).exists():
-        raise InputError("exists and was not written by 'showroom crossval'; choose another "
-                         "--report", out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    return Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-
-
 def _headline(s: dict) -> str:
     import numpy as np
 
@@ -127,19 +118,12 @@ def run(args) -> int:
         overrides["seed"], overrides["noise_seed"] = args.seed, args.seed + 1
     settings = settings_for(quick=args.quick, full=args.full, **overrides)
     out = Path(args.report) if args.report else None
-    work = _prepare(out) if out is not None else None
-    try:
+    if out is None:
         result = run_crossval(settings, progress=not args.quiet)
-        if out is not None and work is not None:  # both or neither
-            (work / MARKER).write_text("written by showroom crossval\n")
+    else:
+        with replaced_folder(out, MARKER, "showroom crossval", "--report") as work:
+            result = run_crossval(settings, progress=not args.quiet)
             write_report(result, work)
-            if out.exists():
-                shutil.rmtree(out)
-            work.rename(out)
-    except BaseException:
-        if work is not None:
-            shutil.rmtree(work, ignore_errors=True)
-        raise
     if args.json:
         print_json(result.summary)
     else:

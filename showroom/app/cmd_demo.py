@@ -19,8 +19,6 @@ no half-written report; an existing OUT is replaced only if an earlier demo wrot
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -28,6 +26,7 @@ from typing import Any
 from ..assets.weaves import COLOURWAYS, generate_assets
 from ..colour.spaces import srgb_to_Lab
 from ..errors import InputError
+from ..io.atomic import replaced_folder
 from ..io.images import read_image, write_image, write_mask
 from ..io.jsonio import write_json
 from ..io.report import Report
@@ -118,22 +117,13 @@ def _products(work: Path, args, report, wanted) -> dict:
     return out
 
 
-def _prepare(out: Path) -> Path:
-    if out.exists() and not (out / MARKER).exists():
-        raise InputError("exists and was not written by 'showroom demo'; choose another -o", out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    return Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-
-
 def run(args) -> int:
 
     if args.size < 64 or args.size > 4096:
         raise InputError(f"--size {args.size}: choose 64 to 4096 pixels")
     out = Path(args.output)
-    work = _prepare(out)
     t0 = time.perf_counter()
-    try:
-        (work / MARKER).write_text("written by showroom demo\n")
+    with replaced_folder(out, MARKER, "showroom demo", "-o") as work:
         assets = work / "assets"
         generate_assets(assets, size=args.size, seed=args.seed)
         manifest = json.loads((assets / "manifest.json").read_text())
@@ -170,12 +160,6 @@ def run(args) -> int:
         write_json(work / "results.json", results)
         report.paragraph(f"Made in {time.perf_counter() - t0:.1f} s.", note=True)
         report.write()
-        if out.exists():
-            shutil.rmtree(out)
-        work.rename(out)
-    except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
-        raise
     print(f"demo report: {out / 'index.html'} ({len(results['weaves'])} weaves, "
           f"{time.perf_counter() - t0:.1f} s)")
     return 0

@@ -3,7 +3,8 @@
 A file is written to a temporary name beside its destination and renamed onto it when complete
 (:func:`atomic_path`), so a failed or interrupted write leaves no partial output under the
 destination's name; :func:`clean_partials` removes the temporaries a killed run (``kill -9``)
-left behind.  :func:`staged_files` does the same for a set of files that appear together.
+left behind.  :func:`staged_files` does the same for a set of files that appear together, and
+:func:`replaced_folder` for a report folder written anew by each run.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import errno
 import os
 import re
 import resource
+import shutil
 import tempfile
 import uuid
 from pathlib import Path
@@ -20,8 +22,8 @@ from typing import Iterable, Iterator
 
 from ..errors import InputError
 
-__all__ = ["atomic_path", "staged_files", "StagedFiles", "clean_partials", "space_problem",
-           "room_errno_text"]
+__all__ = ["atomic_path", "staged_files", "StagedFiles", "replaced_folder", "clean_partials",
+           "space_problem", "room_errno_text"]
 
 
 def atomic_path(path: str | Path) -> contextlib.AbstractContextManager[Path]:
@@ -46,6 +48,30 @@ def atomic_path(path: str | Path) -> contextlib.AbstractContextManager[Path]:
             raise
 
     return _ctx()
+
+@contextlib.contextmanager
+def replaced_folder(out: str | Path, marker: str, writer: str, option: str) -> Iterator[Path]:
+    """A report folder that a run writes anew: the block writes into a hidden folder beside
+    ``out``, which replaces ``out`` once the block completes and is removed if it fails.  The
+    file ``marker`` in it says ``writer`` made it; an ``out`` without one (a folder this command
+    did not write) is refused before any work, never deleted (``option`` names where to choose
+    another)."""
+    out = Path(out)
+    if out.exists() and not (out / marker).exists():
+        raise InputError(f"exists and was not written by '{writer}'; choose another {option}",
+                         out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        (work / marker).write_text(f"written by {writer}\n")
+        yield work
+        if out.exists():
+            shutil.rmtree(out)
+        work.rename(out)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+
 
 class StagedFiles:
     """The files of one :func:`staged_files` block: :meth:`path` gives each its temporary name;
