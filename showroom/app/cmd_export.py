@@ -14,8 +14,7 @@ from typing import Any
 from ..errors import InputError
 from ..io.gltf.colourways import load_colourways
 from ..io.gltf.export import build_colourways_glb
-from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
-from .common import add_json_argument, check_output, print_json
+from .common import add_json_argument, add_mapping_method_argument, check_output, print_json
 
 log = logging.getLogger("showroom")
 
@@ -33,9 +32,7 @@ def add_arguments(p) -> None:
                    help="colourways file (TOML or JSON): [[colourways]] name, base_variant, "
                    "materials = { MATERIAL = TARGET | { target, sheen, sheen_roughness } }")
     p.add_argument("-o", "--output", required=True, help="output .glb file")
-    p.add_argument("--method", "-m", default=DEFAULT_METHOD,
-                   help=f"texture mapping: one of {', '.join(MAPPING_METHODS)} "
-                   f"(default {DEFAULT_METHOD})")
+    add_mapping_method_argument(p)
     p.add_argument("--assets", metavar="DIR",
                    help="generated-assets folder of a scene (default: the scene's [assets])")
     p.add_argument("--mask", metavar="MASK", help="recolour only this region of each "

@@ -10,8 +10,7 @@ from ..assets.products import GENERATED_PRODUCTS
 from ..errors import InputError
 from ..pipeline.options import DEFAULT_ILLUMINANTS, DEFAULT_SIZE, DEFAULT_SPP, ProductOptions
 from ..pipeline.product import run_product
-from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
-from .common import add_json_argument, parse_size, print_json
+from .common import add_json_argument, add_mapping_method_argument, parse_size, print_json
 
 log = logging.getLogger("showroom")
 
@@ -63,9 +62,7 @@ def add_arguments(p) -> None:
     p.add_argument("--spp", type=int, default=DEFAULT_SPP,
                    help=f"samples per pixel of the physical renders (default {DEFAULT_SPP})")
     p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
-    p.add_argument("--method", "-m", default=DEFAULT_METHOD,
-                   help=f"2-D mapping: one of {', '.join(MAPPING_METHODS)} (default "
-                   f"{DEFAULT_METHOD})")
+    add_mapping_method_argument(p)
     p.add_argument("--preview-only", action="store_true",
                    help="previews only: no physical render, so no cross-validation")
     add_json_argument(p, "print results.json")

@@ -29,7 +29,7 @@ from ..io.digest import sha256_of_file
 from ..io.images import IMAGE_EXTENSIONS, read_image, read_job_key, read_mask, write_image
 from ..io.targets import parse_target
 from ..texture.engine import recolour_image
-from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS, RIDGE, validate_method
+from ..texture.mapping import MAPPING_METHODS, RIDGE, validate_method
 from ..texture.mapping_quality import MEASURED, SOURCE
 from ..texture.sigma import load_relation
 from ..version import __version__
@@ -37,6 +37,7 @@ from .common import (
     add_bit_depth_argument,
     add_display_argument,
     add_json_argument,
+    add_mapping_method_argument,
     check_output,
     load_display,
     print_json,
@@ -63,8 +64,7 @@ def add_arguments(p) -> None:
                    "target, named IMAGE_NAME.ext in the -o folder; NAME defaults to t1, t2, ...)")
     p.add_argument("-o", "--output", required=True,
                    help="output file (one image, one target) or folder (several)")
-    p.add_argument("--method", "-m", default=DEFAULT_METHOD,
-                   help=f"one of {', '.join(MAPPING_METHODS)} (default {DEFAULT_METHOD})")
+    add_mapping_method_argument(p)
     p.add_argument("--mask", help="mask image, white = recolour (one mask for all images)")
     p.add_argument("--sigma", help="texture strength σ_n for 'scaled': one value or r,g,b "
                    "in 8-bit code values (the chapter's units)")

@@ -14,6 +14,7 @@ from ..errors import InputError
 from ..io.codec_errors import oiio_name
 from ..io.images import BIT_DEPTHS, IMAGE_EXTENSIONS, read_image, read_mask
 from ..io.jsonio import to_jsonable  # re-exported: the JSON helpers live in io
+from ..texture.mapping import DEFAULT_METHOD, MAPPING_METHODS
 
 __all__ = [
     "check_output",
@@ -25,6 +26,7 @@ __all__ = [
     "add_bit_depth_argument",
     "add_server_arguments",
     "add_image_pair_arguments",
+    "add_mapping_method_argument",
     "add_mitsuba_variant_argument",
     "add_deprecated_alias",
     "add_actions",
@@ -213,6 +215,14 @@ def add_image_pair_arguments(parser, a: str, b: str, mask: str) -> None:
     parser.add_argument("image_a", metavar="A", help=a)
     parser.add_argument("image_b", metavar="B", help=b)
     parser.add_argument("--mask", help=mask)
+
+
+def add_mapping_method_argument(parser) -> None:
+    """``--method``/``-m``: the 2-D texture mapping method (:data:`~showroom.texture.mapping.
+    MAPPING_METHODS`) of the commands that recolour a texture (recolour, product, export)."""
+    parser.add_argument("--method", "-m", default=DEFAULT_METHOD,
+                        help=f"2-D texture mapping: one of {', '.join(MAPPING_METHODS)} "
+                        f"(default {DEFAULT_METHOD})")
 
 
 def add_display_argument(parser) -> None:
