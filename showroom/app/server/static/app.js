@@ -433,8 +433,9 @@ let viewerTimer = null;
 let viewerLoadT0 = 0;
 let viewerPickKey = null;   // what the model on show's "showroom pick" was made for (not the colour)
 const swapRefused = new Set();  // pick keys whose swap the server refused (the GLB is needed)
-// product, part and colourway → "factor" where texture.png said the part's colour is its
-// material's factor (then /factors is asked first)
+// product, part and colourway → "factor" where the part's colour is its material's factor
+// (/factors answered; it is asked first from then on), "glb" where neither texture.png nor
+// /factors can give the pick (the GLB is loaded at once)
 const swapKinds = new Map();
 let swapSeq = 0;
 let swapBlob = null;
@@ -726,13 +727,13 @@ async function swapColour(colour, t0) {
     if ((mv.variantName || null) !== PICK_VARIANT) await applyVariant(mv, PICK_VARIANT);
     if (!pickMaterials(mv).length) { swapRefused.add(key); return false; }
   }
-  const kind = partKey();
+  const kind = partKey(key);
+  if (swapKinds.get(kind) === "glb") { if (first) firstRefused.add(key); return false; }
   if (swapKinds.get(kind) === "factor") return swapFactors(mv, colour, t0, seq, first, key);
   const url = textureUrlFor(colour, state.light);
   let got = await fetchTexture(`${url}&preview=true`, key);
   if (got === "refused") {  // perhaps a factor part: its material's values instead
     swapRefused.delete(key);
-    swapKinds.set(kind, "factor");
     return swapFactors(mv, colour, t0, seq, first, key);
   }
   if (!got) { if (first) firstRefused.add(key); return false; }
@@ -775,16 +776,19 @@ async function swapColour(colour, t0) {
   return true;
 }
 
-function partKey() {
-  return JSON.stringify([state.product, state.part || null, state.base || null]);
+function partKey(key) {
+  // a pick key's product, part and colourway (not its region or light)
+  return JSON.stringify(JSON.parse(key).slice(0, 3));
 }
 
-function factorsUrlFor(colour, light) {
+function factorsUrlFor(colour, key) {
+  // the pick key's product, part, colourway and light (a factor part has no region)
+  const [product, part, base, , light] = JSON.parse(key);
   const p = new URLSearchParams({colour});
-  if (state.part) p.set("part", state.part);
-  if (state.base) p.set("base", state.base);
+  if (part) p.set("part", part);
+  if (base) p.set("base", base);
   if (light && light !== "D65") p.set("illuminant", light);
-  return `/api/products/${encodeURIComponent(state.product)}/factors?${p}`;
+  return `/api/products/${encodeURIComponent(product)}/factors?${p}`;
 }
 
 // A factor part's fields the page sets (glTF material paths, GET /api/products/{id}/factors'
@@ -800,22 +804,24 @@ const FACTOR_SETTERS = {
 
 // The colour on a factor part (the sofa's velvet): the values the product flow's factor stage
 // writes into the pick's material, under the light on show (the server adapts them as it
-// adapts the GLB), set on the pick's material of the model on show (made here from the
-// server's X-Showroom-Material's counterpart, "material", for the first colour): no GLB, no
-// texture (docs/web.md §Speed). False where the server refuses (the page loads the GLB).
+// adapts the GLB), set on the pick's material of the model on show (for the first colour, the
+// variant made here by makePick from the material the answer names): no GLB, no texture
+// (docs/web.md §Speed). False where the server refuses (the page loads the GLB).
 async function swapFactors(mv, colour, t0, seq, first, key) {
   const sv = window.showroomViewer;
   let f = null;
   try {
-    const r = await fetch(factorsUrlFor(colour, state.light));
+    const r = await fetch(factorsUrlFor(colour, key));
     if (r.ok) f = await r.json();
     else if (r.status !== 422) return false;  // busy or gone: only this once
   } catch (e) { return false; }
   if (!f || !Object.keys(f.set).every((k) => k in FACTOR_SETTERS)) {
+    swapKinds.set(partKey(key), "glb");
     swapRefused.add(key);
     if (first) firstRefused.add(key);
     return false;
   }
+  swapKinds.set(partKey(key), "factor");
   const fetched = performance.now() - t0;
   if (seq !== swapSeq) return true;
   if (first) {
