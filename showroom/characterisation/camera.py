@@ -29,7 +29,7 @@ import numpy as np
 from ..colour.difference import delta_E
 from ..colour.encoding import srgb_decode, srgb_encode
 from ..colour.science import colour_science
-from ..colour.spaces import Lab_to_XYZ, linear_srgb_to_XYZ
+from ..colour.spaces import Lab_to_XYZ, linear_srgb_to_XYZ, paired_colours
 from ..errors import InputError, validate_choice
 from ..io.jsonio import to_jsonable
 from ..io.profiles import (
@@ -296,13 +296,7 @@ def fit_camera(rgb, xyz, method: str = "3x3", degree: int = 2, *, white_xy=None,
     degree = int(degree) if method == "root-polynomial" else 1
     if method == "root-polynomial" and degree not in (2, 3):
         raise InputError(f"root-polynomial degree must be 2 or 3, not {degree}")
-    r = np.asarray(rgb, dtype=np.float64)
-    x = np.asarray(xyz, dtype=np.float64)
-    if r.ndim != 2 or r.shape[1] != 3 or r.shape != x.shape:
-        raise InputError(f"patch RGB and reference XYZ must be two (P, 3) arrays, not {r.shape} "
-                         f"and {x.shape}")
-    if not (np.all(np.isfinite(r)) and np.all(np.isfinite(x))):
-        raise InputError("patch values contain NaN or infinite values")
+    r, x = paired_colours(rgb, xyz, ("patch RGB", "reference XYZ"), "patch")
     white = _d50_xy() if white_xy is None else np.asarray(white_xy, dtype=np.float64)
     keep = np.ones(len(r), dtype=bool) if use is None else np.asarray(use, dtype=bool)
     idx = np.flatnonzero(keep)

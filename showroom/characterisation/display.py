@@ -57,6 +57,7 @@ from numpy.typing import ArrayLike
 
 from ..colour.difference import delta_E
 from ..colour.science import colour_science
+from ..colour.spaces import paired_colours
 from ..errors import InputError
 from ..io.profiles import numeric_columns, read_table
 
@@ -134,16 +135,7 @@ def read_display_measurements(path: str | Path, bit_depth: int | None = None
 
 
 def _check_arrays(drive, xyz, path=None) -> tuple[np.ndarray, np.ndarray]:
-    d = np.asarray(drive, dtype=np.float64)
-    x = np.asarray(xyz, dtype=np.float64)
-    if d.ndim != 2 or d.shape[1] != 3 or x.shape != d.shape:
-        raise InputError(f"drive values and XYZ must be two (N, 3) arrays, not {d.shape} and "
-                         f"{x.shape}", path)
-    for name, a in (("drive values", d), ("XYZ", x)):
-        bad = ~np.isfinite(a).all(axis=1)
-        if bad.any():
-            raise InputError(f"{name} contain NaN or infinite values in {int(bad.sum())} "
-                             f"patch(es) (first: patch {int(np.argmax(bad)) + 1})", path)
+    d, x = paired_colours(drive, xyz, ("drive values", "XYZ"), "patch", path)
     if np.any(d < 0):
         raise InputError("drive values must not be negative", path)
     return d, x

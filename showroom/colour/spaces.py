@@ -13,6 +13,7 @@ import functools
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..errors import InputError
 from .encoding import srgb_decode
 from .science import colour_science
 
@@ -26,6 +27,7 @@ __all__ = [
     "linear_srgb_to_Lab",
     "srgb_to_Lab",
     "Lab_to_linear_srgb",
+    "paired_colours",
 ]
 
 # Luma weights of equation (6.2) (ITU-R BT.601).
@@ -112,3 +114,22 @@ def srgb_to_Lab(encoded: ArrayLike) -> np.ndarray:
 def Lab_to_linear_srgb(lab: ArrayLike) -> np.ndarray:
     """CIELAB (D65, 2°) → linear sRGB (unclipped)."""
     return XYZ_to_linear_srgb(Lab_to_XYZ(lab))
+
+
+def paired_colours(a: ArrayLike, b: ArrayLike, names: tuple[str, str], row: str = "row",
+                   path=None) -> tuple[np.ndarray, np.ndarray]:
+    """Two sets of colours paired row by row (a device's values and the reference's, a colour
+    under one light and under another) as float64 ``(N, 3)`` arrays of the same ``N``, every
+    value finite; otherwise one :class:`InputError` naming them (``names``), the first bad
+    ``row`` and ``path``."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.ndim != 2 or a.shape[1] != 3 or a.shape != b.shape:
+        raise InputError(f"{names[0]} and {names[1]} must be two (N, 3) arrays of the same N, not "
+                         f"{a.shape} and {b.shape}", path)
+    for name, v in zip(names, (a, b)):
+        bad = ~np.isfinite(v).all(axis=1)
+        if bad.any():
+            raise InputError(f"{name} contain NaN or infinite values in {int(bad.sum())} "
+                             f"{row}(s) (first: {row} {int(np.argmax(bad)) + 1})", path)
+    return a, b

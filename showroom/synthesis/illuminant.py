@@ -36,6 +36,7 @@ import numpy as np
 from ..characterisation.camera import ROOT_POLYNOMIAL_TERMS, root_polynomial_expansion
 from ..colour.difference import delta_E
 from ..colour.science import colour_science
+from ..colour.spaces import paired_colours
 from ..colour.whatif import predict_colour
 from ..errors import InputError, fold_name, validate_choice
 from ..io.profiles import document_fields, json_document, write_json_document
@@ -237,16 +238,7 @@ def save_transform(transform: IlluminantTransform, path) -> None:
 
 
 def _check_pairs(v, v2) -> tuple[np.ndarray, np.ndarray]:
-    v = np.asarray(v, dtype=np.float64)
-    v2 = np.asarray(v2, dtype=np.float64)
-    if v.ndim != 2 or v.shape[1] != 3 or v.shape != v2.shape:
-        raise InputError(
-            "training colours must be two (N, 3) arrays of the same N, not "
-            f"{v.shape} and {v2.shape}"
-        )
-    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(v2))):
-        raise InputError("training colours contain NaN or infinite values")
-    return v, v2
+    return paired_colours(v, v2, ("training colours", "their pairs under the target"), "colour")
 
 
 def fit_transform(v, v2, method: str = "3x3", degree: int = 2, *, source="D65", target="A",
