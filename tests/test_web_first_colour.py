@@ -9,6 +9,11 @@ Which screen points are knit or sole comes from the shoe's own files (the knit w
 colourway textures differ by more than 20 codes, the sole where they agree within 4 and are
 light), through the viewer's hit test (texture coordinates), as tests/test_web_exhibition.py
 finds them.
+
+On the velvet sofa, whose fabric's colour is its material's factor, the colour is a factor swap
+(app.js ``swapFactors``): the page's values against the product flow's factor stage run here
+(``factor_colourway``) and, under A, against the server's GLB; which screen points are velvet
+comes from the viewer's own hit test (the material under the point).
 """
 
 from __future__ import annotations
