@@ -296,7 +296,8 @@ def fit_camera(rgb, xyz, method: str = "3x3", degree: int = 2, *, white_xy=None,
     degree = int(degree) if method == "root-polynomial" else 1
     if method == "root-polynomial" and degree not in (2, 3):
         raise InputError(f"root-polynomial degree must be 2 or 3, not {degree}")
-    r, x = paired_colours(rgb, xyz, ("patch RGB", "reference XYZ"), "patch")
+    r, x = paired_colours(rgb, xyz, ("patch RGB", "reference XYZ"),
+                          ("patch", "patches"))
     white = _d50_xy() if white_xy is None else np.asarray(white_xy, dtype=np.float64)
     keep = np.ones(len(r), dtype=bool) if use is None else np.asarray(use, dtype=bool)
     idx = np.flatnonzero(keep)

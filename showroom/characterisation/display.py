@@ -135,7 +135,7 @@ def read_display_measurements(path: str | Path, bit_depth: int | None = None
 
 
 def _check_arrays(drive, xyz, path=None) -> tuple[np.ndarray, np.ndarray]:
-    d, x = paired_colours(drive, xyz, ("drive values", "XYZ"), "patch", path)
+    d, x = paired_colours(drive, xyz, ("drive values", "XYZ"), ("patch", "patches"), path)
     if np.any(d < 0):
         raise InputError("drive values must not be negative", path)
     return d, x

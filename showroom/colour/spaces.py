@@ -116,12 +116,13 @@ def Lab_to_linear_srgb(lab: ArrayLike) -> np.ndarray:
     return XYZ_to_linear_srgb(Lab_to_XYZ(lab))
 
 
-def paired_colours(a: ArrayLike, b: ArrayLike, names: tuple[str, str], row: str = "row",
+def paired_colours(a: ArrayLike, b: ArrayLike, names: tuple[str, str],
+                   row: tuple[str, str] = ("row", "rows"),
                    path=None) -> tuple[np.ndarray, np.ndarray]:
     """Two sets of colours paired row by row (a device's values and the reference's, a colour
     under one light and under another) as float64 ``(N, 3)`` arrays of the same ``N``, every
-    value finite; otherwise one :class:`InputError` naming them (``names``), the first bad
-    ``row`` and ``path``."""
+    value finite; otherwise one :class:`InputError` naming them (``names``), the first bad row
+    (``row``: its name, singular and plural) and ``path``."""
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] != 3 or a.shape != b.shape:
@@ -130,6 +131,8 @@ def paired_colours(a: ArrayLike, b: ArrayLike, names: tuple[str, str], row: str 
     for name, v in zip(names, (a, b)):
         bad = ~np.isfinite(v).all(axis=1)
         if bad.any():
-            raise InputError(f"{name} contain NaN or infinite values in {int(bad.sum())} "
-                             f"{row}(s) (first: {row} {int(np.argmax(bad)) + 1})", path)
+            n = int(bad.sum())
+            raise InputError(f"{name} contain NaN or infinite values in {n} "
+                             f"{row[0] if n == 1 else row[1]} (first: {row[0]} "
+                             f"{int(np.argmax(bad)) + 1})", path)
     return a, b

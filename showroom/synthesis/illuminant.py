@@ -238,7 +238,8 @@ def save_transform(transform: IlluminantTransform, path) -> None:
 
 
 def _check_pairs(v, v2) -> tuple[np.ndarray, np.ndarray]:
-    return paired_colours(v, v2, ("training colours", "their pairs under the target"), "colour")
+    return paired_colours(v, v2, ("training colours", "their pairs under the target"),
+                          ("colour", "colours"))
 
 
 def fit_transform(v, v2, method: str = "3x3", degree: int = 2, *, source="D65", target="A",
