@@ -38,7 +38,6 @@ import argparse
 import asyncio
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -47,25 +46,15 @@ from pathlib import Path
 
 import numpy as np
 
+from common import CHROMIUM, CHROMIUM_ARGS, HOST, free_port
+
 ROOT = Path(__file__).resolve().parents[1]
-HOST = "127.0.0.1"  # loopback only
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = ["--headless=new", "--no-sandbox", "--use-angle=swiftshader",
-                 "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync"]
 SHARED = ROOT.parent / "shared" / "data"
 CHAIR = SHARED / "sheen-chair"
 WICKER = SHARED / "clearcoat-wicker" / "wicker_basecolor.png"
 PREVIEW = {"product": "scene-cups", "part": "cup", "illuminant": "D65", "width": "400",
            "height": "300"}
 TIME_LIMIT_S = 600
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind((HOST, 0))
-        return s.getsockname()[1]
 
 
 def serve(port: int, data: str) -> None:

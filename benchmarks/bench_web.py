@@ -78,7 +78,6 @@ import argparse
 import json
 import os
 import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -90,10 +89,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import shared, write_results  # noqa: E402
+from common import CHROMIUM, CHROMIUM_ARGS, HOST, free_port, shared, write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-HOST = "127.0.0.1"
 # name → (folder of ../shared/data, the product's folder under it, its base-colour texture)
 PRODUCTS = {
     "shoe": ("materials-variants-shoe", "glTF", "diffuseBeach.jpg"),
@@ -111,12 +109,6 @@ PAGE_FIRST = "lab:47,30,25"
 PAGE_COLOURS = ("lab:48,-20,15", "lab:58,25,-20", "lab:36,10,-30")
 START_TIMEOUT_S = 120.0
 READY_TIMEOUT_S = 900.0
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind((HOST, 0))
-        return s.getsockname()[1]
 
 
 class Server:
@@ -314,9 +306,6 @@ def page_colours(url: str, pid: str, factors: bool = False) -> dict:
     its Beach colourway by texture swaps, or with ``factors`` the sofa's from its Champagne
     colourway by factor swaps."""
     from playwright.sync_api import sync_playwright
-
-    sys.path.insert(0, str(ROOT / "tests"))
-    from conftest import CHROMIUM, CHROMIUM_ARGS
 
     def colour(page, text: str, counter: str) -> None:
         n = page.evaluate(f"window.showroomViewer.{counter}")

@@ -39,7 +39,6 @@ import argparse
 import json
 import math
 import os
-import socket
 import sys
 import tempfile
 import threading
@@ -53,13 +52,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from common import shared, write_results  # noqa: E402
+from common import CHROMIUM, CHROMIUM_ARGS, HOST, free_port, shared, write_results  # noqa: E402
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = ["--headless=new", "--no-sandbox", "--use-angle=swiftshader",
-                 "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync"]
 ILLUMINANTS = ("D65", "A", "FL11")
 GOALS = {"webgl": 2.0, "preview": 1.0}  # region mean ΔE00 (docs/architecture.md §Rendering)
 GOAL_ILLUMINANTS = {"webgl": ("D65", "A"), "preview": ILLUMINANTS}  # where each goal is set
@@ -81,12 +75,6 @@ PRODUCTS = {
 SOLE_Y = 0.6  # texels outside the knit region brighter than this (linear Y): the white sole
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def start_server(data: Path, gltf_dir: Path):
     import uvicorn
 
@@ -95,14 +83,14 @@ def start_server(data: Path, gltf_dir: Path):
 
     app = create_app(data, ServerOptions(scenes_dir=None, gltf_dirs=(gltf_dir,)))
     port = free_port()
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    srv = uvicorn.Server(uvicorn.Config(app, host=HOST, port=port, log_level="warning"))
     threading.Thread(target=srv.run, daemon=True).start()
     deadline = time.monotonic() + 60
     while not srv.started and time.monotonic() < deadline:
         time.sleep(0.05)
     if not srv.started:
         raise SystemExit("the server did not start")
-    return srv, f"http://127.0.0.1:{port}"
+    return srv, f"http://{HOST}:{port}"
 
 
 # --- the product on the stage --------------------------------------------------------------------

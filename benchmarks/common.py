@@ -1,13 +1,32 @@
-"""Shared pieces of the benchmarks: where the real data are, and a timer."""
+"""Shared pieces of the benchmarks: where the real data are, a timer, the results file, and
+the loopback address, a free port and headless Chromium of the benchmarks that serve the page."""
 
 from __future__ import annotations
 
+import socket
 import time
 from pathlib import Path
 
 from showroom.io.jsonio import to_jsonable, write_json
 
 SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+
+
+HOST = "127.0.0.1"  # the benchmarks' servers listen on the loopback interface only
+# Headless Chromium as the benchmarks drive the page (tests/conftest.py's settings): WebGL in
+# software (SwiftShader), no network of its own.
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = ["--headless=new", "--no-sandbox", "--use-angle=swiftshader",
+                 "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync"]
+
+
+def free_port() -> int:
+    """A TCP port on :data:`HOST` that nothing listens on now."""
+    with socket.socket() as s:
+        s.bind((HOST, 0))
+        return s.getsockname()[1]
 
 
 def shared(*parts: str) -> Path | None:
