@@ -9,6 +9,7 @@ renderer: the key, the cell store's round trip and its life beside the output.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
@@ -33,7 +34,14 @@ RENDERS = 1 + 3 * 2  # the original under D65 and each colourway x light, physic
 
 
 def _finished(store: Path) -> int:
-    return sum(1 for p in store.glob("*/cell.json")) if store.is_dir() else 0
+    """The finished cells of ``store``: folders named by a key (64 hex digits) holding their
+    ``cell.json``; not a ``KEY.PID.tmp`` folder, whose ``cell.json`` is written just before
+    its rename (a kill in between leaves it: counting it made the count one more than the
+    rerun could reuse)."""
+    if not store.is_dir():
+        return 0
+    return sum(1 for p in store.glob("*/cell.json")
+               if re.fullmatch(r"[0-9a-f]{64}", p.parent.name))
 
 
 @pytest.fixture(scope="module")
@@ -160,6 +168,41 @@ def test_the_key_follows_what_the_render_depends_on(tmp_path):
     f.write_bytes(b"two")
     os.utime(f, ns=(1, 1))  # a new mtime: the digest is not taken from a stale cache entry
     assert resume.render_key(Texture(path=f), {}) != resume.render_key(Texture(path=g), {})
+    # where the run kept its generated assets is not in the key (the files it names are)
+    a, b = tmp_path / "assets-a", tmp_path / "assets-b"
+    a.mkdir()
+    b.mkdir()
+    assert resume.render_key(dataclasses.replace(scene, assets=a), {}) == \
+        resume.render_key(dataclasses.replace(scene, assets=b), {}) == \
+        resume.render_key(dataclasses.replace(scene, assets=None), {})
+
+
+def test_the_key_of_a_texture_is_the_same_from_disk_and_from_the_caches(tmp_path):
+    """A colourway's texture keys by its bytes whether this process decoded it, was told its
+    codes (remember_texture) or has forgotten both: the killed run's fresh process and a rerun
+    in a process with warm caches compute the same key."""
+    from PIL import Image as PILImage
+
+    from showroom.render.mitsuba.materials import TextureReader, forget_materials, \
+        remember_texture
+
+    codes = np.arange(4 * 6 * 3, dtype=np.uint8).reshape(4, 6, 3) * 3
+    path = tmp_path / "navy.png"
+    PILImage.fromarray(codes).save(path)
+    tex = Texture(path=path)
+    forget_materials()
+    cold = resume.render_key(tex, {})
+    remember_texture(path, codes)
+    TextureReader().pixels(tex)
+    warm = resume.render_key(tex, {})
+    forget_materials()
+    TextureReader().pixels(tex)  # decoded from the file
+    assert cold == warm == resume.render_key(tex, {})
+    copy = tmp_path / "elsewhere" / "navy.png"  # another run's folder: the same bytes
+    copy.parent.mkdir()
+    copy.write_bytes(path.read_bytes())
+    assert resume.render_key(Texture(path=copy), {}) == cold
+    forget_materials()
 
 
 def _result(seed: int) -> RenderResult:
@@ -200,6 +243,57 @@ def test_a_kept_render_comes_back_exactly(tmp_path, monkeypatch):
     finally:
         output.finish_output(tmp, out)
     assert not tmp.with_name(f".out.{os.getpid()}.cells").exists()  # finished: store removed
+
+
+class _Killed(BaseException):
+    """A kill, for a test: not an Exception, so nothing between it and the test runs."""
+
+
+def test_a_cell_killed_before_its_rename_is_neither_counted_nor_reused(tmp_path, monkeypatch):
+    """The window the end-to-end case can fall into: the second render's ``cell.json`` written
+    in its ``.tmp`` folder and the process killed before the rename.  One render is finished:
+    the rerun says it took over one, reuses one and renders the other again."""
+    made = []
+
+    def fake(scene, **options):
+        made.append(scene)
+        return _result(len(made))
+
+    monkeypatch.setattr(resume, "render_scene", fake)
+    real_replace = os.replace
+    calls = []
+
+    def killed_at_the_second_rename(src, dst):
+        if str(src).endswith(".tmp"):
+            calls.append(src)
+            if len(calls) == 2:
+                raise _Killed
+        return real_replace(src, dst)
+
+    out = tmp_path / "out"
+    tmp = output.prepare_output(out)
+    try:
+        first, second = Texture(path=tmp_path / "x"), Texture(path=tmp_path / "y")
+        cells = resume.RenderCells(tmp)
+        monkeypatch.setattr(os, "replace", killed_at_the_second_rename)
+        cells.render(first)
+        with pytest.raises(_Killed):
+            cells.render(second)
+        monkeypatch.setattr(os, "replace", real_replace)
+        store = cells.store
+        assert store is not None
+        assert len(list(store.glob("*/cell.json"))) == 2  # the unrenamed one holds its record
+        assert _finished(store) == 1
+        rerun = resume.RenderCells(tmp)
+        assert rerun.taken_over == 1
+        rerun.render(first)
+        rerun.render(second)
+        assert (rerun.reused, rerun.made, len(made)) == (1, 1, 3)
+        assert rerun.summary() == ("resumed: 1 of 2 renders from the interrupted run (the same "
+                                   "inputs and code), 1 rendered now")
+    finally:
+        output.finish_output(tmp, out)
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".out.")]
 
 
 def test_a_folder_that_is_not_a_staging_folder_keeps_nothing(tmp_path, monkeypatch):

@@ -7,7 +7,8 @@ finished render is recorded in the run's **cell store**, ``.OUT.PID.cells`` besi
 folder (:func:`showroom.pipeline.output.cells_path`): one folder per render, named by its
 **key**, the SHA-256 of
 
-* the scene it rendered, every field of it: geometry, materials, lights, camera, size, samples
+* the scene it rendered, every field of it but the folder of generated assets it used (where
+  the files are kept, not what they hold): geometry, materials, lights, camera, size, samples
   and seed, each file the scene names by the SHA-256 of its bytes (the colourway's recoloured
   texture included; a ``.gltf`` file with the files its URIs name);
 * the back-end and its options (Mitsuba variant, the noise floor's extra seeds);
@@ -15,8 +16,10 @@ folder (:func:`showroom.pipeline.output.cells_path`): one folder per render, nam
   below it) and the renderers' versions.
 
 A cell holds the arrays the renderer returned (``.npy``, exact) and ``cell.json`` with the rest,
-written into a temporary folder renamed into place when whole, so a kill at any moment leaves
-finished cells and no half one.  The next run into the same ``-o`` takes the store over (under
+written into a temporary folder (``KEY.PID.tmp``) renamed into place when whole, so a kill at
+any moment leaves finished cells and no half one; a temporary folder a kill left (even one whose
+``cell.json`` was written, killed before its rename) is not a finished cell: neither counted nor
+reused, and removed with the store.  The next run into the same ``-o`` takes the store over (under
 the output's lock) and, for each render it needs, reuses the cell of the same key instead of
 rendering: the files it then writes from those arrays are the ones the killed run would have
 written.  A finished run removes its store; so does a failed one, except when interrupted (Ctrl-C),
@@ -39,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from ..io.digest import file_sha256, gltf_files
+from ..model.scene import Scene
 from ..render.backends import render_scene
 from ..render.protocol import RenderResult
 from ..version import __version__
@@ -49,6 +53,22 @@ log = logging.getLogger("showroom")
 __all__ = ["RenderCells", "render_key", "code_version"]
 
 _CELL = "cell.json"
+_TMP = ".tmp"  # a cell being written: KEY.PID.tmp (RenderCells._save)
+
+
+def _finished_cell(folder: Path) -> bool:
+    """Whether ``folder`` of a store is a finished cell: renamed into place (not a ``.tmp``
+    folder a kill left before its rename) and holding its ``cell.json``."""
+    return not folder.name.endswith(_TMP) and (folder / _CELL).is_file()
+
+
+def _fields(value: Any) -> list[str]:
+    """The fields of a dataclass that go into a key: all but a scene's ``assets`` (the folder
+    its generated files were kept in: the files it names are keyed by their bytes)."""
+    names = [f.name for f in dataclasses.fields(value)]
+    return [n for n in names if n != "assets"] if isinstance(value, Scene) else names
+
+
 def _canon(value: Any) -> Any:
     """A JSON-able form of ``value`` that changes exactly when what it renders changes: files
     by their bytes' hash, arrays by theirs, floats exactly."""
@@ -62,7 +82,7 @@ def _canon(value: Any) -> Any:
                 "shape": list(a.shape)}
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {"type": type(value).__name__,
-                **{f.name: _canon(getattr(value, f.name)) for f in dataclasses.fields(value)}}
+                **{name: _canon(getattr(value, name)) for name in _fields(value)}}
     if isinstance(value, Mapping):
         return {str(k): _canon(v) for k, v in sorted(value.items(), key=lambda kv: str(kv[0]))}
     if isinstance(value, (list, tuple)):
@@ -141,7 +161,7 @@ class RenderCells:
         self.store = cells_path(folder)
         self.taken_over = 0  # cells the store held when the run began
         if self.store is not None and self.store.is_dir():
-            self.taken_over = sum(1 for p in self.store.iterdir() if (p / _CELL).is_file())
+            self.taken_over = sum(1 for p in self.store.iterdir() if _finished_cell(p))
         self.made = self.reused = 0
 
     def render(self, scene: Any, **options: Any) -> RenderResult:
@@ -178,7 +198,7 @@ class RenderCells:
         arrays: dict[str, np.ndarray] = {}
         record = {f.name: _split(getattr(result, f.name), arrays, f.name)
                   for f in dataclasses.fields(result) if f.name != "timings"}
-        tmp = cell.with_name(f"{cell.name}.{os.getpid()}.tmp")
+        tmp = cell.with_name(f"{cell.name}.{os.getpid()}{_TMP}")
         try:
             text = json.dumps(record, allow_nan=True)
             shutil.rmtree(tmp, ignore_errors=True)
