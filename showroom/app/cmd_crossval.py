@@ -14,10 +14,11 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io.atomic import replaced_folder
-from ..pipeline.options import DEFAULT_ILLUMINANTS, ProductOptions
+from ..pipeline.options import ProductOptions
 from ..pipeline.product import run_product
 from ..validate.crossval import run_crossval, settings_for
 from ..validate.crossval_report import write_report
+from .cmd_product import add_illuminants_argument, illuminants
 from .common import add_json_argument, add_mitsuba_variant_argument, parse_size, print_json
 
 MARKER = ".showroom-crossval"
@@ -40,9 +41,7 @@ def add_arguments(p) -> None:
                    "experiments: a GLB/glTF product's KHR_materials_variants (or a scene's "
                    "textured part) under --illuminant, every route against the physical render "
                    "(as showroom product does; report in --report DIR, default out/crossval-NAME)")
-    p.add_argument("--illuminant", action="append", metavar="LIST",
-                   help="with SCENE|PRODUCT: illuminants, comma-separated or repeated: CIE names or "
-                   "SPD files (default D65,A,FL11)")
+    add_illuminants_argument(p, "with SCENE|PRODUCT: ")
     p.add_argument("--mask", metavar="MASK", help="with SCENE|PRODUCT: the region in texture "
                    "space to measure (default the whole part)")
     p.add_argument("--part", help="with SCENE|PRODUCT: the part (default its only textured one)")
@@ -142,7 +141,7 @@ def _run_source(args) -> int:
     name = re.sub(r"[^A-Za-z0-9._-]+", "-", Path(args.source).stem).strip("-") or "product"
     out = Path(args.report) if args.report else Path("out") / f"crossval-{name}"
     options = ProductOptions(part=args.part, mask=args.mask, colourways="variants",
-                             illuminants=args.illuminant or list(DEFAULT_ILLUMINANTS), size=size,
+                             illuminants=illuminants(args), size=size,
                              spp=args.spp or 64, seed=args.seed or 0,
                              mitsuba_variant=args.mitsuba_variant)
     results = run_product(args.source, out, options)

@@ -54,9 +54,7 @@ def add_arguments(p) -> None:
     p.add_argument("--colourway", "-c", action="append", default=[], metavar="NAME=COLOUR",
                    help="a colourway (repeatable): every form --target takes, e.g. "
                    "navy=lab:25,2,-25, sage=#8fa382, dye=spectrum:dye.csv")
-    p.add_argument("--illuminant", action="append", metavar="LIST",
-                   help="illuminants, comma-separated (CIE names or SPD files; default "
-                   f"{','.join(DEFAULT_ILLUMINANTS)})")
+    add_illuminants_argument(p)
     p.add_argument("--size", metavar="WxH", default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}",
                    help=f"render size (default {DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]})")
     p.add_argument("--spp", type=int, default=DEFAULT_SPP,
@@ -68,6 +66,19 @@ def add_arguments(p) -> None:
     add_json_argument(p, "print results.json")
 
 
+def add_illuminants_argument(p, note: str = "") -> None:
+    """``--illuminant LIST``: the lights of a product run (``product``, ``crossval PRODUCT``),
+    read by :func:`illuminants`; ``note`` opens the help."""
+    p.add_argument("--illuminant", action="append", metavar="LIST",
+                   help=f"{note}illuminants, comma-separated or repeated: CIE names or SPD files "
+                   f"(default {','.join(DEFAULT_ILLUMINANTS)})")
+
+
+def illuminants(args) -> list[str]:
+    """The ``--illuminant`` values given, else the product flow's defaults."""
+    return args.illuminant or list(DEFAULT_ILLUMINANTS)
+
+
 def run(args) -> int:
 
     size = parse_size(args.size)
@@ -77,7 +88,7 @@ def run(args) -> int:
     options = ProductOptions(
         part=args.part, photo=args.photo, tile_size=args.tile_size, mask=args.mask,
         regions=args.regions, region=args.region, colourways=args.colourway,
-        illuminants=args.illuminant or list(DEFAULT_ILLUMINANTS), size=size, spp=args.spp,
+        illuminants=illuminants(args), size=size, spp=args.spp,
         method=args.method, preview_only=args.preview_only, variant=args.variant,
         seed=args.seed)
     results = run_product(args.product, args.output, options,
