@@ -1,4 +1,4 @@
-"""``showroom`` command line: one sub-command a module, each with ``register`` and ``run``.
+"""``showroom`` command line: one sub-command a module, each with ``add_arguments`` and ``run``.
 
 User errors (:class:`showroom.errors.ShowroomError`) are printed as one line naming the file and
 the problem, with exit status 2 and no traceback.
