@@ -3,6 +3,7 @@ the loopback address, a free port and headless Chromium of the benchmarks that s
 
 from __future__ import annotations
 
+import argparse
 import socket
 import time
 from pathlib import Path
@@ -27,6 +28,17 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind((HOST, 0))
         return s.getsockname()[1]
+
+
+def bench_parser(doc: str | None, json: bool = True) -> argparse.ArgumentParser:
+    """A benchmark's command line: its description the first paragraph of its docstring
+    (``doc``), and with ``json`` the option ``--json FILE``, the file :func:`write_results`
+    (``also``) writes the figures to beside benchmarks/results/NAME.json."""
+    ap = argparse.ArgumentParser(description=(doc or "").split("\n\n")[0])
+    if json:
+        ap.add_argument("--json", type=Path, metavar="FILE",
+                        help="also write the figures to this file")
+    return ap
 
 
 def shared(*parts: str) -> Path | None:
