@@ -23,13 +23,12 @@ Run: .venv/bin/python benchmarks/bench_batch.py [--repeat 3] [--json FILE]
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from common import load_average, write_results
+from common import bench_parser, load_average, write_results
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -177,7 +176,7 @@ def overhead(catalogue, folder: Path, repeat: int) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench_parser(__doc__)
     ap.add_argument("--size", default="96x72", help="scaling renders, WxH")
     ap.add_argument("--spp", type=int, default=64)
     ap.add_argument("--small", default="64x48", help="overhead renders, WxH")
@@ -185,7 +184,6 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--part", choices=("a", "b", "ab"), default="ab", help="which measurements")
     ap.add_argument("--executors", default="dask,pool", help="for a: dask, pool or both")
-    ap.add_argument("--json", help="write the numbers here")
     args = ap.parse_args(argv)
     import logging
 

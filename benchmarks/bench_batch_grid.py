@@ -40,7 +40,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import load_average, shared, write_results
+from common import bench_parser, load_average, shared, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 SHOE = ("materials-variants-shoe", "glTF", "MaterialsVariantsShoe.gltf")
@@ -186,7 +186,7 @@ def server_once(folder: Path, session: bool, size=(160, 120), spp: int = 16) -> 
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = bench_parser(__doc__)
     ap.add_argument("--size", type=int, default=64)
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--repeat", type=int, default=2)
@@ -195,7 +195,6 @@ def main() -> int:
                     help="also the web showroom's render worker (default on)")
     ap.add_argument("--results", default="batch_grid",
                     help="benchmarks/results/NAME.json (default batch_grid)")
-    ap.add_argument("--json", help="also write the figures here")
     args = ap.parse_args()
     from showroom.app.batch_catalogue import load_catalogue
 

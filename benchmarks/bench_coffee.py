@@ -28,11 +28,10 @@ Run: .venv/bin/python benchmarks/bench_coffee.py [--json FILE]
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import numpy as np
-from common import write_results
+from common import bench_parser, write_results
 
 from showroom.io.jsonio import to_jsonable
 
@@ -165,8 +164,7 @@ def measure(v_s: str = "white-box", method_names=("dichromatic", "residual")) ->
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--json", help="also write the numbers here")
+    p = bench_parser(__doc__)
     args = p.parse_args(argv)
     result = to_jsonable(measure())
     print(json.dumps(result, indent=2))

@@ -21,13 +21,12 @@ ratios, which are measured in one process.  Run:
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
 from pathlib import Path
 
-from common import write_results
+from common import bench_parser, write_results
 
 from showroom.io.scene_toml import load_scene
 from showroom.validate import crossval as cv
@@ -112,12 +111,11 @@ def dE94(a, b, light, mask):
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = bench_parser(__doc__)
     p.add_argument("--size", type=int, help="cup renders N x N (default the default's)")
     p.add_argument("--spp", type=int, help="cup samples per pixel (default the default's)")
     p.add_argument("--full", action="store_true", help="also run --full in this process")
     p.add_argument("--noise-study", action="store_true", help="run c. (at 96², 256 spp)")
-    p.add_argument("--json", help="write the results to this file as well")
     p.add_argument("--keep", metavar="DIR", help="write each run's whole summary into DIR")
     args = p.parse_args(argv)
     over = {"spp": args.spp}

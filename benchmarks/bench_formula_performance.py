@@ -11,10 +11,9 @@ Run: .venv/bin/python benchmarks/bench_formula_performance.py [--json FILE]
 
 from __future__ import annotations
 
-import argparse
 import sys
 
-from common import shared, write_results
+from common import bench_parser, shared, write_results
 
 from showroom.perception.performance import (
     PERFORMANCE_FORMULAS,
@@ -27,8 +26,7 @@ from showroom.perception.performance import (
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", help="also write the rows as JSON to this file")
+    ap = bench_parser(__doc__)
     args = ap.parse_args(argv)
     folder = shared("colour-difference-combvd")
     if folder is None:

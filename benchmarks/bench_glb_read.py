@@ -18,7 +18,6 @@ Run: .venv/bin/python benchmarks/bench_glb_read.py [--repeat 5]
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import struct
@@ -26,7 +25,7 @@ import warnings
 
 import numpy as np
 
-from common import SHARED_DATA, best_of, write_results
+from common import SHARED_DATA, bench_parser, best_of, write_results
 from showroom.io.gltf import container as G
 from showroom.io.gltf import read as gltf_read
 
@@ -98,7 +97,7 @@ def measure(name: str, data: bytes, path, repeat: int, whole: bool) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench_parser(__doc__, json=False)
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
     rows = []

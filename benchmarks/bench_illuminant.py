@@ -19,11 +19,10 @@ Run: .venv/bin/python benchmarks/bench_illuminant.py [--json FILE]   (about a mi
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 
-from common import write_results
+from common import bench_parser, write_results
 
 from showroom.synthesis.illuminant import (
     evaluate_prediction,
@@ -91,8 +90,7 @@ def _row(device, target, route, errs) -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--json", help="write the table as JSON")
+    p = bench_parser(__doc__)
     args = p.parse_args(argv)
     t0 = time.perf_counter()
     rows = measure()

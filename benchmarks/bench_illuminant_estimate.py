@@ -24,12 +24,11 @@ Run: .venv/bin/python benchmarks/bench_illuminant_estimate.py [--size 64] [--spp
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 
 import numpy as np
-from common import write_results
+from common import bench_parser, write_results
 from showroom.io.spectrum_syntax import scene_under
 
 ESTIMATES = ("dichromatic-locus", "max-rgb", "grey-world", "dichromatic-planes")
@@ -182,7 +181,7 @@ def coffee() -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = bench_parser(__doc__, json=False)
     p.add_argument("--size", type=int, default=64)
     p.add_argument("--spp", type=int, default=64)
     args = p.parse_args(argv)

@@ -18,7 +18,6 @@ method's line of it), unless ``--no-package``.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import sys
@@ -26,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common import shared, write_results
+from common import bench_parser, shared, write_results
 from showroom.colour.difference import delta_E
 from showroom.colour.encoding import srgb_decode
 from showroom.colour.spaces import srgb_to_Lab
@@ -91,8 +90,7 @@ def print_table(title, rows):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", help="write the numbers here")
+    ap = bench_parser(__doc__)
     ap.add_argument("--size", type=int, default=512, help="generated weave size")
     ap.add_argument("--no-package", action="store_true",
                     help="do not regenerate showroom/texture/mapping_quality.py")

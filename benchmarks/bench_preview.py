@@ -28,14 +28,13 @@ Run: .venv/bin/python benchmarks/bench_preview.py [--json FILE] [--rounds 8] [--
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from common import write_results
+from common import bench_parser, write_results
 
 from showroom.render.preview import Preview, configure_environment
 from showroom.io.meshes import load_mesh
@@ -165,8 +164,7 @@ def compare_with_mitsuba(scene, width: int = 320, height: int = 180, spp: int = 
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--json", help="write the results here")
+    ap = bench_parser(__doc__)
     ap.add_argument("--rounds", type=int, default=8)
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--no-colour", action="store_true", help="skip the patch-board ΔE00")

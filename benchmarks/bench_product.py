@@ -24,14 +24,13 @@ Without ../shared/data the generated cushion is used.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import load_average, shared, write_results  # noqa: E402
+from common import bench_parser, load_average, shared, write_results  # noqa: E402
 
 
 def knit_mask(folder: Path, out: Path) -> Path:
@@ -176,7 +175,7 @@ def routes(w: int, h: int, spp: int, out: str | None) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench_parser(__doc__, json=False)
     ap.add_argument("--size", default=None, help="WxH (default 128x96; --routes 256x256)")
     ap.add_argument("--spp", type=int, default=None, help="default 16 (--routes 64)")
     ap.add_argument("--products", default="shoe,sofa,chair",

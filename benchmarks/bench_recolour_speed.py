@@ -25,7 +25,6 @@ Run: .venv/bin/python benchmarks/bench_recolour_speed.py [--repeat N] [--name NA
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import tracemalloc
@@ -33,7 +32,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from common import best_of, shared, write_results
+from common import bench_parser, best_of, shared, write_results
 from showroom.io.targets import parse_target
 from showroom.colour.encoding import srgb_decode
 from showroom.io.images import Image, read_image
@@ -220,7 +219,7 @@ def measure(repeat: int, images: dict[str, Image], target) -> dict:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench_parser(__doc__, json=False)
     ap.add_argument("--repeat", type=int, default=7, help="runs per timing; the best is kept")
     ap.add_argument("--name", default="recolour_speed",
                     help="results file name under benchmarks/results (default recolour_speed)")

@@ -20,17 +20,16 @@ took 1.02 s and 1.77 s for the two cases where ``np.unique`` of their pairs took
 
 from __future__ import annotations
 
-import argparse
 import sys
 from functools import partial
 
 import numpy as np
-from common import best_of, load_average, shared, write_results
+from common import bench_parser, best_of, load_average, shared, write_results
 from shoe_cases import truth_mask
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = bench_parser(__doc__, json=False)
     ap.add_argument("--repeat", type=int, default=3, help="timed calls per route (best kept)")
     args = ap.parse_args(argv)
     folder = shared("materials-variants-shoe", "glTF")

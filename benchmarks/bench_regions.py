@@ -16,7 +16,6 @@ with the project's default mapping to navy inside the automatic region, what
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -24,6 +23,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from common import bench_parser
 from shoe_cases import VARIANTS, stripped_shoe, truth_mask
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "materials-variants-shoe" / "glTF"
@@ -49,7 +49,7 @@ def old_auto(texture_path) -> np.ndarray:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = bench_parser(__doc__, json=False)
     ap.add_argument("--size", type=int, default=1024, help="working resolution of the cues")
     args = ap.parse_args(argv)
     if not DATA.is_dir():

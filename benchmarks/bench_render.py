@@ -16,12 +16,11 @@ Ratios are measured in one run on one machine.  Run: .venv/bin/python benchmarks
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 
 import numpy as np
-from common import write_results
+from common import bench_parser, write_results
 
 from showroom.render.mitsuba.dye import dye_texture_dict
 from showroom.render.mitsuba.render import load_scene
@@ -103,8 +102,7 @@ def texture_cost(size: int, spp: int, tex: int = 256) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", help="write the numbers here")
+    ap = bench_parser(__doc__)
     ap.add_argument("--size", type=int, default=128)
     ap.add_argument("--spp", type=int, default=16)
     args = ap.parse_args(argv)

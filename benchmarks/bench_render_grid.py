@@ -22,13 +22,12 @@ Run: .venv/bin/python benchmarks/bench_render_grid.py [--size 128] [--spp 16] [-
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from common import load_average, shared, write_results
+from common import bench_parser, load_average, shared, write_results
 from showroom.io.spectrum_syntax import scene_under
 
 COLOURWAYS = ["navy=lab:25,2,-25", "sage=#8fa382"]
@@ -127,14 +126,13 @@ def upsampling_alone(setup) -> float:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = bench_parser(__doc__)
     ap.add_argument("--size", type=int, default=128)
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--seeds", type=int, default=2, help="renders per cell (2: the noise floor)")
     ap.add_argument("--products", default="cushion,shoe")
     ap.add_argument("--results", default="render_grid",
                     help="benchmarks/results/NAME.json (default render_grid)")
-    ap.add_argument("--json", help="also write the figures here")
     args = ap.parse_args()
     figures = {"size": args.size, "spp": args.spp, "seeds": args.seeds,
                "colourways": [c.split("=")[0] for c in COLOURWAYS], "illuminants": ILLUMINANTS,

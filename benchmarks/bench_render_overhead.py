@@ -23,7 +23,6 @@ printed.  Run: .venv/bin/python benchmarks/bench_render_overhead.py [--repeat 2]
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -32,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import load_average, write_results
+from common import bench_parser, load_average, write_results
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -131,13 +130,12 @@ def speedup(width: int, height: int, spp: int) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench_parser(__doc__)
     ap.add_argument("--size", type=int, default=512)
     ap.add_argument("--spp", type=int, default=64)
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--small", default="128x96", help="size for the LLVM/scalar comparison")
     ap.add_argument("--small-spp", type=int, default=16)
-    ap.add_argument("--json", help="write the numbers here")
     args = ap.parse_args(argv)
     sw, sh = (int(v) for v in args.small.lower().split("x"))
     print(f"load average at start: {load_average()}")

@@ -46,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common import CHROMIUM, CHROMIUM_ARGS, HOST, free_port
+from common import CHROMIUM, CHROMIUM_ARGS, HOST, bench_parser, free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data"
@@ -280,8 +280,7 @@ def photo_test(url: str) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--json", help="write the results here")
+    ap = bench_parser(__doc__)
     ap.add_argument("--requests", type=int, default=8, help="requests per client (default 8)")
     ap.add_argument("--clients", default="8,32", help="concurrencies (default 8,32)")
     ap.add_argument("--picks", type=int, default=10, help="colour picks in the browser")

@@ -9,14 +9,13 @@ Run: .venv/bin/python benchmarks/bench_spectral_recovery.py [--colours N]   (a m
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import tempfile
 import time
 
 import colour
 import numpy as np
-from common import write_results
+from common import bench_parser, write_results
 
 from showroom.synthesis import upsampling
 
@@ -32,7 +31,7 @@ def _lab(values, wl, ill):
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = bench_parser(__doc__, json=False)
     p.add_argument("--colours", type=int, default=24, help="random new colours to time (24)")
     args = p.parse_args(argv)
     rng = np.random.default_rng(7)

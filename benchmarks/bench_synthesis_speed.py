@@ -19,13 +19,12 @@ Best of several runs each (other processes share the CPUs).  Run:
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
 
 import numpy as np
 
-from common import best_of, write_results
+from common import bench_parser, best_of, write_results
 
 V_B = np.array([0.62, 0.27, 0.11])
 V_B_SECOND = np.array([0.15, 0.35, 0.50])
@@ -117,7 +116,7 @@ def measure(repeat: int = 5) -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = bench_parser(__doc__, json=False)
     p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--name", default="synthesis_speed",
                    help="results file name under benchmarks/results (default synthesis_speed)")

@@ -74,7 +74,6 @@ measured now over the file's records, each record's other figures and the other 
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import signal
@@ -89,7 +88,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import CHROMIUM, CHROMIUM_ARGS, HOST, free_port, shared, write_results  # noqa: E402
+from common import CHROMIUM, CHROMIUM_ARGS, HOST, bench_parser, free_port, shared, write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 # name → (folder of ../shared/data, the product's folder under it, its base-colour texture)
@@ -488,7 +487,7 @@ def measure_physical_of(name: str) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = bench_parser(__doc__)
     ap.add_argument("--products", default=",".join(PRODUCTS),
                     help=f"which of {', '.join(PRODUCTS)} (default all)")
     ap.add_argument("--no-empty", action="store_true",
@@ -498,7 +497,6 @@ def main(argv=None) -> int:
                     help="the colours in the page too (headless Chromium)")
     ap.add_argument("--keep", action="store_true",
                     help="keep the results file's other figures and products (module docstring)")
-    ap.add_argument("--json", help="also write the figures alone to this file")
     args = ap.parse_args(argv)
     figures = []
     for name in [p.strip() for p in args.products.split(",") if p.strip()]:

@@ -35,7 +35,6 @@ missing product or a preview that cannot run here leaves its records out with a 
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -52,7 +51,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from common import CHROMIUM, CHROMIUM_ARGS, HOST, free_port, shared, write_results  # noqa: E402
+from common import CHROMIUM, CHROMIUM_ARGS, HOST, bench_parser, free_port, shared, write_results  # noqa: E402
 
 ILLUMINANTS = ("D65", "A", "FL11")
 GOALS = {"webgl": 2.0, "preview": 1.0}  # region mean ΔE00 (docs/architecture.md §Rendering)
@@ -527,7 +526,7 @@ def write_package_figures(records: list[dict]) -> Path:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = bench_parser(__doc__, json=False)
     ap.add_argument("--size", default="240x180")
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--product", action="append", choices=sorted(PRODUCTS),

@@ -25,7 +25,6 @@ Run: .venv/bin/python benchmarks/bench_whatif.py [--quick] [--plot] [--json FILE
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import sys
 import time
@@ -33,7 +32,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-from common import RESULTS, write_results
+from common import RESULTS, bench_parser, write_results
 
 from showroom.colour.difference import delta_E
 from showroom.colour.science import colour_science
@@ -286,11 +285,10 @@ def plot(path: Path) -> Path:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench_parser(__doc__)
     ap.add_argument("--quick", action="store_true", help="every 8th spectrum of the large sets")
     ap.add_argument("--plot", action="store_true",
                     help="write benchmarks/results/whatif_ab.png")
-    ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     figures: dict = {"observer": "CIE 1964 10°", "source": "D65", "sets": {}}

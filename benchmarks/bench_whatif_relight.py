@@ -37,12 +37,11 @@ Run: .venv/bin/python benchmarks/bench_whatif_relight.py [--quick] [--no-spectra
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 from bench_whatif import _lab, heldout_sets, truth_xyz
-from common import write_results
+from common import bench_parser, write_results
 
 from showroom.colour.difference import delta_E
 from showroom.colour.whatif import predict_colour
@@ -162,9 +161,8 @@ def product(size: str, spp: int) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench_parser(__doc__)
     ap.add_argument("--quick", action="store_true", help="every 8th spectrum of the large sets")
-    ap.add_argument("--json", default=None, help="also write the figures here")
     ap.add_argument("--no-spectra", action="store_true", help="skip the held-out spectra")
     ap.add_argument("--no-cups", action="store_true", help="skip the crossval cups")
     ap.add_argument("--cups-size", type=int, default=48)

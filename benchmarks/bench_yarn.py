@@ -20,7 +20,6 @@ Run: .venv/bin/python benchmarks/bench_yarn.py [--size 96] [--spp 48] [--tune] [
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import math
 import sys
@@ -29,7 +28,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from common import shared, write_results
+from common import bench_parser, shared, write_results
 from showroom.assets import yarns
 from showroom.colour.spaces import XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ
 from showroom.colour.encoding import srgb_decode
@@ -218,7 +217,7 @@ def tune(reals, size, spp):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench_parser(__doc__, json=False)
     ap.add_argument("--size", type=int, default=96)
     ap.add_argument("--spp", type=int, default=48)
     ap.add_argument("--tune", action="store_true", help="render yarn-model variants first")

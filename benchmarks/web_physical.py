@@ -22,7 +22,6 @@ figures; ``benchmarks/bench_web.py`` imports :func:`measure_physical` for
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import tempfile
@@ -33,7 +32,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import shared  # noqa: E402
+from common import bench_parser, shared  # noqa: E402
 
 __all__ = ["measure_physical", "fabric_photo"]
 
@@ -159,7 +158,7 @@ def measure_physical(product_dir_or_id, size=(96, 72), *, job: str = "dress", sp
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = bench_parser(__doc__, json=False)
     ap.add_argument("--size", default="96x72", help="the picture, WxH (default 96x72)")
     ap.add_argument("--job", choices=("dress", "room"), default="dress")
     ap.add_argument("--spp", type=int, default=8)
