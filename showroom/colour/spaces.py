@@ -9,6 +9,7 @@ is computed with the sRGB reference, D65 and the CIE 1931 2° observer (IEC 6196
 from __future__ import annotations
 
 import functools
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -118,7 +119,7 @@ def Lab_to_linear_srgb(lab: ArrayLike) -> np.ndarray:
 
 def paired_colours(a: ArrayLike, b: ArrayLike, names: tuple[str, str],
                    row: tuple[str, str] = ("row", "rows"),
-                   path=None) -> tuple[np.ndarray, np.ndarray]:
+                   path: str | Path | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Two sets of colours paired row by row (a device's values and the reference's, a colour
     under one light and under another) as float64 ``(N, 3)`` arrays of the same ``N``, every
     value finite; otherwise one :class:`InputError` naming them (``names``), the first bad row
