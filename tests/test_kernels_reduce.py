@@ -37,3 +37,15 @@ def test_block_means_of_a_table_are_the_means_of_the_looked_up_values(dtype, cha
     got = block_means(codes, 4, table)
     want = table[codes].reshape(16, 4, 10, 4, channels).mean(axis=(1, 3))
     np.testing.assert_allclose(got, want, rtol=1e-13, atol=0)
+
+
+def test_masked_table_mean_is_the_mean_of_the_regions_looked_up_values():
+    from showroom.kernels.reduce import masked_table_mean
+
+    rng = np.random.default_rng(13)
+    table = rng.random(256)
+    codes = rng.integers(0, 256, (50, 70, 3), dtype=np.uint8)
+    mask = rng.random((50, 70)) < 0.3
+    want = table[codes[mask]].mean(axis=0)  # numpy's, of the gathered values
+    np.testing.assert_allclose(masked_table_mean(codes, mask, table), want, rtol=1e-14, atol=0)
+    assert np.all(np.isnan(masked_table_mean(codes, np.zeros((50, 70), bool), table)))

@@ -14,9 +14,9 @@ import numba as nb
 import numpy as np
 
 from .code_tables import decode_tables
-from .jit import jit
+from .jit import exact_serial, jit
 
-__all__ = ["box_downsample", "block_means"]
+__all__ = ["box_downsample", "block_means", "masked_table_mean"]
 
 
 def box_downsample(img: np.ndarray, factor: int) -> np.ndarray:
@@ -61,4 +61,36 @@ def block_means(codes: np.ndarray, factor: int, table: np.ndarray | None = None)
     out = np.empty((h // factor, w // factor, n), dtype=np.float64)
     lut = decode_tables(255)[0] if table is None else np.ascontiguousarray(table, np.float64)
     _block_means(np.ascontiguousarray(codes), int(factor), lut, out)
+    return out
+
+
+@exact_serial
+def _masked_table_mean(codes, mask, table, out):
+    # out[c] = the mean of table[codes[i, j, c]] over the texels where mask[i, j], summed in
+    # row order (numpy's order for the mean over axis 0 of the gathered (N, C) values).
+    h, w, n = codes.shape
+    acc = np.zeros(n)
+    count = 0
+    for i in range(h):
+        for j in range(w):
+            if mask[i, j]:
+                count += 1
+                for c in range(n):
+                    acc[c] += table[codes[i, j, c]]
+    for c in range(n):
+        out[c] = acc[c] / count if count else np.nan
+    return count
+
+
+def masked_table_mean(codes: np.ndarray, mask: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """``(C,)`` float64: the mean of ``table[codes]`` (``(H, W, C)`` uint8 or uint16 codes, the
+    value of each code in ``table``) over the texels where ``mask`` ``(H, W)`` is set, in one
+    pass over the codes (the numbers of ``table[codes[mask]].mean(axis=0)`` without gathering
+    the region's texels); NaN where the mask is empty."""
+    codes = np.ascontiguousarray(codes)
+    mask = np.ascontiguousarray(mask, dtype=np.bool_)
+    if codes.ndim != 3 or codes.shape[:2] != mask.shape:
+        raise ValueError(f"codes {codes.shape} and mask {mask.shape} differ")
+    out = np.empty(codes.shape[2])
+    _masked_table_mean(codes, mask, np.ascontiguousarray(table, np.float64), out)
     return out

@@ -19,6 +19,7 @@ from ..errors import InputError
 from ..io.gltf.colourways import sheen_colour_for, sheen_colour_shifted
 from ..io.gltf.to_model import factor_dye
 from ..io.images import read_image, write_image
+from ..kernels.reduce import masked_table_mean
 from ..model.materials import Texture
 from ..model.spectrum import Spectrum
 from ..synthesis.illuminant import transform_for
@@ -88,8 +89,9 @@ def region_mean_linear(image, region: np.ndarray) -> np.ndarray:
     """The mean linear sRGB of ``image`` (an :class:`~showroom.io.images.Image`) over
     ``region``: for sRGB integer codes, the region's texels decoded by table (the numbers of
     ``image.linear_rgb()[region]``, without decoding the whole texture in floating point)."""
-    if image.encoding == "srgb" and image.rgb.dtype in (np.uint8, np.uint16):
-        return _linear_table(image.rgb.dtype.name).take(image.rgb[region]).mean(axis=0)
+    if image.encoding == "srgb" and image.rgb.dtype in (np.uint8, np.uint16) \
+            and image.rgb.ndim == 3:  # one pass over the codes (kernels.reduce)
+        return masked_table_mean(image.rgb, region, _linear_table(image.rgb.dtype.name))
     return np.asarray(image.linear_rgb())[region].mean(axis=0)
 
 
