@@ -1,7 +1,8 @@
 """The server's pictures of a picked colour come from the product flow's stage: on the knit shoe
 (../shared/data, skipped where absent) sage over Beach is, in the preview's scene, the very
 texture ``showroom.colourway_texture`` makes (byte for byte), on the studio stage the product
-flow renders; the sofa's velvet (a factor, no texture) takes the dye itself.  And the page's
+flow renders; the sofa's velvet (a factor, no texture) takes the product flow's factor
+colourway (its sheen moved to the new hue from its own).  And the page's
 WebGL model is lit and shaded as the physical render is (no glTF punctual light, no specular
 lobe on cloth)."""
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 import json
 import struct
 
+import numpy as np
 import pytest
 
 from conftest import shared_file
@@ -48,7 +50,14 @@ def test_the_previews_picked_texture_is_the_product_flows(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_factor_only_velvet_takes_the_dye(tmp_path):
+def test_a_factor_only_velvet_is_dressed_by_the_product_flows_factor_stage(tmp_path):
+    """The velvet (a factor, no texture) in the colour as ``showroom product`` makes a factor
+    colourway (docs/outputs.md §Factor parts): drawn in a dye whose colour under D65 is the
+    target's, its sheen the navy's own with its hue moved as the base colour's moves and its
+    strength kept — not the picked dye with its sheen re-tinted (the preview and the physical
+    jobs showed another colour than the 3-D view and product.glb)."""
+    import colour
+
     from showroom.app.server.choices import parse_colour
     from showroom.app.server.pick_view import flow_scene
 
@@ -58,9 +67,29 @@ def test_a_factor_only_velvet_takes_the_dye(tmp_path):
     part = cat.part(prod.id, None)
     choice = parse_colour("colorchecker:dark skin", prod.variants)
     flow = flow_scene(cat, prod, choice, part)
-    assert flow.dyed
-    for name in flow.dyed:
-        assert flow.scene.materials[name].dye is choice.dye
+    assert len(flow.dyed) == 1
+    velvet = flow.scene.materials[flow.dyed[0]]
+    assert {flow.scene.material_of(flow.scene.object(o)).name for o in flow.objects} == \
+        set(flow.dyed)
+    assert flow.dye is velvet.dye
+    # the target from colour-science: ColorChecker 2005 dark skin (xyY under D50), adapted to
+    # D65 (Bradford) as linear sRGB — the base-colour factor the dye is recovered from
+    cc = colour.CCS_COLOURCHECKERS["ColorChecker24 - After November 2014"]
+    xyz = colour.xyY_to_XYZ(cc.data["dark skin"])
+    srgb = colour.RGB_COLOURSPACES["sRGB"]
+    want = colour.XYZ_to_RGB(xyz, srgb, illuminant=cc.illuminant,
+                             chromatic_adaptation_transform="Bradford")
+    sd = colour.SpectralDistribution(dict(zip(velvet.dye.wavelengths, velvet.dye.values)))
+    got = colour.XYZ_to_RGB(colour.sd_to_XYZ(sd, illuminant=colour.SDS_ILLUMINANTS["D65"]) / 100,
+                            srgb, illuminant=srgb.whitepoint)
+    np.testing.assert_allclose(got, want, atol=0.01)
+    # the sheen: the navy's (the file's own numbers) moved to the new hue
+    navy = next(m for m in _doc(sofa.read_bytes())["materials"]
+                if m["name"] == "GlamVelvetSofa_fabric_navy")
+    base = np.array(navy["pbrMetallicRoughness"]["baseColorFactor"][:3])
+    sheen = np.array(navy["extensions"]["KHR_materials_sheen"]["sheenColorFactor"])
+    moved = sheen * (want / want.max()) / (base / base.max())
+    np.testing.assert_allclose(velvet.sheen.colour, moved * sheen.max() / moved.max(), atol=0.01)
 
 
 def _doc(data: bytes) -> dict:

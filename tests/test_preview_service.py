@@ -88,7 +88,7 @@ def test_a_new_colour_is_an_image_space_change_equal_to_a_fresh_preview(app, pro
     first = app.get("/api/preview.png", params={**params, "colour": "lab:50,45,30"})
     assert first.status_code == 200, first.text
     entry = next(e for k, e in service._previews.items() if k[0] == product
-                 and k[3] == "A" and k[4:] == (96, 72))
+                 and k[4] == "A" and k[5:] == (96, 72))
     picked = list(entry.picked)
     r = app.get("/api/preview.png", params={**params, "colour": "lab:40,-20,-35"})
     assert r.status_code == 200

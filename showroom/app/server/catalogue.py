@@ -15,7 +15,10 @@ its α map (the dye multiplies it).  A glTF material whose colour lives in a bas
 gets that picture's relative luminance as its α map instead, ``α(p) = Y(p) / mean(Y)`` in linear
 light: the matte-fabric case of the dichromatic model (β = 0, docs/architecture.md §Shading), so the texture stays and
 the dye sets the colour; cloth sheen takes the dye's hue at its own strength (a velvet's sheen is
-the colour of its dyed pile).
+the colour of its dyed pile), the product flow's rule for a colour on a textured part
+(:func:`~showroom.pipeline.colourways.sheen_for`).  A glTF part whose colour is its material's
+factor is not recoloured here: the product flow's factor stage dresses it
+(:func:`~.pick_view.factor_pick`).
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ...colour.encoding import srgb_decode
+from ...colour.spectral import reflectance_to_XYZ
 from ...errors import InputError
 from ...io.bundled import scenes_dir
 from ...io.gltf.read import gltf_variants
@@ -46,9 +50,9 @@ from ...model.lights import Camera, Light
 from ...model.materials import Material, Texture
 from ...model.scene import Scene
 from ...model.spectrum import Spectrum
+from ...pipeline.colourways import sheen_for
 from ...pipeline.studio import STAGE_FLOOR
 from ...region.parts import PartInfo, common_name_prefix, part_label
-from ...render.preview.colour import reflectance_rgb
 
 __all__ = [
     "catalogue_files",
@@ -257,15 +261,6 @@ def luminance_alpha(texture, alpha_dir: Path):
     return Texture(out, encoding="linear", factor=factor, uv_transform=texture.uv_transform)
 
 
-def sheen_for_dye(sheen, dye: Spectrum):
-    if sheen is None or sheen.strength <= 0:
-        return sheen
-    rgb = np.clip(reflectance_rgb(dye, illuminant_spectrum("D65")), 0.0, None)
-    top = float(rgb.max())
-    tint = rgb / top if top > 0 else np.ones(3)
-    return replace(sheen, colour=tuple(float(v) for v in np.clip(tint * sheen.strength, 0, 1)))
-
-
 def recolour(scene, objects, dye: Spectrum, alpha_dir: Path):
     """``scene`` with ``objects`` in ``dye`` (module docstring).  Each source material gets one
     recoloured copy named ``picked:<material>``; returns ``(scene, [those names])``."""
@@ -280,8 +275,12 @@ def recolour(scene, objects, dye: Spectrum, alpha_dir: Path):
                 if alpha is None:
                     alpha = luminance_alpha(base, alpha_dir)
                 base = None  # the picked dye replaces the picture's colour
+            # the sheen by the product flow's rule for a colour on a textured part: its
+            # strength in the dye's hue under D65 (pipeline.colourways.sheen_for)
+            sheen = None if m.sheen is None else sheen_for(
+                m.sheen, reflectance_to_XYZ(dye.to_sd(), "D65", 2))
             made[new_name] = replace(m, name=new_name, dye=dye, alpha=alpha, base_colour=base,
-                                     sheen=sheen_for_dye(m.sheen, dye))
+                                     sheen=sheen)
         assign[name] = new_name
     scene = scene.with_materials(*made.values())
     for name, material in assign.items():

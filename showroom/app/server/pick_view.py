@@ -14,7 +14,10 @@ physical jobs): a glTF product on the product flow's studio stage
 (:func:`~showroom.pipeline.studio.studio_stage`, as ``showroom product`` renders it) in the
 variant on show, a picked colour on a textured part as that texture
 (:func:`~showroom.pipeline.colourways.scene_for`), on a part whose colour is a factor only (the
-sofa's velvet) as the picked dye itself; a scene product in its own scene.
+sofa's velvet) as the product flow's factor stage dresses it (:func:`factor_pick`: the material
+``showroom product`` writes into ``product.glb`` for that colour, and the page's factor swap
+sets); a scene product in its own scene.  :func:`dressed_materials` gives a kept preview the
+materials a further colour dresses, made the same way.
 """
 
 from __future__ import annotations
@@ -39,8 +42,9 @@ from ...pipeline.studio import studio_scene
 from ...pipeline.texture import colourway_glb, setup_texture, target_XYZ_D65
 from .catalogue import apply_choice, recolour
 
-__all__ = ["PICK_REGIONS", "part_key", "pick_applies", "pick_setup", "pick_target", "pick_texture", "pick_glb",
-           "pick_source_material", "pick_factor_glb", "FlowScene", "flow_scene"]
+__all__ = ["PICK_REGIONS", "part_key", "pick_applies", "pick_setup", "pick_target", "pick_texture",
+           "pick_glb", "pick_source_material", "pick_factor_glb", "factor_pick", "FlowScene",
+           "flow_scene", "dressed_materials"]
 
 PICK_REGIONS = "auto"  # the product's own region, as `showroom product --regions auto`
 _SETUPS: OrderedDict = OrderedDict()
@@ -57,14 +61,21 @@ def part_key(part: Any) -> str | None:
     return next(iter(names)) if len(names) == 1 else None
 
 
-def pick_applies(scene: Any, part: Any) -> bool:
-    """Whether a part is dressed by the product flow's stage: its objects share one material
-    and that material has a base-colour texture (else the colour is the material's factor,
-    :func:`~showroom.io.gltf.export.build_colourways_glb`)."""
+def _one_material(scene: Any, part: Any) -> Any:
+    """The part's one material where the product flow can take it as its ``--part`` (one
+    object, so one material); None otherwise."""
     materials = {scene.material_of(scene.object(o)).name for o in part.objects}
     if len(materials) != 1 or part_key(part) is None:
-        return False
-    return scene.materials[next(iter(materials))].base_colour is not None
+        return None
+    return scene.materials[next(iter(materials))]
+
+
+def pick_applies(scene: Any, part: Any) -> bool:
+    """Whether a part is dressed by the product flow's texture stage: its objects share one
+    material and that material has a base-colour texture (else the colour is the material's
+    factor: :func:`factor_pick`)."""
+    material = _one_material(scene, part)
+    return material is not None and material.base_colour is not None
 
 
 def pick_setup(product: Any, part: Any, base: str | None, cache_dir: Path,
@@ -164,14 +175,41 @@ def pick_source_material(setup: Any) -> int | None:
     return index
 
 
+def factor_pick(catalogue: Any, product: Any, choice: Any, part: Any,
+                base: str | None = None) -> Any:
+    """The material a picked colour dresses a glTF product's factor part in (its colour the
+    material's base-colour factor, no texture: the sofa's velvet), made by the product flow's
+    own factor stage as ``showroom product`` makes a colourway: the kept setup of the part in
+    the variant ``base`` (:func:`pick_setup`),
+    :func:`~showroom.pipeline.colourways.factor_colourway` (the factor the target's linear sRGB
+    clipped, drawn as the dye a glTF factor is drawn in; the sheen moved to the new hue with its
+    strength kept) and :func:`~showroom.pipeline.colourways.scene_for` — the base-colour factor
+    and sheen colour ``product.glb`` and the page's factor swap hold for that colour
+    (docs/outputs.md §Factor parts).  None where the part is not one (a scene product, a
+    texture, a part of several materials) or the colour is not a dye."""
+    if product.kind != "gltf" or choice.kind != "dye" or part is None:
+        return None
+    material = _one_material(catalogue.scene(product.id), part)
+    if material is None or material.base_colour is not None:
+        return None
+    setup = pick_setup(product, part, base, catalogue.cache_dir / "product")
+    if not setup.factor_only:
+        return None
+    made = factor_colourway(setup, "pick", pick_target(choice))
+    dressed = scene_for(setup, None, "pick", None, made)
+    return dressed.material_of(dressed.object(setup.objects[0]))
+
+
 @dataclass(frozen=True)
 class FlowScene:
     """A product as the visitor picked it, staged as the product flow stages it: the scene, the
-    scene's objects of the picked part (named as in this scene), and the materials a dye was
-    put on as a factor (for an image-space recolour; empty where the part took a texture)."""
+    scene's objects of the picked part (named as in this scene), the materials a dye was put
+    on (for an image-space recolour; empty where the part took a texture) and ``dye``, the
+    spectrum the part is drawn in where a dye is its colour (None: a texture, or no pick)."""
     scene: Any
     objects: tuple[str, ...]
     dyed: tuple[str, ...] = ()
+    dye: Any = None
 
 
 def flow_scene(catalogue: Any, product: Any, choice: Any, part: Any, base: str | None = None,
@@ -186,7 +224,8 @@ def flow_scene(catalogue: Any, product: Any, choice: Any, part: Any, base: str |
     if product.kind != "gltf":
         scene, dyed = apply_choice(catalogue.scene(product.id), product, choice, part,
                                    catalogue.alpha_dir)
-        return FlowScene(scene, tuple(part.objects) if part is not None else (), tuple(dyed))
+        return FlowScene(scene, tuple(part.objects) if part is not None else (), tuple(dyed),
+                         choice.dye if dyed else None)
     path = Path(product.path)
     if choice.kind == "dye" and pick_applies(catalogue.scene(product.id), part):
         setup = pick_setup(product, part, base, catalogue.cache_dir / "product", region)
@@ -203,7 +242,28 @@ def flow_scene(catalogue: Any, product: Any, choice: Any, part: Any, base: str |
     if variant is not None:
         scene = scene.with_gltf_variant(name, variant)
     objects = tuple(part.objects) if part is not None else ()
-    if choice.kind == "dye":  # a part without a texture of its own: the dye is its colour
+    factor = factor_pick(catalogue, product, choice, part, base)
+    if factor is not None:  # a factor part: the product flow's factor stage
+        scene = scene.with_materials(factor)
+        for o in objects:
+            scene = scene.with_material(o, factor.name)
+        return FlowScene(scene, objects, (factor.name,), factor.dye)
+    if choice.kind == "dye":  # several materials: each takes the dye as its colour
         scene, dyed = recolour(scene, list(objects), choice.dye, catalogue.alpha_dir)
-        return FlowScene(scene, objects, tuple(dyed))
+        return FlowScene(scene, objects, tuple(dyed), choice.dye)
     return FlowScene(scene, objects)
+
+
+def dressed_materials(catalogue: Any, product: Any, choice: Any, part: Any,
+                      base: str | None = None) -> dict[str, Any]:
+    """Name → material of each material a picked dye dresses, as :func:`flow_scene` dresses it
+    (the names of its :attr:`FlowScene.dyed`, the same for every colour of a product, part and
+    base), without staging the scene: a kept preview recolours them in image space."""
+    factor = factor_pick(catalogue, product, choice, part, base)
+    if factor is not None:
+        return {factor.name: factor}
+    scene = catalogue.scene(product.id)
+    if product.kind == "gltf" and base is not None:
+        scene = scene.with_gltf_variant(product.group, base)
+    scene, dyed = recolour(scene, list(part.objects), choice.dye, catalogue.alpha_dir)
+    return {name: scene.materials[name] for name in dyed}

@@ -41,9 +41,8 @@ from ...io.spectrum_syntax import scene_under
 from ...render.preview import Preview, preview_available
 from ...render.preview.colour import PREVIEW_NOTE, srgb8_to_linear
 from ...render.preview.update import encode_pixels
-from .catalogue import PICKED_PREFIX, sheen_for_dye
 from .metamerism import light_white_XYZ
-from .pick_view import flow_scene, pick_applies
+from .pick_view import dressed_materials, flow_scene, pick_applies
 
 __all__ = ["PreviewRequest", "PreviewService", "Busy", "encode_png", "adapt_to_d65", "unadapted",
            "adaptation_headroom", "display_frame", "display_matrix"]
@@ -175,11 +174,10 @@ class PreviewRequest:
 
 
 class _Entry:
-    def __init__(self, preview, picked, headroom: float = 1.0, sheens=None):
+    def __init__(self, preview, picked, headroom: float = 1.0):
         self.preview = preview
-        self.picked = picked
+        self.picked = picked  # the materials a picked dye dresses (pick_view.dressed_materials)
         self.headroom = headroom
-        self.sheens = sheens or {}  # picked material → its source's sheen (tinted by the dye)
         self.shown: dict[bool, np.ndarray] = {}  # adapt → the picture of the preview's frame
         self.reference = preview.info()["reference_illuminant"]
 
@@ -302,7 +300,8 @@ class PreviewService:
         """The kept preview of the request's structure, or a new one: a glTF product on the
         product flow's stage, a picked colour on a textured part as the product flow's own
         texture (:func:`~.pick_view.flow_scene`: one preview per colour, since the texture is
-        the colour), on a part without one as the dye (recoloured in image space)."""
+        the colour), on a part without one as the product flow's factor stage dresses it
+        (recoloured in image space: :func:`~.pick_view.dressed_materials`)."""
         cat = self.catalogue
         textured = request.colour.kind == "dye" and request.product.kind == "gltf" and \
             pick_applies(cat.scene(request.product.id), request.part)
@@ -314,14 +313,12 @@ class PreviewService:
         flow = flow_scene(cat, request.product, request.colour, request.part, request.base,
                           request.width / request.height, request.region)
         scene, picked = flow.scene, list(flow.dyed)
-        sheens = {name: scene.materials[name[len(PICKED_PREFIX):]].sheen for name in picked
-                  if name[len(PICKED_PREFIX):] in scene.materials}
         scene = scene_under(scene, request.illuminant.spectrum).with_size(request.width,
                                                                              request.height)
         # Both views come from one frame rendered with headroom (adaptation_headroom).
         headroom = adaptation_headroom(request.illuminant.spectrum)
         entry = _Entry(Preview(scene, request.width, request.height, exposure=1.0 / headroom),
-                       picked, headroom, sheens)
+                       picked, headroom)
         if request.colour.kind == "dye":  # the part's colour layers, once, with the first frame
             for name in picked:
                 entry.preview.prepare_recolour(name)
@@ -340,11 +337,14 @@ class PreviewService:
             entry = self._entry(request)
             preview = entry.preview
             changed = None
-            if request.colour.kind == "dye":
-                dye, parts = request.colour.dye, []
-                for name in entry.picked:  # image space where it can be; a tinted sheen: a frame
-                    preview.recolour(name, dye,  # the dye's tint on the sheen, as at build
-                                     sheen=sheen_for_dye(entry.sheens.get(name), dye))
+            if request.colour.kind == "dye" and entry.picked:
+                # each dressed material's dye and sheen as flow_scene makes them for this
+                # colour: image space where it can be; a changed sheen: a frame
+                dressed, parts = dressed_materials(self.catalogue, request.product,
+                                                   request.colour, request.part,
+                                                   request.base), []
+                for name in entry.picked:
+                    preview.recolour(name, dressed[name].dye, sheen=dressed[name].sheen)
                     parts.append(preview.last_changed)
                 if parts and all(p is not None for p in parts):
                     changed = np.unique(np.concatenate(parts)) if len(parts) > 1 else parts[0]

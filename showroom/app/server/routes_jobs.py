@@ -85,13 +85,15 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
 
         def payload():
             # Staged as the product flow stages it, a picked colour on a textured part in the
-            # flow's own texture (pick_view.flow_scene): its objects named as in that scene.
+            # flow's own texture, on a factor part as the flow's factor stage dresses it
+            # (pick_view.flow_scene): its objects named as in that scene; the dye-alone
+            # measure of the dye the part is drawn in (the picked one for a texture).
             flow = flow_scene(cat, prod, choice, prt, aspect=body.width / body.height)
             return {"scene": flow.scene, "illuminants": lights, "objects": list(flow.objects),
                     "width": body.width, "height": body.height, "spp": body.spp,
                     "seed": body.seed, "tolerance": body.tolerance,
                     "mesh_cache": str(ctx.dirs["cache"] / "meshes"),
-                    "dye_spectrum": choice.dye,
+                    "dye_spectrum": choice.dye if flow.dye is None else flow.dye,
                     "request": {**body.model_dump(), "product_title": prod.title,
                                 "part_label": prt.label, "colour_choice": choice.describe()}}
 
