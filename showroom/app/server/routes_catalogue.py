@@ -1,7 +1,8 @@
 """The showroom's catalogue routes: the page, health, products and their parts (with the measured
 fidelity of their views), the dye library and lights, the pyrender preview, the product as GLB
 for the 3-D view under a light, a picked colour's texture alone (the page swaps it into the GLB
-it has, docs/web.md), and the GLB export of a picked colour (:func:`register`, then
+it has, docs/web.md) or, on a part whose colour is its material's factor, the material values
+the page sets, and the GLB export of a picked colour (:func:`register`, then
 :func:`register_export`)."""
 
 from __future__ import annotations
@@ -48,10 +49,10 @@ from .choices import (
 from .fidelity import product_fidelity, webgl_note
 from .pick_view import part_key, pick_applies, pick_factor_glb, pick_glb
 from .preview_service import Busy, PreviewRequest
-from .texture_swap import texture_kept, view_material, view_texture
+from .texture_swap import texture_kept, view_factors, view_material, view_texture
 from .viewer import product_glb, viewer_available
 
-__all__ = ["register", "register_export", "EXPORT_VARIANT", "needs_dye"]
+__all__ = ["register", "register_export", "EXPORT_VARIANT"]
 
 EXPORT_VARIANT = "showroom pick"
 
@@ -63,6 +64,7 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
     _register_products(app)
     _register_model(app, ctx)
     _register_texture(app, ctx)
+    _register_factors(app, ctx)
     _register_library(app, ctx)
     _register_preview(app, ctx)
 
@@ -199,19 +201,12 @@ def _register_texture(app: FastAPI, ctx: ServerContext) -> None:
         than a texture (the page then loads ``model.glb``).  ``X-Showroom-Material``: the glTF
         material of ``model.glb`` without a colour whose copy with this texture is the pick's
         material (:func:`view_material`), for the page's first colour on that GLB."""
-        cat = catalogue(request)
-        shown_product(cat, product_id, base)
-        prod, prt, choice, lights = await run_in_threadpool(
-            ctx.resolve, cat, "query", product_id, colour, part, [illuminant])
-        if choice.kind != "dye":
-            raise invalid(("query", "colour"), "a texture is made for a picked colour (a dye, "
-                          "Lab or hex), not the product's own variants", colour)
-        if needs_dye(cat, prod, prt, choice):
-            choice = await with_dye(request, "query", choice)
-        hit = texture_kept(prod, prt, choice, base, region, lights[0], preview)
+        cat, prod, prt, choice, light = await _picked_dye(
+            request, ctx, product_id, colour, part, base, illuminant, "a texture is")
+        hit = texture_kept(prod, prt, choice, base, region, light, preview)
         try:
             png, is_preview = await run_in_threadpool(view_texture, cat, prod, choice, prt,
-                                                      base, region, lights[0], preview)
+                                                      base, region, light, preview)
             source = await run_in_threadpool(view_material, cat, prod, prt, base, region)
         except InputError as exc:
             raise invalid(("query", "part"), f"no texture to swap: {exc.message}") from None
@@ -219,12 +214,56 @@ def _register_texture(app: FastAPI, ctx: ServerContext) -> None:
         headers = {"ETag": etag, "Cache-Control": "private, max-age=600",
                    "X-Showroom-Cache": "hit" if hit else "miss",
                    "X-Showroom-Preview": "1" if is_preview else "0",
-                   "X-Showroom-Illuminant": lights[0].key}
+                   "X-Showroom-Illuminant": light.key}
         if source is not None:  # the page may make the variant "showroom pick" from it
             headers["X-Showroom-Material"] = str(source)
         if request.headers.get("if-none-match") == etag:
             return Response(status_code=304, headers=headers)
         return Response(png, media_type="image/png", headers=headers)
+
+
+def _register_factors(app: FastAPI, ctx: ServerContext) -> None:
+    """``GET /api/products/{id}/factors``: a picked colour on a part whose colour is its
+    material's factor (the sofa's velvet) as the material values the page sets on the GLB it
+    has, the product flow's factor stage under that light: the page's new colour without a GLB."""
+    @app.get("/api/products/{product_id}/factors")
+    async def product_factors(request: Request,
+                              product_id: str = PathParam(pattern=PRODUCT_ID, max_length=100),
+                              colour: str = Query(..., max_length=200),
+                              part: str | None = Query(None, max_length=200),
+                              base: str | None = Query(None, max_length=200),
+                              illuminant: str = Query(REFERENCE_LIGHT, max_length=100)):
+        """The material values of the variant ``showroom pick`` that ``model.glb`` with the
+        same query gives, where the part's colour is its material's factor
+        (:func:`~.texture_swap.view_factors`): ``material``, the glTF material of ``model.glb``
+        without a colour the page copies, and ``set``, each field of the copy to change; 422
+        where the part's colour is a texture (``texture.png``) or the GLB is needed."""
+        cat, prod, prt, choice, light = await _picked_dye(
+            request, ctx, product_id, colour, part, base, illuminant, "factors are")
+        try:
+            made = await run_in_threadpool(view_factors, cat, prod, choice, prt, base, light)
+        except InputError as exc:
+            raise invalid(("query", "part"), f"no factors to set: {exc.message}") from None
+        return {"product": prod.id, "colour": choice.key, "illuminant": light.key, **made}
+
+
+async def _picked_dye(request: Request, ctx: ServerContext, product_id: str, colour: str,
+                      part: str | None, base: str | None, illuminant: str, made: str):
+    """The picked colour of a texture or factor swap, ``(catalogue, product, part, choice,
+    light)``: ``colour`` on ``part`` of the product on show over its variant ``base``, under
+    ``illuminant``, with its dye recovered where the 3-D view needs it (:func:`needs_dye`); 422
+    where ``colour`` is one of the product's own variants (``made``: what the route makes, "a
+    texture is" / "factors are", for the message)."""
+    cat = catalogue(request)
+    shown_product(cat, product_id, base)
+    prod, prt, choice, lights = await run_in_threadpool(
+        ctx.resolve, cat, "query", product_id, colour, part, [illuminant])
+    if choice.kind != "dye":
+        raise invalid(("query", "colour"), f"{made} made for a picked colour (a dye, "
+                      "Lab or hex), not the product's own variants", colour)
+    if needs_dye(cat, prod, prt, choice):
+        choice = await with_dye(request, "query", choice)
+    return cat, prod, prt, choice, lights[0]
 
 
 def _register_library(app: FastAPI, ctx: ServerContext) -> None:

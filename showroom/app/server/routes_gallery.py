@@ -13,11 +13,7 @@ visitor's colour (typed, or taken from a photo of a fabric) as a colour the serv
   ColorChecker's patches, CSS Color Module Level 4's named colours) or three bare numbers
   (CIELAB), with a swatch ``hex`` and its ``Lab``;
 * ``GET /api/colour/photo?photo=photo:ID``: an uploaded photo's mean colour (linear light,
-  its central 80 %) as hex;
-* ``GET /api/products/{id}/factors?colour=&part=&base=&illuminant=``: a picked colour on a part
-  whose colour is its material's factor (the sofa's velvet) as the material values the page
-  sets on the GLB it has, the product flow's factor stage under that light
-  (:func:`~.texture_swap.view_factors`): the page's new colour without a GLB.
+  its central 80 %) as hex.
 """
 
 from __future__ import annotations
@@ -44,14 +40,11 @@ from ...errors import InputError, ShowroomError
 from ...io.gltf.read import load_gltf
 from ...io.images import read_image
 from ...io.targets import parse_target
-from ...pipeline.texture import REFERENCE_LIGHT
-from .api_common import ServerContext, catalogue, check, error, invalid, shown_product, with_dye
+from .api_common import ServerContext, catalogue, check, error, invalid, shown_product
 from .api_models import PRODUCT_ID
 from .choices import ColourChoice, canonical_colour, dye_library, recover_dye, resolve_illuminant
 from .preview_service import Busy, PreviewRequest
 from .region_pick import product_regions
-from .routes_catalogue import needs_dye
-from .texture_swap import view_factors
 from .uploads import stored_image
 
 __all__ = ["register", "THUMBNAIL_SIZE", "named_colour", "visitor_colour", "photo_colour",
@@ -314,35 +307,3 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
         path = check(("query", "photo"), stored_image, photo, ctx.dirs["photos"], "photo")
         out = await run_in_threadpool(check, ("query", "photo"), photo_colour, path)
         return {**out, "name": "photo", "photo": photo}
-
-    _register_factors(app, ctx)
-
-
-def _register_factors(app: FastAPI, ctx: ServerContext) -> None:
-    """``GET /api/products/{id}/factors`` (module docstring) on ``app``."""
-    @app.get("/api/products/{product_id}/factors")
-    async def product_factors(request: Request,
-                              product_id: str = PathParam(pattern=PRODUCT_ID, max_length=100),
-                              colour: str = Query(..., max_length=200),
-                              part: str | None = Query(None, max_length=200),
-                              base: str | None = Query(None, max_length=200),
-                              illuminant: str = Query(REFERENCE_LIGHT, max_length=100)):
-        """The material values of the variant ``showroom pick`` that ``model.glb`` with the
-        same query gives, where the part's colour is its material's factor
-        (:func:`~.texture_swap.view_factors`): ``material``, the glTF material of ``model.glb``
-        without a colour the page copies, and ``set``, each field of the copy to change; 422
-        where the part's colour is a texture (``texture.png``) or the GLB is needed."""
-        cat = catalogue(request)
-        shown_product(cat, product_id, base)
-        prod, prt, choice, lights = await run_in_threadpool(
-            ctx.resolve, cat, "query", product_id, colour, part, [illuminant])
-        if choice.kind != "dye":
-            raise invalid(("query", "colour"), "factors are made for a picked colour (a dye, "
-                          "Lab or hex), not the product's own variants", colour)
-        if needs_dye(cat, prod, prt, choice):
-            choice = await with_dye(request, "query", choice)
-        try:
-            made = await run_in_threadpool(view_factors, cat, prod, choice, prt, base, lights[0])
-        except InputError as exc:
-            raise invalid(("query", "part"), f"no factors to set: {exc.message}") from None
-        return {"product": prod.id, "colour": choice.key, "illuminant": lights[0].key, **made}
