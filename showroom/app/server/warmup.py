@@ -13,11 +13,13 @@ request, a visitor waited 20–28 s for the first colour.  ``showroom serve`` st
    on the first of them as the page asks for it (its GLB, then a further colour's preview and
    texture for the swap, :mod:`.texture_swap`, whose kept work on the region is then ready:
    the kernels, the PNG writer and the GLB writer run once); a product whose part has no
-   texture (its colour is its material's factor, as the velvet sofa's) is loaded and one GLB of
-   it made (:func:`~.viewer.product_glb`); then it starts the colour-recovery workers
-   (:class:`~.choices.DyeRecovery`: a spawned process each, whose first recovery imports the
-   colour science: a named dye waits for it, a colour text does not), after the first
-   colour's work so that they do not take its cores,
+   texture (its colour is its material's factor, as the velvet sofa's) is loaded, one GLB of
+   it made (:func:`~.viewer.product_glb`) and one factor swap asked under the reference light
+   and under A (:func:`~.texture_swap.view_factors`: a light's adaptation of a material loads
+   the texels' spectral tables with its first call, 0.4-0.6 s); then it starts the
+   colour-recovery workers (:class:`~.choices.DyeRecovery`: a spawned process each, whose
+   first recovery imports the colour science: a named dye waits for it, a colour text does
+   not), after the first colour's work so that they do not take its cores,
 3. finds the region of every other colourway of each product, which the on-disk cache of
    :mod:`showroom.pipeline.disk_cache` keeps (keyed by the files' content), so a later pick in
    that colourway loads it in a fraction of a second,
@@ -52,7 +54,7 @@ from ...pipeline.texture import REFERENCE_LIGHT
 from .choices import canonical_colour, parse_colour, resolve_illuminant
 from .pick_view import PICK_REGIONS, part_key, pick_applies, pick_glb, pick_setup
 from .region_pick import product_regions
-from .texture_swap import view_texture
+from .texture_swap import view_factors, view_texture
 from .viewer import product_glb
 
 __all__ = ["Warmup", "WARM_COLOURS"]
@@ -247,6 +249,19 @@ class Warmup:
         else:  # the GLB writer of a factor colour, and a recovered dye's colour science
             product_glb(cat, step.product, parse_colour(WARM_COLOURS[0], step.product.variants),
                         step.part)
+            self._factors(step)
+
+    def _factors(self, step: _Step) -> None:
+        """One factor swap as the page asks for it (``GET /api/products/{id}/factors``) under
+        the reference light and under A, whose adaptation of the material loads the colour
+        tables a first request under a light other than the reference would wait for."""
+        choice = canonical_colour(WARM_COLOURS[1], step.product.variants)
+        for key in (REFERENCE_LIGHT, "A"):
+            try:
+                view_factors(self.catalogue, step.product, choice, step.part, None,
+                             resolve_illuminant(key))
+            except InputError:  # not one factor material: the page loads GLBs
+                return
 
     def _colour(self, step: _Step) -> None:
         """One colour made as the page asks for it: its GLB (the first colour on a product),
