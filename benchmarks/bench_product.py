@@ -14,7 +14,9 @@ colourway's cost is the difference between the two runs (the product already loa
 floor included; each is run ``--repeat`` times (default 2) in turn and the fastest kept, as
 other work on the machine only ever slows a run.  Writes benchmarks/results/product.json: ``figures``, a list of records
 (product, total_s, mitsuba_sampling_s, total_over_sampling, second_colourway_s,
-second_colourway_sampling_s, second_over_sampling, stages, overlapped, the routes' ΔE00).
+second_colourway_sampling_s, second_over_sampling, stages, overlapped, the routes' ΔE00); another
+size or sample count into a file of its own (``--name``: benchmarks/results/product_192.json is
+the shoe at 192², 32 spp, the size of a user's first run).
 Without ../shared/data the generated cushion is used.
 
 ``--routes`` instead runs the shoe's knit (masked as bench_mapping_quality.py does) at 256² and
@@ -185,6 +187,9 @@ def main(argv=None) -> int:
     ap.add_argument("--routes", action="store_true",
                     help="every route's error on the shoe's knit instead (product_routes.json)")
     ap.add_argument("--out", help="--routes: keep the product folder here")
+    ap.add_argument("--name", default="product",
+                    help="the results file, benchmarks/results/NAME.json (default product; "
+                         "another size or sample count: e.g. product_192)")
     args = ap.parse_args(argv)
     w, h = (int(v) for v in (args.size or ("256x256" if args.routes else "128x96")).split("x"))
     spp = args.spp or (64 if args.routes else 16)
@@ -193,7 +198,7 @@ def main(argv=None) -> int:
         return 0
     figures = profile(w, h, spp, Path(tempfile.mkdtemp(prefix="bench-product-")),
                       [n.strip() for n in args.products.split(",")], args.repeat)
-    write_results("product", figures)  # type: ignore[arg-type]  # figures: a list of records
+    write_results(args.name, figures)  # type: ignore[arg-type]  # figures: a list of records
     return 0
 
 
