@@ -3,7 +3,7 @@
 Routes (JSON unless said otherwise; every client value is checked, and an invalid one is answered
 422 with FastAPI's ``{"detail": [{"loc": [...], "msg": ...}]}`` naming the field):
 
-* ``GET /`` the page (``static/index.html``, plain JavaScript, no build step), ``GET /room`` the
+* ``GET /`` the page (``pages/index.html``, plain JavaScript, no build step), ``GET /room`` the
   room view, ``GET /dress`` dressing a product with a photo; ``/vendor/…`` the 3-D viewer's
   scripts from the installed ``node_modules`` (:mod:`.viewer`);
 * ``GET /api/health`` (``warmup``: ``warming`` or ``ready``, :mod:`.warmup`);

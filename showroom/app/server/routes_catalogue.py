@@ -14,7 +14,7 @@ import re
 
 from fastapi import Depends, FastAPI, Query, Request
 from fastapi import Path as PathParam
-from fastapi.responses import FileResponse, Response
+from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
 from ...colour.spectral import reflectance_to_Lab
@@ -26,7 +26,6 @@ from ...render.preview.colour import MEASURED_ERROR, MEASURED_PRODUCT_ERROR, pro
 from ...version import __version__
 from .api_common import (
     NOTE_HEADER,
-    STATIC_DIR,
     check_base,
     ServerContext,
     catalogue,
@@ -47,6 +46,7 @@ from .choices import (
     resolve_illuminant,
 )
 from .fidelity import product_fidelity, webgl_note
+from .pages import page
 from .pick_view import part_key, pick_applies, pick_factor_glb, pick_glb
 from .preview_service import Busy, PreviewRequest
 from .texture_swap import texture_kept, view_factors, view_material, view_texture
@@ -73,7 +73,7 @@ def _register_page(app: FastAPI, ctx: ServerContext) -> None:
     """The page itself and ``/api/health``."""
     @app.get("/", include_in_schema=False)
     async def index():
-        return FileResponse(STATIC_DIR / "index.html", headers={"Cache-Control": "no-cache"})
+        return page("index")
 
     @app.get("/favicon.ico", include_in_schema=False)
     async def favicon():

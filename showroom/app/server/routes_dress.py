@@ -14,9 +14,10 @@ from fastapi.responses import FileResponse
 from starlette.concurrency import run_in_threadpool
 
 from . import uploads as upload_checks
-from .api_common import STATIC_DIR, NotFound, ServerContext, catalogue, check, invalid
+from .api_common import NotFound, ServerContext, catalogue, check, invalid
 from .api_models import JOB_ID, MAX_JOB_SAMPLES, DressRequest
 from .choices import canonical_colour, resolve_illuminant
+from .pages import page
 from .routes_jobs import check_lights_and_samples, find_job, queue_job
 from .progressive import run_progressive_dress_job
 
@@ -29,7 +30,7 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
 
     @app.get("/dress", include_in_schema=False)
     async def dress_page():
-        return FileResponse(STATIC_DIR / "dress.html", headers={"Cache-Control": "no-cache"})
+        return page("dress")
 
     @app.post("/api/dress/jobs", status_code=202)
     async def submit_dress_job(request: Request, body: DressRequest):

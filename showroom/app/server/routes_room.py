@@ -8,16 +8,16 @@ from dataclasses import replace
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse
 from starlette.concurrency import run_in_threadpool
 
 from ...errors import InputError
 from ...io.spectrum_syntax import scene_under
 from ...pipeline.studio import STAGE_FLOOR, short_name
 from ...validate.scene_white import scene_light
-from .api_common import STATIC_DIR, ServerContext, catalogue, invalid, with_dye
+from .api_common import ServerContext, catalogue, invalid, with_dye
 from .api_models import RoomRequest
 from .catalogue import apply_choice
+from .pages import page
 from .pick_view import flow_scene
 from .room import MAX_ROOM_PRODUCTS, compose_room
 from .progressive import run_progressive_room_job
@@ -72,7 +72,7 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
     """The room page, its listing and its job on ``app``."""
     @app.get("/room", include_in_schema=False)
     async def room_page():
-        return FileResponse(STATIC_DIR / "room.html", headers={"Cache-Control": "no-cache"})
+        return page("room")
 
     @app.get("/api/rooms")
     async def rooms(request: Request):

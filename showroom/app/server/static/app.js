@@ -44,22 +44,28 @@ function writeHash() {
 
 // --- catalogue ------------------------------------------------------------------------------
 
+// A <button type=button> (of class `className` where one is given) that calls onClick.
+function button(className, onClick) {
+  const b = document.createElement("button");
+  b.type = "button";
+  if (className) b.className = className;
+  b.addEventListener("click", onClick);
+  return b;
+}
+
 async function loadProducts() {
   const {products} = await api("/api/products");
   const ul = $("products");
   ul.textContent = "";
   for (const p of products) {
     const li = document.createElement("li");
-    const b = document.createElement("button");
-    b.type = "button";
-    b.className = "product";
+    const b = button("product", () => selectProduct(p.id, true));
     b.dataset.id = p.id;
     b.innerHTML = `<img class="thumb" alt=""><strong></strong><span class="small"></span>`;
     b.querySelector("img").dataset.src = `/api/products/${encodeURIComponent(p.id)}/thumbnail.png`;
     b.querySelector("strong").textContent = p.title;
     b.querySelector("span").textContent = `${p.source}${p.variants.length ? " · " + p.variants.length + " variants" : ""}`;
     b.title = p.description;
-    b.addEventListener("click", () => selectProduct(p.id, true));
     li.appendChild(b);
     ul.appendChild(li);
   }
@@ -124,14 +130,12 @@ async function selectProduct(id, userPick) {
 
 // A swatch: a chip in the colour (null: not yet known, a hatched chip) and its name.
 function swatchButton(key, label, hex) {
-  const b = document.createElement("button");
-  b.type = "button";
+  const b = button("", () => pickColour(key));
   b.dataset.colour = key;
   const chip = document.createElement("span");
   chip.className = "chip";
   if (hex) chip.style.background = hex;
   b.append(chip, document.createTextNode(label));
-  b.addEventListener("click", () => pickColour(key));
   return b;
 }
 
@@ -200,14 +204,11 @@ async function loadDyes() {
   const box = $("dyes");
   box.textContent = "";
   for (const d of dyes) {
-    const b = document.createElement("button");
-    b.type = "button";
-    b.className = "dye";
+    const b = button("dye", () => { drawSpectrum(d); pickColour(d.id); });
     b.style.background = d.hex;
     b.title = `${d.name} (L*a*b* ${d.Lab.join(", ")})`;
     b.dataset.colour = d.id;
     b.setAttribute("aria-label", d.name);
-    b.addEventListener("click", () => { drawSpectrum(d); pickColour(d.id); });
     box.appendChild(b);
   }
 }
@@ -245,36 +246,20 @@ async function loadIlluminants() {
   setupLightSwitch(illuminants);
   const sel = $("illuminant");
   sel.textContent = "";
-  for (const ill of illuminants) {
-    const o = document.createElement("option");
-    o.value = ill.key;
-    o.textContent = ill.label;
-    sel.appendChild(o);
-  }
+  for (const ill of illuminants) option(sel, ill.key, ill.label);
   if ([...sel.options].some((o) => o.value === state.light)) sel.value = state.light;
   state.light = sel.value;
   showLightSwitch();
   const keys = new Set(illuminants.map((i) => i.key));
   state.lights = state.lights.filter((k) => keys.has(k) && k !== state.light).slice(0, MAX_LIGHTS - 1);
-  const box = $("lights2");
-  box.textContent = "";
-  for (const ill of illuminants) {
-    const label = document.createElement("label");
-    label.className = "light-choice";
-    const cb = document.createElement("input");
-    cb.type = "checkbox";
-    cb.value = ill.key;
-    cb.checked = state.lights.includes(ill.key);
-    cb.addEventListener("change", () => {
-      const on = [...box.querySelectorAll("input:checked")].map((i) => i.value).filter((k) => k !== state.light);
-      if (on.length > MAX_LIGHTS - 1) { cb.checked = false; return; }
-      state.lights = on;
-      showLightChoices();
-      writeHash();
-    });
-    label.append(cb, " ", ill.label);
-    box.appendChild(label);
-  }
+  lightChoices($("lights2"), illuminants, (key) => state.lights.includes(key), (keys) => {
+    const on = keys.filter((k) => k !== state.light);
+    if (on.length > MAX_LIGHTS - 1) return false;
+    state.lights = on;
+    showLightChoices();
+    writeHash();
+    return true;
+  });
   showLightChoices();
 }
 
@@ -760,12 +745,7 @@ async function swapColour(colour, t0) {
   }
   if (!await showTexture(mv, got, seq, key)) return false;
   if (seq !== swapSeq) return true;
-  sv.swaps += 1;
-  sv.swapMs.push(performance.now() - t0);
-  sv.swapFetchMs.push(fetched);
-  sv.swapped = colour;
-  mv.dataset.variant = mv.variantName || "";
-  mv.dataset.colour = colour;
+  swapShown(mv, colour, t0, fetched);
   if (got.preview) {
     $("viewer-status").textContent = "the new colour, its texture at a quarter of its size: " +
       "the full texture follows";
@@ -783,6 +763,19 @@ async function swapColour(colour, t0) {
   mv.dataset.texture = "full";
   $("viewer-status").textContent = "";
   return true;
+}
+
+// A swap of `colour` now on show (texture or factors), `fetched` ms after its pick at t0: the
+// page's stamps (window.showroomViewer's swaps, swapMs, swapFetchMs, swapped) and the element's
+// data-variant and data-colour, which the tests read.
+function swapShown(mv, colour, t0, fetched) {
+  const sv = window.showroomViewer;
+  sv.swaps += 1;
+  sv.swapMs.push(performance.now() - t0);
+  sv.swapFetchMs.push(fetched);
+  sv.swapped = colour;
+  mv.dataset.variant = mv.variantName || "";
+  mv.dataset.colour = colour;
 }
 
 function partKey(key) {
@@ -849,13 +842,8 @@ async function swapFactors(mv, colour, t0, seq, first, key) {
   if ((mv.variantName || null) !== PICK_VARIANT) await applyVariant(mv, PICK_VARIANT);
   await nextFrame();
   if (seq !== swapSeq) return true;
-  sv.swaps += 1;
+  swapShown(mv, colour, t0, fetched);
   sv.factorSwaps += 1;
-  sv.swapMs.push(performance.now() - t0);
-  sv.swapFetchMs.push(fetched);
-  sv.swapped = colour;
-  mv.dataset.variant = mv.variantName || "";
-  mv.dataset.colour = colour;
   mv.dataset.texture = "factors";  // what the swap put on show: the material's values
   $("viewer-status").textContent = "";
   return true;
@@ -1179,12 +1167,10 @@ function setupLightSwitch(illuminants) {
   const byKey = Object.fromEntries(illuminants.map((i) => [i.key, i]));
   for (const [key, label] of Object.entries(SWITCH_LIGHTS)) {
     if (!byKey[key]) continue;
-    const b = document.createElement("button");
-    b.type = "button";
+    const b = button("", () => setLight(key));
     b.dataset.light = key;
     b.textContent = label;
     b.title = byKey[key].label;
-    b.addEventListener("click", () => setLight(key));
     box.appendChild(b);
   }
   const sel = $("compare-light");

@@ -4,7 +4,7 @@
 // its physical picture at once and refined (physical.js).
 "use strict";
 
-// $, api, option and MAX_LIGHTS: common.js.
+// $, api, option and MAX_LIGHTS: common.js; lightChoices: lights.js; submitPhysical: physical.js.
 const state = {photo: null, photoImage: null, painted: false};
 window.showroomDress = {uploadMs: null, firstPreviewMs: null, t0: null};
 
@@ -122,6 +122,11 @@ async function uploadPhoto(ev) {
 async function dress() {
   $("dress-error").textContent = "";
   if (!state.photo) { $("dress-error").textContent = "upload a photo first"; return; }
+  await submitPhysical("/api/dress/jobs", dressBody, "dress", "job", 400, show);
+}
+
+// The dress job's request, with the painted region uploaded first where there is one.
+async function dressBody() {
   const region = document.querySelector("input[name=region]:checked").value;
   const colourways = {};
   for (const row of document.querySelectorAll(".cw-row")) {
@@ -136,25 +141,14 @@ async function dress() {
                 preview_only: $("preview-only").checked};
   if ($("dress-part").value) body.part = $("dress-part").value;
   if (region === "auto") body.regions = "auto";
-  try {
-    if (region === "paint") {
-      if (!state.painted) throw new Error("paint the region on the photo first");
-      const form = new FormData();
-      form.append("file", await maskBlob(state.photo.width, state.photo.height), "region.png");
-      body.mask = (await api("/api/uploads/mask", {method: "POST", body: form})).id;
-    }
-    window.showroomDress.t0 = performance.now();
-    const job = await api("/api/dress/jobs", {method: "POST", headers: {"content-type": "application/json"},
-                                              body: JSON.stringify(body)});
-    if (!body.preview_only) followPhysical(job.id, "dress", 250);
-    follow(job.id);
-  } catch (e) {
-    $("dress-error").textContent = e.message;
+  if (region === "paint") {
+    if (!state.painted) throw new Error("paint the region on the photo first");
+    const form = new FormData();
+    form.append("file", await maskBlob(state.photo.width, state.photo.height), "region.png");
+    body.mask = (await api("/api/uploads/mask", {method: "POST", body: form})).id;
   }
-}
-
-function follow(id) {
-  return followJob(id, "dress", "job", 400, (job) => show(id, job.result));
+  window.showroomDress.t0 = performance.now();
+  return body;
 }
 
 function show(id, res) {
@@ -204,19 +198,7 @@ async function start() {
   await loadParts();
   $("colourways").append(colourwayRow("sage", "#6f8f72"), colourwayRow("madder", "#8a3324"),
                          colourwayRow("", ""), colourwayRow("", ""));
-  for (const ill of illuminants) {
-    const l = document.createElement("label");
-    l.className = "light-choice";
-    const cb = document.createElement("input");
-    cb.type = "checkbox";
-    cb.value = ill.key;
-    cb.checked = ill.key === "D65";
-    cb.addEventListener("change", () => {
-      if ($("dress-lights").querySelectorAll("input:checked").length > MAX_LIGHTS) cb.checked = false;
-    });
-    l.append(cb, " ", ill.label);
-    $("dress-lights").appendChild(l);
-  }
+  lightChoices($("dress-lights"), illuminants, (key) => key === "D65", (keys) => keys.length <= MAX_LIGHTS);
   newMask($("paint").width, $("paint").height);
   setupPaint();
   drawPaint();

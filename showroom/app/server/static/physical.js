@@ -1,5 +1,6 @@
 // The progressive physical picture of a dress or room job: plain JavaScript, no build step.
-// Loaded after common.js by dress.html and room.html. The job's status (/api/jobs/{id}) names
+// Loaded after common.js by the dress and room pages, whose job boxes are pages/physical.html's
+// job_result (`${prefix}-job`, `-error`, `-physical`, `-renders`). The job's status (/api/jobs/{id}) names
 // its latest picture (physical.image, served at /api/jobs/{id}/physical/pass-NNN.png) with its
 // samples and measured noise floor, and `physical.pictures` every picture so far; each one not
 // yet shown is decoded off screen and swapped into `#${prefix}-physical`, in order, until the
@@ -21,6 +22,7 @@ function physicalCaption(p) {
 async function followPhysical(id, prefix, every) {
   const fig = $(`${prefix}-physical`);
   const img = fig.querySelector("img");
+  img.hidden = false;  // a room's finished renders hide the last job's picture
   const stamps = window.showroomPhysical;
   stamps.t0 = performance.now();
   stamps.firstMs = stamps.finalMs = null;
@@ -65,4 +67,21 @@ async function followPhysical(id, prefix, every) {
   };
   delete fig.dataset.final;
   tick();
+}
+
+// Send a physical render job and follow it: POST `url` with the JSON body that makeBody() makes
+// (it may upload first), then the job's progressive picture (unless the body asks for previews
+// only) and the job itself (common.js's followJob every `every` ms, "The {what} …" where it did
+// not finish), whose result goes to show(id, result). What is refused on the way is said in
+// `#${prefix}-error`.
+async function submitPhysical(url, makeBody, prefix, what, every, show) {
+  try {
+    const body = await makeBody();
+    const job = await api(url, {method: "POST", headers: {"content-type": "application/json"},
+                                body: JSON.stringify(body)});
+    if (!body.preview_only) followPhysical(job.id, prefix, 250);
+    followJob(job.id, prefix, what, every, (done) => show(job.id, done.result));
+  } catch (e) {
+    $(`${prefix}-error`).textContent = e.message;
+  }
 }

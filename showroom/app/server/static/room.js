@@ -3,7 +3,7 @@
 // the first one at once and refined (physical.js).
 "use strict";
 
-// $, api, option and MAX_LIGHTS: common.js.
+// $, api, option and MAX_LIGHTS: common.js; lightChoices: lights.js; submitPhysical: physical.js.
 let listing = null;
 
 function fillRoomColours() {
@@ -88,17 +88,8 @@ async function start() {
   // By default: the chair and the velvet sofa where the catalogue has them.
   const wanted = ["gltf-sheenchair", "gltf-glamvelvetsofa"].filter((id) => rooms.products.some((p) => p.id === id));
   for (let i = 0; i < rooms.max_products; i++) $("items").appendChild(itemRow(i, wanted[i], null));
-  for (const ill of ills.illuminants) {
-    const l = document.createElement("label");
-    l.className = "light-choice";
-    const cb = document.createElement("input");
-    cb.type = "checkbox";
-    cb.value = ill.key;
-    cb.checked = ill.key === "D65" || ill.key === "A";
-    cb.addEventListener("change", () => { if (lights().length > MAX_LIGHTS) cb.checked = false; });
-    l.append(cb, " ", ill.label);
-    $("room-lights").appendChild(l);
-  }
+  lightChoices($("room-lights"), ills.illuminants, (key) => key === "D65" || key === "A",
+               (keys) => keys.length <= MAX_LIGHTS);
   $("room-render").addEventListener("click", render);
   document.body.dataset.ready = "true";
 }
@@ -110,19 +101,7 @@ async function render() {
   $("room-error").textContent = "";
   $("room-renders").textContent = "";
   $("room-verdict").textContent = "";
-  try {
-    const job = await api("/api/room/jobs", {method: "POST", headers: {"content-type": "application/json"},
-                                             body: JSON.stringify(body)});
-    $("room-physical").querySelector("img").hidden = false;
-    followPhysical(job.id, "room", 250);
-    follow(job.id);
-  } catch (e) {
-    $("room-error").textContent = e.message;
-  }
-}
-
-function follow(id) {
-  return followJob(id, "room", "render", 500, (job) => show(id, job.result));
+  await submitPhysical("/api/room/jobs", () => body, "room", "render", 500, show);
 }
 
 function show(id, res) {
