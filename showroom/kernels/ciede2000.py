@@ -229,7 +229,7 @@ def delta_E00_codes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     if a.shape[0] == 0:
         return out
     pairs = np.empty((a.shape[0], 6), np.uint8)
-    pair_of = np.empty(a.shape[0], np.int64)
+    pair_of = np.empty(a.shape[0], np.int32 if a.shape[0] < 2**31 else np.int64)
     bits, n = 16, -1
     while n < 0:  # a table of 2^bits colours, made larger where they are more
         keys = np.full(1 << bits, -1, np.int64)
