@@ -51,16 +51,17 @@ class _Captured(Exception):
     pass
 
 
-@pytest.fixture(scope="module")
-def reference(tmp_path_factory, asset_cache):
-    """``showroom product``'s madder on the sofa: (product.glb's path, its material's base
-    factor, its sheen colour, the spectrum the GLB's madder velvet is rendered in)."""
+def _product_run(tmp_path_factory, variant: str | None = None):
+    """``showroom product``'s madder on the sofa (over ``variant``, None: the file's default):
+    (product.glb's path, its material's base factor, its sheen colour, the spectrum the GLB's
+    madder velvet is rendered in)."""
     from showroom.io.gltf.to_model import gltf_import
 
     sofa = shared_file("glam-velvet-sofa", "GlamVelvetSofa.glb")
     out = tmp_path_factory.mktemp("product")
+    extra = [] if variant is None else ["--variant", variant]
     assert main(["product", str(sofa), "-o", str(out), "-c", f"madder={MADDER}",
-                 "--illuminant", "D65", "--size", "16x12", "--preview-only"]) == 0
+                 "--illuminant", "D65", "--size", "16x12", "--preview-only", *extra]) == 0
     glb = out / "product.glb"
     mat = _madder_material(_doc(glb.read_bytes()))
     factor = mat["pbrMetallicRoughness"]["baseColorFactor"]
@@ -68,6 +69,12 @@ def reference(tmp_path_factory, asset_cache):
     _, materials = gltf_import(glb, None, group="ref", cache_dir=out / "read")
     back = next(m for m in materials.values() if m.name.endswith("madder"))
     return sofa, glb, factor, sheen, back.dye
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory, asset_cache):
+    """The product run's madder over the file's default colourway (:func:`_product_run`)."""
+    return _product_run(tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
@@ -149,6 +156,27 @@ def test_the_physical_and_room_jobs_dress_the_product_runs_madder(sofa_app, refe
     assert velvet
     for m in velvet:
         _same_material(m, reference)
+
+
+@pytest.mark.slow
+def test_a_job_over_the_colourway_on_show_dresses_that_product_run(sofa_app, tmp_path_factory,
+                                                                  asset_cache):
+    """The page sends the colourway on show (``base``) with a job, as with its 3-D view: the
+    job's velvet is ``showroom product --variant Champagne``'s madder, not the file's default
+    colourway's (whose sheen differs); a colourway the product does not have is refused."""
+    client, seen, pid, part = sofa_app
+    champagne = _product_run(tmp_path_factory, "Champagne")
+    job = {"product": pid, "colour": MADDER, "part": part, "illuminants": ["D65"],
+           "width": 32, "height": 24, "spp": 1}
+    r = client.post("/api/jobs", json={**job, "base": "Champagne"})
+    assert r.status_code == 429, r.text  # captured as submitted
+    scene, objects = seen[-1]["scene"], seen[-1]["objects"]
+    materials = {scene.material_of(scene.object(o)).name for o in objects}
+    assert len(materials) == 1, materials
+    _same_material(scene.materials[materials.pop()], champagne)
+    r = client.post("/api/jobs", json={**job, "base": "Tartan"})
+    assert r.status_code == 422, r.text
+    assert "Tartan" in r.text
 
 
 def _png(data: bytes) -> np.ndarray:

@@ -102,11 +102,11 @@ class ServerContext:
         return product, part, choice, lights
 
 
-def check_base(product, base: str | None) -> None:
+def check_base(product, base: str | None, where: str = "query") -> None:
     """``base`` (a colourway a picked colour goes over) one of the product's variants, or None;
-    else answered 422 at ``base``."""
+    else answered 422 at ``base`` of ``where`` (``"query"`` or ``"body"``)."""
     if base is not None and base not in product.variants:
-        raise invalid(("query", "base"), f"the product has no variant {base!r}; variants: "
+        raise invalid((where, "base"), f"the product has no variant {base!r}; variants: "
                       f"{', '.join(product.variants) or '(none)'}", base)
 
 

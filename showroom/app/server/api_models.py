@@ -87,6 +87,10 @@ class JobRequest(BaseModel):
     product: str = Field(max_length=100)
     colour: str = Field("original", max_length=200)
     part: str | None = Field(None, max_length=200)
+    # The 3-D view's colourway a picked colour goes over, and the numbered region it dyes
+    # (None: the file's default variant, the product's own region), as model.glb takes them.
+    base: str | None = Field(None, max_length=200)
+    region: int | None = Field(None, ge=1, le=10000)
     illuminants: Lights = Field(default_factory=lambda: ["D65", "A"])
     width: Width = 96
     height: Height = 72

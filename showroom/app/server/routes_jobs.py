@@ -10,7 +10,8 @@ from fastapi import Path as PathParam
 from fastapi.responses import FileResponse, JSONResponse
 from starlette.concurrency import run_in_threadpool
 
-from .api_common import NotFound, ServerContext, catalogue, error, invalid, with_dye
+from .api_common import (NotFound, ServerContext, catalogue, check_base, error, invalid,
+                         with_dye)
 from .api_models import FILE_NAME, JOB_ID, MAX_JOB_SAMPLES, JobRequest
 from .jobs import QueueFull, Unavailable
 from .pick_view import flow_scene
@@ -80,6 +81,7 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
         prod, prt, choice, lights = await run_in_threadpool(
             ctx.resolve, catalogue(request), "body", body.product, body.colour, body.part,
             body.illuminants)
+        check_base(prod, body.base, "body")
         choice = await with_dye(request, "body", choice)
         cat = catalogue(request)
 
@@ -88,7 +90,8 @@ def register(app: FastAPI, ctx: ServerContext) -> None:
             # flow's own texture, on a factor part as the flow's factor stage dresses it
             # (pick_view.flow_scene): its objects named as in that scene; the dye-alone
             # measure of the dye the part is drawn in (the picked one for a texture).
-            flow = flow_scene(cat, prod, choice, prt, aspect=body.width / body.height)
+            flow = flow_scene(cat, prod, choice, prt, body.base, body.width / body.height,
+                              body.region)
             return {"scene": flow.scene, "illuminants": lights, "objects": list(flow.objects),
                     "width": body.width, "height": body.height, "spp": body.spp,
                     "seed": body.seed, "tolerance": body.tolerance,

@@ -1248,6 +1248,9 @@ async function submitJob() {
   const body = {product: state.product, colour: state.colour, part: state.part,
                 illuminants: jobLights(), width: w, height: h,
                 spp: Number($("job-spp").value)};
+  // the colourway a picked colour goes over and the region it dyes, as the 3-D view's
+  if (isDye(state.colour) && state.base) body.base = state.base;
+  if (isDye(state.colour) && state.region) body.region = Number(state.region);
   $("job-error").textContent = "";
   try {
     const job = await api("/api/jobs", {method: "POST", headers: {"content-type": "application/json"},
