@@ -4,7 +4,8 @@
 :func:`decode_tables` gives each code's linear value (IEC 61966-2-1 eq. 1) and its log, floored at
 :data:`showroom.shading.LOG_FLOOR`; :func:`encode_tables` turns ``log U`` into the code
 ``rint(top·encode(U))`` (eq. 2) by a table fine enough that each cell holds at most one rounding
-threshold, and one comparison with that threshold.
+threshold, and one comparison with that threshold.  :func:`lookup_channels` gives an image's
+codes their values from a table per channel in one pass.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 
 from ..colour.encoding import srgb_decode
 from ..shading import LOG_FLOOR, Y_LINEAR_SRGB
-from .jit import inline
+from .jit import exact_serial, inline
 
 
 @lru_cache(maxsize=2)
@@ -80,3 +81,27 @@ def luminance_table(top: int) -> np.ndarray:
     table = (Y_LINEAR_SRGB[:, None] * lin[None, :]).ravel()
     table.flags.writeable = False
     return table
+
+
+@exact_serial
+def _lookup_channels(codes, tables, out):
+    # out[i, c] = tables[c, codes[i, c]]
+    for i in range(codes.shape[0]):
+        for c in range(codes.shape[1]):
+            out[i, c] = tables[c, codes[i, c]]
+    return 0
+
+
+def lookup_channels(codes: np.ndarray, tables: np.ndarray) -> np.ndarray:
+    """``(..., C)`` of the dtype of ``tables``: each code of ``codes`` (``(..., C)`` uint8 or
+    uint16) replaced by its value in its channel's table (``tables`` ``(C, 2^bits)``), in one
+    serial pass into a new array: the numbers of ``tables[c].take(codes[..., c])`` without
+    numpy's index array of the image's size (a 2048² RGB texture: 100 MB of 64-bit indices)."""
+    a = np.ascontiguousarray(codes)
+    if a.dtype not in (np.uint8, np.uint16) or tables.ndim != 2 \
+            or tables.shape[0] != a.shape[-1] or tables.shape[1] < np.iinfo(a.dtype).max + 1:
+        raise ValueError(f"codes {a.dtype}{a.shape} and tables {tables.shape} do not fit")
+    out = np.empty(a.shape, tables.dtype)
+    _lookup_channels(a.reshape(-1, a.shape[-1]), np.ascontiguousarray(tables),
+                     out.reshape(-1, a.shape[-1]))
+    return out

@@ -23,6 +23,7 @@ import numpy as np
 from ...colour.encoding import srgb_decode
 from ...errors import InputError
 from ...io.images import read_texture_pixels
+from ...kernels.code_tables import lookup_channels
 from ...lru import LruCache
 from .dye import dye_texture_dict
 from .gltf import GLTF_PLUGIN
@@ -187,12 +188,11 @@ def decoded_codes(codes: np.ndarray, encoding: str) -> np.ndarray:
     file that holds them: the colour channels (the first three) sRGB-decoded where ``encoding``
     is ``"srgb"``, the others as float."""
     as_float, decoded = _code_tables(np.asarray(codes).dtype.name)
-    if encoding != "srgb":
-        return as_float.take(codes)
-    colour = decoded.take(codes[..., :3])
-    if codes.shape[-1] <= 3:
-        return colour
-    return np.concatenate([colour, as_float.take(codes[..., 3:])], axis=-1)
+    n = codes.shape[-1]
+    # one pass over the codes, a table per channel (kernels.code_tables): the values of
+    # decoded.take / as_float.take, without numpy's 64-bit index array of the texture's size
+    tables = np.stack([decoded if encoding == "srgb" and c < 3 else as_float for c in range(n)])
+    return lookup_channels(codes, tables)
 
 
 def _read_pixels(path: str, mtime_ns: int, size: int, encoding: str) -> np.ndarray:
