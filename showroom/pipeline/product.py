@@ -498,8 +498,16 @@ def crossval_grid(setup: ProductSetup, textures: dict, grid: GridRenders, method
     if tex_mean_Y is None:
         tex_mean_Y = texture_mean_Y(setup)
     mismatch = checks.get("mismatch") or {}
+    lit: dict[str, tuple[Any, Any]] = {}
+
+    def under(ill: str) -> tuple[Any, Any]:  # the scene under ``ill`` and its light, once each
+        if ill not in lit:
+            scene = scene_under(setup.scene, ill)
+            lit[ill] = (scene, scene_light(scene))
+        return lit[ill]
+
     for (cw, ill), xyz in grid.physical.items():
-        light = scene_light(scene_under(setup.scene, ill))
+        light = under(ill)[1]
         stem = f"{cw}_{slug(ill)}"
         floor = floors[(cw, ill)]
         if (cw, ill) in grid.previews:
@@ -521,8 +529,7 @@ def crossval_grid(setup: ProductSetup, textures: dict, grid: GridRenders, method
     for (cw, ill), xyz in grid.physical.items():
         if ill == "D65" or (cw, "D65") not in grid.physical:
             continue
-        scene = scene_under(setup.scene, ill)
-        light = scene_light(scene)
+        scene, light = under(ill)
         pred, how = relight_render(grid.physical[(cw, "D65")], ill)
         stats, dmap = region_delta_e(xyz, pred, mask, light.white_Y, light.white_xy)
         stem = f"{cw}_{slug(ill)}"
@@ -534,7 +541,7 @@ def crossval_grid(setup: ProductSetup, textures: dict, grid: GridRenders, method
             extra["metamer_mismatch"] = mm
         # the what-if of the region's mean colour (docs/whatif.md), beside the per-pixel 3×3
         extra["whatif"] = region_whatif(
-            grid.physical[(cw, "D65")], xyz, mask, scene_light(scene_under(setup.scene, "D65")),
+            grid.physical[(cw, "D65")], xyz, mask, under("D65")[1],
             light, _whatif_target(scene, ill),
             albedo_Y=float(np.asarray(textures[cw]["target_XYZ_D65"])[1]))
         routes.append(_route(cw, ill, "relight", stats, floors[(cw, ill)],
