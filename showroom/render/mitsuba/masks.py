@@ -14,16 +14,19 @@ atlas), through the texture's own placement (:func:`showroom.render.mitsuba.mate
 
 from __future__ import annotations
 
+import hashlib
+import pickle
 from dataclasses import dataclass
 
 import numpy as np
 
 from ...errors import InputError
+from ...lru import LruCache
 from .materials import uv_to_mitsuba
 from .scene import load_mitsuba_scene, translate_scene
 from .variants import select_variant
 
-__all__ = ["PixelHits", "primary_hits", "coverage", "region_coverage"]
+__all__ = ["PixelHits", "primary_hits", "forget_hits", "coverage", "region_coverage"]
 
 
 @dataclass(frozen=True)
@@ -42,18 +45,46 @@ class PixelHits:
         return int(self.shape.shape[1]), int(self.shape.shape[0])
 
 
+# The hits of this process's last few scenes, by what determines them (the shapes' dict, the
+# camera and film, k, the variant): a product's next run (a server's next job) casts no rays.
+_HITS = LruCache(8)
+
+
 def primary_hits(scene, size=None, *, k: int = 3, variant: str | None = None) -> PixelHits:
     """Cast ``k × k`` rays a pixel through ``scene``'s camera (a
     :class:`~showroom.model.Scene`) at ``size = (W, H)`` (default the scene's) and record
-    what each ray hits first.  ``names`` are the scene's object names, in its order."""
+    what each ray hits first.  ``names`` are the scene's object names, in its order.  The
+    hits of a scene whose shapes, camera and size were cast before in this process are those
+    (read-only)."""
     k = int(k)
     if not 1 <= k <= 8:
         raise ValueError("k must lie in 1-8 rays a pixel side!")
-    select_variant(variant)
+    chosen = select_variant(variant)
+    tr = translate_scene(scene, spp=1, size=size, importance=False)
+    # what a ray meets first depends on the shapes (their files and placements, not their
+    # materials) and the camera: the dict's exact bytes (its arrays and floats as they are; a
+    # pickle that differs for the same content only misses the memo)
+    shapes = {key: ({kk: vv for kk, vv in v.items() if kk != "bsdf"}
+                    if key.startswith("shape_") and isinstance(v, dict) else v)
+              for key, v in tr.scene_dict.items() if not key.startswith(("light_", "material_"))}
+    key = (chosen, k, tuple(o.name for o in scene.objects),
+           hashlib.sha256(pickle.dumps(shapes, protocol=4)).hexdigest())
+    hits = _HITS.get(key)
+    if hits is None:
+        hits = _HITS.put(key, _cast(scene, tr, k, variant))
+    return hits
+
+
+def forget_hits() -> None:
+    """Drop the kept hits (the next :func:`primary_hits` casts its rays)."""
+    _HITS.clear()
+
+
+def _cast(scene, tr, k: int, variant: str | None) -> PixelHits:
+    """:func:`primary_hits` of the translated ``tr``, its rays cast."""
     import drjit as dr
     import mitsuba as mi
 
-    tr = translate_scene(scene, spp=1, size=size, importance=False)
     d = {key: v for key, v in tr.scene_dict.items() if not key.startswith("light_")}
     # Shapes only: materials are irrelevant to which surface a ray meets first.  Each shape gets
     # a BSDF of its own value: Mitsuba (≥ 3.7) merges meshes whose BSDFs are equal into one
@@ -88,8 +119,10 @@ def primary_hits(scene, size=None, *, k: int = 3, variant: str | None = None) ->
         a = a.reshape(h, k, w, k, *rest).swapaxes(1, 2)
         return a.reshape(h, w, k * k, *rest)
 
-    return PixelHits(tuple(o.name for o in scene.objects), tiles(index.reshape(h * k, w * k)),
-                     tiles(uv.reshape(h * k, w * k, 2)), k)
+    shape, uv = tiles(index.reshape(h * k, w * k)), tiles(uv.reshape(h * k, w * k, 2))
+    for a in (shape, uv):
+        a.flags.writeable = False
+    return PixelHits(tuple(o.name for o in scene.objects), shape, uv, k)
 
 
 def _selected(hits: PixelHits, objects) -> np.ndarray:
