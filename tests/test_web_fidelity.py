@@ -19,12 +19,12 @@ ROOT = Path(__file__).resolve().parents[1]
 # The bounds: the fabric's mean within the goal, 2.0 ΔE00 of the physical render's, the shoe's
 # part-metallic knit within 1.0 (three.js's own BRDF, its multiple-scattering energy, put it
 # 2.2 away; the page shades with glTF Appendix B's, common.js), the shoe's white sole within
-# 5.5 L* (benchmarks/results/web_fidelity.json has the full-size figures; this runs at 96×72,
-# 8 spp).  The sole's bound pins a known gap, not a goal: the page lacks the product's shadow
-# on the floor and on itself, and its sole measured 4.6–5.01 L* light at this size (2.8 at
-# 240×180), run to run, so a bound of 5.0 failed by chance.
+# 2.5 L* (benchmarks/results/web_fidelity.json has the full-size figures; this runs at 96×72,
+# 8 spp).  The page lights the product by the studio's emitters with the preview's traced
+# visibility (app/server/view_visibility.py): its sole measured 1.27 L* light at this size
+# (0.50 at 240×180), where without the visibility it was 4.6–5.01 (2.77), the bound then 5.5.
 FABRIC_DE00 = {"shoe": 1.0, "chair": 2.0}
-SOLE_L = 5.5
+SOLE_L = 2.5
 
 if not CHROMIUM.is_file():
     pytest.skip("no system Chromium at /usr/bin/chromium (scripts/setup.sh installs it)",
@@ -65,9 +65,13 @@ def test_the_pages_fabric_matches_the_physical_render(bench, llvm, showroom_serv
                            bench.id_glb(path, staged.region, staged.sole, product["id_prefix"]),
                            {}, tmp_path, key, product, illuminant)
     rec = bench.compare(phys, srgb_decode(web["rgb"] / 255.0), web["masks"]["fabric"])
+    # the model on show carries the traced visibility (app/server/view_visibility.py)
+    assert (web["state"]["shading"] or {}).get("traced", 0) >= 1, web["state"]
+    print(f"{key} {illuminant}: fabric {rec['region_mean_dE00']:.2f} dE00")
     assert rec["region_mean_dE00"] <= FABRIC_DE00[key], rec
     if key == "shoe":
         sm, wm = phys["masks"]["sole"], web["masks"]["sole"]
         sole_p = bench.lab_of_xyz(phys["xyz"][sm].mean(axis=0), phys["white_xy"])
         sole_w = bench.lab_of_codes(web["rgb"], wm)
+        print(f"sole L* physical {sole_p[0]:.2f}, page {sole_w[0]:.2f}")
         assert abs(sole_p[0] - sole_w[0]) <= SOLE_L, (sole_p, sole_w)

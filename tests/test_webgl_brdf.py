@@ -142,7 +142,9 @@ def test_the_3d_view_reflects_what_gltf_appendix_b_says(showroom_server, browser
         png = page.locator("#viewer").screenshot()
     finally:
         page.close()
-    assert state["shading"] == {"materials": len(QUADS), "shaded": len(QUADS)}, state
+    # every quad shaded by the patch, none by the studio's traced light (the quads' model has no
+    # traced visibility: the environment lights them, as the formula integrates it)
+    assert state["shading"] == {"materials": len(QUADS), "shaded": len(QUADS), "traced": 0}, state
     assert state["toneMapping"] == "linear" and float(state["exposure"]) == 1.0, state
     assert abs(state["fov"] - 30) < 0.01, state
     rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), np.float64)[:200, :400] / 255

@@ -33,6 +33,7 @@ from ...io.gltf.export import build_colourways_glb
 from ...io.gltf.write import glb_from_scene
 from ...pipeline.texture import REFERENCE_LIGHT, view_glb
 from .pick_view import part_key, pick_applies, pick_factor_glb, pick_glb
+from .view_visibility import with_visibility
 
 __all__ = ["NODE_MODULES", "VENDOR", "PICK_VARIANT", "vendor_dirs", "viewer_available",
            "product_glb"]
@@ -104,10 +105,14 @@ def product_glb(catalogue, product, choice=None, part=None, base: str | None = N
     """``(GLB bytes, variant names)`` of ``product`` for the viewer under ``light`` (an
     :class:`~.choices.Illuminant`; None or D65: the colours as they are), shaded as the
     physical render shades it and every base colour adapted to the light
-    (:func:`~showroom.pipeline.texture.view_glb`)."""
+    (:func:`~showroom.pipeline.texture.view_glb`); a glTF product's primitives carry its traced
+    visibility on the studio stage, for the page's shadows (:mod:`.view_visibility`)."""
     data, variants = _product_glb(catalogue, product, choice, part, base, region)
     adapt = light is not None and light.key != REFERENCE_LIGHT
-    return view_glb(data, light.spectrum if adapt else None), variants
+    glb = view_glb(data, light.spectrum if adapt else None)
+    if product.kind == "gltf":
+        glb = with_visibility(glb, product.path)
+    return glb, variants
 
 
 def _product_glb(catalogue, product, choice=None, part=None, base: str | None = None,

@@ -70,6 +70,55 @@ async function followJob(id, prefix, what, every, done) {
 // three.js's own.
 const GLTF_APPENDIX_B_GLSL = `
 #ifndef USE_IRIDESCENCE
+#ifdef SHOWROOM_VIS
+// The studio's light as the preview has it (render/preview/shader.py), where the model carries
+// the traced visibility (app/server/view_visibility.py: r the key's, g the sky's, b the
+// ground's view factor, a the lit ground's) and the stage's emitters (its scene's
+// extras.showroomStudio, on the page's scale): the key's irradiance from its 2 × 2 points
+// (E = Φ·cosθ·cosθ'/d² each, its fall-off over the product and its soft shadow by r), the
+// sky's and the floor's by what the point sees of them (the floor's key light by the lit
+// ground, a: the product's own shadow on it), the ambient's light bouncing inside the occluded
+// part by Jimenez et al. (2016)'s multi-bounce fit, as the preview's. Not the preview's bounce
+// of the key off the product's own surfaces: on the page it made the velvet chair 0.95 L*
+// and 4 C* over the physical render (bench_web_fidelity at 120 × 90, 8 spp; 0.82 ΔE00 of the
+// region means without it, 1.40 with). Positions in the model's frame (<model-viewer> moves
+// the model, not the camera, to its target: showroomRoot).
+uniform vec3 showroomKeyPoints[ 4 ];
+uniform vec3 showroomKeyNormal;
+uniform vec3 showroomKeyPower;
+uniform vec3 showroomSky;
+uniform vec3 showroomFloorSky;
+uniform vec3 showroomFloorKey;
+uniform mat4 showroomRoot;
+varying vec4 vShowroomVis;
+varying vec3 vShowroomWorld;
+vec4 showroomVis() { return clamp( vShowroomVis, 0.0, 1.0 ); }
+vec3 showroomIrradiance( const in vec3 normalView, const in vec3 albedo ) {
+  vec4 vis = showroomVis();
+  vec3 n = inverseTransformDirection( normalView, viewMatrix );
+  vec3 kn = normalize( mat3( showroomRoot ) * showroomKeyNormal );
+  float kernel = 0.0;
+  for ( int i = 0; i < 4; i ++ ) {
+    vec3 to = ( showroomRoot * vec4( showroomKeyPoints[ i ], 1.0 ) ).xyz - vShowroomWorld;
+    float d2 = max( dot( to, to ), 1e-8 );
+    vec3 w = to * inversesqrt( d2 );
+    kernel += max( dot( w, n ), 0.0 ) * max( - dot( w, kn ), 0.0 ) / d2;
+  }
+  vec3 key = showroomKeyPower * kernel * vis.r;
+  vec3 ambient = showroomSky * vis.g + showroomFloorSky * vis.b + showroomFloorKey * vis.a;
+  float ao = clamp( vis.g + vis.b, 0.0, 1.0 );
+  vec3 a = 2.0404 * albedo - 0.3324;
+  vec3 b = - 4.7951 * albedo + 0.6417;
+  vec3 c = 2.7552 * albedo + 0.6903;
+  vec3 multi = max( vec3( ao ), ( ( ao * a + b ) * ao + c ) * ao );
+  ambient *= multi / max( ao, 1e-3 );
+  vec3 e = key + ambient;
+  #ifdef USE_ENVMAP
+    e *= envMapIntensity;
+  #endif
+  return e;
+}
+#endif
 // three.js's 16 × 16 split-sum table (A, B of roughness and n·v, height-correlated Smith GGX)
 // holds its values at texel centres, (i + ½)/16, and is clamped beyond them: roughness 1 read
 // as 0.97, a rough metal 12 % too bright. Extrapolated linearly beyond the outer roughness
@@ -93,26 +142,37 @@ void RE_IndirectSpecular_glTF( const in vec3 radiance, const in vec3 irradiance,
     const in vec3 clearcoatRadiance, const in vec3 geometryPosition, const in vec3 geometryNormal,
     const in vec3 geometryViewDir, const in vec3 geometryClearcoatNormal,
     const in PhysicalMaterial material, inout ReflectedLight reflectedLight ) {
+  #ifdef SHOWROOM_VIS
+    // the diffuse and the sheen lit by the studio's emitters as the point sees them; the
+    // specular lobes by the environment, occluded as the ambient is
+    vec3 irr = showroomIrradiance( geometryNormal, material.diffuseContribution );
+    vec4 showroomV = showroomVis();
+    float specOcclusion = clamp( showroomV.g + showroomV.b, 0.0, 1.0 );
+  #else
+    vec3 irr = irradiance;
+    float specOcclusion = 1.0;
+  #endif
   #ifdef USE_CLEARCOAT
-    clearcoatSpecularIndirect += clearcoatRadiance * EnvironmentBRDF( geometryClearcoatNormal,
-        geometryViewDir, material.clearcoatF0, material.clearcoatF90, material.clearcoatRoughness );
+    clearcoatSpecularIndirect += specOcclusion * clearcoatRadiance * EnvironmentBRDF(
+        geometryClearcoatNormal, geometryViewDir, material.clearcoatF0, material.clearcoatF90,
+        material.clearcoatRoughness );
   #endif
   #ifdef USE_SHEEN
-    sheenSpecularIndirect += irradiance * material.sheenColor * IBLSheenBRDF( geometryNormal,
+    sheenSpecularIndirect += irr * material.sheenColor * IBLSheenBRDF( geometryNormal,
         geometryViewDir, material.sheenRoughness ) * RECIPROCAL_PI;
   #endif
   float dotNV = saturate( dot( geometryNormal, geometryViewDir ) );
   vec2 fab = showroomDFG( material.roughness, dotNV );
   vec3 singleDielectric = material.specularColor * fab.x + material.specularF90 * fab.y;
   vec3 singleMetallic = material.diffuseColor * fab.x + material.specularF90 * fab.y;
-  vec3 indirectSpecular = radiance * mix( singleDielectric, singleMetallic, material.metalness );
+  vec3 indirectSpecular = specOcclusion * radiance *
+      mix( singleDielectric, singleMetallic, material.metalness );
   // (1 − F_d) over the cosine-weighted hemisphere: 1 − F0 − (F90 − F0)·G5(μo), G5 the mean of
   // (1 − v·h)⁵ (0.028 at grazing, 0 head-on; fitted within 0.001)
   float g5 = 0.0282 * pow( 1.0 - dotNV, 2.5 );
   vec3 diffuseWeight = 1.0 - material.specularColor -
       ( material.specularF90 - material.specularColor ) * g5;
-  vec3 indirectDiffuse = material.diffuseContribution * diffuseWeight *
-      irradiance * RECIPROCAL_PI;
+  vec3 indirectDiffuse = material.diffuseContribution * diffuseWeight * irr * RECIPROCAL_PI;
   #ifdef USE_SHEEN
     float sheenEnergyComp = 1.0 - max3( material.sheenColor ) *
         IBLSheenBRDF( geometryNormal, geometryViewDir, material.sheenRoughness );
@@ -128,13 +188,67 @@ void RE_IndirectSpecular_glTF( const in vec3 radiance, const in vec3 irradiance,
 `;
 const GLTF_INCLUDE = "#include <lights_physical_pars_fragment>";
 
+// The vertex shader's part where the model carries the traced visibility: it and the
+// point's position in the world, for the fragment shader; the glTF occlusion map left out there
+// (the traced visibility is the occlusion, as the physical render finds its own:
+// render/mitsuba/scene.py reads no occlusion map).
+const SHOWROOM_VIS_VERTEX = `
+#ifdef SHOWROOM_VIS
+attribute vec4 _visibility;
+varying vec4 vShowroomVis;
+varying vec3 vShowroomWorld;
+#endif
+void main() {`;
+const SHOWROOM_VIS_VERTEX_MAIN = `#include <project_vertex>
+#ifdef SHOWROOM_VIS
+  vShowroomVis = _visibility;
+  vShowroomWorld = ( modelMatrix * vec4( transformed, 1.0 ) ).xyz;
+#endif`;
+
+// Each material lit by the traced visibility → its model's root (not in userData: three.js
+// clones a material's userData through JSON, and a variant's copy, made by cloning, would carry
+// the whole scene).
+const studioRoots = new WeakMap();
+
 function gltfBrdf(shader) {
   shader.fragmentShader = shader.fragmentShader.replace(
     GLTF_INCLUDE, `${GLTF_INCLUDE}\n${GLTF_APPENDIX_B_GLSL}`);
+  if (!(this && this.defines && "SHOWROOM_VIS" in this.defines)) return;
+  const studio = this.userData && this.userData.showroomStudio;
+  const root = studioRoots.get(this);
+  if (!studio || !root) {
+    // a copy of a traced material (a variant made in the page) before shadeAsGltf has found
+    // its model: lit by the environment until then (gltfKey keeps the two programs apart)
+    shader.vertexShader = `#undef SHOWROOM_VIS\n${shader.vertexShader}`;
+    shader.fragmentShader = `#undef SHOWROOM_VIS\n${shader.fragmentShader}`;
+    return;
+  }
+  shader.vertexShader = shader.vertexShader.replace("void main() {", SHOWROOM_VIS_VERTEX)
+    .replace("#include <project_vertex>", SHOWROOM_VIS_VERTEX_MAIN);
+  shader.fragmentShader = shader.fragmentShader.replace(
+    "#include <aomap_fragment>", "#ifndef SHOWROOM_VIS\n#include <aomap_fragment>\n#endif");
+  Object.assign(shader.uniforms, {
+    showroomKeyPoints: {value: Float32Array.from(studio.keyPoints)},
+    showroomKeyNormal: {value: Float32Array.from(studio.keyNormal)},
+    showroomKeyPower: {value: Float32Array.from(studio.keyPower)},
+    showroomSky: {value: Float32Array.from(studio.sky)},
+    showroomFloorSky: {value: Float32Array.from(studio.floorSky)},
+    showroomFloorKey: {value: Float32Array.from(studio.floorKey)},
+    showroomRoot: {value: root.matrixWorld},
+  });
+}
+
+// The model's root (the glTF scene's group, whose extras carry the stage's emitters) above a
+// mesh; null where there is none.
+function studioRoot(o) {
+  for (let p = o; p; p = p.parent) {
+    if (p.userData && p.userData.showroomStudio) return p;
+  }
+  return null;
 }
 
 function gltfKey() {
-  return "showroom-gltf-appendix-b";
+  return studioRoots.has(this) ? "showroom-gltf-appendix-b-traced" : "showroom-gltf-appendix-b";
 }
 
 // <model-viewer>'s three.js scene (its internal `scene` symbol, <model-viewer> 4.4 of
@@ -180,19 +294,32 @@ const gltfCompiled = new WeakSet();  // materials recompiled once the patch was 
 // Every standard (and physical) material of three.js shaded with GLTF_APPENDIX_B_GLSL: the
 // patch goes on three.js's Material prototype (the class that owns onBeforeCompile), so a
 // variant's material or a new model's, compiled later, has it too; the materials on show in
-// `mv` are recompiled. Returns {materials, shaded}: the standard materials on show in `mv` and
-// those that carry the patch; null where <model-viewer>'s three.js scene is not found (its
-// internal `scene` symbol, <model-viewer> 4.4 of package-lock.json).
+// `mv` are recompiled. A mesh whose model carries the traced visibility (its attribute
+// `_visibility`, the server's `_VISIBILITY`, and its scene's extras.showroomStudio) is lit by
+// the studio's emitters as the preview lights it (SHOWROOM_VIS above). Returns {materials,
+// shaded, traced}: the standard materials on show in `mv`, those that carry the patch and
+// those lit by the traced visibility; null where <model-viewer>'s three.js scene is not found
+// (its internal `scene` symbol, <model-viewer> 4.4 of package-lock.json).
 function shadeAsGltf(mv) {
   const scene = modelScene(mv);
   if (!scene || typeof scene.traverse !== "function") return null;
   let materials = 0;
   let shaded = 0;
+  let traced = 0;
   scene.traverse((o) => {
     const list = Array.isArray(o.material) ? o.material : (o.material ? [o.material] : []);
+    const root = o.geometry && o.geometry.attributes && o.geometry.attributes._visibility
+      ? studioRoot(o) : null;
     for (const m of list) {
       if (!m.isMeshStandardMaterial) continue;
       materials += 1;
+      if (root && studioRoots.get(m) !== root) {  // lit by the studio's emitters, traced
+        m.userData.showroomStudio = root.userData.showroomStudio;
+        studioRoots.set(m, root);
+        m.defines = Object.assign({}, m.defines, {SHOWROOM_VIS: ""});
+        gltfCompiled.delete(m);
+      }
+      if (root) traced += 1;
       let owner = Object.getPrototypeOf(m);
       while (owner && !Object.prototype.hasOwnProperty.call(owner, "onBeforeCompile")) {
         owner = Object.getPrototypeOf(owner);
@@ -210,7 +337,7 @@ function shadeAsGltf(mv) {
     }
   });
   if (typeof scene.queueRender === "function") scene.queueRender();
-  return {materials, shaded};
+  return {materials, shaded, traced};
 }
 
 // Each 3-D view of the page shaded so after its model loads and after each variant switch;
