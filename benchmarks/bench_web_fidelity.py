@@ -20,7 +20,11 @@ CIEDE2000 of the fabric region's mean colours, ``pixel_mean_dE00`` the mean of t
 CIEDE2000 (the WebGL view over the pixels both renderers call fabric), ``noise_floor_dE00`` the
 physical render's own (two seeds, their difference over √2), ``out_of_gamut_share`` the share of
 the physical render's fabric pixels outside the sRGB gamut after adaptation (an RGB view cannot
-show them).  Goals (docs/architecture.md §Rendering): WebGL ≤ 2.0, preview ≤ 1.0 region mean.
+show them).  ``sole_L`` is the L* of the shoe's white sole, ``grey_L`` that of the stage's
+grey-card floor in an unshadowed patch in front of the product (:func:`grey_card`), each in the
+physical render and in what the page shows at the same pixels (its sRGB means beside it: the
+page draws no floor, so there it shows its own background).  Goals (docs/architecture.md
+§Rendering): WebGL ≤ 2.0, preview ≤ 1.0 region mean.
 Writes ``benchmarks/results/web_fidelity.json`` (``figures``: one record per product × light ×
 view), the same figures as the package's own (``showroom/render/preview/fidelity.json``: what
 the page and every preview state, installed with the package) and, with ``--picture``, the
@@ -72,6 +76,13 @@ PRODUCTS = {
                "part": None, "regions": None, "id_prefix": "ClearcoatWicker", "webgl": False},
 }
 SOLE_Y = 0.6  # texels outside the knit region brighter than this (linear Y): the white sole
+# The grey card: the stage's floor (pipeline/studio.STAGE_FLOOR, ColorChecker neutral 6.5) in
+# the lower half of the frame (in front of the product), every ray of the pixel on the floor and
+# at least this share of the frame's height from any pixel of the product (out of its shadow
+# and of the ambient it hides); fewer than GREY_MIN_PIXELS such pixels: the farthest tenth of
+# the lower half's floor.
+GREY_MARGIN = 0.1
+GREY_MIN_PIXELS = 50
 
 
 def start_server(data: Path, gltf_dir: Path):
@@ -160,7 +171,7 @@ def physical(staged: Staged, illuminant: str, size, spp: int, preview: bool = Tr
         region_coverage(hits, staged.objects, staged.region, staged.uv)
     sole = (region_coverage(hits, staged.objects, staged.sole, staged.uv)
             if staged.sole is not None else np.zeros_like(part))
-    masks = {"fabric": part >= 1 - 1e-9, "sole": sole >= 1 - 1e-9}
+    masks = {"fabric": part >= 1 - 1e-9, "sole": sole >= 1 - 1e-9, "grey": grey_card(hits)}
     white = scene_light(scene)
     out = {"xyz": np.asarray(r.xyz, np.float64) / white.white_Y,
            "xyz2": np.asarray(r.extra["more_xyz"][0], np.float64) / white.white_Y,
@@ -174,6 +185,28 @@ def physical(staged: Staged, illuminant: str, size, spp: int, preview: bool = Tr
         else:
             out["preview"] = np.asarray(p.xyz, np.float64) / white.white_Y
     return out
+
+
+def grey_card(hits) -> np.ndarray:
+    """``(H, W)`` bool: the unshadowed patch of the stage's grey-card floor in front of the
+    product (:data:`GREY_MARGIN`), from the physical render's primary rays."""
+    from scipy.ndimage import distance_transform_edt
+
+    from showroom.pipeline.studio import STAGE_FLOOR
+
+    floor_ids = [i for i, n in enumerate(hits.names) if n.rsplit("/", 1)[-1] == STAGE_FLOOR]
+    on_floor = np.isin(hits.shape, floor_ids)
+    product = (~on_floor & (hits.shape >= 0)).any(axis=-1)
+    floor: np.ndarray = np.asarray(on_floor.all(axis=-1))
+    h = floor.shape[0]
+    floor[: h // 2] = False  # in front of the product: below the camera's target
+    if not product.any() or not floor.any():
+        return floor
+    dist = distance_transform_edt(~product)
+    patch = floor & (dist >= GREY_MARGIN * h)
+    if patch.sum() < GREY_MIN_PIXELS:
+        patch = floor & (dist >= np.percentile(dist[floor], 90))
+    return patch
 
 
 def adapted_linear(xyz, white_xy) -> np.ndarray:
@@ -470,6 +503,13 @@ def _records(key: str, product: dict, ill: str, phys: dict, web: dict | None,
             rec["sole_L"] = {"physical": round(float(lab_of_xyz(
                 phys["xyz"][sm].mean(axis=0), phys["white_xy"])[0]), 2),
                 "webgl": round(float(lab_of_codes(web["rgb"], wm)[0]), 2)}
+        gm = phys["masks"]["grey"]
+        if gm.any():  # the grey-card floor: the physical render's, and what the page shows there
+            rec["grey_L"] = {"physical": round(float(lab_of_xyz(
+                phys["xyz"][gm].mean(axis=0), phys["white_xy"])[0]), 2),
+                "webgl": round(float(lab_of_codes(web["rgb"], gm)[0]), 2),
+                "webgl_srgb": [round(float(v), 1) for v in web["rgb"][gm].mean(axis=0)],
+                "pixels": int(gm.sum())}
         out.append(rec)
     if phys["preview"] is not None:
         lin = adapted_linear(phys["preview"], phys["white_xy"])
@@ -486,7 +526,7 @@ def _records(key: str, product: dict, ill: str, phys: dict, web: dict | None,
     for r in out:
         print(key, ill, r["view"], json.dumps({k: r.get(k) for k in (
             "region_mean_dE00", "pixel_mean_dE00", "noise_floor_dE00", "out_of_gamut_share",
-            "physical_Lab", "view_Lab", "sole_L")}))
+            "physical_Lab", "view_Lab", "sole_L", "grey_L")}))
     return out
 
 
@@ -499,6 +539,17 @@ def _results_figures() -> list[dict]:
     except (OSError, ValueError, KeyError):
         return []
     return [r for r in figures if isinstance(r, dict)]
+
+
+def merged(kept: list[dict], records: list[dict]) -> list[dict]:
+    """The results file's records with this run's in their places (same product, light and
+    view), the others kept as they are, this run's new ones after them."""
+    def key(r: dict) -> tuple:
+        return r.get("product"), r.get("illuminant"), r.get("view")
+
+    fresh = {key(r): r for r in records}
+    out = [fresh.pop(key(r), r) for r in kept]
+    return out + [r for r in records if key(r) in fresh]
 
 
 # What ships with the package (docs/architecture.md §Rendering): the fields the page and the
@@ -555,6 +606,7 @@ def main(argv=None) -> int:
         print("skip: no Chromium at /usr/bin/chromium (--no-webgl for the preview alone)")
         return 0
     from showroom.app.server.viewer import viewer_available
+    from showroom.io.images import write_image
 
     ok, why = viewer_available()
     if webgl and not ok:
@@ -605,6 +657,10 @@ def main(argv=None) -> int:
                         finally:
                             browser.close()
                 records += _records(key, product, ill, phys, web, (w, h), args.spp)
+                grey = _display(adapted_linear(phys["xyz"], phys["white_xy"]))
+                grey[phys["masks"]["grey"]] = (1.0, 0.0, 1.0)  # the grey-card patch, magenta
+                write_image(folder / f"grey_{key}_{ill}.png", grey.astype(np.float32),
+                            bit_depth="uint8", encoding="srgb")
                 row = folder / f"side_{key}_{ill}.png"
                 side_by_side(web["shot"] if web else None,
                              None if shown is None else adapted_linear(
@@ -616,9 +672,7 @@ def main(argv=None) -> int:
             if srv is not None:
                 srv.should_exit = True
     if args.merge:
-        measured = {(r["product"], r["illuminant"], r["view"]) for r in records}
-        records = [r for r in _results_figures() if (r.get("product"), r.get("illuminant"),
-                                                      r.get("view")) not in measured] + records
+        records = merged(_results_figures(), records)
     if args.no_write:
         print("not written (--no-write)")
     else:
