@@ -24,7 +24,7 @@ from ...colour.encoding import srgb_decode
 from ...errors import InputError
 from ...io.images import read_texture_pixels
 from ...kernels.code_tables import lookup_channels
-from ...lru import LruCache
+from ...lru import TEXTURE_BYTES, LruCache
 from .dye import dye_texture_dict
 from .gltf import GLTF_PLUGIN
 from .sheen import SHEEN_PLUGIN, sheen_spectrum
@@ -57,8 +57,9 @@ def uv_to_mitsuba(uv_transform) -> np.ndarray:
 # Translated materials of this process: (material, options, its texture files' stamps) → (dict,
 # notes, maps read).  A grid of renders changes one part's material; the others (and their
 # decoded maps) are the same objects cell after cell, which a MitsubaSession compares in no time.
-# The dicts are shared: read them, never modify them.
-_MATERIALS = LruCache(32)
+# The dicts are shared: read them, never modify them.  Twice TEXTURE_BYTES (showroom.lru): the
+# maps a colourway leaves unchanged are shared by its dicts and counted in each (a shoe's: 128 MiB).
+_MATERIALS = LruCache(32, 2 * TEXTURE_BYTES)
 
 
 def cached_material_dict(material, textures: "TextureReader", notes: list[str],
@@ -138,13 +139,14 @@ class TextureReader:
         return _DERIVED.put(key, got)
 
 
-# Decoded texture files of this process, by (path, modification time, size, encoding).
-_DECODED = LruCache(64)
+# Decoded texture files of this process, by (path, modification time, size, encoding); these
+# caches hold at most TEXTURE_BYTES each (showroom.lru): a run's colourway files are new keys.
+_DECODED = LruCache(64, TEXTURE_BYTES)
 # The integer codes of files this process has just written (remember_texture), by (path,
 # modification time, size): their pixels are decoded from memory, not read back.
-_WRITTEN = LruCache(8)
+_WRITTEN = LruCache(8, TEXTURE_BYTES)
 # The maps materials make of texture files (TextureReader.derived), by file content and kind.
-_DERIVED = LruCache(12)
+_DERIVED = LruCache(12, TEXTURE_BYTES)
 
 
 def remember_texture(path, codes: np.ndarray) -> None:

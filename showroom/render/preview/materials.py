@@ -17,7 +17,7 @@ from ...errors import InputError
 from ...io.images import read_texture_pixels
 from ...io.meshes import load_mesh, mesh_has_uv
 from ...kernels.reduce import block_means, box_downsample
-from ...lru import LruCache
+from ...lru import TEXTURE_BYTES, LruCache
 from ..mitsuba.sheen import albedo_lookup, sheen_spectrum
 from .colour import albedo_rgb, apply_texel_lut, texel_lut
 from .footprint import mip_level, texel_density
@@ -31,7 +31,7 @@ from .update import upload_levels
 # floats), by (path, size, modification time): a texture that several materials, lights and
 # previews use is read and decompressed once.  16 of the shoe's 2048² RGB maps are 200 MB.
 _PIXELS_KEPT = 16
-_PIXELS = LruCache(_PIXELS_KEPT)
+_PIXELS = LruCache(_PIXELS_KEPT, TEXTURE_BYTES)
 
 
 @functools.lru_cache(maxsize=4)
@@ -84,7 +84,7 @@ def _decode_table(fmt: str) -> np.ndarray:
 
 # The 8-bit maps made of a texture file that no light or dye changes (normal, metallic-roughness
 # and occlusion maps), by file content, kind and factor: every preview of a product shares them.
-_MAPS = LruCache(_PIXELS_KEPT)
+_MAPS = LruCache(_PIXELS_KEPT, TEXTURE_BYTES)
 
 
 def _map_of(kind: str, tex, make, level: int = 0) -> np.ndarray:
@@ -134,7 +134,7 @@ def _fit_rows(n: int) -> np.ndarray:
 # A texture's linear values at a mip level, with the full texture's fitting sample
 # (:func:`map_texels`), by file content, encoding and level: the level every preview of a
 # product at one size takes (a 2048² map at level 2: 6 MB, not 100 MB).
-_LEVELS = LruCache(_PIXELS_KEPT)
+_LEVELS = LruCache(_PIXELS_KEPT, TEXTURE_BYTES)
 
 
 def texture_at_level(tex, level: int) -> tuple[np.ndarray, np.ndarray | None]:
