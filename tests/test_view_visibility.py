@@ -98,3 +98,44 @@ def test_the_stage_emitters_put_the_white_at_pi(llvm):
     # the floor: a grey card (ColorChecker neutral 6.5, Y about 0.36) under the whole sky
     ratio = np.asarray(s["floorSky"]) / np.asarray(s["sky"])
     assert np.allclose(ratio, ratio.mean(), atol=0.01) and 0.3 < ratio.mean() < 0.42
+
+
+def test_the_shoe_glb_carries_the_stage_floor_with_its_shadow(llvm, shoe_glb):
+    """The page's floor (extras.showroomStudio.floor): a grid over the physical stage's floor
+    (pipeline/studio.py: 60 radii wide, at the product's bottom; the page's reaches further), fine under the product, each
+    vertex's traced visibility: far from the shoe it sees the whole key and the whole sky
+    (nothing above it), under the shoe none of the key (the key is above the product); its
+    albedo the grey card's, ColorChecker neutral 6.5 (L* 66.2 under D65, X-Rite's published
+    figure, ±1), neutral, and under A still neutral to the observer adapted to it."""
+    import base64
+
+    from showroom.app.server.view_visibility import with_visibility
+    from showroom.colour.spectra import cie_illuminant
+
+    path, data = shoe_glb
+    doc, blob = _chunks(with_visibility(data, path))
+    floor = doc["scenes"][doc.get("scene", 0)]["extras"]["showroomStudio"]["floor"]
+    import trimesh  # the file's world bounds, as another glTF reader finds them
+
+    lo, hi = trimesh.load(path, force="scene").bounds
+    xs, zs = np.asarray(floor["xs"]), np.asarray(floor["zs"])
+    radius = float(np.linalg.norm(hi - lo)) / 2
+    assert np.isclose(floor["y"], lo[1], atol=1e-5)
+    assert np.ptp(xs) >= 60 * radius and np.ptp(zs) >= 60 * radius  # at least the stage's
+    assert np.all(np.diff(xs) > 0) and np.all(np.diff(zs) > 0)
+    assert float(np.diff(xs)[len(xs) // 2]) < radius / 30  # fine under the product
+    vis = np.frombuffer(base64.b64decode(floor["visibility"]), "<f4").reshape(
+        len(zs), len(xs), 4)
+    assert np.all((vis >= 0) & (vis <= 1))
+    mid = (lo + hi) / 2
+    far = ((np.abs(zs - mid[2])[:, None] > 3 * radius)
+           | (np.abs(xs - mid[0])[None, :] > 3 * radius))
+    assert np.allclose(vis[far][:, :2], 1.0, atol=0.02)  # 64 rays: 1/64 is 0.016
+    cx, cz = np.searchsorted(xs, mid[0]), np.searchsorted(zs, mid[2])
+    assert vis[cz, cx, 0] < 0.05  # under the shoe: its shadow
+    rgb = np.asarray(floor["albedo"])
+    y = float(rgb @ [0.2126, 0.7152, 0.0722])  # linear sRGB → Y (IEC 61966-2-1)
+    assert abs(116 * y ** (1 / 3) - 16 - 66.2) < 1.0 and np.ptp(rgb) < 0.01
+    a = with_visibility(data, path, cie_illuminant("A"))
+    rgb_a = np.asarray(_chunks(a)[0]["scenes"][0]["extras"]["showroomStudio"]["floor"]["albedo"])
+    assert np.ptp(rgb_a) < 0.02 and abs(rgb_a.mean() - rgb.mean()) < 0.02

@@ -23,8 +23,13 @@ ROOT = Path(__file__).resolve().parents[1]
 # 8 spp).  The page lights the product by the studio's emitters with the preview's traced
 # visibility (app/server/view_visibility.py): its sole measured 1.27 L* light at this size
 # (0.50 at 240×180), where without the visibility it was 4.6–5.01 (2.77), the bound then 5.5.
+# The stage's grey-card floor in an unshadowed patch in front of the product (the physical
+# render's primary rays meet only the floor there: bench_web_fidelity.grey_card) within 1.5 L*
+# of the physical render's: the page draws the floor (common.js placeFloor); without it the
+# page showed its CSS background there, L* 50.1 against the physical 62.5.
 FABRIC_DE00 = {"shoe": 1.0, "chair": 2.0}
 SOLE_L = 2.5
+GREY_L = 1.5
 
 if not CHROMIUM.is_file():
     pytest.skip("no system Chromium at /usr/bin/chromium (scripts/setup.sh installs it)",
@@ -75,3 +80,9 @@ def test_the_pages_fabric_matches_the_physical_render(bench, llvm, showroom_serv
         sole_w = bench.lab_of_codes(web["rgb"], wm)
         print(f"sole L* physical {sole_p[0]:.2f}, page {sole_w[0]:.2f}")
         assert abs(sole_p[0] - sole_w[0]) <= SOLE_L, (sole_p, sole_w)
+    gm = phys["masks"]["grey"]
+    assert gm.sum() >= 50, gm.sum()  # the floor's patch in front of the product
+    grey_p = bench.lab_of_xyz(phys["xyz"][gm].mean(axis=0), phys["white_xy"])
+    grey_w = bench.lab_of_codes(web["rgb"], gm)
+    print(f"grey card L* physical {grey_p[0]:.2f}, page {grey_w[0]:.2f}")
+    assert abs(grey_p[0] - grey_w[0]) <= GREY_L, (grey_p, grey_w)

@@ -20,6 +20,10 @@ as the environment picture's convention): the key's 2 × 2 points, normal and po
 irradiance and the floor's under the sky and under the key where its light is reckoned. The
 page's shader (static/common.js) lights the diffuse and the sheen from them as the preview's
 shader does (render/preview/shader.py) and keeps the environment for the specular lobes.
+The stage's floor, the grey card the physical render puts the product on, goes with them as
+``extras.showroomStudio.floor`` (:func:`with_visibility`): a grid traced by the same tracer
+against the product (its shadow on the floor) for the page to draw beside the model, lit by the
+same shader.
 
 The tracing (Mitsuba's ray tracer, about a second on the shoe once Mitsuba has started) is done
 once per file and kept for the process's last few products: the server's warm-up, which makes
@@ -30,6 +34,7 @@ first time in a process).
 
 from __future__ import annotations
 
+import base64
 import json
 import math
 import struct
@@ -47,13 +52,24 @@ from ...lru import LruCache
 from ...model.lights import Camera
 from ...model.scene import Scene
 from ...pipeline.studio import STAGE_FLOOR_DYE, studio_lights
+from ...pipeline.texture import adapted_linear
 from ...render.preview.visibility import bake_visibility
 from ...validate.scene_white import scene_light
 
-__all__ = ["VISIBILITY_ATTRIBUTE", "studio_emitters", "traced_parts", "with_visibility"]
+__all__ = ["VISIBILITY_ATTRIBUTE", "floor_grid", "floor_albedo",
+           "studio_emitters", "traced_parts", "with_visibility"]
 
 VISIBILITY_ATTRIBUTE = "_VISIBILITY"
 KEY_POINTS = 2  # per side of the key's rectangle, for the page's shader
+# The page's floor: a grid over the physical stage's floor (pipeline/studio.py: 60 radii wide)
+# and beyond it, to FLOOR_HALF radii from the centre (the visitor's camera orbits lower than the
+# studio's, whose frame's top is ~4° below the horizon: the page's floor ends under 1° below
+# it): lines FLOOR_STEP of the product's radius apart within FLOOR_INNER radii of its centre
+# (the product's shadow, soft at the contact), then each FLOOR_GROWTH times the last.
+FLOOR_HALF = 100.0  # in the product's radii
+FLOOR_INNER = 1.2
+FLOOR_STEP = 1 / 48
+FLOOR_GROWTH = 1.12
 _FLOAT, _ARRAY_BUFFER = 5126, 34962
 _GLB_MAGIC, _JSON, _BIN = 0x46546C67, 0x4E4F534A, 0x004E4942
 
@@ -106,6 +122,45 @@ def studio_emitters(centre, radius: float, floor_y: float) -> dict:
             "floorPoint": r(floor)}
 
 
+def _floor_lines(radius: float) -> np.ndarray:
+    """The floor's grid lines about the centre, in metres (:data:`FLOOR_HALF`)."""
+    step = FLOOR_STEP * radius
+    inner = list(np.arange(1, int(round(FLOOR_INNER / FLOOR_STEP)) + 1) * step)
+    while inner[-1] < FLOOR_HALF * radius:
+        step *= FLOOR_GROWTH
+        inner.append(min(inner[-1] + step, FLOOR_HALF * radius))
+    half = np.array(inner)
+    return np.concatenate([-half[::-1], [0.0], half])
+
+
+def floor_grid(centre, radius: float, floor_y: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(xs, zs, vertices, faces)`` of the page's floor under a product at ``centre`` of
+    bounding radius ``radius``: its grid lines' x and z (:data:`FLOOR_STEP`), the vertices
+    row by row (z outer, x inner) at height ``floor_y`` and two triangles a cell, facing up."""
+    t = _floor_lines(radius)
+    xs, zs = float(centre[0]) + t, float(centre[2]) + t
+    gx, gz = np.meshgrid(xs, zs)
+    vertices = np.stack([gx.ravel(), np.full(gx.size, float(floor_y)), gz.ravel()], -1)
+    n = len(t)
+    i = (np.arange(n - 1)[:, None] * n + np.arange(n - 1)[None, :]).ravel()
+    faces = np.concatenate([np.stack([i, i + n, i + 1], -1),
+                            np.stack([i + 1, i + n, i + n + 1], -1)])
+    return xs, zs, vertices, faces
+
+
+def floor_albedo(spectrum=None) -> list[float]:
+    """The stage floor's grey card (:data:`~showroom.pipeline.studio.STAGE_FLOOR_DYE`) as
+    linear sRGB under D65, or under ``spectrum`` as an observer adapted to it sees it, as the
+    page's textures are adapted (:func:`~showroom.pipeline.texture.adapted_linear`)."""
+    dye = named_reflectance(*STAGE_FLOOR_DYE)
+    if spectrum is None:
+        rgb = XYZ_to_linear_srgb(reflectance_to_XYZ(dye.to_sd(), "D65", 2))
+    else:
+        rgb = adapted_linear(np.ones(3), spectrum, dye)
+    return [round(float(v), 6) for v in np.clip(rgb, 0.0, 1.0)]
+
+
 def _stage(parts) -> tuple[np.ndarray, float, float]:
     """The centre, bounding radius and floor height pipeline/studio.studio_stage gives the
     product (its world vertices' bounding box)."""
@@ -144,6 +199,10 @@ def _trace(path: Path) -> tuple[dict, dict] | None:
     for p in parts:
         normals = p.normals if p.normals is not None else p.trimesh().vertex_normals
         objects.append((p.name, p.vertices, normals, p.faces, True))
+    # the floor: seen by the key and the sky but where the product hides them (its shadow)
+    xs, zs, fv, ff = floor_grid(centre, radius, floor_y)
+    floor_name = "\0studio-floor"
+    objects.append((floor_name, fv, np.tile([0.0, 1.0, 0.0], (len(fv), 1)), ff, False))
     try:
         traced = bake_visibility(objects, light, ground_point=np.array(studio["floorPoint"]))
     except (ShowroomError, ImportError, RuntimeError):  # no Mitsuba (LLVM) here: the page
@@ -153,6 +212,12 @@ def _trace(path: Path) -> tuple[dict, dict] | None:
         drawn[(p.mesh, p.primitive)] = drawn.get((p.mesh, p.primitive), 0) + 1
     out = {(p.mesh, p.primitive): np.asarray(traced[p.name], np.float32) for p in parts
            if drawn[(p.mesh, p.primitive)] == 1 and p.name in traced}
+    if floor_name in traced:
+        vis = np.ascontiguousarray(traced[floor_name], "<f4")
+        studio = dict(studio, floor={
+            "xs": [round(float(v), 6) for v in xs], "zs": [round(float(v), 6) for v in zs],
+            "y": round(float(floor_y), 7),
+            "visibility": base64.b64encode(vis.tobytes()).decode("ascii")})
     return out, studio
 
 
@@ -183,12 +248,16 @@ def _glb(doc: dict, blob: bytes) -> bytes:
     return out
 
 
-def with_visibility(data: bytes, path) -> bytes:
+def with_visibility(data: bytes, path, spectrum=None) -> bytes:
     """A GLB of the glTF file ``path`` (its meshes and primitives as the file numbers them)
     with each primitive's traced visibility as ``_VISIBILITY`` and the stage's emitters as its
-    scenes' ``extras.showroomStudio`` (module docstring); ``data`` as it is where the file
-    cannot be traced here, and a primitive whose vertex count differs from the file's left
-    without."""
+    scenes' ``extras.showroomStudio`` (module docstring), with the stage's floor under the
+    light ``spectrum`` (None: D65) as its ``floor``: the grid (:func:`floor_grid`: ``xs``,
+    ``zs``, ``y``), its vertices' traced visibility (``visibility``: base64 of little-endian
+    float32, 4 a vertex, row by row) and its ``albedo`` (:func:`floor_albedo`), for the page to
+    draw beside the model (not in it: <model-viewer> frames the camera by the model's bounds);
+    ``data`` as it is where the file cannot be traced here, and a primitive whose vertex count
+    differs from the file's left without."""
     traced = traced_parts(path)
     if traced is None:
         return data
@@ -219,6 +288,8 @@ def with_visibility(data: bytes, path) -> bytes:
         added += 1
     if not added:
         return data
+    if "floor" in studio:
+        studio = dict(studio, floor=dict(studio["floor"], albedo=floor_albedo(spectrum)))
     for scene in doc.get("scenes", []):
         scene.setdefault("extras", {})["showroomStudio"] = studio
     blob += b"\0" * (-len(blob) % 4)

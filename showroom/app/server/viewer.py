@@ -111,7 +111,7 @@ def product_glb(catalogue, product, choice=None, part=None, base: str | None = N
     adapt = light is not None and light.key != REFERENCE_LIGHT
     glb = view_glb(data, light.spectrum if adapt else None)
     if product.kind == "gltf":
-        glb = with_visibility(glb, product.path)
+        glb = with_visibility(glb, product.path, light.spectrum if adapt else None)
     return glb, variants
 
 

@@ -167,11 +167,17 @@ void RE_IndirectSpecular_glTF( const in vec3 radiance, const in vec3 irradiance,
   vec3 singleMetallic = material.diffuseColor * fab.x + material.specularF90 * fab.y;
   vec3 indirectSpecular = specOcclusion * radiance *
       mix( singleDielectric, singleMetallic, material.metalness );
+  #ifdef SHOWROOM_DIFFUSE_ONLY
+    indirectSpecular = vec3( 0.0 );  // the page's floor: Lambertian, as the physical stage's
+  #endif
   // (1 − F_d) over the cosine-weighted hemisphere: 1 − F0 − (F90 − F0)·G5(μo), G5 the mean of
   // (1 − v·h)⁵ (0.028 at grazing, 0 head-on; fitted within 0.001)
   float g5 = 0.0282 * pow( 1.0 - dotNV, 2.5 );
   vec3 diffuseWeight = 1.0 - material.specularColor -
       ( material.specularF90 - material.specularColor ) * g5;
+  #ifdef SHOWROOM_DIFFUSE_ONLY
+    diffuseWeight = vec3( 1.0 );
+  #endif
   vec3 indirectDiffuse = material.diffuseContribution * diffuseWeight * irr * RECIPROCAL_PI;
   #ifdef USE_SHEEN
     float sheenEnergyComp = 1.0 - max3( material.sheenColor ) *
@@ -309,7 +315,7 @@ function shadeAsGltf(mv) {
   scene.traverse((o) => {
     const list = Array.isArray(o.material) ? o.material : (o.material ? [o.material] : []);
     const root = o.geometry && o.geometry.attributes && o.geometry.attributes._visibility
-      ? studioRoot(o) : null;
+      ? (studioRoot(o) || o.userData.showroomFloorOf || null) : null;
     for (const m of list) {
       if (!m.isMeshStandardMaterial) continue;
       materials += 1;
@@ -340,12 +346,112 @@ function shadeAsGltf(mv) {
   return {materials, shaded, traced};
 }
 
+// The studio's grey-card floor under the model, as the physical stage has it
+// (pipeline/studio.py): the grid, its traced visibility (the product's shadow on it) and its
+// albedo under the light on show, from the model's extras.showroomStudio.floor
+// (app/server/view_visibility.py), drawn beside the model and lit by the same SHOWROOM_VIS
+// path, a diffuse card without a specular lobe (as the physical render's "diffuse" floor).
+// Not in the model: <model-viewer> frames the camera and its bounds by the model's vertices,
+// so the floor is the model root's sibling with its transform, the view's far plane reaching
+// the floor's edge, and <model-viewer>'s own contact shadow off while it is drawn (the traced
+// shadow is on the floor). One floor a view: the last model's; a model without none.
+const studioFloors = new WeakMap();  // view → {mesh, root, shadow: the page's shadow-intensity}
+
+function showroomFloor(mv, THREE, root, floor) {
+  const nx = floor.xs.length;
+  const nz = floor.zs.length;
+  const position = new Float32Array(nx * nz * 3);
+  for (let j = 0; j < nz; j += 1) {
+    for (let i = 0; i < nx; i += 1) {
+      position.set([floor.xs[i], floor.y, floor.zs[j]], (j * nx + i) * 3);
+    }
+  }
+  const index = [];
+  for (let j = 0; j + 1 < nz; j += 1) {
+    for (let i = 0; i + 1 < nx; i += 1) {
+      const a = j * nx + i;
+      index.push(a, a + nx, a + 1, a + 1, a + nx, a + nx + 1);
+    }
+  }
+  const raw = atob(floor.visibility);
+  const bytes = new Uint8Array(raw.length);
+  for (let k = 0; k < raw.length; k += 1) bytes[k] = raw.charCodeAt(k);
+  const geometry = new THREE.BufferGeometry();
+  geometry.setAttribute("position", new THREE.BufferAttribute(position, 3));
+  geometry.setAttribute("normal", new THREE.BufferAttribute(
+    new Float32Array(nx * nz * 3).map((_, k) => (k % 3 === 1 ? 1 : 0)), 3));
+  geometry.setAttribute("_visibility", new THREE.BufferAttribute(new Float32Array(bytes.buffer), 4));
+  geometry.setIndex(index);
+  const material = new THREE.Material({color: new THREE.Color(...floor.albedo), roughness: 1,
+    metalness: 0});
+  material.defines = Object.assign({}, material.defines, {SHOWROOM_DIFFUSE_ONLY: ""});
+  const mesh = new THREE.Mesh(geometry, material);
+  mesh.name = "showroom-studio-floor";
+  mesh.userData.showroomFloorOf = root;
+  mesh.position.copy(root.position);
+  mesh.quaternion.copy(root.quaternion);
+  mesh.scale.copy(root.scale);
+  return mesh;
+}
+
+// The model's floor on show in `mv` where its model carries one, none otherwise.
+function placeFloor(mv) {
+  const scene = modelScene(mv);
+  const held = studioFloors.get(mv);
+  let root = null;
+  if (scene && typeof scene.traverse === "function") {
+    scene.traverse((o) => { if (!root && o.userData && o.userData.showroomStudio) root = o; });
+  }
+  const floor = root && root.userData.showroomStudio.floor;
+  if (held && held.root === root && floor) return;
+  if (held) {
+    if (held.mesh.parent) held.mesh.parent.remove(held.mesh);
+    held.mesh.geometry.dispose();
+    held.mesh.material.dispose();
+    delete scene.farRadius;
+    mv.shadowIntensity = held.shadow;
+    studioFloors.delete(mv);
+  }
+  const THREE = root && root.parent && floor ? threeOf(root) : null;
+  if (!THREE) return;
+  const mesh = showroomFloor(mv, THREE, root, floor);
+  root.parent.add(mesh);
+  studioFloors.set(mv, {mesh, root, shadow: mv.shadowIntensity});
+  mv.shadowIntensity = 0;
+  // the far plane past the floor's edge (<model-viewer> sets it at twice farRadius)
+  const corner = Math.hypot(floor.xs[0] - floor.xs[floor.xs.length - 1],
+    floor.zs[0] - floor.zs[floor.zs.length - 1]) / 2 * root.scale.x;
+  const own = Object.getPrototypeOf(scene).farRadius;
+  scene.farRadius = function farRadius() { return Math.max(own.call(this), corner); };
+  const camera = scene.camera || (typeof scene.getCamera === "function" && scene.getCamera());
+  if (camera && camera.isPerspectiveCamera && camera.far < 2 * corner) {
+    camera.far = 2 * corner;
+    camera.near = Math.max(camera.near, camera.far / 1000);
+    camera.updateProjectionMatrix();
+  }
+}
+
+// three.js's classes as <model-viewer> bundles them (no module of its own on the page): the
+// constructors of the objects it made for the model (a standard material's, the floor's).
+function threeOf(root) {
+  let mesh = null;
+  root.traverse((o) => {
+    const m = o.isMesh && (Array.isArray(o.material) ? o.material[0] : o.material);
+    if (!mesh && m && m.isMeshStandardMaterial && m.color) mesh = o;
+  });
+  if (!mesh) return null;
+  const material = Array.isArray(mesh.material) ? mesh.material[0] : mesh.material;
+  return {Mesh: mesh.constructor, BufferGeometry: mesh.geometry.constructor,
+    BufferAttribute: mesh.geometry.attributes.position.constructor,
+    Material: material.constructor, Color: material.color.constructor};
+}
+
 // Each 3-D view of the page shaded so after its model loads and after each variant switch;
 // window.showroomShading: each view's id → shadeAsGltf's last answer (for the page's tests and
 // benchmarks/bench_web_fidelity.py).
 window.showroomShading = {};
 for (const mv of document.querySelectorAll("model-viewer")) {
   const shade = () => { window.showroomShading[mv.id] = shadeAsGltf(mv); };
-  mv.addEventListener("load", shade);
+  mv.addEventListener("load", () => { placeFloor(mv); shade(); });
   mv.addEventListener("variant-applied", shade);
 }
