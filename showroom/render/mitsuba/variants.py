@@ -18,6 +18,7 @@ import logging
 import os
 import re
 import sys
+import threading
 from pathlib import Path
 
 from ...errors import InputError
@@ -128,11 +129,20 @@ def loaded_libllvm() -> str | None:
     return found[0] if found else None
 
 
+# Mitsuba's package replaces its own entry in sys.modules while it initialises, so a second
+# thread's ``import mitsuba`` can be handed the half-made module (no ``variant`` yet) instead of
+# waiting for it: the first import is made under this lock (a server traces and renders from
+# several threads).
+_IMPORT_LOCK = threading.Lock()
+
+
 def import_mitsuba():
-    """``import mitsuba`` after :func:`configure_libllvm` (the only way this package imports it)."""
+    """``import mitsuba`` after :func:`configure_libllvm` (the only way this package imports it),
+    one thread at a time."""
     configure_libllvm()
     try:
-        import mitsuba
+        with _IMPORT_LOCK:
+            import mitsuba
     except ImportError as exc:  # pragma: no cover - depends on the installation
         raise InputError(
             f"Mitsuba 3 is not installed ({exc}); install it with: pip install mitsuba"
