@@ -4,22 +4,18 @@ is cast anew: checked against hits cast by Mitsuba for each scene."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
-import pytest
 
-SCENES = Path(__file__).resolve().parents[1] / "showroom" / "scenes"
+from showroom.io.bundled import scenes_dir
 
 
 def test_hits_are_kept_per_scene_and_cast_anew_for_another_view():
-    pytest.importorskip("mitsuba")
     from dataclasses import replace
 
     from showroom.io.scene_toml import load_scene
     from showroom.render.mitsuba.masks import forget_hits, primary_hits
 
-    scene = load_scene(SCENES / "cups.toml").with_render(width=40, height=30)
+    scene = load_scene(scenes_dir() / "cups.toml").with_render(width=40, height=30)
     first = primary_hits(scene, k=2)
     again = primary_hits(scene, k=2)
     assert again is first and not first.shape.flags.writeable
