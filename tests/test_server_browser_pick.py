@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from conftest import served, shared_file, shoe_colourway_truth
+from viewer_reads import view_grid, view_rgba
 
 PRODUCT_ID = "gltf-materialsvariantsshoe"
 # The exhibition's page size (tests/test_web_exhibition.py): the 3-D view's canvas is what the
@@ -22,55 +23,28 @@ PRODUCT_ID = "gltf-materialsvariantsshoe"
 # page, and the view draws again).
 VIEWPORT = {"width": 1000, "height": 760}
 
-# Screen points of the viewer (client pixels) and the glTF texture coordinate under each.
-HITS = """() => {
-  const mv = document.getElementById("viewer");
-  const r = mv.getBoundingClientRect();
-  const out = [];
-  for (let j = 1; j < 24; j++) for (let i = 1; i < 32; i++) {
-    const x = r.left + (r.width * i) / 32, y = r.top + (r.height * j) / 24;
-    const h = mv.positionAndNormalFromPoint(x, y);
-    if (h && h.uv) out.push([x, y, h.uv.u, h.uv.v]);
-  }
-  return out;
-}"""
-
-# The share of the viewer's drawn pixels in the highlight's yellow.
-YELLOW = """async () => {
-  const mv = document.getElementById("viewer");
-  const img = new Image();
-  await new Promise((r, e) => { img.onload = r; img.onerror = e; img.src = mv.toDataURL("image/png"); });
-  const c = document.createElement("canvas");
-  c.width = img.naturalWidth; c.height = img.naturalHeight;
-  const g = c.getContext("2d");
-  g.drawImage(img, 0, 0);
-  const d = g.getImageData(0, 0, c.width, c.height).data;
-  let n = 0, yellow = 0;
-  for (let i = 0; i < d.length; i += 4) {
-    if (d[i + 3] < 255) continue;
-    n += 1;
-    if (d[i] > 120 && d[i + 1] > 90 && d[i + 2] < 0.6 * d[i + 1]) yellow += 1;
-  }
-  return yellow / Math.max(n, 1);
-}"""
+def _hits(page) -> list:
+    """Screen points of the viewer on the shoe (32 × 24 grid; client pixels, then shares of the
+    view's width and height) and the glTF texture coordinate under each."""
+    return [(x, y, u, v, fx, fy) for x, y, fx, fy, u, v, _ in view_grid(page, 32, 24)
+            if u is not None]
 
 
-# The viewer's drawn colour at a client point (the mean of a 5×5 patch of its canvas).
-PIXEL_AT = """async ([x, y]) => {
-  const mv = document.getElementById("viewer");
-  const r = mv.getBoundingClientRect();
-  const img = new Image();
-  await new Promise((ok, e) => { img.onload = ok; img.onerror = e; img.src = mv.toDataURL("image/png"); });
-  const c = document.createElement("canvas");
-  c.width = img.naturalWidth; c.height = img.naturalHeight;
-  const g = c.getContext("2d");
-  g.drawImage(img, 0, 0);
-  const px = Math.round(((x - r.left) * c.width) / r.width), py = Math.round(((y - r.top) * c.height) / r.height);
-  const d = g.getImageData(px - 2, py - 2, 5, 5).data;
-  const s = [0, 0, 0];
-  for (let i = 0; i < d.length; i += 4) for (let k = 0; k < 3; k++) s[k] += d[i + k] / 25;
-  return s;
-}"""
+def _yellow(page) -> float:
+    """The share of the viewer's drawn (opaque) pixels in the highlight's yellow."""
+    d = view_rgba(page).astype(np.float64)
+    drawn = d[..., 3] >= 255
+    yellow = drawn & (d[..., 0] > 120) & (d[..., 1] > 90) & (d[..., 2] < 0.6 * d[..., 1])
+    return float(yellow.sum()) / max(int(drawn.sum()), 1)
+
+
+def _pixel_at(page, fx: float, fy: float) -> list[float]:
+    """The viewer's drawn colour at a point (its shares of the width and height): the mean of
+    a 5×5 patch of its canvas."""
+    d = view_rgba(page).astype(np.float64)
+    h, w = d.shape[:2]
+    px, py = int(np.floor(fx * w + 0.5)), int(np.floor(fy * h + 0.5))
+    return [float(c) for c in d[py - 2:py + 3, px - 2:px + 3, :3].reshape(-1, 3).mean(0)]
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +61,8 @@ def truth(shoe):
 
 def _points_on(mask: np.ndarray, hits) -> list:
     h, w = mask.shape
-    return [(x, y) for x, y, u, v in hits if mask[int((v % 1) * h) % h, int((u % 1) * w) % w]]
+    return [(x, y, fx, fy) for x, y, u, v, fx, fy in hits
+            if mask[int((v % 1) * h) % h, int((u % 1) * w) % w]]
 
 
 @pytest.fixture(scope="module")
@@ -121,11 +96,11 @@ def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, browser, tr
     page.wait_for_function("window.showroomViewer.ready", timeout=240_000)
     page.locator("#viewer").scroll_into_view_if_needed()
     page.wait_for_timeout(500)
-    before = page.evaluate(YELLOW)
-    hits = page.evaluate(HITS)
+    before = _yellow(page)
+    hits = _hits(page)
     on_knit = _points_on(truth["knit"], hits)
     assert on_knit, f"no point of the view on the knit ({len(hits)} points on the shoe)"
-    x, y = on_knit[len(on_knit) // 2]
+    x, y, _, _ = on_knit[len(on_knit) // 2]
     page.mouse.click(x, y)
     page.wait_for_function("window.showroomRegion.highlighted", timeout=120_000)
     answer = page.evaluate("window.showroomRegion.answer")
@@ -133,7 +108,7 @@ def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, browser, tr
     page.wait_for_timeout(300)
     page.screenshot(path=str(tmp_path / "highlight.png"))
     page.locator("#viewer").screenshot(path=str(tmp_path / "highlight-viewer.png"))
-    after = page.evaluate(YELLOW)
+    after = _yellow(page)
     assert after > before + 0.05, (before, after)
     assert f"Region {answer['number']}" in page.inner_text("#region-info")
     assert f"region={answer['number']}" in page.evaluate("location.hash")
@@ -149,14 +124,14 @@ def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, browser, tr
                            "window.showroomViewer.ready", timeout=300_000)
     assert any(f"region={answer['number']}" in u and "colour=" in u for u in models), models
     page.locator("#viewer").screenshot(path=str(tmp_path / "dyed-viewer.png"))
-    assert page.evaluate(YELLOW) < before + 0.02  # the highlight is gone with the colour
+    assert _yellow(page) < before + 0.02  # the highlight is gone with the colour
 
     # a click on the white sole: not fabric; the colour already picked moves to it
     page.wait_for_timeout(300)
-    on_sole = _points_on(truth["sole"], page.evaluate(HITS))
+    on_sole = _points_on(truth["sole"], _hits(page))
     assert on_sole, "no point of the view on the sole"
-    sx, sy = on_sole[len(on_sole) // 2]
-    white = page.evaluate(PIXEL_AT, [sx, sy])
+    sx, sy, sfx, sfy = on_sole[len(on_sole) // 2]
+    white = _pixel_at(page, sfx, sfy)
     n_loads = page.evaluate("window.showroomViewer.loads")
     page.mouse.click(sx, sy)
     page.wait_for_function("window.showroomRegion.picks >= 2 && "
@@ -170,7 +145,7 @@ def test_a_click_on_the_knit_highlights_it_then_dyes_it_only(server, browser, tr
     assert any(f"region={sole['number']}" in u for u in models), models
     page.wait_for_timeout(300)
     page.locator("#viewer").screenshot(path=str(tmp_path / "sole-dyed.png"))
-    dyed = page.evaluate(PIXEL_AT, [sx, sy])
+    dyed = _pixel_at(page, sfx, sfy)
     # the shaded white sole (neutral, light) turned blue
     assert min(white) > 100 and max(white) - min(white) < 12, white
     assert dyed[2] > dyed[0] + 30 and dyed[2] > dyed[1] + 20, (white, dyed)

@@ -28,27 +28,16 @@ import numpy as np
 import pytest
 
 from conftest import shared_file, shoe_colourway_truth
+from viewer_reads import view_grid, view_rgba
 
 SHOE = "gltf-materialsvariantsshoe"
 
-# Each grid point of the viewer: its share of the width and height, and the texture coordinate
-# under it (null off the shoe); then what the viewer drew, RGBA.
-LOOK = """async () => {
-  const mv = document.getElementById("viewer");
-  const r = mv.getBoundingClientRect();
-  const hits = [];
-  for (let j = 1; j < 24; j++) for (let i = 1; i < 32; i++) {
-    const h = mv.positionAndNormalFromPoint(r.left + (r.width * i) / 32, r.top + (r.height * j) / 24);
-    hits.push([i / 32, j / 24, h && h.uv ? h.uv.u : null, h && h.uv ? h.uv.v : null]);
-  }
-  const img = new Image();
-  await new Promise((ok, e) => { img.onload = ok; img.onerror = e; img.src = mv.toDataURL("image/png"); });
-  const c = document.createElement("canvas");
-  c.width = img.naturalWidth; c.height = img.naturalHeight;
-  const g = c.getContext("2d");
-  g.drawImage(img, 0, 0);
-  return {hits, w: c.width, h: c.height, data: Array.from(g.getImageData(0, 0, c.width, c.height).data)};
-}"""
+
+def _look(page) -> dict:
+    """Each grid point of the viewer (32 × 24): its share of the width and height, and the
+    texture coordinate under it (None off the shoe); then what the viewer drew, RGBA."""
+    hits = [[fx, fy, u, v] for _, _, fx, fy, u, v, _ in view_grid(page, 32, 24)]
+    return {"hits": hits, "rgba": view_rgba(page)}
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +51,8 @@ def masks():
 def _colours(look: dict, mask: np.ndarray | None) -> np.ndarray:
     """The drawn colours (3 × 3 means) at the grid points over ``mask`` (None: the background,
     points with neither the shoe nor a grid neighbour on it)."""
-    rgba = np.asarray(look["data"], np.float64).reshape(look["h"], look["w"], 4)
+    rgba = np.asarray(look["rgba"], np.float64)
+    look_h, look_w = rgba.shape[:2]
     h, w = (mask.shape if mask is not None else (1, 1))
     on = {(round(fx * 32), round(fy * 24)) for fx, fy, u, _ in look["hits"] if u is not None}
     out = []
@@ -73,8 +63,8 @@ def _colours(look: dict, mask: np.ndarray | None) -> np.ndarray:
                 continue
         elif u is None or not mask[int((v % 1) * h) % h, int((u % 1) * w) % w]:
             continue
-        px = min(max(int(round(fx * look["w"])), 1), look["w"] - 2)
-        py = min(max(int(round(fy * look["h"])), 1), look["h"] - 2)
+        px = min(max(int(round(fx * look_w)), 1), look_w - 2)
+        py = min(max(int(round(fy * look_h)), 1), look_h - 2)
         out.append(rgba[py - 1:py + 2, px - 1:px + 2, :3].reshape(-1, 3).mean(0))
     return np.asarray(out)
 
@@ -96,7 +86,7 @@ def test_the_first_colour_is_a_texture_swap_that_draws_what_the_glb_draws(showro
     page.evaluate("document.getElementById('stage').scrollIntoView()")  # the viewer loads in sight
     page.wait_for_function("window.showroomViewer.ready", timeout=240_000)
     page.wait_for_timeout(300)
-    before = page.evaluate(LOOK)
+    before = _look(page)
     glbs, swaps = len(models), page.evaluate("window.showroomViewer.swaps")
     page.fill("#colour-text", "lab:40,52,30")
     page.click("#colour-form button[type=submit]")
@@ -105,7 +95,7 @@ def test_the_first_colour_is_a_texture_swap_that_draws_what_the_glb_draws(showro
                            "document.getElementById('viewer').dataset.texture === 'full'",
                            timeout=240_000)
     page.wait_for_timeout(300)
-    swapped = page.evaluate(LOOK)
+    swapped = _look(page)
     assert len(models) == glbs, models[glbs:]  # no GLB for the first colour
     assert page.get_attribute("#viewer", "data-variant") == "showroom pick"
     page.evaluate("loadViewer()")  # the same colour as the whole GLB of its pick
@@ -113,7 +103,7 @@ def test_the_first_colour_is_a_texture_swap_that_draws_what_the_glb_draws(showro
     page.wait_for_function(f"window.showroomViewer.loads >= {loads + 1} && "
                            "window.showroomViewer.ready", timeout=300_000)
     page.wait_for_timeout(300)
-    full = page.evaluate(LOOK)
+    full = _look(page)
     assert len(models) == glbs + 1 and "colour=lab%3A40%2C52%2C30" in models[-1], models[-1:]
     k0, ks, kf = (_colours(x, masks["knit"]) for x in (before, swapped, full))
     assert len(k0) > 20
@@ -128,7 +118,7 @@ def test_the_first_colour_is_a_texture_swap_that_draws_what_the_glb_draws(showro
     page.wait_for_function("document.getElementById('viewer').dataset.variant === 'beach'",
                            timeout=60_000)
     page.wait_for_timeout(300)
-    assert float(np.abs(_colours(page.evaluate(LOOK), masks["knit"]) - k0).mean()) < 3.0
+    assert float(np.abs(_colours(_look(page), masks["knit"]) - k0).mean()) < 3.0
     assert not errors, errors
     page.close()
 
@@ -141,25 +131,12 @@ SOFA_COLOUR_A = "lab:55,-30,20"
 # where the test's screenshots go, to look at (SHOWROOM_TEST_SHOTS; none by default)
 SHOTS = Path(os.environ["SHOWROOM_TEST_SHOTS"]) if os.environ.get("SHOWROOM_TEST_SHOTS") else None
 
-# Each point of a finer grid (the legs are thin): its material (null off the sofa), then the
-# drawn RGBA, as LOOK.
-LOOK_MATERIALS = """async () => {
-  const mv = document.getElementById("viewer");
-  const r = mv.getBoundingClientRect();
-  const hits = [];
-  for (let j = 1; j < 72; j++) for (let i = 1; i < 96; i++) {
-    const x = r.left + (r.width * i) / 96, y = r.top + (r.height * j) / 72;
-    const m = mv.positionAndNormalFromPoint(x, y) ? mv.materialFromPoint(x, y) : null;
-    hits.push([i / 96, j / 72, m ? m.name : null]);
-  }
-  const img = new Image();
-  await new Promise((ok, e) => { img.onload = ok; img.onerror = e; img.src = mv.toDataURL("image/png"); });
-  const c = document.createElement("canvas");
-  c.width = img.naturalWidth; c.height = img.naturalHeight;
-  const g = c.getContext("2d");
-  g.drawImage(img, 0, 0);
-  return {hits, w: c.width, h: c.height, data: Array.from(g.getImageData(0, 0, c.width, c.height).data)};
-}"""
+def _look_materials(page) -> dict:
+    """Each point of a finer grid (96 × 72: the legs are thin): its share of the width and
+    height and its material (None off the sofa); then the drawn RGBA, as :func:`_look`."""
+    hits = [[fx, fy, name] for _, _, fx, fy, _, _, name in view_grid(page, 96, 72, materials=True)]
+    return {"hits": hits, "rgba": view_rgba(page)}
+
 
 # The variant "showroom pick"'s material values as the viewer holds them (model-viewer's API).
 PICK_VALUES = """() => document.getElementById("viewer").model.materials
@@ -184,10 +161,11 @@ def sofa_server(tmp_path_factory):
 
 
 def _drawn(look: dict, inside) -> np.ndarray:
-    """The drawn colours (3 × 3 means) at LOOK_MATERIALS' points whose material name passes
+    """The drawn colours (3 × 3 means) at :func:`_look_materials`' points whose material name passes
     ``inside`` (None: the background, points with neither the sofa nor a point within two
     on it)."""
-    rgba = np.asarray(look["data"], np.float64).reshape(look["h"], look["w"], 4)
+    rgba = np.asarray(look["rgba"], np.float64)
+    look_h, look_w = rgba.shape[:2]
     on = {(round(fx * 96), round(fy * 72)) for fx, fy, name in look["hits"] if name is not None}
     out = []
     for fx, fy, name in look["hits"]:
@@ -197,8 +175,8 @@ def _drawn(look: dict, inside) -> np.ndarray:
                 continue
         elif name is None or not inside(name):
             continue
-        px = min(max(int(round(fx * look["w"])), 1), look["w"] - 2)
-        py = min(max(int(round(fy * look["h"])), 1), look["h"] - 2)
+        px = min(max(int(round(fx * look_w)), 1), look_w - 2)
+        py = min(max(int(round(fy * look_h)), 1), look_h - 2)
         out.append(rgba[py - 1:py + 2, px - 1:px + 2, :3].reshape(-1, 3).mean(0))
     return np.asarray(out)
 
@@ -263,7 +241,7 @@ def test_a_colour_on_the_sofas_velvet_sets_the_factor_stages_values_without_a_gl
     page.evaluate("document.getElementById('stage').scrollIntoView()")
     page.wait_for_function("window.showroomViewer.ready", timeout=240_000)
     page.wait_for_timeout(300)
-    before = page.evaluate(LOOK_MATERIALS)
+    before = _look_materials(page)
     if SHOTS:
         page.screenshot(path=str(SHOTS / "sofa_before.png"))
     glbs, swaps = len(models), page.evaluate("window.showroomViewer.factorSwaps")
@@ -272,7 +250,7 @@ def test_a_colour_on_the_sofas_velvet_sets_the_factor_stages_values_without_a_gl
     page.mouse.move(2, 2)
     page.wait_for_function(f"window.showroomViewer.factorSwaps > {swaps}", timeout=240_000)
     page.wait_for_timeout(300)
-    swapped = page.evaluate(LOOK_MATERIALS)
+    swapped = _look_materials(page)
     if SHOTS:
         page.screenshot(path=str(SHOTS / "sofa_factor_swap.png"))
     assert len(models) == glbs, models[glbs:]  # no GLB for the colour
@@ -303,7 +281,7 @@ def test_a_colour_on_the_sofas_velvet_sets_the_factor_stages_values_without_a_gl
     page.wait_for_function(f"window.showroomViewer.loads >= {loads + 1} && "
                            "window.showroomViewer.ready", timeout=300_000)
     page.wait_for_timeout(300)
-    full = page.evaluate(LOOK_MATERIALS)
+    full = _look_materials(page)
     assert "colour=lab%3A40%2C52%2C30" in models[-1], models[-1:]
     vf = _drawn(full, fabric)
     assert len(vf) == len(vs) and float(np.abs(vs - vf).mean()) < 2.0, (vs.mean(0), vf.mean(0))
