@@ -133,10 +133,11 @@ def _codes_kernel(a, b, lut, M, white, out):
         out[i] = _de00(L1, a1, b1, L2, a2, b2)
 
 
-@exact_jit
+@exact_serial
 def _pairs_kernel(lab1, lab2, out):
-    # out[i] = ΔE00 between CIELAB rows lab1[i] and lab2[i].
-    for i in nb.prange(lab1.shape[0]):
+    # out[i] = ΔE00 between CIELAB rows lab1[i] and lab2[i]; serial: a rendered region's pixels
+    # (10⁴–10⁵) take milliseconds, and a caller in any thread is safe (kernels.jit.serial_copy)
+    for i in range(lab1.shape[0]):
         out[i] = _de00(lab1[i, 0], lab1[i, 1], lab1[i, 2], lab2[i, 0], lab2[i, 1], lab2[i, 2])
 
 
@@ -248,8 +249,10 @@ def delta_E00_codes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def delta_E00_pairs(lab1: np.ndarray, lab2: np.ndarray) -> np.ndarray:
-    """CIEDE2000 between CIELAB rows ``(N, 3)`` (kL = kC = kH = 1): the kernel's difference
-    alone, for checking it against published pairs."""
+    """CIEDE2000 between CIELAB rows ``(N, 3)`` (kL = kC = kH = 1), as colour-science's
+    ``delta_E_CIE2000`` computes it (module docstring) without its array temporaries: the
+    region ΔE of the cross-validation routes (:func:`showroom.validate.crossval_product.
+    region_delta_e`), one loop in the calling thread."""
     lab1 = np.ascontiguousarray(lab1, np.float64)
     lab2 = np.ascontiguousarray(lab2, np.float64)
     if lab1.shape != lab2.shape or lab1.ndim != 2 or lab1.shape[1] != 3:

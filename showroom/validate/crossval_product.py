@@ -45,6 +45,7 @@ from ..colour.encoding import srgb_decode, srgb_encode
 from ..colour.spaces import Lab_to_XYZ, XYZ_to_Lab, XYZ_to_linear_srgb, linear_srgb_to_XYZ
 from ..colour.whatif import predict_colour, reflectance_operator
 from ..errors import InputError
+from ..kernels.ciede2000 import delta_E00_pairs
 from ..synthesis.illuminant import image_transform, transform_for
 from ..synthesis.illuminant import validate_method as validate_transform_method
 from ..texture.mapping import map_pixels, validate_method
@@ -83,14 +84,15 @@ def region_delta_e(reference, sample, mask, white_Y: float, white_xy, scale: flo
     if n == 0:
         return {"dE00_mean": None, "dE00_p95": None, "dE00_max": None, "pixels": 0,
                 "dE00_of_means": None, "Y_ratio": None}, dmap
-    dE = np.asarray(delta_E(lab_of(ref[mask], white_Y, white_xy),
-                            lab_of(smp[mask], white_Y, white_xy), "CIE 2000")) * float(scale)
+    # CIEDE2000 (CIE 142-2001) by the package's kernel, colour-science's operations in one loop
+    dE = delta_E00_pairs(lab_of(ref[mask], white_Y, white_xy),
+                         lab_of(smp[mask], white_Y, white_xy)) * float(scale)
     dmap[mask] = dE
     mean_ref, mean_smp = ref[mask].mean(axis=0), smp[mask].mean(axis=0)
 
     def of_means(a, b) -> float:
-        return float(np.asarray(delta_E(lab_of(a, white_Y, white_xy), lab_of(b, white_Y, white_xy),
-                                        "CIE 2000"))) * float(scale)
+        return float(delta_E00_pairs(lab_of(a, white_Y, white_xy)[None],
+                                     lab_of(b, white_Y, white_xy)[None])[0]) * float(scale)
 
     stats = {"dE00_mean": float(dE.mean()), "dE00_p95": float(np.percentile(dE, 95)),
              "dE00_max": float(dE.max()), "pixels": n,
