@@ -9,12 +9,16 @@ and prints per stage (load, recolour, masks, Mitsuba scene build, compilation, s
 previews' visibility trace, the wait for the previews, writing, cross-validation, export, report) the
 wall seconds and share, from the profile each run records in results.json, and the seconds
 done meanwhile in the other threads (the previews; the checks that need no render).  The
-baseline is Mitsuba's own sampling time in the same runs, in the same process; the second
-colourway's cost is the difference between the two runs (the product already loaded), noise
-floor included; each is run ``--repeat`` times (default 2) in turn and the fastest kept, as
+baseline is Mitsuba's own sampling of the same renders alone in the same process, nothing
+beside it (:func:`pure_sampling`): inside a run its sampling shares the two cores with the
+previews and checks and takes longer, and that extra is their cost, not the samples' (both are
+printed).  The second colourway's cost is the difference between the two runs (the product
+already loaded), noise floor included, against its three renders' sampling alone; each is run
+``--repeat`` times (default 2) in turn and the fastest kept, as
 other work on the machine only ever slows a run.  Writes benchmarks/results/product.json: ``figures``, a list of records
-(product, total_s, mitsuba_sampling_s, total_over_sampling, second_colourway_s,
-second_colourway_sampling_s, second_over_sampling, stages, overlapped, the routes' ΔE00); another
+(product, total_s, mitsuba_sampling_s — the baseline —, total_over_sampling,
+second_colourway_s, second_colourway_sampling_s, second_over_sampling, sampling_in_run_s, stages,
+overlapped, the routes' ΔE00); another
 size or sample count into a file of its own (``--name``: benchmarks/results/product_192.json is
 the shoe at 192², 32 spp, the size of a user's first run).
 Without ../shared/data the generated cushion is used.
@@ -51,6 +55,7 @@ PROFILE_PRODUCTS = (("shoe", ("materials-variants-shoe", "glTF", "MaterialsVaria
                     ("chair", ("sheen-chair", "SheenChair.glb"),
                      {"regions": "auto", "part": "SheenChair_fabric"}))
 COLOURWAYS = {"navy": "lab:25,2,-25", "sage": "lab:62,-12,10"}
+ILLUMINANTS = ("D65", "A", "FL11")
 ROUTE_KEYS = ("colourway", "illuminant", "route", "dE00_mean", "dE00_p95", "noise_floor",
               "dE00_of_means", "Y_ratio")
 
@@ -84,6 +89,48 @@ def _products(names: list[str]) -> list[tuple[str, object, dict]]:
     return out
 
 
+def pure_sampling(product, kw: dict, cws: dict, w: int, h: int, spp: int,
+                  work: Path) -> dict[str, float]:
+    """The baseline: Mitsuba's sampling of the renders a two-colourway run makes (the original
+    under D65 and every colourway × light, each in two halves as the run takes them), alone in
+    this process, nothing else running beside it: the product set up and recoloured by the
+    flow's own stages (:mod:`showroom.pipeline.load`, :mod:`showroom.pipeline.colourways`),
+    rendered through one kept :class:`~showroom.render.mitsuba.session.MitsubaSession` after
+    one unmeasured render that loads the scene.  The run's own sampling seconds are longer
+    where its previews and checks share the cores with Mitsuba: they are that work's cost too.
+    Returns ``{"sampling_s", "second_sampling_s", "scene_s"}``: the sampling of every render,
+    of the second colourway's, and the session's updates between renders."""
+    from showroom.io.spectrum_syntax import scene_under
+    from showroom.pipeline.colourways import recolour_textures, scene_for
+    from showroom.pipeline.load import cache_root, load_product, parse_colourways
+    from showroom.pipeline.options import ProductOptions
+    from showroom.render.backends import render_scene
+    from showroom.render.mitsuba.session import MitsubaSession
+
+    options = ProductOptions(colourways=cws, size=(w, h), spp=spp, **kw)
+    setup = load_product(product, cache_root(), options, aspect=w / h)
+    setup.scene = setup.scene.with_render(width=w, height=h, spp=spp, seed=options.seed)
+    textures = recolour_textures(setup, parse_colourways(cws), options.method,
+                                 work / "textures")
+    scenes = [scene_under(scene_for(setup, None, "original"), "D65")]
+    for cw, info in textures.items():
+        dressed = scene_for(setup, info.get("_path"), cw, info.get("_variant"), info)
+        scenes += [scene_under(dressed, ill) for ill in ILLUMINANTS]
+    session = MitsubaSession()
+    try:
+        render_scene(scenes[0], progress=False, session=session, halves=True)
+        each, scene_s = [], 0.0
+        for scene in scenes:
+            t = render_scene(scene, progress=False, session=session, halves=True).timings
+            each.append(float(t["render"]) - float(t.get("compile", 0.0)))
+            scene_s += sum(float(t.get(k, 0.0)) for k in ("setup", "build", "load", "convert"))
+    finally:
+        session.close()
+    second = each[-len(ILLUMINANTS):] if len(textures) > 1 else []
+    return {"sampling_s": round(sum(each), 3), "second_sampling_s": round(sum(second), 3),
+            "scene_s": round(scene_s, 3)}
+
+
 def profile(w: int, h: int, spp: int, work: Path, names: list[str],
             repeat: int = 2) -> list[dict]:
     """One and two colourways of each product, each ``repeat`` times in turn; the stage table
@@ -103,25 +150,29 @@ def profile(w: int, h: int, spp: int, work: Path, names: list[str],
         for key, n in plan:
             cws = dict(list(COLOURWAYS.items())[:n])
             res = run_product(product, work / f"{name}-{key}", ProductOptions(
-                colourways=cws, illuminants=["D65", "A", "FL11"], size=(w, h), spp=spp, **kw),
+                colourways=cws, illuminants=list(ILLUMINANTS), size=(w, h), spp=spp, **kw),
                 progress=False)
             if key not in runs or res["profile"]["total_s"] < runs[key]["total_s"]:
                 runs[key] = res["profile"]
                 if n == 2:
                     routes = [{k: r.get(k) for k in ROUTE_KEYS} for r in res["crossval"]]
         warm = True
+        # the baseline, alone, as many times (the fastest kept, as for the runs)
+        pure = min((pure_sampling(product, kw, COLOURWAYS, w, h, spp, work / f"{name}-pure")
+                    for _ in range(max(1, repeat))), key=lambda r: r["sampling_s"])
         p = runs[2]
-        total, sampling = p["total_s"], p["mitsuba_sampling_s"]
-        print(f"\n{name}: {w}x{h}, {spp} spp, 2 colourways x 3 lights: {total:.1f} s, of which "
-              f"Mitsuba sampling {sampling:.1f} s ({100 * p['share_sampling']:.0f} %); "
-              f"total / sampling {total / sampling:.2f}x")
+        total, sampling, in_run = p["total_s"], pure["sampling_s"], p["mitsuba_sampling_s"]
+        print(f"\n{name}: {w}x{h}, {spp} spp, 2 colourways x 3 lights: {total:.1f} s; Mitsuba's "
+              f"sampling of the same renders alone {sampling:.1f} s: total / sampling "
+              f"{total / sampling:.2f}x (in the run its sampling took {in_run:.1f} s, "
+              f"{in_run / sampling:.2f}x: the cores shared with the previews and checks)")
         for stage, sec in _flat(p["stages"]).items():
             print(f"  {stage:24s} {sec:8.2f} s {100 * sec / total:5.1f} %")
         for part, sec in p.get("overlapped", {}).items():
             print(f"  {'(beside) ' + part:24s} {sec:8.2f} s  in another thread")
         second = total - runs[1]["total_s"]
-        second_sampling = sampling - runs[1]["mitsuba_sampling_s"]
-        print(f"  second colourway: {second:.1f} s, of which sampling {second_sampling:.1f} s "
+        second_sampling = pure["second_sampling_s"]
+        print(f"  second colourway: {second:.1f} s, its sampling alone {second_sampling:.1f} s "
               f"({second / second_sampling:.2f}x)")
         if "warm-up" in runs:
             print(f"  the first run in the process: {runs['warm-up']['total_s']:.1f} s "
@@ -130,8 +181,12 @@ def profile(w: int, h: int, spp: int, work: Path, names: list[str],
                         "mitsuba_sampling_s": sampling,
                         "total_over_sampling": round(total / sampling, 2),
                         "second_colourway_s": round(second, 2),
-                        "second_colourway_sampling_s": round(second_sampling, 2),
+                        "second_colourway_sampling_s": second_sampling,
                         "second_over_sampling": round(second / second_sampling, 2),
+                        "sampling_in_run_s": in_run,
+                        "second_sampling_in_run_s": round(
+                            in_run - runs[1]["mitsuba_sampling_s"], 3),
+                        "pure_scene_updates_s": pure["scene_s"],
                         **({"first_run_s": runs["warm-up"]["total_s"]}
                            if "warm-up" in runs else {}),
                         "load_average": {"before": load, "after": load_average()},
