@@ -25,11 +25,15 @@ The stage's floor, the grey card the physical render puts the product on, goes w
 against the product (its shadow on the floor) for the page to draw beside the model, lit by the
 same shader.
 
-The tracing (Mitsuba's ray tracer, about a second on the shoe once Mitsuba has started) is done
-once per file and kept for the process's last few products: the server's warm-up, which makes
-a GLB of its first glTF products (:mod:`.warmup`), traces them before the first visitor; a GLB
-asked for before that waits for it (Mitsuba's start, 8-11 s on a loaded 2-core machine, the
-first time in a process).
+The tracing (Mitsuba's ray tracer, about a second on the shoe once Mitsuba has started, and
+Mitsuba's start, 8-11 s on a loaded 2-core machine, the first time in a process) is done once
+per file's content: kept for the process's last few products and on disk among the slow steps
+of :mod:`showroom.pipeline.disk_cache` (``$XDG_CACHE_HOME/showroom/steps/view-visibility``),
+keyed by the SHA-256 of the files the product is made of, the tracer's parameters
+(:data:`TRACER`) and the source of this module and of what it imports, so a server started
+later (or another at once) reads it, and a changed file or tracer is traced anew.  The
+server's warm-up, which makes a GLB of its first glTF products (:mod:`.warmup`), traces them
+before the first visitor; a GLB asked for before that waits for it.
 """
 
 from __future__ import annotations
@@ -47,16 +51,19 @@ from ...colour.spaces import XYZ_to_linear_srgb
 from ...colour.spectra import named_reflectance
 from ...colour.spectral import reflectance_to_XYZ
 from ...errors import ShowroomError
+from ...io.digest import gltf_files
 from ...io.gltf.read import load_gltf
 from ...lru import LruCache
 from ...model.lights import Camera
 from ...model.scene import Scene
+from ...pipeline.disk_cache import cached
 from ...pipeline.studio import STAGE_FLOOR_DYE, studio_lights
 from ...pipeline.texture import adapted_linear
-from ...render.preview.visibility import bake_visibility
+from ...render.preview.visibility import (HEMISPHERE_RAYS, LIGHT_SAMPLES, RAY_OFFSET,
+                                          bake_visibility)
 from ...validate.scene_white import scene_light
 
-__all__ = ["VISIBILITY_ATTRIBUTE", "floor_grid", "floor_albedo",
+__all__ = ["VISIBILITY_ATTRIBUTE", "TRACER", "TRACE_STEP", "floor_grid", "floor_albedo",
            "studio_emitters", "traced_parts", "with_visibility"]
 
 VISIBILITY_ATTRIBUTE = "_VISIBILITY"
@@ -73,9 +80,19 @@ FLOOR_GROWTH = 1.12
 _FLOAT, _ARRAY_BUFFER = 5126, 34962
 _GLB_MAGIC, _JSON, _BIN = 0x46546C67, 0x4E4F534A, 0x004E4942
 
+# What a traced result depends on besides the files and the code (the disk cache's key)
+TRACE_STEP = "view-visibility"
+TRACER = {"key_points": KEY_POINTS,
+          "floor": [FLOOR_HALF, FLOOR_INNER, FLOOR_STEP, FLOOR_GROWTH],
+          "rays": HEMISPHERE_RAYS, "light_samples": LIGHT_SAMPLES, "ray_offset": RAY_OFFSET}
+
 # (file, its modification time and size) → traced_parts' answer
 _TRACED = LruCache(8)
 _TRACE_LOCK = threading.Lock()  # one tracing at a time (Mitsuba's scene and JIT)
+
+
+class _Untraced(Exception):
+    """No tracer here (no Mitsuba): nothing to keep on disk."""
 
 
 def studio_emitters(centre, radius: float, floor_y: float) -> dict:
@@ -173,7 +190,8 @@ def traced_parts(path) -> tuple[dict, dict] | None:
     """``({(mesh, primitive): (V, 4) float32}, studio)`` of a glTF file on the studio stage:
     each primitive's traced visibility (key, sky, ground, lit ground) where one node alone draws
     it, and :func:`studio_emitters` of the stage (its ``floorPoint`` at the floor's height);
-    None where it cannot be traced here (no Mitsuba). Kept per file (module docstring)."""
+    None where it cannot be traced here (no Mitsuba). Kept in memory per file and on disk per
+    content (module docstring)."""
     path = Path(path)
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
@@ -184,8 +202,19 @@ def traced_parts(path) -> tuple[dict, dict] | None:
         hit = _TRACED.get(key)
         if hit is not None:
             return hit or None
-        made = _trace(path)
+        try:
+            made = cached(TRACE_STEP, __name__, gltf_files(path), TRACER,
+                          lambda: _traced(path))
+        except _Untraced:
+            made = None
         _TRACED.put(key, made if made is not None else ())
+    return made
+
+
+def _traced(path: Path) -> tuple[dict, dict]:
+    made = _trace(path)
+    if made is None:
+        raise _Untraced(str(path))
     return made
 
 
