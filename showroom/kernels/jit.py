@@ -8,6 +8,14 @@ the loops, which would keep LLVM from optimising them).  :data:`inline` is the r
 kernel calls: inlined into the caller, so a flag passed as a constant (``use_mask``) is folded and
 each case gets its own loop.  :func:`serial_copy` compiles a kernel again without threads.
 
+The serial kernels (:data:`serial`, :data:`exact_serial`) release the interpreter's lock while
+they run (``nogil``): they touch no Python object, and a product run calls them in one thread
+while others work beside it (the previews, the checks, a server's requests), which would
+otherwise wait for the lock through a texture-sized loop.  The parallel ones keep it: under
+numba's fallback threading layer (``workqueue``, where neither OpenMP nor TBB is there) two
+threads must not run parallel kernels at once, and the lock keeps a Python caller's other
+threads out of theirs meanwhile.
+
 :data:`exact_jit`, :data:`exact_inline` and :data:`exact_serial` are the same without
 ``fastmath`` and with Python's error model, for kernels whose results must equal numpy's to the
 bit and which test for NaN and infinity themselves (colour transfer's: ``fastmath`` assumes
@@ -22,10 +30,10 @@ import numba as nb
 
 jit = nb.njit(parallel=True, fastmath=True, cache=True, error_model="numpy")
 inline = nb.njit(inline="always", fastmath=True, error_model="numpy")
-serial = nb.njit(fastmath=True, cache=True, error_model="numpy")
+serial = nb.njit(fastmath=True, cache=True, error_model="numpy", nogil=True)
 exact_jit = nb.njit(parallel=True, cache=True)
 exact_inline = nb.njit(inline="always")
-exact_serial = nb.njit(cache=True)
+exact_serial = nb.njit(cache=True, nogil=True)
 
 
 def threads() -> int:
