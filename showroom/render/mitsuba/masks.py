@@ -130,7 +130,11 @@ def _selected(hits: PixelHits, objects) -> np.ndarray:
     if not wanted:
         raise InputError(f"no object of {sorted(objects)} is in the scene; objects: "
                          f"{', '.join(hits.names)}")
-    return np.isin(hits.shape, wanted)
+    # a table of the objects' indices (the last entry, for -1, none: no object hit), indexed
+    # by every ray's: one gather, where np.isin compared the rays with each object in turn
+    table = np.zeros(len(hits.names) + 1, dtype=bool)
+    table[wanted] = True
+    return table[hits.shape]
 
 
 def coverage(hits: PixelHits, objects) -> np.ndarray:
