@@ -9,7 +9,8 @@ colours), ``vmax`` 5, the product's
 region an ellipse inside the frame, values a smooth ΔE field with render noise and a few pixels
 above the range.  Per route: CPU seconds a map (``time.process_time``) over ``--maps`` maps after
 one warm-up map of the same layout (which draws the figure and its constrained layout), and the
-ratio; the map route's picture (``_MapCanvas`` pasting) and its PNG write alone as well.  The
+ratio; the map route's picture (``_MapCanvas`` pasting) and its PNG write alone as well; and
+a layout's first map each way (a new figure and its layout), 5 of each.  The
 machine is shared: the load average is printed and recorded beside the times.
 
     .venv/bin/python benchmarks/bench_delta_e_map.py [--size 192x192 ...] [--maps 20] [--json FILE]
@@ -97,6 +98,17 @@ def _bench(size: str, n: int) -> dict:
         png = _cpu_per_map(lambda i, m: write_planes(folder / f"png{i}.png", pictures[i],
                                                      ("R", "G", "B"), "uint8",
                                                      compare._PNG_ATTRIBUTES), timed)
+        # A layout's first map (the figure and its constrained layout made): 5 of each.
+        def new_figure(i, m):
+            fig, _ = compare._map_figure(shown[i], cmap, 5.0, None, "max")
+            fig.savefig(str(folder / f"new{i}.png"), format="png")
+
+        def new_layout(i, m):
+            compare._FIGURES.clear()
+            compare.write_delta_e_map(folder / f"layout{i}.png", m, mask, vmax=5.0)
+
+        first_before = _cpu_per_map(new_figure, maps[:5])
+        first_after = _cpu_per_map(new_layout, maps[:5])
         sizes = {"redraw": (folder / "redraw0.png").stat().st_size,
                  "map": (folder / "map0.png").stat().st_size}
     print(f"{size}, {len(timed)} maps, CPU a map:")
@@ -105,11 +117,14 @@ def _bench(size: str, n: int) -> dict:
           f"ratio {before / after:.1f}x")
     print(f"    its picture {picture * 1e3:.1f} ms, its PNG write {png * 1e3:.1f} ms "
           f"(file {sizes['map'] / 1e3:.0f} kB against {sizes['redraw'] / 1e3:.0f} kB)")
+    print(f"  a layout's first map: a new figure + savefig {first_before * 1e3:.0f} ms, "
+          f"write_delta_e_map {first_after * 1e3:.0f} ms")
     print(f"  fast path in use: {canvas.fast}")
     return {"size": size, "maps": len(timed), "fast_path": bool(canvas.fast),
             "matplotlib_redraw_cpu_s": before, "write_delta_e_map_cpu_s": after,
             "ratio": before / after, "picture_cpu_s": picture, "png_write_cpu_s": png,
-            "png_bytes": sizes}
+            "png_bytes": sizes, "first_map_new_figure_cpu_s": first_before,
+            "first_map_write_delta_e_map_cpu_s": first_after}
 
 
 if __name__ == "__main__":

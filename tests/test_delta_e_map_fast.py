@@ -62,7 +62,8 @@ def _maps(shape, seed):
     second = rng.random(shape) * 5.5
     for m in (first, second):
         m[h // 3, w // 4] = 8.0  # above the range: the colour bar's end and the over colour
-    second[h // 2, w // 2] = np.nan  # shown as outside the mask
+    second[h // 2, w // 2] = np.nan  # shown as outside the mask, as is an infinity
+    second[h // 2 + 1, w // 3] = np.inf
     return first, second
 
 

@@ -255,8 +255,8 @@ def _write_exr(values: np.ndarray, mask, path: Path) -> None:
 # draws them (its colormap, norm and resampler, the image's place on the canvas): a 192² map's
 # picture in under 10 ms of CPU, its PNG in about as much again, where drawing the figure again
 # took 0.09–0.12 s.  A layout whose first map the paste does not reproduce pixel for pixel
-# (against matplotlib drawing the image onto the same background) has every map drawn by
-# matplotlib.
+# (against matplotlib's drawing of the whole figure) has every map drawn by matplotlib, onto
+# the kept background.
 _FIGURES: OrderedDict = OrderedDict()
 _FIGURES_KEPT = 4
 _FIGURES_LOCK = threading.Lock()
@@ -298,15 +298,16 @@ class _MapCanvas:
         self.figure, self.image = _map_figure(shown, cmap, vmax, title, extend)
         canvas = self.figure.canvas
         canvas.draw()  # the constrained layout, computed once and kept
+        self.first: np.ndarray | None = np.array(canvas.buffer_rgba())[..., :3]
         self.figure.set_layout_engine("none")
+        renderer = canvas.get_renderer()
+        drawn, x0, y0, self.transform = self.image.make_image(
+            renderer, renderer.get_image_magnification())
         self.image.set_visible(False)
         canvas.draw()
         self.image.set_visible(True)
         self.saved = canvas.copy_from_bbox(self.figure.bbox)
         self.background = np.array(canvas.buffer_rgba())[..., :3]
-        renderer = canvas.get_renderer()
-        drawn, x0, y0, self.transform = self.image.make_image(
-            renderer, renderer.get_image_magnification())
         self.out_shape = rows, cols = drawn.shape[:2]
         # Agg places the image's first row at the bottom (matplotlib's draw_image)
         height, width = self.background.shape[:2]
@@ -314,7 +315,6 @@ class _MapCanvas:
         self.window = (slice(top, top + rows), slice(left, left + cols))
         within = 0 <= top <= height - rows and 0 <= left <= width - cols
         pasted, self.pick = self._interpolation(shown.shape)
-        self.first: np.ndarray | None = self._drawn(shown)
         self.fast = within and pasted and np.array_equal(self._pasted(shown), self.first)
 
     def _interpolation(self, shape) -> tuple[bool, np.ndarray | None]:
@@ -379,8 +379,8 @@ class _MapCanvas:
             out = np.zeros((*self.out_shape, 4))
             mimage.resample(colours, out, self.transform, mimage.HANNING, im.get_resample(),
                             1.0, im.get_filternorm(), im.get_filterrad())
-            alpha = out[..., 3].copy()
-            if not np.all(alpha == 1.0):
+            if not np.all(out[..., 3] == 1.0):  # demultiplied as matplotlib does
+                alpha = out[..., 3].copy()
                 out /= np.where(alpha != 0, alpha, 1)[..., None]
                 out[..., 3] = alpha
             pixels = im.to_rgba(out, bytes=True, norm=False)[::-1]
