@@ -639,8 +639,9 @@ def _map_now(folder: Path, name: str, dmap: np.ndarray, mask: np.ndarray) -> str
 
 
 class _Maps:
-    """The ΔE maps of a run (a matplotlib figure each: 0.3 s, most of it its layout), drawn in
-    a thread of their own while the run measures, checks and exports; :meth:`wait` for them
+    """The ΔE maps of a run (:func:`~showroom.validate.compare.write_delta_e_map`: a figure's
+    layout drawn once, ~0.1 s, then each map pasted into it, ~15 ms at 192²), drawn in a
+    thread of their own while the run measures, checks and exports; :meth:`wait` for them
     (their errors raised there) before the folder is finished."""
 
     def __init__(self) -> None:
