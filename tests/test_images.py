@@ -140,3 +140,15 @@ def test_mask_reading_and_size_check(tmp_path):
     _oiio_write(tmp_path / "z.png", np.zeros((6, 8, 1), np.uint8), "uint8")
     with pytest.raises(InputError, match="selects no pixels"):
         read_mask(tmp_path / "z.png")
+
+
+def test_a_quick_png_holds_the_same_pixels_deflated_without_row_filters(tmp_path):
+    # a smooth picture, as a render is: libpng's default row filters (ISO/IEC 15948 §9) predict
+    # it well, so the unfiltered level-1 file is the larger one, and both decode to the same codes
+    y, x = np.mgrid[0:96, 0:128]
+    img = np.stack([x / 127.0, y / 95.0, (x + y) / 222.0], axis=-1)
+    write_image(tmp_path / "default.png", img)
+    write_image(tmp_path / "quick.png", img, quick=True)
+    a, b = read_image(tmp_path / "default.png"), read_image(tmp_path / "quick.png")
+    assert np.array_equal(np.asarray(a.rgb), np.asarray(b.rgb))
+    assert (tmp_path / "quick.png").stat().st_size > (tmp_path / "default.png").stat().st_size

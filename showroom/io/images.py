@@ -346,6 +346,13 @@ def _to_storage(values: np.ndarray, dtype: str) -> tuple[np.ndarray, int]:
     return np.asarray(values, dtype=np.float32), 0
 
 
+# A PNG deflated for speed: zlib level 1, rows unfiltered (PNG filter type "none", ISO/IEC
+# 15948 §9): a quarter to a third of libpng's default time (level 6, adaptive row filters) for a
+# rendered 192² picture (10.5 -> 2.3 ms here), its file 15-20 % larger; for the many small
+# pictures of a product run, not for a texture or a user's photograph.
+QUICK_PNG = {"png:compressionLevel": 1, "png:filter": 8}
+
+
 def write_image(
     path: str | Path,
     image: Image | np.ndarray,
@@ -353,6 +360,7 @@ def write_image(
     bit_depth: str | None = None,
     encoding: str | None = None,
     job: str | None = None,
+    quick: bool = False,
 ) -> int:
     """Write an image atomically; returns the number of pixels clipped on quantisation.
 
@@ -361,7 +369,8 @@ def write_image(
     integer format are taken in [0, 1].  Extra channels are written back as they were.  XYZ
     images stay XYZ in EXR (channels X, Y, Z, tagged as the renderer tags them) and become sRGB in
     every other format.  ``job`` is a key recorded in the file (:func:`read_job_key`), so that a
-    rerun can tell an output it already made.
+    rerun can tell an output it already made.  ``quick``: a PNG deflated for speed
+    (:data:`QUICK_PNG`), the same pixels.
     """
     path = Path(path)
     ext = path.suffix.lower()
@@ -418,6 +427,8 @@ def write_image(
         # TIFF and JPEG keep no such attributes: say it in the description
         attributes["ImageDescription"] = f"{_DESCRIPTION_TAG}{enc}" + (
             f" {_JOB_TAG}{job}" if job else "")
+    if quick and ext == ".png":
+        attributes.update(QUICK_PNG)
     write_planes(path, data, names, depth, attributes)
     return clipped
 

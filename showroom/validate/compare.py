@@ -17,7 +17,7 @@ import numpy as np
 from ..colour.difference import delta_E
 from ..colour.spaces import srgb_to_Lab
 from ..errors import InputError
-from ..io.images import write_planes
+from ..io.images import QUICK_PNG, write_planes
 from ..perception.scielab import (
     DEFAULT_FILTER_SET,
     SCIELAB_FILTER_SETS,
@@ -260,10 +260,8 @@ def _write_exr(values: np.ndarray, mask, path: Path) -> None:
 _FIGURES: OrderedDict = OrderedDict()
 _FIGURES_KEPT = 4
 _FIGURES_LOCK = threading.Lock()
-# zlib level 1, rows unfiltered: a quarter to a third of the time of libpng's defaults (level 6,
-# adaptive row filters) for a 192² map's picture, its file 15–20 % larger.
-_PNG_ATTRIBUTES = {"oiio:ColorSpace": "srgb_rec709_scene", "png:compressionLevel": 1,
-                   "png:filter": 8}
+# the map's picture deflated for speed (io.images.QUICK_PNG)
+_PNG_ATTRIBUTES = {"oiio:ColorSpace": "srgb_rec709_scene", **QUICK_PNG}
 
 
 def _write_png(path: Path, values: np.ndarray, mask, vmax, title) -> None:

@@ -363,7 +363,8 @@ def xyz_to_outputs(
 
     The PNG is ``exposure``·XYZ → linear sRGB (IEC 61966-2-1; CAT02-adapted to D65 from
     ``illuminant_xy`` when given, i.e. shown as an observer adapted to the scene light sees it;
-    unadapted otherwise) → sRGB encoding, clipped to 0–1.  Both files are written atomically.
+    unadapted otherwise) → sRGB encoding, clipped to 0–1, deflated for speed
+    (:data:`~showroom.io.images.QUICK_PNG`).  Both files are written atomically.
     Returns ``{"exr": path, "png": path, "png_clipped": pixels clipped}``.
     """
     xyz = np.asarray(xyz)
@@ -380,7 +381,7 @@ def xyz_to_outputs(
         enc = srgb_encode(np.clip(rgb, 0.0, 1.0))
         tol = 1e-4  # the tabulated XYZ→sRGB matrix inverts the forward one only to ~5e-5
         clipped = int(np.count_nonzero(((rgb < -tol) | (rgb > 1 + tol)).any(axis=-1)))
-        write_image(png_path, enc, bit_depth=bit_depth, encoding="srgb")
+        write_image(png_path, enc, bit_depth=bit_depth, encoding="srgb", quick=True)
         out["png"], out["png_clipped"] = str(png_path), clipped
     return out
 
