@@ -1,10 +1,14 @@
 """The previews of a product run's grid, drawn in a thread of their own while the physical
 renders sample (Mitsuba releases the GIL while it samples; docs/architecture.md §Layers).
 
-One :class:`~showroom.render.preview.scene.Preview` per illuminant is built and kept: its
-meshes, lights, the other materials and the OpenGL context are made once, and each further
-colourway only dresses the part in that colourway's material (:meth:`Preview.dress`: its texture
-read once per process, mapped under the light and uploaded in place of the last).  The
+One OpenGL context (:class:`~showroom.render.preview.update.PreviewContext`) draws them all: its
+shader programs are compiled once (llvmpipe compiles each on a new context's first frame) and
+the maps no light changes (normal, metallic-roughness, occlusion) are uploaded once.  One
+:class:`~showroom.render.preview.scene.Preview` per illuminant is built in it: its meshes,
+lights and the other materials are made once per light (their colours are the light's), and
+each further colourway only dresses the part in that colourway's material
+(:meth:`Preview.dress`: its texture read once per process, mapped under the light and uploaded
+in place of the last).  The
 per-vertex visibility (traced with Mitsuba's ray tracer: :meth:`Preview.trace`) is traced once,
 in the caller's thread before the worker starts, so that the worker never runs Mitsuba beside
 the physical renders, and given to every preview (the geometry and the lights' positions are the
@@ -22,7 +26,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from ..lru import LruCache
-from ..render.preview import Preview
+from ..render.preview import Preview, PreviewContext
 from ..render.preview.backend import frame_xyz, headroom_exposure
 from .background import Background
 
@@ -85,10 +89,12 @@ class PreviewWork:
 
     def _draw(self) -> dict[tuple[str, str], np.ndarray]:
         out: dict[tuple[str, str], np.ndarray] = {}
-        for ill in self._ills:
-            scene = self._scenes[(self._cws[0], ill)]
-            p = Preview(scene, exposure=headroom_exposure(scene), traced=self._traced)
-            try:
+        first = self._scenes[(self._cws[0], self._ills[0])].render
+        with PreviewContext(first.width, first.height) as context:
+            for ill in self._ills:
+                scene = self._scenes[(self._cws[0], ill)]
+                p = Preview(scene, exposure=headroom_exposure(scene), traced=self._traced,
+                            context=context)
                 for k, cw in enumerate(self._cws):
                     if k:
                         p.dress(self._scenes[(cw, ill)], self._objects)
@@ -96,8 +102,6 @@ class PreviewWork:
                     self._write(self._folder / f"{self._stems[(cw, ill)]}_preview.png", xyz,
                                 self._lights[ill].white_xy)
                     out[(cw, ill)] = xyz
-            finally:
-                p.close()
         return out
 
     def result(self) -> dict[tuple[str, str], np.ndarray]:

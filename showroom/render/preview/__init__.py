@@ -85,6 +85,7 @@ from .env import (PreviewUnavailable, configure_environment, have_display, impor
 from .render import open_viewer, render_preview, write_preview_png
 from .scene import COLOUR_MODES, DEFAULT_COLOUR_MODE, Preview, PreviewSettings
 from .shader import SHADER_PATCHES
+from .update import PreviewContext
 
 __all__ = [
     "COLOUR_MODES",
@@ -97,6 +98,7 @@ __all__ = [
     "preview_available",
     "Preview",
     "PreviewSettings",
+    "PreviewContext",
     "render_preview",
     "write_preview_png",
     "open_viewer",

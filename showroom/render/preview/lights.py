@@ -123,7 +123,17 @@ class PreviewLights(PreviewState):
 
     def _find_ground(self):
         """``(object, height)`` of the ground: the flat, upward-facing object at the bottom of
-        the scene whose footprint covers every other object's; None when there is none."""
+        the scene whose footprint covers every other object's; None when there is none.  Found
+        once per preview (its geometry is fixed: :meth:`dress` changes materials only), the
+        object as the current scene has it."""
+        found = getattr(self, "_ground_found", False)
+        if found is False:
+            best = self._search_ground()
+            found = self._ground_found = None if best is None else (best[0].name, best[1])
+        return None if found is None else (self.scene.object(found[0]), found[1])
+
+    def _search_ground(self):
+        """:meth:`_find_ground`'s search of the scene's objects."""
         best, boxes = None, []
         for obj in self.scene.objects:
             tm = load_mesh(obj.mesh)

@@ -17,12 +17,13 @@ from ...errors import InputError
 from ...io.images import read_texture_pixels
 from ...io.meshes import load_mesh, mesh_has_uv
 from ...kernels.reduce import block_means, box_downsample
+from ...kernels.texels import dither_codes, halve, matrix_map
 from ...lru import TEXTURE_BYTES, LruCache
 from ..mitsuba.sheen import albedo_lookup, sheen_spectrum
 from .colour import albedo_rgb, apply_texel_lut, texel_lut
 from .footprint import mip_level, texel_density
 from .env import import_pyrender
-from .shader import DEFAULT_UNIFORMS, uv4
+from .shader import DEFAULT_UNIFORMS, gl_calls_replaced, uv4
 from .state import MaterialState, PreviewState
 from .update import upload_levels
 
@@ -87,13 +88,19 @@ def _decode_table(fmt: str) -> np.ndarray:
 _MAPS = LruCache(_PIXELS_KEPT, TEXTURE_BYTES)
 
 
+def _map_key(kind: str, tex, level: int) -> tuple:
+    """What a map of ``kind`` made of ``tex`` at mip ``level`` depends on: the file's content
+    (its path, size and modification time), ``kind``, the texture's factor and the level."""
+    path = Path(tex.path)
+    st = path.stat()
+    return (kind, str(path.resolve()), st.st_size, st.st_mtime_ns, float(tex.factor), level)
+
+
 def _map_of(kind: str, tex, make, level: int = 0) -> np.ndarray:
     """``make(tex)`` (an 8-bit map) at mip ``level`` (its 2^L × 2^L blocks' mean code values,
     as the GPU's own mip-maps of it average them: :mod:`~showroom.render.preview.footprint`),
     made once per texture file content, ``kind``, factor and level; read-only."""
-    path = Path(tex.path)
-    st = path.stat()
-    key = (kind, str(path.resolve()), st.st_size, st.st_mtime_ns, float(tex.factor), level)
+    key = _map_key(kind, tex, level)
     kept = _MAPS.get(key)
     if kept is not None:
         return kept
@@ -170,26 +177,47 @@ def texture_at_level(tex, level: int) -> tuple[np.ndarray, np.ndarray | None]:
     return _LEVELS.put(key, (out, fit))
 
 
-def map_texels(lut, texels: np.ndarray, fit: np.ndarray | None = None) -> np.ndarray:
-    """:func:`apply_texel_lut` on a texture; on a large one (a 2048² map: 1.5 s here) by the
-    3×3 matrix that best maps a random sample of its texels to the table's values (least
-    squares; the table is smooth over one texture's colours), 50 ms.  ``fit``: the sample
-    to fit on where ``texels`` is a mip level of a large texture (:func:`texture_at_level`):
-    the matrix is the full texture's, and a matrix commutes with the level's block means."""
+def map_texels(lut, texels: np.ndarray, fit: np.ndarray | None = None,
+               factor=1.0) -> np.ndarray:
+    """:func:`apply_texel_lut` on a texture's ``texels × factor`` (``(H, W, 3)``; ``factor`` a
+    number or three); on a large one (a 2048² map: 1.5 s here) by the 3×3 matrix that best
+    maps a random sample of its texels to the table's values (least squares; the table is
+    smooth over one texture's colours), in one pass (:func:`~showroom.kernels.texels.
+    matrix_map`).  ``fit``: the sample to fit on (times ``factor`` too) where ``texels`` is a
+    mip level of a large texture (:func:`texture_at_level`): the matrix is the full texture's,
+    and a matrix commutes with the level's block means."""
+    f = np.broadcast_to(np.asarray(factor, np.float64), (3,))
     flat = np.asarray(texels, dtype=np.float64).reshape(-1, 3)
     if fit is None and len(flat) <= 4 * _TEXEL_SAMPLE:
-        return apply_texel_lut(lut, texels).astype(np.float64)
+        return apply_texel_lut(lut, flat.reshape(np.shape(texels)) * f).astype(np.float64)
     sample = flat[_fit_rows(len(flat))] if fit is None else np.asarray(fit, np.float64)
+    sample = np.broadcast_to(sample, (len(sample), 3)) * f
     m, *_ = np.linalg.lstsq(sample, apply_texel_lut(lut, sample), rcond=None)
-    return np.maximum(flat @ m, 0.0).reshape(np.shape(texels))
+    return matrix_map(flat, f, m).reshape(np.shape(texels))
+
+
+# The dither of each texture shape and mip level (:func:`_dithered`): its seed is fixed, so each
+# is drawn once per process (a 1024² level's 3 M numbers: 25 MB, 20 ms to draw).
+_NOISE = LruCache(32, 128 * 2**20)
+
+
+def _dither_noise(shape: tuple, seed: int) -> np.ndarray:
+    """Uniform noise on [−½, ½) of ``shape``, seed ``seed`` (numpy's PCG64); read-only, kept
+    per shape and seed (:data:`_NOISE`)."""
+    key = (tuple(shape), seed)
+    kept = _NOISE.get(key)
+    if kept is not None:
+        return kept
+    noise = np.random.default_rng(seed).random(shape) - 0.5
+    noise.flags.writeable = False
+    return _NOISE.put(key, noise)
 
 
 def _dithered(codes: np.ndarray, seed: int) -> np.ndarray:
     """Float code values (0–255) → uint8, rounded after a uniform dither of one code (fixed
     seed): unbiased, so that a smooth dark level keeps its mean (rounded alone, every texel of
     a colour at code 12.4 would lose 0.4 of a code, 3 %; Roberts 1962)."""
-    v = codes + (np.random.default_rng(seed).random(codes.shape) - 0.5)
-    return np.rint(np.clip(v, 0.0, 255.0, out=v), out=v).astype(np.uint8)
+    return dither_codes(codes, _dither_noise(codes.shape, seed))
 
 
 def mip_levels(codes: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -204,9 +232,7 @@ def mip_levels(codes: np.ndarray) -> tuple[np.ndarray, ...]:
     out: list[np.ndarray] = []
     level = np.asarray(codes, np.float64)
     while max(level.shape[:2]) > 1:
-        fh, fw = (2 if level.shape[0] > 1 else 1), (2 if level.shape[1] > 1 else 1)
-        level = level.reshape(level.shape[0] // fh, fh, level.shape[1] // fw, fw,
-                              level.shape[2]).mean(axis=(1, 3))
+        level = halve(level)
         out.append(_dithered(level, len(out) + 1))
     return tuple(out)
 
@@ -221,9 +247,14 @@ def _mip_texture_class():
         levels: tuple = ()
 
         def _add_to_context(self):
-            super()._add_to_context()  # level 0 and the GPU's levels, then unbound
-            if self.levels:
-                upload_levels(self)
+            if not self.levels:
+                super()._add_to_context()  # level 0 and the GPU's levels
+                return
+            # level 0, then the given levels: the GPU's own (llvmpipe makes them on the CPU,
+            # ~20 ms a 1024² texture) would be replaced at once, so none are made
+            with gl_calls_replaced("texture", glGenerateMipmap=lambda original, target: None):
+                super()._add_to_context()
+            upload_levels(self)
 
     return MipTexture
 
@@ -338,16 +369,15 @@ class PreviewMaterials(PreviewState):
             level = self._texture_level(m, m.base_colour) if alone else 0
             v, fit = texture_at_level(m.base_colour, level)
             levelled |= level > 0
-            v = np.broadcast_to(v, v.shape[:2] + (3,)) * m.base_colour.factor
-            if self.colour == "exact":
+            v = np.broadcast_to(v, v.shape[:2] + (3,))
+            lut = texel_lut(m.dye, self.reference.spectrum, self.observer, self._white,
+                            self._adapt) if self.colour == "exact" else None
+            if lut is not None:
                 # Each texel as the spectral renderer upsamples it, times the dye, under the
                 # reference light (texel_lut): not the texel's D65 RGB times the light's RGB.
-                lut = texel_lut(m.dye, self.reference.spectrum, self.observer, self._white,
-                                self._adapt)
-                if lut is not None:
-                    if fit is not None:
-                        fit = np.broadcast_to(fit, (len(fit), 3)) * m.base_colour.factor
-                    v = map_texels(lut, v, fit)
+                v = map_texels(lut, v, fit, m.base_colour.factor)  # a new array
+            else:
+                v = v * m.base_colour.factor
             layers.append(("base_colour", m.base_colour, v))
         if not layers:
             uv = m.normal.uv_matrix() if m.normal is not None else np.eye(3)
@@ -364,12 +394,18 @@ class PreviewMaterials(PreviewState):
         shape = max((l[2].shape[:2] for l in layers), key=lambda s: s[0] * s[1])
         linear = None
         for _, _, values in layers:
-            v = np.broadcast_to(_resample(values, shape), shape + (3,))
+            values = _resample(values, shape)
+            if linear is None and len(layers) == 1 and values.shape == shape + (3,) and \
+                    values.dtype == np.float64 and values.flags.c_contiguous:
+                linear = values  # the layer's own new array (above): taken, not copied
+                continue
+            v = np.broadcast_to(values, shape + (3,))
             linear = np.array(v, np.float64) if linear is None else linear * v
         scale = float(linear.max())
         if not scale > 0:
             scale = 1.0
-        self._texture_means[m.name] = linear.reshape(-1, 3).mean(axis=0)
+        if m.name == self._ground_material():  # its mean colour lights the rest from below
+            self._texture_means[m.name] = linear.reshape(-1, 3).mean(axis=0)
         v = np.divide(linear, scale, out=linear)  # in place: the same numbers, no copies
         if self.colour != "exact":  # pyrender's shader decodes base-colour textures as sRGB
             v = srgb_encode(v)
@@ -389,11 +425,15 @@ class PreviewMaterials(PreviewState):
     def _data_texture(self, tex, m):
         """A linear data map (metallic-roughness, occlusion) of material ``m`` as an 8-bit
         pyrender texture, at the picture's mip level."""
-        if tex is None:
-            return None
-        return self._pr.Texture(source=_map_of("data", tex, _data_map,
-                                               self._texture_level(m, tex)),
-                                source_channels="RGB")
+        return None if tex is None else self._map_texture("data", tex, _data_map, m)
+
+    def _map_texture(self, kind: str, tex, make, m):
+        """The pyrender texture of ``make(tex)`` (:func:`_map_of`) at the picture's mip level,
+        shared by every material and preview drawn in this preview's OpenGL context
+        (:meth:`~showroom.render.preview.update.PreviewContext.map_texture`): uploaded once."""
+        level = self._texture_level(m, tex)
+        return self._context.map_texture(_map_key(kind, tex, level),
+                                         lambda: _map_of(kind, tex, make, level))
 
     def _texture_level(self, m, tex) -> int:
         """The mip level material ``m``'s texture ``tex`` is given to the GPU at: the finest
@@ -461,11 +501,7 @@ class PreviewMaterials(PreviewState):
                 "sheen_S": ambient_scaling(mu, weight, r)}
 
     def _normal_texture(self, m):
-        if m.normal is None:
-            return None
-        return self._pr.Texture(source=_map_of("normal", m.normal, _normal_map,
-                                               self._texture_level(m, m.normal)),
-                                source_channels="RGB")
+        return None if m.normal is None else self._map_texture("normal", m.normal, _normal_map, m)
 
     def _mesh(self, obj, state: MaterialState, colour0=None):
         pr = self._pr

@@ -5,7 +5,6 @@ the shader from :mod:`~showroom.render.preview.shader`), rendered and recoloured
 from __future__ import annotations
 
 import math
-import threading
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -29,7 +28,7 @@ from .lights import PreviewLights
 from .materials import PreviewMaterials
 from .shader import shader_dir
 from .state import MaterialState
-from .update import PreviewUpdates
+from .update import PreviewContext, PreviewUpdates
 
 COLOUR_MODES = {
     "exact": "showroom's patched shader: sRGB output (IEC 61966-2-1), Lambertian fabrics, "
@@ -106,14 +105,20 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         The per-vertex visibility another preview of the same geometry and light positions
         traced (its :attr:`traced`): taken as it is instead of tracing again (a product's
         colourways and illuminants share it).
+    context : PreviewContext, optional
+        The OpenGL context to draw in, shared with other previews of the same colour mode,
+        size and multisampling drawn one after another (a product's previews under each of its
+        lights): its compiled shader programs and uploaded maps are reused
+        (:class:`~showroom.render.preview.update.PreviewContext`); left open by
+        :meth:`close`.  Default: a context of the preview's own, closed with it.
 
     Thread-safe: one lock serialises frames and changes (an OpenGL context is current in one
-    thread at a time).
+    thread at a time); previews that share a context share its lock.
     """
 
     def __init__(self, scene, width: int | None = None, height: int | None = None,
                  settings: PreviewSettings | None = None, *, traced: dict | None = None,
-                 **changes: Any):
+                 context: PreviewContext | None = None, **changes: Any):
         try:
             s = replace(settings or PreviewSettings(), **changes)
         except TypeError as exc:  # an unknown keyword: a programming error
@@ -136,8 +141,18 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         self._scale = math.pi * self.exposure
         self.observer = observer
         self.notes: list[str] = []
-        self._lock = threading.RLock()
-        self._renderer = None
+        if context is None:
+            context = PreviewContext(self.width, self.height, colour, self.samples)
+            self._own_context = True
+        elif not context.fits(self.width, self.height, colour, self.samples):
+            raise ValueError(f"a preview {self.width}x{self.height}, colour {colour!r}, "
+                             f"{self.samples} samples cannot draw in a context "
+                             f"{context.width}x{context.height}, colour {context.colour!r}, "
+                             f"{context.samples} samples")
+        else:
+            self._own_context = False
+        self._context = context
+        self._lock = context.lock
         self._last: np.ndarray | None = None  # the latest frame, for recolour()
         self._linear: np.ndarray | None = None  # the same in linear light (exact mode)
         self._layers: dict = {}  # per material: its pixels' colour layers (update.py)
@@ -192,6 +207,8 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
             bg = bg ** (1 / GAMMA)
         self._ambient = ambient
         self._pscene = pr.Scene(ambient_light=ambient, bg_color=np.append(bg, 1.0))
+        # the exact mode's float framebuffer is cleared to the background in linear light
+        self._pscene.showroom_linear_bg = np.append(np.clip(ambient, 0.0, 1.0), 1.0)
         if not self.visibility:
             self.traced = {}
         elif self.traced is None:
@@ -265,12 +282,9 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         }
 
     def close(self) -> None:
-        with self._lock:
-            if self._renderer is not None:
-                try:
-                    self._renderer.delete()
-                finally:
-                    self._renderer = None
+        """Close the preview's own OpenGL context (a shared one stays open for its owner)."""
+        if self._own_context:
+            self._context.close()
 
     def __enter__(self):
         return self

@@ -21,22 +21,24 @@ FRAMEBUFFER_LOCK = threading.RLock()  # re-entered: a segmentation frame sets up
 
 
 @contextlib.contextmanager
-def gl_calls_replaced(**stand_ins):
-    """pyrender's renderer with some of its GL calls replaced while the block runs: each keyword
-    names a function of ``pyrender.renderer`` and gives its stand-in, called with the original
-    first.  Under :data:`FRAMEBUFFER_LOCK`, so that two renderers never swap one at once; the
-    originals are put back however the block ends."""
-    import pyrender.renderer as renderer_module
+def gl_calls_replaced(module: str = "renderer", **stand_ins):
+    """pyrender's renderer (or another of its modules: ``module``, e.g. ``"texture"``) with
+    some of its GL calls replaced while the block runs: each keyword names a function of
+    ``pyrender.<module>`` and gives its stand-in, called with the original first.  Under
+    :data:`FRAMEBUFFER_LOCK`, so that two renderers never swap one at once; the originals are
+    put back however the block ends."""
+    import importlib
 
+    target = importlib.import_module(f"pyrender.{module}")
     with FRAMEBUFFER_LOCK:
-        originals = {name: getattr(renderer_module, name) for name in stand_ins}
+        originals = {name: getattr(target, name) for name in stand_ins}
         for name, stand_in in stand_ins.items():
-            setattr(renderer_module, name, functools.partial(stand_in, originals[name]))
+            setattr(target, name, functools.partial(stand_in, originals[name]))
         try:
             yield
         finally:
             for name, original in originals.items():
-                setattr(renderer_module, name, original)
+                setattr(target, name, original)
 
 SHEEN_GLSL = """
 // 1: linear, unclamped light out, for a float framebuffer (preview/update.py); 0: sRGB.

@@ -61,7 +61,8 @@ class PreviewState:
     # the built pyrender scene and the frames
     _pr: Any  # the pyrender module
     _pscene: Any
-    _renderer: Any
+    _context: Any  # the PreviewContext drawn in (update.py)
+    _own_context: bool
     _lock: threading.RLock
     _scale: float
     _ambient: np.ndarray
@@ -92,5 +93,11 @@ class PreviewState:
     def _ground_light(self) -> None:
         raise NotImplementedError  # defined by PreviewLights
 
+    def _find_ground(self):
+        raise NotImplementedError  # defined by PreviewLights
+
     def _set_colour(self, state, dye, albedo=None) -> None:
+        raise NotImplementedError  # defined by PreviewUpdates
+
+    def _ground_material(self) -> str | None:
         raise NotImplementedError  # defined by PreviewUpdates

@@ -31,18 +31,20 @@ whose colour is the ambient light from below for every other surface; a new shee
 from __future__ import annotations
 
 import functools
+import threading
 from dataclasses import replace
+from typing import Any, Callable
 
 import numpy as np
 
 from ...colour.encoding import srgb_encode
 from ...errors import InputError, ShowroomError
 from .colour import GAMMA22_TO_SRGB, albedo_rgb
-from .env import PreviewUnavailable, first_line
+from .env import PreviewUnavailable, first_line, import_pyrender
 from .shader import DEFAULT_UNIFORMS, gl_calls_replaced, showroom_classes, unpack_rows_tightly
 from .state import PreviewState
 
-__all__ = ["encode_srgb8", "encode_pixels", "PreviewUpdates", "LAYER_ALBEDOS", "layer_weights",
+__all__ = ["encode_srgb8", "encode_pixels", "PreviewContext", "PreviewUpdates", "LAYER_ALBEDOS", "layer_weights",
            "upload_levels"]
 
 _KEEP = object()  # recolour(): the material keeps its sheen
@@ -236,7 +238,8 @@ def _linear_classes():
         return GL_RGBA32F if fmt == GL_RGBA else fmt
 
     class LinearRenderer(shader_renderer):
-        linear_bg = None  # the clear colour in linear light (the scene's is encoded)
+        # The clear colour in linear light is the pyrender scene's ``showroom_linear_bg`` (its
+        # ``bg_color`` is encoded): a renderer that draws several previews' scenes keeps none.
 
         def _configure_main_framebuffer(self):
             with gl_calls_replaced(
@@ -247,10 +250,11 @@ def _linear_classes():
                 super()._configure_main_framebuffer()
 
         def render(self, scene, flags, seg_node_map=None):
-            if flags & RenderFlags.SEG or self.linear_bg is None:
+            linear_bg = getattr(scene, "showroom_linear_bg", None)
+            if flags & RenderFlags.SEG or linear_bg is None:
                 return super().render(scene, flags, seg_node_map)
             encoded = scene.bg_color
-            scene.bg_color = self.linear_bg
+            scene.bg_color = linear_bg
             try:
                 return super().render(scene, flags, seg_node_map)
             finally:
@@ -292,6 +296,84 @@ def _linear_classes():
     return LinearRenderer, LinearOffscreenRenderer
 
 
+class PreviewContext:
+    """One off-screen OpenGL context for previews drawn one after another: its renderer, with
+    the shader programs it has compiled (llvmpipe compiles every program on a new context's
+    first frame, which then costs about four later frames), and the maps that no light or dye
+    changes (normal, metallic-roughness and occlusion maps: :meth:`map_texture`), uploaded once.
+
+    A :class:`~showroom.render.preview.scene.Preview` makes its own unless it is given one
+    (``Preview(..., context=...)``: of the same colour mode, size and multisampling); it closes
+    only its own.  Whoever makes a shared one closes it (:meth:`close`, or ``with``).  Its
+    previews take :attr:`lock` as theirs, so that one of them draws at a time."""
+
+    def __init__(self, width: int, height: int, colour: str = "exact", samples: int = 4):
+        self.width, self.height, self.colour = int(width), int(height), colour
+        self.samples = int(samples) if colour == "exact" else 4  # pyrender's own: always 4
+        self.lock = threading.RLock()  # the context is current in one thread at a time
+        self.contexts_made = 0  # OpenGL contexts made (one, however many previews draw here)
+        self._offscreen: Any = None
+        self._maps: dict = {}
+
+    def fits(self, width: int, height: int, colour: str, samples: int) -> bool:
+        """Whether a preview of these settings can draw in this context."""
+        return (int(width), int(height), colour) == (self.width, self.height, self.colour) \
+            and (colour != "exact" or int(samples) == self.samples)
+
+    @property
+    def renderer(self):
+        """The off-screen renderer, made on first use (None until then: :meth:`ensure`)."""
+        return self._offscreen
+
+    def ensure(self):
+        """The off-screen renderer, its OpenGL context made now where there is none."""
+        with self.lock:
+            if self._offscreen is None:
+                try:
+                    if self.colour == "exact":
+                        offscreen = _linear_classes()[1](self.width, self.height, self.samples)
+                    else:
+                        offscreen = showroom_classes()[1](self.width, self.height, 4,
+                                                          patched=False)
+                except ShowroomError:
+                    raise
+                except Exception as exc:  # noqa: BLE001 - EGL/GL failures come as many types
+                    raise PreviewUnavailable(
+                        f"no off-screen OpenGL context ({type(exc).__name__}: "
+                        f"{first_line(exc)}); install Mesa's EGL (scripts/setup.sh) or set "
+                        "PYOPENGL_PLATFORM") from None
+                self._offscreen = offscreen
+                self.contexts_made += 1
+            return self._offscreen
+
+    def map_texture(self, key, source: Callable[[], np.ndarray]):
+        """The pyrender texture of an 8-bit RGB map that no light or dye changes, by ``key``
+        (the map's file content, kind and level), made of ``source()`` once in this context:
+        every preview drawn here, and every material of theirs, shares it, uploaded once."""
+        with self.lock:
+            tex = self._maps.get(key)
+            if tex is None:
+                tex = import_pyrender().Texture(source=source(), source_channels="RGB")
+                self._maps[key] = tex
+            return tex
+
+    def close(self) -> None:
+        """Delete the context and everything in it."""
+        with self.lock:
+            self._maps.clear()
+            if self._offscreen is not None:
+                try:
+                    self._offscreen.delete()
+                finally:
+                    self._offscreen = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
 # --- the Preview's side ------------------------------------------------------------------------------
 
 
@@ -330,23 +412,7 @@ class PreviewUpdates(PreviewState):
     # -- the renderer and frames
 
     def _ensure_renderer(self):
-        if self._renderer is None:
-            try:
-                if self.colour == "exact":
-                    renderer = _linear_classes()[1](self.width, self.height, self.samples)
-                    renderer._renderer.linear_bg = np.append(
-                        np.clip(self._ambient, 0.0, 1.0), 1.0)
-                else:
-                    renderer = showroom_classes()[1](self.width, self.height, 4, patched=False)
-            except ShowroomError:
-                raise
-            except Exception as exc:  # noqa: BLE001 - EGL/GL failures come as many types
-                raise PreviewUnavailable(
-                    f"no off-screen OpenGL context ({type(exc).__name__}: {first_line(exc)}); "
-                    "install Mesa's EGL (scripts/setup.sh) or set PYOPENGL_PLATFORM"
-                ) from None
-            self._renderer = renderer
-        return self._renderer
+        return self._context.ensure()
 
     def _gpu_frame(self) -> np.ndarray:
         """A new frame from the GPU: linear float64 in the exact mode, else pyrender's 8-bit
@@ -529,13 +595,11 @@ class PreviewUpdates(PreviewState):
     def _texture_follows_dye(self, state) -> bool:
         return getattr(state, "texture_follows_dye", None) is not False
 
-    def _ground_material(self):
-        """The name of the ground's material (its colour lights everything from below), or
-        None."""
-        if not hasattr(self, "_ground_name"):
-            found = self._find_ground() if self.colour == "exact" else None
-            self._ground_name = found[0].material if found is not None else None
-        return self._ground_name
+    def _ground_material(self) -> str | None:
+        """The name of the ground's material in the current scene (its colour lights
+        everything from below; the exact mode's), or None."""
+        found = self._find_ground() if self.colour == "exact" else None
+        return found[0].material if found is not None else None
 
     def _material_layers(self, state) -> _Layers:
         """``state``'s layers (module docstring), rendered on first use: a frame with the
@@ -584,9 +648,9 @@ class PreviewUpdates(PreviewState):
         if old.source is not None and np.shape(old.source) == data.shape and \
                 np.array_equal(old.source, data) and scale == state.texture_scale:
             state.texture_follows_dye = False  # no Mitsuba here: the texture keeps its texels
-        elif self._renderer is not None and np.shape(old.source) == data.shape:
+        elif self._context.renderer is not None and np.shape(old.source) == data.shape:
             old.levels = getattr(tex, "levels", ())
-            self._renderer.upload_texture(old, data)
+            self._context.renderer.upload_texture(old, data)
         else:
             old.levels = getattr(tex, "levels", ())
             old.source = data
