@@ -34,22 +34,18 @@ from PIL import Image
 from skimage.color import deltaE_ciede2000, rgb2lab
 
 from conftest import shared_file, shoe_colourway_truth
+from viewer_reads import view_grid
 
 SHOE = "gltf-materialsvariantsshoe"
 VIEWPORT = {"width": 1000, "height": 760}
 
-# Screen points of a viewer (client pixels) with the glTF texture coordinate under each.
-HITS = """(id) => {
-  const mv = document.getElementById(id);
-  const r = mv.getBoundingClientRect();
-  const out = [];
-  for (let j = 1; j < 30; j++) for (let i = 1; i < 40; i++) {
-    const x = r.left + (r.width * i) / 40, y = r.top + (r.height * j) / 30;
-    const h = mv.positionAndNormalFromPoint(x, y);
-    out.push([x, y, h && h.uv ? h.uv.u : null, h && h.uv ? h.uv.v : null, i / 40, j / 30]);
-  }
-  return out;
-}"""
+
+def _hits(page, view: str) -> list:
+    """Screen points of a viewer (40 × 30 grid; client pixels) with the glTF texture coordinate
+    under each (None off the shoe) and their shares of its width and height
+    (tests/viewer_reads.py)."""
+    return [[x, y, u, v, fx, fy] for x, y, fx, fy, u, v, _ in view_grid(page, 40, 30, view=view)]
+
 
 # What a viewer last drew, as a PNG data URL (decoded here: the page's pixels come back as one
 # string, not as a list of a million numbers).
@@ -264,7 +260,7 @@ def test_pointing_highlights_the_knit_and_a_typed_colour_dyes_it_only(server, br
                                                                       madder_render, tmp_path):
     page, errors, models, _ = _open(browser, f"{server}/#product={SHOE}&colour=variant:beach"
                                              "&base=beach")
-    hits = page.evaluate(HITS, "viewer")
+    hits = _hits(page, "viewer")
     knit, sole = _points_on(truth["knit"], hits), _points_on(truth["sole"], hits)
     # the background: points with no part of the shoe under them or their grid neighbours
     on = {(round(fx * 40), round(fy * 30)) for _, _, u, _, fx, fy in hits if u is not None}
@@ -397,7 +393,7 @@ def test_the_light_switcher_and_two_views_side_by_side(server, browser, truth, t
     assert [b.get_attribute("data-light") for b in page.locator("#light-switch button").all()] \
         == ["D65", "A", "FL11", "LED-B3"]
     assert page.get_attribute("#light-switch button[data-light=D65]", "aria-pressed") == "true"
-    lit = _points_on(truth["knit"], page.evaluate(HITS, "viewer"))
+    lit = _points_on(truth["knit"], _hits(page, "viewer"))
     d65 = _lab(_at(_canvas(page), lit)).mean(0)
     # the light: A; the page says how far the colour may move, and asks for the model under A
     n = page.evaluate("window.showroomViewer.loads")
@@ -459,7 +455,7 @@ def test_the_light_switcher_and_two_views_side_by_side(server, browser, truth, t
     end = time.monotonic() + 120
     while True:
         page.wait_for_timeout(300)
-        knit = _points_on(truth["knit"], page.evaluate(HITS, "viewer-b"))
+        knit = _points_on(truth["knit"], _hits(page, "viewer-b"))
         if len(knit) > 20 or time.monotonic() > end:
             break
     assert len(knit) > 20
