@@ -10,18 +10,19 @@ point about two minutes.  The floor is never a product's point (no texture coord
 material of the model), and from a camera above it it cannot hide one (it lies at the bottom of
 the model's bounding box, so a ray from above meets the model before it), so the grid is cast
 with the floor left out of the casting (its ``raycast`` a no-op while the grid is cast,
-synchronously: no frame is drawn meanwhile), and about :data:`CHECKED` of its points, evenly
-spread, are cast again with the floor in, the two answers checked equal.
+synchronously: no frame is drawn meanwhile), and some of its points, evenly spread, are cast
+again with the floor in, the two answers checked equal: about :data:`CHECKED_ON` of those on the
+model (where the floor could hide it) and :data:`CHECKED_OFF` of the others.
 """
 
 from __future__ import annotations
 
 import base64
-import math
 
 import numpy as np
 
-CHECKED = 80  # about this many points of a grid cast again with the floor in
+# About this many points of a grid cast again with the floor in: on the model, off it
+CHECKED_ON, CHECKED_OFF = 32, 8
 
 # The drawn RGBA of a view's canvas (<model-viewer>'s toDataURL: what it last drew), as base64
 # of its bytes, row by row: one string back, not a list of millions of numbers.
@@ -41,9 +42,9 @@ _RGBA = """async (id) => {
 
 # For each grid point (i / nx, j / ny of the view, 0 < i < nx, 0 < j < ny, row by row): its
 # client point and the texture coordinate under it, or the name of the material there (null
-# off the model): one cast a point; the floor out of the casting, and every `every`-th point
-# in each direction cast again with it in (module docstring).
-_GRID = """([id, nx, ny, materials, every]) => {
+# off the model): one cast a point; the floor out of the casting, and some points cast again
+# with it in (module docstring).
+_GRID = """([id, nx, ny, materials, on, off]) => {
   const mv = document.getElementById(id);
   const r = mv.getBoundingClientRect();
   const sym = Object.getOwnPropertySymbols(mv).find((s) => s.description === "scene");
@@ -66,13 +67,17 @@ _GRID = """([id, nx, ny, materials, every]) => {
   } finally {
     floors.forEach((o, k) => { if (own[k] === undefined) delete o.raycast; else o.raycast = own[k]; });
   }
+  // the checked points: about `on` of those on the model, where the floor could hide it, and
+  // `off` of the others (the floor's own answer there: no texture coordinate, no material)
+  const hit = points.map((p, k) => (p[4] !== null || p[6] !== null ? k : -1)).filter((k) => k >= 0);
+  const miss = points.map((p, k) => (p[4] === null && p[6] === null ? k : -1)).filter((k) => k >= 0);
+  const spread = (ks, n) => ks.filter((_, q) => q % Math.max(1, Math.floor(ks.length / n)) === 0);
   const differ = [];
   let checked = 0;
-  for (let j = every; j < ny; j += every) for (let i = every; i < nx; i += every) {
-    const [x, y] = at(i, j);
-    const got = cast(x, y), was = points[(j - 1) * (nx - 1) + (i - 1)].slice(4);
+  for (const k of [...spread(hit, on), ...spread(miss, off)]) {
+    const got = cast(points[k][0], points[k][1]), was = points[k].slice(4);
     checked += 1;
-    if (got.some((v, k) => v !== was[k])) differ.push([i, j, was, got]);
+    if (got.some((v, q) => v !== was[q])) differ.push([points[k][2], points[k][3], was, got]);
   }
   return {points, checked, differ};
 }"""
@@ -91,10 +96,9 @@ def view_grid(page, nx: int, ny: int, *, materials: bool = False, view: str = "v
     its client point, its share of the width and height, and the texture coordinate under it
     (``positionAndNormalFromPoint``) or, with ``materials``, the name of the material there
     (``materialFromPoint``; ``u`` and ``v`` None), None off the model; checked against
-    <model-viewer>'s cast with the studio's floor in at about :data:`CHECKED` of the points
-    (module docstring)."""
-    every = max(1, round(math.sqrt((nx - 1) * (ny - 1) / CHECKED)))
-    got = page.evaluate(_GRID, [view, nx, ny, materials, every])
+    <model-viewer>'s cast with the studio's floor in at some of the points (module
+    docstring)."""
+    got = page.evaluate(_GRID, [view, nx, ny, materials, CHECKED_ON, CHECKED_OFF])
     assert got["checked"] > 0 and not got["differ"], (
         f"the hit test without the floor differs from <model-viewer>'s own at "
         f"{len(got['differ'])} of {got['checked']} points: {got['differ'][:5]}")
