@@ -446,12 +446,17 @@ class PreviewMaterials(PreviewState):
         shape = _pixels(Path(tex.path)).shape[:2]
         if shape[0] * shape[1] <= 4 * _TEXEL_SAMPLE:
             return 0
-        key = (m.name, tuple(np.asarray(tex.uv_transform, np.float64).tolist()), tex.texcoord)
-        if key not in self._footprints:
-            objects = [o for o in self.scene.objects if o.material == m.name]
-            self._footprints[key] = texel_density(objects, self.scene.camera, self.width,
-                                                  self.height, tex.uv_matrix(), tex.texcoord)
-        return mip_level(self._footprints[key], shape)
+        objects = [o for o in self.scene.objects if o.material == m.name]
+        # what the density depends on (the frame's size is the context's): kept in the
+        # context, so that the previews of a product's other lights find it
+        key = (tuple((o.name, o.mesh, np.asarray(o.matrix(), np.float64).tobytes())
+                     for o in objects), self.scene.camera,
+               tuple(np.asarray(tex.uv_transform, np.float64).tolist()), tex.texcoord)
+        footprints = self._context.footprints
+        if key not in footprints:
+            footprints[key] = texel_density(objects, self.scene.camera, self.width, self.height,
+                                            tex.uv_matrix(), tex.texcoord)
+        return mip_level(footprints[key], shape)
 
     def _uniforms(self, m, uv_base) -> dict:
         """The exact mode's per-material uniforms: texture placements, occlusion, sheen."""

@@ -175,7 +175,6 @@ class Preview(PreviewUpdates, PreviewMaterials, PreviewLights):
         self._materials: dict[str, MaterialState] = {}
         self._nodes: dict[str, object] = {}
         self._texture_means: dict[str, np.ndarray] = {}
-        self._footprints: dict = {}
         self.traced = traced  # the per-vertex visibility (visibility.py), traced at build
         self._build()
 

@@ -72,7 +72,6 @@ class PreviewState:
     _materials: dict[str, MaterialState]
     _nodes: dict[str, Any]
     _texture_means: dict[str, np.ndarray]
-    _footprints: dict  # per material and texture placement: its texel density (footprint.py)
     _spots: list
     _layers: dict
     _last: np.ndarray | None

@@ -314,6 +314,9 @@ class PreviewContext:
         self.contexts_made = 0  # OpenGL contexts made (one, however many previews draw here)
         self._offscreen: Any = None
         self._maps: dict = {}
+        # the texel density of each textured part's texture placement (footprint.py), by the
+        # part's objects, the camera and the placement: the same under every light
+        self.footprints: dict = {}
 
     def fits(self, width: int, height: int, colour: str, samples: int) -> bool:
         """Whether a preview of these settings can draw in this context."""
@@ -361,6 +364,7 @@ class PreviewContext:
         """Delete the context and everything in it."""
         with self.lock:
             self._maps.clear()
+            self.footprints.clear()
             if self._offscreen is not None:
                 try:
                     self._offscreen.delete()
