@@ -142,7 +142,8 @@ def profile(w: int, h: int, spp: int, work: Path, names: list[str],
     figures = []
     warm = False
     for name, product, kw in _products(names):
-        runs = {}
+        runs: dict = {}
+        pures: list[dict] = []
         load = load_average()  # the machine's load (1, 5, 15 min): other work slows every stage
         # one colourway (the first run in the process twice: the first pays its one-time
         # costs: imports, the preview's GL context, Dr.Jit's kernels), then two colourways
@@ -156,10 +157,11 @@ def profile(w: int, h: int, spp: int, work: Path, names: list[str],
                 runs[key] = res["profile"]
                 if n == 2:
                     routes = [{k: r.get(k) for k in ROUTE_KEYS} for r in res["crossval"]]
+            if n == 2:  # the baseline, alone, right after each run: the same minutes' load
+                pures.append(pure_sampling(product, kw, COLOURWAYS, w, h, spp,
+                                           work / f"{name}-pure"))
         warm = True
-        # the baseline, alone, as many times (the fastest kept, as for the runs)
-        pure = min((pure_sampling(product, kw, COLOURWAYS, w, h, spp, work / f"{name}-pure")
-                    for _ in range(max(1, repeat))), key=lambda r: r["sampling_s"])
+        pure = min(pures, key=lambda r: r["sampling_s"])  # the fastest, as for the runs
         p = runs[2]
         total, sampling, in_run = p["total_s"], pure["sampling_s"], p["mitsuba_sampling_s"]
         print(f"\n{name}: {w}x{h}, {spp} spp, 2 colourways x 3 lights: {total:.1f} s; Mitsuba's "
