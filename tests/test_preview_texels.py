@@ -1,6 +1,6 @@
 """The preview's texel kernels (showroom.kernels.texels) against the numpy expressions they
-replace, written out here: the matrix map, the dither's rounding and the mip pyramid's block
-means, bit for bit; and the preview's mip levels of a texture against a pyramid made here of
+replace, written out here: the matrix map, the dither's rounding, the mip pyramid's block
+means and the colour-matching sums, bit for bit; and the preview's mip levels of a texture against a pyramid made here of
 numpy's reshaped means and its own seeded noise."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from showroom.kernels.texels import dither_codes, halve, matrix_map
+from showroom.kernels.texels import dither_codes, halve, matrix_map, weighted_sums
 from showroom.render.preview.materials import mip_levels
 
 
@@ -66,3 +66,13 @@ def test_mip_levels_are_the_dithered_pyramid_of_block_means():
         for g, e in zip(got, expected):
             np.testing.assert_array_equal(g, e)
     assert mip_levels(codes[:, :48]) == ()  # not a power of two: the GPU's own levels
+
+
+def test_weighted_sums_are_the_products_summed_in_order():
+    rows = _texels((50, 471))
+    weights = _texels((471, 3), 7) - 0.2
+    in_order = np.cumsum(rows[:, :, None] * weights[None], axis=1)[:, -1]  # sequential sums
+    np.testing.assert_array_equal(weighted_sums(rows, weights), in_order)
+    np.testing.assert_allclose(weighted_sums(rows, weights), rows @ weights, rtol=1e-12)
+    with pytest.raises(ValueError, match="multiply"):
+        weighted_sums(rows, weights[:-1])

@@ -1,7 +1,8 @@
 """The preview's base-colour texels (docs/architecture.md §Kernels): a texture's linear values
 through a 3×3 matrix (:func:`matrix_map`), float code values rounded after a dither
-(:func:`dither_codes`) and the mip pyramid of float code values (:func:`halve`), each one
-serial pass with no float temporaries of the texture's size.
+(:func:`dither_codes`), the mip pyramid of float code values (:func:`halve`) and the texel
+table's colour-matching sums (:func:`weighted_sums`), each one serial pass with no float
+temporaries of the texture's (or the table's spectra's) size.
 
 The preview draws in a thread of its own beside the physical renders, so these run on one core
 (no parallel region to wait for, no BLAS threads) and without ``fastmath``: each value is the
@@ -17,7 +18,7 @@ import numpy as np
 
 from .jit import exact_serial
 
-__all__ = ["matrix_map", "dither_codes", "halve"]
+__all__ = ["matrix_map", "dither_codes", "halve", "weighted_sums"]
 
 
 @exact_serial
@@ -96,4 +97,37 @@ def halve(level: np.ndarray) -> np.ndarray:
     fh, fw = (2 if h > 1 else 1), (2 if w > 1 else 1)
     out = np.empty((h // fh, w // fw, n), np.float64)
     _halve(a, fh, fw, out)
+    return out
+
+
+@exact_serial
+def _weighted_sums(rows, weights, out):
+    # out[i, c] = Σ_k rows[i, k] · weights[k, c], the sum in k's order.
+    n, m = rows.shape
+    for i in range(n):
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for k in range(m):
+            r = rows[i, k]
+            s0 += r * weights[k, 0]
+            s1 += r * weights[k, 1]
+            s2 += r * weights[k, 2]
+        out[i, 0] = s0
+        out[i, 1] = s1
+        out[i, 2] = s2
+    return 0
+
+
+def weighted_sums(rows: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """``rows @ weights`` for ``(N, K)`` rows and ``(K, 3)`` weights, float64, each sum in
+    k's order: one pass over the rows, no temporaries (spectra on a 1 nm grid times the
+    weights of a colour-matching sum; numpy's BLAS product spends as long on threads as on
+    the arithmetic here)."""
+    r = np.ascontiguousarray(rows, np.float64)
+    w = np.ascontiguousarray(weights, np.float64)
+    if r.ndim != 2 or w.shape != (r.shape[1], 3):
+        raise ValueError(f"rows {r.shape} and weights {w.shape} do not multiply to (N, 3)")
+    out = np.empty((r.shape[0], 3), np.float64)
+    _weighted_sums(r, w, out)
     return out

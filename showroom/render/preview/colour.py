@@ -48,6 +48,7 @@ from ...colour.science import colour_science
 from ...colour.spaces import XYZ_to_linear_srgb, linear_srgb_to_XYZ
 from ...colour.spectral import XYZ_1nm  # the one owner of the 1 nm sum
 from ...errors import InputError
+from ...kernels.texels import weighted_sums
 from ..mitsuba.variants import import_mitsuba
 
 __all__ = [
@@ -202,7 +203,9 @@ def texel_lut(dye, illuminant, observer=PREVIEW_OBSERVER, white=None, adapt=None
         return None
     ill = np.asarray(illuminant(_GRID), dtype=np.float64)
     d = np.asarray(dye(_GRID), dtype=np.float64) if dye is not None else np.ones_like(_GRID)
-    xyz = XYZ_1nm(spectra * d, ill, observer)
+    # XYZ_1nm of each texel's spectrum × the dye, as one weighted sum per spectrum: the weights
+    # d(λ)·S(λ)·x̄(λ)/Σ S ȳ are XYZ_1nm's own of the dye at each wavelength alone (a diagonal)
+    xyz = weighted_sums(spectra, XYZ_1nm(np.diag(d), ill, observer))
     white = illuminant_rgb(illuminant, observer, adapt) if white is None else np.asarray(white)
     albedo = _adapted(XYZ_to_linear_srgb(xyz), adapt) / white
     dye_albedo, _ = albedo_rgb(dye, illuminant, observer, white, adapt) if dye is not None else \
