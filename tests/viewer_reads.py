@@ -22,7 +22,7 @@ import base64
 import numpy as np
 
 # About this many points of a grid cast again with the floor in: on the model, off it
-CHECKED_ON, CHECKED_OFF = 32, 8
+CHECKED_ON, CHECKED_OFF = 32, 16
 
 # The drawn RGBA of a view's canvas (<model-viewer>'s toDataURL: what it last drew), as base64
 # of its bytes, row by row: one string back, not a list of millions of numbers.
