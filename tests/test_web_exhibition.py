@@ -196,6 +196,35 @@ def _reload_done(page, n: int, timeout=300_000) -> None:
     page.wait_for_timeout(300)
 
 
+# A 20 × 15 grid over the view cast by <model-viewer>'s own hit test (its scene's hitFromPoint,
+# under positionAndNormalFromPoint and materialFromPoint), as the page has it and again with
+# three.js's Mesh.raycast on the studio's floor in place of the page's none: at how many points
+# the hit is the floor.
+FLOOR_HITS = """() => {
+  const mv = document.getElementById("viewer");
+  const sym = Object.getOwnPropertySymbols(mv).find((s) => s.description === "scene");
+  const scene = mv[sym];
+  let floor = null;
+  scene.traverse((o) => { if (o.userData && o.userData.showroomFloorOf) floor = o; });
+  if (!floor) return {points: 0, on_floor: 0, on_floor_cast: 0};
+  const r = mv.getBoundingClientRect();
+  const count = () => {
+    let n = 0;
+    for (let j = 1; j < 15; j++) for (let i = 1; i < 20; i++) {
+      const hit = scene.hitFromPoint(scene.getNDC(r.left + (r.width * i) / 20,
+                                                  r.top + (r.height * j) / 15));
+      if (hit && hit.object === floor) n += 1;
+    }
+    return n;
+  };
+  const asPage = count();
+  const own = floor.raycast;
+  delete floor.raycast;  // three.js's Mesh.raycast, the prototype's
+  let cast;
+  try { cast = count(); } finally { floor.raycast = own; }
+  return {points: 14 * 19, on_floor: asPage, on_floor_cast: cast};
+}"""
+
 @pytest.mark.slow
 def test_the_page_opens_on_the_gallery_and_the_shoe_in_3d(server, browser, textures, truth,
                                                           tmp_path):
@@ -212,6 +241,11 @@ def test_the_page_opens_on_the_gallery_and_the_shoe_in_3d(server, browser, textu
     assert page.inner_text("#product-title") == "MaterialsVariantsShoe"
     share, spread = _drawn(_canvas(page))
     assert share > 0.05 and spread > 8, (share, spread)
+    # the studio's floor is drawn but nobody points at it: <model-viewer>'s hit test meets it
+    # nowhere in the view; with the mesh's own ray test back it meets it below and around the
+    # shoe (so the check can fail)
+    floor = page.evaluate(FLOOR_HITS)
+    assert floor["on_floor"] == 0 and floor["on_floor_cast"] >= 0.2 * floor["points"], floor
     # every card gets its thumbnail, each a picture (not blank)
     page.wait_for_function(f"window.showroomThumbs >= {len(products)}", timeout=300_000)
     thumbs = page.evaluate(THUMBS)

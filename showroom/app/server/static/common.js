@@ -388,6 +388,10 @@ function showroomFloor(mv, THREE, root, floor) {
   const mesh = new THREE.Mesh(geometry, material);
   mesh.name = "showroom-studio-floor";
   mesh.userData.showroomFloorOf = root;
+  // Not a thing to point at: the floor is the stage, not the product (as <model-viewer>'s own
+  // shadow plane), so a hover or a click over it meets nothing, and the viewer's hit test does
+  // not cast its ~100k triangles in JavaScript (21 ms a ray on the shoe, against 1.7 ms).
+  mesh.raycast = () => {};
   mesh.position.copy(root.position);
   mesh.quaternion.copy(root.quaternion);
   mesh.scale.copy(root.scale);
