@@ -128,3 +128,41 @@ def test_a_written_colourway_texture_reads_as_its_file(tmp_path):
                           read_texture(Texture(copy, "srgb")))
     assert np.array_equal(TextureReader().pixels(Texture(written, "srgb")),
                           TextureReader().pixels(Texture(copy, "srgb")))
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_an_srgb_base_colour_goes_to_mitsuba_as_decoded_without_a_clipped_copy(tmp_path, dtype):
+    """The bitmap Mitsuba is given of an sRGB base-colour texture is the file read back,
+    decoded and clipped to [0, 1] as before (the decoding lands there already), and the decoded
+    pixels themselves, not a copy of a 2048² map's 50 MB; a linear float texture over 1 is still
+    clipped."""
+    from showroom.model.materials import Material, Texture
+    from showroom.model.spectrum import Spectrum
+    from showroom.render.mitsuba.materials import (TextureReader, forget_materials,
+                                                   reflectance_dict)
+
+    white = Spectrum([380.0, 780.0], [1.0, 1.0], name="white")
+    rng = np.random.default_rng(5)
+    codes = rng.integers(0, np.iinfo(dtype).max + 1, size=(40, 52, 3), dtype=dtype)
+    path = tmp_path / "base.png"
+    path.write_bytes(fast_png(codes))
+    forget_materials()
+    reader = TextureReader()
+    tex = Texture(path, "srgb")
+    got = reflectance_dict(Material("knit", "fabric", white, base_colour=tex), reader, [])
+    want = np.clip(_read_back(path, "srgb"), 0.0, 1.0)
+    assert got["type"] == "bitmap" and np.array_equal(got["bitmap"], want)
+    assert np.shares_memory(got["bitmap"], reader.pixels(tex))
+
+    import OpenImageIO as oiio
+
+    hdr = tmp_path / "base.exr"
+    bright = (rng.random((8, 9, 3)) * 2.0).astype(np.float32)  # half the texels over 1
+    out = oiio.ImageOutput.create(str(hdr))
+    out.open(str(hdr), oiio.ImageSpec(9, 8, 3, "float"))
+    out.write_image(bright)
+    out.close()
+    got = reflectance_dict(Material("hdr", "fabric", white,
+                                    base_colour=Texture(hdr, "linear")), reader, [])
+    assert np.array_equal(got["bitmap"], np.clip(bright, 0.0, 1.0))
+    forget_materials()

@@ -285,7 +285,12 @@ def reflectance_dict(material, textures: TextureReader, notes: list[str],
     px = textures.pixels(material.base_colour)
     # A grey picture (with or without alpha) is its first channel three times.
     rgb = px[..., :3] if px.shape[-1] >= 3 else np.repeat(px[..., :1], 3, axis=-1)
-    base = _bitmap(np.clip(rgb, 0.0, 1.0), material.base_colour, raw=False)
+    if material.base_colour.encoding != "srgb":
+        rgb = np.clip(rgb, 0.0, 1.0)
+    # else taken as it is: an sRGB texture decodes into [0, 1] (_read_pixels: integer codes
+    # through a table within it, a float file clipped before its decoding), so a clip would only
+    # copy the 50 MB of a 2048² map (0.15 s beside the sampling, the same numbers)
+    base = _bitmap(rgb, material.base_colour, raw=False)
     notes.append(f"material {material.name!r}: its base-colour texture is RGB, upsampled to "
                  "smooth spectra by Mitsuba (Jakob & Hanika 2019): no metamerism from it")
     if material.alpha is None and _is_constant_one(dye):
