@@ -139,12 +139,13 @@ def _render_relight_row(label: str, section: str, name: str, light: str,
 
 
 def _product_speed_row(product: str) -> Callable[[dict], str]:
-    """The guide's row of one product's wait against its Mitsuba sampling (bench_product.py)."""
+    """The guide's row of one product's wait against its Mitsuba sampling alone
+    (bench_product.py at 192², 32 spp)."""
     def row(f: Any) -> str:  # the figures: a list of records
         r = _row(f, product=product)
-        return (f"| {product} | {r['total_s']:.1f} | {r['mitsuba_sampling_s']:.1f} | "
-                f"{r['total_over_sampling']:.1f}× | {r['second_colourway_s']:.1f} | "
-                f"{r['second_colourway_sampling_s']:.1f} | {r['second_over_sampling']:.1f}× |")
+        return (f"| {product} | {r['total_s']:.2f} | {r['mitsuba_sampling_s']:.2f} | "
+                f"{r['total_over_sampling']:.2f}× | {r['second_colourway_s']:.2f} | "
+                f"{r['second_colourway_sampling_s']:.2f} | {r['second_over_sampling']:.2f}× |")
     return row
 
 
@@ -219,7 +220,8 @@ FIGURES: tuple[Figure, ...] = (
     for cw in ("navy", "sage")
     for light in _RELIGHT_LIGHTS
 ) + tuple(
-    Figure(f"product run {product}: total and second colourway against sampling", "product",
+    Figure(f"product run {product} at 192²: total and second colourway against sampling alone",
+           "product_192",
            None, 1, "{}", text=_product_speed_row(product))
     for product in ("shoe", "sofa", "chair")
 )
