@@ -302,6 +302,7 @@ def test_xyz_outputs_exr_and_png(tmp_path):
     assert out["png_clipped"] == 0
     inp = oiio.ImageInput.open(str(tmp_path / "x.exr"))
     assert tuple(inp.spec().channelnames) == ("X", "Y", "Z")
+    assert inp.spec().get_string_attribute("compression") == "none"  # float noise: stored as is
     np.testing.assert_array_equal(inp.read_image("float"), xyz)
     inp.close()
     inp = oiio.ImageInput.open(str(tmp_path / "x.png"))

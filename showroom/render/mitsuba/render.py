@@ -389,8 +389,11 @@ def xyz_to_outputs(
 def _write_xyz_exr(path, xyz: np.ndarray) -> None:
     # write_image labels its colour channels R, G, B as linear Rec. 709, which XYZ is not: the
     # channels are named X, Y, Z and the OpenEXR chromaticities of the XYZ "primaries" are set
-    # (OpenEXR technical introduction, "CIE XYZ colour").
+    # (OpenEXR technical introduction, "CIE XYZ colour").  Stored uncompressed: a render's
+    # float32 noise does not deflate (ZIP kept 98 % of a 192² render's bytes at 3x the time of
+    # writing them as they are, 9.8 against 3.0 ms).
     write_planes(path, xyz.astype(np.float32), ("X", "Y", "Z"), "float", {
+        "Compression": "none",
         "chromaticities": ("float[8]", (1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1 / 3, 1 / 3)),
         "showroom:encoding": "xyz",
         "oiio:ColorSpace": "CIE-XYZ",
