@@ -149,3 +149,28 @@ def test_a_product_runs_previews_make_one_context(tmp_path, monkeypatch):
     ratio = {ill: frames[("pale", ill)][..., 0].sum() / frames[("pale", ill)][..., 2].sum()
              for ill in LIGHTS}
     assert ratio["A"] > 2 * ratio["D65"]
+
+
+def test_a_replaced_gl_call_answers_the_replacing_thread_only():
+    """The stand-ins of gl_calls_replaced (a texture upload without the GPU's mip-maps, a float
+    framebuffer) are the process's module attributes while they last: another thread calling
+    the same function meanwhile (another preview uploading its texture) must get pyrender's own,
+    or its texture would have no mip-maps and sample black."""
+    import threading
+
+    import pyrender.texture
+
+    from showroom.render.preview.shader import gl_calls_replaced
+
+    data = np.zeros((2, 2, 3), np.uint8)
+    want = pyrender.texture.format_texture_source(data, "RGB")  # pyrender's own answer
+    got = {}
+    with gl_calls_replaced("texture", format_texture_source=lambda original, *a: "stand-in"):
+        got["here"] = pyrender.texture.format_texture_source(data, "RGB")
+        t = threading.Thread(target=lambda: got.setdefault(
+            "there", pyrender.texture.format_texture_source(data, "RGB")))
+        t.start()
+        t.join()
+    assert got["here"] == "stand-in"
+    assert isinstance(got["there"], np.ndarray) and np.array_equal(got["there"], want)
+    assert pyrender.texture.format_texture_source(data, "RGB") is not None  # put back

@@ -23,17 +23,28 @@ FRAMEBUFFER_LOCK = threading.RLock()  # re-entered: a segmentation frame sets up
 @contextlib.contextmanager
 def gl_calls_replaced(module: str = "renderer", **stand_ins):
     """pyrender's renderer (or another of its modules: ``module``, e.g. ``"texture"``) with
-    some of its GL calls replaced while the block runs: each keyword names a function of
-    ``pyrender.<module>`` and gives its stand-in, called with the original first.  Under
-    :data:`FRAMEBUFFER_LOCK`, so that two renderers never swap one at once; the originals are
-    put back however the block ends."""
+    some of its GL calls replaced while the block runs, in the calling thread: each keyword
+    names a function of ``pyrender.<module>`` and gives its stand-in, called with the original
+    first.  The module's attribute is the process's, so another thread calling it meanwhile
+    (another preview uploading a texture) gets the original: the stand-in answers the caller's
+    thread only.  Under :data:`FRAMEBUFFER_LOCK`, so that two renderers never swap one at once;
+    the originals are put back however the block ends."""
     import importlib
 
     target = importlib.import_module(f"pyrender.{module}")
+    caller = threading.get_ident()
+
+    def scoped(stand_in, original):
+        def call(*args, **kwargs):
+            if threading.get_ident() == caller:
+                return stand_in(original, *args, **kwargs)
+            return original(*args, **kwargs)
+        return call
+
     with FRAMEBUFFER_LOCK:
         originals = {name: getattr(target, name) for name in stand_ins}
         for name, stand_in in stand_ins.items():
-            setattr(target, name, functools.partial(stand_in, originals[name]))
+            setattr(target, name, scoped(stand_in, originals[name]))
         try:
             yield
         finally:
