@@ -126,13 +126,13 @@ def directional_albedo(cos_o, roughness, n: int = 96) -> np.ndarray:
     p = (np.arange(2 * n) + 0.5) * (math.pi / (2 * n))
     st, ct = np.sin(t)[:, None], np.cos(t)[:, None]
     wi = np.stack(np.broadcast_arrays(st * np.cos(p), st * np.sin(p), ct), -1)  # (n, 2n, 3)
-    out = np.empty(mu.shape)
     weight = 2.0 * (0.5 * math.pi / n) * (math.pi / (2 * n))
-    for k, m in enumerate(mu):
-        wo = np.array([math.sqrt(max(1.0 - m * m, 0.0)), 0.0, m])
-        f = sheen_brdf(np.broadcast_to(wo, wi.shape), wi, roughness)
-        out[k] = float(np.sum(f * wi[..., 2] * st) * weight)
-    return out.reshape(np.shape(cos_o)) if np.ndim(cos_o) else out[0]
+    # every μo at once: (μo, θi, φi); each μo's grid summed as one contiguous row, as np.sum
+    # sums one grid (the same pairwise order: the same numbers as a loop over μo)
+    wo = np.stack([np.sqrt(np.maximum(1.0 - mu * mu, 0.0)), np.zeros_like(mu), mu], -1)
+    f = sheen_brdf(np.broadcast_to(wo[:, None, None, :], (len(mu),) + wi.shape), wi, roughness)
+    out = (f * wi[..., 2] * st).reshape(len(mu), -1).sum(axis=1) * weight
+    return out.reshape(np.shape(cos_o)) if np.ndim(cos_o) else float(out[0])
 
 
 @functools.lru_cache(maxsize=1)
@@ -259,8 +259,10 @@ def _sample_layer(mi, dr, bsdf, ctx, si, sample1, sample2, active):
 
 
 def _make_sheen_class(mi, dr):
-    table = albedo_table()
-    n = int(table.shape[0])
+    # the albedo table (a second or two of quadrature) is made when a sheen BSDF is, not when
+    # the plugin is registered: a scene without sheen (every render registers the plugin)
+    # never pays for it
+    n = TABLE_SIZE
 
     class SheenBSDF(mi.BSDF):
         """Charlie sheen over a base BSDF (module docstring)."""
@@ -272,7 +274,7 @@ def _make_sheen_class(mi, dr):
             self.m_weight = _texture_or_none(props, "sheen_weight", 1.0)
             self.m_rough = _texture_or_none(props, "sheen_roughness", 0.5)
             self.m_jit = bool(dr.is_jit_v(mi.Float))
-            flat = np.ascontiguousarray(table, dtype=np.float32).ravel()
+            flat = np.ascontiguousarray(albedo_table(), dtype=np.float32).ravel()
             self.m_table = mi.Float(flat) if self.m_jit else flat.astype(np.float64)
             self.m_flags, self.m_components = _layer_flags(mi, self.m_base)
 
