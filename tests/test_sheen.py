@@ -110,6 +110,17 @@ def _albedo(mi, bsdf, mu, n=100_000, seed=0):
     return float(dr.mean(w[0])[0]), float(dr.mean(e[0])[0]) * 2 * math.pi
 
 
+def test_the_albedo_table_is_made_for_a_sheen_bsdf_not_for_the_plugin(mi):
+    """Every render registers the plugin; only a scene with sheen needs the table (a second or
+    two of quadrature), so a plain BSDF loads without making it and a sheen BSDF makes it."""
+    ms.albedo_table.cache_clear()
+    mi.load_dict({"type": "diffuse", "reflectance": 0.5})
+    assert ms.albedo_table.cache_info().currsize == 0
+    mi.load_dict({"type": "showroom_sheen", "sheen_roughness": 0.5, "sheen_weight": 1.0,
+                  "base": {"type": "diffuse", "reflectance": 0.5}})
+    assert ms.albedo_table.cache_info().currsize == 1
+
+
 def test_plugin_albedo_matches_the_table_by_sampling_and_by_eval(mi):
     for r in (0.3, 0.8):
         bsdf = mi.load_dict({"type": "showroom_sheen", "sheen_roughness": r, "sheen_weight": 1.0,
