@@ -16,6 +16,10 @@ numba's fallback threading layer (``workqueue``, where neither OpenMP nor TBB is
 threads must not run parallel kernels at once, and the lock keeps a Python caller's other
 threads out of theirs meanwhile.
 
+numba keys its disk cache on a kernel's bytecode and its file's time stamp, not on these
+settings: a kernel cached before a setting changed keeps the old one until its module changes or
+its cache (``__pycache__/*.nbi``, ``*.nbc``) is removed.
+
 :data:`exact_jit`, :data:`exact_inline` and :data:`exact_serial` are the same without
 ``fastmath`` and with Python's error model, for kernels whose results must equal numpy's to the
 bit and which test for NaN and infinity themselves (colour transfer's: ``fastmath`` assumes
