@@ -31,7 +31,7 @@ per file's content: kept for the process's last few products and on disk among t
 of :mod:`showroom.pipeline.disk_cache` (``$XDG_CACHE_HOME/showroom/steps/view-visibility``),
 keyed by the SHA-256 of the files the product is made of, the tracer's parameters
 (:data:`TRACER`) and the source of this module and of what it imports, so a server started
-later (or another at once) reads it, and a changed file or tracer is traced anew.  The
+later reads it, and a changed file (the glTF's buffers and images too) or tracer is traced anew.  The
 server's warm-up, which makes a GLB of its first glTF products (:mod:`.warmup`), traces them
 before the first visitor; a GLB asked for before that waits for it.
 """
@@ -193,8 +193,8 @@ def traced_parts(path) -> tuple[dict, dict] | None:
     None where it cannot be traced here (no Mitsuba). Kept in memory per file and on disk per
     content (module docstring)."""
     path = Path(path)
-    st = path.stat()
-    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    files = gltf_files(path)  # a .gltf's buffers and images too: a changed .bin is a new key
+    key = tuple((str(f.resolve()), f.stat().st_mtime_ns, f.stat().st_size) for f in files)
     hit = _TRACED.get(key)
     if hit is not None:
         return hit or None
@@ -203,8 +203,7 @@ def traced_parts(path) -> tuple[dict, dict] | None:
         if hit is not None:
             return hit or None
         try:
-            made = cached(TRACE_STEP, __name__, gltf_files(path), TRACER,
-                          lambda: _traced(path))
+            made = cached(TRACE_STEP, __name__, files, TRACER, lambda: _traced(path))
         except _Untraced:
             made = None
         _TRACED.put(key, made if made is not None else ())
