@@ -76,3 +76,24 @@ def test_weighted_sums_are_the_products_summed_in_order():
     np.testing.assert_allclose(weighted_sums(rows, weights), rows @ weights, rtol=1e-12)
     with pytest.raises(ValueError, match="multiply"):
         weighted_sums(rows, weights[:-1])
+
+
+def test_the_texel_table_equals_colour_matching_of_each_texel_spectrum_times_the_dye():
+    """texel_lut sums each texel spectrum against XYZ_1nm's weights of the dye at each
+    wavelength (weighted_sums); the reference is XYZ_1nm of the spectra times the dye, as
+    texel_xyz_lut computes it, taken to the light's relative RGB albedo and divided by the
+    dye's own here."""
+    from showroom.colour.spaces import XYZ_to_linear_srgb
+    from showroom.io.spectrum_syntax import illuminant_spectrum, reflectance_spectrum
+    from showroom.render.preview.colour import (albedo_rgb, illuminant_rgb, texel_lut,
+                                                texel_xyz_lut)
+
+    light = illuminant_spectrum("A")
+    dye = reflectance_spectrum("lab:45,25,-30")
+    got = texel_lut(dye, light)
+    if got is None:
+        pytest.skip("no Mitsuba here: the texel spectra are its sRGB model's")
+    white = illuminant_rgb(light)
+    ref = XYZ_to_linear_srgb(texel_xyz_lut(dye, light)) / white
+    dye_albedo, _ = albedo_rgb(dye, light, white=white)
+    np.testing.assert_allclose(got, np.maximum(ref / dye_albedo, 0.0), rtol=1e-12, atol=1e-13)
