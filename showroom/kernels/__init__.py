@@ -21,7 +21,8 @@ What each module owns:
 * :mod:`.ciede2000` — CIEDE2000 between pairs of 8-bit sRGB colours, straight from their codes
   (the product's region check).
 * :mod:`.texels` — the preview's base-colour texels: a texture's matrix map, the dither's
-  rounding and the mip pyramid (serial, without fastmath: the preview draws beside the renders).
+  rounding, the mip pyramid and the texel table's colour-matching sums (serial, without
+  fastmath: the preview draws beside the renders).
 
 Each kernel takes its mask as ``(mask, use_mask)`` (:func:`.layout.mask_args`) and runs one loop
 for both cases: where a per-pixel test of the mask would keep LLVM from vectorising, the flag is a
