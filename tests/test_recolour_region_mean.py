@@ -1,6 +1,7 @@
-"""The recolour report's region mean (``cmd_recolour.region_mean``), which the command's ΔE00
-against the target is computed from: the same numbers as decoding every pixel and averaging,
-checked against colour-science's IEC 61966-2-1 decoding, not the project's own."""
+"""What ``showroom recolour`` does around its kernels, made cheap and kept the same: the report's
+region mean (``cmd_recolour.region_mean``, which the ΔE00 against the target is computed from) is
+the same numbers as decoding every pixel and averaging, checked against colour-science's
+IEC 61966-2-1 decoding, not the project's own; a half EXR reads as exactly its halves."""
 
 from __future__ import annotations
 
@@ -49,3 +50,28 @@ def test_float_srgb_decoded_and_empty_mask_is_nan():
     empty = np.zeros((9, 11), bool)
     assert np.isnan(region_mean(Image(values, "linear", assumed=False), empty)).all()
     assert np.isnan(region_mean(Image((values * 255).astype(np.uint8), "srgb"), empty)).all()
+
+
+def test_half_exr_read_as_its_halves_widened(tmp_path):
+    """The command's input: a half EXR reads as float32 holding exactly the stored halves (the
+    file written by OpenImageIO directly, not through the project's writer); an infinite half
+    is still refused."""
+    import OpenImageIO as oiio
+
+    from showroom.errors import InputError
+    from showroom.io.images import read_image
+
+    rng = np.random.default_rng(6)
+    halves = (rng.random((13, 17, 3)) * 8 - 2).astype(np.float16)
+    for name, data in (("ok.exr", halves), ("inf.exr", halves.copy())):
+        if name == "inf.exr":
+            data[4, 5, 1] = np.inf
+        out = oiio.ImageOutput.create(str(tmp_path / name))
+        assert out.open(str(tmp_path / name), oiio.ImageSpec(17, 13, 3, "half"))
+        assert out.write_image(data)
+        out.close()
+    back = read_image(tmp_path / "ok.exr")
+    assert back.rgb.dtype == np.float32 and back.stored_depth == "half"
+    np.testing.assert_array_equal(back.rgb, halves.astype(np.float32))
+    with pytest.raises(InputError, match="NaN or infinite values in 1 pixel"):
+        read_image(tmp_path / "inf.exr")

@@ -284,7 +284,10 @@ def read_image(path: str | Path, *, grey: bool = False) -> Image:
         refuse_foreign_profile(spec, path)
         want = fmt if fmt in _INT_FORMATS else "float"
         with quiet_codecs() as said:
-            data = inp.read_image(0, 0, 0, nch, want)
+            # Halves are read as stored and widened (exactly) to float32 below: OpenImageIO's
+            # own conversion copies the pixels once more, 0.60 against 0.45 s for a 24-Mpix
+            # EXR (benchmarks/bench_recolour_command.py).
+            data = inp.read_image(0, 0, 0, nch, "half" if fmt == "half" else want)
             err = drain_oiio_error(inp)
         codec = codec_reason(said)
         if data is None or (err and "error" in err.lower()) or "error" in codec.lower():
