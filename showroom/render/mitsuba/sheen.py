@@ -132,7 +132,7 @@ def directional_albedo(cos_o, roughness, n: int = 96) -> np.ndarray:
     wo = np.stack([np.sqrt(np.maximum(1.0 - mu * mu, 0.0)), np.zeros_like(mu), mu], -1)
     f = sheen_brdf(np.broadcast_to(wo[:, None, None, :], (len(mu),) + wi.shape), wi, roughness)
     out = (f * wi[..., 2] * st).reshape(len(mu), -1).sum(axis=1) * weight
-    return out.reshape(np.shape(cos_o)) if np.ndim(cos_o) else float(out[0])
+    return out.reshape(np.shape(cos_o)) if np.ndim(cos_o) else out[0]
 
 
 @functools.lru_cache(maxsize=1)
