@@ -51,7 +51,7 @@ def test_remembered_codes_decode_as_the_file_reads(tmp_path, dtype, encoding, ch
 
 @pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
 def test_region_mean_by_table_equals_the_decoded_texture(dtype):
-    from showroom.pipeline.colourways import region_mean_linear
+    from showroom.texture.engine import region_mean_linear
 
     rng = np.random.default_rng(5)
     image = Image(rng.integers(0, np.iinfo(dtype).max + 1, size=(300, 200, 3), dtype=dtype))

@@ -1,5 +1,5 @@
 """What ``showroom recolour`` does around its kernels, made cheap and kept the same: the report's
-region mean (``cmd_recolour.region_mean``, which the ΔE00 against the target is computed from) is
+region mean (``texture.engine.region_mean_linear``, which the ΔE00 against the target is computed from) is
 the same numbers as decoding every pixel and averaging, checked against colour-science's
 IEC 61966-2-1 decoding, not the project's own; a half EXR reads as exactly its halves."""
 
@@ -9,7 +9,7 @@ import colour
 import numpy as np
 import pytest
 
-from showroom.app.cmd_recolour import region_mean
+from showroom.texture.engine import region_mean_linear as region_mean
 from showroom.io.images import Image
 
 

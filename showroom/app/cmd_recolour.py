@@ -28,9 +28,7 @@ from ..io.atomic import clean_partials
 from ..io.digest import sha256_of_file
 from ..io.images import IMAGE_EXTENSIONS, read_image, read_job_key, read_mask, write_image
 from ..io.targets import parse_target
-from ..kernels.code_tables import decode_tables
-from ..kernels.reduce import masked_table_mean
-from ..texture.engine import recolour_image
+from ..texture.engine import recolour_image, region_mean_linear
 from ..texture.mapping import MAPPING_METHODS, RIDGE, validate_method
 from ..texture.mapping_quality import MEASURED, SOURCE
 from ..texture.sigma import load_relation
@@ -188,8 +186,8 @@ def error_figures(result, source, mask, target) -> dict:
     import colour
     import numpy as np
 
-    got = region_mean(result, mask)
-    want = region_mean(source, mask) if target.is_mean else target.linear_srgb()
+    got = region_mean_linear(result, mask)
+    want = region_mean_linear(source, mask) if target.is_mean else target.linear_srgb()
     cs = colour.RGB_COLOURSPACES["sRGB"]
     lab = [colour.XYZ_to_Lab(np.asarray(cs.matrix_RGB_to_XYZ) @ v, cs.whitepoint)
            for v in (got, want)]
@@ -200,28 +198,6 @@ def error_figures(result, source, mask, target) -> dict:
         "reference": "mean linear sRGB of the region vs the target, CIELAB D65 2° (sRGB), "
                      "CIEDE2000 (colour-science)",
     }
-
-
-def region_mean(image, mask):
-    """The mean linear sRGB (float64) of ``image`` over ``mask`` (``None``: every pixel), NaN
-    for an empty mask: the numbers of ``image.linear_rgb()[mask].mean(axis=0)`` (sRGB codes
-    exactly, floats to float64 rounding) without the float64 copy of the image that cost more
-    than the recolouring itself (a 24-Mpix 8-bit image: 2 s of decoding against 0.1 s here;
-    ``benchmarks/bench_recolour_command.py``).  sRGB codes are decoded by table in one pass
-    (IEC 61966-2-1 eq. 1), linear floats summed as stored, other images the long way."""
-    import numpy as np
-
-    rgb = image.rgb
-    region = np.ones(image.shape, dtype=bool) if mask is None else mask
-    if image.encoding == "srgb" and rgb.dtype in (np.uint8, np.uint16) and rgb.ndim == 3:
-        return masked_table_mean(rgb, region, decode_tables(np.iinfo(rgb.dtype).max)[0])
-    if image.encoding == "linear" and rgb.dtype.kind == "f":
-        px = rgb.reshape(-1, 3) if mask is None else rgb[mask]
-        if not len(px):
-            return np.full(3, np.nan)
-        # a channel at a time: a third of the time of numpy's mean over axis 0 of (N, 3)
-        return np.array([px[:, c].sum(dtype=np.float64) for c in range(3)]) / len(px)
-    return image.linear_rgb()[region].mean(axis=0)
 
 
 def measured_accuracy(method: str) -> dict | None:

@@ -4,7 +4,6 @@ colour (the metamer mismatch region a relight must stay inside)."""
 
 from __future__ import annotations
 
-import functools
 from dataclasses import replace
 from pathlib import Path
 
@@ -19,12 +18,12 @@ from ..errors import InputError
 from ..io.gltf.colourways import sheen_colour_for, sheen_colour_shifted
 from ..io.gltf.to_model import factor_dye
 from ..io.images import read_image, write_image
-from ..kernels.reduce import masked_table_mean
 from ..model.materials import Texture
 from ..model.spectrum import Spectrum
 from ..synthesis.illuminant import transform_for
 from ..synthesis.metamerism import mismatch_extent
 from .load import ProductSetup, short_name, shown_texture
+from ..texture.engine import region_mean_linear
 from .texture import colourway_texture, target_XYZ_D65
 
 
@@ -73,26 +72,6 @@ def recolour_textures(setup: ProductSetup, cws: dict, method: str, folder: Path)
                      "clipped_texels": int(report.get("clipped_pixels", 0)),
                      "notes": list(report.get("notes", []))}
     return out
-
-
-@functools.lru_cache(maxsize=2)
-def _linear_table(dtype: str) -> np.ndarray:
-    """The linear value (IEC 61966-2-1 eq. 1) of every code of ``dtype``, float64, computed
-    as :meth:`~showroom.io.images.Image.linear_rgb` computes a texel's (code / max, decoded)."""
-    top = np.iinfo(np.dtype(dtype)).max
-    table = srgb_decode(np.arange(top + 1, dtype=np.float64) / top)
-    table.setflags(write=False)
-    return table
-
-
-def region_mean_linear(image, region: np.ndarray) -> np.ndarray:
-    """The mean linear sRGB of ``image`` (an :class:`~showroom.io.images.Image`) over
-    ``region``: for sRGB integer codes, the region's texels decoded by table (the numbers of
-    ``image.linear_rgb()[region]``, without decoding the whole texture in floating point)."""
-    if image.encoding == "srgb" and image.rgb.dtype in (np.uint8, np.uint16) \
-            and image.rgb.ndim == 3:  # one pass over the codes (kernels.reduce)
-        return masked_table_mean(image.rgb, region, _linear_table(image.rgb.dtype.name))
-    return np.asarray(image.linear_rgb())[region].mean(axis=0)
 
 
 def _lab_D65(xyz) -> np.ndarray:

@@ -19,7 +19,9 @@ from ..colour.encoding import srgb_decode
 from ..colour.targets import ColourTarget
 from ..errors import InputError
 from ..io.images import Image
+from ..kernels.code_tables import decode_tables
 from ..kernels.luma import affine_luma, luma_moments
+from ..kernels.reduce import masked_table_mean
 from .fused_float import recolour_float
 from . import fused_interreflection
 from .fused_interreflection import recolour_interreflection
@@ -34,7 +36,7 @@ from .mapping import (
     validate_method,
 )
 
-__all__ = ["recolour_image", "FAST_METHODS"]
+__all__ = ["recolour_image", "region_mean_linear", "FAST_METHODS"]
 
 # Methods with a fused path on the stored integers: offset_n + gain_n·Y in one pass ("additive",
 # "scaled"), and the interreflection model in two (8-bit, from ¼ Mpix: a table of the colours
@@ -115,3 +117,25 @@ def recolour_image(image: Image, target: ColourTarget, method: str | None = None
     report = result.report()
     report["fast_path"] = fast
     return image.with_rgb(rgb), report
+
+
+def region_mean_linear(image, region: np.ndarray | None = None) -> np.ndarray:
+    """The mean linear sRGB (float64) of ``image`` (an :class:`~showroom.io.images.Image`) over
+    ``region`` (``(H, W)`` bool; None: every pixel), NaN for an empty region: the numbers of
+    ``image.linear_rgb()[region].mean(axis=0)`` (sRGB codes exactly, floats to float64
+    rounding) without its float64 copy of the whole image, which cost more than recolouring it
+    (a 24-Mpix 8-bit image: 2 s of decoding against 0.1 s here;
+    ``benchmarks/bench_recolour_command.py``).  sRGB integer codes are decoded by table in one
+    pass (IEC 61966-2-1 eq. 1, :func:`~showroom.kernels.code_tables.decode_tables`), linear
+    floats summed as stored, other images the long way."""
+    rgb = image.rgb
+    mask = np.ones(image.shape, dtype=bool) if region is None else region
+    if image.encoding == "srgb" and rgb.dtype in (np.uint8, np.uint16) and rgb.ndim == 3:
+        return masked_table_mean(rgb, mask, decode_tables(np.iinfo(rgb.dtype).max)[0])
+    if image.encoding == "linear" and rgb.dtype.kind == "f":
+        px = rgb.reshape(-1, 3) if region is None else rgb[region]
+        if not len(px):
+            return np.full(3, np.nan)
+        # a channel at a time: a third of the time of numpy's mean over axis 0 of (N, 3)
+        return np.array([px[:, c].sum(dtype=np.float64) for c in range(3)]) / len(px)
+    return np.asarray(image.linear_rgb())[mask].mean(axis=0)
