@@ -31,9 +31,9 @@ per file's content: kept for the process's last few products and on disk among t
 of :mod:`showroom.pipeline.disk_cache` (``$XDG_CACHE_HOME/showroom/steps/view-visibility``),
 keyed by the SHA-256 of the files the product is made of, the tracer's parameters
 (:data:`TRACER`) and the source of this module and of what it imports, so a server started
-later reads it, and a changed file (the glTF's buffers and images too) or tracer is traced anew.  The
-server's warm-up, which makes a GLB of its first glTF products (:mod:`.warmup`), traces them
-before the first visitor; a GLB asked for before that waits for it.
+later reads it, and a changed file (the glTF's buffers and images too) or tracer is traced
+anew.  The server's warm-up, which makes a GLB of its first glTF products (:mod:`.warmup`),
+traces them before the first visitor; a GLB asked for before that waits for it.
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ TRACER = {"key_points": KEY_POINTS,
           "floor": [FLOOR_HALF, FLOOR_INNER, FLOOR_STEP, FLOOR_GROWTH],
           "rays": HEMISPHERE_RAYS, "light_samples": LIGHT_SAMPLES, "ray_offset": RAY_OFFSET}
 
-# (file, its modification time and size) → traced_parts' answer
+# (every file of the product, its modification time and size) → traced_parts' answer
 _TRACED = LruCache(8)
 _TRACE_LOCK = threading.Lock()  # one tracing at a time (Mitsuba's scene and JIT)
 
@@ -194,7 +194,8 @@ def traced_parts(path) -> tuple[dict, dict] | None:
     content (module docstring)."""
     path = Path(path)
     files = gltf_files(path)  # a .gltf's buffers and images too: a changed .bin is a new key
-    key = tuple((str(f.resolve()), f.stat().st_mtime_ns, f.stat().st_size) for f in files)
+    key = tuple((str(f.resolve()), st.st_mtime_ns, st.st_size) for f in files
+                for st in (f.stat(),))
     hit = _TRACED.get(key)
     if hit is not None:
         return hit or None

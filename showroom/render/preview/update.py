@@ -44,8 +44,8 @@ from .env import PreviewUnavailable, first_line, import_pyrender
 from .shader import DEFAULT_UNIFORMS, gl_calls_replaced, showroom_classes, unpack_rows_tightly
 from .state import PreviewState
 
-__all__ = ["encode_srgb8", "encode_pixels", "PreviewContext", "PreviewUpdates", "LAYER_ALBEDOS", "layer_weights",
-           "upload_levels"]
+__all__ = ["encode_srgb8", "encode_pixels", "PreviewContext", "PreviewUpdates", "LAYER_ALBEDOS",
+           "layer_weights", "upload_levels"]
 
 _KEEP = object()  # recolour(): the material keeps its sheen
 
