@@ -94,16 +94,17 @@ def pure_sampling(product, kw: dict, cws: dict, w: int, h: int, spp: int,
     """The baseline: Mitsuba's sampling of the renders a two-colourway run makes (the original
     under D65 and every colourway × light, each in two halves as the run takes them), alone in
     this process, nothing else running beside it: the product set up and recoloured by the
-    flow's own stages (:mod:`showroom.pipeline.load`, :mod:`showroom.pipeline.colourways`),
+    flow's own stages (:mod:`showroom.pipeline.load`, :mod:`showroom.pipeline.colourways`,
+    :func:`showroom.pipeline.product.grid_scenes`),
     rendered through one kept :class:`~showroom.render.mitsuba.session.MitsubaSession` after
     one unmeasured render that loads the scene.  The run's own sampling seconds are longer
     where its previews and checks share the cores with Mitsuba: they are that work's cost too.
     Returns ``{"sampling_s", "second_sampling_s", "scene_s"}``: the sampling of every render,
     of the second colourway's, and the session's updates between renders."""
-    from showroom.io.spectrum_syntax import scene_under
-    from showroom.pipeline.colourways import recolour_textures, scene_for
+    from showroom.pipeline.colourways import recolour_textures
     from showroom.pipeline.load import cache_root, load_product, parse_colourways
     from showroom.pipeline.options import ProductOptions
+    from showroom.pipeline.product import grid_scenes, original_scene
     from showroom.render.backends import render_scene
     from showroom.render.mitsuba.session import MitsubaSession
 
@@ -112,10 +113,8 @@ def pure_sampling(product, kw: dict, cws: dict, w: int, h: int, spp: int,
     setup.scene = setup.scene.with_render(width=w, height=h, spp=spp, seed=options.seed)
     textures = recolour_textures(setup, parse_colourways(cws), options.method,
                                  work / "textures")
-    scenes = [scene_under(scene_for(setup, None, "original"), "D65")]
-    for cw, info in textures.items():
-        dressed = scene_for(setup, info.get("_path"), cw, info.get("_variant"), info)
-        scenes += [scene_under(dressed, ill) for ill in ILLUMINANTS]
+    # the renders the run makes, built by the flow's own functions
+    scenes = [original_scene(setup), *grid_scenes(setup, textures, list(ILLUMINANTS)).values()]
     session = MitsubaSession()
     try:
         render_scene(scenes[0], progress=False, session=session, halves=True)

@@ -81,8 +81,8 @@ from .studio import short_name
 
 log = logging.getLogger("showroom")
 
-__all__ = ["run_product", "checked_illuminants", "GridRenders", "render_grid", "crossval_grid",
-           "results_of", "sampler_text"]
+__all__ = ["run_product", "checked_illuminants", "GridRenders", "render_grid", "grid_scenes",
+           "original_scene", "crossval_grid", "results_of", "sampler_text"]
 
 
 def checked_illuminants(items: Any) -> list[str]:
@@ -354,20 +354,16 @@ def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: P
         setup.scene = base
         grid = _masks(setup, base, size, variant, folder)
         bar.step("masks")
-        scenes, lights, stems = {}, {}, {}
-        for cw, info in textures.items():
-            scene_cw = scene_for(setup, info.get("_path"), cw, info.get("_variant"), info)
-            for ill in ills:
-                scenes[(cw, ill)] = scene_under(scene_cw, ill)
-                lights[ill] = scene_light(scenes[(cw, ill)])
-                stems[(cw, ill)] = f"{cw}_{slug(ill)}"
+        scenes = grid_scenes(setup, textures, ills)
+        lights = {ill: scene_light(scenes[(cw, ill)]) for cw, ill in scenes}
+        stems = {(cw, ill): f"{cw}_{slug(ill)}" for cw, ill in scenes}
         preview_ok, note = _preview_available()
         grid.preview_note = None if preview_ok else note
         if preview_ok:  # drawn while the physical renders sample
             previews = PreviewWork(scenes, list(setup.objects), folder, stems, _write_png, lights)
             grid.timings["preview_build"] = previews.build_s
         if not options.preview_only:
-            original = scene_under(scene_for(setup, None, "original"), "D65")
+            original = original_scene(setup)
             # in halves as the cells are, so that it takes their seeds and sample counts: the
             # recolour route compares two renders of the same samples' pattern, as it did when
             # every render took one seed
@@ -415,6 +411,23 @@ def render_grid(setup: ProductSetup, textures: dict, ills: list[str], options: P
             previews.cancel()
         _give_back_session(session, finished)
     return grid
+
+
+def grid_scenes(setup: ProductSetup, textures: dict, ills: list[str]) -> dict:
+    """``(colourway, illuminant) → scene`` of the grid: the product dressed in each colourway
+    (:func:`~showroom.pipeline.colourways.scene_for`) under each light, in that order (the
+    order the grid renders them)."""
+    scenes = {}
+    for cw, info in textures.items():
+        dressed = scene_for(setup, info.get("_path"), cw, info.get("_variant"), info)
+        for ill in ills:
+            scenes[(cw, ill)] = scene_under(dressed, ill)
+    return scenes
+
+
+def original_scene(setup: ProductSetup):
+    """The product as it is, under D65: the photo-only recolour route's picture."""
+    return scene_under(scene_for(setup, None, "original"), "D65")
 
 
 # The loaded Mitsuba scene of this process's last finished grid, for the next run (a server's
